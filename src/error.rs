@@ -1,0 +1,181 @@
+//! One error type for the whole crate, carrying enough context (file, line, column, field,
+//! element ids, solver status) for a user to fix the input without reading the code.
+
+use std::fmt;
+use std::path::PathBuf;
+
+/// Where in an input file something went wrong.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Location {
+    /// The file, when the input came from one.
+    pub file: Option<PathBuf>,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// 1-based column, when known.
+    pub column: Option<usize>,
+}
+
+impl Location {
+    /// A location in `file` at an optional line and column.
+    pub fn new(file: Option<PathBuf>, line: Option<usize>, column: Option<usize>) -> Self {
+        Self { file, line, column }
+    }
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.file {
+            Some(p) => write!(f, "{}", p.display())?,
+            None => write!(f, "<input>")?,
+        }
+        if let Some(l) = self.line {
+            write!(f, ":{l}")?;
+            if let Some(c) = self.column {
+                write!(f, ":{c}")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Every failure softreach reports.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating-system error.
+        #[source]
+        source: std::io::Error,
+    },
+
+    /// The scenario file is malformed or a value in it is out of range.
+    #[error("{location}: {field}: {message}")]
+    Scenario {
+        /// File, line and column of the offending value.
+        location: Location,
+        /// Dotted path of the key, e.g. `material.poisson`.
+        field: String,
+        /// What is wrong and how to fix it.
+        message: String,
+    },
+
+    /// A mesh file could not be parsed.
+    #[error("{location}: {message}")]
+    MeshParse {
+        /// File and line (text formats) of the problem.
+        location: Location,
+        /// What is wrong.
+        message: String,
+    },
+
+    /// The mesh is geometrically or topologically invalid.
+    #[error(
+        "invalid mesh{}: {message}{}",
+        source_suffix(file),
+        ids_suffix(element_ids)
+    )]
+    Mesh {
+        /// The mesh file, when imported.
+        file: Option<PathBuf>,
+        /// What is wrong.
+        message: String,
+        /// Offending element ids (0-based, in the order the tetrahedra were read).
+        element_ids: Vec<usize>,
+    },
+
+    /// A configuration of the model is invalid (e.g. an inverted element, det F <= 0).
+    #[error("invalid state: {message}{}", ids_suffix(element_ids))]
+    InvalidState {
+        /// What is wrong.
+        message: String,
+        /// Offending element ids.
+        element_ids: Vec<usize>,
+    },
+
+    /// The equilibrium solver did not converge.
+    #[error(
+        "equilibrium not found: {message} (after {iterations} Newton iterations, residual {residual:.3e})"
+    )]
+    NotConverged {
+        /// Why it stopped.
+        message: String,
+        /// Newton iterations spent.
+        iterations: usize,
+        /// Last relative residual.
+        residual: f64,
+    },
+
+    /// A sparse factorization failed for a reason other than indefiniteness.
+    #[error("linear solver: {0}")]
+    LinearSolver(String),
+
+    /// The nonlinear-programming solver failed.
+    #[error("optimizer: {0}")]
+    Optimizer(String),
+
+    /// Bad command-line input.
+    #[error("{0}")]
+    Usage(String),
+}
+
+fn source_suffix(file: &Option<PathBuf>) -> String {
+    match file {
+        Some(p) => format!(" ({})", p.display()),
+        None => String::new(),
+    }
+}
+
+fn ids_suffix(ids: &[usize]) -> String {
+    if ids.is_empty() {
+        return String::new();
+    }
+    const SHOW: usize = 10;
+    let shown: Vec<String> = ids.iter().take(SHOW).map(|i| i.to_string()).collect();
+    let more = if ids.len() > SHOW {
+        format!(" and {} more", ids.len() - SHOW)
+    } else {
+        String::new()
+    };
+    format!(" [element ids: {}{}]", shown.join(", "), more)
+}
+
+impl Error {
+    /// An I/O error on `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// A mesh parse error at an optional line of `file`.
+    pub fn mesh_parse(
+        file: Option<PathBuf>,
+        line: Option<usize>,
+        message: impl Into<String>,
+    ) -> Self {
+        Error::MeshParse {
+            location: Location::new(file, line, None),
+            message: message.into(),
+        }
+    }
+
+    /// A mesh validation error naming the offending elements.
+    pub fn mesh(
+        file: Option<PathBuf>,
+        message: impl Into<String>,
+        element_ids: Vec<usize>,
+    ) -> Self {
+        Error::Mesh {
+            file,
+            message: message.into(),
+            element_ids,
+        }
+    }
+}
+
+/// Crate-wide result alias.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

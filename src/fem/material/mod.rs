@@ -1,0 +1,1 @@
+//! Hyperelastic material models (placeholder: being written).

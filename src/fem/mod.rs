@@ -1,0 +1,3 @@
+//! Finite-element mechanics on linear tetrahedra.
+
+pub mod material;

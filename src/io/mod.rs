@@ -1,0 +1,4 @@
+//! Writers for results: VTK XML files for ParaView, atomic file replacement.
+
+pub mod atomic;
+pub mod vtu;
