@@ -1,1 +1,1131 @@
+//! Reader for Gmsh `.msh` meshes: MSH 4.1 (ASCII or binary, either endianness) and MSH 2.2
+//! (ASCII).
+//!
+//! Only 4-node tetrahedra (Gmsh element type 4) are kept; every other element is counted in
+//! [`RawMesh::skipped_cells`]. Gmsh node tags may be sparse: they become 0-based indices in the
+//! order the nodes appear. Sections other than `$MeshFormat`, `$Nodes` and `$Elements` are
+//! skipped. The input is untrusted: every count is checked against the bytes that remain before
+//! anything is allocated from it, and every failure is an [`Error::MeshParse`] with the line
+//! (ASCII) or the byte offset (binary) where it happened.
 
+use super::RawMesh;
+use crate::error::{Error, Result};
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
+use std::path::Path;
+
+/// Gmsh element type of the 4-node tetrahedron.
+const TET4: u64 = 4;
+
+const SUPPORTED: &str = "supported are MSH 2.2 (ASCII) and MSH 4.1 (ASCII or binary); \
+                         re-export the mesh with `gmsh -format msh41` (or `-format msh22`)";
+
+/// Parse a Gmsh `.msh` file held in `bytes`; `file` is only used in error messages.
+///
+/// Formats: 4.1 ASCII and binary (the endianness is detected from the int `1` Gmsh writes after
+/// the format line; `size_t` may be 4 or 8 bytes as declared), and 2.2 ASCII. `$Nodes` must come
+/// before `$Elements`, as Gmsh writes them.
+///
+/// Errors: anything that is not such a file, an unsupported version, truncation, counts that do
+/// not match the data, duplicate node tags, non-finite coordinates, a tetrahedron with other than
+/// 4 nodes or referencing a node tag that `$Nodes` does not define (the error names the element
+/// tag), and, in binary files, element types whose node count is unknown.
+pub fn read_msh(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
+    let mut r = Reader::new(bytes, file);
+    let version = r.mesh_format()?;
+    let mut nodes = NodeTable::default();
+    let mut mesh = RawMesh::default();
+    let (mut seen_nodes, mut seen_elements) = (false, false);
+    while let Some(header) = r.section_header()? {
+        match header {
+            "$Nodes" => {
+                if seen_nodes {
+                    return Err(r.err("a second $Nodes section (only one is supported)"));
+                }
+                seen_nodes = true;
+                match (version, r.binary.is_some()) {
+                    (Version::V2, _) => r.nodes_v2(&mut nodes)?,
+                    (Version::V4, false) => r.nodes_v4_ascii(&mut nodes)?,
+                    (Version::V4, true) => r.nodes_v4_binary(&mut nodes)?,
+                }
+                r.expect_line("$EndNodes")?;
+            }
+            "$Elements" => {
+                if !seen_nodes {
+                    return Err(r.err("$Elements comes before $Nodes"));
+                }
+                if seen_elements {
+                    return Err(r.err("a second $Elements section (only one is supported)"));
+                }
+                seen_elements = true;
+                match (version, r.binary.is_some()) {
+                    (Version::V2, _) => r.elements_v2(&nodes, &mut mesh)?,
+                    (Version::V4, false) => r.elements_v4_ascii(&nodes, &mut mesh)?,
+                    (Version::V4, true) => r.elements_v4_binary(&nodes, &mut mesh)?,
+                }
+                r.expect_line("$EndElements")?;
+            }
+            other => r.skip_section(other)?,
+        }
+    }
+    if !seen_elements {
+        return Err(r.err("the file has no $Elements section"));
+    }
+    mesh.nodes = nodes.coords;
+    log::debug!(
+        "read msh: {} nodes, {} tetrahedra, {} other elements skipped",
+        mesh.nodes.len(),
+        mesh.tets.len(),
+        mesh.skipped_cells
+    );
+    Ok(mesh)
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Version {
+    V2,
+    V4,
+}
+
+/// Layout of binary data, from the `$MeshFormat` section.
+#[derive(Debug, Clone, Copy)]
+struct Binary {
+    little_endian: bool,
+    /// Width of Gmsh's `size_t` (4 or 8 bytes).
+    size_t: usize,
+}
+
+/// Node coordinates in order of appearance and the map from Gmsh tag to index.
+#[derive(Default)]
+struct NodeTable {
+    coords: Vec<[f64; 3]>,
+    index: HashMap<u64, usize>,
+}
+
+/// Nodes per element for the Gmsh element types whose size is fixed (from `GmshDefines.h`: the
+/// number in each type's name). Needed to step over elements in binary files.
+fn nodes_per_element(element_type: u64) -> Option<usize> {
+    const UP_TO_33: [usize; 33] = [
+        2, 3, 4, 4, 8, 6, 5, 3, 6, 9, 10, 27, 18, 14, 1, 8, 20, 15, 13, 9, 10, 12, 15, 15, 21, 4,
+        5, 6, 20, 35, 56, 22, 28,
+    ];
+    const FROM_36_TO_66: [usize; 31] = [
+        16, 25, 36, 12, 16, 20, 28, 36, 45, 55, 66, 49, 64, 81, 100, 121, 18, 21, 24, 27, 30, 24,
+        28, 32, 36, 40, 7, 8, 9, 10, 11,
+    ];
+    let i = usize::try_from(element_type).ok()?;
+    match i {
+        1..=33 => UP_TO_33.get(i - 1).copied(),
+        36..=66 => FROM_36_TO_66.get(i - 36).copied(),
+        71..=75 => [84, 120, 165, 220, 286].get(i - 71).copied(),
+        79..=83 => [74, 100, 130, 164, 202].get(i - 79).copied(),
+        90 => Some(40),
+        91 => Some(75),
+        92..=98 => [64, 125, 216, 343, 512, 729, 1000].get(i - 92).copied(),
+        _ => None,
+    }
+}
+
+/// A cursor over the file with the position of the last thing read, for error messages.
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+    /// 1-based number of the line starting at `pos` (meaningful in ASCII files).
+    next_line: usize,
+    /// Line and byte offset of the last line or value read.
+    line: usize,
+    offset: usize,
+    file: Option<&'a Path>,
+    binary: Option<Binary>,
+}
+
+impl<'a> Reader<'a> {
+    fn new(bytes: &'a [u8], file: Option<&'a Path>) -> Self {
+        Reader {
+            bytes,
+            pos: 0,
+            next_line: 1,
+            line: 1,
+            offset: 0,
+            file,
+            binary: None,
+        }
+    }
+
+    /// A parse error at the last position read: the line in ASCII files, the byte offset in
+    /// binary ones (where line numbers mean nothing).
+    fn err(&self, message: impl std::fmt::Display) -> Error {
+        let file = self.file.map(Path::to_path_buf);
+        if self.binary.is_some() {
+            let message = format!("{message} (at byte offset {})", self.offset);
+            Error::mesh_parse(file, None, message)
+        } else {
+            Error::mesh_parse(file, Some(self.line), message.to_string())
+        }
+    }
+
+    fn remaining(&self) -> usize {
+        self.bytes.len().saturating_sub(self.pos)
+    }
+
+    /// The next line without its `\n` or `\r\n`, or `None` at the end of the input.
+    fn raw_line(&mut self) -> Option<&'a [u8]> {
+        self.offset = self.pos;
+        self.line = self.next_line;
+        let rest = self.bytes.get(self.pos..).filter(|r| !r.is_empty())?;
+        let (line, consumed) = match rest.iter().position(|&b| b == b'\n') {
+            Some(n) => (rest.get(..n).unwrap_or_default(), n.saturating_add(1)),
+            None => (rest, rest.len()),
+        };
+        self.pos = self.pos.saturating_add(consumed);
+        self.next_line = self.next_line.saturating_add(1);
+        Some(line.strip_suffix(b"\r").unwrap_or(line))
+    }
+
+    /// The next non-blank line as trimmed text; `expected` describes it for error messages.
+    fn line(&mut self, expected: &str) -> Result<&'a str> {
+        loop {
+            let Some(raw) = self.raw_line() else {
+                return Err(self.err(format!("unexpected end of file: expected {expected}")));
+            };
+            let text = std::str::from_utf8(raw).map_err(|_| {
+                self.err(format!(
+                    "expected {expected}, found bytes that are not UTF-8 text"
+                ))
+            })?;
+            let text = text.trim();
+            if !text.is_empty() {
+                return Ok(text);
+            }
+        }
+    }
+
+    fn fields(&mut self, expected: &str) -> Result<std::str::SplitAsciiWhitespace<'a>> {
+        Ok(self.line(expected)?.split_ascii_whitespace())
+    }
+
+    fn expect_line(&mut self, want: &str) -> Result<()> {
+        let found = self.line(want)?;
+        if found == want {
+            Ok(())
+        } else {
+            Err(self.err(format!("expected {want}, found `{}`", shorten(found))))
+        }
+    }
+
+    /// Error if `fields` has anything left after `what`.
+    fn no_more(&self, mut fields: std::str::SplitAsciiWhitespace<'_>, what: &str) -> Result<()> {
+        match fields.next() {
+            Some(extra) => Err(self.err(format!("unexpected `{}` after {what}", shorten(extra)))),
+            None => Ok(()),
+        }
+    }
+
+    fn uint(&self, token: Option<&str>, what: &str) -> Result<u64> {
+        let token = token.ok_or_else(|| self.err(format!("missing {what}")))?;
+        token.parse::<u64>().map_err(|_| {
+            let hint = if token.starts_with('$') {
+                " (the section holds fewer entries than its header declares?)"
+            } else {
+                ""
+            };
+            self.err(format!(
+                "{what}: expected a non-negative integer, found `{}`{hint}",
+                shorten(token)
+            ))
+        })
+    }
+
+    fn count(&self, token: Option<&str>, what: &str) -> Result<usize> {
+        let n = self.uint(token, what)?;
+        usize::try_from(n).map_err(|_| self.err(format!("{what} {n} is too large")))
+    }
+
+    fn int(&self, token: Option<&str>, what: &str) -> Result<i64> {
+        let token = token.ok_or_else(|| self.err(format!("missing {what}")))?;
+        token.parse::<i64>().map_err(|_| {
+            self.err(format!(
+                "{what}: expected an integer, found `{}`",
+                shorten(token)
+            ))
+        })
+    }
+
+    fn real(&self, token: Option<&str>, what: &str) -> Result<f64> {
+        let token = token.ok_or_else(|| self.err(format!("missing {what}")))?;
+        match token.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(x),
+            Ok(_) => Err(self.err(format!("{what} `{}` is not finite", shorten(token)))),
+            Err(_) => Err(self.err(format!(
+                "{what}: expected a number, found `{}`",
+                shorten(token)
+            ))),
+        }
+    }
+
+    /// Error unless `count` records of at least `record_bytes` each fit in the rest of the file,
+    /// so that nothing is allocated from an absurd count.
+    fn check_count(&self, count: usize, record_bytes: usize, what: &str) -> Result<()> {
+        match count.checked_mul(record_bytes) {
+            Some(need) if need <= self.remaining() => Ok(()),
+            _ => Err(self.err(format!(
+                "the file declares {count} {what}, more than its remaining {} bytes can hold \
+                 (truncated or corrupt file?)",
+                self.remaining()
+            ))),
+        }
+    }
+
+    fn take(&mut self, n: usize, what: &str) -> Result<&'a [u8]> {
+        self.offset = self.pos;
+        let end = self.pos.checked_add(n);
+        let Some(chunk) = end.and_then(|end| self.bytes.get(self.pos..end)) else {
+            return Err(self.err(format!("unexpected end of file while reading {what}")));
+        };
+        self.pos = self.pos.saturating_add(n);
+        Ok(chunk)
+    }
+
+    fn layout(&self) -> Binary {
+        self.binary.unwrap_or(Binary {
+            little_endian: true,
+            size_t: 8,
+        })
+    }
+
+    fn bin_i32(&mut self, what: &str) -> Result<i32> {
+        let b: [u8; 4] = array(self.take(4, what)?);
+        Ok(if self.layout().little_endian {
+            i32::from_le_bytes(b)
+        } else {
+            i32::from_be_bytes(b)
+        })
+    }
+
+    fn bin_size(&mut self, what: &str) -> Result<u64> {
+        let Binary {
+            little_endian,
+            size_t,
+        } = self.layout();
+        let b = self.take(size_t, what)?;
+        Ok(match (size_t, little_endian) {
+            (4, true) => u64::from(u32::from_le_bytes(array(b))),
+            (4, false) => u64::from(u32::from_be_bytes(array(b))),
+            (_, true) => u64::from_le_bytes(array(b)),
+            (_, false) => u64::from_be_bytes(array(b)),
+        })
+    }
+
+    fn bin_count(&mut self, what: &str) -> Result<usize> {
+        let n = self.bin_size(what)?;
+        usize::try_from(n).map_err(|_| self.err(format!("{what} {n} is too large")))
+    }
+
+    fn bin_f64(&mut self, what: &str) -> Result<f64> {
+        let b: [u8; 8] = array(self.take(8, what)?);
+        Ok(if self.layout().little_endian {
+            f64::from_le_bytes(b)
+        } else {
+            f64::from_be_bytes(b)
+        })
+    }
+
+    /// `$MeshFormat ... $EndMeshFormat`, which must open the file. Sets the binary layout.
+    fn mesh_format(&mut self) -> Result<Version> {
+        if self.line("$MeshFormat")? != "$MeshFormat" {
+            return Err(self.err("not a Gmsh mesh: the file must start with $MeshFormat"));
+        }
+        let line = self.line("the format line `version file-type data-size`")?;
+        let mut f = line.split_ascii_whitespace();
+        let version_text = f.next().unwrap_or_default();
+        let file_type = self.uint(f.next(), "file type")?;
+        let data_size = self.count(f.next(), "data size")?;
+        self.no_more(f, "the data size")?;
+        let version = match version_text.parse::<f64>() {
+            Ok(v) if (v - 2.2).abs() < 1e-9 => Version::V2,
+            Ok(v) if (v - 4.1).abs() < 1e-9 => Version::V4,
+            _ => {
+                return Err(self.err(format!(
+                    "unsupported MSH version `{}`: {SUPPORTED}",
+                    shorten(version_text)
+                )));
+            }
+        };
+        match file_type {
+            0 => {}
+            1 if version == Version::V2 => {
+                return Err(self.err(format!("binary MSH 2.2 is not supported: {SUPPORTED}")));
+            }
+            1 => {
+                if data_size != 4 && data_size != 8 {
+                    return Err(self.err(format!(
+                        "data size (size of size_t) must be 4 or 8, found {data_size}"
+                    )));
+                }
+                let marker_at = self.pos;
+                let b: [u8; 4] = array(self.take(4, "the binary endianness marker")?);
+                let little_endian = if i32::from_le_bytes(b) == 1 {
+                    true
+                } else if i32::from_be_bytes(b) == 1 {
+                    false
+                } else {
+                    return Err(self.err(format!(
+                        "the binary endianness marker after the format line should be the \
+                         int 1, found bytes {b:02x?} at byte offset {marker_at}"
+                    )));
+                };
+                self.binary = Some(Binary {
+                    little_endian,
+                    size_t: data_size,
+                });
+            }
+            _ => {
+                return Err(self.err(format!(
+                    "file type must be 0 (ASCII) or 1 (binary), found {file_type}"
+                )));
+            }
+        }
+        self.expect_line("$EndMeshFormat")?;
+        Ok(version)
+    }
+
+    /// The next `$Section` line, or `None` at the end of the file.
+    fn section_header(&mut self) -> Result<Option<&'a str>> {
+        loop {
+            let Some(raw) = self.raw_line() else {
+                return Ok(None);
+            };
+            let text = raw.trim_ascii();
+            if text.is_empty() {
+                continue;
+            }
+            return match std::str::from_utf8(text) {
+                Ok(t) if t.starts_with('$') && !t.starts_with("$End") => Ok(Some(t)),
+                Ok(t) => Err(self.err(format!(
+                    "expected a section header such as $Nodes, found `{}`",
+                    shorten(t)
+                ))),
+                Err(_) => Err(self.err(
+                    "expected a section header such as $Nodes, found bytes that are not text",
+                )),
+            };
+        }
+    }
+
+    /// Step over a section this reader does not use, up to its `$End...` line.
+    fn skip_section(&mut self, header: &str) -> Result<()> {
+        let name = header.get(1..).unwrap_or_default();
+        let end = format!("$End{name}");
+        log::debug!("skipping msh section {header}");
+        let opened_at = self.line;
+        if self.binary.is_some() {
+            // Binary payloads may hold any byte, so look for the closing marker itself.
+            let rest = self.bytes.get(self.pos..).unwrap_or_default();
+            let found = rest.windows(end.len()).position(|w| w == end.as_bytes());
+            let Some(i) = found else {
+                return Err(self.err(format!("section {header} is not closed by {end}")));
+            };
+            self.pos = self.pos.saturating_add(i).saturating_add(end.len());
+            self.raw_line();
+            return Ok(());
+        }
+        while let Some(raw) = self.raw_line() {
+            if raw.trim_ascii() == end.as_bytes() {
+                return Ok(());
+            }
+        }
+        Err(self.err(format!(
+            "section {header} opened at line {opened_at} is not closed by {end}"
+        )))
+    }
+
+    fn add_node(&self, table: &mut NodeTable, tag: u64, p: [f64; 3]) -> Result<()> {
+        match table.index.entry(tag) {
+            Entry::Occupied(_) => Err(self.err(format!("node tag {tag} is defined twice"))),
+            Entry::Vacant(slot) => {
+                slot.insert(table.coords.len());
+                table.coords.push(p);
+                Ok(())
+            }
+        }
+    }
+
+    /// Map the node tags of tetrahedron `element` to indices.
+    fn tet(&self, table: &NodeTable, element: u64, tags: [u64; 4]) -> Result<[usize; 4]> {
+        let mut t = [0; 4];
+        for (slot, tag) in t.iter_mut().zip(tags) {
+            *slot = *table.index.get(&tag).ok_or_else(|| {
+                self.err(format!(
+                    "element {element} references node {tag}, which $Nodes does not define"
+                ))
+            })?;
+        }
+        Ok(t)
+    }
+
+    /// Read a tetrahedron's four node tags from the rest of an ASCII element line.
+    fn tet_ascii(
+        &self,
+        table: &NodeTable,
+        element: u64,
+        mut f: std::str::SplitAsciiWhitespace<'_>,
+    ) -> Result<[usize; 4]> {
+        let mut tags = [0; 4];
+        for tag in &mut tags {
+            *tag = f
+                .next()
+                .and_then(|t| t.parse::<u64>().ok())
+                .ok_or_else(|| self.tet_arity_error(element))?;
+        }
+        if f.next().is_some() {
+            return Err(self.tet_arity_error(element));
+        }
+        self.tet(table, element, tags)
+    }
+
+    fn tet_arity_error(&self, element: u64) -> Error {
+        self.err(format!(
+            "element {element} is a 4-node tetrahedron (type 4) but does not list exactly 4 \
+             integer node tags"
+        ))
+    }
+
+    fn point_ascii(&self, f: &mut std::str::SplitAsciiWhitespace<'_>) -> Result<[f64; 3]> {
+        Ok([
+            self.real(f.next(), "x coordinate")?,
+            self.real(f.next(), "y coordinate")?,
+            self.real(f.next(), "z coordinate")?,
+        ])
+    }
+
+    /// MSH 2.2 `$Nodes`: a count, then `tag x y z` lines.
+    fn nodes_v2(&mut self, table: &mut NodeTable) -> Result<()> {
+        let mut f = self.fields("the number of nodes")?;
+        let n = self.count(f.next(), "number of nodes")?;
+        self.no_more(f, "the number of nodes")?;
+        self.check_count(n, 2, "nodes")?;
+        table.index.reserve(n);
+        for _ in 0..n {
+            let mut f = self.fields("a node line `tag x y z`")?;
+            let tag = self.uint(f.next(), "node tag")?;
+            let p = self.point_ascii(&mut f)?;
+            self.no_more(f, "the node coordinates")?;
+            self.add_node(table, tag, p)?;
+        }
+        Ok(())
+    }
+
+    /// MSH 2.2 `$Elements`: a count, then `tag type ntags tags... nodes...` lines.
+    fn elements_v2(&mut self, table: &NodeTable, mesh: &mut RawMesh) -> Result<()> {
+        let mut f = self.fields("the number of elements")?;
+        let n = self.count(f.next(), "number of elements")?;
+        self.no_more(f, "the number of elements")?;
+        self.check_count(n, 2, "elements")?;
+        for _ in 0..n {
+            let mut f = self.fields("an element line")?;
+            let tag = self.uint(f.next(), "element tag")?;
+            let element_type = self.uint(f.next(), "element type")?;
+            let n_tags = self.uint(f.next(), "number of element tags")?;
+            for _ in 0..n_tags {
+                self.int(f.next(), "element tag value")?;
+            }
+            if element_type == TET4 {
+                let t = self.tet_ascii(table, tag, f)?;
+                mesh.tets.push(t);
+            } else {
+                mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
+            }
+        }
+        Ok(())
+    }
+
+    /// Four integers of a 4.1 block or section header.
+    fn header4(&mut self, expected: &str, names: [&str; 4]) -> Result<[u64; 4]> {
+        let mut f = self.fields(expected)?;
+        let mut out = [0; 4];
+        for (v, name) in out.iter_mut().zip(names) {
+            *v = self.uint(f.next(), name)?;
+        }
+        self.no_more(f, expected)?;
+        Ok(out)
+    }
+
+    /// Validated entity dimension and parametric flag of a node block: the number of
+    /// parametric coordinates per node.
+    fn parametric_count(&self, dim: i64, parametric: i64) -> Result<usize> {
+        let dim = usize::try_from(dim)
+            .ok()
+            .filter(|&d| d <= 3)
+            .ok_or_else(|| self.err(format!("entity dimension must be 0 to 3, found {dim}")))?;
+        match parametric {
+            0 => Ok(0),
+            1 => Ok(dim),
+            _ => Err(self.err(format!(
+                "parametric flag must be 0 or 1, found {parametric}"
+            ))),
+        }
+    }
+
+    /// MSH 4.1 ASCII `$Nodes`: blocks of tags, then the blocks' coordinates.
+    fn nodes_v4_ascii(&mut self, table: &mut NodeTable) -> Result<()> {
+        let names = [
+            "number of entity blocks",
+            "number of nodes",
+            "min tag",
+            "max tag",
+        ];
+        let [blocks, total, _, _] = self.header4("the $Nodes header", names)?;
+        let start = table.coords.len();
+        for _ in 0..blocks {
+            let mut f = self.fields("a node block header")?;
+            let dim = self.int(f.next(), "entity dimension")?;
+            self.int(f.next(), "entity tag")?;
+            let parametric = self.int(f.next(), "parametric flag")?;
+            let n = self.count(f.next(), "number of nodes in the block")?;
+            self.no_more(f, "the node block header")?;
+            let n_param = self.parametric_count(dim, parametric)?;
+            self.check_count(n, 4, "nodes in a block")?;
+            let mut tags = Vec::with_capacity(n);
+            for _ in 0..n {
+                let mut f = self.fields("a node tag")?;
+                tags.push(self.uint(f.next(), "node tag")?);
+                self.no_more(f, "the node tag")?;
+            }
+            for tag in tags {
+                let mut f = self.fields("a node coordinate line `x y z`")?;
+                let p = self.point_ascii(&mut f)?;
+                for _ in 0..n_param {
+                    self.real(f.next(), "parametric coordinate")?;
+                }
+                self.no_more(f, "the node coordinates")?;
+                self.add_node(table, tag, p)?;
+            }
+        }
+        self.check_node_total(table, start, total)
+    }
+
+    fn check_node_total(&self, table: &NodeTable, start: usize, total: u64) -> Result<()> {
+        let read = table.coords.len().saturating_sub(start);
+        if u64::try_from(read).ok() == Some(total) {
+            Ok(())
+        } else {
+            Err(self.err(format!(
+                "the $Nodes header declares {total} nodes but its blocks hold {read}"
+            )))
+        }
+    }
+
+    /// MSH 4.1 binary `$Nodes`: as the ASCII layout, in binary ints, size_t's and doubles.
+    fn nodes_v4_binary(&mut self, table: &mut NodeTable) -> Result<()> {
+        let size_t = self.layout().size_t;
+        let blocks = self.bin_count("the number of node blocks")?;
+        let total = self.bin_size("the number of nodes")?;
+        self.bin_size("the min node tag")?;
+        self.bin_size("the max node tag")?;
+        let block_header = size_t.saturating_add(12);
+        self.check_count(blocks, block_header, "node blocks")?;
+        let start = table.coords.len();
+        for _ in 0..blocks {
+            let dim = self.bin_i32("an entity dimension")?;
+            self.bin_i32("an entity tag")?;
+            let parametric = self.bin_i32("a parametric flag")?;
+            let n = self.bin_count("the number of nodes in a block")?;
+            let n_param = self.parametric_count(dim.into(), parametric.into())?;
+            let record = size_t.saturating_add(8 * (3 + n_param));
+            self.check_count(n, record, "nodes in a block")?;
+            let mut tags = Vec::with_capacity(n);
+            for _ in 0..n {
+                tags.push(self.bin_size("a node tag")?);
+            }
+            for tag in tags {
+                let mut p = [0.0; 3];
+                for c in &mut p {
+                    *c = self.bin_f64("a node coordinate")?;
+                }
+                if p.iter().any(|c| !c.is_finite()) {
+                    return Err(self.err(format!("node {tag} has a non-finite coordinate")));
+                }
+                self.take(8 * n_param, "parametric coordinates")?;
+                self.add_node(table, tag, p)?;
+            }
+        }
+        self.check_node_total(table, start, total)
+    }
+
+    /// MSH 4.1 ASCII `$Elements`: blocks of one element type, one element per line.
+    fn elements_v4_ascii(&mut self, table: &NodeTable, mesh: &mut RawMesh) -> Result<()> {
+        let names = [
+            "number of entity blocks",
+            "number of elements",
+            "min tag",
+            "max tag",
+        ];
+        let [blocks, total, _, _] = self.header4("the $Elements header", names)?;
+        let mut read: u64 = 0;
+        for _ in 0..blocks {
+            let mut f = self.fields("an element block header")?;
+            self.int(f.next(), "entity dimension")?;
+            self.int(f.next(), "entity tag")?;
+            let element_type = self.uint(f.next(), "element type")?;
+            let n = self.uint(f.next(), "number of elements in the block")?;
+            self.no_more(f, "the element block header")?;
+            for _ in 0..n {
+                let mut f = self.fields("an element line `tag node-tags...`")?;
+                let tag = self.uint(f.next(), "element tag")?;
+                if element_type == TET4 {
+                    let t = self.tet_ascii(table, tag, f)?;
+                    mesh.tets.push(t);
+                } else {
+                    mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
+                }
+            }
+            read = read.saturating_add(n);
+        }
+        self.check_element_total(read, total)
+    }
+
+    fn check_element_total(&self, read: u64, total: u64) -> Result<()> {
+        if read == total {
+            Ok(())
+        } else {
+            Err(self.err(format!(
+                "the $Elements header declares {total} elements but its blocks hold {read}"
+            )))
+        }
+    }
+
+    /// MSH 4.1 binary `$Elements`: per block, `(1 + nodes)` size_t's per element.
+    fn elements_v4_binary(&mut self, table: &NodeTable, mesh: &mut RawMesh) -> Result<()> {
+        let size_t = self.layout().size_t;
+        let blocks = self.bin_count("the number of element blocks")?;
+        let total = self.bin_size("the number of elements")?;
+        self.bin_size("the min element tag")?;
+        self.bin_size("the max element tag")?;
+        self.check_count(blocks, size_t.saturating_add(12), "element blocks")?;
+        let mut read: u64 = 0;
+        for _ in 0..blocks {
+            self.bin_i32("an entity dimension")?;
+            self.bin_i32("an entity tag")?;
+            let element_type = self.bin_i32("an element type")?;
+            let n = self.bin_count("the number of elements in a block")?;
+            let per_element = u64::try_from(element_type)
+                .ok()
+                .and_then(nodes_per_element)
+                .ok_or_else(|| {
+                    self.err(format!(
+                        "element type {element_type} is not a fixed-size Gmsh type known to this \
+                         reader, so its binary records cannot be stepped over"
+                    ))
+                })?;
+            let record = size_t.saturating_mul(per_element.saturating_add(1));
+            self.check_count(n, record, "elements in a block")?;
+            if u64::try_from(element_type).ok() == Some(TET4) {
+                for _ in 0..n {
+                    let tag = self.bin_size("an element tag")?;
+                    let mut tags = [0; 4];
+                    for t in &mut tags {
+                        *t = self.bin_size("a node tag")?;
+                    }
+                    mesh.tets.push(self.tet(table, tag, tags)?);
+                }
+            } else {
+                // `check_count` has bounded n * record by the file size.
+                self.take(n.saturating_mul(record), "elements")?;
+                mesh.skipped_cells = mesh.skipped_cells.saturating_add(n);
+            }
+            read = read.saturating_add(u64::try_from(n).unwrap_or(u64::MAX));
+        }
+        self.check_element_total(read, total)
+    }
+}
+
+/// The first bytes of `b` as an array (zero-padded if short; callers pass exact lengths).
+fn array<const N: usize>(b: &[u8]) -> [u8; N] {
+    let mut a = [0; N];
+    for (d, s) in a.iter_mut().zip(b) {
+        *d = *s;
+    }
+    a
+}
+
+/// At most 40 characters of `s`, for quoting file content in messages.
+fn shorten(s: &str) -> String {
+    const MAX: usize = 40;
+    if s.chars().count() <= MAX {
+        s.to_string()
+    } else {
+        let head: String = s.chars().take(MAX).collect();
+        format!("{head}...")
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::mesh::TetMesh;
+
+    pub(crate) const MSH22: &[u8] = include_bytes!("../../tests/fixtures/box_msh22.msh");
+    pub(crate) const MSH41: &[u8] = include_bytes!("../../tests/fixtures/box_msh41.msh");
+    const MSH41_LE: &[u8] = include_bytes!("../../tests/fixtures/box_msh41_bin_le.msh");
+    const MSH41_BE4: &[u8] = include_bytes!("../../tests/fixtures/box_msh41_bin_be_size4.msh");
+    pub(crate) const ALL: [(&str, &[u8]); 4] = [
+        ("msh22", MSH22),
+        ("msh41", MSH41),
+        ("msh41 binary LE", MSH41_LE),
+        ("msh41 binary BE size_t=4", MSH41_BE4),
+    ];
+
+    /// The mesh in every fixture (tests/fixtures/make_fixtures.py): a box split into five
+    /// tetrahedra, plus a vertex, two lines and two triangles. Nodes are in file order.
+    pub(crate) fn expected_box() -> RawMesh {
+        RawMesh {
+            nodes: vec![
+                [-0.5, 0.0, 0.125],
+                [1.25, 0.0, 0.125],
+                [1.25, 2.5, 0.125],
+                [-0.5, 2.5, 0.125],
+                [-0.5, 0.0, 3.0],
+                [1.25, 0.0, 3.0],
+                [1.25, 2.5, 3.0],
+                [-0.5, 2.5, 3.0],
+            ],
+            tets: vec![
+                [0, 1, 3, 4],
+                [2, 3, 1, 6],
+                [5, 4, 6, 1],
+                [7, 6, 4, 3],
+                [1, 3, 4, 6],
+            ],
+            skipped_cells: 5,
+        }
+    }
+
+    /// Deterministic pseudo-random numbers (64-bit LCG, high bits).
+    pub(crate) struct Lcg(pub(crate) u64);
+    impl Lcg {
+        pub(crate) fn next(&mut self) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            self.0 >> 33
+        }
+        pub(crate) fn below(&mut self, n: usize) -> usize {
+            (self.next() % n.max(1) as u64) as usize
+        }
+    }
+
+    fn read(bytes: &[u8]) -> Result<RawMesh> {
+        read_msh(bytes, Some(Path::new("box.msh")))
+    }
+
+    fn message(bytes: &[u8]) -> String {
+        match read(bytes) {
+            Ok(m) => panic!("expected an error, got {m:?}"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    fn line_of(bytes: &[u8]) -> Option<usize> {
+        match read(bytes) {
+            Err(Error::MeshParse { location, .. }) => location.line,
+            other => panic!("expected a parse error, got {other:?}"),
+        }
+    }
+
+    fn replace(bytes: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
+        let i = bytes
+            .windows(from.len())
+            .position(|w| w == from)
+            .expect("pattern in fixture");
+        [&bytes[..i], to, &bytes[i + from.len()..]].concat()
+    }
+
+    fn le(values: &[u64]) -> Vec<u8> {
+        values.iter().flat_map(|v| v.to_le_bytes()).collect()
+    }
+
+    #[test]
+    fn reads_every_fixture_exactly() {
+        for (name, bytes) in ALL {
+            assert_eq!(read(bytes).unwrap(), expected_box(), "{name}");
+        }
+    }
+
+    #[test]
+    fn fixture_is_a_valid_mesh() {
+        let (mesh, report) = TetMesh::try_new(read(MSH41).unwrap(), 1.0, None).unwrap();
+        assert_eq!(
+            (mesh.n_nodes(), mesh.n_tets(), report.skipped_cells),
+            (8, 5, 5)
+        );
+        assert!((mesh.volume() - 1.75 * 2.5 * 2.875).abs() < 1e-12);
+    }
+
+    #[test]
+    fn every_truncation_errs_or_gives_the_whole_mesh() {
+        for (name, bytes) in ALL {
+            let essential = bytes
+                .windows(12)
+                .position(|w| w == b"$EndElements")
+                .unwrap()
+                + 12;
+            for len in 0..=bytes.len() {
+                match read(&bytes[..len]) {
+                    Ok(m) => {
+                        assert!(len >= essential, "{name} cut at {len} parsed");
+                        assert_eq!(m, expected_box(), "{name} cut at {len}");
+                    }
+                    Err(e) => assert!(len < bytes.len(), "{name}: {e}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn random_garbage_errs() {
+        let mut rng = Lcg(17);
+        let prefixes: [&[u8]; 4] = [
+            b"",
+            b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n",
+            b"$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Elements\n",
+            b"$MeshFormat\n4.1 1 8\n\x01\x00\x00\x00\n$EndMeshFormat\n$Nodes\n",
+        ];
+        for trial in 0..4000 {
+            let mut bytes = prefixes[trial % prefixes.len()].to_vec();
+            let n = rng.below(400);
+            bytes.extend((0..n).map(|_| rng.next() as u8));
+            assert!(read(&bytes).is_err(), "trial {trial}");
+        }
+    }
+
+    #[test]
+    fn mutated_fixtures_never_panic() {
+        let mut rng = Lcg(5);
+        for (_, bytes) in ALL {
+            for _ in 0..1500 {
+                let mut b = bytes.to_vec();
+                for _ in 0..1 + rng.below(4) {
+                    let i = rng.below(b.len());
+                    b[i] = match rng.below(3) {
+                        0 => rng.next() as u8,
+                        1 => b"0123456789-$ \n"[rng.below(14)],
+                        _ => 0xff,
+                    };
+                }
+                let _ = read(&b);
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_counts_larger_than_the_file() {
+        let b = replace(MSH22, b"$Nodes\n8\n", b"$Nodes\n99999999999\n");
+        let e = message(&b);
+        assert!(
+            e.contains("declares 99999999999 nodes") && e.contains("box.msh:10"),
+            "{e}"
+        );
+
+        let b = replace(
+            MSH22,
+            b"$Elements\n10\n",
+            b"$Elements\n18446744073709551615\n",
+        );
+        assert!(message(&b).contains("declares 18446744073709551615 elements"));
+
+        let b = replace(MSH22, b"$Nodes\n8\n", b"$Nodes\n-8\n");
+        assert!(message(&b).contains("expected a non-negative integer, found `-8`"));
+
+        // First node block of the binary file: 3 ints then its node count.
+        let header = [b"$Nodes\n".as_slice(), &le(&[3, 8, 1, 100])].concat();
+        let block = [0u32, 1, 0].iter().flat_map(|v| v.to_le_bytes());
+        let from = [header.clone(), block.clone().collect(), le(&[3])].concat();
+        let to = [header, block.collect(), le(&[1 << 60])].concat();
+        let e = message(&replace(MSH41_LE, &from, &to));
+        assert!(
+            e.contains("declares 1152921504606846976 nodes") && e.contains("byte offset"),
+            "{e}"
+        );
+
+        let e = message(&replace(
+            MSH41_LE,
+            &le(&[5, 10, 1, 51]),
+            &le(&[u64::MAX, 10, 1, 51]),
+        ));
+        assert!(e.contains("element blocks"), "{e}");
+    }
+
+    #[test]
+    fn rejects_missing_end_markers() {
+        let e = message(&replace(MSH22, b"$EndNodes\n", b""));
+        assert!(e.contains("expected $EndNodes, found `$Elements`"), "{e}");
+        assert!(e.contains("box.msh:19"), "{e}");
+        let e = message(&replace(MSH41, b"$EndNodes\n", b""));
+        assert!(e.contains("expected $EndNodes"), "{e}");
+        let e = message(&replace(MSH41_LE, b"$EndNodes\n", b""));
+        assert!(
+            e.contains("expected $EndNodes") && e.contains("byte offset"),
+            "{e}"
+        );
+        let e = message(&MSH22[..MSH22.len() - 13]);
+        assert!(
+            e.contains("$NodeData") && e.contains("not closed by $EndNodeData"),
+            "{e}"
+        );
+        let b = replace(MSH41_LE, b"$EndNodeData", b"$EndNodeDatX");
+        assert!(message(&b).contains("not closed by $EndNodeData"));
+    }
+
+    #[test]
+    fn rejects_elements_referencing_absent_nodes() {
+        let b = replace(
+            MSH22,
+            b"21 4 3 2 1 3 12 1 3 56",
+            b"21 4 3 2 1 3 12 1 999 56",
+        );
+        let e = message(&b);
+        assert!(e.contains("element 21 references node 999"), "{e}");
+        assert_eq!(line_of(&b), Some(24));
+
+        let b = replace(MSH41, b"\n21 12 1 3 56\n", b"\n21 12 1 999 56\n");
+        assert!(message(&b).contains("element 21 references node 999"));
+
+        let b = replace(
+            MSH41_LE,
+            &le(&[21, 12, 1, 3, 56]),
+            &le(&[21, 12, 1, 999, 56]),
+        );
+        let e = message(&b);
+        assert!(
+            e.contains("element 21 references node 999") && e.contains("byte offset"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn rejects_unsupported_versions() {
+        for to in [
+            b"3.0 0 8".as_slice(),
+            b"4.0 0 8",
+            b"4 0 8",
+            b"x 0 8",
+            b"1e400 0 8",
+        ] {
+            let e = message(&replace(MSH41, b"4.1 0 8", to));
+            assert!(
+                e.contains("unsupported MSH version") && e.contains("2.2"),
+                "{e}"
+            );
+            assert!(e.contains("4.1 (ASCII or binary)"), "{e}");
+        }
+        let e = message(&replace(MSH22, b"2.2 0 8", b"2.2 1 8"));
+        assert!(e.contains("binary MSH 2.2 is not supported"), "{e}");
+        let e = message(&replace(MSH41_LE, b"4.1 1 8", b"4.1 1 2"));
+        assert!(e.contains("must be 4 or 8"), "{e}");
+        let e = message(&replace(
+            MSH41_LE,
+            b"\x01\x00\x00\x00\n$End",
+            b"\x02\x00\x00\x00\n$End",
+        ));
+        assert!(e.contains("endianness marker"), "{e}");
+        let e = message(b"$Mesh\n");
+        assert!(e.contains("must start with $MeshFormat"), "{e}");
+        assert!(message(b"").contains("unexpected end of file"));
+    }
+
+    #[test]
+    fn rejects_bad_records() {
+        let e = message(&replace(MSH22, b"12 1.25 2.5 0.125", b"3 1.25 2.5 0.125"));
+        assert!(e.contains("node tag 3 is defined twice"), "{e}");
+        let e = message(&replace(MSH22, b"12 1.25 2.5 0.125", b"12 1.25 nan 0.125"));
+        assert!(e.contains("y coordinate `nan` is not finite"), "{e}");
+        let e = message(&replace(MSH22, b"12 1.25 2.5 0.125", b"12 1.25 2.5"));
+        assert!(e.contains("missing z coordinate"), "{e}");
+        let e = message(&replace(
+            MSH22,
+            b"20 4 2 2 1 7 3 1 100",
+            b"20 4 2 2 1 7 3 1",
+        ));
+        assert!(e.contains("element 20 is a 4-node tetrahedron"), "{e}");
+        let e = message(&replace(MSH41, b"20 7 3 1 100", b"20 7 3 1 100 5"));
+        assert!(e.contains("not list exactly 4"), "{e}");
+        let e = message(&replace(MSH22, b"$Nodes\n8\n", b"$Nodes\n9\n"));
+        assert!(
+            e.contains("found `$EndNodes`") && e.contains("fewer entries"),
+            "{e}"
+        );
+        let e = message(&replace(MSH41, b"3 8 1 100", b"3 9 1 100"));
+        assert!(e.contains("declares 9 nodes but its blocks hold 8"), "{e}");
+        let e = message(&replace(MSH41, b"1 2 1 2\n", b"1 2 7 2\n"));
+        assert!(e.contains("parametric flag"), "{e}");
+        let e = message(&replace(MSH22, b"7 -0.5 0 0.125", b"7 -0.5 \xff 0.125"));
+        assert!(e.contains("not UTF-8"), "{e}");
+        let e = message(&replace(MSH22, b"$Elements", b"Elements"));
+        assert!(e.contains("expected a section header"), "{e}");
+        let mut b = MSH22.to_vec();
+        b.truncate(b.windows(9).position(|w| w == b"$Elements").unwrap());
+        assert!(message(&b).contains("no $Elements section"));
+        let e = message(&replace(
+            MSH22,
+            b"$Nodes\n",
+            b"$Elements\n0\n$EndElements\n$Nodes\n",
+        ));
+        assert!(e.contains("before $Nodes"), "{e}");
+        // Type 200 has no known size, so a binary block of it cannot be stepped over.
+        let from = [0u32, 1, 15]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect::<Vec<_>>();
+        let to = [0u32, 1, 200]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect::<Vec<_>>();
+        let e = message(&replace(
+            MSH41_LE,
+            &[from, le(&[1])].concat(),
+            &[to, le(&[1])].concat(),
+        ));
+        assert!(e.contains("element type 200"), "{e}");
+    }
+
+    #[test]
+    fn ascii_skips_unknown_element_types_and_crlf() {
+        let b = replace(MSH41, b"0 1 15 1\n1 7\n", b"0 1 200 1\n1 7 3 1 2 5 8\n");
+        assert_eq!(read(&b).unwrap(), expected_box());
+        let crlf: Vec<u8> = MSH22
+            .iter()
+            .flat_map(|&c| {
+                if c == b'\n' {
+                    vec![b'\r', b'\n']
+                } else {
+                    vec![c]
+                }
+            })
+            .collect();
+        assert_eq!(read(&crlf).unwrap(), expected_box());
+    }
+
+    #[test]
+    fn element_sizes_match_gmsh_names() {
+        let sizes = [
+            (1, 2),
+            (2, 3),
+            (4, 4),
+            (5, 8),
+            (11, 10),
+            (15, 1),
+            (29, 20),
+            (33, 28),
+        ];
+        for (t, n) in sizes
+            .into_iter()
+            .chain([(36, 16), (66, 11), (75, 286), (79, 74), (98, 1000)])
+        {
+            assert_eq!(nodes_per_element(t), Some(n), "type {t}");
+        }
+        for t in [0, 34, 35, 67, 76, 84, 99, u64::MAX] {
+            assert_eq!(nodes_per_element(t), None, "type {t}");
+        }
+    }
+}
