@@ -2,9 +2,12 @@
 //!
 //! (crate docs are completed as the modules land)
 
+pub mod actuation;
 pub mod error;
 pub mod fem;
 pub mod io;
 pub mod mesh;
+pub mod scenario;
+pub mod statics;
 
 pub use error::{Error, Result};

@@ -6,6 +6,7 @@
 //! element ids), reorients negatively oriented elements and drops unused nodes.
 
 pub mod generate;
+pub mod locate;
 pub mod gmsh;
 pub mod quality;
 pub mod vtk;

@@ -1,0 +1,241 @@
+//! A tendon: an ordered polyline from an anchor fixed in space through guide points embedded in
+//! the mesh.
+//!
+//! With point positions `y_0` (anchor, constant) and `y_p(q) = Σ_a w_pa x_a(q)` (guides), the
+//! length is `L(q) = Σ_p ‖y_{p+1} − y_p‖`. A tension `u ≥ 0` adds the potential `u L(q)`, i.e.
+//! the nodal force `−u ∂L/∂x`: the tendon pulls its guides towards each other and towards the
+//! anchor. For a segment with unit vector `t = (y_{p+1} − y_p)/ℓ`,
+//! `∂ℓ/∂y_{p+1} = t = −∂ℓ/∂y_p` and `∂²ℓ/∂y² = ±(I − t tᵀ)/ℓ` (blocks `[[M, −M], [−M, M]]`).
+
+use crate::mesh::locate::EmbeddedPoint;
+use nalgebra::{Matrix3, Vector3};
+
+/// One point of a tendon's polyline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TendonPoint {
+    /// Fixed in space (m).
+    Anchor(Vector3<f64>),
+    /// Moves with the element it is embedded in.
+    Guide(EmbeddedPoint),
+}
+
+impl TendonPoint {
+    /// Current position given node positions `x` (m).
+    pub fn position(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
+        match self {
+            TendonPoint::Anchor(p) => *p,
+            TendonPoint::Guide(e) => e.position(x),
+        }
+    }
+
+    /// `(node, weight)` pairs through which this point moves (empty for an anchor).
+    pub fn node_weights(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (nodes, weights, n) = match self {
+            TendonPoint::Anchor(_) => ([0; 4], [0.0; 4], 0),
+            TendonPoint::Guide(e) => (e.nodes, e.weights, 4),
+        };
+        (0..n).map(move |a| (nodes[a], weights[a]))
+    }
+}
+
+/// A tendon with its tension bounds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tendon {
+    /// Name for reports.
+    pub name: String,
+    /// Polyline, first point usually an anchor.
+    pub points: Vec<TendonPoint>,
+    /// Lower tension bound (N), ≥ 0.
+    pub min_tension: f64,
+    /// Upper tension bound (N), ≥ `min_tension`.
+    pub max_tension: f64,
+}
+
+/// Shortest segment length (relative to the tendon's total rest length) that is accepted: the
+/// length gradient is singular for a zero-length segment.
+pub const MIN_SEGMENT_FRACTION: f64 = 1e-9;
+
+impl Tendon {
+    /// Length `L` (m) at node positions `x`.
+    pub fn length(&self, x: &[Vector3<f64>]) -> f64 {
+        self.points
+            .windows(2)
+            .map(|s| (s[1].position(x) - s[0].position(x)).norm())
+            .sum()
+    }
+
+    /// Calls `f(node, ∂L/∂x_node)` for every node contribution (a node can appear several times).
+    pub fn for_each_gradient(&self, x: &[Vector3<f64>], mut f: impl FnMut(usize, Vector3<f64>)) {
+        for s in self.points.windows(2) {
+            let d = s[1].position(x) - s[0].position(x);
+            let l = d.norm();
+            if l == 0.0 {
+                continue;
+            }
+            let t = d / l;
+            for (n, w) in s[0].node_weights() {
+                f(n, -t * w);
+            }
+            for (n, w) in s[1].node_weights() {
+                f(n, t * w);
+            }
+        }
+    }
+
+    /// Calls `f(node_i, node_j, ∂²L/∂x_i∂x_j)` for every pair of node contributions, both orders.
+    pub fn for_each_hessian(&self, x: &[Vector3<f64>], mut f: impl FnMut(usize, usize, Matrix3<f64>)) {
+        for seg in 0..self.points.len().saturating_sub(1) {
+            self.for_each_segment_hessian(seg, x, &mut f);
+        }
+    }
+
+    /// The part of [`for_each_hessian`](Self::for_each_hessian) from segment `seg`
+    /// (points `seg` and `seg + 1`).
+    pub fn for_each_segment_hessian(
+        &self,
+        seg: usize,
+        x: &[Vector3<f64>],
+        mut f: impl FnMut(usize, usize, Matrix3<f64>),
+    ) {
+        let (p0, p1) = (&self.points[seg], &self.points[seg + 1]);
+        let d = p1.position(x) - p0.position(x);
+        let l = d.norm();
+        if l == 0.0 {
+            return;
+        }
+        let t = d / l;
+        let m = (Matrix3::identity() - t * t.transpose()) / l;
+        // Signed weights: −w for the segment's start, +w for its end.
+        let sides = [(p0, -1.0), (p1, 1.0)];
+        for (pa, sa) in sides {
+            for (na, wa) in pa.node_weights() {
+                for (pb, sb) in sides {
+                    for (nb, wb) in pb.node_weights() {
+                        f(na, nb, m * (sa * wa * sb * wb));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Nodes this tendon moves through (with repetitions removed), for sparsity patterns.
+    pub fn nodes(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = self
+            .points
+            .iter()
+            .flat_map(|p| p.node_weights().map(|(n, _)| n).collect::<Vec<_>>())
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+
+    /// Node pairs coupled by consecutive points (for the stiffness pattern).
+    pub fn coupled_node_sets(&self) -> Vec<Vec<usize>> {
+        self.points
+            .windows(2)
+            .map(|s| {
+                let mut v: Vec<usize> = s[0].node_weights().chain(s[1].node_weights()).map(|(n, _)| n).collect();
+                v.sort_unstable();
+                v.dedup();
+                v
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(x: &[Vector3<f64>]) -> Tendon {
+        let _ = x;
+        let g1 = EmbeddedPoint { tet: 0, nodes: [0, 1, 2, 3], weights: [0.1, 0.2, 0.3, 0.4] };
+        let g2 = EmbeddedPoint { tet: 1, nodes: [2, 3, 4, 5], weights: [0.25, 0.25, 0.4, 0.1] };
+        let g3 = EmbeddedPoint { tet: 1, nodes: [2, 3, 4, 5], weights: [0.0, 0.1, 0.1, 0.8] };
+        Tendon {
+            name: "t".into(),
+            points: vec![
+                TendonPoint::Anchor(Vector3::new(-0.5, 0.1, -1.0)),
+                TendonPoint::Guide(g1),
+                TendonPoint::Guide(g2),
+                TendonPoint::Guide(g3),
+            ],
+            min_tension: 0.0,
+            max_tension: 1.0,
+        }
+    }
+
+    fn nodes() -> Vec<Vector3<f64>> {
+        (0..6)
+            .map(|i| {
+                let f = i as f64;
+                Vector3::new(f.sin() + 0.3 * f, (1.7 * f).cos(), 0.5 * f + 0.1 * f * f)
+            })
+            .collect()
+    }
+
+    fn grad_flat(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
+        let mut g = vec![0.0; 3 * x.len()];
+        t.for_each_gradient(x, |n, v| {
+            for i in 0..3 {
+                g[3 * n + i] += v[i];
+            }
+        });
+        g
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let x = nodes();
+        let t = sample(&x);
+        let g = grad_flat(&t, &x);
+        let h = 1e-6;
+        for dof in 0..3 * x.len() {
+            let mut xp = x.clone();
+            let mut xm = x.clone();
+            xp[dof / 3][dof % 3] += h;
+            xm[dof / 3][dof % 3] -= h;
+            let fd = (t.length(&xp) - t.length(&xm)) / (2.0 * h);
+            assert!((fd - g[dof]).abs() < 1e-8, "dof {dof}: fd {fd} exact {}", g[dof]);
+        }
+    }
+
+    #[test]
+    fn hessian_matches_finite_differences_and_is_symmetric() {
+        let x = nodes();
+        let t = sample(&x);
+        let n = 3 * x.len();
+        let mut hess = vec![0.0; n * n];
+        t.for_each_hessian(&x, |a, b, m| {
+            for i in 0..3 {
+                for j in 0..3 {
+                    hess[(3 * a + i) * n + 3 * b + j] += m[(i, j)];
+                }
+            }
+        });
+        let h = 1e-6;
+        for dof in 0..n {
+            let mut xp = x.clone();
+            let mut xm = x.clone();
+            xp[dof / 3][dof % 3] += h;
+            xm[dof / 3][dof % 3] -= h;
+            let (gp, gm) = (grad_flat(&t, &xp), grad_flat(&t, &xm));
+            for r in 0..n {
+                let fd = (gp[r] - gm[r]) / (2.0 * h);
+                let ex = hess[r * n + dof];
+                assert!((fd - ex).abs() < 1e-6 * (1.0 + ex.abs()), "({r},{dof}): fd {fd} exact {ex}");
+                assert!((hess[r * n + dof] - hess[dof * n + r]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn straight_tendon_length_is_distance_sum() {
+        let x = nodes();
+        let t = sample(&x);
+        let p: Vec<Vector3<f64>> = t.points.iter().map(|p| p.position(&x)).collect();
+        let l: f64 = (0..3).map(|i| (p[i + 1] - p[i]).norm()).sum();
+        assert!((t.length(&x) - l).abs() < 1e-14);
+    }
+}

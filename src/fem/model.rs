@@ -1,0 +1,508 @@
+//! The static model: mesh + material + supports + loads + tendons + effector, with the
+//! free-dof map, the stiffness pattern and the scatter maps built once.
+//!
+//! Unknowns: `q ∈ R^{n_free}`, the displacements (m) of the free dofs (node-major,
+//! `3 node + component`, fixed nodes removed). Tensions `u ∈ R^{n_u}` (N).
+//! Total potential energy
+//! `Π(q; u) = Σ_e V_e W(F_e(q)) + Σ_k u_k L_k(q) − f_extᵀ q`,
+//! whose gradient is the equilibrium residual
+//! `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q) − f_ext` and whose Hessian is the tangent
+//! `K(q; u) = ∂f_int/∂q + Σ_k u_k ∇²L_k(q)` (symmetric: every load here is conservative).
+
+use super::assembly::{Pattern, NONE};
+use super::element::Tet4;
+use super::material::Material;
+use crate::actuation::Tendon;
+use crate::error::{Error, Result};
+use crate::mesh::locate::EmbeddedPoint;
+use crate::mesh::TetMesh;
+use nalgebra::{Matrix3, Vector3};
+
+/// A dead (constant) force applied at an embedded point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointLoad {
+    /// Where it acts.
+    pub at: EmbeddedPoint,
+    /// Force (N).
+    pub force: Vector3<f64>,
+}
+
+/// Everything needed to build a [`Model`]; points are already located in the mesh.
+#[derive(Debug, Clone)]
+pub struct ModelParts {
+    /// The mesh (m).
+    pub mesh: TetMesh,
+    /// The material.
+    pub material: Material,
+    /// Per node: true if all three components are fixed.
+    pub fixed: Vec<bool>,
+    /// Gravitational acceleration (m/s²).
+    pub gravity: Vector3<f64>,
+    /// Point loads.
+    pub point_loads: Vec<PointLoad>,
+    /// Tendons.
+    pub tendons: Vec<Tendon>,
+    /// The end-effector point.
+    pub effector: EmbeddedPoint,
+}
+
+/// The assembled static model.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The mesh at rest (m).
+    pub mesh: TetMesh,
+    /// The material.
+    pub material: Material,
+    /// Precomputed elements.
+    pub elements: Vec<Tet4>,
+    /// Free dof index of global dof `3 node + i`, or [`NONE`] when fixed.
+    pub dof_map: Vec<u32>,
+    /// Number of free dofs.
+    pub n_free: usize,
+    /// External dead load on the free dofs (N), gravity plus point loads.
+    pub f_ext: Vec<f64>,
+    /// Tendons.
+    pub tendons: Vec<Tendon>,
+    /// The end-effector point.
+    pub effector: EmbeddedPoint,
+    /// Point loads (kept for reports).
+    pub point_loads: Vec<PointLoad>,
+    /// Gravity (m/s²).
+    pub gravity: Vector3<f64>,
+    /// Pattern of the tangent (free × free, lower triangle).
+    pub pattern: Pattern,
+    elem_dofs: Vec<[u32; 12]>,
+    elem_scatter: Vec<u32>,
+    tendon_seg_nodes: Vec<Vec<Vec<usize>>>,
+    tendon_scatter: Vec<Vec<Vec<u32>>>,
+}
+
+/// Scratch buffers for evaluations (node positions), owned by the caller so hot loops do not
+/// allocate.
+#[derive(Debug, Clone, Default)]
+pub struct ModelScratch {
+    /// Current node positions (m).
+    pub x: Vec<Vector3<f64>>,
+    /// Current node displacements (m), taken from q directly (not `x − X`, which would lose
+    /// digits when displacements are small).
+    pub d: Vec<Vector3<f64>>,
+}
+
+impl Model {
+    /// Build the model: dof map, loads, pattern and scatter maps.
+    ///
+    /// Errors when no node is fixed (the problem would have rigid-body modes) or every node is.
+    pub fn try_new(parts: ModelParts) -> Result<Model> {
+        let mesh = parts.mesh;
+        let nn = mesh.n_nodes();
+        if parts.fixed.len() != nn {
+            return Err(Error::Usage(format!(
+                "fixed flags: expected {nn} entries, got {}",
+                parts.fixed.len()
+            )));
+        }
+        let n_fixed = parts.fixed.iter().filter(|&&f| f).count();
+        if n_fixed == 0 {
+            return Err(Error::Usage(
+                "no node is fixed: enlarge [fixed] box so it contains the robot's base nodes".into(),
+            ));
+        }
+        if n_fixed == nn {
+            return Err(Error::Usage(
+                "every node is fixed: shrink [fixed] box to the robot's base only".into(),
+            ));
+        }
+        let mut dof_map = vec![NONE; 3 * nn];
+        let mut n_free = 0usize;
+        for node in 0..nn {
+            if !parts.fixed[node] {
+                for i in 0..3 {
+                    dof_map[3 * node + i] = n_free as u32;
+                    n_free += 1;
+                }
+            }
+        }
+        let mut elements = Vec::with_capacity(mesh.n_tets());
+        for (e, t) in mesh.tets.iter().enumerate() {
+            let el = Tet4::try_new(*t, &mesh.edge_matrix(e))
+                .ok_or_else(|| Error::mesh(None, "degenerate element", vec![e]))?;
+            elements.push(el);
+        }
+        // External loads.
+        let mut f_ext = vec![0.0; n_free];
+        let rho = parts.material.density;
+        for el in &elements {
+            let fw = parts.gravity * (rho * el.volume / 4.0);
+            for &node in &el.nodes {
+                add_node(&dof_map, &mut f_ext, node, &fw);
+            }
+        }
+        for pl in &parts.point_loads {
+            for a in 0..4 {
+                add_node(&dof_map, &mut f_ext, pl.at.nodes[a], &(pl.force * pl.at.weights[a]));
+            }
+        }
+        // Pattern: elements and tendon segments.
+        let elem_dofs: Vec<[u32; 12]> = elements
+            .iter()
+            .map(|el| {
+                let mut d = [NONE; 12];
+                for a in 0..4 {
+                    for i in 0..3 {
+                        d[3 * a + i] = dof_map[3 * el.nodes[a] + i];
+                    }
+                }
+                d
+            })
+            .collect();
+        let tendon_seg_nodes: Vec<Vec<Vec<usize>>> =
+            parts.tendons.iter().map(|t| t.coupled_node_sets()).collect();
+        let tendon_groups: Vec<Vec<Vec<u32>>> = tendon_seg_nodes
+            .iter()
+            .map(|segs| {
+                segs.iter()
+                    .map(|nodes| {
+                        nodes
+                            .iter()
+                            .flat_map(|&n| (0..3).map(move |i| (n, i)))
+                            .map(|(n, i)| dof_map[3 * n + i])
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let groups = elem_dofs
+            .iter()
+            .map(|d| d.as_slice())
+            .chain(tendon_groups.iter().flatten().map(|g| g.as_slice()));
+        let pattern = Pattern::from_groups(n_free, groups);
+        let mut elem_scatter = Vec::with_capacity(elements.len() * 144);
+        for d in &elem_dofs {
+            elem_scatter.extend(pattern.scatter_map(d));
+        }
+        let tendon_scatter = tendon_groups
+            .iter()
+            .map(|segs| segs.iter().map(|g| pattern.scatter_map(g)).collect())
+            .collect();
+        Ok(Model {
+            mesh,
+            material: parts.material,
+            elements,
+            dof_map,
+            n_free,
+            f_ext,
+            tendons: parts.tendons,
+            effector: parts.effector,
+            point_loads: parts.point_loads,
+            gravity: parts.gravity,
+            pattern,
+            elem_dofs,
+            elem_scatter,
+            tendon_seg_nodes,
+            tendon_scatter,
+        })
+    }
+
+    /// Number of tendons (n_u).
+    pub fn n_tendons(&self) -> usize {
+        self.tendons.len()
+    }
+
+    /// Node positions `x = X + u(q)` into `x` (resized to the node count).
+    pub fn positions_into(&self, q: &[f64], x: &mut Vec<Vector3<f64>>) {
+        x.clear();
+        x.extend_from_slice(&self.mesh.nodes);
+        for (node, p) in x.iter_mut().enumerate() {
+            for i in 0..3 {
+                let d = self.dof_map[3 * node + i];
+                if d != NONE {
+                    p[i] += q[d as usize];
+                }
+            }
+        }
+    }
+
+    /// Node displacements `u(q)` into `d` (fixed nodes zero).
+    pub fn displacements_into(&self, q: &[f64], d: &mut Vec<Vector3<f64>>) {
+        d.clear();
+        d.resize(self.mesh.n_nodes(), Vector3::zeros());
+        for (node, p) in d.iter_mut().enumerate() {
+            for i in 0..3 {
+                let k = self.dof_map[3 * node + i];
+                if k != NONE {
+                    p[i] = q[k as usize];
+                }
+            }
+        }
+    }
+
+    fn update(&self, q: &[f64], s: &mut ModelScratch) {
+        self.displacements_into(q, &mut s.d);
+        self.positions_into(q, &mut s.x);
+    }
+
+    /// Node positions at `q` (allocates; for output).
+    pub fn positions(&self, q: &[f64]) -> Vec<Vector3<f64>> {
+        let mut x = Vec::new();
+        self.positions_into(q, &mut x);
+        x
+    }
+
+    /// Nodal displacements (m) at `q`, one vector per node (fixed nodes zero).
+    pub fn displacements(&self, q: &[f64]) -> Vec<Vector3<f64>> {
+        let mut d = Vec::new();
+        self.displacements_into(q, &mut d);
+        d
+    }
+
+    fn element_displacements(&self, d: &[Vector3<f64>], e: usize) -> [Vector3<f64>; 4] {
+        let n = self.elements[e].nodes;
+        [0, 1, 2, 3].map(|a| d[n[a]])
+    }
+
+    /// Total potential energy Π(q; u) (J), or None when an element is inverted (det F ≤ 0).
+    #[allow(non_snake_case)]
+    /// `ext_scale` multiplies the dead loads (1 for the full load; load stepping uses less).
+    pub fn energy(&self, q: &[f64], u: &[f64], ext_scale: f64, s: &mut ModelScratch) -> Option<f64> {
+        self.update(q, s);
+        let mut w = 0.0;
+        for (e, el) in self.elements.iter().enumerate() {
+            let F = el.deformation_gradient(&self.element_displacements(&s.d, e));
+            w += el.volume * self.material.energy_density(&F)?;
+        }
+        for (k, t) in self.tendons.iter().enumerate() {
+            w += u[k] * t.length(&s.x);
+        }
+        let work: f64 = ext_scale * self.f_ext.iter().zip(q).map(|(f, qi)| f * qi).sum::<f64>();
+        let total = w - work;
+        total.is_finite().then_some(total)
+    }
+
+    /// Elements with det F ≤ 0 at `q` (for error reports).
+    #[allow(non_snake_case)]
+    pub fn inverted_elements(&self, q: &[f64], s: &mut ModelScratch) -> Vec<usize> {
+        self.update(q, s);
+        (0..self.elements.len())
+            .filter(|&e| {
+                let F = self.elements[e].deformation_gradient(&self.element_displacements(&s.d, e));
+                !(F.determinant() > 0.0)
+            })
+            .collect()
+    }
+
+    /// Residual `r = f_int + Σ u_k ∇L_k − f_ext` into `r` and, when given, the tangent values
+    /// (lower triangle, in `self.pattern` order) into `k_values`. Also returns the force scale
+    /// `‖f_int‖ + ‖f_ext‖ + Σ |u_k| ‖∇L_k‖` used for relative residuals. `ext_scale`
+    /// multiplies the dead loads.
+    ///
+    /// Errors with [`Error::InvalidState`] naming the inverted elements.
+    #[allow(non_snake_case)]
+    pub fn assemble_into(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        ext_scale: f64,
+        r: &mut [f64],
+        mut k_values: Option<&mut [f64]>,
+        s: &mut ModelScratch,
+    ) -> Result<f64> {
+        self.update(q, s);
+        r.iter_mut().for_each(|v| *v = 0.0);
+        if let Some(k) = k_values.as_deref_mut() {
+            k.iter_mut().for_each(|v| *v = 0.0);
+        }
+        let mut bad = Vec::new();
+        for (e, el) in self.elements.iter().enumerate() {
+            let F = el.deformation_gradient(&self.element_displacements(&s.d, e));
+            let dofs = &self.elem_dofs[e];
+            let mut fe = [0.0; 12];
+            match k_values.as_deref_mut() {
+                Some(kv) => {
+                    let Some((_, P, A)) = self.material.evaluate(&F) else {
+                        bad.push(e);
+                        continue;
+                    };
+                    el.accumulate_forces(&P, &mut fe);
+                    let ke = el.compute_matrix(&A);
+                    let map = &self.elem_scatter[e * 144..(e + 1) * 144];
+                    for p in 0..12 {
+                        for q in 0..12 {
+                            let slot = map[p * 12 + q];
+                            if slot != NONE {
+                                kv[slot as usize] += ke[(p, q)];
+                            }
+                        }
+                    }
+                }
+                None => {
+                    let Some(P) = self.material.first_piola(&F) else {
+                        bad.push(e);
+                        continue;
+                    };
+                    el.accumulate_forces(&P, &mut fe);
+                }
+            }
+            for p in 0..12 {
+                if dofs[p] != NONE {
+                    r[dofs[p] as usize] += fe[p];
+                }
+            }
+        }
+        if !bad.is_empty() {
+            return Err(Error::InvalidState {
+                message: "inverted element (det F <= 0)".into(),
+                element_ids: bad,
+            });
+        }
+        let fint_norm = norm(r);
+        let mut tendon_scale = 0.0;
+        for (k, t) in self.tendons.iter().enumerate() {
+            let mut gnorm2 = 0.0;
+            let uk = u[k];
+            // Gradient may list a node several times: accumulate into r directly and measure the
+            // norm through a small per-tendon pass below.
+            t.for_each_gradient(&s.x, |node, g| {
+                add_node(&self.dof_map, r, node, &(g * uk));
+            });
+            if uk != 0.0 {
+                gnorm2 += self.tendon_gradient_norm2(k, &s.x);
+            }
+            tendon_scale += uk.abs() * gnorm2.sqrt();
+            if let Some(kv) = k_values.as_deref_mut() {
+                if uk != 0.0 {
+                    self.accumulate_tendon_hessian(k, &s.x, uk, kv);
+                }
+            }
+        }
+        for (ri, fi) in r.iter_mut().zip(&self.f_ext) {
+            *ri -= ext_scale * fi;
+        }
+        Ok(fint_norm + ext_scale.abs() * norm(&self.f_ext) + tendon_scale)
+    }
+
+    fn tendon_gradient_norm2(&self, k: usize, x: &[Vector3<f64>]) -> f64 {
+        let mut g = std::collections::BTreeMap::<u32, f64>::new();
+        self.tendons[k].for_each_gradient(x, |node, v| {
+            for i in 0..3 {
+                let d = self.dof_map[3 * node + i];
+                if d != NONE {
+                    *g.entry(d).or_default() += v[i];
+                }
+            }
+        });
+        g.values().map(|v| v * v).sum()
+    }
+
+    /// Adds `scale · ∇²L_k` into the tangent values.
+    pub fn accumulate_tendon_hessian(&self, k: usize, x: &[Vector3<f64>], scale: f64, kv: &mut [f64]) {
+        let t = &self.tendons[k];
+        for seg in 0..t.points.len().saturating_sub(1) {
+            // Local node order of the segment's group: sorted, deduplicated (coupled_node_sets).
+            let local = &self.tendon_seg_nodes[k][seg];
+            let map = &self.tendon_scatter[k][seg];
+            let m = local.len() * 3;
+            t.for_each_segment_hessian(seg, x, |na, nb, h: Matrix3<f64>| {
+                let (Ok(la), Ok(lb)) = (local.binary_search(&na), local.binary_search(&nb)) else {
+                    return;
+                };
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let slot = map[(3 * la + i) * m + 3 * lb + j];
+                        if slot != NONE {
+                            kv[slot as usize] += scale * h[(i, j)];
+                        }
+                    }
+                }
+            });
+        }
+    }
+
+    /// Gradient of tendon `k`'s length with respect to q (n_free,) into `g`.
+    pub fn tendon_gradient_into(&self, k: usize, q: &[f64], g: &mut [f64], s: &mut ModelScratch) {
+        self.positions_into(q, &mut s.x);
+        g.iter_mut().for_each(|v| *v = 0.0);
+        self.tendons[k].for_each_gradient(&s.x, |node, v| add_node(&self.dof_map, g, node, &v));
+    }
+
+    /// Tendon lengths (m) at `q`.
+    pub fn tendon_lengths(&self, q: &[f64], s: &mut ModelScratch) -> Vec<f64> {
+        self.positions_into(q, &mut s.x);
+        self.tendons.iter().map(|t| t.length(&s.x)).collect()
+    }
+
+    /// Effector position p_E(q) (m).
+    pub fn effector_position(&self, q: &[f64]) -> Vector3<f64> {
+        let mut p = self.effector.position(&self.mesh.nodes);
+        for a in 0..4 {
+            let node = self.effector.nodes[a];
+            for i in 0..3 {
+                let d = self.dof_map[3 * node + i];
+                if d != NONE {
+                    p[i] += self.effector.weights[a] * q[d as usize];
+                }
+            }
+        }
+        p
+    }
+
+    /// Effector rest position p_E^(0) (m).
+    pub fn effector_rest(&self) -> Vector3<f64> {
+        self.effector.position(&self.mesh.nodes)
+    }
+
+    /// The selection matrix C of p_E = p_E^(0) + C q as triplets (component, free dof, weight).
+    pub fn effector_selection(&self) -> Vec<(usize, usize, f64)> {
+        let mut out = Vec::new();
+        for a in 0..4 {
+            let node = self.effector.nodes[a];
+            for i in 0..3 {
+                let d = self.dof_map[3 * node + i];
+                if d != NONE && self.effector.weights[a] != 0.0 {
+                    out.push((i, d as usize, self.effector.weights[a]));
+                }
+            }
+        }
+        out
+    }
+
+    /// Characteristic length: the diagonal of the mesh bounding box (m).
+    pub fn size(&self) -> f64 {
+        let (lo, hi) = self.mesh.bounding_box();
+        (hi - lo).norm()
+    }
+}
+
+fn add_node(dof_map: &[u32], v: &mut [f64], node: usize, f: &Vector3<f64>) {
+    for i in 0..3 {
+        let d = dof_map[3 * node + i];
+        if d != NONE {
+            v[d as usize] += f[i];
+        }
+    }
+}
+
+/// Euclidean norm.
+pub fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Von Mises equivalent of the Cauchy stress `σ = P Fᵀ / J` per element (Pa); 0 for an invalid
+/// element.
+#[allow(non_snake_case)]
+pub fn von_mises_per_element(model: &Model, q: &[f64]) -> Vec<f64> {
+    let d = model.displacements(q);
+    (0..model.elements.len())
+        .map(|e| {
+            let F = model.elements[e].deformation_gradient(&model.element_displacements(&d, e));
+            let J = F.determinant();
+            match model.material.first_piola(&F) {
+                Some(P) if J > 0.0 => {
+                    let s = P * F.transpose() / J;
+                    let dev = s - Matrix3::identity() * (s.trace() / 3.0);
+                    (1.5 * dev.norm_squared()).sqrt()
+                }
+                _ => 0.0,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,232 @@
+//! `softreach` command line: parse arguments, set up logging, call the library, map errors to
+//! exit codes (0 success, 1 failure of a computation, 2 bad input, 3 no equilibrium found).
+
+use clap::{Parser, Subcommand};
+use serde_json::json;
+use softreach::error::Error;
+use softreach::fem::model::Model;
+use softreach::io::vtu::{write_vtu, CellField, PointField};
+use softreach::mesh::quality::{quality_stats, radius_ratio};
+use softreach::scenario::Scenario;
+use softreach::statics::{StaticSolver, Start};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "softreach", version, about = "Reachable workspace of tendon-driven soft robots (static FEM)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Solve the static equilibrium at given tendon tensions.
+    Solve {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Tensions in N, comma separated, one per tendon (default: all zero).
+        #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+        u: Option<Vec<f64>>,
+        /// Print a JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Write the deformed mesh with displacement and stress fields (ParaView .vtu).
+        #[arg(long)]
+        vtu: Option<PathBuf>,
+    },
+    /// Describe the scenario's mesh: nodes, elements, free DOFs, volume, quality.
+    Mesh {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Print a JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+        /// Write the mesh with element quality (ParaView .vtu).
+        #[arg(long)]
+        vtu: Option<PathBuf>,
+    },
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
+        .format_timestamp(None)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Solve { scenario, u, json, vtu } => cmd_solve(&scenario, u, json, vtu.as_deref()),
+        Command::Mesh { scenario, json, vtu } => cmd_mesh(&scenario, json, vtu.as_deref()),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+fn exit_code(e: &Error) -> u8 {
+    match e {
+        Error::Scenario { .. } | Error::MeshParse { .. } | Error::Mesh { .. } | Error::Usage(_) | Error::Io { .. } => 2,
+        Error::NotConverged { .. } => 3,
+        _ => 1,
+    }
+}
+
+fn load(path: &Path) -> Result<(Scenario, Model, softreach::mesh::MeshReport), Error> {
+    let sc = Scenario::load(path)?;
+    let (model, report) = sc.build_model()?;
+    Ok((sc, model, report))
+}
+
+fn cmd_solve(path: &Path, u: Option<Vec<f64>>, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
+    let (sc, model, _) = load(path)?;
+    let nu = model.n_tendons();
+    let u = u.unwrap_or_else(|| vec![0.0; nu]);
+    if u.len() != nu {
+        return Err(Error::Usage(format!(
+            "--u has {} values but the scenario has {nu} tendons ({})",
+            u.len(),
+            model.tendons.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    for (k, (t, &uk)) in model.tendons.iter().zip(&u).enumerate() {
+        if !(uk >= t.min_tension && uk <= t.max_tension) {
+            return Err(Error::Usage(format!(
+                "--u value {} for tendon {} ({}) is {uk} N, outside its bounds [{}, {}] N",
+                k + 1,
+                t.name,
+                uk,
+                t.min_tension,
+                t.max_tension
+            )));
+        }
+    }
+    let mut solver = StaticSolver::new(&model, sc.newton_settings())?;
+    let t0 = Instant::now();
+    let res = solver.solve(&model, &u, Start::Rest);
+    let wall = t0.elapsed().as_secs_f64();
+    let eq = match res {
+        Ok(eq) => eq,
+        Err(Error::NotConverged { message, iterations, residual }) => {
+            if json {
+                let out = json!({
+                    "u": u, "converged": false, "iterations": iterations, "residual": residual,
+                    "wall_seconds": wall, "message": message,
+                });
+                println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+            }
+            return Err(Error::NotConverged { message, iterations, residual });
+        }
+        Err(e) => return Err(e),
+    };
+    let p = model.effector_position(&eq.q);
+    let d = p - model.effector_rest();
+    let lengths = model.tendon_lengths(&eq.q, &mut Default::default());
+    if let Some(path) = vtu {
+        write_solution_vtu(path, &model, &eq.q)?;
+    }
+    if json {
+        let out = json!({
+            "scenario": path,
+            "u": u,
+            "effector": [p.x, p.y, p.z],
+            "displacement": [d.x, d.y, d.z],
+            "converged": eq.converged,
+            "iterations": eq.iterations,
+            "load_steps": eq.load_steps,
+            "factorizations": eq.factorizations,
+            "residual": eq.residual,
+            "wall_seconds": wall,
+            "free_dofs": model.n_free,
+            "tendon_lengths": lengths,
+        });
+        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+    } else {
+        println!("scenario     {}", path.display());
+        println!("free dofs    {}", model.n_free);
+        println!("tensions     {:?} N", u);
+        println!("effector     ({:.6e}, {:.6e}, {:.6e}) m", p.x, p.y, p.z);
+        println!("displacement ({:.6e}, {:.6e}, {:.6e}) m  |d| = {:.6e} m", d.x, d.y, d.z, d.norm());
+        println!(
+            "converged    {} in {} Newton iterations, {} load step(s), residual {:.2e}",
+            eq.converged, eq.iterations, eq.load_steps, eq.residual
+        );
+        println!("wall time    {:.3} s", wall);
+        if let Some(path) = vtu {
+            println!("wrote        {}", path.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Deformed mesh with displacement (m) and von Mises Cauchy stress (Pa) per element.
+fn write_solution_vtu(path: &Path, model: &Model, q: &[f64]) -> Result<(), Error> {
+    let x = model.positions(q);
+    let disp = model.displacements(q);
+    let vm = softreach::fem::model::von_mises_per_element(model, q);
+    write_vtu(
+        path,
+        &x,
+        &model.mesh.tets,
+        &[PointField::Vector("displacement", &disp)],
+        &[CellField::Scalar("von_mises", &vm)],
+    )
+}
+
+fn cmd_mesh(path: &Path, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
+    let (_, model, report) = load(path)?;
+    let mesh = &model.mesh;
+    let q = quality_stats(mesh);
+    let (lo, hi) = mesh.bounding_box();
+    let fixed_nodes = mesh.n_nodes() - model.n_free / 3;
+    if let Some(p) = vtu {
+        let rr: Vec<f64> = mesh.tets.iter().map(|t| radius_ratio(&mesh.nodes, t)).collect();
+        let fixed: Vec<f64> = (0..mesh.n_nodes())
+            .map(|n| if model.dof_map[3 * n] == softreach::fem::assembly::NONE { 1.0 } else { 0.0 })
+            .collect();
+        write_vtu(p, &mesh.nodes, &mesh.tets, &[PointField::Scalar("fixed", &fixed)], &[CellField::Scalar("radius_ratio", &rr)])?;
+    }
+    let pe = model.effector_rest();
+    if json {
+        let out = json!({
+            "scenario": path,
+            "nodes": mesh.n_nodes(),
+            "tets": mesh.n_tets(),
+            "fixed_nodes": fixed_nodes,
+            "free_dofs": model.n_free,
+            "volume": mesh.volume(),
+            "bounding_box": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
+            "quality": q,
+            "reoriented": report.reoriented.len(),
+            "dropped_nodes": report.dropped_nodes,
+            "skipped_cells": report.skipped_cells,
+            "tendons": model.n_tendons(),
+            "effector": [pe.x, pe.y, pe.z],
+            "stiffness_nnz": model.pattern.nnz(),
+        });
+        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+    } else {
+        println!("scenario      {}", path.display());
+        println!("nodes         {} ({} fixed)", mesh.n_nodes(), fixed_nodes);
+        println!("tetrahedra    {}", mesh.n_tets());
+        println!("free dofs     {}", model.n_free);
+        println!("volume        {:.6e} m^3", mesh.volume());
+        println!("bounding box  ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4}) m", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+        println!("quality       radius ratio min {:.3} (element {}), mean {:.3}", q.min, q.worst_element, q.mean);
+        println!("edges         {:.3e} .. {:.3e} m", q.min_edge, q.max_edge);
+        println!("tendons       {}", model.n_tendons());
+        println!("effector      ({:.6}, {:.6}, {:.6}) m", pe.x, pe.y, pe.z);
+        if !report.reoriented.is_empty() || report.dropped_nodes > 0 || report.skipped_cells > 0 {
+            println!(
+                "import        {} elements reoriented, {} unused nodes dropped, {} non-tetrahedral cells skipped",
+                report.reoriented.len(),
+                report.dropped_nodes,
+                report.skipped_cells
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

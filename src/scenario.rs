@@ -1,0 +1,628 @@
+//! Scenario files (TOML): the robot, its material, supports, loads, tendons and effector.
+//!
+//! Every key, its unit and its default is documented on the struct fields below and in the
+//! README. Unknown keys are errors; every error names the file, the line and column and the key.
+//! SI units throughout (m, N, Pa, kg/m³, m/s²); angles in degrees where the key says `_deg`.
+
+use crate::actuation::{Tendon, TendonPoint};
+use crate::error::{Error, Location, Result};
+use crate::fem::material::{Material, MaterialModel};
+use crate::fem::model::{Model, ModelParts, PointLoad};
+use crate::mesh::generate::{self, TrunkParams};
+use crate::mesh::locate::PointLocator;
+use crate::mesh::{MeshReport, RawMesh, TetMesh};
+use nalgebra::Vector3;
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// `[mesh]`: a built-in generator or a file.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MeshSpec {
+    /// `"trunk"` or `"beam"`; omit when `file` is given.
+    pub generator: Option<String>,
+    /// Mesh file (`.msh` Gmsh 2.2/4.1, `.vtk` legacy), relative to the scenario file.
+    pub file: Option<PathBuf>,
+    /// Factor applied to the file's coordinates to get metres (SOFA meshes are in mm: 0.001).
+    /// Default 1.
+    pub scale: Option<f64>,
+    /// trunk: length along +z (m). Default 0.195.
+    pub length: Option<f64>,
+    /// trunk: radius at z = 0 (m). Default 0.013.
+    pub base_radius: Option<f64>,
+    /// trunk: radius at z = length (m). Default 0.005.
+    pub tip_radius: Option<f64>,
+    /// trunk: element layers along z. Default 44.
+    pub layers: Option<usize>,
+    /// trunk: node rings per cross-section. Default 2.
+    pub rings: Option<usize>,
+    /// beam: box size `[Lx, Ly, Lz]` (m).
+    pub size: Option<[f64; 3]>,
+    /// beam: cells `[nx, ny, nz]` (each hex is split into tetrahedra).
+    pub cells: Option<[usize; 3]>,
+}
+
+/// `[material]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    /// `"neo-hookean"` (default), `"stvk"` or `"linear"`.
+    #[serde(default = "default_model")]
+    pub model: MaterialModel,
+    /// Young's modulus (Pa), > 0. Required.
+    pub young: f64,
+    /// Poisson ratio, 0 ≤ ν < 0.5. Required.
+    pub poisson: f64,
+    /// Density (kg/m³), ≥ 0. Default 0 (massless: gravity has no effect).
+    #[serde(default)]
+    pub density: f64,
+}
+
+fn default_model() -> MaterialModel {
+    MaterialModel::NeoHookean
+}
+
+/// `[[loads.point]]`: a dead force at an embedded point.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointLoadSpec {
+    /// Where (m); must lie in the mesh.
+    pub at: [f64; 3],
+    /// Force (N).
+    pub force: [f64; 3],
+}
+
+/// `[loads]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LoadsSpec {
+    /// Gravitational acceleration (m/s²). Default `[0, 0, 0]`.
+    #[serde(default)]
+    pub gravity: [f64; 3],
+    /// Point loads. Default none.
+    #[serde(default)]
+    pub point: Vec<PointLoadSpec>,
+}
+
+/// `[fixed]`: nodes inside the box (bounds inclusive, with a 1e-9 relative tolerance) are fixed.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FixedSpec {
+    /// `[[xmin, ymin, zmin], [xmax, ymax, zmax]]` (m).
+    #[serde(rename = "box")]
+    pub bbox: [[f64; 3]; 2],
+}
+
+/// `[effector]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EffectorSpec {
+    /// The effector point (m), embedded in the mesh. Default: the tip centre, the centroid of
+    /// the nodes on the mesh's top face (largest z).
+    pub point: Option<[f64; 3]>,
+}
+
+/// A generated tendon route like SOFA Trunk's cables: guides on a straight line (in a plane
+/// through the axis) whose distance to the z axis varies linearly.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RouteSpec {
+    /// Angle of the tendon's plane around +z, from +x towards +y (degrees).
+    pub angle_deg: f64,
+    /// Distance from the axis at `z_start` (m).
+    pub base_radius: f64,
+    /// Distance from the axis at `z_end` (m).
+    pub tip_radius: f64,
+    /// z of the anchor (m). Default 0 (the base plane).
+    #[serde(default)]
+    pub z_start: f64,
+    /// z of the last guide (m). Required; must be inside the mesh.
+    pub z_end: f64,
+    /// Number of guide points, evenly spaced in z over (z_start, z_end]. Default 20.
+    #[serde(default = "default_guides")]
+    pub guides: usize,
+}
+
+fn default_guides() -> usize {
+    20
+}
+
+/// `[[tendon]]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TendonSpec {
+    /// Name for reports. Default `t1`, `t2`, … in file order.
+    pub name: Option<String>,
+    /// Explicit polyline (m): the first point is the anchor (fixed in space), the others are
+    /// guides embedded in the mesh. At least 2 points.
+    pub points: Option<Vec<[f64; 3]>>,
+    /// Generated route (instead of `points`).
+    pub route: Option<RouteSpec>,
+    /// Lower tension bound (N), ≥ 0. Default 0.
+    #[serde(default)]
+    pub min_tension: f64,
+    /// Upper tension bound (N), ≥ `min_tension`. Required.
+    pub max_tension: f64,
+}
+
+/// `[solver]`: equilibrium solver settings (all optional).
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Relative residual tolerance. Default 1e-9.
+    pub rtol: Option<f64>,
+    /// Newton iterations per load step. Default 30.
+    pub max_iterations: Option<usize>,
+}
+
+/// The whole scenario file.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// Free text.
+    pub description: Option<String>,
+    /// `[mesh]`.
+    pub mesh: MeshSpec,
+    /// `[material]`.
+    pub material: MaterialSpec,
+    /// `[loads]`.
+    #[serde(default)]
+    pub loads: LoadsSpec,
+    /// `[fixed]`; default for generators: the z = 0 face (trunk) or the x = 0 face (beam).
+    pub fixed: Option<FixedSpec>,
+    /// `[effector]`.
+    #[serde(default)]
+    pub effector: EffectorSpec,
+    /// `[[tendon]]`.
+    #[serde(default)]
+    pub tendon: Vec<TendonSpec>,
+    /// `[solver]`.
+    #[serde(default)]
+    pub solver: SolverSpec,
+}
+
+/// A loaded scenario: the parsed file plus its source for error locations.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Parsed content.
+    pub spec: ScenarioFile,
+    /// The file (None when parsed from a string).
+    pub path: Option<PathBuf>,
+    source: String,
+}
+
+/// One step of a key path (`tendon[1].route.z_end`).
+#[derive(Debug, Clone, Copy)]
+pub enum Key<'a> {
+    /// Table key.
+    Name(&'a str),
+    /// Array index.
+    Index(usize),
+}
+
+impl Scenario {
+    /// Read and parse `path`.
+    pub fn load(path: &Path) -> Result<Scenario> {
+        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let source = String::from_utf8(bytes).map_err(|e| Error::Scenario {
+            location: Location::new(Some(path.to_path_buf()), None, None),
+            field: String::new(),
+            message: format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
+        })?;
+        Self::parse(&source, Some(path))
+    }
+
+    /// Parse TOML text; `path` is used for error messages and relative mesh paths.
+    pub fn parse(source: &str, path: Option<&Path>) -> Result<Scenario> {
+        let spec: ScenarioFile = toml::from_str(source).map_err(|e| {
+            let (line, col) = e
+                .span()
+                .map(|s| line_col(source, s.start))
+                .map_or((None, None), |(l, c)| (Some(l), Some(c)));
+            Error::Scenario {
+                location: Location::new(path.map(Path::to_path_buf), line, col),
+                field: String::new(),
+                message: e.message().trim().to_string(),
+            }
+        })?;
+        let sc = Scenario { spec, path: path.map(Path::to_path_buf), source: source.to_string() };
+        sc.validate()?;
+        Ok(sc)
+    }
+
+    /// The scenario's source text (for hashing and reports).
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
+    /// An error at the key `path` (dotted name and its line/column in the file).
+    pub fn error_at(&self, path: &[Key<'_>], message: impl Into<String>) -> Error {
+        let (line, column) = self.locate_key(path).map_or((None, None), |(l, c)| (Some(l), Some(c)));
+        Error::Scenario {
+            location: Location::new(self.path.clone(), line, column),
+            field: key_name(path),
+            message: message.into(),
+        }
+    }
+
+    fn locate_key(&self, path: &[Key<'_>]) -> Option<(usize, usize)> {
+        use toml::de::{DeTable, DeValue};
+        let doc = DeTable::parse(&self.source).ok()?;
+        let mut best = None;
+        let mut table = doc.get_ref();
+        let mut value: Option<&toml::Spanned<DeValue<'_>>> = None;
+        for k in path {
+            match k {
+                Key::Name(n) => {
+                    let t = match value {
+                        None => table,
+                        Some(v) => match v.get_ref() {
+                            DeValue::Table(t) => t,
+                            _ => break,
+                        },
+                    };
+                    let Some((key, v)) = t.get_key_value(*n) else { break };
+                    best = Some(key.span().start);
+                    value = Some(v);
+                    let _ = &mut table;
+                }
+                Key::Index(i) => {
+                    let Some(v) = value else { break };
+                    let DeValue::Array(a) = v.get_ref() else { break };
+                    let Some(item) = a.get(*i) else { break };
+                    best = Some(item.span().start);
+                    value = Some(item);
+                }
+            }
+        }
+        best.map(|b| line_col(&self.source, b))
+    }
+
+    fn validate(&self) -> Result<()> {
+        use Key::*;
+        let s = &self.spec;
+        let m = &s.material;
+        if let Err(msg) = Material::try_new(m.model, m.young, m.poisson, m.density) {
+            // Point at the key the message is about.
+            let field = ["young", "poisson", "density"]
+                .into_iter()
+                .find(|f| msg.contains(f))
+                .unwrap_or("model");
+            return Err(self.error_at(&[Name("material"), Name(field)], msg));
+        }
+        let mesh = &s.mesh;
+        match (&mesh.generator, &mesh.file) {
+            (Some(_), Some(_)) => {
+                return Err(self.error_at(&[Name("mesh"), Name("file")], "give either `generator` or `file`, not both"));
+            }
+            (None, None) => {
+                return Err(self.error_at(&[Name("mesh")], "give `generator = \"trunk\"` or `\"beam\"`, or `file = \"...\"`"));
+            }
+            (Some(g), None) => {
+                let trunk_keys = [
+                    ("length", mesh.length.is_some()),
+                    ("base_radius", mesh.base_radius.is_some()),
+                    ("tip_radius", mesh.tip_radius.is_some()),
+                    ("layers", mesh.layers.is_some()),
+                    ("rings", mesh.rings.is_some()),
+                ];
+                let beam_keys = [("size", mesh.size.is_some()), ("cells", mesh.cells.is_some())];
+                let (other, name) = match g.as_str() {
+                    "trunk" => (&beam_keys[..], "beam"),
+                    "beam" => (&trunk_keys[..], "trunk"),
+                    _ => {
+                        return Err(self.error_at(&[Name("mesh"), Name("generator")], format!("unknown generator `{g}`: use \"trunk\" or \"beam\"")));
+                    }
+                };
+                if let Some((k, _)) = other.iter().find(|(_, set)| *set) {
+                    return Err(self.error_at(&[Name("mesh"), Name(k)], format!("`{k}` belongs to generator \"{name}\", not \"{g}\"")));
+                }
+                if mesh.scale.is_some() {
+                    return Err(self.error_at(&[Name("mesh"), Name("scale")], "`scale` applies to mesh files only"));
+                }
+                if g == "beam" && (mesh.size.is_none() || mesh.cells.is_none()) {
+                    return Err(self.error_at(&[Name("mesh")], "generator \"beam\" needs `size = [Lx, Ly, Lz]` and `cells = [nx, ny, nz]`"));
+                }
+            }
+            (None, Some(_)) => {
+                if let Some(scale) = mesh.scale {
+                    if !(scale.is_finite() && scale > 0.0) {
+                        return Err(self.error_at(&[Name("mesh"), Name("scale")], format!("must be a positive number, got {scale}")));
+                    }
+                }
+                for (k, set) in [
+                    ("length", mesh.length.is_some()),
+                    ("base_radius", mesh.base_radius.is_some()),
+                    ("tip_radius", mesh.tip_radius.is_some()),
+                    ("layers", mesh.layers.is_some()),
+                    ("rings", mesh.rings.is_some()),
+                    ("size", mesh.size.is_some()),
+                    ("cells", mesh.cells.is_some()),
+                ] {
+                    if set {
+                        return Err(self.error_at(&[Name("mesh"), Name(k)], format!("`{k}` is a generator parameter; it has no meaning with `file`")));
+                    }
+                }
+            }
+        }
+        if s.fixed.is_none() && mesh.file.is_some() {
+            return Err(self.error_at(&[], "missing table [fixed]: give `box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]` around the nodes to fix"));
+        }
+        if let Some(f) = &s.fixed {
+            let [lo, hi] = f.bbox;
+            if lo.iter().chain(&hi).any(|v| !v.is_finite()) || (0..3).any(|i| lo[i] > hi[i]) {
+                return Err(self.error_at(&[Name("fixed"), Name("box")], "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]] with finite min <= max"));
+            }
+        }
+        if s.loads.gravity.iter().any(|v| !v.is_finite()) {
+            return Err(self.error_at(&[Name("loads"), Name("gravity")], "must be finite"));
+        }
+        for (i, p) in s.loads.point.iter().enumerate() {
+            if p.at.iter().chain(&p.force).any(|v| !v.is_finite()) {
+                return Err(self.error_at(&[Name("loads"), Name("point"), Index(i)], "`at` and `force` must be finite"));
+            }
+        }
+        if let Some(p) = s.effector.point {
+            if p.iter().any(|v| !v.is_finite()) {
+                return Err(self.error_at(&[Name("effector"), Name("point")], "must be finite"));
+            }
+        }
+        if let Some(r) = s.solver.rtol {
+            if !(r > 0.0 && r < 1.0) {
+                return Err(self.error_at(&[Name("solver"), Name("rtol")], format!("must be in (0, 1), got {r}")));
+            }
+        }
+        if s.solver.max_iterations == Some(0) {
+            return Err(self.error_at(&[Name("solver"), Name("max_iterations")], "must be at least 1"));
+        }
+        for (i, t) in s.tendon.iter().enumerate() {
+            let at = |k: &'static str| [Name("tendon"), Index(i), Name(k)];
+            if !(t.min_tension.is_finite() && t.min_tension >= 0.0) {
+                return Err(self.error_at(&at("min_tension"), format!("must be a finite tension >= 0 N, got {}", t.min_tension)));
+            }
+            if !(t.max_tension.is_finite() && t.max_tension >= t.min_tension) {
+                return Err(self.error_at(&at("max_tension"), format!("must be finite and >= min_tension ({} N), got {}", t.min_tension, t.max_tension)));
+            }
+            match (&t.points, &t.route) {
+                (Some(_), Some(_)) => return Err(self.error_at(&at("route"), "give either `points` or `route`, not both")),
+                (None, None) => return Err(self.error_at(&[Name("tendon"), Index(i)], "give `points = [[x, y, z], ...]` or `route = { ... }`")),
+                (Some(p), None) => {
+                    if p.len() < 2 {
+                        return Err(self.error_at(&at("points"), "needs an anchor and at least one guide point"));
+                    }
+                    if p.iter().flatten().any(|v| !v.is_finite()) {
+                        return Err(self.error_at(&at("points"), "coordinates must be finite"));
+                    }
+                }
+                (None, Some(r)) => {
+                    let rk = |k: &'static str| [Name("tendon"), Index(i), Name("route"), Name(k)];
+                    for (k, v) in [("angle_deg", r.angle_deg), ("base_radius", r.base_radius), ("tip_radius", r.tip_radius), ("z_start", r.z_start), ("z_end", r.z_end)] {
+                        if !v.is_finite() {
+                            return Err(self.error_at(&rk(k), "must be finite"));
+                        }
+                    }
+                    if r.base_radius < 0.0 || r.tip_radius < 0.0 {
+                        return Err(self.error_at(&rk("base_radius"), "radii must be >= 0"));
+                    }
+                    if r.z_end <= r.z_start {
+                        return Err(self.error_at(&rk("z_end"), format!("must be greater than z_start ({})", r.z_start)));
+                    }
+                    if r.guides == 0 {
+                        return Err(self.error_at(&rk("guides"), "must be at least 1"));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Directory that relative paths in the scenario are resolved against.
+    pub fn base_dir(&self) -> PathBuf {
+        self.path
+            .as_ref()
+            .and_then(|p| p.parent())
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
+    }
+
+    /// The trunk parameters when the mesh is the trunk generator.
+    pub fn trunk_params(&self) -> Option<TrunkParams> {
+        let m = &self.spec.mesh;
+        (m.generator.as_deref() == Some("trunk")).then(|| {
+            let d = TrunkParams::default();
+            TrunkParams {
+                length: m.length.unwrap_or(d.length),
+                base_radius: m.base_radius.unwrap_or(d.base_radius),
+                tip_radius: m.tip_radius.unwrap_or(d.tip_radius),
+                layers: m.layers.unwrap_or(d.layers),
+                rings: m.rings.unwrap_or(d.rings),
+            }
+        })
+    }
+
+    /// Build (or read) and validate the mesh.
+    pub fn build_mesh(&self) -> Result<(TetMesh, MeshReport)> {
+        use Key::*;
+        let m = &self.spec.mesh;
+        if let Some(file) = &m.file {
+            let path = self.base_dir().join(file);
+            let raw = read_mesh_file(&path)?;
+            return TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path));
+        }
+        let raw: RawMesh = match m.generator.as_deref() {
+            Some("trunk") => generate::trunk(&self.trunk_params().expect("trunk")).map_err(|e| self.error_at(&[Name("mesh")], e))?,
+            Some("beam") => generate::beam(m.size.expect("validated"), m.cells.expect("validated")).map_err(|e| self.error_at(&[Name("mesh")], e))?,
+            _ => unreachable!("validated"),
+        };
+        TetMesh::try_new(raw, 1.0, None)
+    }
+
+    /// The material.
+    pub fn material(&self) -> Material {
+        let m = &self.spec.material;
+        Material::try_new(m.model, m.young, m.poisson, m.density).expect("validated at parse")
+    }
+
+    /// Newton settings from `[solver]`.
+    pub fn newton_settings(&self) -> crate::statics::NewtonSettings {
+        let mut s = crate::statics::NewtonSettings::default();
+        if let Some(r) = self.spec.solver.rtol {
+            s.rtol = r;
+        }
+        if let Some(m) = self.spec.solver.max_iterations {
+            s.max_iterations = m;
+        }
+        s
+    }
+
+    /// Build the static model (mesh, supports, loads, tendons, effector).
+    pub fn build_model(&self) -> Result<(Model, MeshReport)> {
+        use Key::*;
+        let (mesh, report) = self.build_mesh()?;
+        let (lo, hi) = mesh.bounding_box();
+        let size = (hi - lo).norm();
+        let tol = 1e-9 * size;
+        let bbox = match &self.spec.fixed {
+            Some(f) => f.bbox,
+            None => match self.spec.mesh.generator.as_deref() {
+                Some("beam") => [[lo.x - tol, lo.y - tol, lo.z - tol], [lo.x + tol, hi.y + tol, hi.z + tol]],
+                _ => [[lo.x - tol, lo.y - tol, lo.z - tol], [hi.x + tol, hi.y + tol, lo.z + tol]],
+            },
+        };
+        let fixed: Vec<bool> = mesh
+            .nodes
+            .iter()
+            .map(|p| (0..3).all(|i| p[i] >= bbox[0][i] - tol && p[i] <= bbox[1][i] + tol))
+            .collect();
+        let n_fixed = fixed.iter().filter(|&&f| f).count();
+        if n_fixed == 0 {
+            return Err(self.error_at(&[Name("fixed"), Name("box")], format!(
+                "no mesh node lies in the box; the mesh spans [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m",
+                lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+            )));
+        }
+        if n_fixed == mesh.n_nodes() {
+            return Err(self.error_at(&[Name("fixed"), Name("box")], "every node lies in the box: nothing could move; shrink it to the base"));
+        }
+        let locator = PointLocator::new(&mesh);
+        let locate = |p: [f64; 3], key: &[Key<'_>], what: &str| {
+            let v = Vector3::new(p[0], p[1], p[2]);
+            locator.locate(&mesh, &v).map_err(|_| {
+                self.error_at(key, format!(
+                    "{what} ({:.6}, {:.6}, {:.6}) m is outside the mesh (which spans [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m)",
+                    p[0], p[1], p[2], lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+                ))
+            })
+        };
+        let mut point_loads = Vec::new();
+        for (i, pl) in self.spec.loads.point.iter().enumerate() {
+            let at = locate(pl.at, &[Name("loads"), Name("point"), Index(i), Name("at")], "point load")?;
+            point_loads.push(PointLoad { at, force: Vector3::from(pl.force) });
+        }
+        let effector_point = match self.spec.effector.point {
+            Some(p) => p,
+            None => tip_centre(&mesh),
+        };
+        let effector = locate(effector_point, &[Name("effector"), Name("point")], "effector")?;
+        let mut tendons = Vec::new();
+        for (i, t) in self.spec.tendon.iter().enumerate() {
+            let pts: Vec<[f64; 3]> = match (&t.points, &t.route) {
+                (Some(p), _) => p.clone(),
+                (None, Some(r)) => route_points(r),
+                _ => unreachable!("validated"),
+            };
+            let key: Vec<Key<'_>> = if t.points.is_some() {
+                vec![Name("tendon"), Index(i), Name("points")]
+            } else {
+                vec![Name("tendon"), Index(i), Name("route")]
+            };
+            let mut points = vec![TendonPoint::Anchor(Vector3::from(pts[0]))];
+            for (g, p) in pts.iter().enumerate().skip(1) {
+                let e = locate(*p, &key, &format!("guide point {g}"))?;
+                points.push(TendonPoint::Guide(e));
+            }
+            let rest: Vec<Vector3<f64>> = points.iter().map(|p| p.position(&mesh.nodes)).collect();
+            let total: f64 = rest.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+            if let Some(s) = rest.windows(2).position(|w| (w[1] - w[0]).norm() <= crate::actuation::tendon::MIN_SEGMENT_FRACTION * total.max(size)) {
+                return Err(self.error_at(&key, format!("points {s} and {} coincide: a tendon segment needs a length", s + 1)));
+            }
+            tendons.push(Tendon {
+                name: t.name.clone().unwrap_or_else(|| format!("t{}", i + 1)),
+                points,
+                min_tension: t.min_tension,
+                max_tension: t.max_tension,
+            });
+        }
+        let parts = ModelParts {
+            mesh,
+            material: self.material(),
+            fixed,
+            gravity: Vector3::from(self.spec.loads.gravity),
+            point_loads,
+            tendons,
+            effector,
+        };
+        Ok((Model::try_new(parts)?, report))
+    }
+}
+
+/// Guide and anchor positions of a generated route: anchor at `z_start`, guides at
+/// `z_start + i (z_end − z_start) / guides`, i = 1..=guides, radius linear in z.
+pub fn route_points(r: &RouteSpec) -> Vec<[f64; 3]> {
+    let (s, c) = r.angle_deg.to_radians().sin_cos();
+    (0..=r.guides)
+        .map(|i| {
+            let f = i as f64 / r.guides as f64;
+            let z = r.z_start + f * (r.z_end - r.z_start);
+            let rad = r.base_radius + f * (r.tip_radius - r.base_radius);
+            [rad * c, rad * s, z]
+        })
+        .collect()
+}
+
+/// Centroid of the nodes on the top face (z within 1e-6 of the size below the maximum).
+pub fn tip_centre(mesh: &TetMesh) -> [f64; 3] {
+    let (lo, hi) = mesh.bounding_box();
+    let tol = 1e-6 * (hi - lo).norm();
+    let top: Vec<&Vector3<f64>> = mesh.nodes.iter().filter(|p| p.z >= hi.z - tol).collect();
+    let c: Vector3<f64> = top.iter().copied().sum::<Vector3<f64>>() / top.len() as f64;
+    [c.x, c.y, c.z]
+}
+
+/// Read a mesh file by extension: `.msh` (Gmsh) or `.vtk` (legacy VTK).
+pub fn read_mesh_file(path: &Path) -> Result<RawMesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+        Some("msh") => crate::mesh::gmsh::read_msh(&bytes, Some(path)),
+        Some("vtk") => crate::mesh::vtk::read_vtk(&bytes, Some(path)),
+        _ => Err(Error::mesh_parse(Some(path.to_path_buf()), None, "unknown mesh format: use a .msh (Gmsh 2.2 or 4.1) or .vtk (legacy) file")),
+    }
+}
+
+fn key_name(path: &[Key<'_>]) -> String {
+    let mut s = String::new();
+    for k in path {
+        match k {
+            Key::Name(n) => {
+                if !s.is_empty() {
+                    s.push('.');
+                }
+                s.push_str(n);
+            }
+            Key::Index(i) => s.push_str(&format!("[{i}]")),
+        }
+    }
+    if s.is_empty() {
+        s.push_str("(top level)");
+    }
+    s
+}
+
+/// 1-based line and column of byte offset `pos`.
+fn line_col(src: &str, pos: usize) -> (usize, usize) {
+    let pos = pos.min(src.len());
+    let before = &src[..pos];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}

@@ -1,0 +1,7 @@
+//! Static equilibrium: Newton's method on the total potential energy, on faer's sparse
+//! Cholesky.
+
+pub mod linear;
+pub mod newton;
+
+pub use newton::{Equilibrium, NewtonSettings, StaticSolver, Start};

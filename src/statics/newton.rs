@@ -1,0 +1,370 @@
+//! Newton's method for `r(q; u) = ∇Π(q; u) = 0`.
+//!
+//! Each iteration assembles the residual and the tangent, factorizes the tangent by sparse
+//! Cholesky (symbolic analysis once per model) and takes the Newton step with a backtracking
+//! line search on the energy Π (with a residual-decrease fallback near convergence, where
+//! energy differences drown in round-off). An indefinite tangent (near buckling, or far from
+//! equilibrium) is shifted, `K + τ diag(K)`, until it factorizes, which keeps the step a descent
+//! direction. When Newton fails at the full load, the load is applied in steps
+//! (`s ∈ (0, 1]`, halved on failure and grown after easy steps) along the straight path from
+//! the start state's loads to the target.
+
+use super::linear::SparseCholesky;
+use crate::error::{Error, Result};
+use crate::fem::model::{norm, Model, ModelScratch};
+
+/// Settings of the equilibrium solver (documented defaults in [`Default`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NewtonSettings {
+    /// Converged when `‖r‖ ≤ rtol · (‖f_int‖ + ‖f_ext‖ + Σ u_k ‖∇L_k‖)`. Default 1e-9.
+    pub rtol: f64,
+    /// Newton iterations allowed per load step. Default 30.
+    pub max_iterations: usize,
+    /// Smallest load-step fraction before giving up. Default 1/1024.
+    pub min_load_step: f64,
+    /// Maximum number of load steps in one solve. Default 200.
+    pub max_load_steps: usize,
+    /// Smallest line-search step before the iteration counts as failed. Default 1e-8.
+    pub min_line_step: f64,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        NewtonSettings {
+            rtol: 1e-9,
+            max_iterations: 30,
+            min_load_step: 1.0 / 1024.0,
+            max_load_steps: 200,
+            min_line_step: 1e-8,
+        }
+    }
+}
+
+impl NewtonSettings {
+    /// Check the settings.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: &str| Err(Error::Usage(format!("newton settings: {m}")));
+        if !(self.rtol > 0.0 && self.rtol < 1.0) {
+            return bad("rtol must be in (0, 1)");
+        }
+        if self.max_iterations == 0 || self.max_load_steps == 0 {
+            return bad("max_iterations and max_load_steps must be at least 1");
+        }
+        if !(self.min_load_step > 0.0 && self.min_load_step <= 1.0) {
+            return bad("min_load_step must be in (0, 1]");
+        }
+        if !(self.min_line_step > 0.0 && self.min_line_step < 1.0) {
+            return bad("min_line_step must be in (0, 1)");
+        }
+        Ok(())
+    }
+}
+
+/// Where a solve starts.
+#[derive(Debug, Clone, Copy)]
+pub enum Start<'a> {
+    /// From rest (q = 0, no load): load stepping scales tensions and dead loads together.
+    Rest,
+    /// From an equilibrium `q` at tensions `u` under the full dead load (e.g. a neighbour's
+    /// solution). If this fails the solver retries from rest.
+    From {
+        /// Displacements (n_free,) (m).
+        q: &'a [f64],
+        /// Tensions (n_u,) (N) at which `q` is in equilibrium.
+        u: &'a [f64],
+    },
+}
+
+/// A solved (or failed) equilibrium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Equilibrium {
+    /// Displacements of the free dofs (m).
+    pub q: Vec<f64>,
+    /// Tensions (N).
+    pub u: Vec<f64>,
+    /// Whether the residual tolerance was met.
+    pub converged: bool,
+    /// Newton iterations over all load steps.
+    pub iterations: usize,
+    /// Relative residual `‖r‖ / force scale` at `q`.
+    pub residual: f64,
+    /// Load steps taken (1 when the full load converged at once).
+    pub load_steps: usize,
+    /// Numeric factorizations performed (including shifted retries).
+    pub factorizations: usize,
+    /// Whether the solve fell back to load stepping from rest.
+    pub restarted_from_rest: bool,
+}
+
+/// Reusable equilibrium solver for one model: factorization workspace and vectors are
+/// allocated once.
+#[derive(Debug)]
+pub struct StaticSolver {
+    /// Settings.
+    pub settings: NewtonSettings,
+    chol: SparseCholesky,
+    r: Vec<f64>,
+    k: Vec<f64>,
+    kshift: Vec<f64>,
+    dq: Vec<f64>,
+    trial: Vec<f64>,
+    r_trial: Vec<f64>,
+    scratch: ModelScratch,
+}
+
+/// Load state along a stepping path.
+#[derive(Debug, Clone)]
+struct Loads {
+    u: Vec<f64>,
+    ext: f64,
+}
+
+enum StepOutcome {
+    Converged { iterations: usize, residual: f64 },
+    Failed { iterations: usize, residual: f64, why: String },
+}
+
+impl StaticSolver {
+    /// Prepare a solver for `model` (symbolic analysis of its tangent pattern).
+    pub fn new(model: &Model, settings: NewtonSettings) -> Result<Self> {
+        settings.validate()?;
+        let n = model.n_free;
+        Ok(StaticSolver {
+            settings,
+            chol: SparseCholesky::new(&model.pattern)?,
+            r: vec![0.0; n],
+            k: vec![0.0; model.pattern.nnz()],
+            kshift: vec![0.0; model.pattern.nnz()],
+            dq: vec![0.0; n],
+            trial: vec![0.0; n],
+            r_trial: vec![0.0; n],
+            scratch: ModelScratch::default(),
+        })
+    }
+
+    /// Total numeric factorizations done by this solver so far.
+    pub fn factorizations(&self) -> usize {
+        self.chol.factorizations
+    }
+
+    /// Solve equilibrium at tensions `u` (N) under the full dead load.
+    pub fn solve(&mut self, model: &Model, u: &[f64], start: Start<'_>) -> Result<Equilibrium> {
+        if u.len() != model.n_tendons() {
+            return Err(Error::Usage(format!(
+                "expected {} tensions, got {}",
+                model.n_tendons(),
+                u.len()
+            )));
+        }
+        if let Some(bad) = u.iter().position(|x| !x.is_finite()) {
+            return Err(Error::Usage(format!("tension {} is not finite", bad + 1)));
+        }
+        let f0 = self.chol.factorizations;
+        let target = Loads { u: u.to_vec(), ext: 1.0 };
+        let mut total_iters = 0;
+        if let Start::From { q, u: u0 } = start {
+            if q.len() == model.n_free && u0.len() == u.len() {
+                let from = Loads { u: u0.to_vec(), ext: 1.0 };
+                match self.continuation(model, q, &from, &target, &mut total_iters) {
+                    Ok((q, residual, steps)) => {
+                        return Ok(Equilibrium {
+                            q,
+                            u: u.to_vec(),
+                            converged: true,
+                            iterations: total_iters,
+                            residual,
+                            load_steps: steps,
+                            factorizations: self.chol.factorizations - f0,
+                            restarted_from_rest: false,
+                        });
+                    }
+                    Err(e) => log::debug!("warm start failed ({e}); retrying from rest"),
+                }
+            }
+        }
+        let rest = Loads { u: vec![0.0; u.len()], ext: 0.0 };
+        let q0 = vec![0.0; model.n_free];
+        let (q, residual, steps) = self.continuation(model, &q0, &rest, &target, &mut total_iters)?;
+        Ok(Equilibrium {
+            q,
+            u: u.to_vec(),
+            converged: true,
+            iterations: total_iters,
+            residual,
+            load_steps: steps,
+            factorizations: self.chol.factorizations - f0,
+            restarted_from_rest: matches!(start, Start::From { .. }),
+        })
+    }
+
+    fn continuation(
+        &mut self,
+        model: &Model,
+        q_start: &[f64],
+        from: &Loads,
+        to: &Loads,
+        total_iters: &mut usize,
+    ) -> Result<(Vec<f64>, f64, usize)> {
+        let mut q = q_start.to_vec();
+        let mut s = 0.0f64;
+        let mut ds = 1.0f64;
+        let mut steps = 0usize;
+        let mut last_residual = f64::NAN;
+        let mut attempts = 0usize;
+        while s < 1.0 {
+            attempts += 1;
+            if attempts > self.settings.max_load_steps {
+                return Err(Error::NotConverged {
+                    message: format!("load stepping exceeded {} steps at load fraction {s:.4}", self.settings.max_load_steps),
+                    iterations: *total_iters,
+                    residual: last_residual,
+                });
+            }
+            let s_try = (s + ds).min(1.0);
+            let loads = Loads {
+                u: from.u.iter().zip(&to.u).map(|(a, b)| a + s_try * (b - a)).collect(),
+                ext: from.ext + s_try * (to.ext - from.ext),
+            };
+            let mut q_try = q.clone();
+            match self.newton(model, &mut q_try, &loads)? {
+                StepOutcome::Converged { iterations, residual } => {
+                    *total_iters += iterations;
+                    q = q_try;
+                    s = s_try;
+                    steps += 1;
+                    last_residual = residual;
+                    if iterations <= 5 {
+                        ds = (ds * 2.0).min(1.0);
+                    }
+                }
+                StepOutcome::Failed { iterations, residual, why } => {
+                    *total_iters += iterations;
+                    last_residual = residual;
+                    ds *= 0.5;
+                    log::debug!("load step to {s_try:.4} failed ({why}); step now {ds:.3e}");
+                    if ds < self.settings.min_load_step {
+                        return Err(Error::NotConverged {
+                            message: format!(
+                                "{why}; load step fell below {} at load fraction {s:.4}",
+                                self.settings.min_load_step
+                            ),
+                            iterations: *total_iters,
+                            residual,
+                        });
+                    }
+                }
+            }
+        }
+        Ok((q, last_residual, steps))
+    }
+
+    fn newton(&mut self, model: &Model, q: &mut [f64], loads: &Loads) -> Result<StepOutcome> {
+        let st = self.settings.clone();
+        let mut residual = f64::NAN;
+        for it in 0..st.max_iterations {
+            let scale = match model.assemble_into(q, &loads.u, loads.ext, &mut self.r, Some(&mut self.k), &mut self.scratch) {
+                Ok(s) => s,
+                Err(e) => {
+                    return Ok(StepOutcome::Failed { iterations: it, residual, why: e.to_string() });
+                }
+            };
+            let rnorm = norm(&self.r);
+            residual = relative(rnorm, scale);
+            if !residual.is_finite() {
+                return Ok(StepOutcome::Failed { iterations: it, residual, why: "non-finite residual".into() });
+            }
+            if residual <= st.rtol {
+                return Ok(StepOutcome::Converged { iterations: it, residual });
+            }
+            if !self.factorize_shifted(model) {
+                return Ok(StepOutcome::Failed { iterations: it, residual, why: "tangent could not be factorized even with a large shift".into() });
+            }
+            for (d, r) in self.dq.iter_mut().zip(&self.r) {
+                *d = -r;
+            }
+            self.chol.solve_in_place(&mut self.dq)?;
+            let slope: f64 = self.dq.iter().zip(&self.r).map(|(d, r)| d * r).sum();
+            let Some(e0) = model.energy(q, &loads.u, loads.ext, &mut self.scratch) else {
+                return Ok(StepOutcome::Failed { iterations: it, residual, why: "invalid state".into() });
+            };
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            while alpha >= st.min_line_step {
+                for ((t, qi), d) in self.trial.iter_mut().zip(q.iter()).zip(&self.dq) {
+                    *t = qi + alpha * d;
+                }
+                if let Some(e1) = model.energy(&self.trial, &loads.u, loads.ext, &mut self.scratch) {
+                    // Armijo on the energy; where energy differences drown in round-off (tiny
+                    // loads, near convergence) a sufficient decrease of the residual norm also
+                    // accepts the step.
+                    let armijo = e1 <= e0 + 1e-4 * alpha * slope;
+                    let ok = armijo
+                        || (model
+                            .assemble_into(&self.trial, &loads.u, loads.ext, &mut self.r_trial, None, &mut self.scratch)
+                            .is_ok()
+                            && norm(&self.r_trial) < (1.0 - 1e-4 * alpha) * rnorm);
+                    if ok {
+                        accepted = true;
+                        break;
+                    }
+                }
+                alpha *= 0.5;
+            }
+            if !accepted {
+                return Ok(StepOutcome::Failed { iterations: it + 1, residual, why: "line search found no decrease".into() });
+            }
+            q.copy_from_slice(&self.trial);
+        }
+        // Last check after the final step.
+        let scale = match model.assemble_into(q, &loads.u, loads.ext, &mut self.r, None, &mut self.scratch) {
+            Ok(s) => s,
+            Err(e) => return Ok(StepOutcome::Failed { iterations: st.max_iterations, residual, why: e.to_string() }),
+        };
+        residual = relative(norm(&self.r), scale);
+        if residual <= st.rtol {
+            return Ok(StepOutcome::Converged { iterations: st.max_iterations, residual });
+        }
+        Ok(StepOutcome::Failed {
+            iterations: st.max_iterations,
+            residual,
+            why: format!("no convergence in {} iterations", st.max_iterations),
+        })
+    }
+
+    /// Factorize K, shifting its diagonal (τ · diag, τ = 1e-8, ×10 …) when it is not positive
+    /// definite.
+    fn factorize_shifted(&mut self, model: &Model) -> bool {
+        if self.chol.factorize(&self.k) {
+            return true;
+        }
+        let diag = &model.pattern.diag;
+        let dmax = diag.iter().map(|&s| self.k[s].abs()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+        let mut tau = 1e-8;
+        while tau <= 1e4 {
+            self.kshift.copy_from_slice(&self.k);
+            for &s in diag {
+                self.kshift[s] += tau * self.k[s].abs().max(1e-6 * dmax);
+            }
+            if self.chol.factorize(&self.kshift) {
+                log::debug!("indefinite tangent: factorized with diagonal shift {tau:.1e}");
+                return true;
+            }
+            tau *= 10.0;
+        }
+        false
+    }
+
+    /// Relative residual of `q` at tensions `u` under the full dead load.
+    pub fn relative_residual(&mut self, model: &Model, q: &[f64], u: &[f64]) -> Result<f64> {
+        let scale = model.assemble_into(q, u, 1.0, &mut self.r, None, &mut self.scratch)?;
+        Ok(relative(norm(&self.r), scale))
+    }
+}
+
+fn relative(rnorm: f64, scale: f64) -> f64 {
+    if rnorm == 0.0 {
+        0.0
+    } else {
+        rnorm / scale.max(f64::MIN_POSITIVE)
+    }
+}
