@@ -7,6 +7,7 @@ pub mod error;
 pub mod fem;
 pub mod io;
 pub mod mesh;
+pub mod nlp;
 pub mod scenario;
 pub mod statics;
 
