@@ -11,7 +11,22 @@ use softreach::scenario::Scenario;
 use softreach::statics::{StaticSolver, Start};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::fmt::Write as _;
+use std::io::Write as _;
 use std::time::Instant;
+
+/// Append a line to the command's output buffer (printed at the end; a closed pipe is not an
+/// error, so `softreach ... | head` works).
+macro_rules! wln {
+    ($o:expr, $($t:tt)*) => {{
+        let _ = writeln!($o, $($t)*);
+    }};
+}
+
+fn emit(out: &str) {
+    let mut so = std::io::stdout().lock();
+    let _ = so.write_all(out.as_bytes()).and_then(|_| so.flush());
+}
 
 #[derive(Parser)]
 #[command(name = "softreach", version, about = "Reachable workspace of tendon-driven soft robots (static FEM)")]
@@ -54,10 +69,12 @@ fn main() -> ExitCode {
         .format_timestamp(None)
         .init();
     let cli = Cli::parse();
+    let mut out = String::new();
     let result = match cli.command {
-        Command::Solve { scenario, u, json, vtu } => cmd_solve(&scenario, u, json, vtu.as_deref()),
-        Command::Mesh { scenario, json, vtu } => cmd_mesh(&scenario, json, vtu.as_deref()),
+        Command::Solve { scenario, u, json, vtu } => cmd_solve(&mut out, &scenario, u, json, vtu.as_deref()),
+        Command::Mesh { scenario, json, vtu } => cmd_mesh(&mut out, &scenario, json, vtu.as_deref()),
     };
+    emit(&out);
     match result {
         Ok(code) => code,
         Err(e) => {
@@ -81,7 +98,7 @@ fn load(path: &Path) -> Result<(Scenario, Model, softreach::mesh::MeshReport), E
     Ok((sc, model, report))
 }
 
-fn cmd_solve(path: &Path, u: Option<Vec<f64>>, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
+fn cmd_solve(out: &mut String, path: &Path, u: Option<Vec<f64>>, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
     let (sc, model, _) = load(path)?;
     let nu = model.n_tendons();
     let u = u.unwrap_or_else(|| vec![0.0; nu]);
@@ -112,11 +129,11 @@ fn cmd_solve(path: &Path, u: Option<Vec<f64>>, json: bool, vtu: Option<&Path>) -
         Ok(eq) => eq,
         Err(Error::NotConverged { message, iterations, residual }) => {
             if json {
-                let out = json!({
+                let js = json!({
                     "u": u, "converged": false, "iterations": iterations, "residual": residual,
                     "wall_seconds": wall, "message": message,
                 });
-                println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+                wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
             }
             return Err(Error::NotConverged { message, iterations, residual });
         }
@@ -129,7 +146,7 @@ fn cmd_solve(path: &Path, u: Option<Vec<f64>>, json: bool, vtu: Option<&Path>) -
         write_solution_vtu(path, &model, &eq.q)?;
     }
     if json {
-        let out = json!({
+        let js = json!({
             "scenario": path,
             "u": u,
             "effector": [p.x, p.y, p.z],
@@ -143,20 +160,20 @@ fn cmd_solve(path: &Path, u: Option<Vec<f64>>, json: bool, vtu: Option<&Path>) -
             "free_dofs": model.n_free,
             "tendon_lengths": lengths,
         });
-        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+        wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
     } else {
-        println!("scenario     {}", path.display());
-        println!("free dofs    {}", model.n_free);
-        println!("tensions     {:?} N", u);
-        println!("effector     ({:.6e}, {:.6e}, {:.6e}) m", p.x, p.y, p.z);
-        println!("displacement ({:.6e}, {:.6e}, {:.6e}) m  |d| = {:.6e} m", d.x, d.y, d.z, d.norm());
-        println!(
+        wln!(out, "scenario     {}", path.display());
+        wln!(out, "free dofs    {}", model.n_free);
+        wln!(out, "tensions     {:?} N", u);
+        wln!(out, "effector     ({:.6e}, {:.6e}, {:.6e}) m", p.x, p.y, p.z);
+        wln!(out, "displacement ({:.6e}, {:.6e}, {:.6e}) m  |d| = {:.6e} m", d.x, d.y, d.z, d.norm());
+        wln!(out, 
             "converged    {} in {} Newton iterations, {} load step(s), residual {:.2e}",
             eq.converged, eq.iterations, eq.load_steps, eq.residual
         );
-        println!("wall time    {:.3} s", wall);
+        wln!(out, "wall time    {:.3} s", wall);
         if let Some(path) = vtu {
-            println!("wrote        {}", path.display());
+            wln!(out, "wrote        {}", path.display());
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -176,7 +193,7 @@ fn write_solution_vtu(path: &Path, model: &Model, q: &[f64]) -> Result<(), Error
     )
 }
 
-fn cmd_mesh(path: &Path, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
+fn cmd_mesh(out: &mut String, path: &Path, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
     let (_, model, report) = load(path)?;
     let mesh = &model.mesh;
     let q = quality_stats(mesh);
@@ -191,7 +208,7 @@ fn cmd_mesh(path: &Path, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Err
     }
     let pe = model.effector_rest();
     if json {
-        let out = json!({
+        let js = json!({
             "scenario": path,
             "nodes": mesh.n_nodes(),
             "tets": mesh.n_tets(),
@@ -207,20 +224,20 @@ fn cmd_mesh(path: &Path, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Err
             "effector": [pe.x, pe.y, pe.z],
             "stiffness_nnz": model.pattern.nnz(),
         });
-        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
+        wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
     } else {
-        println!("scenario      {}", path.display());
-        println!("nodes         {} ({} fixed)", mesh.n_nodes(), fixed_nodes);
-        println!("tetrahedra    {}", mesh.n_tets());
-        println!("free dofs     {}", model.n_free);
-        println!("volume        {:.6e} m^3", mesh.volume());
-        println!("bounding box  ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4}) m", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
-        println!("quality       radius ratio min {:.3} (element {}), mean {:.3}", q.min, q.worst_element, q.mean);
-        println!("edges         {:.3e} .. {:.3e} m", q.min_edge, q.max_edge);
-        println!("tendons       {}", model.n_tendons());
-        println!("effector      ({:.6}, {:.6}, {:.6}) m", pe.x, pe.y, pe.z);
+        wln!(out, "scenario      {}", path.display());
+        wln!(out, "nodes         {} ({} fixed)", mesh.n_nodes(), fixed_nodes);
+        wln!(out, "tetrahedra    {}", mesh.n_tets());
+        wln!(out, "free dofs     {}", model.n_free);
+        wln!(out, "volume        {:.6e} m^3", mesh.volume());
+        wln!(out, "bounding box  ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4}) m", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+        wln!(out, "quality       radius ratio min {:.3} (element {}), mean {:.3}", q.min, q.worst_element, q.mean);
+        wln!(out, "edges         {:.3e} .. {:.3e} m", q.min_edge, q.max_edge);
+        wln!(out, "tendons       {}", model.n_tendons());
+        wln!(out, "effector      ({:.6}, {:.6}, {:.6}) m", pe.x, pe.y, pe.z);
         if !report.reoriented.is_empty() || report.dropped_nodes > 0 || report.skipped_cells > 0 {
-            println!(
+            wln!(out, 
                 "import        {} elements reoriented, {} unused nodes dropped, {} non-tetrahedral cells skipped",
                 report.reoriented.len(),
                 report.dropped_nodes,

@@ -1,0 +1,111 @@
+//! Static-model benchmark: assembly, one sparse factorization (the floor) and one full Newton
+//! solve on trunks of about 1k, 3k, 10k (and, with `--large`, 30k) free DOFs.
+//!
+//! Run: `cargo bench --bench statics` (add `-- --large` for the 30k mesh). Prints medians.
+
+use softreach::fem::model::ModelScratch;
+use softreach::scenario::Scenario;
+use softreach::statics::linear::SparseCholesky;
+use softreach::statics::{NewtonSettings, StaticSolver, Start};
+use std::time::Instant;
+
+fn scenario(layers: usize, rings: usize) -> String {
+    let mut s = format!(
+        r#"
+[mesh]
+generator = "trunk"
+layers = {layers}
+rings = {rings}
+[material]
+young = 1.8e7
+poisson = 0.45
+density = 1070.0
+[loads]
+gravity = [0.0, 0.0, -9.81]
+"#
+    );
+    for a in [0.0, 120.0, 240.0] {
+        s.push_str(&format!(
+            "[[tendon]]\nroute = {{ angle_deg = {a}, base_radius = 0.0091, tip_radius = 0.0037, z_end = 0.185, guides = 20 }}\nmax_tension = 100.0\n"
+        ));
+    }
+    s
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn time<F: FnMut()>(reps: usize, mut f: F) -> f64 {
+    median(
+        (0..reps)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    )
+}
+
+fn main() {
+    let large = std::env::args().any(|a| a == "--large");
+    let mut cases = vec![(17, 2), (44, 2), (90, 3)];
+    if large {
+        cases.push((164, 4));
+    }
+    println!("softreach statics benchmark (medians; times in ms)");
+    println!(
+        "{:>9} {:>7} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8} {:>8} {:>12}",
+        "free_dofs", "tets", "residual", "assembly", "symbolic", "llt", "newton_solve", "iters", "factors", "solve/llt"
+    );
+    for (layers, rings) in cases {
+        let sc = Scenario::parse(&scenario(layers, rings), None).expect("scenario");
+        let (model, _) = sc.build_model().expect("model");
+        let n = model.n_free;
+        let u = [60.0, 20.0, 0.0];
+        let mut scratch = ModelScratch::default();
+        let mut r = vec![0.0; n];
+        let mut k = vec![0.0; model.pattern.nnz()];
+        // A deformed state: the equilibrium itself.
+        let mut solver = StaticSolver::new(&model, NewtonSettings::default()).expect("solver");
+        let eq = solver.solve(&model, &u, Start::Rest).expect("solve");
+        let q = eq.q.clone();
+        let reps = if n > 20_000 { 3 } else { 9 };
+        let t_res = time(reps, || {
+            model.assemble_into(&q, &u, 1.0, &mut r, None, &mut scratch).unwrap();
+        });
+        let t_asm = time(reps, || {
+            model.assemble_into(&q, &u, 1.0, &mut r, Some(&mut k), &mut scratch).unwrap();
+        });
+        let t_sym = time(reps, || {
+            SparseCholesky::new(&model.pattern).unwrap();
+        });
+        let mut chol = SparseCholesky::new(&model.pattern).unwrap();
+        let t_llt = time(reps, || {
+            assert!(chol.factorize(&k));
+        });
+        let mut iters = 0;
+        let mut factors = 0;
+        let t_solve = time(reps.min(5), || {
+            let e = solver.solve(&model, &u, Start::Rest).expect("solve");
+            iters = e.iterations;
+            factors = e.factorizations;
+        });
+        println!(
+            "{:>9} {:>7} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>11.2} {:>8} {:>8} {:>12.1}",
+            n,
+            model.mesh.n_tets(),
+            t_res * 1e3,
+            t_asm * 1e3,
+            t_sym * 1e3,
+            t_llt * 1e3,
+            t_solve * 1e3,
+            iters,
+            factors,
+            t_solve / t_llt
+        );
+    }
+    println!("u = [60, 20, 0] N on the 3-tendon trunk (E = 1.8e7 Pa, nu = 0.45, neo-Hookean), from rest.");
+}

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Install the Debian packages softreach needs, if any is missing. Safe to run repeatedly.
+#   coinor-libipopt-dev  Ipopt 3.11 + MUMPS (linked through ipopt-sys)
+#   cmake, libclang-dev  ipopt-sys builds a small C++ shim and runs bindgen
+#   pkg-config           build.rs asks it for Ipopt's version
+#   g++                  the shim is C++
+#   libopenblas0-serial  a fast serial BLAS for MUMPS (3.5-6x faster than reference BLAS);
+#                        installing it switches the libblas.so.3 alternative, no rebuild needed
+set -euo pipefail
+pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial)
+missing=()
+for p in "${pkgs[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+echo "installing Debian packages: ${missing[*]}" >&2
+if [ "$(id -u)" -eq 0 ]; then
+  SUDO=""
+elif command -v sudo >/dev/null 2>&1; then
+  SUDO="sudo"
+else
+  echo "error: need root (or sudo) to install: ${missing[*]}" >&2
+  exit 1
+fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
