@@ -71,10 +71,10 @@ pub struct Model {
     pub gravity: Vector3<f64>,
     /// Pattern of the tangent (free × free, lower triangle).
     pub pattern: Pattern,
-    elem_dofs: Vec<[u32; 12]>,
-    elem_scatter: Vec<u32>,
-    tendon_seg_nodes: Vec<Vec<Vec<usize>>>,
-    tendon_scatter: Vec<Vec<Vec<u32>>>,
+    pub(crate) elem_dofs: Vec<[u32; 12]>,
+    pub(crate) elem_scatter: Vec<u32>,
+    pub(crate) tendon_seg_nodes: Vec<Vec<Vec<usize>>>,
+    pub(crate) tendon_scatter: Vec<Vec<Vec<u32>>>,
 }
 
 /// Scratch buffers for evaluations (node positions), owned by the caller so hot loops do not
@@ -236,7 +236,8 @@ impl Model {
         }
     }
 
-    fn update(&self, q: &[f64], s: &mut ModelScratch) {
+    /// Fill the scratch's displacements and positions at `q`.
+    pub fn update(&self, q: &[f64], s: &mut ModelScratch) {
         self.displacements_into(q, &mut s.d);
         self.positions_into(q, &mut s.x);
     }
@@ -255,7 +256,7 @@ impl Model {
         d
     }
 
-    fn element_displacements(&self, d: &[Vector3<f64>], e: usize) -> [Vector3<f64>; 4] {
+    pub(crate) fn element_displacements(&self, d: &[Vector3<f64>], e: usize) -> [Vector3<f64>; 4] {
         let n = self.elements[e].nodes;
         [0, 1, 2, 3].map(|a| d[n[a]])
     }
