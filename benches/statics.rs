@@ -6,7 +6,7 @@
 use softreach::fem::model::ModelScratch;
 use softreach::scenario::Scenario;
 use softreach::statics::linear::SparseCholesky;
-use softreach::statics::{NewtonSettings, StaticSolver, Start};
+use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::time::Instant;
 
 fn scenario(layers: usize, rings: usize) -> String {
@@ -58,7 +58,16 @@ fn main() {
     println!("softreach statics benchmark (medians; times in ms)");
     println!(
         "{:>9} {:>7} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8} {:>8} {:>12}",
-        "free_dofs", "tets", "residual", "assembly", "symbolic", "llt", "newton_solve", "iters", "factors", "solve/llt"
+        "free_dofs",
+        "tets",
+        "residual",
+        "assembly",
+        "symbolic",
+        "llt",
+        "newton_solve",
+        "iters",
+        "factors",
+        "solve/llt"
     );
     for (layers, rings) in cases {
         let sc = Scenario::parse(&scenario(layers, rings), None).expect("scenario");
@@ -74,10 +83,14 @@ fn main() {
         let q = eq.q.clone();
         let reps = if n > 20_000 { 3 } else { 9 };
         let t_res = time(reps, || {
-            model.assemble_into(&q, &u, 1.0, &mut r, None, &mut scratch).unwrap();
+            model
+                .assemble_into(&q, &u, 1.0, &mut r, None, &mut scratch)
+                .unwrap();
         });
         let t_asm = time(reps, || {
-            model.assemble_into(&q, &u, 1.0, &mut r, Some(&mut k), &mut scratch).unwrap();
+            model
+                .assemble_into(&q, &u, 1.0, &mut r, Some(&mut k), &mut scratch)
+                .unwrap();
         });
         let t_sym = time(reps, || {
             SparseCholesky::new(&model.pattern).unwrap();
@@ -107,5 +120,7 @@ fn main() {
             t_solve / t_llt
         );
     }
-    println!("u = [60, 20, 0] N on the 3-tendon trunk (E = 1.8e7 Pa, nu = 0.45, neo-Hookean), from rest.");
+    println!(
+        "u = [60, 20, 0] N on the 3-tendon trunk (E = 1.8e7 Pa, nu = 0.45, neo-Hookean), from rest."
+    );
 }

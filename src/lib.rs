@@ -2,6 +2,9 @@
 //!
 //! (crate docs are completed as the modules land)
 
+// `!(x > 0.0)` is how this crate rejects NaN together with non-positive values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod actuation;
 pub mod error;
 pub mod fem;

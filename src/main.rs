@@ -5,14 +5,14 @@ use clap::{Parser, Subcommand};
 use serde_json::json;
 use softreach::error::Error;
 use softreach::fem::model::Model;
-use softreach::io::vtu::{write_vtu, CellField, PointField};
+use softreach::io::vtu::{CellField, PointField, write_vtu};
 use softreach::mesh::quality::{quality_stats, radius_ratio};
 use softreach::scenario::Scenario;
-use softreach::statics::{StaticSolver, Start};
-use std::path::{Path, PathBuf};
-use std::process::ExitCode;
+use softreach::statics::{Start, StaticSolver};
 use std::fmt::Write as _;
 use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::time::Instant;
 
 /// Append a line to the command's output buffer (printed at the end; a closed pipe is not an
@@ -29,7 +29,11 @@ fn emit(out: &str) {
 }
 
 #[derive(Parser)]
-#[command(name = "softreach", version, about = "Reachable workspace of tendon-driven soft robots (static FEM)")]
+#[command(
+    name = "softreach",
+    version,
+    about = "Reachable workspace of tendon-driven soft robots (static FEM)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -71,8 +75,17 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let mut out = String::new();
     let result = match cli.command {
-        Command::Solve { scenario, u, json, vtu } => cmd_solve(&mut out, &scenario, u, json, vtu.as_deref()),
-        Command::Mesh { scenario, json, vtu } => cmd_mesh(&mut out, &scenario, json, vtu.as_deref()),
+        Command::Solve {
+            scenario,
+            u,
+            json,
+            vtu,
+        } => cmd_solve(&mut out, &scenario, u, json, vtu.as_deref()),
+        Command::Mesh {
+            scenario,
+            json,
+            vtu,
+        } => cmd_mesh(&mut out, &scenario, json, vtu.as_deref()),
     };
     emit(&out);
     match result {
@@ -86,7 +99,11 @@ fn main() -> ExitCode {
 
 fn exit_code(e: &Error) -> u8 {
     match e {
-        Error::Scenario { .. } | Error::MeshParse { .. } | Error::Mesh { .. } | Error::Usage(_) | Error::Io { .. } => 2,
+        Error::Scenario { .. }
+        | Error::MeshParse { .. }
+        | Error::Mesh { .. }
+        | Error::Usage(_)
+        | Error::Io { .. } => 2,
         Error::NotConverged { .. } => 3,
         _ => 1,
     }
@@ -98,7 +115,13 @@ fn load(path: &Path) -> Result<(Scenario, Model, softreach::mesh::MeshReport), E
     Ok((sc, model, report))
 }
 
-fn cmd_solve(out: &mut String, path: &Path, u: Option<Vec<f64>>, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
+fn cmd_solve(
+    out: &mut String,
+    path: &Path,
+    u: Option<Vec<f64>>,
+    json: bool,
+    vtu: Option<&Path>,
+) -> Result<ExitCode, Error> {
     let (sc, model, _) = load(path)?;
     let nu = model.n_tendons();
     let u = u.unwrap_or_else(|| vec![0.0; nu]);
@@ -106,7 +129,12 @@ fn cmd_solve(out: &mut String, path: &Path, u: Option<Vec<f64>>, json: bool, vtu
         return Err(Error::Usage(format!(
             "--u has {} values but the scenario has {nu} tendons ({})",
             u.len(),
-            model.tendons.iter().map(|t| t.name.as_str()).collect::<Vec<_>>().join(", ")
+            model
+                .tendons
+                .iter()
+                .map(|t| t.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         )));
     }
     for (k, (t, &uk)) in model.tendons.iter().zip(&u).enumerate() {
@@ -127,7 +155,11 @@ fn cmd_solve(out: &mut String, path: &Path, u: Option<Vec<f64>>, json: bool, vtu
     let wall = t0.elapsed().as_secs_f64();
     let eq = match res {
         Ok(eq) => eq,
-        Err(Error::NotConverged { message, iterations, residual }) => {
+        Err(Error::NotConverged {
+            message,
+            iterations,
+            residual,
+        }) => {
             if json {
                 let js = json!({
                     "u": u, "converged": false, "iterations": iterations, "residual": residual,
@@ -135,7 +167,11 @@ fn cmd_solve(out: &mut String, path: &Path, u: Option<Vec<f64>>, json: bool, vtu
                 });
                 wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
             }
-            return Err(Error::NotConverged { message, iterations, residual });
+            return Err(Error::NotConverged {
+                message,
+                iterations,
+                residual,
+            });
         }
         Err(e) => return Err(e),
     };
@@ -165,11 +201,28 @@ fn cmd_solve(out: &mut String, path: &Path, u: Option<Vec<f64>>, json: bool, vtu
         wln!(out, "scenario     {}", path.display());
         wln!(out, "free dofs    {}", model.n_free);
         wln!(out, "tensions     {:?} N", u);
-        wln!(out, "effector     ({:.6e}, {:.6e}, {:.6e}) m", p.x, p.y, p.z);
-        wln!(out, "displacement ({:.6e}, {:.6e}, {:.6e}) m  |d| = {:.6e} m", d.x, d.y, d.z, d.norm());
-        wln!(out, 
+        wln!(
+            out,
+            "effector     ({:.6e}, {:.6e}, {:.6e}) m",
+            p.x,
+            p.y,
+            p.z
+        );
+        wln!(
+            out,
+            "displacement ({:.6e}, {:.6e}, {:.6e}) m  |d| = {:.6e} m",
+            d.x,
+            d.y,
+            d.z,
+            d.norm()
+        );
+        wln!(
+            out,
             "converged    {} in {} Newton iterations, {} load step(s), residual {:.2e}",
-            eq.converged, eq.iterations, eq.load_steps, eq.residual
+            eq.converged,
+            eq.iterations,
+            eq.load_steps,
+            eq.residual
         );
         wln!(out, "wall time    {:.3} s", wall);
         if let Some(path) = vtu {
@@ -193,18 +246,39 @@ fn write_solution_vtu(path: &Path, model: &Model, q: &[f64]) -> Result<(), Error
     )
 }
 
-fn cmd_mesh(out: &mut String, path: &Path, json: bool, vtu: Option<&Path>) -> Result<ExitCode, Error> {
+fn cmd_mesh(
+    out: &mut String,
+    path: &Path,
+    json: bool,
+    vtu: Option<&Path>,
+) -> Result<ExitCode, Error> {
     let (_, model, report) = load(path)?;
     let mesh = &model.mesh;
     let q = quality_stats(mesh);
     let (lo, hi) = mesh.bounding_box();
     let fixed_nodes = mesh.n_nodes() - model.n_free / 3;
     if let Some(p) = vtu {
-        let rr: Vec<f64> = mesh.tets.iter().map(|t| radius_ratio(&mesh.nodes, t)).collect();
-        let fixed: Vec<f64> = (0..mesh.n_nodes())
-            .map(|n| if model.dof_map[3 * n] == softreach::fem::assembly::NONE { 1.0 } else { 0.0 })
+        let rr: Vec<f64> = mesh
+            .tets
+            .iter()
+            .map(|t| radius_ratio(&mesh.nodes, t))
             .collect();
-        write_vtu(p, &mesh.nodes, &mesh.tets, &[PointField::Scalar("fixed", &fixed)], &[CellField::Scalar("radius_ratio", &rr)])?;
+        let fixed: Vec<f64> = (0..mesh.n_nodes())
+            .map(|n| {
+                if model.dof_map[3 * n] == softreach::fem::assembly::NONE {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        write_vtu(
+            p,
+            &mesh.nodes,
+            &mesh.tets,
+            &[PointField::Scalar("fixed", &fixed)],
+            &[CellField::Scalar("radius_ratio", &rr)],
+        )?;
     }
     let pe = model.effector_rest();
     if json {
@@ -227,17 +301,49 @@ fn cmd_mesh(out: &mut String, path: &Path, json: bool, vtu: Option<&Path>) -> Re
         wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
     } else {
         wln!(out, "scenario      {}", path.display());
-        wln!(out, "nodes         {} ({} fixed)", mesh.n_nodes(), fixed_nodes);
+        wln!(
+            out,
+            "nodes         {} ({} fixed)",
+            mesh.n_nodes(),
+            fixed_nodes
+        );
         wln!(out, "tetrahedra    {}", mesh.n_tets());
         wln!(out, "free dofs     {}", model.n_free);
         wln!(out, "volume        {:.6e} m^3", mesh.volume());
-        wln!(out, "bounding box  ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4}) m", lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
-        wln!(out, "quality       radius ratio min {:.3} (element {}), mean {:.3}", q.min, q.worst_element, q.mean);
-        wln!(out, "edges         {:.3e} .. {:.3e} m", q.min_edge, q.max_edge);
+        wln!(
+            out,
+            "bounding box  ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4}) m",
+            lo.x,
+            lo.y,
+            lo.z,
+            hi.x,
+            hi.y,
+            hi.z
+        );
+        wln!(
+            out,
+            "quality       radius ratio min {:.3} (element {}), mean {:.3}",
+            q.min,
+            q.worst_element,
+            q.mean
+        );
+        wln!(
+            out,
+            "edges         {:.3e} .. {:.3e} m",
+            q.min_edge,
+            q.max_edge
+        );
         wln!(out, "tendons       {}", model.n_tendons());
-        wln!(out, "effector      ({:.6}, {:.6}, {:.6}) m", pe.x, pe.y, pe.z);
+        wln!(
+            out,
+            "effector      ({:.6}, {:.6}, {:.6}) m",
+            pe.x,
+            pe.y,
+            pe.z
+        );
         if !report.reoriented.is_empty() || report.dropped_nodes > 0 || report.skipped_cells > 0 {
-            wln!(out, 
+            wln!(
+                out,
                 "import        {} elements reoriented, {} unused nodes dropped, {} non-tetrahedral cells skipped",
                 report.reoriented.len(),
                 report.dropped_nodes,

@@ -207,7 +207,10 @@ impl Scenario {
         let source = String::from_utf8(bytes).map_err(|e| Error::Scenario {
             location: Location::new(Some(path.to_path_buf()), None, None),
             field: String::new(),
-            message: format!("not UTF-8 text (invalid byte at offset {})", e.utf8_error().valid_up_to()),
+            message: format!(
+                "not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
         })?;
         Self::parse(&source, Some(path))
     }
@@ -225,7 +228,11 @@ impl Scenario {
                 message: e.message().trim().to_string(),
             }
         })?;
-        let sc = Scenario { spec, path: path.map(Path::to_path_buf), source: source.to_string() };
+        let sc = Scenario {
+            spec,
+            path: path.map(Path::to_path_buf),
+            source: source.to_string(),
+        };
         sc.validate()?;
         Ok(sc)
     }
@@ -237,7 +244,9 @@ impl Scenario {
 
     /// An error at the key `path` (dotted name and its line/column in the file).
     pub fn error_at(&self, path: &[Key<'_>], message: impl Into<String>) -> Error {
-        let (line, column) = self.locate_key(path).map_or((None, None), |(l, c)| (Some(l), Some(c)));
+        let (line, column) = self
+            .locate_key(path)
+            .map_or((None, None), |(l, c)| (Some(l), Some(c)));
         Error::Scenario {
             location: Location::new(self.path.clone(), line, column),
             field: key_name(path),
@@ -261,14 +270,18 @@ impl Scenario {
                             _ => break,
                         },
                     };
-                    let Some((key, v)) = t.get_key_value(*n) else { break };
+                    let Some((key, v)) = t.get_key_value(*n) else {
+                        break;
+                    };
                     best = Some(key.span().start);
                     value = Some(v);
                     let _ = &mut table;
                 }
                 Key::Index(i) => {
                     let Some(v) = value else { break };
-                    let DeValue::Array(a) = v.get_ref() else { break };
+                    let DeValue::Array(a) = v.get_ref() else {
+                        break;
+                    };
                     let Some(item) = a.get(*i) else { break };
                     best = Some(item.span().start);
                     value = Some(item);
@@ -293,10 +306,16 @@ impl Scenario {
         let mesh = &s.mesh;
         match (&mesh.generator, &mesh.file) {
             (Some(_), Some(_)) => {
-                return Err(self.error_at(&[Name("mesh"), Name("file")], "give either `generator` or `file`, not both"));
+                return Err(self.error_at(
+                    &[Name("mesh"), Name("file")],
+                    "give either `generator` or `file`, not both",
+                ));
             }
             (None, None) => {
-                return Err(self.error_at(&[Name("mesh")], "give `generator = \"trunk\"` or `\"beam\"`, or `file = \"...\"`"));
+                return Err(self.error_at(
+                    &[Name("mesh")],
+                    "give `generator = \"trunk\"` or `\"beam\"`, or `file = \"...\"`",
+                ));
             }
             (Some(g), None) => {
                 let trunk_keys = [
@@ -306,29 +325,45 @@ impl Scenario {
                     ("layers", mesh.layers.is_some()),
                     ("rings", mesh.rings.is_some()),
                 ];
-                let beam_keys = [("size", mesh.size.is_some()), ("cells", mesh.cells.is_some())];
+                let beam_keys = [
+                    ("size", mesh.size.is_some()),
+                    ("cells", mesh.cells.is_some()),
+                ];
                 let (other, name) = match g.as_str() {
                     "trunk" => (&beam_keys[..], "beam"),
                     "beam" => (&trunk_keys[..], "trunk"),
                     _ => {
-                        return Err(self.error_at(&[Name("mesh"), Name("generator")], format!("unknown generator `{g}`: use \"trunk\" or \"beam\"")));
+                        return Err(self.error_at(
+                            &[Name("mesh"), Name("generator")],
+                            format!("unknown generator `{g}`: use \"trunk\" or \"beam\""),
+                        ));
                     }
                 };
                 if let Some((k, _)) = other.iter().find(|(_, set)| *set) {
-                    return Err(self.error_at(&[Name("mesh"), Name(k)], format!("`{k}` belongs to generator \"{name}\", not \"{g}\"")));
+                    return Err(self.error_at(
+                        &[Name("mesh"), Name(k)],
+                        format!("`{k}` belongs to generator \"{name}\", not \"{g}\""),
+                    ));
                 }
                 if mesh.scale.is_some() {
-                    return Err(self.error_at(&[Name("mesh"), Name("scale")], "`scale` applies to mesh files only"));
+                    return Err(self.error_at(
+                        &[Name("mesh"), Name("scale")],
+                        "`scale` applies to mesh files only",
+                    ));
                 }
                 if g == "beam" && (mesh.size.is_none() || mesh.cells.is_none()) {
-                    return Err(self.error_at(&[Name("mesh")], "generator \"beam\" needs `size = [Lx, Ly, Lz]` and `cells = [nx, ny, nz]`"));
+                    return Err(self.error_at(
+                        &[Name("mesh")],
+                        "generator \"beam\" needs `size = [Lx, Ly, Lz]` and `cells = [nx, ny, nz]`",
+                    ));
                 }
             }
             (None, Some(_)) => {
-                if let Some(scale) = mesh.scale {
-                    if !(scale.is_finite() && scale > 0.0) {
-                        return Err(self.error_at(&[Name("mesh"), Name("scale")], format!("must be a positive number, got {scale}")));
-                    }
+                if let Some(scale) = mesh.scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
+                    return Err(self.error_at(
+                        &[Name("mesh"), Name("scale")],
+                        format!("must be a positive number, got {scale}"),
+                    ));
                 }
                 for (k, set) in [
                     ("length", mesh.length.is_some()),
@@ -340,7 +375,12 @@ impl Scenario {
                     ("cells", mesh.cells.is_some()),
                 ] {
                     if set {
-                        return Err(self.error_at(&[Name("mesh"), Name(k)], format!("`{k}` is a generator parameter; it has no meaning with `file`")));
+                        return Err(self.error_at(
+                            &[Name("mesh"), Name(k)],
+                            format!(
+                                "`{k}` is a generator parameter; it has no meaning with `file`"
+                            ),
+                        ));
                     }
                 }
             }
@@ -351,7 +391,10 @@ impl Scenario {
         if let Some(f) = &s.fixed {
             let [lo, hi] = f.bbox;
             if lo.iter().chain(&hi).any(|v| !v.is_finite()) || (0..3).any(|i| lo[i] > hi[i]) {
-                return Err(self.error_at(&[Name("fixed"), Name("box")], "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]] with finite min <= max"));
+                return Err(self.error_at(
+                    &[Name("fixed"), Name("box")],
+                    "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]] with finite min <= max",
+                ));
             }
         }
         if s.loads.gravity.iter().any(|v| !v.is_finite()) {
@@ -359,36 +402,65 @@ impl Scenario {
         }
         for (i, p) in s.loads.point.iter().enumerate() {
             if p.at.iter().chain(&p.force).any(|v| !v.is_finite()) {
-                return Err(self.error_at(&[Name("loads"), Name("point"), Index(i)], "`at` and `force` must be finite"));
+                return Err(self.error_at(
+                    &[Name("loads"), Name("point"), Index(i)],
+                    "`at` and `force` must be finite",
+                ));
             }
         }
-        if let Some(p) = s.effector.point {
-            if p.iter().any(|v| !v.is_finite()) {
-                return Err(self.error_at(&[Name("effector"), Name("point")], "must be finite"));
-            }
+        if s.effector
+            .point
+            .is_some_and(|p| p.iter().any(|v| !v.is_finite()))
+        {
+            return Err(self.error_at(&[Name("effector"), Name("point")], "must be finite"));
         }
-        if let Some(r) = s.solver.rtol {
-            if !(r > 0.0 && r < 1.0) {
-                return Err(self.error_at(&[Name("solver"), Name("rtol")], format!("must be in (0, 1), got {r}")));
-            }
+        if let Some(r) = s.solver.rtol.filter(|r| !(*r > 0.0 && *r < 1.0)) {
+            return Err(self.error_at(
+                &[Name("solver"), Name("rtol")],
+                format!("must be in (0, 1), got {r}"),
+            ));
         }
         if s.solver.max_iterations == Some(0) {
-            return Err(self.error_at(&[Name("solver"), Name("max_iterations")], "must be at least 1"));
+            return Err(self.error_at(
+                &[Name("solver"), Name("max_iterations")],
+                "must be at least 1",
+            ));
         }
         for (i, t) in s.tendon.iter().enumerate() {
             let at = |k: &'static str| [Name("tendon"), Index(i), Name(k)];
             if !(t.min_tension.is_finite() && t.min_tension >= 0.0) {
-                return Err(self.error_at(&at("min_tension"), format!("must be a finite tension >= 0 N, got {}", t.min_tension)));
+                return Err(self.error_at(
+                    &at("min_tension"),
+                    format!("must be a finite tension >= 0 N, got {}", t.min_tension),
+                ));
             }
             if !(t.max_tension.is_finite() && t.max_tension >= t.min_tension) {
-                return Err(self.error_at(&at("max_tension"), format!("must be finite and >= min_tension ({} N), got {}", t.min_tension, t.max_tension)));
+                return Err(self.error_at(
+                    &at("max_tension"),
+                    format!(
+                        "must be finite and >= min_tension ({} N), got {}",
+                        t.min_tension, t.max_tension
+                    ),
+                ));
             }
             match (&t.points, &t.route) {
-                (Some(_), Some(_)) => return Err(self.error_at(&at("route"), "give either `points` or `route`, not both")),
-                (None, None) => return Err(self.error_at(&[Name("tendon"), Index(i)], "give `points = [[x, y, z], ...]` or `route = { ... }`")),
+                (Some(_), Some(_)) => {
+                    return Err(
+                        self.error_at(&at("route"), "give either `points` or `route`, not both")
+                    );
+                }
+                (None, None) => {
+                    return Err(self.error_at(
+                        &[Name("tendon"), Index(i)],
+                        "give `points = [[x, y, z], ...]` or `route = { ... }`",
+                    ));
+                }
                 (Some(p), None) => {
                     if p.len() < 2 {
-                        return Err(self.error_at(&at("points"), "needs an anchor and at least one guide point"));
+                        return Err(self.error_at(
+                            &at("points"),
+                            "needs an anchor and at least one guide point",
+                        ));
                     }
                     if p.iter().flatten().any(|v| !v.is_finite()) {
                         return Err(self.error_at(&at("points"), "coordinates must be finite"));
@@ -396,7 +468,13 @@ impl Scenario {
                 }
                 (None, Some(r)) => {
                     let rk = |k: &'static str| [Name("tendon"), Index(i), Name("route"), Name(k)];
-                    for (k, v) in [("angle_deg", r.angle_deg), ("base_radius", r.base_radius), ("tip_radius", r.tip_radius), ("z_start", r.z_start), ("z_end", r.z_end)] {
+                    for (k, v) in [
+                        ("angle_deg", r.angle_deg),
+                        ("base_radius", r.base_radius),
+                        ("tip_radius", r.tip_radius),
+                        ("z_start", r.z_start),
+                        ("z_end", r.z_end),
+                    ] {
                         if !v.is_finite() {
                             return Err(self.error_at(&rk(k), "must be finite"));
                         }
@@ -405,7 +483,10 @@ impl Scenario {
                         return Err(self.error_at(&rk("base_radius"), "radii must be >= 0"));
                     }
                     if r.z_end <= r.z_start {
-                        return Err(self.error_at(&rk("z_end"), format!("must be greater than z_start ({})", r.z_start)));
+                        return Err(self.error_at(
+                            &rk("z_end"),
+                            format!("must be greater than z_start ({})", r.z_start),
+                        ));
                     }
                     if r.guides == 0 {
                         return Err(self.error_at(&rk("guides"), "must be at least 1"));
@@ -450,8 +531,10 @@ impl Scenario {
             return TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path));
         }
         let raw: RawMesh = match m.generator.as_deref() {
-            Some("trunk") => generate::trunk(&self.trunk_params().expect("trunk")).map_err(|e| self.error_at(&[Name("mesh")], e))?,
-            Some("beam") => generate::beam(m.size.expect("validated"), m.cells.expect("validated")).map_err(|e| self.error_at(&[Name("mesh")], e))?,
+            Some("trunk") => generate::trunk(&self.trunk_params().expect("trunk"))
+                .map_err(|e| self.error_at(&[Name("mesh")], e))?,
+            Some("beam") => generate::beam(m.size.expect("validated"), m.cells.expect("validated"))
+                .map_err(|e| self.error_at(&[Name("mesh")], e))?,
             _ => unreachable!("validated"),
         };
         TetMesh::try_new(raw, 1.0, None)
@@ -485,8 +568,14 @@ impl Scenario {
         let bbox = match &self.spec.fixed {
             Some(f) => f.bbox,
             None => match self.spec.mesh.generator.as_deref() {
-                Some("beam") => [[lo.x - tol, lo.y - tol, lo.z - tol], [lo.x + tol, hi.y + tol, hi.z + tol]],
-                _ => [[lo.x - tol, lo.y - tol, lo.z - tol], [hi.x + tol, hi.y + tol, lo.z + tol]],
+                Some("beam") => [
+                    [lo.x - tol, lo.y - tol, lo.z - tol],
+                    [lo.x + tol, hi.y + tol, hi.z + tol],
+                ],
+                _ => [
+                    [lo.x - tol, lo.y - tol, lo.z - tol],
+                    [hi.x + tol, hi.y + tol, lo.z + tol],
+                ],
             },
         };
         let fixed: Vec<bool> = mesh
@@ -502,7 +591,10 @@ impl Scenario {
             )));
         }
         if n_fixed == mesh.n_nodes() {
-            return Err(self.error_at(&[Name("fixed"), Name("box")], "every node lies in the box: nothing could move; shrink it to the base"));
+            return Err(self.error_at(
+                &[Name("fixed"), Name("box")],
+                "every node lies in the box: nothing could move; shrink it to the base",
+            ));
         }
         let locator = PointLocator::new(&mesh);
         let locate = |p: [f64; 3], key: &[Key<'_>], what: &str| {
@@ -516,14 +608,25 @@ impl Scenario {
         };
         let mut point_loads = Vec::new();
         for (i, pl) in self.spec.loads.point.iter().enumerate() {
-            let at = locate(pl.at, &[Name("loads"), Name("point"), Index(i), Name("at")], "point load")?;
-            point_loads.push(PointLoad { at, force: Vector3::from(pl.force) });
+            let at = locate(
+                pl.at,
+                &[Name("loads"), Name("point"), Index(i), Name("at")],
+                "point load",
+            )?;
+            point_loads.push(PointLoad {
+                at,
+                force: Vector3::from(pl.force),
+            });
         }
         let effector_point = match self.spec.effector.point {
             Some(p) => p,
             None => tip_centre(&mesh),
         };
-        let effector = locate(effector_point, &[Name("effector"), Name("point")], "effector")?;
+        let effector = locate(
+            effector_point,
+            &[Name("effector"), Name("point")],
+            "effector",
+        )?;
         let mut tendons = Vec::new();
         for (i, t) in self.spec.tendon.iter().enumerate() {
             let pts: Vec<[f64; 3]> = match (&t.points, &t.route) {
@@ -543,8 +646,17 @@ impl Scenario {
             }
             let rest: Vec<Vector3<f64>> = points.iter().map(|p| p.position(&mesh.nodes)).collect();
             let total: f64 = rest.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-            if let Some(s) = rest.windows(2).position(|w| (w[1] - w[0]).norm() <= crate::actuation::tendon::MIN_SEGMENT_FRACTION * total.max(size)) {
-                return Err(self.error_at(&key, format!("points {s} and {} coincide: a tendon segment needs a length", s + 1)));
+            if let Some(s) = rest.windows(2).position(|w| {
+                (w[1] - w[0]).norm()
+                    <= crate::actuation::tendon::MIN_SEGMENT_FRACTION * total.max(size)
+            }) {
+                return Err(self.error_at(
+                    &key,
+                    format!(
+                        "points {s} and {} coincide: a tendon segment needs a length",
+                        s + 1
+                    ),
+                ));
             }
             tendons.push(Tendon {
                 name: t.name.clone().unwrap_or_else(|| format!("t{}", i + 1)),
@@ -592,10 +704,19 @@ pub fn tip_centre(mesh: &TetMesh) -> [f64; 3] {
 /// Read a mesh file by extension: `.msh` (Gmsh) or `.vtk` (legacy VTK).
 pub fn read_mesh_file(path: &Path) -> Result<RawMesh> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).as_deref() {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .as_deref()
+    {
         Some("msh") => crate::mesh::gmsh::read_msh(&bytes, Some(path)),
         Some("vtk") => crate::mesh::vtk::read_vtk(&bytes, Some(path)),
-        _ => Err(Error::mesh_parse(Some(path.to_path_buf()), None, "unknown mesh format: use a .msh (Gmsh 2.2 or 4.1) or .vtk (legacy) file")),
+        _ => Err(Error::mesh_parse(
+            Some(path.to_path_buf()),
+            None,
+            "unknown mesh format: use a .msh (Gmsh 2.2 or 4.1) or .vtk (legacy) file",
+        )),
     }
 }
 

@@ -88,9 +88,9 @@ impl Pattern {
                     continue;
                 }
                 // a ≥ b: row a, column b.
-                map[p * k + q] = self
-                    .slot(a as usize, b as usize)
-                    .expect("pattern built from the same groups") as u32;
+                map[p * k + q] =
+                    self.slot(a as usize, b as usize)
+                        .expect("pattern built from the same groups") as u32;
             }
         }
         map
@@ -99,9 +99,8 @@ impl Pattern {
     /// y += A x for the symmetric matrix whose lower triangle is `values`.
     pub fn sym_mul_add(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         for j in 0..self.n {
-            for s in self.col_ptr[j]..self.col_ptr[j + 1] {
-                let i = self.row_idx[s];
-                let v = values[s];
+            let range = self.col_ptr[j]..self.col_ptr[j + 1];
+            for (&i, &v) in self.row_idx[range.clone()].iter().zip(&values[range]) {
                 y[i] += v * x[j];
                 if i != j {
                     y[j] += v * x[i];

@@ -9,13 +9,13 @@
 //! `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q) − f_ext` and whose Hessian is the tangent
 //! `K(q; u) = ∂f_int/∂q + Σ_k u_k ∇²L_k(q)` (symmetric: every load here is conservative).
 
-use super::assembly::{Pattern, NONE};
+use super::assembly::{NONE, Pattern};
 use super::element::Tet4;
 use super::material::Material;
 use crate::actuation::Tendon;
 use crate::error::{Error, Result};
-use crate::mesh::locate::EmbeddedPoint;
 use crate::mesh::TetMesh;
+use crate::mesh::locate::EmbeddedPoint;
 use nalgebra::{Matrix3, Vector3};
 
 /// A dead (constant) force applied at an embedded point.
@@ -104,7 +104,8 @@ impl Model {
         let n_fixed = parts.fixed.iter().filter(|&&f| f).count();
         if n_fixed == 0 {
             return Err(Error::Usage(
-                "no node is fixed: enlarge [fixed] box so it contains the robot's base nodes".into(),
+                "no node is fixed: enlarge [fixed] box so it contains the robot's base nodes"
+                    .into(),
             ));
         }
         if n_fixed == nn {
@@ -139,7 +140,12 @@ impl Model {
         }
         for pl in &parts.point_loads {
             for a in 0..4 {
-                add_node(&dof_map, &mut f_ext, pl.at.nodes[a], &(pl.force * pl.at.weights[a]));
+                add_node(
+                    &dof_map,
+                    &mut f_ext,
+                    pl.at.nodes[a],
+                    &(pl.force * pl.at.weights[a]),
+                );
             }
         }
         // Pattern: elements and tendon segments.
@@ -155,8 +161,11 @@ impl Model {
                 d
             })
             .collect();
-        let tendon_seg_nodes: Vec<Vec<Vec<usize>>> =
-            parts.tendons.iter().map(|t| t.coupled_node_sets()).collect();
+        let tendon_seg_nodes: Vec<Vec<Vec<usize>>> = parts
+            .tendons
+            .iter()
+            .map(|t| t.coupled_node_sets())
+            .collect();
         let tendon_groups: Vec<Vec<Vec<u32>>> = tendon_seg_nodes
             .iter()
             .map(|segs| {
@@ -264,7 +273,13 @@ impl Model {
     /// Total potential energy Π(q; u) (J), or None when an element is inverted (det F ≤ 0).
     #[allow(non_snake_case)]
     /// `ext_scale` multiplies the dead loads (1 for the full load; load stepping uses less).
-    pub fn energy(&self, q: &[f64], u: &[f64], ext_scale: f64, s: &mut ModelScratch) -> Option<f64> {
+    pub fn energy(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        ext_scale: f64,
+        s: &mut ModelScratch,
+    ) -> Option<f64> {
         self.update(q, s);
         let mut w = 0.0;
         for (e, el) in self.elements.iter().enumerate() {
@@ -369,10 +384,8 @@ impl Model {
                 gnorm2 += self.tendon_gradient_norm2(k, &s.x);
             }
             tendon_scale += uk.abs() * gnorm2.sqrt();
-            if let Some(kv) = k_values.as_deref_mut() {
-                if uk != 0.0 {
-                    self.accumulate_tendon_hessian(k, &s.x, uk, kv);
-                }
+            if let (Some(kv), true) = (k_values.as_deref_mut(), uk != 0.0) {
+                self.accumulate_tendon_hessian(k, &s.x, uk, kv);
             }
         }
         for (ri, fi) in r.iter_mut().zip(&self.f_ext) {
@@ -395,7 +408,13 @@ impl Model {
     }
 
     /// Adds `scale · ∇²L_k` into the tangent values.
-    pub fn accumulate_tendon_hessian(&self, k: usize, x: &[Vector3<f64>], scale: f64, kv: &mut [f64]) {
+    pub fn accumulate_tendon_hessian(
+        &self,
+        k: usize,
+        x: &[Vector3<f64>],
+        scale: f64,
+        kv: &mut [f64],
+    ) {
         let t = &self.tendons[k];
         for seg in 0..t.points.len().saturating_sub(1) {
             // Local node order of the segment's group: sorted, deduplicated (coupled_node_sets).

@@ -109,7 +109,9 @@ impl PointLocator {
     pub fn locate(&self, mesh: &TetMesh, p: &Vector3<f64>) -> Result<EmbeddedPoint, f64> {
         let (lo, hi) = mesh.bounding_box();
         let slack = (hi - lo).norm() * 1e-9;
-        if (0..3).any(|i| p[i] < lo[i] - slack || p[i] > hi[i] + slack) || !p.iter().all(|c| c.is_finite()) {
+        if (0..3).any(|i| p[i] < lo[i] - slack || p[i] > hi[i] + slack)
+            || !p.iter().all(|c| c.is_finite())
+        {
             return Err(f64::INFINITY);
         }
         let c = self.cell_of(p);
@@ -161,13 +163,34 @@ mod tests {
     fn cube() -> TetMesh {
         // Unit cube split into 6 tets around the diagonal 0-6.
         let nodes = vec![
-            [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0],
-            [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0],
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0],
+            [0.0, 1.0, 1.0],
         ];
         let tets = vec![
-            [0, 1, 2, 6], [0, 2, 3, 6], [0, 3, 7, 6], [0, 7, 4, 6], [0, 4, 5, 6], [0, 5, 1, 6],
+            [0, 1, 2, 6],
+            [0, 2, 3, 6],
+            [0, 3, 7, 6],
+            [0, 7, 4, 6],
+            [0, 4, 5, 6],
+            [0, 5, 1, 6],
         ];
-        TetMesh::try_new(RawMesh { nodes, tets, skipped_cells: 0 }, 1.0, None).unwrap().0
+        TetMesh::try_new(
+            RawMesh {
+                nodes,
+                tets,
+                skipped_cells: 0,
+            },
+            1.0,
+            None,
+        )
+        .unwrap()
+        .0
     }
 
     #[test]

@@ -6,8 +6,8 @@
 //! element ids), reorients negatively oriented elements and drops unused nodes.
 
 pub mod generate;
-pub mod locate;
 pub mod gmsh;
+pub mod locate;
 pub mod quality;
 pub mod vtk;
 

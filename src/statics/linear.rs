@@ -4,12 +4,12 @@
 use crate::error::{Error, Result};
 use crate::fem::assembly::Pattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
+    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::{Conj, MatMut, Par, Side};
 
 /// Sparse Cholesky (LLᵀ) of a symmetric positive definite matrix with a fixed pattern.
@@ -38,7 +38,8 @@ impl SparseCholesky {
     /// Symbolic analysis (AMD ordering) of `pattern`.
     pub fn new(pattern: &Pattern) -> Result<Self> {
         let n = pattern.n;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
+        let sym =
+            SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
         let symbolic = factorize_symbolic_cholesky(
             sym,
             Side::Lower,
@@ -50,8 +51,9 @@ impl SparseCholesky {
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
-        let mem = MemBuffer::try_new(req)
-            .map_err(|_| Error::LinearSolver("out of memory for the factorization workspace".into()))?;
+        let mem = MemBuffer::try_new(req).map_err(|_| {
+            Error::LinearSolver("out of memory for the factorization workspace".into())
+        })?;
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(SparseCholesky {
             symbolic,
@@ -96,7 +98,9 @@ impl SparseCholesky {
     /// [`factorize`](Self::factorize).
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<()> {
         if !self.factorized {
-            return Err(Error::LinearSolver("solve requested without a valid factorization".into()));
+            return Err(Error::LinearSolver(
+                "solve requested without a valid factorization".into(),
+            ));
         }
         let n = rhs.len();
         let llt = LltRef::new(&self.symbolic, &self.l_values);

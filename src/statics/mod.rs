@@ -4,4 +4,4 @@
 pub mod linear;
 pub mod newton;
 
-pub use newton::{Equilibrium, NewtonSettings, StaticSolver, Start};
+pub use newton::{Equilibrium, NewtonSettings, Start, StaticSolver};

@@ -11,7 +11,7 @@
 
 use super::linear::SparseCholesky;
 use crate::error::{Error, Result};
-use crate::fem::model::{norm, Model, ModelScratch};
+use crate::fem::model::{Model, ModelScratch, norm};
 
 /// Settings of the equilibrium solver (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -120,8 +120,15 @@ struct Loads {
 }
 
 enum StepOutcome {
-    Converged { iterations: usize, residual: f64 },
-    Failed { iterations: usize, residual: f64, why: String },
+    Converged {
+        iterations: usize,
+        residual: f64,
+    },
+    Failed {
+        iterations: usize,
+        residual: f64,
+        why: String,
+    },
 }
 
 impl StaticSolver {
@@ -160,11 +167,20 @@ impl StaticSolver {
             return Err(Error::Usage(format!("tension {} is not finite", bad + 1)));
         }
         let f0 = self.chol.factorizations;
-        let target = Loads { u: u.to_vec(), ext: 1.0 };
+        let target = Loads {
+            u: u.to_vec(),
+            ext: 1.0,
+        };
         let mut total_iters = 0;
-        if let Start::From { q, u: u0 } = start {
-            if q.len() == model.n_free && u0.len() == u.len() {
-                let from = Loads { u: u0.to_vec(), ext: 1.0 };
+        if let Start::From { q, u: u0 } = start
+            && q.len() == model.n_free
+            && u0.len() == u.len()
+        {
+            {
+                let from = Loads {
+                    u: u0.to_vec(),
+                    ext: 1.0,
+                };
                 match self.continuation(model, q, &from, &target, &mut total_iters) {
                     Ok((q, residual, steps)) => {
                         return Ok(Equilibrium {
@@ -182,9 +198,13 @@ impl StaticSolver {
                 }
             }
         }
-        let rest = Loads { u: vec![0.0; u.len()], ext: 0.0 };
+        let rest = Loads {
+            u: vec![0.0; u.len()],
+            ext: 0.0,
+        };
         let q0 = vec![0.0; model.n_free];
-        let (q, residual, steps) = self.continuation(model, &q0, &rest, &target, &mut total_iters)?;
+        let (q, residual, steps) =
+            self.continuation(model, &q0, &rest, &target, &mut total_iters)?;
         Ok(Equilibrium {
             q,
             u: u.to_vec(),
@@ -215,19 +235,30 @@ impl StaticSolver {
             attempts += 1;
             if attempts > self.settings.max_load_steps {
                 return Err(Error::NotConverged {
-                    message: format!("load stepping exceeded {} steps at load fraction {s:.4}", self.settings.max_load_steps),
+                    message: format!(
+                        "load stepping exceeded {} steps at load fraction {s:.4}",
+                        self.settings.max_load_steps
+                    ),
                     iterations: *total_iters,
                     residual: last_residual,
                 });
             }
             let s_try = (s + ds).min(1.0);
             let loads = Loads {
-                u: from.u.iter().zip(&to.u).map(|(a, b)| a + s_try * (b - a)).collect(),
+                u: from
+                    .u
+                    .iter()
+                    .zip(&to.u)
+                    .map(|(a, b)| a + s_try * (b - a))
+                    .collect(),
                 ext: from.ext + s_try * (to.ext - from.ext),
             };
             let mut q_try = q.clone();
             match self.newton(model, &mut q_try, &loads)? {
-                StepOutcome::Converged { iterations, residual } => {
+                StepOutcome::Converged {
+                    iterations,
+                    residual,
+                } => {
                     *total_iters += iterations;
                     q = q_try;
                     s = s_try;
@@ -237,7 +268,11 @@ impl StaticSolver {
                         ds = (ds * 2.0).min(1.0);
                     }
                 }
-                StepOutcome::Failed { iterations, residual, why } => {
+                StepOutcome::Failed {
+                    iterations,
+                    residual,
+                    why,
+                } => {
                     *total_iters += iterations;
                     last_residual = residual;
                     ds *= 0.5;
@@ -262,22 +297,44 @@ impl StaticSolver {
         let st = self.settings.clone();
         let mut residual = f64::NAN;
         for it in 0..st.max_iterations {
-            let scale = match model.assemble_into(q, &loads.u, loads.ext, &mut self.r, Some(&mut self.k), &mut self.scratch) {
+            let scale = match model.assemble_into(
+                q,
+                &loads.u,
+                loads.ext,
+                &mut self.r,
+                Some(&mut self.k),
+                &mut self.scratch,
+            ) {
                 Ok(s) => s,
                 Err(e) => {
-                    return Ok(StepOutcome::Failed { iterations: it, residual, why: e.to_string() });
+                    return Ok(StepOutcome::Failed {
+                        iterations: it,
+                        residual,
+                        why: e.to_string(),
+                    });
                 }
             };
             let rnorm = norm(&self.r);
             residual = relative(rnorm, scale);
             if !residual.is_finite() {
-                return Ok(StepOutcome::Failed { iterations: it, residual, why: "non-finite residual".into() });
+                return Ok(StepOutcome::Failed {
+                    iterations: it,
+                    residual,
+                    why: "non-finite residual".into(),
+                });
             }
             if residual <= st.rtol {
-                return Ok(StepOutcome::Converged { iterations: it, residual });
+                return Ok(StepOutcome::Converged {
+                    iterations: it,
+                    residual,
+                });
             }
             if !self.factorize_shifted(model) {
-                return Ok(StepOutcome::Failed { iterations: it, residual, why: "tangent could not be factorized even with a large shift".into() });
+                return Ok(StepOutcome::Failed {
+                    iterations: it,
+                    residual,
+                    why: "tangent could not be factorized even with a large shift".into(),
+                });
             }
             for (d, r) in self.dq.iter_mut().zip(&self.r) {
                 *d = -r;
@@ -285,7 +342,11 @@ impl StaticSolver {
             self.chol.solve_in_place(&mut self.dq)?;
             let slope: f64 = self.dq.iter().zip(&self.r).map(|(d, r)| d * r).sum();
             let Some(e0) = model.energy(q, &loads.u, loads.ext, &mut self.scratch) else {
-                return Ok(StepOutcome::Failed { iterations: it, residual, why: "invalid state".into() });
+                return Ok(StepOutcome::Failed {
+                    iterations: it,
+                    residual,
+                    why: "invalid state".into(),
+                });
             };
             let mut alpha = 1.0;
             let mut accepted = false;
@@ -293,14 +354,22 @@ impl StaticSolver {
                 for ((t, qi), d) in self.trial.iter_mut().zip(q.iter()).zip(&self.dq) {
                     *t = qi + alpha * d;
                 }
-                if let Some(e1) = model.energy(&self.trial, &loads.u, loads.ext, &mut self.scratch) {
+                if let Some(e1) = model.energy(&self.trial, &loads.u, loads.ext, &mut self.scratch)
+                {
                     // Armijo on the energy; where energy differences drown in round-off (tiny
                     // loads, near convergence) a sufficient decrease of the residual norm also
                     // accepts the step.
                     let armijo = e1 <= e0 + 1e-4 * alpha * slope;
                     let ok = armijo
                         || (model
-                            .assemble_into(&self.trial, &loads.u, loads.ext, &mut self.r_trial, None, &mut self.scratch)
+                            .assemble_into(
+                                &self.trial,
+                                &loads.u,
+                                loads.ext,
+                                &mut self.r_trial,
+                                None,
+                                &mut self.scratch,
+                            )
                             .is_ok()
                             && norm(&self.r_trial) < (1.0 - 1e-4 * alpha) * rnorm);
                     if ok {
@@ -311,18 +380,33 @@ impl StaticSolver {
                 alpha *= 0.5;
             }
             if !accepted {
-                return Ok(StepOutcome::Failed { iterations: it + 1, residual, why: "line search found no decrease".into() });
+                return Ok(StepOutcome::Failed {
+                    iterations: it + 1,
+                    residual,
+                    why: "line search found no decrease".into(),
+                });
             }
             q.copy_from_slice(&self.trial);
         }
         // Last check after the final step.
-        let scale = match model.assemble_into(q, &loads.u, loads.ext, &mut self.r, None, &mut self.scratch) {
-            Ok(s) => s,
-            Err(e) => return Ok(StepOutcome::Failed { iterations: st.max_iterations, residual, why: e.to_string() }),
-        };
+        let scale =
+            match model.assemble_into(q, &loads.u, loads.ext, &mut self.r, None, &mut self.scratch)
+            {
+                Ok(s) => s,
+                Err(e) => {
+                    return Ok(StepOutcome::Failed {
+                        iterations: st.max_iterations,
+                        residual,
+                        why: e.to_string(),
+                    });
+                }
+            };
         residual = relative(norm(&self.r), scale);
         if residual <= st.rtol {
-            return Ok(StepOutcome::Converged { iterations: st.max_iterations, residual });
+            return Ok(StepOutcome::Converged {
+                iterations: st.max_iterations,
+                residual,
+            });
         }
         Ok(StepOutcome::Failed {
             iterations: st.max_iterations,
@@ -338,7 +422,11 @@ impl StaticSolver {
             return true;
         }
         let diag = &model.pattern.diag;
-        let dmax = diag.iter().map(|&s| self.k[s].abs()).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+        let dmax = diag
+            .iter()
+            .map(|&s| self.k[s].abs())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE);
         let mut tau = 1e-8;
         while tau <= 1e4 {
             self.kshift.copy_from_slice(&self.k);
