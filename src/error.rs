@@ -52,7 +52,7 @@ pub enum Error {
     },
 
     /// The scenario file is malformed or a value in it is out of range.
-    #[error("{location}: {field}: {message}")]
+    #[error("{location}: {}{message}", field_prefix(field))]
     Scenario {
         /// File, line and column of the offending value.
         location: Location,
@@ -119,6 +119,14 @@ pub enum Error {
     /// Bad command-line input.
     #[error("{0}")]
     Usage(String),
+}
+
+fn field_prefix(field: &str) -> String {
+    if field.is_empty() {
+        String::new()
+    } else {
+        format!("{field}: ")
+    }
 }
 
 fn source_suffix(file: &Option<PathBuf>) -> String {

@@ -1,6 +1,35 @@
 //! # softreach — reachable workspace of tendon-driven soft robots
 //!
-//! (crate docs are completed as the modules land)
+//! A soft robot is modelled by static finite elements on linear tetrahedra. Its unknowns are the
+//! displacements `q ∈ R^{n_free}` (m) of the free nodes; its tendons pull with tensions
+//! `u ∈ R^{n_u}` (N) bounded by `[min_tension, max_tension]`. Equilibrium is the stationarity of
+//! the total potential energy
+//!
+//! `Π(q; u) = Σ_e V_e W(F_e(q)) + Σ_k u_k L_k(q) − f_extᵀ q`,
+//!
+//! i.e. `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q) − f_ext = 0` (the paper's `K_N(q) = Hᵀ(q) u + F`),
+//! where `W` is the strain-energy density ([`fem::material`]), `L_k` the length of tendon `k`
+//! through guide points embedded in the mesh ([`actuation`]) and `f_ext` gravity plus dead point
+//! loads. The effector position is `p_E(q) = p_E⁰ + C q`.
+//!
+//! The workspace boundary is found, ray by ray, by solving
+//! `min_{u, q} ‖p_E(q) − v‖²  s.t.  r(q; u) = 0, u ∈ U` with Ipopt ([`nlp`]).
+//!
+//! Data flows one way: [`scenario`] → [`mesh`] → [`fem`] + [`actuation`] → [`statics`] /
+//! [`nlp`] → [`io`].
+//!
+//! ```no_run
+//! use softreach::scenario::Scenario;
+//! use softreach::statics::{StaticSolver, Start};
+//! use std::path::Path;
+//!
+//! let scenario = Scenario::load(Path::new("scenarios/trunk-3-tendons.toml"))?;
+//! let (model, _report) = scenario.build_model()?;
+//! let mut solver = StaticSolver::new(&model, scenario.newton_settings())?;
+//! let eq = solver.solve(&model, &[100.0, 0.0, 0.0], Start::Rest)?;
+//! println!("tip at {:?} m", model.effector_position(&eq.q));
+//! # Ok::<(), softreach::Error>(())
+//! ```
 
 // `!(x > 0.0)` is how this crate rejects NaN together with non-positive values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
