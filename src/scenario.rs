@@ -155,6 +155,58 @@ pub struct SolverSpec {
     pub max_iterations: Option<usize>,
 }
 
+/// `[rays]`: the radiating points of the boundary sweep (Algorithm 1).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RaysSpec {
+    /// Centre c of the sphere of radiating points (m). Default: the effector's equilibrium at
+    /// the middle of the tension box, a point inside the workspace.
+    pub center: Option<[f64; 3]>,
+    /// Radius of the sphere (m); every radiating point must lie outside the reachable set.
+    /// Default: twice the diagonal of the mesh's bounding box.
+    pub radius: Option<f64>,
+    /// Rays per great circle (θ_z steps over 2π). Default 72 (the paper).
+    #[serde(default = "default_n_z")]
+    pub n_z: usize,
+    /// Great circles (θ_x steps over π). Default 12 (the paper).
+    #[serde(default = "default_n_x")]
+    pub n_x: usize,
+    /// r: consecutive boundary points farther apart than this (m) trigger gap filling.
+    /// Default: 3π d / n_z with d the bounding-box diagonal of the sweep's boundary points
+    /// (three ray steps on a sphere the size of the workspace).
+    pub gap_threshold: Option<f64>,
+    /// n_s: gap-filling points placed between two distant boundary points. Default 5.
+    #[serde(default = "default_gap_samples")]
+    pub gap_samples: usize,
+    /// A gap point closer than this to its target (m) lies inside the workspace and is labelled
+    /// `interior`. Default: 1e-3 times the gap threshold.
+    pub interior_tol: Option<f64>,
+}
+
+fn default_n_z() -> usize {
+    72
+}
+fn default_n_x() -> usize {
+    12
+}
+fn default_gap_samples() -> usize {
+    5
+}
+
+impl Default for RaysSpec {
+    fn default() -> Self {
+        RaysSpec {
+            center: None,
+            radius: None,
+            n_z: default_n_z(),
+            n_x: default_n_x(),
+            gap_threshold: None,
+            gap_samples: default_gap_samples(),
+            interior_tol: None,
+        }
+    }
+}
+
 /// The whole scenario file.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -179,6 +231,9 @@ pub struct ScenarioFile {
     /// `[solver]`.
     #[serde(default)]
     pub solver: SolverSpec,
+    /// `[rays]`.
+    #[serde(default)]
+    pub rays: RaysSpec,
 }
 
 /// A loaded scenario: the parsed file plus its source for error locations.
@@ -222,9 +277,19 @@ impl Scenario {
                 .span()
                 .map(|s| line_col(source, s.start))
                 .map_or((None, None), |(l, c)| (Some(l), Some(c)));
+            // Without its input attached, toml's Display ends with "in `a.b`": the key path.
+            let mut bare = e.clone();
+            bare.set_input(None);
+            let text = bare.to_string();
+            let field = text
+                .lines()
+                .rev()
+                .find_map(|l| l.strip_prefix("in `").and_then(|r| r.strip_suffix('`')))
+                .unwrap_or_default()
+                .to_string();
             Error::Scenario {
                 location: Location::new(path.map(Path::to_path_buf), line, col),
-                field: String::new(),
+                field,
                 message: e.message().trim().to_string(),
             }
         })?;
@@ -426,6 +491,31 @@ impl Scenario {
                 "must be at least 1",
             ));
         }
+        let r = &s.rays;
+        if r.center.is_some_and(|c| c.iter().any(|v| !v.is_finite())) {
+            return Err(self.error_at(&[Name("rays"), Name("center")], "must be finite"));
+        }
+        for (k, v) in [
+            ("radius", r.radius),
+            ("gap_threshold", r.gap_threshold),
+            ("interior_tol", r.interior_tol),
+        ] {
+            if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(self.error_at(
+                    &[Name("rays"), Name(k)],
+                    format!("must be a positive length in m, got {v}"),
+                ));
+            }
+        }
+        if r.n_z < 2 {
+            return Err(self.error_at(
+                &[Name("rays"), Name("n_z")],
+                format!("needs at least 2 rays per circle, got {}", r.n_z),
+            ));
+        }
+        if r.n_x < 1 {
+            return Err(self.error_at(&[Name("rays"), Name("n_x")], "needs at least 1 circle"));
+        }
         for (i, t) in s.tendon.iter().enumerate() {
             let at = |k: &'static str| [Name("tendon"), Index(i), Name(k)];
             if !(t.min_tension.is_finite() && t.min_tension >= 0.0) {
@@ -488,8 +578,11 @@ impl Scenario {
                             format!("must be greater than z_start ({})", r.z_start),
                         ));
                     }
-                    if r.guides == 0 {
-                        return Err(self.error_at(&rk("guides"), "must be at least 1"));
+                    if r.guides == 0 || r.guides > 10_000 {
+                        return Err(self.error_at(
+                            &rk("guides"),
+                            format!("must be between 1 and 10000, got {}", r.guides),
+                        ));
                     }
                 }
             }
@@ -527,6 +620,15 @@ impl Scenario {
         let m = &self.spec.mesh;
         if let Some(file) = &m.file {
             let path = self.base_dir().join(file);
+            if !path.is_file() {
+                return Err(self.error_at(
+                    &[Name("mesh"), Name("file")],
+                    format!(
+                        "mesh file {} does not exist (paths are relative to the scenario file)",
+                        path.display()
+                    ),
+                ));
+            }
             let raw = read_mesh_file(&path)?;
             return TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path));
         }

@@ -86,6 +86,8 @@ pub struct ModelScratch {
     /// Current node displacements (m), taken from q directly (not `x − X`, which would lose
     /// digits when displacements are small).
     pub d: Vec<Vector3<f64>>,
+    /// Free-dof scratch vector (kept zeroed between uses).
+    pub g: Vec<f64>,
 }
 
 impl Model {
@@ -308,7 +310,8 @@ impl Model {
 
     /// Residual `r = f_int + Σ u_k ∇L_k − f_ext` into `r` and, when given, the tangent values
     /// (lower triangle, in `self.pattern` order) into `k_values`. Also returns the force scale
-    /// `‖f_int‖ + ‖f_ext‖ + Σ |u_k| ‖∇L_k‖` used for relative residuals. `ext_scale`
+    /// `‖f_int‖ + ‖f_ext‖ + Σ max(|u_k|, 10⁻³ ū_k) ‖∇L_k‖` (ū_k the upper tension bound) used
+    /// for relative residuals: the floor keeps them meaningful at zero tension. `ext_scale`
     /// multiplies the dead loads.
     ///
     /// Errors with [`Error::InvalidState`] naming the inverted elements.
@@ -373,17 +376,16 @@ impl Model {
         let fint_norm = norm(r);
         let mut tendon_scale = 0.0;
         for (k, t) in self.tendons.iter().enumerate() {
-            let mut gnorm2 = 0.0;
             let uk = u[k];
-            // Gradient may list a node several times: accumulate into r directly and measure the
-            // norm through a small per-tendon pass below.
             t.for_each_gradient(&s.x, |node, g| {
                 add_node(&self.dof_map, r, node, &(g * uk));
             });
-            if uk != 0.0 {
-                gnorm2 += self.tendon_gradient_norm2(k, &s.x);
+            // Force reference of this tendon: its actual force, but at least 1e-3 of the force
+            // at its upper bound, so that residuals stay meaningful at (near) zero tension.
+            let u_ref = uk.abs().max(1e-3 * self.tendons[k].max_tension.abs());
+            if u_ref > 0.0 {
+                tendon_scale += u_ref * self.tendon_gradient_norm(k, &s.x, &mut s.g);
             }
-            tendon_scale += uk.abs() * gnorm2.sqrt();
             if let (Some(kv), true) = (k_values.as_deref_mut(), uk != 0.0) {
                 self.accumulate_tendon_hessian(k, &s.x, uk, kv);
             }
@@ -394,17 +396,21 @@ impl Model {
         Ok(fint_norm + ext_scale.abs() * norm(&self.f_ext) + tendon_scale)
     }
 
-    fn tendon_gradient_norm2(&self, k: usize, x: &[Vector3<f64>]) -> f64 {
-        let mut g = std::collections::BTreeMap::<u32, f64>::new();
-        self.tendons[k].for_each_gradient(x, |node, v| {
+    /// ‖∇L_k‖ over the free dofs, using `g` (resized to n_free, left zeroed) as scratch.
+    fn tendon_gradient_norm(&self, k: usize, x: &[Vector3<f64>], g: &mut Vec<f64>) -> f64 {
+        g.resize(self.n_free, 0.0);
+        self.tendons[k].for_each_gradient(x, |node, v| add_node(&self.dof_map, g, node, &v));
+        let mut n2 = 0.0;
+        self.tendons[k].for_each_gradient(x, |node, _| {
             for i in 0..3 {
                 let d = self.dof_map[3 * node + i];
                 if d != NONE {
-                    *g.entry(d).or_default() += v[i];
+                    n2 += g[d as usize] * g[d as usize];
+                    g[d as usize] = 0.0;
                 }
             }
         });
-        g.values().map(|v| v * v).sum()
+        n2.sqrt()
     }
 
     /// Adds `scale · ∇²L_k` into the tangent values.

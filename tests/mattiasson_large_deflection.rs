@@ -1,0 +1,160 @@
+//! Large-deflection cantilever under a dead tip load against Mattiasson's elastica solution.
+//!
+//! Reference: K. Mattiasson, "Numerical results from large deflection beam and frame problems
+//! analysed by means of elliptic integrals", Int. J. Numer. Meth. Eng. 17 (1981) 145–153,
+//! Table 1: for a cantilever with a vertical dead tip load, at P L² / EI = 1, 2, 5 the tip
+//! deflection is v/L = 0.30172, 0.49346, 0.71379 and the tip's horizontal shortening
+//! (L − x)/L = 0.05643, 0.16064, 0.38763.
+//!
+//! Discretization stiffness: P1 tetrahedra lock in bending, so the mesh is stiffer than EI. The
+//! test calibrates `EI_eff = P L³ / (3 δ_small)` from the same mesh's linear-material response to
+//! a small tip load and defines the load parameter with EI_eff; what remains is the geometric
+//! nonlinearity, which is what this test is about.
+//!
+//! Mesh: beam generator, box L × h × h = 1.0 × 0.05 × 0.05 m (L/h = 20), cells MESH below.
+//! BCs: every node of the x = 0 face fixed.
+//! Load: total P along −z on the x = L face, nodal point loads with the trapezoidal weights of a
+//! uniform traction; dead (it keeps its direction). Tip displacement: the load-weighted mean of
+//! the face nodes' displacements.
+//! Parameters: E = 1e6 Pa, ν = 0; StVK and neo-Hookean. Solved from rest at PL²/EI_eff = 1,
+//! then continued (`Start::From`) to 2 and 5.
+//! Measured (mesh 60 × 3 × 3, EI_eff = 1.373 EI), relative error of v/L and (L − x)/L:
+//! StVK        PL²/EI = 1: −0.12 %, +0.33 %; 2: −0.06 %, +0.28 %; 5: +0.17 %, +0.37 %
+//! neo-Hookean PL²/EI = 1: −0.10 %, +0.07 %; 2: −0.05 %, −0.01 %; 5: +0.20 %, +0.04 %
+//! (40 × 2 × 2, EI_eff = 1.82 EI: within 0.71 %; 80 × 4 × 4, EI_eff = 1.21 EI: within 0.39 %).
+//! Tolerance: 1 % relative on both ratios (measured at most 0.37 %). Without the calibration the
+//! 37 % locking stiffness would dominate.
+
+use softreach::fem::assembly::NONE;
+use softreach::fem::model::Model;
+use softreach::scenario::Scenario;
+use softreach::statics::{NewtonSettings, Start, StaticSolver};
+use std::time::Instant;
+
+const L: f64 = 1.0;
+const H: f64 = 0.05;
+const E: f64 = 1.0e6;
+const MESH: [usize; 3] = [60, 3, 3];
+/// Relative tolerance on v/L and (L − x)/L.
+const TOL: f64 = 0.01;
+
+/// (P L² / EI, v / L, (L − x) / L), Mattiasson 1981 Table 1.
+const MATTIASSON: [(f64, f64, f64); 3] = [
+    (1.0, 0.30172, 0.05643),
+    (2.0, 0.49346, 0.16064),
+    (5.0, 0.71379, 0.38763),
+];
+
+fn weight(j: usize, n: usize) -> f64 {
+    if j == 0 || j == n {
+        0.5 / n as f64
+    } else {
+        1.0 / n as f64
+    }
+}
+
+fn model(material: &str, p: f64) -> Model {
+    let [nx, ny, nz] = MESH;
+    let mut s = format!(
+        r#"
+[mesh]
+generator = "beam"
+size = [{L}, {H}, {H}]
+cells = [{nx}, {ny}, {nz}]
+
+[material]
+model = "{material}"
+young = {E}
+poisson = 0.0
+
+[fixed]
+box = [[0.0, 0.0, 0.0], [0.0, {H}, {H}]]
+
+[effector]
+point = [{L}, {c}, {c}]
+"#,
+        c = H / 2.0
+    );
+    for j in 0..=ny {
+        for k in 0..=nz {
+            let (y, z) = (H * j as f64 / ny as f64, H * k as f64 / nz as f64);
+            let f = -p * weight(j, ny) * weight(k, nz);
+            s.push_str(&format!(
+                "[[loads.point]]\nat = [{L}, {y}, {z}]\nforce = [0.0, 0.0, {f:e}]\n"
+            ));
+        }
+    }
+    Scenario::parse(&s, None).unwrap().build_model().unwrap().0
+}
+
+/// Load-weighted mean displacement of the loaded face: (u_x, u_z) (m).
+fn tip_displacement(model: &Model, q: &[f64]) -> (f64, f64) {
+    let total: f64 = model.f_ext.iter().sum();
+    let (mut ux, mut uz) = (0.0, 0.0);
+    for node in 0..model.mesh.n_nodes() {
+        let (dx, dz) = (model.dof_map[3 * node], model.dof_map[3 * node + 2]);
+        if dz != NONE {
+            let w = model.f_ext[dz as usize] / total;
+            ux += w * q[dx as usize];
+            uz += w * q[dz as usize];
+        }
+    }
+    (ux, uz)
+}
+
+#[test]
+fn tip_displacements_follow_the_elastica() {
+    let t0 = Instant::now();
+    // Calibration: linear material (its response is exactly linear in P, so "small load" is any
+    // load). Not a tiny load: at P = 1e-3 N the residual has a round-off floor (F − I is formed
+    // from F = I + H) of ~2e-9 relative, above the default rtol, and Newton never converges.
+    let ei = E * H.powi(4) / 12.0;
+    let p_small = ei / (L * L);
+    let lin = model("linear", p_small);
+    let mut solver = StaticSolver::new(&lin, NewtonSettings::default()).unwrap();
+    let eq = solver.solve(&lin, &[], Start::Rest).unwrap();
+    let delta = -tip_displacement(&lin, &eq.q).1;
+    let ei_eff = p_small * L.powi(3) / (3.0 * delta);
+    println!(
+        "mesh {MESH:?}: EI = {ei:.5} N m², EI_eff = {ei_eff:.5} N m² (ratio {:.4})",
+        ei_eff / ei
+    );
+    for material in ["stvk", "neo-hookean"] {
+        let mut prev: Option<Vec<f64>> = None;
+        for (k, v_ref, s_ref) in MATTIASSON {
+            let t = Instant::now();
+            let m = model(material, k * ei_eff / (L * L));
+            let mut solver = StaticSolver::new(&m, NewtonSettings::default()).unwrap();
+            let start = match &prev {
+                Some(q) => Start::From { q, u: &[] },
+                None => Start::Rest,
+            };
+            let eq = solver.solve(&m, &[], start).unwrap();
+            assert!(eq.converged);
+            assert!(
+                !eq.restarted_from_rest,
+                "continuation from the previous load failed"
+            );
+            let (ux, uz) = tip_displacement(&m, &eq.q);
+            let (v, s) = (-uz / L, -ux / L);
+            println!(
+                "{material:12} PL²/EI_eff = {k}: v/L = {v:.5} (ref {v_ref}, {:+.2} %), (L−x)/L = {s:.5} (ref {s_ref}, {:+.2} %); {} load steps, {} iterations, {:.2} s",
+                100.0 * (v / v_ref - 1.0),
+                100.0 * (s / s_ref - 1.0),
+                eq.load_steps,
+                eq.iterations,
+                t.elapsed().as_secs_f64()
+            );
+            assert!(
+                (v / v_ref - 1.0).abs() < TOL,
+                "{material} PL²/EI = {k}: v/L = {v:.5}, ref {v_ref}"
+            );
+            assert!(
+                (s / s_ref - 1.0).abs() < TOL,
+                "{material} PL²/EI = {k}: (L−x)/L = {s:.5}, ref {s_ref}"
+            );
+            prev = Some(eq.q);
+        }
+    }
+    println!("total {:.2} s", t0.elapsed().as_secs_f64());
+}
