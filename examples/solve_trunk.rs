@@ -3,9 +3,9 @@
 //!
 //! Run: `cargo run --release --example solve_trunk [-- scenarios/trunk-3-tendons.toml]`
 
-use softreach::io::vtu::{write_vtu, PointField};
+use softreach::io::vtu::{PointField, write_vtu};
 use softreach::scenario::Scenario;
-use softreach::statics::{StaticSolver, Start};
+use softreach::statics::{Start, StaticSolver};
 use std::path::PathBuf;
 
 fn main() -> Result<(), softreach::Error> {

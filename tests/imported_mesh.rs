@@ -8,7 +8,7 @@
 
 use softreach::mesh::generate;
 use softreach::scenario::Scenario;
-use softreach::statics::{NewtonSettings, StaticSolver, Start};
+use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -46,12 +46,28 @@ fn write_msh41(path: &Path, nodes: &[[f64; 3]], tets: &[[usize; 4]], scale: f64)
         writeln!(s, "{}", i + 1).unwrap();
     }
     for p in nodes {
-        writeln!(s, "{:e} {:e} {:e}", p[0] * scale, p[1] * scale, p[2] * scale).unwrap();
+        writeln!(
+            s,
+            "{:e} {:e} {:e}",
+            p[0] * scale,
+            p[1] * scale,
+            p[2] * scale
+        )
+        .unwrap();
     }
     s.push_str("$EndNodes\n");
     writeln!(s, "$Elements\n1 {n} 1 {n}\n3 1 4 {n}", n = tets.len()).unwrap();
     for (e, t) in tets.iter().enumerate() {
-        writeln!(s, "{} {} {} {} {}", e + 1, t[0] + 1, t[1] + 1, t[2] + 1, t[3] + 1).unwrap();
+        writeln!(
+            s,
+            "{} {} {} {} {}",
+            e + 1,
+            t[0] + 1,
+            t[1] + 1,
+            t[2] + 1,
+            t[3] + 1
+        )
+        .unwrap();
     }
     s.push_str("$EndElements\n");
     std::fs::write(path, s).unwrap();
@@ -59,7 +75,9 @@ fn write_msh41(path: &Path, nodes: &[[f64; 3]], tets: &[[usize; 4]], scale: f64)
 
 fn write_vtk_binary(path: &Path, nodes: &[[f64; 3]], tets: &[[usize; 4]]) {
     let mut b: Vec<u8> = Vec::new();
-    b.extend_from_slice(b"# vtk DataFile Version 2.0\nexported beam\nBINARY\nDATASET UNSTRUCTURED_GRID\n");
+    b.extend_from_slice(
+        b"# vtk DataFile Version 2.0\nexported beam\nBINARY\nDATASET UNSTRUCTURED_GRID\n",
+    );
     b.extend_from_slice(format!("POINTS {} double\n", nodes.len()).as_bytes());
     for p in nodes {
         for c in p {
@@ -68,7 +86,9 @@ fn write_vtk_binary(path: &Path, nodes: &[[f64; 3]], tets: &[[usize; 4]]) {
     }
     // Tetrahedra plus one triangle per tet (to be skipped).
     let n_cells = 2 * tets.len();
-    b.extend_from_slice(format!("\nCELLS {} {}\n", n_cells, tets.len() * 5 + tets.len() * 4).as_bytes());
+    b.extend_from_slice(
+        format!("\nCELLS {} {}\n", n_cells, tets.len() * 5 + tets.len() * 4).as_bytes(),
+    );
     for t in tets {
         b.extend_from_slice(&4i32.to_be_bytes());
         for &v in t {
@@ -101,7 +121,9 @@ fn imported_meshes_match_the_generator() {
     let raw = generate::beam([0.1, 0.01, 0.01], [10, 2, 2]).unwrap();
     let dir = temp_dir("import");
     let generated = Scenario::parse(
-        &format!("[mesh]\ngenerator = \"beam\"\nsize = [0.1, 0.01, 0.01]\ncells = [10, 2, 2]\n{BODY}"),
+        &format!(
+            "[mesh]\ngenerator = \"beam\"\nsize = [0.1, 0.01, 0.01]\ncells = [10, 2, 2]\n{BODY}"
+        ),
         None,
     )
     .unwrap();
@@ -109,7 +131,11 @@ fn imported_meshes_match_the_generator() {
 
     write_msh41(&dir.join("beam.msh"), &raw.nodes, &raw.tets, 1000.0);
     let msh_toml = dir.join("beam-msh.toml");
-    std::fs::write(&msh_toml, format!("[mesh]\nfile = \"beam.msh\"\nscale = 0.001\n{BODY}")).unwrap();
+    std::fs::write(
+        &msh_toml,
+        format!("[mesh]\nfile = \"beam.msh\"\nscale = 0.001\n{BODY}"),
+    )
+    .unwrap();
     let (p_msh, _) = solve(&Scenario::load(&msh_toml).unwrap());
 
     write_vtk_binary(&dir.join("beam.vtk"), &raw.nodes, &raw.tets);
@@ -122,7 +148,10 @@ fn imported_meshes_match_the_generator() {
     assert!(d0 > 1e-3, "the tendon and gravity move the tip: {p_gen:?}");
     for (name, p) in [("msh", &p_msh), ("vtk", &p_vtk)] {
         for i in 0..3 {
-            assert!((p[i] - p_gen[i]).abs() <= 1e-12 * 0.1 + 1e-9 * d0, "{name}: {p:?} vs {p_gen:?}");
+            assert!(
+                (p[i] - p_gen[i]).abs() <= 1e-12 * 0.1 + 1e-9 * d0,
+                "{name}: {p:?} vs {p_gen:?}"
+            );
         }
     }
     std::fs::remove_dir_all(dir).ok();
@@ -141,6 +170,13 @@ fn reoriented_and_unused_nodes_are_reported_not_fatal() {
     let (model, report) = Scenario::load(&toml).unwrap().build_model().unwrap();
     assert_eq!(report.reoriented, vec![0, 3]);
     assert_eq!(report.dropped_nodes, 1);
-    assert!(model.mesh.tets.iter().enumerate().all(|(e, _)| model.mesh.tet_volume(e) > 0.0));
+    assert!(
+        model
+            .mesh
+            .tets
+            .iter()
+            .enumerate()
+            .all(|(e, _)| model.mesh.tet_volume(e) > 0.0)
+    );
     std::fs::remove_dir_all(dir).ok();
 }

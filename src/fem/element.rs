@@ -43,18 +43,22 @@ impl Tet4 {
         })
     }
 
-    /// Deformation gradient from the nodal displacements `u_a` (m).
-    ///
-    /// Computed as `I + Σ_{a≥1} (u_a − u_0) ⊗ ∇N_a` (using `Σ_a ∇N_a = 0`): the differences of
-    /// neighbouring displacements are small where the strain is small, so this keeps the
-    /// displacement gradient accurate to round-off even under tiny loads.
+    /// Displacement gradient `H = ∂u/∂X = Σ_{a≥1} (u_a − u_0) ⊗ ∇N_a` (using `Σ_a ∇N_a = 0`)
+    /// from the nodal displacements `u_a` (m). Differences of neighbouring displacements are
+    /// small where the strain is small, so H stays accurate to round-off even under tiny loads;
+    /// the materials take H directly (`Material::*_grad`) so that `F = I + H` never rounds it.
     #[allow(non_snake_case)]
-    pub fn deformation_gradient(&self, u: &[Vector3<f64>; 4]) -> Matrix3<f64> {
+    pub fn displacement_gradient(&self, u: &[Vector3<f64>; 4]) -> Matrix3<f64> {
         let mut H = Matrix3::zeros();
         for a in 1..4 {
             H += (u[a] - u[0]) * self.grads[a].transpose();
         }
-        H + Matrix3::identity()
+        H
+    }
+
+    /// Deformation gradient `F = I + H` (see [`displacement_gradient`](Self::displacement_gradient)).
+    pub fn deformation_gradient(&self, u: &[Vector3<f64>; 4]) -> Matrix3<f64> {
+        self.displacement_gradient(u) + Matrix3::identity()
     }
 
     /// Nodal forces `f_a = V P ∇N_a`, as 12 values in local dof order, added into `out`.

@@ -285,8 +285,8 @@ impl Model {
         self.update(q, s);
         let mut w = 0.0;
         for (e, el) in self.elements.iter().enumerate() {
-            let F = el.deformation_gradient(&self.element_displacements(&s.d, e));
-            w += el.volume * self.material.energy_density(&F)?;
+            let H = el.displacement_gradient(&self.element_displacements(&s.d, e));
+            w += el.volume * self.material.energy_density_grad(&H)?;
         }
         for (k, t) in self.tendons.iter().enumerate() {
             w += u[k] * t.length(&s.x);
@@ -332,12 +332,12 @@ impl Model {
         }
         let mut bad = Vec::new();
         for (e, el) in self.elements.iter().enumerate() {
-            let F = el.deformation_gradient(&self.element_displacements(&s.d, e));
+            let H = el.displacement_gradient(&self.element_displacements(&s.d, e));
             let dofs = &self.elem_dofs[e];
             let mut fe = [0.0; 12];
             match k_values.as_deref_mut() {
                 Some(kv) => {
-                    let Some((_, P, A)) = self.material.evaluate(&F) else {
+                    let Some((_, P, A)) = self.material.evaluate_grad(&H) else {
                         bad.push(e);
                         continue;
                     };
@@ -354,7 +354,7 @@ impl Model {
                     }
                 }
                 None => {
-                    let Some(P) = self.material.first_piola(&F) else {
+                    let Some(P) = self.material.first_piola_grad(&H) else {
                         bad.push(e);
                         continue;
                     };

@@ -1,34 +1,45 @@
 //! Small-strain linear isotropic elasticity (for validation against linear theory).
 //!
-//! `ε = sym(F − I)`, `W = μ ε:ε + λ/2 (tr ε)²` (J/m³), `P = 2μ ε + λ tr(ε) I` (Pa), and the
-//! constant tangent `A_ijkl = λ δ_ij δ_kl + μ (δ_ik δ_jl + δ_il δ_jk)`. Because `W` depends on `F`
-//! only through the symmetric `ε`, `P` is symmetric and `∂W/∂F = ∂W/∂ε`. The third derivative
-//! is zero. Not invariant under rotations: use it only for small displacements.
+//! In terms of the displacement gradient `H = F − I`: `ε = sym(H)`,
+//! `W = μ ε:ε + λ/2 (tr ε)²` (J/m³), `P = 2μ ε + λ tr(ε) I` (Pa), and the constant tangent
+//! `A_ijkl = λ δ_ij δ_kl + μ (δ_ik δ_jl + δ_il δ_jk)`. Because `W` depends on `H` only through
+//! the symmetric `ε`, `P` is symmetric and `∂W/∂F = ∂W/∂ε`. The third derivative is zero. Not
+//! invariant under rotations: use it only for small displacements.
+//!
+//! Everything is computed from `H` directly, never from `F − I`, so no bits of a tiny `H` are
+//! lost.
 
 use nalgebra::Matrix3;
 
 use super::{Mat9, delta, tensor4};
 
-/// Small strain `ε = (D + Dᵀ)/2` with `D = F − I` (dimensionless).
+/// Small strain `ε = (H + Hᵀ)/2` (dimensionless) from the displacement gradient `H`.
 #[allow(non_snake_case)]
-fn small_strain(F: &Matrix3<f64>) -> Matrix3<f64> {
-    let D = F - Matrix3::identity();
-    (D + D.transpose()) * 0.5
+fn small_strain(H: &Matrix3<f64>) -> Matrix3<f64> {
+    (H + H.transpose()) * 0.5
 }
 
-/// `W = μ ε:ε + λ/2 (tr ε)²` (J/m³).
-#[allow(non_snake_case)]
-pub(super) fn energy(mu: f64, lambda: f64, F: &Matrix3<f64>) -> f64 {
-    let eps = small_strain(F);
+/// `W = μ ε:ε + λ/2 (tr ε)²` (J/m³) from `ε`.
+fn energy_from_strain(mu: f64, lambda: f64, eps: &Matrix3<f64>) -> f64 {
     let tr = eps.trace();
     mu * eps.norm_squared() + 0.5 * lambda * tr * tr
 }
 
-/// `P = 2μ ε + λ tr(ε) I` (Pa).
-#[allow(non_snake_case)]
-pub(super) fn first_piola(mu: f64, lambda: f64, F: &Matrix3<f64>) -> Matrix3<f64> {
-    let eps = small_strain(F);
+/// `P = 2μ ε + λ tr(ε) I` (Pa) from `ε`.
+fn stress_from_strain(mu: f64, lambda: f64, eps: &Matrix3<f64>) -> Matrix3<f64> {
     eps * (2.0 * mu) + Matrix3::identity() * (lambda * eps.trace())
+}
+
+/// `W(H)` (J/m³).
+#[allow(non_snake_case)]
+pub(super) fn energy(mu: f64, lambda: f64, H: &Matrix3<f64>) -> f64 {
+    energy_from_strain(mu, lambda, &small_strain(H))
+}
+
+/// `P(H) = 2μ ε + λ tr(ε) I` (Pa).
+#[allow(non_snake_case)]
+pub(super) fn first_piola(mu: f64, lambda: f64, H: &Matrix3<f64>) -> Matrix3<f64> {
+    stress_from_strain(mu, lambda, &small_strain(H))
 }
 
 /// The isotropic elasticity tensor `λ δ_ij δ_kl + μ (δ_ik δ_jl + δ_il δ_jk)` (Pa) in 9×9 layout.
@@ -39,26 +50,39 @@ pub(super) fn tangent(mu: f64, lambda: f64) -> Mat9 {
     })
 }
 
-/// `(W, P, A)` in one pass.
+/// `(W, P, A)` in one pass, from `H`.
 #[allow(non_snake_case)]
-pub(super) fn evaluate(mu: f64, lambda: f64, F: &Matrix3<f64>) -> (f64, Matrix3<f64>, Mat9) {
-    let eps = small_strain(F);
-    let tr = eps.trace();
-    let W = mu * eps.norm_squared() + 0.5 * lambda * tr * tr;
-    let P = eps * (2.0 * mu) + Matrix3::identity() * (lambda * tr);
-    (W, P, tangent(mu, lambda))
+pub(super) fn evaluate(mu: f64, lambda: f64, H: &Matrix3<f64>) -> (f64, Matrix3<f64>, Mat9) {
+    let eps = small_strain(H);
+    (
+        energy_from_strain(mu, lambda, &eps),
+        stress_from_strain(mu, lambda, &eps),
+        tangent(mu, lambda),
+    )
 }
 
 #[cfg(test)]
 #[allow(non_snake_case)]
 mod tests {
-    use super::super::test_support::{check_derivatives, material, rel_err};
+    use super::super::test_support::{
+        check_derivatives, check_grad_derivatives, check_tiny_strain, material, rel_err,
+    };
     use super::super::{MaterialModel, delta, tensor4, vec_index};
     use nalgebra::Matrix3;
 
     #[test]
     fn derivatives_match_finite_differences() {
         check_derivatives(MaterialModel::Linear, 1e-6);
+    }
+
+    #[test]
+    fn grad_derivatives_match_finite_differences_and_f_versions() {
+        check_grad_derivatives(MaterialModel::Linear, 1e-6);
+    }
+
+    #[test]
+    fn tiny_strain_matches_linearized_response() {
+        check_tiny_strain(MaterialModel::Linear, 1e-9);
     }
 
     #[test]

@@ -1,11 +1,11 @@
-//! Isotropic hyperelastic material models, evaluated per quadrature point from the deformation
-//! gradient `F` (3×3, dimensionless).
+//! Isotropic hyperelastic material models, evaluated per quadrature point from the displacement
+//! gradient `H = ∂u/∂X` (3×3, dimensionless), with deformation gradient `F = I + H`.
 //!
 //! All models take the Lamé parameters `μ = E / (2 (1 + ν))` and `λ = E ν / ((1 + ν)(1 − 2ν))`
 //! (Pa) from Young's modulus `E` and Poisson's ratio `ν`. Energies are per unit reference volume
 //! (J/m³):
 //!
-//! - **Linear** (small strain, for validation): `ε = sym(F − I)`,
+//! - **Linear** (small strain, for validation): `ε = sym(H)`,
 //!   `W = μ ε:ε + λ/2 (tr ε)²`.
 //! - **StVK** (Saint Venant–Kirchhoff): `E = (FᵀF − I)/2`, `W = μ E:E + λ/2 (tr E)²`.
 //! - **Neo-Hookean** (compressible, Bonet & Wood): `J = det F`,
@@ -13,6 +13,21 @@
 //!
 //! All three have zero energy and stress at `F = I` and the same small-strain tangent
 //! `A_ijkl = λ δ_ij δ_kl + μ (δ_ik δ_jl + δ_il δ_jk)` there.
+//!
+//! # `H`-based and `F`-based entry points
+//! The primary API takes `H` ([`Material::energy_density_grad`], [`Material::first_piola_grad`],
+//! [`Material::tangent_grad`], [`Material::evaluate_grad`],
+//! [`Material::tangent_derivative_grad`]). Every model computes strains, `J − 1`, `ln J` and the
+//! stress from `H` without forming `F − I` or any other difference of nearly equal `O(1)`
+//! numbers, so under tiny loads (`|H| ~ 1e-6` and below) `W` and `P` keep full relative
+//! accuracy; see the model files for the formulas. Passing `F` instead would already have
+//! rounded `H` to an absolute `≈ 1e-16` when `F = I + H` was formed, leaving a round-off floor
+//! in the Newton residual.
+//!
+//! The `F`-based functions ([`Material::energy_density`], [`Material::first_piola`],
+//! [`Material::tangent`], [`Material::evaluate`], [`Material::tangent_derivative`]) are thin
+//! wrappers that call the `H` versions with `H = F − I`; they are kept for callers that only
+//! have `F`.
 //!
 //! # Layout of fourth-order tensors
 //! A 3×3 tensor `T` is flattened row-major: entry `T_ij` sits at `vec_index(i, j) = 3 i + j`
@@ -22,8 +37,9 @@
 //!
 //! # Invalid states
 //! Every evaluation returns `None` when `det F ≤ 0` (an inverted or degenerate element), when
-//! `det F` is not finite (e.g. `F` contains NaN), or when a result would overflow. It never
-//! returns NaN. Callers treat `None` as `W = +∞`.
+//! `det F` is not finite (e.g. `H` contains NaN), or when a result would overflow. It never
+//! returns NaN. Callers treat `None` as `W = +∞`. `det F` is evaluated as `1 + (J − 1)` with
+//! `J − 1` from the exact expansion of `det(I + H)` ([`det_minus_one`]).
 //!
 //! Everything here works on stack-allocated nalgebra types; nothing allocates.
 
@@ -41,7 +57,7 @@ type Mat9 = SMatrix<f64, 9, 9>;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum MaterialModel {
-    /// Small-strain linear elasticity, `W = μ ε:ε + λ/2 (tr ε)²`, `ε = sym(F − I)`.
+    /// Small-strain linear elasticity, `W = μ ε:ε + λ/2 (tr ε)²`, `ε = sym(H) = sym(F − I)`.
     /// Not frame-indifferent; meant for validating against linear theory.
     Linear,
     /// Saint Venant–Kirchhoff, `W = μ E:E + λ/2 (tr E)²`, `E = (FᵀF − I)/2`.
@@ -80,11 +96,34 @@ fn tensor4(t: impl Fn(usize, usize, usize, usize) -> f64) -> Mat9 {
     Mat9::from_fn(|r, c| t(r / 3, r % 3, c / 3, c % 3))
 }
 
-/// `J = det F` if it is finite and positive, else `None`.
+/// Second principal invariant `I₂(H) = ½((tr H)² − tr(H²))`, summed as the three principal
+/// 2×2 minors.
 #[allow(non_snake_case)]
-fn checked_jacobian(F: &Matrix3<f64>) -> Option<f64> {
-    let J = F.determinant();
-    (J.is_finite() && J > 0.0).then_some(J)
+fn second_invariant(H: &Matrix3<f64>) -> f64 {
+    (H[(0, 0)] * H[(1, 1)] - H[(0, 1)] * H[(1, 0)])
+        + (H[(0, 0)] * H[(2, 2)] - H[(0, 2)] * H[(2, 0)])
+        + (H[(1, 1)] * H[(2, 2)] - H[(1, 2)] * H[(2, 1)])
+}
+
+/// `J − 1 = det(I + H) − 1 = tr H + I₂(H) + det H` (exact expansion), accurate to round-off
+/// relative to `|H|` also when `H` is tiny.
+#[allow(non_snake_case)]
+fn det_minus_one(H: &Matrix3<f64>) -> f64 {
+    H.trace() + second_invariant(H) + H.determinant()
+}
+
+/// `J − 1` (see [`det_minus_one`]) if `J = 1 + (J − 1)` is finite and positive, else `None`.
+#[allow(non_snake_case)]
+fn checked_jacobian_minus_one(H: &Matrix3<f64>) -> Option<f64> {
+    let jm1 = det_minus_one(H);
+    let J = 1.0 + jm1;
+    (J.is_finite() && J > 0.0).then_some(jm1)
+}
+
+/// Displacement gradient `H = F − I` for the `F`-based wrappers.
+#[allow(non_snake_case)]
+fn displacement_gradient(F: &Matrix3<f64>) -> Matrix3<f64> {
+    F - Matrix3::identity()
 }
 
 /// True if every entry is finite.
@@ -134,72 +173,124 @@ impl Material {
         (mu, lambda)
     }
 
-    /// Strain-energy density `W(F)` (J/m³, per unit reference volume). `None` if `det F ≤ 0`.
+    /// Strain-energy density `W` (J/m³, per unit reference volume) from the displacement
+    /// gradient `H = F − I`. `None` if `det F ≤ 0` or non-finite.
     #[allow(non_snake_case)]
-    pub fn energy_density(&self, F: &Matrix3<f64>) -> Option<f64> {
-        let J = checked_jacobian(F)?;
+    pub fn energy_density_grad(&self, H: &Matrix3<f64>) -> Option<f64> {
+        let jm1 = checked_jacobian_minus_one(H)?;
         let (mu, lambda) = self.lame();
         let W = match self.model {
-            MaterialModel::Linear => linear::energy(mu, lambda, F),
-            MaterialModel::Stvk => stvk::energy(mu, lambda, F),
-            MaterialModel::NeoHookean => neo_hookean::energy(mu, lambda, F, J),
+            MaterialModel::Linear => linear::energy(mu, lambda, H),
+            MaterialModel::Stvk => stvk::energy(mu, lambda, H),
+            MaterialModel::NeoHookean => neo_hookean::energy(mu, lambda, H, jm1),
         };
         W.is_finite().then_some(W)
     }
 
-    /// First Piola–Kirchhoff stress `P = ∂W/∂F` (Pa). `None` if `det F ≤ 0`.
+    /// First Piola–Kirchhoff stress `P = ∂W/∂F = ∂W/∂H` (Pa) from `H = F − I`. `None` if
+    /// `det F ≤ 0` or non-finite.
     #[allow(non_snake_case)]
-    pub fn first_piola(&self, F: &Matrix3<f64>) -> Option<Matrix3<f64>> {
-        let J = checked_jacobian(F)?;
+    pub fn first_piola_grad(&self, H: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+        let jm1 = checked_jacobian_minus_one(H)?;
         let (mu, lambda) = self.lame();
         let P = match self.model {
-            MaterialModel::Linear => linear::first_piola(mu, lambda, F),
-            MaterialModel::Stvk => stvk::first_piola(mu, lambda, F),
-            MaterialModel::NeoHookean => neo_hookean::first_piola(mu, lambda, F, J),
+            MaterialModel::Linear => linear::first_piola(mu, lambda, H),
+            MaterialModel::Stvk => stvk::first_piola(mu, lambda, H),
+            MaterialModel::NeoHookean => neo_hookean::first_piola(mu, lambda, H, jm1),
         };
         all_finite(&P).then_some(P)
     }
 
+    /// Tangent `A = ∂P/∂F = ∂P/∂H` (Pa) from `H = F − I`, as a 9×9 matrix,
+    /// `A[(vec_index(i, j), vec_index(k, l))] = ∂P_ij/∂H_kl`. It has major symmetry
+    /// (`A = Aᵀ`). `None` if `det F ≤ 0` or non-finite.
+    #[allow(non_snake_case)]
+    pub fn tangent_grad(&self, H: &Matrix3<f64>) -> Option<SMatrix<f64, 9, 9>> {
+        self.evaluate_grad(H).map(|(_, _, A)| A)
+    }
+
+    /// Energy density (J/m³), first Piola–Kirchhoff stress (Pa) and tangent (Pa) from
+    /// `H = F − I` in one pass, sharing intermediate work. Same values as the separate `_grad`
+    /// functions; `None` if `det F ≤ 0` or non-finite.
+    #[allow(non_snake_case)]
+    pub fn evaluate_grad(
+        &self,
+        H: &Matrix3<f64>,
+    ) -> Option<(f64, Matrix3<f64>, SMatrix<f64, 9, 9>)> {
+        let jm1 = checked_jacobian_minus_one(H)?;
+        let (mu, lambda) = self.lame();
+        let (W, P, A) = match self.model {
+            MaterialModel::Linear => linear::evaluate(mu, lambda, H),
+            MaterialModel::Stvk => stvk::evaluate(mu, lambda, H),
+            MaterialModel::NeoHookean => neo_hookean::evaluate(mu, lambda, H, jm1),
+        };
+        (W.is_finite() && all_finite(&P) && all_finite(&A)).then_some((W, P, A))
+    }
+
+    /// Directional derivative of the tangent at `H = F − I` along `dH`,
+    /// `dA = d/dt A(H + t dH)|_{t=0}` (Pa per unit `dH`), in the same 9×9 layout:
+    /// `dA[(I, J)] = Σ_K ∂³W/∂H_I ∂H_J ∂H_K dH_K`. Symmetric, linear in `dH`, and zero for
+    /// `Linear`. Used for the exact Hessian of `λᵀ f_int(q)`. `None` if `det F ≤ 0` or
+    /// non-finite.
+    #[allow(non_snake_case)]
+    pub fn tangent_derivative_grad(
+        &self,
+        H: &Matrix3<f64>,
+        dH: &Matrix3<f64>,
+    ) -> Option<SMatrix<f64, 9, 9>> {
+        let jm1 = checked_jacobian_minus_one(H)?;
+        let (mu, lambda) = self.lame();
+        let dA = match self.model {
+            MaterialModel::Linear => Mat9::zeros(),
+            MaterialModel::Stvk => stvk::tangent_derivative(mu, lambda, H, dH),
+            MaterialModel::NeoHookean => neo_hookean::tangent_derivative(mu, lambda, H, dH, jm1),
+        };
+        all_finite(&dA).then_some(dA)
+    }
+
+    /// Strain-energy density `W(F)` (J/m³, per unit reference volume). `None` if `det F ≤ 0`.
+    /// Wrapper for [`Self::energy_density_grad`] with `H = F − I`; prefer that when `H` is
+    /// available.
+    #[allow(non_snake_case)]
+    pub fn energy_density(&self, F: &Matrix3<f64>) -> Option<f64> {
+        self.energy_density_grad(&displacement_gradient(F))
+    }
+
+    /// First Piola–Kirchhoff stress `P = ∂W/∂F` (Pa). `None` if `det F ≤ 0`.
+    /// Wrapper for [`Self::first_piola_grad`] with `H = F − I`.
+    #[allow(non_snake_case)]
+    pub fn first_piola(&self, F: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+        self.first_piola_grad(&displacement_gradient(F))
+    }
+
     /// Tangent `A = ∂P/∂F` (Pa) as a 9×9 matrix, `A[(vec_index(i, j), vec_index(k, l))] =
     /// ∂P_ij/∂F_kl`. It has major symmetry (`A = Aᵀ`). `None` if `det F ≤ 0`.
+    /// Wrapper for [`Self::tangent_grad`] with `H = F − I`.
     #[allow(non_snake_case)]
     pub fn tangent(&self, F: &Matrix3<f64>) -> Option<SMatrix<f64, 9, 9>> {
-        self.evaluate(F).map(|(_, _, A)| A)
+        self.tangent_grad(&displacement_gradient(F))
     }
 
     /// Energy density (J/m³), first Piola–Kirchhoff stress (Pa) and tangent (Pa) in one pass,
     /// sharing intermediate work. Same conventions as the separate functions; `None` if
-    /// `det F ≤ 0`.
+    /// `det F ≤ 0`. Wrapper for [`Self::evaluate_grad`] with `H = F − I`.
     #[allow(non_snake_case)]
     pub fn evaluate(&self, F: &Matrix3<f64>) -> Option<(f64, Matrix3<f64>, SMatrix<f64, 9, 9>)> {
-        let J = checked_jacobian(F)?;
-        let (mu, lambda) = self.lame();
-        let (W, P, A) = match self.model {
-            MaterialModel::Linear => linear::evaluate(mu, lambda, F),
-            MaterialModel::Stvk => stvk::evaluate(mu, lambda, F),
-            MaterialModel::NeoHookean => neo_hookean::evaluate(mu, lambda, F, J),
-        };
-        (W.is_finite() && all_finite(&P) && all_finite(&A)).then_some((W, P, A))
+        self.evaluate_grad(&displacement_gradient(F))
     }
 
     /// Directional derivative of the tangent, `dA = d/dt A(F + t H)|_{t=0}` (Pa per unit `H`),
     /// in the same 9×9 layout: `dA[(I, J)] = Σ_K ∂³W/∂F_I ∂F_J ∂F_K H_K`. Symmetric, linear in
     /// `H`, and zero for `Linear`. Used for the exact Hessian of `λᵀ f_int(q)`.
-    /// `None` if `det F ≤ 0`.
+    /// `None` if `det F ≤ 0`. Here `H` is the direction, not the displacement gradient;
+    /// wrapper for [`Self::tangent_derivative_grad`]`(F − I, H)`.
     #[allow(non_snake_case)]
     pub fn tangent_derivative(
         &self,
         F: &Matrix3<f64>,
         H: &Matrix3<f64>,
     ) -> Option<SMatrix<f64, 9, 9>> {
-        let J = checked_jacobian(F)?;
-        let (mu, lambda) = self.lame();
-        let dA = match self.model {
-            MaterialModel::Linear => Mat9::zeros(),
-            MaterialModel::Stvk => stvk::tangent_derivative(mu, lambda, F, H),
-            MaterialModel::NeoHookean => neo_hookean::tangent_derivative(mu, lambda, F, H, J),
-        };
-        all_finite(&dA).then_some(dA)
+        self.tangent_derivative_grad(&displacement_gradient(F), H)
     }
 }
 
@@ -263,29 +354,40 @@ mod test_support {
         e
     }
 
-    /// Central-difference gradient of `W` at `F`, step `h`.
+    /// Central-difference gradient of a scalar function `f` at `X`, step `h`.
     #[allow(non_snake_case)]
-    pub(super) fn fd_stress(m: &Material, F: &Matrix3<f64>, h: f64) -> Matrix3<f64> {
+    fn fd_gradient(f: impl Fn(&Matrix3<f64>) -> f64, X: &Matrix3<f64>, h: f64) -> Matrix3<f64> {
         Matrix3::from_fn(|k, l| {
             let d = basis(k, l) * h;
-            let wp = m.energy_density(&(F + d)).unwrap();
-            let wm = m.energy_density(&(F - d)).unwrap();
-            (wp - wm) / (2.0 * h)
+            (f(&(X + d)) - f(&(X - d))) / (2.0 * h)
         })
     }
 
-    /// Central-difference derivative of `P` at `F`, step `h`, in the 9×9 tangent layout.
+    /// Central-difference Jacobian of a tensor function `f` at `X`, step `h`, in the 9×9
+    /// tangent layout.
     #[allow(non_snake_case)]
-    pub(super) fn fd_tangent(m: &Material, F: &Matrix3<f64>, h: f64) -> Mat9 {
+    fn fd_jacobian(f: impl Fn(&Matrix3<f64>) -> Matrix3<f64>, X: &Matrix3<f64>, h: f64) -> Mat9 {
         let mut A = Mat9::zeros();
         for (k, l) in (0..9).map(|c| (c / 3, c % 3)) {
             let d = basis(k, l) * h;
-            let dP = m.first_piola(&(F + d)).unwrap() - m.first_piola(&(F - d)).unwrap();
+            let dP = f(&(X + d)) - f(&(X - d));
             for (i, j) in (0..9).map(|r| (r / 3, r % 3)) {
                 A[(vec_index(i, j), vec_index(k, l))] = dP[(i, j)] / (2.0 * h);
             }
         }
         A
+    }
+
+    /// Central-difference gradient of `W` at `F`, step `h`.
+    #[allow(non_snake_case)]
+    pub(super) fn fd_stress(m: &Material, F: &Matrix3<f64>, h: f64) -> Matrix3<f64> {
+        fd_gradient(|F| m.energy_density(F).unwrap(), F, h)
+    }
+
+    /// Central-difference derivative of `P` at `F`, step `h`, in the 9×9 tangent layout.
+    #[allow(non_snake_case)]
+    pub(super) fn fd_tangent(m: &Material, F: &Matrix3<f64>, h: f64) -> Mat9 {
+        fd_jacobian(|F| m.first_piola(F).unwrap(), F, h)
     }
 
     /// Central-difference directional derivative of the tangent along `H`, step `h`.
@@ -339,12 +441,193 @@ mod test_support {
             }
         }
     }
+
+    /// The `H`-based derivative chain: asserts `W → P → A → dA` of the `_grad` functions agree
+    /// with central differences in `H` at every `H = F − I` of the sample deformations (and
+    /// every sample direction `dH`), to relative tolerance `tol`; that `evaluate_grad` matches
+    /// the separate functions; that `A` and `dA` are symmetric; and that every `_grad` value
+    /// agrees with the `F`-based function at `F = I + H` and with the textbook `F` formulas
+    /// ([`textbook_energy_and_stress`]) to 1e-13 relative.
+    #[allow(non_snake_case)]
+    pub(super) fn check_grad_derivatives(model: MaterialModel, tol: f64) {
+        let m = material(model);
+        let (mu, _) = m.lame();
+        // Largest error seen per check: [agreement with F API / textbook, W->P, P->A, A->dA].
+        let mut worst = [0.0_f64; 4];
+        for (n, F) in sample_deformations().iter().enumerate() {
+            let H = F - Matrix3::identity();
+            let (W, P, A) = m.evaluate_grad(&H).unwrap();
+            assert_eq!(Some(W), m.energy_density_grad(&H), "sample {n}: W");
+            assert_eq!(Some(P), m.first_piola_grad(&H), "sample {n}: P");
+            assert_eq!(Some(A), m.tangent_grad(&H), "sample {n}: A");
+
+            // Moderate strain: H and F versions agree, and match the textbook F formulas.
+            let (W_F, P_F, A_F) = m.evaluate(F).unwrap();
+            let (W_t, P_t) = textbook_energy_and_stress(&m, F).unwrap();
+            for (what, w) in [("F API", W_F), ("textbook", W_t)] {
+                let e = (W - w).abs() / W.abs().max(mu);
+                worst[0] = worst[0].max(e);
+                assert!(e < 1e-13, "{model:?} sample {n}: W vs {what}, rel {e:e}");
+            }
+            for (what, p) in [("F API", P_F), ("textbook", P_t)] {
+                let e = rel_err(&P, &p, mu);
+                worst[0] = worst[0].max(e);
+                assert!(e < 1e-13, "{model:?} sample {n}: P vs {what}, rel {e:e}");
+            }
+            let e = rel_err(&A, &A_F, mu);
+            worst[0] = worst[0].max(e);
+            assert!(e < 1e-13, "{model:?} sample {n}: A vs F API, rel {e:e}");
+
+            let e = rel_err(
+                &fd_gradient(|H| m.energy_density_grad(H).unwrap(), &H, 1e-6),
+                &P,
+                mu,
+            );
+            worst[1] = worst[1].max(e);
+            assert!(
+                e < tol,
+                "{model:?} sample {n}: W_grad -> P_grad rel err {e:e}"
+            );
+            let e = rel_err(
+                &fd_jacobian(|H| m.first_piola_grad(H).unwrap(), &H, 1e-6),
+                &A,
+                mu,
+            );
+            worst[2] = worst[2].max(e);
+            assert!(
+                e < tol,
+                "{model:?} sample {n}: P_grad -> A_grad rel err {e:e}"
+            );
+            let e = rel_err(&A.transpose(), &A, mu);
+            assert!(
+                e < 1e-14,
+                "{model:?} sample {n}: A_grad asymmetric, rel {e:e}"
+            );
+
+            for (q, dH) in sample_directions().iter().enumerate() {
+                let dA = m.tangent_derivative_grad(&H, dH).unwrap();
+                let e = rel_err(&dA, &m.tangent_derivative(F, dH).unwrap(), mu);
+                worst[0] = worst[0].max(e);
+                assert!(e < 1e-13, "{model:?} sample {n} dir {q}: dA vs F API {e:e}");
+                let h = 1e-6;
+                let fd = (m.tangent_grad(&(H + dH * h)).unwrap()
+                    - m.tangent_grad(&(H - dH * h)).unwrap())
+                    / (2.0 * h);
+                let e = rel_err(&fd, &dA, mu);
+                worst[3] = worst[3].max(e);
+                assert!(
+                    e < tol,
+                    "{model:?} sample {n} dir {q}: A_grad -> dA_grad {e:e}"
+                );
+                let e = rel_err(&dA.transpose(), &dA, mu);
+                assert!(
+                    e < 1e-14,
+                    "{model:?} sample {n} dir {q}: dA asymmetric {e:e}"
+                );
+            }
+        }
+        eprintln!(
+            "{model:?} grad checks, max rel err: vs F/textbook {:.1e}, W->P {:.1e}, \
+             P->A {:.1e}, A->dA {:.1e}",
+            worst[0], worst[1], worst[2], worst[3]
+        );
+    }
+
+    /// Textbook `F`-based energy and stress, as the models computed them before the `H`-based
+    /// API: `ε = sym(F − I)`; `E = (FᵀF − I)/2`, `P = F S`; neo-Hookean
+    /// `W = μ/2 (tr(FᵀF) − 3) − μ ln(det F) + λ/2 ln²(det F)`, `P = μ F + (λ ln J − μ) F⁻ᵀ`.
+    /// An independent reference at moderate strain, and the demonstration of the cancellation
+    /// at tiny strain. `None` if `det F ≤ 0`.
+    #[allow(non_snake_case)]
+    pub(super) fn textbook_energy_and_stress(
+        m: &Material,
+        F: &Matrix3<f64>,
+    ) -> Option<(f64, Matrix3<f64>)> {
+        let (mu, lambda) = m.lame();
+        let I = Matrix3::identity();
+        let J = F.determinant();
+        if !(J.is_finite() && J > 0.0) {
+            return None;
+        }
+        let hooke = |e: &Matrix3<f64>| {
+            let tr = e.trace();
+            (
+                mu * e.norm_squared() + 0.5 * lambda * tr * tr,
+                e * (2.0 * mu) + I * (lambda * tr),
+            )
+        };
+        Some(match m.model {
+            MaterialModel::Linear => hooke(&((F - I + (F - I).transpose()) * 0.5)),
+            MaterialModel::Stvk => {
+                let (W, S) = hooke(&((F.transpose() * F - I) * 0.5));
+                (W, F * S)
+            }
+            MaterialModel::NeoHookean => {
+                let lnJ = J.ln();
+                let G = F.try_inverse()?.transpose();
+                (
+                    0.5 * mu * (F.norm_squared() - 3.0) - mu * lnJ + 0.5 * lambda * lnJ * lnJ,
+                    F * mu + G * (lambda * lnJ - mu),
+                )
+            }
+        })
+    }
+
+    /// Relative errors at tiny strain `H = s H0` (`H0` the general first sample direction) against the linearized response, `P ≈ s C:H0` and `W ≈ s²/2 H0:C:H0` with
+    /// `C` the isotropic small-strain tensor (the true values differ from these by `O(s)`
+    /// relative).
+    #[derive(Debug)]
+    pub(super) struct TinyStrainErrors {
+        /// `_grad` functions at `H`.
+        pub p_grad: f64,
+        pub w_grad: f64,
+        /// `F`-based API at `F = I + H` (`H` already rounded when forming `F`).
+        pub p_f_api: f64,
+        pub w_f_api: f64,
+        /// Textbook `F` formulas at `F = I + H`.
+        pub p_textbook: f64,
+        pub w_textbook: f64,
+    }
+
+    /// Measures [`TinyStrainErrors`] for `model` at scale `s`.
+    #[allow(non_snake_case)]
+    pub(super) fn tiny_strain_errors(model: MaterialModel, s: f64) -> TinyStrainErrors {
+        let m = material(model);
+        let (mu, lambda) = m.lame();
+        let H0 = sample_directions()[0];
+        let eps0 = (H0 + H0.transpose()) * 0.5;
+        let P_lin = eps0 * (2.0 * mu) + Matrix3::identity() * (lambda * eps0.trace());
+        let W_lin = 0.5 * P_lin.dot(&H0);
+        let H = H0 * s;
+        let F = Matrix3::identity() + H;
+        let p_err = |P: Matrix3<f64>| rel_err(&(P / s), &P_lin, 0.0);
+        let w_err = |W: f64| (W / (s * s) - W_lin).abs() / W_lin;
+        let (W_t, P_t) = textbook_energy_and_stress(&m, &F).unwrap();
+        TinyStrainErrors {
+            p_grad: p_err(m.first_piola_grad(&H).unwrap()),
+            w_grad: w_err(m.energy_density_grad(&H).unwrap()),
+            p_f_api: p_err(m.first_piola(&F).unwrap()),
+            w_f_api: w_err(m.energy_density(&F).unwrap()),
+            p_textbook: p_err(P_t),
+            w_textbook: w_err(W_t),
+        }
+    }
+
+    /// Asserts the `_grad` functions reproduce the linearized response at `H = s H0` to 1e-6
+    /// relative; returns the measured errors (printed for the record).
+    pub(super) fn check_tiny_strain(model: MaterialModel, s: f64) -> TinyStrainErrors {
+        let e = tiny_strain_errors(model, s);
+        eprintln!("{model:?} tiny strain s = {s:e}: {e:?}");
+        assert!(e.p_grad < 1e-6, "{model:?}: P_grad rel err {:e}", e.p_grad);
+        assert!(e.w_grad < 1e-6, "{model:?}: W_grad rel err {:e}", e.w_grad);
+        e
+    }
 }
 
 #[cfg(test)]
 #[allow(non_snake_case)]
 mod tests {
-    use super::test_support::{material, sample_deformations};
+    use super::test_support::{material, sample_deformations, sample_directions};
     use super::*;
 
     const MODELS: [MaterialModel; 3] = [
@@ -376,6 +659,24 @@ mod tests {
         for model in MODELS {
             let m = material(model);
             for (n, F) in bad.iter().enumerate() {
+                let D = F - Matrix3::identity();
+                assert!(
+                    m.energy_density_grad(&D).is_none(),
+                    "{model:?} bad {n}: W_grad"
+                );
+                assert!(
+                    m.first_piola_grad(&D).is_none(),
+                    "{model:?} bad {n}: P_grad"
+                );
+                assert!(m.tangent_grad(&D).is_none(), "{model:?} bad {n}: A_grad");
+                assert!(
+                    m.evaluate_grad(&D).is_none(),
+                    "{model:?} bad {n}: eval_grad"
+                );
+                assert!(
+                    m.tangent_derivative_grad(&D, &H).is_none(),
+                    "{model:?} bad {n}: dA_grad"
+                );
                 assert!(m.energy_density(F).is_none(), "{model:?} bad {n}: energy");
                 assert!(m.first_piola(F).is_none(), "{model:?} bad {n}: stress");
                 assert!(m.tangent(F).is_none(), "{model:?} bad {n}: tangent");
@@ -434,5 +735,28 @@ mod tests {
         assert_eq!(vec_index(0, 2), 2);
         assert_eq!(vec_index(1, 0), 3);
         assert_eq!(vec_index(2, 1), 7);
+    }
+
+    #[test]
+    fn det_minus_one_matches_determinant_and_keeps_tiny_strains() {
+        // Moderate strain: same as det(I + H) - 1 up to round-off.
+        for (n, F) in sample_deformations().iter().enumerate() {
+            let H = F - Matrix3::identity();
+            let d = det_minus_one(&H) - (F.determinant() - 1.0);
+            assert!(d.abs() < 1e-14, "sample {n}: {d:e}");
+        }
+        // Tiny strain: J - 1 = s tr H0 + s^2 I2(H0) + s^3 det H0 to full relative accuracy.
+        let H0 = sample_directions()[0];
+        let s = 1e-9;
+        let exact = s * H0.trace() + s * s * second_invariant(&H0);
+        let got = det_minus_one(&(H0 * s));
+        assert!(
+            (got - exact).abs() < 4.0 * f64::EPSILON * exact.abs(),
+            "{got:e} vs {exact:e}"
+        );
+        assert_eq!(
+            checked_jacobian_minus_one(&Matrix3::identity().scale(-1.0)),
+            None
+        );
     }
 }

@@ -1,17 +1,23 @@
 //! Saint Venant–Kirchhoff: Hooke's law in Green–Lagrange strain.
 //!
-//! `E = (FᵀF − I)/2`, `W = μ E:E + λ/2 (tr E)²` (J/m³),
-//! `S = 2μ E + λ tr(E) I` (second Piola–Kirchhoff, Pa) and `P = F S` (Pa).
+//! With the displacement gradient `H = F − I`:
+//! `E = (FᵀF − I)/2 = (H + Hᵀ + HᵀH)/2`, `W = μ E:E + λ/2 (tr E)²` (J/m³),
+//! `S = 2μ E + λ tr(E) I` (second Piola–Kirchhoff, Pa) and `P = F S = S + H S` (Pa).
+//! `E` and `P` are formed from `H` directly, so a tiny `H` keeps all its bits (forming `FᵀF − I`
+//! would cancel the leading 1s).
 //!
 //! Tangent (from `dP = dF S + F dS`, `dE = sym(Fᵀ dF)`, `dS = 2μ dE + λ tr(dE) I`, and
 //! `tr(dE) = F : dF`), with `B = F Fᵀ`:
 //!
 //! `A_ijkl = δ_ik S_lj + μ (F_il F_kj + B_ik δ_jl) + λ F_ij F_kl`.
 //!
-//! Its directional derivative along `H` replaces each factor by its derivative, with
-//! `dS = 2μ sym(Fᵀ H) + λ (F : H) I` and `dB = H Fᵀ + F Hᵀ`:
+//! Its directional derivative along `dH` (= `dF`) replaces each factor by its derivative, with
+//! `dS = 2μ sym(Fᵀ dH) + λ (F : dH) I` and `dB = dH Fᵀ + F dHᵀ`:
 //!
-//! `dA_ijkl = δ_ik dS_lj + μ (H_il F_kj + F_il H_kj + dB_ik δ_jl) + λ (H_ij F_kl + F_ij H_kl)`.
+//! `dA_ijkl = δ_ik dS_lj + μ (dH_il F_kj + F_il dH_kj + dB_ik δ_jl) + λ (dH_ij F_kl + F_ij dH_kl)`.
+//!
+//! The tangent and its derivative are `O(1)` at `F ≈ I` and have no cancellation problem; they
+//! use `F = I + H`.
 //!
 //! StVK is frame-indifferent but softens and loses stability under strong compression. Its
 //! energy is finite for every `F`, even inverted ones; `det F ≤ 0` is rejected by the
@@ -21,12 +27,17 @@ use nalgebra::Matrix3;
 
 use super::{Mat9, delta, tensor4};
 
-/// Green–Lagrange strain `E` and second Piola–Kirchhoff stress `S` (Pa).
+/// Green–Lagrange strain `E = (H + Hᵀ + HᵀH)/2` from the displacement gradient `H`.
 #[allow(non_snake_case)]
-fn strain_and_pk2(mu: f64, lambda: f64, F: &Matrix3<f64>) -> (Matrix3<f64>, Matrix3<f64>) {
-    let E = (F.transpose() * F - Matrix3::identity()) * 0.5;
-    let S = E * (2.0 * mu) + Matrix3::identity() * (lambda * E.trace());
-    (E, S)
+fn green_strain(H: &Matrix3<f64>) -> Matrix3<f64> {
+    let Ht = H.transpose();
+    (H + Ht + Ht * H) * 0.5
+}
+
+/// Second Piola–Kirchhoff stress `S = 2μ E + λ tr(E) I` (Pa).
+#[allow(non_snake_case)]
+fn pk2(mu: f64, lambda: f64, E: &Matrix3<f64>) -> Matrix3<f64> {
+    E * (2.0 * mu) + Matrix3::identity() * (lambda * E.trace())
 }
 
 /// `W = μ E:E + λ/2 (tr E)²` (J/m³).
@@ -36,45 +47,52 @@ fn energy_from_strain(mu: f64, lambda: f64, E: &Matrix3<f64>) -> f64 {
     mu * E.norm_squared() + 0.5 * lambda * tr * tr
 }
 
-/// `W(F)` (J/m³).
+/// `W(H)` (J/m³).
 #[allow(non_snake_case)]
-pub(super) fn energy(mu: f64, lambda: f64, F: &Matrix3<f64>) -> f64 {
-    let E = (F.transpose() * F - Matrix3::identity()) * 0.5;
-    energy_from_strain(mu, lambda, &E)
+pub(super) fn energy(mu: f64, lambda: f64, H: &Matrix3<f64>) -> f64 {
+    energy_from_strain(mu, lambda, &green_strain(H))
 }
 
-/// `P = F S` (Pa).
+/// `P = (I + H) S = S + H S` (Pa).
 #[allow(non_snake_case)]
-pub(super) fn first_piola(mu: f64, lambda: f64, F: &Matrix3<f64>) -> Matrix3<f64> {
-    let (_, S) = strain_and_pk2(mu, lambda, F);
-    F * S
+pub(super) fn first_piola(mu: f64, lambda: f64, H: &Matrix3<f64>) -> Matrix3<f64> {
+    let S = pk2(mu, lambda, &green_strain(H));
+    S + H * S
 }
 
-/// `(W, P, A)` in one pass.
+/// `(W, P, A)` in one pass, from `H`.
 #[allow(non_snake_case)]
-pub(super) fn evaluate(mu: f64, lambda: f64, F: &Matrix3<f64>) -> (f64, Matrix3<f64>, Mat9) {
-    let (E, S) = strain_and_pk2(mu, lambda, F);
+pub(super) fn evaluate(mu: f64, lambda: f64, H: &Matrix3<f64>) -> (f64, Matrix3<f64>, Mat9) {
+    let E = green_strain(H);
+    let S = pk2(mu, lambda, &E);
+    let F = Matrix3::identity() + H;
     let B = F * F.transpose();
     let A = tensor4(|i, j, k, l| {
         delta(i, k) * S[(l, j)]
             + mu * (F[(i, l)] * F[(k, j)] + B[(i, k)] * delta(j, l))
             + lambda * F[(i, j)] * F[(k, l)]
     });
-    (energy_from_strain(mu, lambda, &E), F * S, A)
+    (energy_from_strain(mu, lambda, &E), S + H * S, A)
 }
 
-/// `dA = d/dt A(F + t H)` at `t = 0` (Pa per unit `H`).
+/// `dA = d/dt A(H + t dH)` at `t = 0` (Pa per unit `dH`).
 #[allow(non_snake_case)]
-pub(super) fn tangent_derivative(mu: f64, lambda: f64, F: &Matrix3<f64>, H: &Matrix3<f64>) -> Mat9 {
-    let FtH = F.transpose() * H;
-    let dE = (FtH + FtH.transpose()) * 0.5;
+pub(super) fn tangent_derivative(
+    mu: f64,
+    lambda: f64,
+    H: &Matrix3<f64>,
+    dH: &Matrix3<f64>,
+) -> Mat9 {
+    let F = Matrix3::identity() + H;
+    let FtdH = F.transpose() * dH;
+    let dE = (FtdH + FtdH.transpose()) * 0.5;
     let dS = dE * (2.0 * mu) + Matrix3::identity() * (lambda * dE.trace());
-    let HFt = H * F.transpose();
-    let dB = HFt + HFt.transpose();
+    let dHFt = dH * F.transpose();
+    let dB = dHFt + dHFt.transpose();
     tensor4(|i, j, k, l| {
         delta(i, k) * dS[(l, j)]
-            + mu * (H[(i, l)] * F[(k, j)] + F[(i, l)] * H[(k, j)] + dB[(i, k)] * delta(j, l))
-            + lambda * (H[(i, j)] * F[(k, l)] + F[(i, j)] * H[(k, l)])
+            + mu * (dH[(i, l)] * F[(k, j)] + F[(i, l)] * dH[(k, j)] + dB[(i, k)] * delta(j, l))
+            + lambda * (dH[(i, j)] * F[(k, l)] + F[(i, j)] * dH[(k, l)])
     })
 }
 
@@ -82,7 +100,8 @@ pub(super) fn tangent_derivative(mu: f64, lambda: f64, F: &Matrix3<f64>, H: &Mat
 #[allow(non_snake_case)]
 mod tests {
     use super::super::test_support::{
-        check_derivatives, material, rel_err, rotation, sample_deformations,
+        check_derivatives, check_grad_derivatives, check_tiny_strain, material, rel_err, rotation,
+        sample_deformations,
     };
     use super::super::{MaterialModel, vec_index};
     use nalgebra::Matrix3;
@@ -90,6 +109,16 @@ mod tests {
     #[test]
     fn derivatives_match_finite_differences() {
         check_derivatives(MaterialModel::Stvk, 1e-6);
+    }
+
+    #[test]
+    fn grad_derivatives_match_finite_differences_and_f_versions() {
+        check_grad_derivatives(MaterialModel::Stvk, 1e-6);
+    }
+
+    #[test]
+    fn tiny_strain_matches_linearized_response() {
+        check_tiny_strain(MaterialModel::Stvk, 1e-9);
     }
 
     #[test]
