@@ -1,0 +1,369 @@
+//! Tests of the reader, on the fixtures in tests/fixtures.
+
+use super::*;
+use crate::mesh::TetMesh;
+
+pub(crate) const MSH22: &[u8] = include_bytes!("../../../tests/fixtures/box_msh22.msh");
+pub(crate) const MSH41: &[u8] = include_bytes!("../../../tests/fixtures/box_msh41.msh");
+const MSH41_LE: &[u8] = include_bytes!("../../../tests/fixtures/box_msh41_bin_le.msh");
+const MSH41_BE4: &[u8] = include_bytes!("../../../tests/fixtures/box_msh41_bin_be_size4.msh");
+pub(crate) const ALL: [(&str, &[u8]); 4] = [
+    ("msh22", MSH22),
+    ("msh41", MSH41),
+    ("msh41 binary LE", MSH41_LE),
+    ("msh41 binary BE size_t=4", MSH41_BE4),
+];
+
+/// The mesh in every fixture (tests/fixtures/make_fixtures.py): a box split into five
+/// tetrahedra, plus a vertex, two lines and two triangles. Nodes are in file order.
+pub(crate) fn expected_box() -> RawMesh {
+    RawMesh {
+        nodes: vec![
+            [-0.5, 0.0, 0.125],
+            [1.25, 0.0, 0.125],
+            [1.25, 2.5, 0.125],
+            [-0.5, 2.5, 0.125],
+            [-0.5, 0.0, 3.0],
+            [1.25, 0.0, 3.0],
+            [1.25, 2.5, 3.0],
+            [-0.5, 2.5, 3.0],
+        ],
+        tets: vec![
+            [0, 1, 3, 4],
+            [2, 3, 1, 6],
+            [5, 4, 6, 1],
+            [7, 6, 4, 3],
+            [1, 3, 4, 6],
+        ],
+        skipped_cells: 5,
+    }
+}
+
+/// Deterministic pseudo-random numbers (64-bit LCG, high bits).
+pub(crate) struct Lcg(pub(crate) u64);
+impl Lcg {
+    pub(crate) fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+    pub(crate) fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+fn read(bytes: &[u8]) -> Result<RawMesh> {
+    read_msh(bytes, Some(Path::new("box.msh")))
+}
+
+fn message(bytes: &[u8]) -> String {
+    match read(bytes) {
+        Ok(m) => panic!("expected an error, got {m:?}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn line_of(bytes: &[u8]) -> Option<usize> {
+    match read(bytes) {
+        Err(Error::MeshParse { location, .. }) => location.line,
+        other => panic!("expected a parse error, got {other:?}"),
+    }
+}
+
+fn replace(bytes: &[u8], from: &[u8], to: &[u8]) -> Vec<u8> {
+    let i = bytes
+        .windows(from.len())
+        .position(|w| w == from)
+        .expect("pattern in fixture");
+    [&bytes[..i], to, &bytes[i + from.len()..]].concat()
+}
+
+fn le(values: &[u64]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+#[test]
+fn reads_every_fixture_exactly() {
+    for (name, bytes) in ALL {
+        assert_eq!(read(bytes).unwrap(), expected_box(), "{name}");
+    }
+}
+
+#[test]
+fn fixture_is_a_valid_mesh() {
+    let (mesh, report) = TetMesh::try_new(read(MSH41).unwrap(), 1.0, None).unwrap();
+    assert_eq!(
+        (mesh.n_nodes(), mesh.n_tets(), report.skipped_cells),
+        (8, 5, 5)
+    );
+    assert!((mesh.volume() - 1.75 * 2.5 * 2.875).abs() < 1e-12);
+}
+
+#[test]
+fn every_truncation_errs_or_gives_the_whole_mesh() {
+    for (name, bytes) in ALL {
+        let essential = bytes
+            .windows(12)
+            .position(|w| w == b"$EndElements")
+            .unwrap()
+            + 12;
+        for len in 0..=bytes.len() {
+            match read(&bytes[..len]) {
+                Ok(m) => {
+                    assert!(len >= essential, "{name} cut at {len} parsed");
+                    assert_eq!(m, expected_box(), "{name} cut at {len}");
+                }
+                Err(e) => assert!(len < bytes.len(), "{name}: {e}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn random_garbage_errs() {
+    let mut rng = Lcg(17);
+    let prefixes: [&[u8]; 4] = [
+        b"",
+        b"$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n",
+        b"$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Elements\n",
+        b"$MeshFormat\n4.1 1 8\n\x01\x00\x00\x00\n$EndMeshFormat\n$Nodes\n",
+    ];
+    for trial in 0..4000 {
+        let mut bytes = prefixes[trial % prefixes.len()].to_vec();
+        let n = rng.below(400);
+        bytes.extend((0..n).map(|_| rng.next() as u8));
+        assert!(read(&bytes).is_err(), "trial {trial}");
+    }
+}
+
+#[test]
+fn mutated_fixtures_never_panic() {
+    let mut rng = Lcg(5);
+    for (_, bytes) in ALL {
+        for _ in 0..1500 {
+            let mut b = bytes.to_vec();
+            for _ in 0..1 + rng.below(4) {
+                let i = rng.below(b.len());
+                b[i] = match rng.below(3) {
+                    0 => rng.next() as u8,
+                    1 => b"0123456789-$ \n"[rng.below(14)],
+                    _ => 0xff,
+                };
+            }
+            let _ = read(&b);
+        }
+    }
+}
+
+#[test]
+fn rejects_counts_larger_than_the_file() {
+    let b = replace(MSH22, b"$Nodes\n8\n", b"$Nodes\n99999999999\n");
+    let e = message(&b);
+    assert!(
+        e.contains("declares 99999999999 nodes") && e.contains("box.msh:10"),
+        "{e}"
+    );
+
+    let b = replace(
+        MSH22,
+        b"$Elements\n10\n",
+        b"$Elements\n18446744073709551615\n",
+    );
+    assert!(message(&b).contains("declares 18446744073709551615 elements"));
+
+    let b = replace(MSH22, b"$Nodes\n8\n", b"$Nodes\n-8\n");
+    assert!(message(&b).contains("expected a non-negative integer, found `-8`"));
+
+    // First node block of the binary file: 3 ints then its node count.
+    let header = [b"$Nodes\n".as_slice(), &le(&[3, 8, 1, 100])].concat();
+    let block = [0u32, 1, 0].iter().flat_map(|v| v.to_le_bytes());
+    let from = [header.clone(), block.clone().collect(), le(&[3])].concat();
+    let to = [header, block.collect(), le(&[1 << 60])].concat();
+    let e = message(&replace(MSH41_LE, &from, &to));
+    assert!(
+        e.contains("declares 1152921504606846976 nodes") && e.contains("byte offset"),
+        "{e}"
+    );
+
+    let e = message(&replace(
+        MSH41_LE,
+        &le(&[5, 10, 1, 51]),
+        &le(&[u64::MAX, 10, 1, 51]),
+    ));
+    assert!(e.contains("element blocks"), "{e}");
+}
+
+#[test]
+fn rejects_missing_end_markers() {
+    let e = message(&replace(MSH22, b"$EndNodes\n", b""));
+    assert!(e.contains("expected $EndNodes, found `$Elements`"), "{e}");
+    assert!(e.contains("box.msh:19"), "{e}");
+    let e = message(&replace(MSH41, b"$EndNodes\n", b""));
+    assert!(e.contains("expected $EndNodes"), "{e}");
+    let e = message(&replace(MSH41_LE, b"$EndNodes\n", b""));
+    assert!(
+        e.contains("expected $EndNodes") && e.contains("byte offset"),
+        "{e}"
+    );
+    let e = message(&MSH22[..MSH22.len() - 13]);
+    assert!(
+        e.contains("$NodeData") && e.contains("not closed by $EndNodeData"),
+        "{e}"
+    );
+    let b = replace(MSH41_LE, b"$EndNodeData", b"$EndNodeDatX");
+    assert!(message(&b).contains("not closed by $EndNodeData"));
+}
+
+#[test]
+fn rejects_elements_referencing_absent_nodes() {
+    let b = replace(
+        MSH22,
+        b"21 4 3 2 1 3 12 1 3 56",
+        b"21 4 3 2 1 3 12 1 999 56",
+    );
+    let e = message(&b);
+    assert!(e.contains("element 21 references node 999"), "{e}");
+    assert_eq!(line_of(&b), Some(24));
+
+    let b = replace(MSH41, b"\n21 12 1 3 56\n", b"\n21 12 1 999 56\n");
+    assert!(message(&b).contains("element 21 references node 999"));
+
+    let b = replace(
+        MSH41_LE,
+        &le(&[21, 12, 1, 3, 56]),
+        &le(&[21, 12, 1, 999, 56]),
+    );
+    let e = message(&b);
+    assert!(
+        e.contains("element 21 references node 999") && e.contains("byte offset"),
+        "{e}"
+    );
+}
+
+#[test]
+fn rejects_unsupported_versions() {
+    for to in [
+        b"3.0 0 8".as_slice(),
+        b"4.0 0 8",
+        b"4 0 8",
+        b"x 0 8",
+        b"1e400 0 8",
+    ] {
+        let e = message(&replace(MSH41, b"4.1 0 8", to));
+        assert!(
+            e.contains("unsupported MSH version") && e.contains("2.2"),
+            "{e}"
+        );
+        assert!(e.contains("4.1 (ASCII or binary)"), "{e}");
+    }
+    let e = message(&replace(MSH22, b"2.2 0 8", b"2.2 1 8"));
+    assert!(e.contains("binary MSH 2.2 is not supported"), "{e}");
+    let e = message(&replace(MSH41_LE, b"4.1 1 8", b"4.1 1 2"));
+    assert!(e.contains("must be 4 or 8"), "{e}");
+    let e = message(&replace(
+        MSH41_LE,
+        b"\x01\x00\x00\x00\n$End",
+        b"\x02\x00\x00\x00\n$End",
+    ));
+    assert!(e.contains("endianness marker"), "{e}");
+    let e = message(b"$Mesh\n");
+    assert!(e.contains("must start with $MeshFormat"), "{e}");
+    assert!(message(b"").contains("unexpected end of file"));
+}
+
+#[test]
+fn rejects_bad_records() {
+    let e = message(&replace(MSH22, b"12 1.25 2.5 0.125", b"3 1.25 2.5 0.125"));
+    assert!(e.contains("node tag 3 is defined twice"), "{e}");
+    let e = message(&replace(MSH22, b"12 1.25 2.5 0.125", b"12 1.25 nan 0.125"));
+    assert!(e.contains("y coordinate `nan` is not finite"), "{e}");
+    let e = message(&replace(MSH22, b"12 1.25 2.5 0.125", b"12 1.25 2.5"));
+    assert!(e.contains("missing z coordinate"), "{e}");
+    let e = message(&replace(
+        MSH22,
+        b"20 4 2 2 1 7 3 1 100",
+        b"20 4 2 2 1 7 3 1",
+    ));
+    assert!(e.contains("element 20 is a 4-node tetrahedron"), "{e}");
+    let e = message(&replace(MSH41, b"20 7 3 1 100", b"20 7 3 1 100 5"));
+    assert!(e.contains("not list exactly 4"), "{e}");
+    let e = message(&replace(MSH22, b"$Nodes\n8\n", b"$Nodes\n9\n"));
+    assert!(
+        e.contains("found `$EndNodes`") && e.contains("fewer entries"),
+        "{e}"
+    );
+    let e = message(&replace(MSH41, b"3 8 1 100", b"3 9 1 100"));
+    assert!(e.contains("declares 9 nodes but its blocks hold 8"), "{e}");
+    let e = message(&replace(MSH41, b"1 2 1 2\n", b"1 2 7 2\n"));
+    assert!(e.contains("parametric flag"), "{e}");
+    let e = message(&replace(MSH22, b"7 -0.5 0 0.125", b"7 -0.5 \xff 0.125"));
+    assert!(e.contains("not UTF-8"), "{e}");
+    let e = message(&replace(MSH22, b"$Elements", b"Elements"));
+    assert!(e.contains("expected a section header"), "{e}");
+    let mut b = MSH22.to_vec();
+    b.truncate(b.windows(9).position(|w| w == b"$Elements").unwrap());
+    assert!(message(&b).contains("no $Elements section"));
+    let e = message(&replace(
+        MSH22,
+        b"$Nodes\n",
+        b"$Elements\n0\n$EndElements\n$Nodes\n",
+    ));
+    assert!(e.contains("before $Nodes"), "{e}");
+    // Type 200 has no known size, so a binary block of it cannot be stepped over.
+    let from = [0u32, 1, 15]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect::<Vec<_>>();
+    let to = [0u32, 1, 200]
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect::<Vec<_>>();
+    let e = message(&replace(
+        MSH41_LE,
+        &[from, le(&[1])].concat(),
+        &[to, le(&[1])].concat(),
+    ));
+    assert!(e.contains("element type 200"), "{e}");
+}
+
+#[test]
+fn ascii_skips_unknown_element_types_and_crlf() {
+    let b = replace(MSH41, b"0 1 15 1\n1 7\n", b"0 1 200 1\n1 7 3 1 2 5 8\n");
+    assert_eq!(read(&b).unwrap(), expected_box());
+    let crlf: Vec<u8> = MSH22
+        .iter()
+        .flat_map(|&c| {
+            if c == b'\n' {
+                vec![b'\r', b'\n']
+            } else {
+                vec![c]
+            }
+        })
+        .collect();
+    assert_eq!(read(&crlf).unwrap(), expected_box());
+}
+
+#[test]
+fn element_sizes_match_gmsh_names() {
+    let sizes = [
+        (1, 2),
+        (2, 3),
+        (4, 4),
+        (5, 8),
+        (11, 10),
+        (15, 1),
+        (29, 20),
+        (33, 28),
+    ];
+    for (t, n) in sizes
+        .into_iter()
+        .chain([(36, 16), (66, 11), (75, 286), (79, 74), (98, 1000)])
+    {
+        assert_eq!(nodes_per_element(t), Some(n), "type {t}");
+    }
+    for t in [0, 34, 35, 67, 76, 84, 99, u64::MAX] {
+        assert_eq!(nodes_per_element(t), None, "type {t}");
+    }
+}
