@@ -4,10 +4,11 @@
 #   cmake, libclang-dev  ipopt-sys builds a small C++ shim and runs bindgen
 #   pkg-config           build.rs asks it for Ipopt's version
 #   g++                  the shim is C++
+#   fonts-dejavu-core    the font for plot labels
 #   libopenblas0-serial  a fast serial BLAS for MUMPS (3.5-6x faster than reference BLAS);
 #                        installing it switches the libblas.so.3 alternative, no rebuild needed
 set -euo pipefail
-pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial)
+pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial fonts-dejavu-core)
 missing=()
 for p in "${pkgs[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

@@ -42,5 +42,6 @@ pub mod mesh;
 pub mod nlp;
 pub mod scenario;
 pub mod statics;
+pub mod workspace;
 
 pub use error::{Error, Result};

@@ -55,6 +55,52 @@ enum Command {
         #[arg(long)]
         vtu: Option<PathBuf>,
     },
+    /// Estimate the exterior boundary of the tip's workspace (the paper's Algorithm 1).
+    Boundary {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output folder: boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg.
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Override [rays] n_z (rays per great circle).
+        #[arg(long)]
+        n_z: Option<usize>,
+        /// Override [rays] n_x (number of great circles).
+        #[arg(long)]
+        n_x: Option<usize>,
+    },
+    /// Can the tip reach this point? The closest reachable point, its distance and tensions.
+    Reach {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Target point x,y,z in m.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            allow_hyphen_values = true,
+            required = true
+        )]
+        target: Vec<f64>,
+        /// Reachable when the closest point is within this distance (m).
+        #[arg(long, default_value_t = 1e-4)]
+        tol: f64,
+        /// Print a JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Compare two boundary CSV files (regression): exit 0 within tolerance, 1 outside, 2 bad input.
+    Compare {
+        /// Reference boundary.csv.
+        a: PathBuf,
+        /// Boundary to check.
+        b: PathBuf,
+        /// Tolerance on the symmetric Hausdorff distance (m).
+        #[arg(long, default_value_t = 1e-4)]
+        tol: f64,
+        /// Print a JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Describe the scenario's mesh: nodes, elements, free DOFs, volume, quality.
     Mesh {
         /// Scenario file (TOML).
@@ -86,6 +132,19 @@ fn main() -> ExitCode {
             json,
             vtu,
         } => cmd_mesh(&mut out, &scenario, json, vtu.as_deref()),
+        Command::Boundary {
+            scenario,
+            out: dir,
+            n_z,
+            n_x,
+        } => cmd_boundary(&mut out, &scenario, &dir, n_z, n_x),
+        Command::Reach {
+            scenario,
+            target,
+            tol,
+            json,
+        } => cmd_reach(&mut out, &scenario, &target, tol, json),
+        Command::Compare { a, b, tol, json } => cmd_compare(&mut out, &a, &b, tol, json),
     };
     emit(&out);
     match result {
@@ -352,4 +411,204 @@ fn cmd_mesh(
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_boundary(
+    out: &mut String,
+    path: &Path,
+    dir: &Path,
+    n_z: Option<usize>,
+    n_x: Option<usize>,
+) -> Result<ExitCode, Error> {
+    use softreach::workspace::run::{boundary_settings, run_boundary, write_boundary_outputs};
+    use std::sync::atomic::AtomicBool;
+    let t0 = Instant::now();
+    let mut sc = Scenario::load(path)?;
+    if let Some(n) = n_z {
+        sc.spec.rays.n_z = n;
+    }
+    if let Some(n) = n_x {
+        sc.spec.rays.n_x = n;
+    }
+    if sc.spec.rays.n_z < 2 || sc.spec.rays.n_x < 1 {
+        return Err(Error::Usage(
+            "--n-z must be at least 2 and --n-x at least 1".into(),
+        ));
+    }
+    let (model, _) = sc.build_model()?;
+    let settings = boundary_settings(&sc, &model)?;
+    log::info!(
+        "{} rays around ({:.4}, {:.4}, {:.4}) m at radius {:.4} m, {} free dofs",
+        settings.n_z * settings.n_x,
+        settings.center.x,
+        settings.center.y,
+        settings.center.z,
+        settings.radius,
+        model.n_free
+    );
+    let stop = AtomicBool::new(false);
+    let mut last = Instant::now();
+    let run = run_boundary(&sc, &model, settings, &stop, |done, planned, p| {
+        if last.elapsed().as_secs_f64() >= 2.0 {
+            last = Instant::now();
+            eprintln!(
+                "  {done}/{planned} solves, last: {} {} in {:.2} s",
+                p.label.as_str(),
+                p.status,
+                p.wall_seconds
+            );
+        }
+    })?;
+    write_boundary_outputs(dir, &run, model.n_tendons())?;
+    let s = &run.summary;
+    wln!(out, "scenario      {}", path.display());
+    wln!(out, "free dofs     {}", model.n_free);
+    wln!(
+        out,
+        "solves        {} rays + {} gap points ({} gaps, r = {:.3e} m)",
+        s.operations.rays,
+        s.operations.gap_solves,
+        s.counters.gaps,
+        s.gap_threshold.unwrap_or(f64::NAN)
+    );
+    wln!(
+        out,
+        "labels        {} boundary, {} interior, {} failed",
+        s.counters.boundary,
+        s.counters.interior,
+        s.counters.failed
+    );
+    wln!(
+        out,
+        "ipopt         {} iterations ({:.1} per solve); {} warm, {} cold, {} cold retries",
+        s.counters.ipopt_iterations,
+        s.mean_iterations,
+        s.counters.warm_starts,
+        s.counters.cold_starts,
+        s.counters.cold_retries
+    );
+    wln!(
+        out,
+        "wall time     {:.2} s ({:.3} s per solve)",
+        t0.elapsed().as_secs_f64(),
+        s.seconds_per_solve
+    );
+    wln!(
+        out,
+        "wrote         {}/{{boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg}}",
+        dir.display()
+    );
+    if s.counters.failed > 0 {
+        return Ok(ExitCode::from(4));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_reach(
+    out: &mut String,
+    path: &Path,
+    target: &[f64],
+    tol: f64,
+    json: bool,
+) -> Result<ExitCode, Error> {
+    if target.len() != 3 || target.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Usage(
+            "--target needs three finite numbers x,y,z (m)".into(),
+        ));
+    }
+    if !(tol > 0.0 && tol.is_finite()) {
+        return Err(Error::Usage("--tol must be a positive length in m".into()));
+    }
+    let (sc, model, _) = load(path)?;
+    let v = nalgebra::Vector3::new(target[0], target[1], target[2]);
+    let a = softreach::workspace::run::reach(&model, v, tol, sc.newton_settings())?;
+    if json {
+        wln!(out, "{}", serde_json::to_string_pretty(&a).expect("json"));
+    } else {
+        wln!(
+            out,
+            "target        ({:.6}, {:.6}, {:.6}) m",
+            a.target[0],
+            a.target[1],
+            a.target[2]
+        );
+        wln!(
+            out,
+            "reachable     {} (tolerance {:.1e} m)",
+            if a.reachable { "yes" } else { "no" },
+            a.tol
+        );
+        wln!(
+            out,
+            "closest       ({:.6}, {:.6}, {:.6}) m",
+            a.closest[0],
+            a.closest[1],
+            a.closest[2]
+        );
+        wln!(out, "distance      {:.6e} m", a.distance);
+        wln!(out, "tensions      {:?} N", a.u);
+        wln!(
+            out,
+            "solver        {} ({} starts, residual {:.1e}, {:.2} s)",
+            a.status,
+            a.starts,
+            a.residual,
+            a.wall_seconds
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_compare(
+    out: &mut String,
+    a: &Path,
+    b: &Path,
+    tol: f64,
+    json: bool,
+) -> Result<ExitCode, Error> {
+    use softreach::workspace::boundary::{compare, read_csv};
+    if !(tol >= 0.0 && tol.is_finite()) {
+        return Err(Error::Usage("--tol must be a length >= 0 in m".into()));
+    }
+    let c = compare(&read_csv(a)?, &read_csv(b)?)?;
+    let within = c.hausdorff <= tol;
+    if json {
+        let js = json!({ "a": a, "b": b, "tol": tol, "within": within, "comparison": c });
+        wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
+    } else {
+        wln!(
+            out,
+            "points        {} vs {} boundary points ({} rows matched by index)",
+            c.n_a,
+            c.n_b,
+            c.matched_rows
+        );
+        wln!(
+            out,
+            "hausdorff     {:.6e} m (a->b {:.6e}, b->a {:.6e})",
+            c.hausdorff,
+            c.a_to_b_max,
+            c.b_to_a_max
+        );
+        wln!(out, "mean nearest  {:.6e} m", c.mean_nearest);
+        wln!(
+            out,
+            "per row       max {:.6e} m{}",
+            c.per_row_max,
+            c.per_row_worst
+                .map(|i| format!(" at row {i}"))
+                .unwrap_or_default()
+        );
+        wln!(
+            out,
+            "verdict       {} tolerance {:.1e} m",
+            if within { "within" } else { "OUTSIDE" },
+            tol
+        );
+    }
+    Ok(if within {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

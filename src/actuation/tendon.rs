@@ -83,7 +83,11 @@ impl Tendon {
     }
 
     /// Calls `f(node_i, node_j, ∂²L/∂x_i∂x_j)` for every pair of node contributions, both orders.
-    pub fn for_each_hessian(&self, x: &[Vector3<f64>], mut f: impl FnMut(usize, usize, Matrix3<f64>)) {
+    pub fn for_each_hessian(
+        &self,
+        x: &[Vector3<f64>],
+        mut f: impl FnMut(usize, usize, Matrix3<f64>),
+    ) {
         for seg in 0..self.points.len().saturating_sub(1) {
             self.for_each_segment_hessian(seg, x, &mut f);
         }
@@ -135,7 +139,11 @@ impl Tendon {
         self.points
             .windows(2)
             .map(|s| {
-                let mut v: Vec<usize> = s[0].node_weights().chain(s[1].node_weights()).map(|(n, _)| n).collect();
+                let mut v: Vec<usize> = s[0]
+                    .node_weights()
+                    .chain(s[1].node_weights())
+                    .map(|(n, _)| n)
+                    .collect();
                 v.sort_unstable();
                 v.dedup();
                 v
@@ -150,9 +158,21 @@ mod tests {
 
     fn sample(x: &[Vector3<f64>]) -> Tendon {
         let _ = x;
-        let g1 = EmbeddedPoint { tet: 0, nodes: [0, 1, 2, 3], weights: [0.1, 0.2, 0.3, 0.4] };
-        let g2 = EmbeddedPoint { tet: 1, nodes: [2, 3, 4, 5], weights: [0.25, 0.25, 0.4, 0.1] };
-        let g3 = EmbeddedPoint { tet: 1, nodes: [2, 3, 4, 5], weights: [0.0, 0.1, 0.1, 0.8] };
+        let g1 = EmbeddedPoint {
+            tet: 0,
+            nodes: [0, 1, 2, 3],
+            weights: [0.1, 0.2, 0.3, 0.4],
+        };
+        let g2 = EmbeddedPoint {
+            tet: 1,
+            nodes: [2, 3, 4, 5],
+            weights: [0.25, 0.25, 0.4, 0.1],
+        };
+        let g3 = EmbeddedPoint {
+            tet: 1,
+            nodes: [2, 3, 4, 5],
+            weights: [0.0, 0.1, 0.1, 0.8],
+        };
         Tendon {
             name: "t".into(),
             points: vec![
@@ -197,7 +217,11 @@ mod tests {
             xp[dof / 3][dof % 3] += h;
             xm[dof / 3][dof % 3] -= h;
             let fd = (t.length(&xp) - t.length(&xm)) / (2.0 * h);
-            assert!((fd - g[dof]).abs() < 1e-8, "dof {dof}: fd {fd} exact {}", g[dof]);
+            assert!(
+                (fd - g[dof]).abs() < 1e-8,
+                "dof {dof}: fd {fd} exact {}",
+                g[dof]
+            );
         }
     }
 
@@ -224,7 +248,10 @@ mod tests {
             for r in 0..n {
                 let fd = (gp[r] - gm[r]) / (2.0 * h);
                 let ex = hess[r * n + dof];
-                assert!((fd - ex).abs() < 1e-6 * (1.0 + ex.abs()), "({r},{dof}): fd {fd} exact {ex}");
+                assert!(
+                    (fd - ex).abs() < 1e-6 * (1.0 + ex.abs()),
+                    "({r},{dof}): fd {fd} exact {ex}"
+                );
                 assert!((hess[r * n + dof] - hess[dof * n + r]).abs() < 1e-12);
             }
         }
@@ -237,5 +264,247 @@ mod tests {
         let p: Vec<Vector3<f64>> = t.points.iter().map(|p| p.position(&x)).collect();
         let l: f64 = (0..3).map(|i| (p[i + 1] - p[i]).norm()).sum();
         assert!((t.length(&x) - l).abs() < 1e-14);
+    }
+}
+
+/// Third-order terms, for exact Hessians of Lagrangians that contain `λᵀ ∇L(q)`.
+///
+/// A direction field `dir` gives one vector per node (e.g. constraint multipliers λ mapped to
+/// the nodes, zero on fixed nodes). It moves a segment's end points by
+/// `δy_p = Σ_a w_pa dir_a` (anchors do not move), i.e. changes the segment vector
+/// `d = y_1 − y_0` by `w = δy_1 − δy_0`. With `ℓ = ‖d‖`, `t = d/ℓ` and `M = (I − t tᵀ)/ℓ`:
+///
+/// - `∇²ℓ · dir` has node blocks `s_a w_a M w` (`s = −1` at the start point, `+1` at the end);
+/// - the derivative of `∇²ℓ` along `dir` has blocks `s_a w_a s_b w_b dM[w]` with
+///   `dM[w] = −((tᵀw) M + M w tᵀ + t wᵀ M)/ℓ` (from `dℓ = tᵀw`, `dt = M w`). `dM[w]` is
+///   symmetric, and so is the contraction of the third derivative in any two of its slots.
+impl Tendon {
+    /// Change `w = δy_{seg+1} − δy_seg` of segment `seg`'s vector when the nodes move by `dir`.
+    pub fn segment_direction(&self, seg: usize, dir: &[Vector3<f64>]) -> Vector3<f64> {
+        let moved =
+            |p: &TendonPoint| -> Vector3<f64> { p.node_weights().map(|(n, w)| dir[n] * w).sum() };
+        moved(&self.points[seg + 1]) - moved(&self.points[seg])
+    }
+
+    /// Calls `f(node, (∇²L · dir)_node)` for every node contribution (a node can appear
+    /// several times); the Hessian-vector product without forming the Hessian.
+    pub fn for_each_hessian_vector(
+        &self,
+        x: &[Vector3<f64>],
+        dir: &[Vector3<f64>],
+        mut f: impl FnMut(usize, Vector3<f64>),
+    ) {
+        for seg in 0..self.points.len().saturating_sub(1) {
+            let (p0, p1) = (&self.points[seg], &self.points[seg + 1]);
+            let d = p1.position(x) - p0.position(x);
+            let l = d.norm();
+            if l == 0.0 {
+                continue;
+            }
+            let t = d / l;
+            let w = self.segment_direction(seg, dir);
+            // M w = (w − t (tᵀw)) / ℓ.
+            let mw = (w - t * t.dot(&w)) / l;
+            for (n, wt) in p0.node_weights() {
+                f(n, -mw * wt);
+            }
+            for (n, wt) in p1.node_weights() {
+                f(n, mw * wt);
+            }
+        }
+    }
+
+    /// Calls `f(node_i, node_j, D)` with `D = d/dε ∂²ℓ_seg/∂x_i∂x_j (x + ε dir)` for every pair
+    /// of node contributions of segment `seg`, both orders (the third derivative of the
+    /// segment length contracted with `dir`).
+    pub fn for_each_segment_hessian_derivative(
+        &self,
+        seg: usize,
+        x: &[Vector3<f64>],
+        dir: &[Vector3<f64>],
+        mut f: impl FnMut(usize, usize, Matrix3<f64>),
+    ) {
+        let (p0, p1) = (&self.points[seg], &self.points[seg + 1]);
+        let d = p1.position(x) - p0.position(x);
+        let l = d.norm();
+        if l == 0.0 {
+            return;
+        }
+        let t = d / l;
+        let w = self.segment_direction(seg, dir);
+        let m = (Matrix3::identity() - t * t.transpose()) / l;
+        let mw = m * w;
+        let dm = -(m * t.dot(&w) + mw * t.transpose() + t * mw.transpose()) / l;
+        let sides = [(p0, -1.0), (p1, 1.0)];
+        for (pa, sa) in sides {
+            for (na, wa) in pa.node_weights() {
+                for (pb, sb) in sides {
+                    for (nb, wb) in pb.node_weights() {
+                        f(na, nb, dm * (sa * wa * sb * wb));
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`for_each_segment_hessian_derivative`](Self::for_each_segment_hessian_derivative) over
+    /// all segments: the derivative of `∇²L` along `dir`.
+    pub fn for_each_hessian_derivative(
+        &self,
+        x: &[Vector3<f64>],
+        dir: &[Vector3<f64>],
+        mut f: impl FnMut(usize, usize, Matrix3<f64>),
+    ) {
+        for seg in 0..self.points.len().saturating_sub(1) {
+            self.for_each_segment_hessian_derivative(seg, x, dir, &mut f);
+        }
+    }
+}
+
+#[cfg(test)]
+mod third_order_tests {
+    //! Reference: central differences of the Hessian (from `for_each_hessian`) along a
+    //! direction field, and of the gradient for the Hessian-vector product. Step 1e-6 on O(1)
+    //! coordinates; tolerance 1e-6 relative to max(1, |entry|); measured 2.5e-11 (third
+    //! derivative, largest entry 0.13) and 2.4e-11 (Hessian-vector product).
+    use super::*;
+
+    fn tendon() -> Tendon {
+        let g = |tet, nodes, weights| {
+            TendonPoint::Guide(EmbeddedPoint {
+                tet,
+                nodes,
+                weights,
+            })
+        };
+        Tendon {
+            name: "t".into(),
+            points: vec![
+                TendonPoint::Anchor(Vector3::new(-0.5, 0.1, -1.0)),
+                g(0, [0, 1, 2, 3], [0.1, 0.2, 0.3, 0.4]),
+                g(1, [2, 3, 4, 5], [0.25, 0.25, 0.4, 0.1]),
+                // Shares nodes with the previous guide: repeated nodes must accumulate.
+                g(1, [2, 3, 4, 5], [0.0, 0.1, 0.1, 0.8]),
+            ],
+            min_tension: 0.0,
+            max_tension: 1.0,
+        }
+    }
+
+    fn nodes() -> Vec<Vector3<f64>> {
+        (0..6)
+            .map(|i| {
+                let f = i as f64;
+                Vector3::new(f.sin() + 0.3 * f, (1.7 * f).cos(), 0.5 * f + 0.1 * f * f)
+            })
+            .collect()
+    }
+
+    fn direction() -> Vec<Vector3<f64>> {
+        (0..6)
+            .map(|i| {
+                let f = i as f64;
+                Vector3::new((0.7 * f).cos(), 0.4 - 0.2 * f, (1.3 * f + 0.5).sin())
+            })
+            .collect()
+    }
+
+    fn dense_hessian(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
+        let n = 3 * x.len();
+        let mut h = vec![0.0; n * n];
+        t.for_each_hessian(x, |a, b, m| {
+            for i in 0..3 {
+                for j in 0..3 {
+                    h[(3 * a + i) * n + 3 * b + j] += m[(i, j)];
+                }
+            }
+        });
+        h
+    }
+
+    fn moved(x: &[Vector3<f64>], dir: &[Vector3<f64>], eps: f64) -> Vec<Vector3<f64>> {
+        x.iter().zip(dir).map(|(p, d)| p + d * eps).collect()
+    }
+
+    #[test]
+    fn hessian_derivative_matches_finite_differences_and_is_symmetric() {
+        let (x, dir, t) = (nodes(), direction(), tendon());
+        let n = 3 * x.len();
+        let mut exact = vec![0.0; n * n];
+        t.for_each_hessian_derivative(&x, &dir, |a, b, m| {
+            for i in 0..3 {
+                for j in 0..3 {
+                    exact[(3 * a + i) * n + 3 * b + j] += m[(i, j)];
+                }
+            }
+        });
+        let h = 1e-6;
+        let hp = dense_hessian(&t, &moved(&x, &dir, h));
+        let hm = dense_hessian(&t, &moved(&x, &dir, -h));
+        let mut largest: f64 = 0.0;
+        for r in 0..n {
+            for c in 0..n {
+                let fd = (hp[r * n + c] - hm[r * n + c]) / (2.0 * h);
+                let ex = exact[r * n + c];
+                largest = largest.max(ex.abs());
+                assert!(
+                    (fd - ex).abs() < 1e-6 * ex.abs().max(1.0),
+                    "({r},{c}): fd {fd} exact {ex}"
+                );
+                assert!((ex - exact[c * n + r]).abs() < 1e-14 * ex.abs().max(1.0));
+            }
+        }
+        // The check is not vacuous.
+        assert!(largest > 1e-2, "largest entry {largest}");
+    }
+
+    #[test]
+    fn hessian_vector_product_matches_gradient_differences() {
+        let (x, dir, t) = (nodes(), direction(), tendon());
+        let n = 3 * x.len();
+        let grad = |x: &[Vector3<f64>]| {
+            let mut g = vec![0.0; n];
+            t.for_each_gradient(x, |a, v| {
+                for i in 0..3 {
+                    g[3 * a + i] += v[i];
+                }
+            });
+            g
+        };
+        let mut exact = vec![0.0; n];
+        t.for_each_hessian_vector(&x, &dir, |a, v| {
+            for i in 0..3 {
+                exact[3 * a + i] += v[i];
+            }
+        });
+        // Same as the dense Hessian times dir.
+        let hd = dense_hessian(&t, &x);
+        let flat: Vec<f64> = dir.iter().flat_map(|d| [d.x, d.y, d.z]).collect();
+        let h = 1e-6;
+        let (gp, gm) = (grad(&moved(&x, &dir, h)), grad(&moved(&x, &dir, -h)));
+        for r in 0..n {
+            let fd = (gp[r] - gm[r]) / (2.0 * h);
+            let dense: f64 = (0..n).map(|c| hd[r * n + c] * flat[c]).sum();
+            assert!(
+                (fd - exact[r]).abs() < 1e-6 * exact[r].abs().max(1.0),
+                "{r}: fd {fd} exact {}",
+                exact[r]
+            );
+            assert!((dense - exact[r]).abs() < 1e-13 * exact[r].abs().max(1.0));
+        }
+    }
+
+    #[test]
+    fn anchors_do_not_move_and_zero_length_segments_are_skipped() {
+        let (x, dir, t) = (nodes(), direction(), tendon());
+        // Segment 0 starts at the anchor: w is the first guide's motion only.
+        let w = t.segment_direction(0, &dir);
+        let g1: Vector3<f64> = t.points[1].node_weights().map(|(n, wt)| dir[n] * wt).sum();
+        assert!((w - g1).norm() < 1e-15);
+        let mut degenerate = t.clone();
+        degenerate.points[2] = degenerate.points[1];
+        let mut calls = 0;
+        degenerate.for_each_segment_hessian_derivative(1, &x, &dir, |_, _, _| calls += 1);
+        assert_eq!(calls, 0);
     }
 }

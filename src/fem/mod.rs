@@ -1,6 +1,7 @@
 //! Finite-element mechanics on linear tetrahedra.
 
-pub mod material;
 pub mod assembly;
 pub mod element;
+pub mod hessian;
+pub mod material;
 pub mod model;

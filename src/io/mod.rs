@@ -1,4 +1,5 @@
 //! Writers for results: VTK XML files for ParaView, atomic file replacement.
 
 pub mod atomic;
+pub mod plot;
 pub mod vtu;

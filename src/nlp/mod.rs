@@ -14,6 +14,7 @@
 //! `L(x, λ) = σ f(x) + Σ_i λ_i g_i(x)` lists the lower triangle only (`row >= col`).
 
 pub mod ipopt;
+pub mod ray;
 
 use crate::{Error, Result};
 

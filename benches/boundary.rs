@@ -1,0 +1,112 @@
+//! Boundary-sweep benchmark: the paper's 3-tendon trunk at the default mesh (2508 free DOFs),
+//! 72 × 12 = 864 rays, full-space Ipopt ray solver.
+//!
+//! Run: `cargo bench --bench boundary` (the full sweep), or
+//! `cargo bench --bench boundary -- --n-z 24 --n-x 4 [--scenario FILE]` for a smaller one.
+//! Prints the wall time, time and Ipopt iterations per ray, and warm vs cold starts.
+
+use softreach::scenario::Scenario;
+use softreach::workspace::run::{boundary_settings, run_boundary};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+fn arg(name: &str) -> Option<String> {
+    let a: Vec<String> = std::env::args().collect();
+    a.iter()
+        .position(|x| x == name)
+        .and_then(|i| a.get(i + 1).cloned())
+}
+
+fn stats(v: &mut [f64]) -> (f64, f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN, f64::NAN);
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    (v[v.len() / 2], mean, v[v.len() - 1])
+}
+
+fn main() {
+    let path =
+        PathBuf::from(arg("--scenario").unwrap_or_else(|| "scenarios/trunk-3-tendons.toml".into()));
+    let mut sc = Scenario::load(&path).expect("scenario");
+    if let Some(n) = arg("--n-z") {
+        sc.spec.rays.n_z = n.parse().expect("--n-z");
+    }
+    if let Some(n) = arg("--n-x") {
+        sc.spec.rays.n_x = n.parse().expect("--n-x");
+    }
+    let t0 = Instant::now();
+    let (model, _) = sc.build_model().expect("model");
+    let settings = boundary_settings(&sc, &model).expect("settings");
+    let setup = t0.elapsed().as_secs_f64();
+    let n_rays = settings.n_z * settings.n_x;
+    println!(
+        "{}: {} free dofs, {} rays ({} x {}), setup {:.2} s",
+        path.display(),
+        model.n_free,
+        n_rays,
+        settings.n_z,
+        settings.n_x,
+        setup
+    );
+    let mut done = 0;
+    let run = run_boundary(
+        &sc,
+        &model,
+        settings,
+        &AtomicBool::new(false),
+        |d, planned, _| {
+            if d % 50 == 0 {
+                eprintln!(
+                    "  {d}/{planned} solves, {:.1} s",
+                    t0.elapsed().as_secs_f64()
+                );
+            }
+            done = d;
+        },
+    )
+    .expect("run");
+    let s = &run.summary;
+    let by = |start: &str| -> (Vec<f64>, Vec<f64>) {
+        let pts: Vec<_> = run.points.iter().filter(|p| p.start == start).collect();
+        (
+            pts.iter().map(|p| p.wall_seconds).collect(),
+            pts.iter().map(|p| p.iterations as f64).collect(),
+        )
+    };
+    println!(
+        "wall time         {:.1} s for {} solves ({} rays + {} gap points)",
+        s.wall_seconds, s.operations.total, s.operations.rays, s.operations.gap_solves
+    );
+    println!(
+        "labels            {} boundary, {} interior, {} failed",
+        s.counters.boundary, s.counters.interior, s.counters.failed
+    );
+    println!(
+        "{:<16} {:>6} {:>12} {:>12} {:>12} {:>10} {:>10}",
+        "start", "solves", "median_s", "mean_s", "max_s", "median_it", "mean_it"
+    );
+    for start in ["warm", "cold", "cold-retry"] {
+        let (mut t, mut it) = by(start);
+        if t.is_empty() {
+            continue;
+        }
+        let n = t.len();
+        let (tm, ta, tx) = stats(&mut t);
+        let (im, ia, _) = stats(&mut it);
+        println!("{start:<16} {n:>6} {tm:>12.3} {ta:>12.3} {tx:>12.3} {im:>10.0} {ia:>10.1}");
+    }
+    let (mut all, _) = (
+        run.points
+            .iter()
+            .map(|p| p.wall_seconds)
+            .collect::<Vec<_>>(),
+        (),
+    );
+    let (m, a, _) = stats(&mut all);
+    println!(
+        "per solve         median {m:.3} s, mean {a:.3} s; paper: ~1.2 s per ray, 1034 s for 864 rays"
+    );
+}

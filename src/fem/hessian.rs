@@ -1,0 +1,344 @@
+//! Second-order terms of the model for exact Hessians of optimisation Lagrangians.
+//!
+//! An NLP whose constraints are the equilibrium residual `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q)
+//! − f_ext` (n_free rows) needs, for multipliers `λ ∈ R^{n_free}` (N⁻¹·[Lagrangian] per row),
+//!
+//! ```text
+//!   ∇²_qq (λᵀ r) = Σ_e V_e Bᵀ dA(F_e)[G_e(λ)] B  +  Σ_k u_k ∇³L_k(q)[λ]      (n_free × n_free)
+//!   ∂²(λᵀ r)/∂u_k ∂q = ∇²L_k(q) λ                                             (n_free,)
+//!   ∂²(λᵀ r)/∂u² = 0
+//! ```
+//!
+//! where `G_e(λ) = Σ_a λ_a ⊗ ∇N_a` is the "deformation-gradient change" the multipliers would
+//! cause in element `e` (λ restricted to its nodes, zero on fixed nodes), `dA[G]` the
+//! directional derivative of the material tangent ([`Material::tangent_derivative`]) and
+//! `B` the element's gradient operator ([`Tet4::compute_matrix`] does `Bᵀ T B`). This holds
+//! because `λᵀ f_int = Σ_e V_e P(F_e) : G_e(λ)` and `F_e` is affine in `q`; the third
+//! derivative of `W` is fully symmetric, so which slot `G` fills does not matter. The tendon
+//! terms are in [`crate::actuation::tendon`]'s third-order section.
+//!
+//! The q-block has the sparsity of the tangent, so values go into [`Model::pattern`] order
+//! through the same scatter maps as the stiffness.
+//!
+//! [`Material::tangent_derivative`]: super::material::Material::tangent_derivative
+//! [`Tet4::compute_matrix`]: super::element::Tet4::compute_matrix
+
+use super::assembly::NONE;
+use super::material::MaterialModel;
+use super::model::{Model, ModelScratch};
+use crate::error::{Error, Result};
+use nalgebra::{Matrix3, Vector3};
+
+/// Scratch for the second-order evaluations: node positions and displacements at `q`, and
+/// the multipliers as node vectors. Owned by the caller so repeated evaluations do not
+/// allocate.
+#[derive(Debug, Clone, Default)]
+pub struct HessianScratch {
+    /// Positions and displacements at `q`.
+    pub model: ModelScratch,
+    /// λ per node (zero on fixed nodes), one vector per node.
+    pub dir: Vec<Vector3<f64>>,
+}
+
+impl Model {
+    /// `hv = ∇²_qq (λᵀ r)(q; u)` (overwritten; lower triangle in [`Model::pattern`] order):
+    /// the internal-force term for every element plus `u_k ∇³L_k[λ]` for every tendon.
+    ///
+    /// `q`, `lambda`: (n_free,); `u`: (n_u,) (N). Units of `hv`: `[λ]·N/m²`.
+    /// Errors with [`Error::InvalidState`] naming the inverted elements (det F ≤ 0).
+    #[allow(non_snake_case)]
+    pub fn residual_hessian_into(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        lambda: &[f64],
+        hv: &mut [f64],
+        s: &mut HessianScratch,
+    ) -> Result<()> {
+        self.update(q, &mut s.model);
+        self.displacements_into(lambda, &mut s.dir);
+        hv.iter_mut().for_each(|v| *v = 0.0);
+        let mut bad = Vec::new();
+        // The linear model's tangent is constant: nothing to add (but inversion still counts).
+        let constant_tangent = self.material.model == MaterialModel::Linear;
+        for (e, el) in self.elements.iter().enumerate() {
+            let F = el.deformation_gradient(&self.element_displacements(&s.model.d, e));
+            if constant_tangent {
+                if !(F.determinant() > 0.0) {
+                    bad.push(e);
+                }
+                continue;
+            }
+            let n = el.nodes;
+            let mut G = Matrix3::zeros();
+            for a in 1..4 {
+                G += (s.dir[n[a]] - s.dir[n[0]]) * el.grads[a].transpose();
+            }
+            let Some(dA) = self.material.tangent_derivative(&F, &G) else {
+                bad.push(e);
+                continue;
+            };
+            if G == Matrix3::zeros() {
+                continue;
+            }
+            let block = el.compute_matrix(&dA);
+            let map = &self.elem_scatter[e * 144..(e + 1) * 144];
+            for p in 0..12 {
+                for c in 0..12 {
+                    let slot = map[p * 12 + c];
+                    if slot != NONE {
+                        hv[slot as usize] += block[(p, c)];
+                    }
+                }
+            }
+        }
+        if !bad.is_empty() {
+            return Err(Error::InvalidState {
+                message: "inverted element (det F <= 0)".into(),
+                element_ids: bad,
+            });
+        }
+        for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
+            if uk != 0.0 {
+                self.accumulate_tendon_hessian_derivative(k, &s.model.x, &s.dir, uk, hv);
+            }
+        }
+        Ok(())
+    }
+
+    /// Adds `scale · ∇³L_k[dir]` (the derivative of tendon `k`'s length Hessian along the node
+    /// field `dir`) into `hv` (lower triangle, [`Model::pattern`] order). `x`: node positions.
+    pub fn accumulate_tendon_hessian_derivative(
+        &self,
+        k: usize,
+        x: &[Vector3<f64>],
+        dir: &[Vector3<f64>],
+        scale: f64,
+        hv: &mut [f64],
+    ) {
+        let t = &self.tendons[k];
+        for seg in 0..t.points.len().saturating_sub(1) {
+            // Same local order and scatter map as the tendon's stiffness (`coupled_node_sets`).
+            let local = &self.tendon_seg_nodes[k][seg];
+            let map = &self.tendon_scatter[k][seg];
+            let m = local.len() * 3;
+            t.for_each_segment_hessian_derivative(seg, x, dir, |na, nb, h| {
+                let (Ok(la), Ok(lb)) = (local.binary_search(&na), local.binary_search(&nb)) else {
+                    return;
+                };
+                for i in 0..3 {
+                    for j in 0..3 {
+                        let slot = map[(3 * la + i) * m + 3 * lb + j];
+                        if slot != NONE {
+                            hv[slot as usize] += scale * h[(i, j)];
+                        }
+                    }
+                }
+            });
+        }
+    }
+
+    /// `out = ∇²L_k(q) λ` (overwritten; (n_free,), `[λ]/m`): the mixed derivative
+    /// `∂²(λᵀ r)/∂u_k ∂q`.
+    pub fn tendon_hessian_vector_into(
+        &self,
+        k: usize,
+        q: &[f64],
+        lambda: &[f64],
+        out: &mut [f64],
+        s: &mut HessianScratch,
+    ) {
+        self.positions_into(q, &mut s.model.x);
+        self.displacements_into(lambda, &mut s.dir);
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let dof_map = &self.dof_map;
+        self.tendons[k].for_each_hessian_vector(&s.model.x, &s.dir, |node, v| {
+            for i in 0..3 {
+                let d = dof_map[3 * node + i];
+                if d != NONE {
+                    out[d as usize] += v[i];
+                }
+            }
+        });
+    }
+
+    /// Free dofs (sorted, (≤ 12·guides,)) through which tendon `k` acts: the rows where
+    /// `∇L_k` and `∇²L_k λ` can be non-zero.
+    pub fn tendon_free_dofs(&self, k: usize) -> Vec<usize> {
+        let mut v: Vec<usize> = self.tendons[k]
+            .nodes()
+            .into_iter()
+            .flat_map(|n| (0..3).map(move |i| 3 * n + i))
+            .filter_map(|g| {
+                let d = self.dof_map[g];
+                (d != NONE).then_some(d as usize)
+            })
+            .collect();
+        v.sort_unstable();
+        v.dedup();
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Reference: central differences of the tangent-times-λ, `d/dε K(q + ε e_j; u) λ`, and of
+    //! the tendon gradient, `d/dε ∇L_k(q + ε λ)`. Mesh: beam 0.08 × 0.02 × 0.02 m, 4 × 1 × 1
+    //! cells, clamped at x = 0 (48 free dofs); E = 1e5 Pa, ν = 0.3; two tendons; u = (0.7,
+    //! 1.3) N; q a smooth field of ~1 mm. Step 1e-7 m. Tolerance: relative error (norm of
+    //! difference / norm of exact) 1e-6; measured 3.5e-11 (StVK), 8.4e-11 (neo-Hookean),
+    //! 1.3e-8 (linear: tendon terms only, 400x smaller) and 4e-11..9e-11 (∇²L_k λ).
+    use super::*;
+    use crate::fem::model::norm;
+    use crate::scenario::Scenario;
+
+    fn model(material: &str) -> Model {
+        let text = format!(
+            r#"
+[mesh]
+generator = "beam"
+size = [0.08, 0.02, 0.02]
+cells = [4, 1, 1]
+[material]
+model = "{material}"
+young = 1.0e5
+poisson = 0.3
+density = 1000.0
+[fixed]
+box = [[0.0, 0.0, 0.0], [0.0, 0.02, 0.02]]
+[[tendon]]
+points = [[0.0, 0.01, 0.017], [0.02, 0.01, 0.017], [0.04, 0.01, 0.017], [0.06, 0.01, 0.017], [0.08, 0.01, 0.017]]
+max_tension = 2.0
+[[tendon]]
+points = [[-0.01, 0.016, 0.01], [0.02, 0.016, 0.01], [0.04, 0.016, 0.01], [0.06, 0.016, 0.01], [0.08, 0.016, 0.01]]
+max_tension = 2.0
+"#
+        );
+        Scenario::parse(&text, None)
+            .unwrap()
+            .build_model()
+            .unwrap()
+            .0
+    }
+
+    fn smooth(n: usize, amp: f64, phase: f64) -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                let t = i as f64 + phase;
+                amp * ((1.3 * t).sin() + 0.5 * (0.37 * t + 1.0).cos())
+            })
+            .collect()
+    }
+
+    fn tangent(m: &Model, q: &[f64], u: &[f64]) -> Vec<f64> {
+        let mut r = vec![0.0; m.n_free];
+        let mut k = vec![0.0; m.pattern.nnz()];
+        m.assemble_into(
+            q,
+            u,
+            1.0,
+            &mut r,
+            Some(&mut k),
+            &mut ModelScratch::default(),
+        )
+        .unwrap();
+        k
+    }
+
+    #[test]
+    fn residual_hessian_matches_differences_of_tangent_times_lambda() {
+        for material in ["stvk", "neo-hookean", "linear"] {
+            let m = model(material);
+            let n = m.n_free;
+            let (q, lambda, u) = (smooth(n, 1e-3, 0.0), smooth(n, 1.0, 3.0), [0.7, 1.3]);
+            let mut hv = vec![0.0; m.pattern.nnz()];
+            let mut s = HessianScratch::default();
+            m.residual_hessian_into(&q, &u, &lambda, &mut hv, &mut s)
+                .unwrap();
+            let h = 1e-7;
+            let (mut diff2, mut exact2) = (0.0, 0.0);
+            for j in 0..n {
+                let column = |sign: f64| {
+                    let mut qp = q.clone();
+                    qp[j] += sign * h;
+                    let k = tangent(&m, &qp, &u);
+                    let mut y = vec![0.0; n];
+                    m.pattern.sym_mul_add(&k, &lambda, &mut y);
+                    y
+                };
+                let (yp, ym) = (column(1.0), column(-1.0));
+                for i in 0..n {
+                    let fd = (yp[i] - ym[i]) / (2.0 * h);
+                    let ex = m.pattern.slot(i, j).map_or(0.0, |s| hv[s]);
+                    diff2 += (fd - ex).powi(2);
+                    exact2 += ex * ex;
+                }
+            }
+            let rel = diff2.sqrt() / exact2.sqrt().max(f64::MIN_POSITIVE);
+            if material == "linear" {
+                // Only the tendons' third derivative remains.
+                assert!(exact2.sqrt() > 0.0 && rel < 1e-6, "{material}: rel {rel:e}");
+            } else {
+                assert!(rel < 1e-6, "{material}: rel {rel:e}");
+            }
+        }
+    }
+
+    #[test]
+    fn tendon_hessian_vector_matches_gradient_differences() {
+        let m = model("neo-hookean");
+        let n = m.n_free;
+        let (q, lambda) = (smooth(n, 1e-3, 0.0), smooth(n, 1.0, 3.0));
+        let mut s = HessianScratch::default();
+        for k in 0..2 {
+            let mut hv = vec![0.0; n];
+            m.tendon_hessian_vector_into(k, &q, &lambda, &mut hv, &mut s);
+            let h = 1e-7;
+            let grad = |sign: f64| {
+                let qp: Vec<f64> = q
+                    .iter()
+                    .zip(&lambda)
+                    .map(|(a, b)| a + sign * h * b)
+                    .collect();
+                let mut g = vec![0.0; n];
+                m.tendon_gradient_into(k, &qp, &mut g, &mut ModelScratch::default());
+                g
+            };
+            let (gp, gm) = (grad(1.0), grad(-1.0));
+            let fd: Vec<f64> = gp
+                .iter()
+                .zip(&gm)
+                .map(|(a, b)| (a - b) / (2.0 * h))
+                .collect();
+            let diff: Vec<f64> = fd.iter().zip(&hv).map(|(a, b)| a - b).collect();
+            let rel = norm(&diff) / norm(&hv);
+            assert!(rel < 1e-6, "tendon {k}: rel {rel:e}");
+            // Non-zero rows only where the tendon acts.
+            let rows = m.tendon_free_dofs(k);
+            for (i, v) in hv.iter().enumerate() {
+                assert!(*v == 0.0 || rows.binary_search(&i).is_ok(), "row {i}");
+            }
+        }
+    }
+
+    #[test]
+    fn inverted_elements_are_reported() {
+        let m = model("neo-hookean");
+        let q: Vec<f64> = smooth(m.n_free, 0.5, 0.0);
+        let lambda = vec![1.0; m.n_free];
+        let mut hv = vec![0.0; m.pattern.nnz()];
+        let e = m
+            .residual_hessian_into(
+                &q,
+                &[0.0, 0.0],
+                &lambda,
+                &mut hv,
+                &mut HessianScratch::default(),
+            )
+            .unwrap_err();
+        assert!(
+            matches!(e, Error::InvalidState { ref element_ids, .. } if !element_ids.is_empty()),
+            "{e}"
+        );
+    }
+}

@@ -1,0 +1,158 @@
+//! Three-view scatter plots (Oxy, Ozy, Ozx) with one length scale for all panels, like the
+//! paper's Figs. 8–10, as PNG and SVG.
+//!
+//! Labels need a TrueType font: DejaVu Sans from Debian's `fonts-dejavu-core`
+//! (`scripts/install-deps.sh` installs it), loaded once at run time.
+
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+use nalgebra::Vector3;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+/// One set of points drawn in one colour.
+#[derive(Debug, Clone)]
+pub struct Layer<'a> {
+    /// Legend text.
+    pub name: &'a str,
+    /// Points (m).
+    pub points: &'a [Vector3<f64>],
+    /// RGB colour.
+    pub color: (u8, u8, u8),
+    /// Marker radius (px).
+    pub size: u32,
+}
+
+/// Where the font is looked for.
+pub const FONT_PATHS: &[&str] = &[
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+fn font_ready() -> Result<()> {
+    static FONT: OnceLock<std::result::Result<(), String>> = OnceLock::new();
+    FONT.get_or_init(|| {
+        for p in FONT_PATHS {
+            if let Ok(bytes) = std::fs::read(p) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                    .map_err(|_| format!("{p} is not a usable TrueType font"));
+            }
+        }
+        Err(format!(
+            "no font for plot labels: install Debian's fonts-dejavu-core (looked in {})",
+            FONT_PATHS.join(", ")
+        ))
+    })
+    .clone()
+    .map_err(Error::Usage)
+}
+
+/// Draw the three views of `layers` into `png` and `svg` (either may be None).
+pub fn three_view(
+    title: &str,
+    layers: &[Layer<'_>],
+    png: Option<&Path>,
+    svg: Option<&Path>,
+) -> Result<()> {
+    font_ready()?;
+    let all: Vec<&Vector3<f64>> = layers.iter().flat_map(|l| l.points.iter()).collect();
+    if all.is_empty() {
+        return Err(Error::Usage("nothing to plot".into()));
+    }
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for p in &all {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    // One scale for all panels: every panel spans the largest extent (plus a margin).
+    let half = ((hi - lo).max() * 0.55).max(1e-6);
+    let mid = (hi + lo) * 0.5;
+    let size = (1500u32, 560u32);
+    if let Some(path) = png {
+        let tmp = path.with_extension("tmp.png");
+        {
+            let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+            draw(&root, title, layers, mid, half)
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            root.present()
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+        }
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            Error::io(path, e)
+        })?;
+    }
+    if let Some(path) = svg {
+        let mut text = String::new();
+        {
+            let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+            draw(&root, title, layers, mid, half)
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            root.present()
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+        }
+        write_atomic(path, |w| w.write_all(text.as_bytes()))?;
+    }
+    Ok(())
+}
+
+type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
+
+fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    layers: &[Layer<'_>],
+    mid: Vector3<f64>,
+    half: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let panels = root.split_evenly((1, 3));
+    // (horizontal axis, vertical axis, panel name)
+    let views = [(0usize, 1usize, "Oxy"), (1, 2, "Ozy"), (0, 2, "Ozx")];
+    let axis = ["x (mm)", "y (mm)", "z (mm)"];
+    for (panel, (h, v, name)) in panels.iter().zip(views) {
+        let mm = 1e3;
+        let (h0, h1) = ((mid[h] - half) * mm, (mid[h] + half) * mm);
+        let (v0, v1) = ((mid[v] - half) * mm, (mid[v] + half) * mm);
+        let mut chart = ChartBuilder::on(panel)
+            .caption(name, ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(55)
+            .build_cartesian_2d(h0..h1, v0..v1)?;
+        chart
+            .configure_mesh()
+            .x_desc(axis[h])
+            .y_desc(axis[v])
+            .x_labels(6)
+            .y_labels(6)
+            .draw()?;
+        for l in layers {
+            let c = RGBColor(l.color.0, l.color.1, l.color.2);
+            chart
+                .draw_series(
+                    l.points
+                        .iter()
+                        .map(|p| Circle::new((p[h] * mm, p[v] * mm), l.size, c.filled())),
+                )?
+                .label(l.name)
+                .legend(move |(x, y)| Circle::new((x, y), 4, c.filled()));
+        }
+        if name == "Oxy" {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .draw()?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,359 @@
+//! Boundary point sets: the rows of `boundary.csv`, reading them back, and comparing two sets
+//! (regression comparison).
+
+use crate::error::{Error, Result};
+use crate::io::atomic::write_atomic;
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::path::Path;
+
+/// What produced a point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PointKind {
+    /// A radiating point of the sweep (eq. 5).
+    Ray,
+    /// A gap-filling point between two distant boundary points (eq. 4).
+    Gap,
+}
+
+/// What a point is, once solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PointLabel {
+    /// On the exterior boundary: the closest reachable point to an exterior v.
+    Boundary,
+    /// The target was reachable (distance ≈ 0): the point lies inside the workspace, it is not
+    /// a boundary point.
+    Interior,
+    /// The optimizer failed; the row keeps its last iterate for diagnosis.
+    Failed,
+}
+
+impl PointKind {
+    /// CSV name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PointKind::Ray => "ray",
+            PointKind::Gap => "gap",
+        }
+    }
+}
+
+impl PointLabel {
+    /// CSV name.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            PointLabel::Boundary => "boundary",
+            PointLabel::Interior => "interior",
+            PointLabel::Failed => "failed",
+        }
+    }
+}
+
+/// One row of `boundary.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundaryPoint {
+    /// Row index (rays first in visiting order, then gap points).
+    pub index: usize,
+    /// Ray or gap point.
+    pub kind: PointKind,
+    /// Boundary, interior or failed.
+    pub label: PointLabel,
+    /// For rays: the ray index; for gap points: the index of the ray that closes the gap.
+    pub parent: usize,
+    /// θ_z of the ray (rad); for gap points, the parent's.
+    pub theta_z: f64,
+    /// θ_x of the ray (rad); for gap points, the parent's.
+    pub theta_x: f64,
+    /// The radiating (target) point v (m).
+    pub v: Vector3<f64>,
+    /// The effector position p_E at the solution (m).
+    pub p: Vector3<f64>,
+    /// Tensions at the solution (N).
+    pub u: Vec<f64>,
+    /// ‖p_E − v‖ (m).
+    pub distance: f64,
+    /// Optimizer status (`IpoptStatus::as_str`).
+    pub status: String,
+    /// Optimizer iterations.
+    pub iterations: usize,
+    /// Relative equilibrium residual at the solution.
+    pub residual: f64,
+    /// Wall time of the solve (s).
+    pub wall_seconds: f64,
+    /// `warm` or `cold`: which start produced the result.
+    pub start: String,
+}
+
+/// CSV header for `n_u` tensions.
+pub fn csv_header(n_u: usize) -> String {
+    let mut h = String::from("index,kind,label,parent,theta_z,theta_x,vx,vy,vz,px,py,pz");
+    for k in 1..=n_u {
+        h.push_str(&format!(",u{k}"));
+    }
+    h.push_str(",distance,status,iterations,residual,wall_seconds,start");
+    h
+}
+
+impl BoundaryPoint {
+    /// The CSV row (full precision).
+    pub fn csv_row(&self) -> String {
+        let mut s = format!(
+            "{},{},{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            self.index,
+            self.kind.as_str(),
+            self.label.as_str(),
+            self.parent,
+            self.theta_z,
+            self.theta_x,
+            self.v.x,
+            self.v.y,
+            self.v.z,
+            self.p.x,
+            self.p.y,
+            self.p.z
+        );
+        for u in &self.u {
+            s.push_str(&format!(",{u:e}"));
+        }
+        s.push_str(&format!(
+            ",{:e},{},{},{:e},{:e},{}",
+            self.distance,
+            self.status,
+            self.iterations,
+            self.residual,
+            self.wall_seconds,
+            self.start
+        ));
+        s
+    }
+}
+
+/// Write points to `path` atomically (header + one row per point).
+pub fn write_csv(path: &Path, points: &[BoundaryPoint], n_u: usize) -> Result<()> {
+    write_atomic(path, |w| {
+        writeln!(w, "{}", csv_header(n_u))?;
+        for p in points {
+            writeln!(w, "{}", p.csv_row())?;
+        }
+        Ok(())
+    })
+}
+
+/// A point read back from a boundary CSV (only what comparison needs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CsvPoint {
+    /// Row index.
+    pub index: usize,
+    /// `ray` or `gap`.
+    pub kind: String,
+    /// `boundary`, `interior` or `failed`.
+    pub label: String,
+    /// Effector position (m).
+    pub p: Vector3<f64>,
+}
+
+/// Read `px,py,pz` (and index, kind, label when present) from a CSV with a header row.
+/// Errors name the file, line and column.
+pub fn read_csv(path: &Path) -> Result<Vec<CsvPoint>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |line: usize, msg: String| Error::MeshParse {
+        location: crate::error::Location::new(Some(path.to_path_buf()), Some(line), None),
+        message: msg,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else {
+        return Err(bad(
+            1,
+            "empty file: expected a header row with px,py,pz".into(),
+        ));
+    };
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |name: &str| cols.iter().position(|c| *c == name);
+    let (Some(ix), Some(iy), Some(iz)) = (find("px"), find("py"), find("pz")) else {
+        return Err(bad(
+            1,
+            format!("header has no px,py,pz columns: `{header}`"),
+        ));
+    };
+    let (i_index, i_kind, i_label) = (find("index"), find("kind"), find("label"));
+    let mut out = Vec::new();
+    for (n, line) in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != cols.len() {
+            return Err(bad(
+                n + 1,
+                format!("expected {} fields, found {}", cols.len(), f.len()),
+            ));
+        }
+        let num = |i: usize| -> Result<f64> {
+            f[i].parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    bad(
+                        n + 1,
+                        format!(
+                            "column {} (`{}`): `{}` is not a finite number",
+                            i + 1,
+                            cols[i],
+                            f[i]
+                        ),
+                    )
+                })
+        };
+        let index = match i_index {
+            Some(i) => f[i].parse::<usize>().map_err(|_| {
+                bad(
+                    n + 1,
+                    format!("column {} (`index`): `{}` is not an index", i + 1, f[i]),
+                )
+            })?,
+            None => out.len(),
+        };
+        out.push(CsvPoint {
+            index,
+            kind: i_kind.map_or("ray", |i| f[i]).to_string(),
+            label: i_label.map_or("boundary", |i| f[i]).to_string(),
+            p: Vector3::new(num(ix)?, num(iy)?, num(iz)?),
+        });
+    }
+    if out.is_empty() {
+        return Err(bad(2, "no data rows".into()));
+    }
+    Ok(out)
+}
+
+/// Distances between two boundary point sets.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Boundary points in A and in B.
+    pub n_a: usize,
+    /// Boundary points in B.
+    pub n_b: usize,
+    /// max over A of the distance to the nearest point of B (m).
+    pub a_to_b_max: f64,
+    /// max over B of the distance to the nearest point of A (m).
+    pub b_to_a_max: f64,
+    /// Symmetric Hausdorff distance, the larger of the two (m).
+    pub hausdorff: f64,
+    /// Mean nearest distance, averaged over both directions (m).
+    pub mean_nearest: f64,
+    /// Rows present in both files with the same index and kind: max ‖p_A − p_B‖ (m).
+    pub per_row_max: f64,
+    /// Index of the row with the largest per-row deviation.
+    pub per_row_worst: Option<usize>,
+    /// Number of rows matched by index.
+    pub matched_rows: usize,
+}
+
+/// Compare the `boundary`-labelled points of two sets.
+pub fn compare(a: &[CsvPoint], b: &[CsvPoint]) -> Result<Comparison> {
+    let pa: Vec<&CsvPoint> = a.iter().filter(|p| p.label == "boundary").collect();
+    let pb: Vec<&CsvPoint> = b.iter().filter(|p| p.label == "boundary").collect();
+    if pa.is_empty() || pb.is_empty() {
+        return Err(Error::Usage(
+            "a file has no points labelled `boundary` to compare".into(),
+        ));
+    }
+    let nearest = |p: &Vector3<f64>, set: &[&CsvPoint]| {
+        set.iter()
+            .map(|q| (q.p - p).norm())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let da: Vec<f64> = pa.iter().map(|p| nearest(&p.p, &pb)).collect();
+    let db: Vec<f64> = pb.iter().map(|p| nearest(&p.p, &pa)).collect();
+    let max = |v: &[f64]| v.iter().cloned().fold(0.0, f64::max);
+    let mean = (da.iter().sum::<f64>() + db.iter().sum::<f64>()) / (da.len() + db.len()) as f64;
+    let mut per_row_max = 0.0;
+    let mut worst = None;
+    let mut matched = 0;
+    for p in &pa {
+        if let Some(q) = pb.iter().find(|q| q.index == p.index && q.kind == p.kind) {
+            matched += 1;
+            let d = (q.p - p.p).norm();
+            if d >= per_row_max {
+                per_row_max = d;
+                worst = Some(p.index);
+            }
+        }
+    }
+    Ok(Comparison {
+        n_a: pa.len(),
+        n_b: pb.len(),
+        a_to_b_max: max(&da),
+        b_to_a_max: max(&db),
+        hausdorff: max(&da).max(max(&db)),
+        mean_nearest: mean,
+        per_row_max,
+        per_row_worst: worst,
+        matched_rows: matched,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pt(index: usize, p: [f64; 3]) -> CsvPoint {
+        CsvPoint {
+            index,
+            kind: "ray".into(),
+            label: "boundary".into(),
+            p: Vector3::from(p),
+        }
+    }
+
+    #[test]
+    fn hausdorff_of_shifted_sets() {
+        let a = vec![pt(0, [0.0, 0.0, 0.0]), pt(1, [1.0, 0.0, 0.0])];
+        let mut b = vec![pt(0, [0.0, 0.1, 0.0]), pt(1, [1.0, 0.1, 0.0])];
+        let c = compare(&a, &b).unwrap();
+        assert!((c.hausdorff - 0.1).abs() < 1e-12 && (c.mean_nearest - 0.1).abs() < 1e-12);
+        assert_eq!(c.matched_rows, 2);
+        b.push(pt(2, [3.0, 0.0, 0.0]));
+        let c = compare(&a, &b).unwrap();
+        assert!((c.b_to_a_max - 2.0).abs() < 1e-12 && (c.a_to_b_max - 0.1).abs() < 1e-12);
+        assert!((c.hausdorff - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn csv_round_trip_and_errors() {
+        let dir = std::env::temp_dir().join(format!("softreach-bcsv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = BoundaryPoint {
+            index: 0,
+            kind: PointKind::Ray,
+            label: PointLabel::Boundary,
+            parent: 0,
+            theta_z: 0.1,
+            theta_x: 0.2,
+            v: Vector3::new(1.0, 2.0, 3.0),
+            p: Vector3::new(0.1, 0.2, 0.3),
+            u: vec![1.0, 2.0],
+            distance: 3.0,
+            status: "solve_succeeded".into(),
+            iterations: 7,
+            residual: 1e-9,
+            wall_seconds: 0.5,
+            start: "warm".into(),
+        };
+        let f = dir.join("b.csv");
+        write_csv(&f, std::slice::from_ref(&p), 2).unwrap();
+        let back = read_csv(&f).unwrap();
+        assert_eq!(back, vec![pt(0, [0.1, 0.2, 0.3])]);
+        std::fs::write(&f, "px,py,pz\n1,2\n").unwrap();
+        let e = read_csv(&f).unwrap_err().to_string();
+        assert!(e.contains(":2") && e.contains("expected 3 fields"), "{e}");
+        std::fs::write(&f, "px,py,pz\n1,2,zz\n").unwrap();
+        let e = read_csv(&f).unwrap_err().to_string();
+        assert!(e.contains("`pz`") && e.contains("zz"), "{e}");
+        std::fs::write(&f, "a,b\n1,2\n").unwrap();
+        assert!(read_csv(&f).unwrap_err().to_string().contains("px,py,pz"));
+        std::fs::remove_dir_all(dir).ok();
+    }
+}

@@ -1,0 +1,456 @@
+//! Algorithm 1 of the paper as an explicit state machine: sweep the rays in visiting order,
+//! each solve warm-started from the last good one; then find gaps (consecutive boundary points
+//! farther apart than r, the sign of a non-convex boundary) and fill each with `n_s` points on
+//! the segment between them, solved as eq. 4. A gap point whose target turns out reachable
+//! (distance ≈ 0) lies inside the workspace and is labelled `interior`, not boundary.
+//!
+//! Gap filling runs after the sweep rather than interleaved with it: the solves are the same
+//! (each gap point warm-starts from the ray that opens its gap), and the threshold r can then
+//! default to a multiple of the sweep's own median spacing.
+
+use super::boundary::{BoundaryPoint, PointKind, PointLabel};
+use super::rays::{Ray, sweep};
+use crate::error::{Error, Result};
+use crate::fem::model::Model;
+use crate::nlp::ray::{RayResult, RaySolver, RayStart, RayState};
+use crate::statics::{Start, StaticSolver};
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Resolved sweep parameters (the scenario's `[rays]` with defaults filled in).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundarySettings {
+    /// Centre of the sphere of radiating points (m).
+    pub center: Vector3<f64>,
+    /// Its radius (m).
+    pub radius: f64,
+    /// Rays per great circle.
+    pub n_z: usize,
+    /// Great circles.
+    pub n_x: usize,
+    /// Gap threshold r (m); None = 3π × (bounding-box diagonal of the sweep's boundary
+    /// points) / n_z, three ray steps on a sphere of the workspace's size.
+    pub gap_threshold: Option<f64>,
+    /// Gap points per gap (n_s).
+    pub gap_samples: usize,
+    /// Distance under which a gap point counts as interior (m); None = 1e-3 × r.
+    pub interior_tol: Option<f64>,
+    /// Largest acceptable relative equilibrium residual of a solution. Default 1e-6.
+    pub max_residual: f64,
+}
+
+/// Fill in the defaults of `[rays]` for `model` and check that the sphere lies outside the
+/// robot: the centre defaults to the effector's equilibrium at mid tensions and the radius to
+/// twice the mesh's bounding-box diagonal.
+pub fn resolve_settings(
+    model: &Model,
+    spec: &crate::scenario::RaysSpec,
+    newton: crate::statics::NewtonSettings,
+) -> Result<BoundarySettings> {
+    let center = match spec.center {
+        Some(c) => Vector3::from(c),
+        None => {
+            let u: Vec<f64> = model
+                .tendons
+                .iter()
+                .map(|t| 0.5 * (t.min_tension + t.max_tension))
+                .collect();
+            let mut s = StaticSolver::new(model, newton)?;
+            let eq = s.solve(model, &u, Start::Rest)?;
+            model.effector_position(&eq.q)
+        }
+    };
+    let radius = spec.radius.unwrap_or(2.0 * model.size());
+    // Every node of the robot at rest must be well inside the sphere: the workspace of the tip
+    // cannot be judged from radiating points that sit inside the robot.
+    let far = model
+        .mesh
+        .nodes
+        .iter()
+        .map(|p| (p - center).norm())
+        .fold(0.0, f64::max);
+    if radius <= far {
+        return Err(Error::Usage(format!(
+            "[rays] radius {radius} m leaves radiating points inside the robot: the farthest node is {far:.4} m from the centre ({:.4}, {:.4}, {:.4}); use a radius above {:.4} m (e.g. twice that)",
+            center.x, center.y, center.z, far
+        )));
+    }
+    if spec.n_z * spec.n_x == 0 {
+        return Err(Error::Usage(
+            "[rays] zero rays: n_z and n_x must be positive".into(),
+        ));
+    }
+    Ok(BoundarySettings {
+        center,
+        radius,
+        n_z: spec.n_z,
+        n_x: spec.n_x,
+        gap_threshold: spec.gap_threshold,
+        gap_samples: spec.gap_samples,
+        interior_tol: spec.interior_tol,
+        max_residual: 1e-6,
+    })
+}
+
+/// Counters of a run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Counters {
+    /// Ray solves done.
+    pub rays_done: usize,
+    /// Gap solves done.
+    pub gap_solves: usize,
+    /// Gaps detected.
+    pub gaps: usize,
+    /// Points labelled boundary / interior / failed.
+    pub boundary: usize,
+    /// Interior gap points.
+    pub interior: usize,
+    /// Failed solves.
+    pub failed: usize,
+    /// Ipopt iterations over all solves (including failed warm attempts).
+    pub ipopt_iterations: usize,
+    /// Solves that succeeded from a warm start.
+    pub warm_starts: usize,
+    /// Solves that started cold (first ray, or after a failure).
+    pub cold_starts: usize,
+    /// Warm starts that failed and were retried cold.
+    pub cold_retries: usize,
+}
+
+/// Phase of the state machine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Phase {
+    /// Solving ray `next` of the sweep.
+    Sweep {
+        /// Next ray.
+        next: usize,
+    },
+    /// Filling gap number `gap`, sample `sample`.
+    Gaps {
+        /// Gap index into the detected list.
+        gap: usize,
+        /// Next sample within the gap.
+        sample: usize,
+    },
+    /// Finished.
+    Done,
+    /// Stopped by the caller; finished work is kept.
+    Interrupted,
+}
+
+/// A detected gap between consecutive boundary points `a` and `b` (indices into the points).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Gap {
+    /// Row of the earlier point.
+    pub a: usize,
+    /// Row of the later point.
+    pub b: usize,
+    /// Their distance (m).
+    pub length: f64,
+}
+
+/// The boundary driver.
+pub struct BoundaryDriver<'s, S: RaySolver> {
+    solver: &'s mut S,
+    /// Resolved settings.
+    pub settings: BoundarySettings,
+    /// The sweep in visiting order.
+    pub rays: Vec<Ray>,
+    /// Solved points (rays first, then gap points).
+    pub points: Vec<BoundaryPoint>,
+    /// Detected gaps (after the sweep).
+    pub gaps: Vec<Gap>,
+    /// Gap threshold in use (m), known after the sweep.
+    pub gap_threshold: Option<f64>,
+    /// Counters.
+    pub counters: Counters,
+    /// Current phase.
+    pub phase: Phase,
+    states: Vec<Option<RayState>>,
+    last_good: Option<usize>,
+    polish: Option<(&'s Model, StaticSolver)>,
+}
+
+impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
+    /// Prepare a sweep.
+    pub fn new(solver: &'s mut S, settings: BoundarySettings) -> Self {
+        let rays = sweep(settings.center, settings.radius, settings.n_z, settings.n_x);
+        BoundaryDriver {
+            solver,
+            settings,
+            rays,
+            points: Vec::new(),
+            gaps: Vec::new(),
+            gap_threshold: None,
+            counters: Counters::default(),
+            phase: Phase::Sweep { next: 0 },
+            states: Vec::new(),
+            last_good: None,
+            polish: None,
+        }
+    }
+
+    /// Polish every optimizer solution whose equilibrium residual exceeds a tenth of
+    /// `max_residual` with a few Newton iterations at its tensions (the optimizer's tolerance is
+    /// on the scaled problem; Newton at fixed u brings the residual to round-off for the price of
+    /// one or two factorizations). The effector position and distance are recomputed.
+    pub fn with_polish(
+        mut self,
+        model: &'s Model,
+        newton: crate::statics::NewtonSettings,
+    ) -> Result<Self> {
+        self.polish = Some((model, StaticSolver::new(model, newton)?));
+        Ok(self)
+    }
+
+    fn polished(&mut self, mut res: RayResult) -> RayResult {
+        let limit = 0.1 * self.settings.max_residual;
+        if let Some((model, newton)) = self.polish.as_mut()
+            && res.status.is_acceptable()
+            && res.residual.is_finite()
+            && res.residual > limit
+            && res.q.len() == model.n_free
+        {
+            match newton.solve(
+                model,
+                &res.u,
+                Start::From {
+                    q: &res.q,
+                    u: &res.u,
+                },
+            ) {
+                Ok(eq)
+                    if !eq.restarted_from_rest
+                        || (model.effector_position(&eq.q) - res.p_e).norm()
+                            < 1e-3 * model.size() =>
+                {
+                    res.p_e = model.effector_position(&eq.q);
+                    res.distance = (res.p_e - res.target).norm();
+                    res.residual = eq.residual;
+                    res.q = eq.q;
+                }
+                Ok(_) => log::warn!(
+                    "polishing moved to another equilibrium; keeping the optimizer's point"
+                ),
+                Err(e) => log::warn!("polishing the optimizer's equilibrium failed: {e}"),
+            }
+        }
+        res
+    }
+
+    /// Total solves planned so far (rays, plus gap points once gaps are known).
+    pub fn planned(&self) -> usize {
+        self.rays.len() + self.gaps.len() * self.settings.gap_samples
+    }
+
+    /// Run to completion, calling `progress` after each solve. Stops early (phase
+    /// `Interrupted`) when `stop` becomes true.
+    pub fn run(
+        &mut self,
+        stop: &AtomicBool,
+        mut progress: impl FnMut(&Self, &BoundaryPoint),
+    ) -> Result<()> {
+        loop {
+            if stop.load(Ordering::Relaxed) && !matches!(self.phase, Phase::Done) {
+                self.phase = Phase::Interrupted;
+                return Ok(());
+            }
+            match self.step()? {
+                Some(i) => {
+                    let p = self.points[i].clone();
+                    progress(self, &p);
+                }
+                None => return Ok(()),
+            }
+        }
+    }
+
+    /// One transition; returns the row of the point it solved, or None when done.
+    pub fn step(&mut self) -> Result<Option<usize>> {
+        match self.phase {
+            Phase::Sweep { next } if next < self.rays.len() => {
+                let ray = self.rays[next];
+                let warm = self.last_good.and_then(|i| self.states[i].as_ref());
+                let res = self.solver.solve_ray(ray.v, warm)?;
+                let res = self.polished(res);
+                let row = self.record(res, PointKind::Ray, next, ray.theta_z, ray.theta_x);
+                self.counters.rays_done += 1;
+                if self.points[row].label == PointLabel::Interior {
+                    return Err(Error::Usage(format!(
+                        "ray {next} reached its radiating point ({:.4}, {:.4}, {:.4}) m: the [rays] radius {} m is too small for this workspace",
+                        ray.v.x, ray.v.y, ray.v.z, self.settings.radius
+                    )));
+                }
+                self.phase = Phase::Sweep { next: next + 1 };
+                Ok(Some(row))
+            }
+            Phase::Sweep { .. } => {
+                self.detect_gaps();
+                self.phase = if self.gaps.is_empty() {
+                    Phase::Done
+                } else {
+                    Phase::Gaps { gap: 0, sample: 0 }
+                };
+                self.step()
+            }
+            Phase::Gaps { gap, sample } => {
+                let g = self.gaps[gap];
+                let n_s = self.settings.gap_samples;
+                let (pa, pb) = (self.points[g.a].p, self.points[g.b].p);
+                let f = (sample + 1) as f64 / (n_s + 1) as f64;
+                let v = pa + (pb - pa) * f;
+                // Warm start from the previous gap sample, else from the gap's first point.
+                let prev = if sample > 0 {
+                    Some(self.points.len() - 1)
+                } else {
+                    None
+                };
+                let warm = prev
+                    .filter(|&i| self.points[i].label != PointLabel::Failed)
+                    .or(Some(g.a))
+                    .and_then(|i| self.states[i].as_ref());
+                let res = self.solver.solve_ray(v, warm)?;
+                let res = self.polished(res);
+                let parent = self.points[g.b].parent;
+                let (tz, tx) = (self.points[g.b].theta_z, self.points[g.b].theta_x);
+                let row = self.record(res, PointKind::Gap, parent, tz, tx);
+                self.counters.gap_solves += 1;
+                self.phase = if sample + 1 < n_s {
+                    Phase::Gaps {
+                        gap,
+                        sample: sample + 1,
+                    }
+                } else if gap + 1 < self.gaps.len() {
+                    Phase::Gaps {
+                        gap: gap + 1,
+                        sample: 0,
+                    }
+                } else {
+                    Phase::Done
+                };
+                Ok(Some(row))
+            }
+            Phase::Done | Phase::Interrupted => Ok(None),
+        }
+    }
+
+    fn detect_gaps(&mut self) {
+        let n = self.rays.len();
+        let good: Vec<usize> = (0..n)
+            .filter(|&i| self.points[i].label == PointLabel::Boundary)
+            .collect();
+        // Default r: three times the arc one ray step sweeps on a sphere the size of the
+        // boundary found (its bounding-box diagonal): a gap is a jump of several ray steps.
+        // (The median spacing would be useless here: rays that end on a vertex of the
+        // workspace, where tensions sit at their bounds, all return the same point.)
+        let r = self.settings.gap_threshold.unwrap_or_else(|| {
+            let mut lo = Vector3::repeat(f64::INFINITY);
+            let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+            for &i in &good {
+                lo = lo.inf(&self.points[i].p);
+                hi = hi.sup(&self.points[i].p);
+            }
+            let extent = if good.is_empty() {
+                0.0
+            } else {
+                (hi - lo).norm()
+            };
+            3.0 * std::f64::consts::PI * extent / self.settings.n_z as f64
+        });
+        self.gap_threshold = Some(r);
+        if self.settings.gap_samples == 0 {
+            return;
+        }
+        for w in good.windows(2) {
+            let d = (self.points[w[1]].p - self.points[w[0]].p).norm();
+            if d > r && r > 0.0 {
+                self.gaps.push(Gap {
+                    a: w[0],
+                    b: w[1],
+                    length: d,
+                });
+            }
+        }
+        self.counters.gaps = self.gaps.len();
+        if !self.gaps.is_empty() {
+            log::info!(
+                "{} gaps longer than r = {r:.3e} m: filling each with {} points",
+                self.gaps.len(),
+                self.settings.gap_samples
+            );
+        }
+    }
+
+    fn record(
+        &mut self,
+        res: RayResult,
+        kind: PointKind,
+        parent: usize,
+        theta_z: f64,
+        theta_x: f64,
+    ) -> usize {
+        let ok = res.status.is_acceptable()
+            && res.residual.is_finite()
+            && res.residual <= self.settings.max_residual;
+        let interior_tol = self
+            .settings
+            .interior_tol
+            .or(self.gap_threshold.map(|r| 1e-3 * r))
+            .unwrap_or(1e-9 * self.settings.radius);
+        let label = if !ok {
+            PointLabel::Failed
+        } else if res.distance <= interior_tol {
+            PointLabel::Interior
+        } else {
+            PointLabel::Boundary
+        };
+        match label {
+            PointLabel::Boundary => self.counters.boundary += 1,
+            PointLabel::Interior => self.counters.interior += 1,
+            PointLabel::Failed => self.counters.failed += 1,
+        }
+        self.counters.ipopt_iterations += res.total_iterations;
+        let start = match res.start {
+            RayStart::Warm => {
+                self.counters.warm_starts += 1;
+                "warm"
+            }
+            RayStart::Cold => {
+                self.counters.cold_starts += 1;
+                "cold"
+            }
+            RayStart::ColdAfterWarmFailure { .. } => {
+                self.counters.cold_retries += 1;
+                "cold-retry"
+            }
+        };
+        let row = self.points.len();
+        if label != PointLabel::Failed && kind == PointKind::Ray {
+            self.last_good = Some(row);
+        }
+        self.points.push(BoundaryPoint {
+            index: row,
+            kind,
+            label,
+            parent,
+            theta_z,
+            theta_x,
+            v: res.target,
+            p: res.p_e,
+            u: res.u,
+            distance: res.distance,
+            status: res.status.as_str().to_string(),
+            iterations: res.total_iterations,
+            residual: res.residual,
+            wall_seconds: res.wall_time.as_secs_f64(),
+            start: start.to_string(),
+        });
+        self.states.push(if label == PointLabel::Failed {
+            None
+        } else {
+            res.state
+        });
+        row
+    }
+}

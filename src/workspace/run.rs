@@ -1,0 +1,371 @@
+//! End-to-end runs used by the CLI and by library users: the boundary sweep with its output
+//! files, and the single-target reachability question.
+
+use super::boundary::{BoundaryPoint, PointLabel, write_csv};
+use super::driver::{BoundaryDriver, BoundarySettings, Counters, resolve_settings};
+use crate::error::{Error, Result};
+use crate::fem::model::Model;
+use crate::io::plot::{Layer, three_view};
+use crate::io::vtu::{PointField, write_vtp_points};
+use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver, RayState};
+use crate::scenario::Scenario;
+use crate::statics::{Start, StaticSolver};
+use nalgebra::Vector3;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// What `boundary` reports in `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct BoundarySummary {
+    /// The scenario file.
+    pub scenario: Option<PathBuf>,
+    /// softreach version.
+    pub tool_version: String,
+    /// Ipopt version (from pkg-config at build time).
+    pub ipopt_version: String,
+    /// Ray solver formulation.
+    pub solver: String,
+    /// Mesh size.
+    pub mesh: MeshSize,
+    /// Resolved `[rays]` settings.
+    pub rays: BoundarySettings,
+    /// The gap threshold r actually used (m).
+    pub gap_threshold: Option<f64>,
+    /// Operations as in the paper's Table I: rays + gap solves.
+    pub operations: Operations,
+    /// Points per optimizer status.
+    pub status_counts: BTreeMap<String, usize>,
+    /// Counters (labels, warm/cold starts, iterations).
+    pub counters: Counters,
+    /// Mean Ipopt iterations per solve.
+    pub mean_iterations: f64,
+    /// Wall time of the whole run inside the process (s), set-up included.
+    pub wall_seconds: f64,
+    /// Wall time spent in ray and gap solves (s).
+    pub solve_seconds: f64,
+    /// Mean wall time per solve (s).
+    pub seconds_per_solve: f64,
+    /// True when the run was stopped before finishing.
+    pub interrupted: bool,
+}
+
+/// Mesh size for reports.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeshSize {
+    /// Nodes.
+    pub nodes: usize,
+    /// Tetrahedra.
+    pub tets: usize,
+    /// Free degrees of freedom.
+    pub free_dofs: usize,
+    /// Tendons.
+    pub tendons: usize,
+}
+
+/// Operation counts (the paper's Table I).
+#[derive(Debug, Clone, Serialize)]
+pub struct Operations {
+    /// Ray solves.
+    pub rays: usize,
+    /// Gap-filling solves.
+    pub gap_solves: usize,
+    /// Total optimizer solves.
+    pub total: usize,
+}
+
+/// A finished (or interrupted) boundary run.
+#[derive(Debug, Clone)]
+pub struct BoundaryRun {
+    /// Every point, in row order.
+    pub points: Vec<BoundaryPoint>,
+    /// The summary.
+    pub summary: BoundarySummary,
+}
+
+/// Mesh size of `model`.
+pub fn mesh_size(model: &Model) -> MeshSize {
+    MeshSize {
+        nodes: model.mesh.n_nodes(),
+        tets: model.mesh.n_tets(),
+        free_dofs: model.n_free,
+        tendons: model.n_tendons(),
+    }
+}
+
+/// Sweep the boundary of `scenario`'s model with the full-space Ipopt ray solver. `stop` ends
+/// the run early (finished points are kept); `progress(done, planned, point)` is called after
+/// every solve.
+pub fn run_boundary(
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    stop: &AtomicBool,
+    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<BoundaryRun> {
+    let t0 = Instant::now();
+    let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
+    let mut driver = BoundaryDriver::new(&mut solver, settings)
+        .with_polish(model, scenario.newton_settings())?;
+    driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
+    let interrupted = matches!(driver.phase, super::driver::Phase::Interrupted);
+    let points = driver.points.clone();
+    let mut status_counts = BTreeMap::new();
+    for p in &points {
+        *status_counts.entry(p.status.clone()).or_insert(0) += 1;
+    }
+    let solve_seconds: f64 = points.iter().map(|p| p.wall_seconds).sum();
+    let n = points.len().max(1) as f64;
+    let summary = BoundarySummary {
+        scenario: scenario.path.clone(),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        ipopt_version: crate::nlp::ipopt::ipopt_version(),
+        solver: "full-space (u, q) Ipopt, exact Hessian".into(),
+        mesh: mesh_size(model),
+        rays: driver.settings.clone(),
+        gap_threshold: driver.gap_threshold,
+        operations: Operations {
+            rays: driver.counters.rays_done,
+            gap_solves: driver.counters.gap_solves,
+            total: driver.counters.rays_done + driver.counters.gap_solves,
+        },
+        status_counts,
+        counters: driver.counters.clone(),
+        mean_iterations: driver.counters.ipopt_iterations as f64 / n,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        solve_seconds,
+        seconds_per_solve: solve_seconds / n,
+        interrupted,
+    };
+    Ok(BoundaryRun { points, summary })
+}
+
+/// Resolve `[rays]` for a scenario (see [`resolve_settings`]).
+pub fn boundary_settings(scenario: &Scenario, model: &Model) -> Result<BoundarySettings> {
+    resolve_settings(model, &scenario.spec.rays, scenario.newton_settings())
+}
+
+/// Write `boundary.csv`, `summary.json`, `boundary.vtp`, `boundary.png` and `boundary.svg`
+/// into `dir` (created if needed), each atomically. Plot failures (e.g. no font) are reported
+/// as warnings and do not fail the run.
+pub fn write_boundary_outputs(dir: &Path, run: &BoundaryRun, n_u: usize) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_csv(&dir.join("boundary.csv"), &run.points, n_u)?;
+    let json =
+        serde_json::to_string_pretty(&run.summary).map_err(|e| Error::Usage(e.to_string()))?;
+    crate::io::atomic::write_atomic(&dir.join("summary.json"), |w| w.write_all(json.as_bytes()))?;
+    let pts: Vec<Vector3<f64>> = run.points.iter().map(|p| p.p).collect();
+    let dist: Vec<f64> = run.points.iter().map(|p| p.distance).collect();
+    let label: Vec<f64> = run
+        .points
+        .iter()
+        .map(|p| match p.label {
+            PointLabel::Boundary => 0.0,
+            PointLabel::Interior => 1.0,
+            PointLabel::Failed => 2.0,
+        })
+        .collect();
+    let kind: Vec<f64> = run
+        .points
+        .iter()
+        .map(|p| {
+            if p.kind == super::boundary::PointKind::Gap {
+                1.0
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let iters: Vec<f64> = run.points.iter().map(|p| p.iterations as f64).collect();
+    let us: Vec<Vec<f64>> = (0..n_u)
+        .map(|k| run.points.iter().map(|p| p.u[k]).collect())
+        .collect();
+    let names: Vec<String> = (1..=n_u).map(|k| format!("u{k}")).collect();
+    let mut fields = vec![
+        PointField::Scalar("distance", &dist),
+        PointField::Scalar("label", &label),
+        PointField::Scalar("gap", &kind),
+        PointField::Scalar("iterations", &iters),
+    ];
+    for k in 0..n_u {
+        fields.push(PointField::Scalar(&names[k], &us[k]));
+    }
+    // VTK cannot hold non-finite values: a failed point without an iterate is left out of .vtp.
+    if pts.iter().all(|p| p.iter().all(|c| c.is_finite())) && dist.iter().all(|d| d.is_finite()) {
+        write_vtp_points(&dir.join("boundary.vtp"), &pts, &fields)?;
+    } else {
+        let keep: Vec<usize> = (0..pts.len())
+            .filter(|&i| pts[i].iter().all(|c| c.is_finite()) && dist[i].is_finite())
+            .collect();
+        let sel = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let p2: Vec<Vector3<f64>> = keep.iter().map(|&i| pts[i]).collect();
+        let (d2, l2, k2, i2) = (sel(&dist), sel(&label), sel(&kind), sel(&iters));
+        let u2: Vec<Vec<f64>> = us.iter().map(|u| sel(u)).collect();
+        let mut f2 = vec![
+            PointField::Scalar("distance", &d2),
+            PointField::Scalar("label", &l2),
+            PointField::Scalar("gap", &k2),
+            PointField::Scalar("iterations", &i2),
+        ];
+        for k in 0..n_u {
+            f2.push(PointField::Scalar(&names[k], &u2[k]));
+        }
+        write_vtp_points(&dir.join("boundary.vtp"), &p2, &f2)?;
+    }
+    let by = |l: PointLabel| -> Vec<Vector3<f64>> {
+        run.points
+            .iter()
+            .filter(|p| p.label == l && p.p.iter().all(|c| c.is_finite()))
+            .map(|p| p.p)
+            .collect()
+    };
+    let (b, i, f) = (
+        by(PointLabel::Boundary),
+        by(PointLabel::Interior),
+        by(PointLabel::Failed),
+    );
+    let mut layers = vec![Layer {
+        name: "boundary",
+        points: &b,
+        color: (30, 160, 60),
+        size: 2,
+    }];
+    if !i.is_empty() {
+        layers.push(Layer {
+            name: "interior (gap)",
+            points: &i,
+            color: (240, 150, 20),
+            size: 2,
+        });
+    }
+    if !f.is_empty() {
+        layers.push(Layer {
+            name: "failed",
+            points: &f,
+            color: (220, 30, 30),
+            size: 3,
+        });
+    }
+    let title = format!("Workspace boundary ({} points)", b.len());
+    if let Err(e) = three_view(
+        &title,
+        &layers,
+        Some(&dir.join("boundary.png")),
+        Some(&dir.join("boundary.svg")),
+    ) {
+        log::warn!("plots not written: {e}");
+    }
+    Ok(())
+}
+
+/// The answer to "can the tip reach this point?".
+#[derive(Debug, Clone, Serialize)]
+pub struct ReachAnswer {
+    /// The target (m).
+    pub target: [f64; 3],
+    /// Whether the closest reachable point is within `tol` of the target.
+    pub reachable: bool,
+    /// Tolerance used (m).
+    pub tol: f64,
+    /// Closest reachable point found (m).
+    pub closest: [f64; 3],
+    /// Its distance to the target (m).
+    pub distance: f64,
+    /// Tensions that reach it (N).
+    pub u: Vec<f64>,
+    /// Optimizer status of the best solve.
+    pub status: String,
+    /// Relative equilibrium residual at the answer.
+    pub residual: f64,
+    /// Solves tried (starts).
+    pub starts: usize,
+    /// Wall time (s).
+    pub wall_seconds: f64,
+}
+
+/// Can the tip reach `target`? Solves eq. 4 from several starts — rest, and the best points of
+/// a coarse tension grid (3 values per tendon) — and keeps the closest acceptable answer.
+pub fn reach(
+    model: &Model,
+    target: Vector3<f64>,
+    tol: f64,
+    newton: crate::statics::NewtonSettings,
+) -> Result<ReachAnswer> {
+    let t0 = Instant::now();
+    let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
+    let mut best: Option<crate::nlp::ray::RayResult> = None;
+    let mut starts = 0;
+    let consider = |r: crate::nlp::ray::RayResult,
+                    best: &mut Option<crate::nlp::ray::RayResult>| {
+        let ok = r.status.is_acceptable() && r.residual <= 1e-6;
+        if ok && best.as_ref().is_none_or(|b| r.distance < b.distance) {
+            *best = Some(r);
+        }
+    };
+    starts += 1;
+    let cold = solver.solve_ray(target, None)?;
+    consider(cold, &mut best);
+    // Grid starts: the equilibria closest to the target on a 3^n_u tension grid.
+    let nu = model.n_tendons();
+    if nu > 0 && nu <= 6 {
+        let mut stat = StaticSolver::new(model, newton)?;
+        let mut grid: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
+        let total = 3usize.pow(nu as u32);
+        let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
+        for idx in 0..total {
+            let mut k = idx;
+            let u: Vec<f64> = model
+                .tendons
+                .iter()
+                .map(|t| {
+                    let s = (k % 3) as f64 / 2.0;
+                    k /= 3;
+                    t.min_tension + s * (t.max_tension - t.min_tension)
+                })
+                .collect();
+            let start = match &prev {
+                Some((q, u0)) => Start::From { q, u: u0 },
+                None => Start::Rest,
+            };
+            if let Ok(eq) = stat.solve(model, &u, start) {
+                let d = (model.effector_position(&eq.q) - target).norm();
+                grid.push((d, u.clone(), eq.q.clone()));
+                prev = Some((eq.q, u));
+            }
+        }
+        grid.sort_by(|a, b| a.0.total_cmp(&b.0));
+        for (_, u, q) in grid.into_iter().take(2) {
+            let n = nu + model.n_free;
+            let mut x = vec![0.0; n];
+            solver.nlp().scale_into(&u, &q, &mut x);
+            let state = RayState {
+                x,
+                z_l: vec![0.0; n],
+                z_u: vec![0.0; n],
+                lambda: vec![0.0; model.n_free],
+            };
+            starts += 1;
+            let r = solver.solve_ray(target, Some(&state))?;
+            consider(r, &mut best);
+        }
+    }
+    let Some(b) = best else {
+        return Err(Error::Optimizer(format!(
+            "no start reached an acceptable solution for target {target:?}"
+        )));
+    };
+    Ok(ReachAnswer {
+        target: [target.x, target.y, target.z],
+        reachable: b.distance <= tol,
+        tol,
+        closest: [b.p_e.x, b.p_e.y, b.p_e.z],
+        distance: b.distance,
+        u: b.u.clone(),
+        status: b.status.as_str().to_string(),
+        residual: b.residual,
+        starts,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+    })
+}

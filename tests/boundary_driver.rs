@@ -1,0 +1,161 @@
+//! The boundary driver (Algorithm 1), `reach`, and the regression comparison.
+//!
+//! - Gap filling: a cantilever bent by one tendon has a curved arc as its workspace; rays whose
+//!   closest points are the arc's two ends jump across its chord, which must trigger gap filling,
+//!   and the gap points must land on the arc (checked against a forward equilibrium solve at the
+//!   tensions found). Reference: the forward solve. Tolerance 1e-6 m.
+//! - Every solution satisfies equilibrium (relative residual ≤ 1e-6) and the tension bounds.
+//! - `reach`: a point reached by a known tension is reachable; a far point is not.
+//! - Regression: the boundary of `scenarios/trunk-small.toml` on a 12 × 3 sweep equals the
+//!   committed `tests/reference/trunk-small-boundary.csv` within 1e-5 m (Hausdorff). Regenerate it
+//!   only on purpose: `SOFTREACH_REGENERATE=1 cargo test --release --test boundary_driver`.
+
+use nalgebra::Vector3;
+use softreach::scenario::Scenario;
+use softreach::statics::{NewtonSettings, Start, StaticSolver};
+use softreach::workspace::boundary::{PointKind, PointLabel, compare, read_csv};
+use softreach::workspace::run::{boundary_settings, reach, run_boundary, write_boundary_outputs};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+const ARC: &str = r#"
+[mesh]
+generator = "beam"
+size = [0.1, 0.01, 0.01]
+cells = [20, 2, 2]
+[material]
+young = 1.0e6
+poisson = 0.3
+[effector]
+point = [0.1, 0.005, 0.005]
+[[tendon]]
+points = [[0.0, 0.005, 0.009], [0.025, 0.005, 0.009], [0.05, 0.005, 0.009], [0.075, 0.005, 0.009], [0.1, 0.005, 0.009]]
+max_tension = 6.0
+[rays]
+center = [0.05, 0.005, 0.03]
+radius = 0.5
+n_z = 16
+n_x = 2
+"#;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("softreach-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn gap_filling_finds_the_arc_between_distant_boundary_points() {
+    let sc = Scenario::parse(ARC, None).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(&sc, &model).unwrap();
+    let run = run_boundary(&sc, &model, settings, &AtomicBool::new(false), |_, _, _| {}).unwrap();
+    let s = &run.summary;
+    assert_eq!(s.counters.failed, 0, "{:?}", s.status_counts);
+    assert!(
+        s.counters.gaps >= 1,
+        "the jump across the arc's chord must be detected"
+    );
+    let gap_points: Vec<_> = run
+        .points
+        .iter()
+        .filter(|p| p.kind == PointKind::Gap)
+        .collect();
+    assert_eq!(gap_points.len(), s.counters.gaps * 5);
+    let mut newton = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
+    for p in &run.points {
+        assert!(
+            p.residual <= 1e-6,
+            "row {}: residual {}",
+            p.index,
+            p.residual
+        );
+        let t = &model.tendons[0];
+        assert!(p.u[0] >= t.min_tension - 1e-9 && p.u[0] <= t.max_tension + 1e-9);
+    }
+    let mut on_arc = 0;
+    for p in &gap_points {
+        // Points on the chord are not reachable: the gap solution is a boundary point at a
+        // positive distance, and it is the tip position of the forward model at its tension.
+        assert_eq!(p.label, PointLabel::Boundary, "row {}", p.index);
+        assert!(
+            p.distance > 1e-4,
+            "row {}: distance {}",
+            p.index,
+            p.distance
+        );
+        let eq = newton.solve(&model, &p.u, Start::Rest).unwrap();
+        let tip = model.effector_position(&eq.q);
+        assert!(
+            (tip - p.p).norm() < 1e-6,
+            "row {}: {:?} vs {:?}",
+            p.index,
+            tip,
+            p.p
+        );
+        if p.u[0] > 0.05 && p.u[0] < 5.95 {
+            on_arc += 1;
+        }
+    }
+    assert!(
+        on_arc >= 3,
+        "gap points should reach the inside of the arc, got {on_arc}"
+    );
+}
+
+#[test]
+fn reach_answers_yes_for_a_reached_point_and_no_for_a_far_one() {
+    let sc = Scenario::load(Path::new("scenarios/beam-small.toml")).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    let mut newton = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
+    let u = [1.2, 0.7];
+    let eq = newton.solve(&model, &u, Start::Rest).unwrap();
+    let target = model.effector_position(&eq.q);
+    let yes = reach(&model, target, 1e-5, NewtonSettings::default()).unwrap();
+    assert!(yes.reachable, "{yes:?}");
+    assert!(yes.distance < 1e-5);
+    // The tensions it reports reach the target.
+    let eq2 = newton.solve(&model, &yes.u, Start::Rest).unwrap();
+    assert!((model.effector_position(&eq2.q) - target).norm() < 2e-5);
+
+    let far = Vector3::new(0.3, 0.3, 0.3);
+    let no = reach(&model, far, 1e-5, NewtonSettings::default()).unwrap();
+    assert!(!no.reachable);
+    assert!(no.distance > 0.3, "{no:?}");
+    // The closest point is a real equilibrium at its tensions.
+    let eq3 = newton.solve(&model, &no.u, Start::Rest).unwrap();
+    let c = Vector3::from(no.closest);
+    assert!((model.effector_position(&eq3.q) - c).norm() < 1e-6);
+}
+
+#[test]
+fn trunk_small_boundary_matches_the_committed_reference() {
+    let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
+    sc.spec.rays.n_z = 12;
+    sc.spec.rays.n_x = 3;
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(&sc, &model).unwrap();
+    let run = run_boundary(&sc, &model, settings, &AtomicBool::new(false), |_, _, _| {}).unwrap();
+    assert_eq!(
+        run.summary.counters.failed, 0,
+        "{:?}",
+        run.summary.status_counts
+    );
+    let dir = temp_dir("regression");
+    write_boundary_outputs(&dir, &run, model.n_tendons()).unwrap();
+    for f in ["boundary.csv", "summary.json", "boundary.vtp"] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let reference = Path::new("tests/reference/trunk-small-boundary.csv");
+    if std::env::var_os("SOFTREACH_REGENERATE").is_some() {
+        std::fs::copy(dir.join("boundary.csv"), reference).unwrap();
+    }
+    let c = compare(
+        &read_csv(reference).unwrap(),
+        &read_csv(&dir.join("boundary.csv")).unwrap(),
+    )
+    .unwrap();
+    assert!(c.hausdorff <= 1e-5, "{c:?}");
+    assert_eq!(c.n_a, c.n_b);
+    std::fs::remove_dir_all(dir).ok();
+}
