@@ -156,32 +156,35 @@ pub fn write_boundary_outputs(dir: &Path, run: &BoundaryRun, n_u: usize) -> Resu
     let json =
         serde_json::to_string_pretty(&run.summary).map_err(|e| Error::Usage(e.to_string()))?;
     crate::io::atomic::write_atomic(&dir.join("summary.json"), |w| w.write_all(json.as_bytes()))?;
-    let pts: Vec<Vector3<f64>> = run.points.iter().map(|p| p.p).collect();
-    let dist: Vec<f64> = run.points.iter().map(|p| p.distance).collect();
-    let label: Vec<f64> = run
+    // VTK's ASCII reader cannot hold non-finite values: a failed point without a finite iterate
+    // stays in the CSV (with its status) but is left out of the .vtp.
+    let kept: Vec<&BoundaryPoint> = run
         .points
         .iter()
-        .map(|p| match p.label {
-            PointLabel::Boundary => 0.0,
-            PointLabel::Interior => 1.0,
-            PointLabel::Failed => 2.0,
+        .filter(|p| {
+            p.p.iter().all(|c| c.is_finite())
+                && p.distance.is_finite()
+                && p.u.iter().all(|u| u.is_finite())
         })
         .collect();
-    let kind: Vec<f64> = run
-        .points
-        .iter()
-        .map(|p| {
-            if p.kind == super::boundary::PointKind::Gap {
-                1.0
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let iters: Vec<f64> = run.points.iter().map(|p| p.iterations as f64).collect();
-    let us: Vec<Vec<f64>> = (0..n_u)
-        .map(|k| run.points.iter().map(|p| p.u[k]).collect())
-        .collect();
+    let pts: Vec<Vector3<f64>> = kept.iter().map(|p| p.p).collect();
+    let column =
+        |f: &dyn Fn(&BoundaryPoint) -> f64| -> Vec<f64> { kept.iter().map(|p| f(p)).collect() };
+    let dist = column(&|p| p.distance);
+    let label = column(&|p| match p.label {
+        PointLabel::Boundary => 0.0,
+        PointLabel::Interior => 1.0,
+        PointLabel::Failed => 2.0,
+    });
+    let kind = column(&|p| {
+        if p.kind == super::boundary::PointKind::Gap {
+            1.0
+        } else {
+            0.0
+        }
+    });
+    let iters = column(&|p| p.iterations as f64);
+    let us: Vec<Vec<f64>> = (0..n_u).map(|k| column(&|p| p.u[k])).collect();
     let names: Vec<String> = (1..=n_u).map(|k| format!("u{k}")).collect();
     let mut fields = vec![
         PointField::Scalar("distance", &dist),
@@ -192,28 +195,7 @@ pub fn write_boundary_outputs(dir: &Path, run: &BoundaryRun, n_u: usize) -> Resu
     for k in 0..n_u {
         fields.push(PointField::Scalar(&names[k], &us[k]));
     }
-    // VTK cannot hold non-finite values: a failed point without an iterate is left out of .vtp.
-    if pts.iter().all(|p| p.iter().all(|c| c.is_finite())) && dist.iter().all(|d| d.is_finite()) {
-        write_vtp_points(&dir.join("boundary.vtp"), &pts, &fields)?;
-    } else {
-        let keep: Vec<usize> = (0..pts.len())
-            .filter(|&i| pts[i].iter().all(|c| c.is_finite()) && dist[i].is_finite())
-            .collect();
-        let sel = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
-        let p2: Vec<Vector3<f64>> = keep.iter().map(|&i| pts[i]).collect();
-        let (d2, l2, k2, i2) = (sel(&dist), sel(&label), sel(&kind), sel(&iters));
-        let u2: Vec<Vec<f64>> = us.iter().map(|u| sel(u)).collect();
-        let mut f2 = vec![
-            PointField::Scalar("distance", &d2),
-            PointField::Scalar("label", &l2),
-            PointField::Scalar("gap", &k2),
-            PointField::Scalar("iterations", &i2),
-        ];
-        for k in 0..n_u {
-            f2.push(PointField::Scalar(&names[k], &u2[k]));
-        }
-        write_vtp_points(&dir.join("boundary.vtp"), &p2, &f2)?;
-    }
+    write_vtp_points(&dir.join("boundary.vtp"), &pts, &fields)?;
     let by = |l: PointLabel| -> Vec<Vector3<f64>> {
         run.points
             .iter()
