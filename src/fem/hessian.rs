@@ -1,7 +1,7 @@
 //! Second-order terms of the model for exact Hessians of optimisation Lagrangians.
 //!
 //! An NLP whose constraints are the equilibrium residual `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q)
-//! − f_ext` (n_free rows) needs, for multipliers `λ ∈ R^{n_free}` (N⁻¹·[Lagrangian] per row),
+//! − f_ext` (n_free rows) needs, for multipliers `λ ∈ R^{n_free}` (units of the Lagrangian per newton, per row),
 //!
 //! ```text
 //!   ∇²_qq (λᵀ r) = Σ_e V_e Bᵀ dA(F_e)[G_e(λ)] B  +  Σ_k u_k ∇³L_k(q)[λ]      (n_free × n_free)

@@ -39,7 +39,7 @@
 //! Every evaluation returns `None` when `det F ≤ 0` (an inverted or degenerate element), when
 //! `det F` is not finite (e.g. `H` contains NaN), or when a result would overflow. It never
 //! returns NaN. Callers treat `None` as `W = +∞`. `det F` is evaluated as `1 + (J − 1)` with
-//! `J − 1` from the exact expansion of `det(I + H)` ([`det_minus_one`]).
+//! `J − 1` from the exact expansion of `det(I + H)` (`det_minus_one`).
 //!
 //! Everything here works on stack-allocated nalgebra types; nothing allocates.
 
