@@ -36,7 +36,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::Nlp;
-use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus, Solution};
+use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus, MuStrategy, Solution};
 use crate::fem::assembly::NONE;
 use crate::fem::hessian::HessianScratch;
 use crate::fem::model::{Model, norm};
@@ -724,11 +724,14 @@ pub trait RaySolver {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FullSpaceSettings {
     /// Ipopt options; `warm_start` is managed by the solver (on for warm solves only).
-    /// Default: [`IpoptOptions::default`].
+    /// Default: [`IpoptOptions::default`] with the adaptive barrier update
+    /// ([`MuStrategy::Adaptive`]): on the cold rays of `tests/ray_nlp.rs` the monotone
+    /// default needed ~2–5x the iterations and hit 300 iterations on 7 of 36 trunk-small rays.
     pub ipopt: IpoptOptions,
     /// Units of the scaled problem. Default `None`: [`RayScaling::for_model`].
     pub scaling: Option<RayScaling>,
-    /// Cold starting point. Default [`ColdStart::LowerBound`].
+    /// Cold starting point. Default [`ColdStart::Midpoint`] (measured the most robust; see
+    /// [`ColdStart`]).
     pub cold_start: ColdStart,
     /// Retry cold when a warm solve does not end acceptably. Default true.
     pub retry_cold: bool,
@@ -742,9 +745,12 @@ pub struct FullSpaceSettings {
 impl Default for FullSpaceSettings {
     fn default() -> Self {
         FullSpaceSettings {
-            ipopt: IpoptOptions::default(),
+            ipopt: IpoptOptions {
+                mu_strategy: MuStrategy::Adaptive,
+                ..IpoptOptions::default()
+            },
             scaling: None,
-            cold_start: ColdStart::LowerBound,
+            cold_start: ColdStart::Midpoint,
             retry_cold: true,
             warm_max_iter: 60,
         }
