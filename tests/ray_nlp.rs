@@ -438,13 +438,24 @@ fn report_ray_timings() {
             ..Default::default()
         };
         let mut si = FullSpaceRaySolver::new(&model, settings).unwrap();
-        for (az, el) in [(0.0, 0.0), (60.0, 0.0)] {
+        for (az, el) in [(0.0, 0.0), (60.0, 0.0), (90.0, 30.0)] {
             let v = trunk_target(az, el);
             let a = solver.solve_ray(v, None).unwrap();
             let b = si.solve_ray(v, None).unwrap();
             println!(
-                "  scaling az {az}: scaled {:?} {} it dist {:.9} u {:.6?} | SI {:?} {} it dist {:.9} u {:.6?}",
-                a.status, a.iterations, a.distance, a.u, b.status, b.iterations, b.distance, b.u
+                "  scaling az {az}: scaled {:?} {} it, residual {:.1e} | SI {:?} {} it, residual {:.1e}, \
+                 distance SI − scaled {:+.3e} m, max |Δu| {:.2e} N",
+                a.status,
+                a.iterations,
+                a.residual,
+                b.status,
+                b.iterations,
+                b.residual,
+                b.distance - a.distance,
+                a.u.iter()
+                    .zip(&b.u)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max)
             );
         }
     }

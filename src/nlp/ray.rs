@@ -19,16 +19,24 @@
 //! robots), `u_k = ū_k û_k` (ū_k the tension bound, so `û ∈ [0, 1]`), rows `ĉ = r / f̄` (force
 //! unit f̄ = the largest tension bound) and objective `f̂ = ω ‖p_E − v‖² / ℓ²` (distances in
 //! units of ℓ, weighted by `ω = ℓ / (2 D)` with D the target's distance from the rest effector,
-//! so the objective's gradient is O(1) however far the radiating sphere is). Posed in SI units Ipopt stops early with the effector tens of µm off (the
-//! displacement entries of its error measures are 1e-3 of the tension entries); see the
-//! tests in `tests/ray_nlp.rs` for the comparison. Everything public is unscaled unless it
-//! says otherwise; [`RayState`] holds Ipopt's scaled iterate and multipliers.
+//! so the objective's gradient is O(1) however far the radiating sphere is). Everything public
+//! is unscaled unless it says otherwise; [`RayState`] holds Ipopt's scaled iterate and
+//! multipliers.
+//!
+//! Evidence (`report_ray_timings` in `tests/ray_nlp.rs`, 3 rays each on trunk-small and the
+//! 2508-dof trunk, default settings): posed in metres and newtons ([`RayScaling::si`]) Ipopt
+//! still converges, 0.3–0.7 nm farther from the target, tensions within 3e-6 N, but took 54
+//! instead of 18 iterations on one fine-trunk ray and 18 instead of 11 on one trunk-small ray
+//! (the other four within ±20 %). Before the objective weight and the `theta_max_fact` cap,
+//! SI units stopped 13 nm farther with active tensions 2e-5 N inside their bounds on
+//! trunk-small (`notes/measured-facts.md` reports 15 µm for an earlier formulation; not
+//! reproduced here).
 //!
 //! # Starting points
-//! Cold start ([`ColdStart`]): the rest configuration `q = 0` with every tension at its lower
-//! bound (default; that is an equilibrium up to the dead load, so Ipopt starts nearly
-//! feasible) or at the middle of its range. Warm start: a previous ray's iterate and
-//! multipliers ([`RayNlp::set_start`]), e.g. the neighbouring ray's solution.
+//! Cold start ([`ColdStart`], no multipliers): by default the rest configuration `q = 0` with
+//! every tension in the middle of its range (measured the fewest iterations); also rest at the
+//! lower bounds, or the equilibrium at mid-range tensions. Warm start: a previous ray's
+//! iterate and multipliers ([`RayNlp::set_start`]), e.g. the neighbouring ray's solution.
 
 use std::time::{Duration, Instant};
 
@@ -36,7 +44,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::Nlp;
-use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus, MuStrategy, Solution};
+use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus, MuStrategy, RawOption, Solution};
 use crate::fem::assembly::NONE;
 use crate::fem::hessian::HessianScratch;
 use crate::fem::model::{Model, norm};
@@ -46,7 +54,7 @@ use crate::{Error, Result};
 /// Units of the scaled problem Ipopt sees (see the module docs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RayScaling {
-    /// Length unit ℓ (m): `q = ℓ q̂`, objective `‖p_E − v‖² / ℓ²`.
+    /// Length unit ℓ (m): `q = ℓ q̂`, objective `ω ‖p_E − v‖² / ℓ²`.
     pub length: f64,
     /// Force unit f̄ (N) of the equilibrium rows: `ĉ = r / f̄`.
     pub force: f64,
@@ -61,7 +69,9 @@ impl RayScaling {
     ///
     /// Why: tensions then lie in [0, 1], the tendon columns of the Jacobian (`∇L_k ū_k / f̄`)
     /// are O(1), and the stiffness columns `K ℓ / f̄` (the force per mm of displacement in
-    /// units of the largest tension) are O(0.1–10) for the robots in `scenarios/`.
+    /// units of the largest tension) are O(1) too. Measured at the cold start for every
+    /// scenario in `scenarios/`: tendon entries ≤ 0.6–0.8, stiffness entries median 0.3–0.4,
+    /// largest 12–30.
     pub fn for_model(model: &Model) -> RayScaling {
         let size = model.size();
         let length = if size > 0.0 && size.is_finite() {
@@ -124,15 +134,30 @@ impl RayScaling {
 }
 
 /// The cold starting point (no multipliers).
+///
+/// Measured with the default [`FullSpaceSettings`] (cold solves; trunk rays: 36 targets 0.3 m
+/// from (0, 0, 0.1), azimuths 0–330° in 30° steps at elevations −45°, 0° and 45°; beam-small:
+/// the 5 far targets of `tests/ray_nlp.rs`), total Ipopt iterations, no failures anywhere:
+///
+/// | start | beam-small (5) | trunk-small (36) | trunk-3-tendons, 2508 dofs (36) |
+/// |---|---|---|---|
+/// | `Midpoint` | 65 | 488 | 987 (216 s) |
+/// | `LowerBound` | 65 | 527 | 1312 (226 s) |
+/// | `MidpointEquilibrium` | 59 | 497 | 1298 (257 s) |
+///
+/// Without the `theta_max_fact` cap (see [`FullSpaceSettings::ipopt`]) the starts differ
+/// more: `LowerBound` then failed on 1 of 5 beam rays, 2 of 36 trunk-small rays and 5 of 36
+/// on the fine trunk, `MidpointEquilibrium` on 2 of 5 beam rays and 1 of 36 trunk-small rays
+/// (and 2 of the first 9 fine-trunk rays), `Midpoint` on 3 of 36 on the fine trunk only.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum ColdStart {
     /// Rest (q = 0) with every tension at its lower bound.
     LowerBound,
-    /// Rest (q = 0) with every tension in the middle of its range.
+    /// Rest (q = 0) with every tension in the middle of its range (default).
+    #[default]
     Midpoint,
     /// Every tension in the middle of its range and q its equilibrium (one Newton solve with
-    /// [`StaticSolver`] when the cold start is set): Ipopt starts feasible (default).
-    #[default]
+    /// [`StaticSolver`] when the cold start is set): Ipopt starts feasible.
     MidpointEquilibrium,
 }
 
@@ -724,13 +749,21 @@ pub trait RaySolver {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FullSpaceSettings {
     /// Ipopt options; `warm_start` is managed by the solver (on for warm solves only).
-    /// Default: [`IpoptOptions::default`] with the adaptive barrier update
-    /// ([`MuStrategy::Adaptive`]): on the cold rays of `tests/ray_nlp.rs` the monotone
-    /// default needed ~2–5x the iterations and hit 300 iterations on 7 of 36 trunk-small rays.
+    /// Default: [`IpoptOptions::default`] plus two choices measured on the cold rays of
+    /// [`ColdStart`]:
+    /// - `theta_max_fact = 10` (Ipopt's default 1e4): the filter then rejects trial points whose
+    ///   equilibrium violation (ℓ1, scaled) exceeds 10 max(1, that of the start). Without it
+    ///   Ipopt sometimes accepts a long step far off the equilibrium manifold (the effector
+    ///   near the target, rows violated by ~10 f̄) and does not recover: 3 of the 36 rays on
+    ///   the 2508-dof trunk stopped at the 200-iteration cap (1539 iterations over all 36);
+    ///   capped, all 36 converge in 987, the worst in 51;
+    /// - the adaptive barrier update ([`MuStrategy::Adaptive`]): with the cap, the monotone
+    ///   default needs about as many iterations on trunk-small (496 vs 488) but 1022 in 284 s
+    ///   vs 987 in 216 s on the fine trunk.
     pub ipopt: IpoptOptions,
     /// Units of the scaled problem. Default `None`: [`RayScaling::for_model`].
     pub scaling: Option<RayScaling>,
-    /// Cold starting point. Default [`ColdStart::Midpoint`] (measured the most robust; see
+    /// Cold starting point. Default [`ColdStart::Midpoint`] (fewest iterations; see
     /// [`ColdStart`]).
     pub cold_start: ColdStart,
     /// Retry cold when a warm solve does not end acceptably. Default true.
@@ -747,10 +780,11 @@ impl Default for FullSpaceSettings {
         FullSpaceSettings {
             ipopt: IpoptOptions {
                 mu_strategy: MuStrategy::Adaptive,
+                raw: vec![("theta_max_fact".into(), RawOption::Num(10.0))],
                 ..IpoptOptions::default()
             },
             scaling: None,
-            cold_start: ColdStart::Midpoint,
+            cold_start: ColdStart::default(),
             retry_cold: true,
             warm_max_iter: 60,
         }
@@ -872,6 +906,24 @@ impl<'m> FullSpaceRaySolver<'m> {
 impl RaySolver for FullSpaceRaySolver<'_> {
     fn solve_ray(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {
         let t0 = Instant::now();
+        let res = self.solve_with_retry(v, warm)?;
+        log::debug!(
+            "ray towards {v:?}: {} after {} iterations ({:?}), distance {:.6e} m, residual {:.2e}, \
+             {:.3} s",
+            res.status.as_str(),
+            res.iterations,
+            res.start,
+            res.distance,
+            res.residual,
+            t0.elapsed().as_secs_f64()
+        );
+        Ok(res)
+    }
+}
+
+impl FullSpaceRaySolver<'_> {
+    fn solve_with_retry(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {
+        let t0 = Instant::now();
         self.nlp.set_target(v);
         let mut failed_warm = None;
         if let Some(state) = warm {
@@ -899,14 +951,6 @@ impl RaySolver for FullSpaceRaySolver<'_> {
             res.total_iterations += warm_iterations;
         }
         res.wall_time = t0.elapsed();
-        log::debug!(
-            "ray towards {v:?}: {} after {} iterations ({:?}), distance {:.6e} m, residual {:.2e}",
-            res.status.as_str(),
-            res.iterations,
-            res.start,
-            res.distance,
-            res.residual
-        );
         Ok(res)
     }
 }
