@@ -2,11 +2,15 @@
 //! 72 × 12 = 864 rays, full-space Ipopt ray solver.
 //!
 //! Run: `cargo bench --bench boundary` (the full sweep), or
-//! `cargo bench --bench boundary -- --n-z 24 --n-x 4 [--scenario FILE]` for a smaller one.
+//! `cargo bench --bench boundary -- --n-z 24 --n-x 4 [--scenario FILE] [--out DIR]` for a
+//! smaller one (`--out` also writes the usual boundary outputs there; `--solver full|reduced`,
+//! default reduced).
 //! Prints the wall time, time and Ipopt iterations per ray, and warm vs cold starts.
 
 use softreach::scenario::Scenario;
-use softreach::workspace::run::{boundary_settings, run_boundary};
+use softreach::workspace::run::{
+    SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
+};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -37,14 +41,18 @@ fn main() {
     if let Some(n) = arg("--n-x") {
         sc.spec.rays.n_x = n.parse().expect("--n-x");
     }
+    let kind: SolverKind = arg("--solver")
+        .map(|s| s.parse().expect("--solver full|reduced"))
+        .unwrap_or_default();
     let t0 = Instant::now();
     let (model, _) = sc.build_model().expect("model");
     let settings = boundary_settings(&sc, &model).expect("settings");
     let setup = t0.elapsed().as_secs_f64();
     let n_rays = settings.n_z * settings.n_x;
     println!(
-        "{}: {} free dofs, {} rays ({} x {}), setup {:.2} s",
+        "{}: {} solver, {} free dofs, {} rays ({} x {}), setup {:.2} s",
         path.display(),
+        kind.as_str(),
         model.n_free,
         n_rays,
         settings.n_z,
@@ -52,10 +60,11 @@ fn main() {
         setup
     );
     let mut done = 0;
-    let run = run_boundary(
+    let run = run_boundary_with(
         &sc,
         &model,
         settings,
+        kind,
         &AtomicBool::new(false),
         |d, planned, _| {
             if d % 50 == 0 {
@@ -68,6 +77,11 @@ fn main() {
         },
     )
     .expect("run");
+    if let Some(dir) = arg("--out") {
+        std::fs::create_dir_all(&dir).expect("output folder");
+        write_boundary_outputs(std::path::Path::new(&dir), &run, model.n_tendons())
+            .expect("write outputs");
+    }
     let s = &run.summary;
     let by = |start: &str| -> (Vec<f64>, Vec<f64>) {
         let pts: Vec<_> = run.points.iter().filter(|p| p.start == start).collect();
@@ -106,6 +120,13 @@ fn main() {
         (),
     );
     let (m, a, _) = stats(&mut all);
+    if let Some(f) = s.factorizations {
+        let per = f as f64 / s.operations.total.max(1) as f64;
+        println!(
+            "factorizations    {f} ({per:.2} per solve), {} equilibria",
+            s.equilibria.unwrap_or(0)
+        );
+    }
     println!(
         "per solve         median {m:.3} s, mean {a:.3} s; paper: ~1.2 s per ray, 1034 s for 864 rays"
     );

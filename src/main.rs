@@ -68,6 +68,10 @@ enum Command {
         /// Override [rays] n_x (number of great circles).
         #[arg(long)]
         n_x: Option<usize>,
+        /// Ray solver: reduced (equilibrium eliminated, projected Newton in the tensions;
+        /// default) or full (the paper's (u, q) program through Ipopt).
+        #[arg(long, default_value = "reduced")]
+        solver: String,
     },
     /// Can the tip reach this point? The closest reachable point, its distance and tensions.
     Reach {
@@ -137,7 +141,8 @@ fn main() -> ExitCode {
             out: dir,
             n_z,
             n_x,
-        } => cmd_boundary(&mut out, &scenario, &dir, n_z, n_x),
+            solver,
+        } => cmd_boundary(&mut out, &scenario, &dir, n_z, n_x, &solver),
         Command::Reach {
             scenario,
             target,
@@ -419,9 +424,13 @@ fn cmd_boundary(
     dir: &Path,
     n_z: Option<usize>,
     n_x: Option<usize>,
+    solver: &str,
 ) -> Result<ExitCode, Error> {
-    use softreach::workspace::run::{boundary_settings, run_boundary, write_boundary_outputs};
+    use softreach::workspace::run::{
+        SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
+    };
     use std::sync::atomic::AtomicBool;
+    let kind: SolverKind = solver.parse()?;
     let t0 = Instant::now();
     let mut sc = Scenario::load(path)?;
     if let Some(n) = n_z {
@@ -448,7 +457,7 @@ fn cmd_boundary(
     );
     let stop = AtomicBool::new(false);
     let mut last = Instant::now();
-    let run = run_boundary(&sc, &model, settings, &stop, |done, planned, p| {
+    let run = run_boundary_with(&sc, &model, settings, kind, &stop, |done, planned, p| {
         if last.elapsed().as_secs_f64() >= 2.0 {
             last = Instant::now();
             eprintln!(
@@ -478,15 +487,25 @@ fn cmd_boundary(
         s.counters.interior,
         s.counters.failed
     );
+    wln!(out, "solver        {} ({})", s.solver, s.solver_description);
     wln!(
         out,
-        "ipopt         {} iterations ({:.1} per solve); {} warm, {} cold, {} cold retries",
+        "iterations    {} ({:.1} per solve); {} warm, {} cold, {} cold retries",
         s.counters.ipopt_iterations,
         s.mean_iterations,
         s.counters.warm_starts,
         s.counters.cold_starts,
         s.counters.cold_retries
     );
+    if let Some(f) = s.factorizations {
+        wln!(
+            out,
+            "equilibria    {} ({} factorizations, {:.2} per solve)",
+            s.equilibria.unwrap_or(0),
+            f,
+            f as f64 / s.operations.total.max(1) as f64
+        );
+    }
     wln!(
         out,
         "wall time     {:.2} s ({:.3} s per solve)",

@@ -14,7 +14,9 @@ use nalgebra::Vector3;
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use softreach::workspace::boundary::{PointKind, PointLabel, compare, read_csv};
-use softreach::workspace::run::{boundary_settings, reach, run_boundary, write_boundary_outputs};
+use softreach::workspace::run::{
+    SolverKind, boundary_settings, reach, run_boundary_with, write_boundary_outputs,
+};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -46,10 +48,25 @@ fn temp_dir(name: &str) -> PathBuf {
 
 #[test]
 fn gap_filling_finds_the_arc_between_distant_boundary_points() {
+    for kind in [SolverKind::Full, SolverKind::Reduced] {
+        gap_filling_with(kind);
+    }
+}
+
+fn gap_filling_with(kind: SolverKind) {
     let sc = Scenario::parse(ARC, None).unwrap();
     let (model, _) = sc.build_model().unwrap();
     let settings = boundary_settings(&sc, &model).unwrap();
-    let run = run_boundary(&sc, &model, settings, &AtomicBool::new(false), |_, _, _| {}).unwrap();
+    let run = run_boundary_with(
+        &sc,
+        &model,
+        settings,
+        kind,
+        &AtomicBool::new(false),
+        |_, _, _| {},
+    )
+    .unwrap();
+    println!("{}: {:?}", kind.as_str(), run.summary.counters);
     let s = &run.summary;
     assert_eq!(s.counters.failed, 0, "{:?}", s.status_counts);
     assert!(
@@ -130,24 +147,39 @@ fn reach_answers_yes_for_a_reached_point_and_no_for_a_far_one() {
 
 #[test]
 fn trunk_small_boundary_matches_the_committed_reference() {
+    // The reference was computed by the full-space solver; both solvers must reproduce it.
+    for kind in [SolverKind::Full, SolverKind::Reduced] {
+        reference_with(kind);
+    }
+}
+
+fn reference_with(kind: SolverKind) {
     let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
     sc.spec.rays.n_z = 12;
     sc.spec.rays.n_x = 3;
     let (model, _) = sc.build_model().unwrap();
     let settings = boundary_settings(&sc, &model).unwrap();
-    let run = run_boundary(&sc, &model, settings, &AtomicBool::new(false), |_, _, _| {}).unwrap();
+    let run = run_boundary_with(
+        &sc,
+        &model,
+        settings,
+        kind,
+        &AtomicBool::new(false),
+        |_, _, _| {},
+    )
+    .unwrap();
     assert_eq!(
         run.summary.counters.failed, 0,
         "{:?}",
         run.summary.status_counts
     );
-    let dir = temp_dir("regression");
+    let dir = temp_dir(&format!("regression-{}", kind.as_str()));
     write_boundary_outputs(&dir, &run, model.n_tendons()).unwrap();
     for f in ["boundary.csv", "summary.json", "boundary.vtp"] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     let reference = Path::new("tests/reference/trunk-small-boundary.csv");
-    if std::env::var_os("SOFTREACH_REGENERATE").is_some() {
+    if kind == SolverKind::Full && std::env::var_os("SOFTREACH_REGENERATE").is_some() {
         std::fs::copy(dir.join("boundary.csv"), reference).unwrap();
     }
     let c = compare(
@@ -155,7 +187,12 @@ fn trunk_small_boundary_matches_the_committed_reference() {
         &read_csv(&dir.join("boundary.csv")).unwrap(),
     )
     .unwrap();
-    assert!(c.hausdorff <= 1e-5, "{c:?}");
+    println!(
+        "{}: Hausdorff {:.3e} m to the reference",
+        kind.as_str(),
+        c.hausdorff
+    );
+    assert!(c.hausdorff <= 1e-5, "{}: {c:?}", kind.as_str());
     assert_eq!(c.n_a, c.n_b);
     std::fs::remove_dir_all(dir).ok();
 }

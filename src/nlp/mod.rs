@@ -15,6 +15,7 @@
 
 pub mod ipopt;
 pub mod ray;
+pub mod reduced;
 
 use crate::{Error, Result};
 

@@ -706,9 +706,9 @@ pub enum RayStart {
     },
 }
 
-/// One solved (or failed) ray.
+/// One solved (or failed) ray; `S` is the solver's warm-start state ([`RaySolver::State`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct RayResult {
+pub struct RayResult<S = RayState> {
     /// The target v (m).
     pub target: Vector3<f64>,
     /// Effector position p_E = p_E⁽⁰⁾ + C q (m).
@@ -732,17 +732,23 @@ pub struct RayResult {
     pub wall_time: Duration,
     /// How the returned solve started.
     pub start: RayStart,
-    /// Iterate and multipliers for warm-starting a neighbouring ray (None without a finite
-    /// iterate).
-    pub state: Option<RayState>,
+    /// State for warm-starting a neighbouring ray (for the full-space solver Ipopt's iterate
+    /// and multipliers; None without a finite iterate).
+    pub state: Option<S>,
 }
 
 /// A method for the ray problem. Implementations keep their setup (patterns, factorization
 /// workspaces, solver handles) across rays.
 pub trait RaySolver {
+    /// What a solved ray hands to the next one as a warm start.
+    type State: Clone;
     /// Solves the ray towards target `v` (m), warm-started from `warm` when given. `Err` only
-    /// when the solver could not run; Ipopt's verdict is in [`RayResult::status`].
-    fn solve_ray(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult>;
+    /// when the solver could not run; the optimizer's verdict is in [`RayResult::status`].
+    fn solve_ray(
+        &mut self,
+        v: Vector3<f64>,
+        warm: Option<&Self::State>,
+    ) -> Result<RayResult<Self::State>>;
 }
 
 /// Settings of [`FullSpaceRaySolver`], fixed at construction.
@@ -904,6 +910,8 @@ impl<'m> FullSpaceRaySolver<'m> {
 }
 
 impl RaySolver for FullSpaceRaySolver<'_> {
+    type State = RayState;
+
     fn solve_ray(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {
         let t0 = Instant::now();
         let res = self.solve_with_retry(v, warm)?;

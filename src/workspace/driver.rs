@@ -12,7 +12,7 @@ use super::boundary::{BoundaryPoint, PointKind, PointLabel};
 use super::rays::{Ray, sweep};
 use crate::error::{Error, Result};
 use crate::fem::model::Model;
-use crate::nlp::ray::{RayResult, RaySolver, RayStart, RayState};
+use crate::nlp::ray::{RayResult, RaySolver, RayStart};
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -167,7 +167,7 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     pub counters: Counters,
     /// Current phase.
     pub phase: Phase,
-    states: Vec<Option<RayState>>,
+    states: Vec<Option<S::State>>,
     last_good: Option<usize>,
     polish: Option<(&'s Model, StaticSolver)>,
 }
@@ -204,7 +204,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         Ok(self)
     }
 
-    fn polished(&mut self, mut res: RayResult) -> RayResult {
+    fn polished(&mut self, mut res: RayResult<S::State>) -> RayResult<S::State> {
         let limit = 0.1 * self.settings.max_residual;
         if let Some((model, newton)) = self.polish.as_mut()
             && res.status.is_acceptable()
@@ -384,7 +384,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
 
     fn record(
         &mut self,
-        res: RayResult,
+        res: RayResult<S::State>,
         kind: PointKind,
         parent: usize,
         theta_z: f64,

@@ -8,6 +8,7 @@ use crate::fem::model::Model;
 use crate::io::plot::{Layer, three_view};
 use crate::io::vtu::{PointField, write_vtp_points};
 use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver, RayState};
+use crate::nlp::reduced::{ReducedRaySolver, ReducedSettings};
 use crate::scenario::Scenario;
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
@@ -26,8 +27,10 @@ pub struct BoundarySummary {
     pub tool_version: String,
     /// Ipopt version (from pkg-config at build time).
     pub ipopt_version: String,
-    /// Ray solver formulation.
+    /// Ray solver: `full` or `reduced` ([`SolverKind`]).
     pub solver: String,
+    /// What that solver does, in words.
+    pub solver_description: String,
     /// Mesh size.
     pub mesh: MeshSize,
     /// Resolved `[rays]` settings.
@@ -40,8 +43,13 @@ pub struct BoundarySummary {
     pub status_counts: BTreeMap<String, usize>,
     /// Counters (labels, warm/cold starts, iterations).
     pub counters: Counters,
-    /// Mean Ipopt iterations per solve.
+    /// Mean optimizer iterations per solve (Ipopt's, or projected Newton's).
     pub mean_iterations: f64,
+    /// Sparse numeric factorizations of the stiffness matrix over the run (reduced solver
+    /// only; the full-space solver's factorizations happen inside Ipopt's MUMPS).
+    pub factorizations: Option<usize>,
+    /// Equilibrium solves (reduced solver only).
+    pub equilibria: Option<usize>,
     /// Wall time of the whole run inside the process (s), set-up included.
     pub wall_seconds: f64,
     /// Wall time spent in ray and gap solves (s).
@@ -95,20 +103,132 @@ pub fn mesh_size(model: &Model) -> MeshSize {
     }
 }
 
-/// Sweep the boundary of `scenario`'s model with the full-space Ipopt ray solver. `stop` ends
-/// the run early (finished points are kept); `progress(done, planned, point)` is called after
-/// every solve.
+/// Which ray solver a boundary run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverKind {
+    /// The paper's formulation: the full-space (u, q) program through Ipopt
+    /// ([`FullSpaceRaySolver`]).
+    Full,
+    /// q eliminated by equilibrium, projected Newton in u ([`ReducedRaySolver`]); the default
+    /// (measured faster at equal robustness, see the README).
+    #[default]
+    Reduced,
+}
+
+impl SolverKind {
+    /// `"full"` or `"reduced"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SolverKind::Full => "full",
+            SolverKind::Reduced => "reduced",
+        }
+    }
+
+    fn describe(self) -> &'static str {
+        match self {
+            SolverKind::Full => "full-space (u, q) Ipopt, exact Hessian",
+            SolverKind::Reduced => {
+                "reduced-space: Newton equilibria, projected Newton in u, exact reduced Hessian"
+            }
+        }
+    }
+}
+
+impl std::str::FromStr for SolverKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "full" => Ok(SolverKind::Full),
+            "reduced" => Ok(SolverKind::Reduced),
+            _ => Err(Error::Usage(format!(
+                "unknown ray solver {s:?}: use full or reduced"
+            ))),
+        }
+    }
+}
+
+/// Sweep the boundary of `scenario`'s model with the default ray solver
+/// ([`SolverKind::default`]); see [`run_boundary_with`].
 pub fn run_boundary(
     scenario: &Scenario,
     model: &Model,
     settings: BoundarySettings,
     stop: &AtomicBool,
-    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
+    progress: impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<BoundaryRun> {
+    run_boundary_with(
+        scenario,
+        model,
+        settings,
+        SolverKind::default(),
+        stop,
+        progress,
+    )
+}
+
+/// Sweep the boundary of `scenario`'s model with ray solver `kind`. `stop` ends the run early
+/// (finished points are kept); `progress(done, planned, point)` is called after every solve.
+pub fn run_boundary_with(
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    kind: SolverKind,
+    stop: &AtomicBool,
+    progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     let t0 = Instant::now();
-    let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
-    let mut driver = BoundaryDriver::new(&mut solver, settings)
-        .with_polish(model, scenario.newton_settings())?;
+    match kind {
+        SolverKind::Full => {
+            let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
+            drive(
+                &mut solver,
+                scenario,
+                model,
+                settings,
+                kind,
+                stop,
+                progress,
+                t0,
+            )
+        }
+        SolverKind::Reduced => {
+            let reduced = ReducedSettings {
+                newton: scenario.newton_settings(),
+                ..ReducedSettings::default()
+            };
+            let mut solver = ReducedRaySolver::new(model, reduced)?;
+            let mut run = drive(
+                &mut solver,
+                scenario,
+                model,
+                settings,
+                kind,
+                stop,
+                progress,
+                t0,
+            )?;
+            let c = solver.counters();
+            run.summary.factorizations = Some(c.factorizations);
+            run.summary.equilibria = Some(c.equilibria);
+            Ok(run)
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drive<S: RaySolver>(
+    solver: &mut S,
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    kind: SolverKind,
+    stop: &AtomicBool,
+    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
+    t0: Instant,
+) -> Result<BoundaryRun> {
+    let mut driver =
+        BoundaryDriver::new(solver, settings).with_polish(model, scenario.newton_settings())?;
     driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
     let interrupted = matches!(driver.phase, super::driver::Phase::Interrupted);
     let points = driver.points.clone();
@@ -122,7 +242,8 @@ pub fn run_boundary(
         scenario: scenario.path.clone(),
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         ipopt_version: crate::nlp::ipopt::ipopt_version(),
-        solver: "full-space (u, q) Ipopt, exact Hessian".into(),
+        solver: kind.as_str().into(),
+        solver_description: kind.describe().into(),
         mesh: mesh_size(model),
         rays: driver.settings.clone(),
         gap_threshold: driver.gap_threshold,
@@ -134,6 +255,8 @@ pub fn run_boundary(
         status_counts,
         counters: driver.counters.clone(),
         mean_iterations: driver.counters.ipopt_iterations as f64 / n,
+        factorizations: None,
+        equilibria: None,
         wall_seconds: t0.elapsed().as_secs_f64(),
         solve_seconds,
         seconds_per_solve: solve_seconds / n,

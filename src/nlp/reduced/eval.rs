@@ -1,0 +1,491 @@
+//! The reduced map `u ↦ q(u)`: equilibrium by Newton from a base point, and the exact first
+//! and second derivatives of the effector position through the implicit function theorem.
+//!
+//! At an equilibrium `r(q, u) = f_int(q) + Σ_k u_k ∇L_k(q) − f_ext = 0` with tangent
+//! `K = ∂r/∂q` (symmetric positive definite at a stable equilibrium):
+//! - sensitivities `S = dq/du = −K⁻¹ G`, `G = [∇L_1 … ∇L_n]` (n_u back-solves with the factor
+//!   of K), so `J = dp_E/du = C S`;
+//! - for an objective `f(q)` the reduced gradient is `∇φ = Gᵀ μ` with the adjoint
+//!   `μ = −K⁻¹ ∇f`, and the reduced Hessian is exactly
+//!   `∇²φ = Sᵀ (∇²f + R[μ]) S + Sᵀ B + Bᵀ S`, where `R[μ] = ∇²_qq (μᵀ r)` (the material's third
+//!   derivative contracted with μ plus `u_k ∇³L_k[μ]`) and `B = [∇²L_1 μ … ∇²L_n μ]`
+//!   (the second derivative of the Lagrangian `f + μᵀ r` along `(S, I)`; `r` is linear in u).
+//!
+//! Trial points are solved from the current base point with the first-order predictor
+//! `q_base + S (u − u_base)` and full Newton steps; when those do not converge quickly the
+//! safeguarded [`StaticSolver`] (line search, shifted tangents, load stepping) takes over.
+
+use nalgebra::{DMatrix, Vector3};
+
+use crate::error::{Error, Result};
+use crate::fem::hessian::HessianScratch;
+use crate::fem::model::{Model, ModelScratch, norm};
+use crate::statics::linear::SparseCholesky;
+use crate::statics::{NewtonSettings, Start, StaticSolver};
+
+/// Work counters of a [`ReducedEvaluator`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct EvalCounters {
+    /// Equilibria solved (trial points).
+    pub equilibria: usize,
+    /// Numeric factorizations (including those of the fallback solver).
+    pub factorizations: usize,
+    /// Newton iterations (including those of the fallback solver).
+    pub newton_iterations: usize,
+    /// Trial points handed to the safeguarded fallback solver.
+    pub fallbacks: usize,
+    /// Trial points with no equilibrium found.
+    pub failures: usize,
+    /// Reduced Hessians evaluated.
+    pub hessians: usize,
+}
+
+/// Equilibria and exact reduced derivatives for one model, with factorization workspaces and
+/// vectors allocated once.
+pub struct ReducedEvaluator<'m> {
+    model: &'m Model,
+    rtol: f64,
+    max_newton: usize,
+    chol: SparseCholesky,
+    fallback: StaticSolver,
+    selection: Vec<(usize, usize, f64)>,
+    // The base point: an equilibrium (u, q).
+    u: Vec<f64>,
+    q: Vec<f64>,
+    have_base: bool,
+    // `kv` holds K(q_base) (assembled, maybe not factorized).
+    kv_base: bool,
+    // `chol` holds the factor of K(q_base).
+    factored: bool,
+    // `s` holds dq/du at the base.
+    sens: bool,
+    s: Vec<Vec<f64>>,
+    // The last trial.
+    u_trial: Vec<f64>,
+    q_trial: Vec<f64>,
+    trial_ok: bool,
+    trial_kv: bool,
+    trial_residual: f64,
+    base_residual: f64,
+    // Work vectors.
+    r: Vec<f64>,
+    kv: Vec<f64>,
+    g: Vec<f64>,
+    mu: Vec<f64>,
+    hv: Vec<f64>,
+    tmp: Vec<f64>,
+    scratch: ModelScratch,
+    hscratch: HessianScratch,
+    /// Work done so far.
+    pub counters: EvalCounters,
+}
+
+impl<'m> ReducedEvaluator<'m> {
+    /// Prepare for `model`; `newton.rtol` is the relative residual every equilibrium is solved
+    /// to, and `newton` configures the safeguarded fallback.
+    pub fn new(model: &'m Model, newton: NewtonSettings) -> Result<Self> {
+        newton.validate()?;
+        let n = model.n_free;
+        let nu = model.n_tendons();
+        Ok(ReducedEvaluator {
+            model,
+            rtol: newton.rtol,
+            max_newton: 6,
+            chol: SparseCholesky::new(&model.pattern)?,
+            fallback: StaticSolver::new(model, newton)?,
+            selection: model.effector_selection(),
+            u: vec![0.0; nu],
+            q: vec![0.0; n],
+            have_base: false,
+            kv_base: false,
+            factored: false,
+            sens: false,
+            s: vec![vec![0.0; n]; nu],
+            u_trial: vec![0.0; nu],
+            q_trial: vec![0.0; n],
+            trial_ok: false,
+            trial_kv: false,
+            trial_residual: f64::NAN,
+            base_residual: f64::NAN,
+            r: vec![0.0; n],
+            kv: vec![0.0; model.pattern.nnz()],
+            g: vec![0.0; n],
+            mu: vec![0.0; n],
+            hv: vec![0.0; model.pattern.nnz()],
+            tmp: vec![0.0; n],
+            scratch: ModelScratch::default(),
+            hscratch: HessianScratch::default(),
+            counters: EvalCounters::default(),
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &'m Model {
+        self.model
+    }
+
+    /// Whether a base point is set.
+    pub fn has_base(&self) -> bool {
+        self.have_base
+    }
+
+    /// Tensions of the base point (N).
+    pub fn u(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// Displacements of the base point (m).
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Relative equilibrium residual of the base point.
+    pub fn residual(&self) -> f64 {
+        self.base_residual
+    }
+
+    /// Effector position at the base point (m).
+    pub fn effector(&self) -> Vector3<f64> {
+        self.model.effector_position(&self.q)
+    }
+
+    /// Forget the base point.
+    pub fn clear(&mut self) {
+        self.have_base = false;
+        self.kv_base = false;
+        self.factored = false;
+        self.sens = false;
+        self.trial_ok = false;
+    }
+
+    /// Make `(u, q)` the base point, verifying (and if needed restoring) equilibrium there.
+    /// Does nothing when it already is the base. Returns false when no equilibrium was found.
+    pub fn set_base(&mut self, u: &[f64], q: &[f64]) -> Result<bool> {
+        self.check_u(u)?;
+        if q.len() != self.model.n_free {
+            return Err(Error::Usage(format!(
+                "expected {} displacements, got {}",
+                self.model.n_free,
+                q.len()
+            )));
+        }
+        if self.have_base && self.u == u && self.q == q {
+            return Ok(true);
+        }
+        self.u.copy_from_slice(u);
+        self.q.copy_from_slice(q);
+        self.have_base = true;
+        self.kv_base = false;
+        self.factored = false;
+        self.sens = false;
+        // Re-solve at u from q (usually one assembly: q is already in equilibrium).
+        if self.trial(u)? {
+            self.accept();
+            Ok(true)
+        } else {
+            self.clear();
+            Ok(false)
+        }
+    }
+
+    /// Solve the equilibrium at `u` from rest (load stepping) and make it the base point.
+    pub fn set_base_from_rest(&mut self, u: &[f64]) -> Result<bool> {
+        self.check_u(u)?;
+        self.clear();
+        let f0 = self.fallback.factorizations();
+        let eq = self.fallback.solve(self.model, u, Start::Rest);
+        self.counters.factorizations += self.fallback.factorizations() - f0;
+        self.counters.equilibria += 1;
+        match eq {
+            Ok(eq) if eq.converged => {
+                self.counters.newton_iterations += eq.iterations;
+                self.u.copy_from_slice(u);
+                self.q.copy_from_slice(&eq.q);
+                self.base_residual = eq.residual;
+                self.have_base = true;
+                Ok(true)
+            }
+            Ok(_) => {
+                self.counters.failures += 1;
+                Ok(false)
+            }
+            Err(Error::NotConverged { message: m, .. })
+            | Err(Error::InvalidState { message: m, .. }) => {
+                log::debug!("no equilibrium from rest at u = {u:?}: {m}");
+                self.counters.failures += 1;
+                Ok(false)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    fn check_u(&self, u: &[f64]) -> Result<()> {
+        if u.len() != self.model.n_tendons() {
+            return Err(Error::Usage(format!(
+                "expected {} tensions, got {}",
+                self.model.n_tendons(),
+                u.len()
+            )));
+        }
+        if u.iter().any(|x| !x.is_finite()) {
+            return Err(Error::Usage(format!("non-finite tensions {u:?}")));
+        }
+        Ok(())
+    }
+
+    /// Solve the equilibrium at tensions `u` from the base point (first-order predictor when
+    /// the sensitivities are known, then Newton; the safeguarded solver when that stalls).
+    /// The base stays unchanged; [`accept`](Self::accept) makes the trial the new base.
+    /// Returns false when no equilibrium was found (the trial is then rejected).
+    pub fn trial(&mut self, u: &[f64]) -> Result<bool> {
+        self.check_u(u)?;
+        if !self.have_base {
+            return Err(Error::Usage("reduced evaluator: no base point".into()));
+        }
+        self.counters.equilibria += 1;
+        self.trial_ok = false;
+        self.u_trial.copy_from_slice(u);
+        self.q_trial.copy_from_slice(&self.q);
+        if self.sens {
+            for (k, sk) in self.s.iter().enumerate() {
+                let du = u[k] - self.u[k];
+                if du != 0.0 {
+                    for (qi, si) in self.q_trial.iter_mut().zip(sk) {
+                        *qi += si * du;
+                    }
+                }
+            }
+        }
+        if self.newton_trial()? {
+            self.trial_ok = true;
+            return Ok(true);
+        }
+        // Safeguarded fallback from the base (continuation in u with line search).
+        self.counters.fallbacks += 1;
+        let f0 = self.fallback.factorizations();
+        let res = self.fallback.solve(
+            self.model,
+            u,
+            Start::From {
+                q: &self.q,
+                u: &self.u,
+            },
+        );
+        self.counters.factorizations += self.fallback.factorizations() - f0;
+        match res {
+            Ok(eq) if eq.converged => {
+                self.counters.newton_iterations += eq.iterations;
+                self.q_trial.copy_from_slice(&eq.q);
+                self.trial_residual = eq.residual;
+                self.trial_kv = false;
+                self.trial_ok = true;
+                Ok(true)
+            }
+            Ok(_) => {
+                self.counters.failures += 1;
+                Ok(false)
+            }
+            Err(Error::NotConverged { message: m, .. })
+            | Err(Error::InvalidState { message: m, .. }) => {
+                log::debug!("no equilibrium at u = {u:?}: {m}");
+                self.counters.failures += 1;
+                Ok(false)
+            }
+            Err(e) => Err(e),
+        }
+    }
+
+    /// Plain Newton from `q_trial`; true when converged (then `kv` holds K(q_trial)).
+    fn newton_trial(&mut self) -> Result<bool> {
+        let model = self.model;
+        let mut prev = f64::INFINITY;
+        // `kv` is about to be overwritten with trial tangents.
+        self.kv_base = false;
+        for it in 0..=self.max_newton {
+            let scale = match model.assemble_into(
+                &self.q_trial,
+                &self.u_trial,
+                1.0,
+                &mut self.r,
+                Some(&mut self.kv),
+                &mut self.scratch,
+            ) {
+                Ok(s) => s,
+                Err(Error::InvalidState { .. }) => return Ok(false),
+                Err(e) => return Err(e),
+            };
+            let rn = norm(&self.r);
+            let rel = if rn == 0.0 {
+                0.0
+            } else {
+                rn / scale.max(f64::MIN_POSITIVE)
+            };
+            if !rel.is_finite() {
+                return Ok(false);
+            }
+            if rel <= self.rtol {
+                self.trial_residual = rel;
+                self.trial_kv = true;
+                return Ok(true);
+            }
+            // Newton converges quadratically from a good predictor: give up on a slow start.
+            if it == self.max_newton || (it > 0 && rel > 0.5 * prev) {
+                return Ok(false);
+            }
+            prev = rel;
+            self.counters.factorizations += 1;
+            if !self.chol.factorize(&self.kv) {
+                return Ok(false);
+            }
+            self.factored = false; // the factor no longer belongs to the base
+            self.counters.newton_iterations += 1;
+            for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
+                *d = -ri;
+            }
+            self.chol.solve_in_place(&mut self.tmp)?;
+            for (qi, d) in self.q_trial.iter_mut().zip(&self.tmp) {
+                *qi += d;
+            }
+        }
+        Ok(false)
+    }
+
+    /// The last successful trial's effector position (m), if any.
+    pub fn trial_effector(&self) -> Option<Vector3<f64>> {
+        self.trial_ok
+            .then(|| self.model.effector_position(&self.q_trial))
+    }
+
+    /// Make the last successful trial the base point.
+    pub fn accept(&mut self) {
+        assert!(self.trial_ok, "accept() without a successful trial");
+        std::mem::swap(&mut self.u, &mut self.u_trial);
+        std::mem::swap(&mut self.q, &mut self.q_trial);
+        self.base_residual = self.trial_residual;
+        self.kv_base = self.trial_kv;
+        self.factored = false;
+        self.sens = false;
+        self.trial_ok = false;
+    }
+
+    /// Factorize K at the base point (once).
+    fn ensure_factored(&mut self) -> Result<()> {
+        if self.factored {
+            return Ok(());
+        }
+        if !self.kv_base {
+            self.model.assemble_into(
+                &self.q,
+                &self.u,
+                1.0,
+                &mut self.r,
+                Some(&mut self.kv),
+                &mut self.scratch,
+            )?;
+            self.kv_base = true;
+        }
+        self.counters.factorizations += 1;
+        if !self.chol.factorize(&self.kv) {
+            return Err(Error::LinearSolver(
+                "the tangent at the equilibrium is not positive definite (unstable equilibrium): \
+                 its sensitivities are undefined"
+                    .into(),
+            ));
+        }
+        self.factored = true;
+        Ok(())
+    }
+
+    /// Sensitivities `dq/du_k` at the base point (n_u back-solves, computed once per base).
+    pub fn sensitivities(&mut self) -> Result<&[Vec<f64>]> {
+        if !self.sens {
+            self.ensure_factored()?;
+            for k in 0..self.model.n_tendons() {
+                self.model
+                    .tendon_gradient_into(k, &self.q, &mut self.g, &mut self.scratch);
+                let sk = &mut self.s[k];
+                for (si, gi) in sk.iter_mut().zip(&self.g) {
+                    *si = -gi;
+                }
+                self.chol.solve_in_place(sk)?;
+            }
+            self.sens = true;
+        }
+        Ok(&self.s)
+    }
+
+    /// `J = dp_E/du` (3 × n_u, m/N) at the base point.
+    pub fn effector_jacobian(&mut self) -> Result<DMatrix<f64>> {
+        self.sensitivities()?;
+        let nu = self.model.n_tendons();
+        let mut j = DMatrix::zeros(3, nu);
+        for &(i, d, w) in &self.selection {
+            for k in 0..nu {
+                j[(i, k)] += w * self.s[k][d];
+            }
+        }
+        Ok(j)
+    }
+
+    /// Exact Hessian (n_u × n_u, m²/N²) of `φ(u) = ½ ‖p_E(q(u)) − v‖²` at the base point, and
+    /// its gradient (n_u, m²/N).
+    pub fn distance_hessian(&mut self, v: Vector3<f64>) -> Result<(Vec<f64>, DMatrix<f64>)> {
+        let j = self.effector_jacobian()?;
+        // The adjoint needs the factor of K at the base (a rejected trial may have replaced it).
+        self.ensure_factored()?;
+        let nu = self.model.n_tendons();
+        let w = self.effector() - v;
+        // ∇φ = Jᵀ (p − v).
+        let grad: Vec<f64> = (0..nu)
+            .map(|k| (0..3).map(|i| j[(i, k)] * w[i]).sum())
+            .collect();
+        // Adjoint μ = −K⁻¹ Cᵀ (p − v).
+        self.mu.iter_mut().for_each(|x| *x = 0.0);
+        for &(i, d, wt) in &self.selection {
+            self.mu[d] -= wt * w[i];
+        }
+        self.chol.solve_in_place(&mut self.mu)?;
+        self.counters.hessians += 1;
+        let model = self.model;
+        model.residual_hessian_into(
+            &self.q,
+            &self.u,
+            &self.mu,
+            &mut self.hv,
+            &mut self.hscratch,
+        )?;
+        let mut h = j.transpose() * &j;
+        for b in 0..nu {
+            // R[μ] S_b.
+            self.tmp.iter_mut().for_each(|x| *x = 0.0);
+            model
+                .pattern
+                .sym_mul_add(&self.hv, &self.s[b], &mut self.tmp);
+            for a in 0..nu {
+                h[(a, b)] += dot(&self.s[a], &self.tmp);
+            }
+        }
+        for k in 0..nu {
+            // B_k = ∇²L_k μ; adds S_aᵀ B_k at (a, k) and (k, a).
+            model.tendon_hessian_vector_into(
+                k,
+                &self.q,
+                &self.mu,
+                &mut self.tmp,
+                &mut self.hscratch,
+            );
+            for a in 0..nu {
+                let c = dot(&self.s[a], &self.tmp);
+                h[(a, k)] += c;
+                h[(k, a)] += c;
+            }
+        }
+        // Symmetrize round-off.
+        let h = (&h + h.transpose()) * 0.5;
+        Ok((grad, h))
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}

@@ -1,0 +1,526 @@
+//! The reduced-space ray solver: q is eliminated by equilibrium, leaving the small
+//! box-constrained problem `min_u φ(u) = ½ ‖p_E(q(u)) − v‖²`, `u_min ≤ u ≤ u_max`, in the n_u
+//! tensions alone.
+//!
+//! Every evaluation of φ at a new u is an equilibrium solve ([`ReducedEvaluator`]), warm-started
+//! from the last accepted point with a first-order predictor; the gradient `Jᵀ (p − v)` and the
+//! exact Hessian follow from the factorization of the tangent at that equilibrium (see
+//! [`eval`]). Two methods solve the small problem ([`ReducedMethod`]):
+//! - [`ReducedMethod::ProjectedNewton`] (default): Bertsekas' projected Newton method with an
+//!   ε-active set, the free block of the exact Hessian made positive definite by taking the
+//!   absolute values of its eigenvalues, and an Armijo search along the projection arc. Bounds
+//!   become active in one step, so a ray whose optimum has tensions at their bounds (most of
+//!   them) costs a handful of equilibria;
+//! - [`ReducedMethod::Ipopt`]: the same problem through the Ipopt bridge (n_u variables, no
+//!   constraints, exact dense Hessian), for comparison. An interior-point method approaches
+//!   active bounds only as its barrier parameter falls, which costs equilibria.
+//!
+//! Variables are scaled `t_k = u_k / ū_k` (ū_k the largest |bound|) and the objective by the
+//! robot's size L: `φ̂ = ½ ‖p_E − v‖² / L²`.
+
+pub mod eval;
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+pub use eval::{EvalCounters, ReducedEvaluator};
+
+use super::Nlp;
+use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus};
+use super::ray::{RayResult, RaySolver, RayStart};
+use crate::error::{Error, Result};
+use crate::fem::model::Model;
+use crate::statics::NewtonSettings;
+
+/// How the small problem in u is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ReducedMethod {
+    /// Projected Newton with the exact reduced Hessian (default).
+    #[default]
+    ProjectedNewton,
+    /// Ipopt through the bridge, exact Hessian.
+    Ipopt,
+}
+
+/// Settings of [`ReducedRaySolver`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReducedSettings {
+    /// Equilibrium tolerance and fallback solver settings. Default [`NewtonSettings::default`]
+    /// (relative residual 1e-9).
+    pub newton: NewtonSettings,
+    /// Method for the problem in u. Default [`ReducedMethod::ProjectedNewton`].
+    pub method: ReducedMethod,
+    /// Iterations allowed per ray. Default 100.
+    pub max_iterations: usize,
+    /// Converged when the scaled projected gradient `‖t − P(t − ∇φ̂)‖∞ ≤ gtol`. Default 1e-8.
+    pub gtol: f64,
+    /// A stalled search still counts as acceptable below this projected gradient. Default 1e-5.
+    pub acceptable_gtol: f64,
+    /// Ipopt options for [`ReducedMethod::Ipopt`]. Default [`IpoptOptions::default`].
+    pub ipopt: IpoptOptions,
+    /// Retry from the cold start when a warm solve does not end acceptably. Default true.
+    pub retry_cold: bool,
+}
+
+impl Default for ReducedSettings {
+    fn default() -> Self {
+        ReducedSettings {
+            newton: NewtonSettings::default(),
+            method: ReducedMethod::default(),
+            max_iterations: 100,
+            gtol: 1e-8,
+            acceptable_gtol: 1e-5,
+            ipopt: IpoptOptions::default(),
+            retry_cold: true,
+        }
+    }
+}
+
+/// Warm-start state of the reduced solver: an equilibrium.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReducedState {
+    /// Tensions (N).
+    pub u: Vec<f64>,
+    /// Displacements of the free dofs (m), in equilibrium at `u`.
+    pub q: Vec<f64>,
+}
+
+/// The reduced-space ray solver (see the module docs).
+pub struct ReducedRaySolver<'m> {
+    ev: ReducedEvaluator<'m>,
+    settings: ReducedSettings,
+    ubar: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    length: f64,
+    ipopt: Option<IpoptSolver>,
+}
+
+impl<'m> ReducedRaySolver<'m> {
+    /// Prepare a solver for `model`.
+    pub fn new(model: &'m Model, settings: ReducedSettings) -> Result<Self> {
+        if model.n_tendons() == 0 {
+            return Err(Error::Usage(
+                "the reduced ray solver needs at least one tendon".into(),
+            ));
+        }
+        if !(settings.gtol > 0.0 && settings.acceptable_gtol >= settings.gtol) {
+            return Err(Error::Usage(
+                "reduced solver: need 0 < gtol <= acceptable_gtol".into(),
+            ));
+        }
+        let ubar: Vec<f64> = model
+            .tendons
+            .iter()
+            .map(|t| {
+                let m = t.max_tension.abs().max(t.min_tension.abs());
+                if m > 0.0 { m } else { 1.0 }
+            })
+            .collect();
+        let lo = model
+            .tendons
+            .iter()
+            .zip(&ubar)
+            .map(|(t, b)| t.min_tension / b)
+            .collect();
+        let hi = model
+            .tendons
+            .iter()
+            .zip(&ubar)
+            .map(|(t, b)| t.max_tension / b)
+            .collect();
+        let size = model.size();
+        let ipopt = match settings.method {
+            ReducedMethod::Ipopt => Some(IpoptSolver::new(&settings.ipopt)?),
+            ReducedMethod::ProjectedNewton => None,
+        };
+        Ok(ReducedRaySolver {
+            ev: ReducedEvaluator::new(model, settings.newton.clone())?,
+            settings,
+            ubar,
+            lo,
+            hi,
+            length: if size > 0.0 { size } else { 1.0 },
+            ipopt,
+        })
+    }
+
+    /// Work counters (equilibria, factorizations, …) since construction.
+    pub fn counters(&self) -> EvalCounters {
+        self.ev.counters
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &ReducedSettings {
+        &self.settings
+    }
+
+    fn cold_u(&self) -> Vec<f64> {
+        self.ev
+            .model()
+            .tendons
+            .iter()
+            .map(|t| 0.5 * (t.min_tension + t.max_tension))
+            .collect()
+    }
+
+    fn phi(&self, p: Vector3<f64>, v: Vector3<f64>) -> f64 {
+        0.5 * (p - v).norm_squared() / (self.length * self.length)
+    }
+
+    /// One attempt from the evaluator's base point: (status, iterations).
+    fn optimize(&mut self, v: Vector3<f64>) -> Result<(IpoptStatus, usize)> {
+        match self.settings.method {
+            ReducedMethod::ProjectedNewton => self.projected_newton(v),
+            ReducedMethod::Ipopt => self.ipopt_solve(v),
+        }
+    }
+
+    fn scaled_derivatives(&mut self, v: Vector3<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
+        let (g, h) = self.ev.distance_hessian(v)?;
+        let l2 = self.length * self.length;
+        let n = g.len();
+        let gs = DVector::from_fn(n, |k, _| g[k] * self.ubar[k] / l2);
+        let hs = DMatrix::from_fn(n, n, |a, b| h[(a, b)] * self.ubar[a] * self.ubar[b] / l2);
+        Ok((gs, hs))
+    }
+
+    fn projected_newton(&mut self, v: Vector3<f64>) -> Result<(IpoptStatus, usize)> {
+        let n = self.ubar.len();
+        let mut it = 0;
+        loop {
+            let (g, h) = match self.scaled_derivatives(v) {
+                Ok(d) => d,
+                Err(Error::LinearSolver(m)) => {
+                    log::debug!("reduced solver: {m}");
+                    return Ok((IpoptStatus::ErrorInStepComputation, it));
+                }
+                Err(e) => return Err(e),
+            };
+            let t: Vec<f64> = (0..n).map(|k| self.ev.u()[k] / self.ubar[k]).collect();
+            let clamp = |k: usize, x: f64| x.clamp(self.lo[k], self.hi[k]);
+            let pg = (0..n)
+                .map(|k| (t[k] - clamp(k, t[k] - g[k])).abs())
+                .fold(0.0, f64::max);
+            if !pg.is_finite() {
+                return Ok((IpoptStatus::InvalidNumberDetected, it));
+            }
+            if pg <= self.settings.gtol {
+                return Ok((IpoptStatus::SolveSucceeded, it));
+            }
+            if it >= self.settings.max_iterations {
+                return Ok((IpoptStatus::MaximumIterationsExceeded, it));
+            }
+            // ε-active set (Bertsekas 1982): bounds within ε whose gradient pushes outwards.
+            let eps = pg.min(1e-3);
+            let active: Vec<bool> = (0..n)
+                .map(|k| {
+                    (t[k] - self.lo[k] <= eps && g[k] > 0.0)
+                        || (self.hi[k] - t[k] <= eps && g[k] < 0.0)
+                })
+                .collect();
+            let free: Vec<usize> = (0..n).filter(|&k| !active[k]).collect();
+            let hmax = h.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            let floor = 1e-8 * hmax.max(f64::MIN_POSITIVE);
+            let mut d = DVector::zeros(n);
+            if !free.is_empty() {
+                let m = free.len();
+                let hff = DMatrix::from_fn(m, m, |a, b| h[(free[a], free[b])]);
+                let gf = DVector::from_fn(m, |a, _| g[free[a]]);
+                let eig = hff.symmetric_eigen();
+                let mut coef = eig.eigenvectors.transpose() * gf;
+                for (c, lam) in coef.iter_mut().zip(eig.eigenvalues.iter()) {
+                    *c /= lam.abs().max(floor);
+                }
+                let df = -(&eig.eigenvectors * coef);
+                for (a, &k) in free.iter().enumerate() {
+                    d[k] = df[a];
+                }
+            }
+            // Never step the free tensions farther than the whole range in one go.
+            let span = (0..n).map(|k| self.hi[k] - self.lo[k]).fold(0.0, f64::max);
+            let dmax = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if dmax > span && dmax > 0.0 {
+                d *= span / dmax;
+            }
+            // Active tensions sit on their bounds: push them outwards, the projection keeps
+            // them there (their step length must not shorten the free step).
+            for k in (0..n).filter(|&k| active[k]) {
+                d[k] = -g[k].signum() * span;
+            }
+            let phi0 = self.phi(self.ev.effector(), v);
+            log::trace!(
+                "projected Newton {it}: phi {phi0:.12e}, pg {pg:.3e}, t {t:.6?}, g {:?}, d {:?}, active {active:?}",
+                g.as_slice(),
+                d.as_slice()
+            );
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            for _ in 0..40 {
+                let tt: Vec<f64> = (0..n).map(|k| clamp(k, t[k] + alpha * d[k])).collect();
+                let moved = (0..n).map(|k| (tt[k] - t[k]).abs()).fold(0.0, f64::max);
+                if moved <= 1e-15 {
+                    break;
+                }
+                let ut: Vec<f64> = (0..n).map(|k| tt[k] * self.ubar[k]).collect();
+                if self.ev.trial(&ut)? {
+                    let p = self.ev.trial_effector().expect("trial succeeded");
+                    let phi = self.phi(p, v);
+                    let slope: f64 = (0..n).map(|k| g[k] * (tt[k] - t[k])).sum();
+                    // Armijo, with an allowance for the round-off of φ (equilibria are solved
+                    // to a relative residual, so φ carries noise of about 1e-10 φ).
+                    if phi <= phi0 + 1e-4 * slope + 1e-10 * phi0 {
+                        self.ev.accept();
+                        accepted = true;
+                        break;
+                    }
+                    alpha *= 0.5;
+                } else {
+                    alpha *= 0.25;
+                }
+            }
+            it += 1;
+            if !accepted {
+                let status = if pg <= self.settings.acceptable_gtol {
+                    IpoptStatus::SolvedToAcceptableLevel
+                } else {
+                    IpoptStatus::SearchDirectionBecomesTooSmall
+                };
+                return Ok((status, it));
+            }
+        }
+    }
+
+    fn ipopt_solve(&mut self, v: Vector3<f64>) -> Result<(IpoptStatus, usize)> {
+        let mut ipopt = self.ipopt.take().expect("Ipopt method has a solver");
+        let t0: Vec<f64> = (0..self.ubar.len())
+            .map(|k| self.ev.u()[k] / self.ubar[k])
+            .collect();
+        let mut nlp = ReducedNlp {
+            solver: self,
+            v,
+            t0,
+            error: None,
+        };
+        let sol = ipopt.solve(&mut nlp);
+        let error = nlp.error.take();
+        self.ipopt = Some(ipopt);
+        if let Some(e) = error {
+            return Err(e);
+        }
+        let sol = sol?;
+        // Ipopt may return a point it evaluated before its last trial: make it the base.
+        let u: Vec<f64> = sol.x.iter().zip(&self.ubar).map(|(t, b)| t * b).collect();
+        if u != self.ev.u() {
+            if !self.ev.trial(&u)? {
+                return Ok((IpoptStatus::InvalidNumberDetected, sol.iterations));
+            }
+            self.ev.accept();
+        }
+        Ok((sol.status, sol.iterations))
+    }
+
+    fn result(
+        &mut self,
+        v: Vector3<f64>,
+        status: IpoptStatus,
+        iterations: usize,
+        start: RayStart,
+    ) -> RayResult<ReducedState> {
+        let have = self.ev.has_base();
+        let (u, q) = if have {
+            (self.ev.u().to_vec(), self.ev.q().to_vec())
+        } else {
+            (self.cold_u(), vec![f64::NAN; self.ev.model().n_free])
+        };
+        let p_e = if have {
+            self.ev.effector()
+        } else {
+            Vector3::repeat(f64::NAN)
+        };
+        RayResult {
+            target: v,
+            p_e,
+            distance: (p_e - v).norm(),
+            status,
+            iterations,
+            total_iterations: iterations,
+            residual: if have { self.ev.residual() } else { f64::NAN },
+            wall_time: Default::default(),
+            start,
+            state: have.then(|| ReducedState {
+                u: u.clone(),
+                q: q.clone(),
+            }),
+            u,
+            q,
+        }
+    }
+
+    fn cold(&mut self, v: Vector3<f64>, start: RayStart) -> Result<RayResult<ReducedState>> {
+        let u0 = self.cold_u();
+        if !self.ev.set_base_from_rest(&u0)? {
+            return Ok(self.result(v, IpoptStatus::InfeasibleProblemDetected, 0, start));
+        }
+        let (status, it) = self.optimize(v)?;
+        Ok(self.result(v, status, it, start))
+    }
+}
+
+impl RaySolver for ReducedRaySolver<'_> {
+    type State = ReducedState;
+
+    fn solve_ray(
+        &mut self,
+        v: Vector3<f64>,
+        warm: Option<&ReducedState>,
+    ) -> Result<RayResult<ReducedState>> {
+        let t0 = Instant::now();
+        let c0 = self.ev.counters;
+        let mut res = match warm {
+            Some(w) => {
+                let (status, it) = if self.ev.set_base(&w.u, &w.q)? {
+                    self.optimize(v)?
+                } else {
+                    (IpoptStatus::InfeasibleProblemDetected, 0)
+                };
+                if status.is_acceptable() || !self.settings.retry_cold {
+                    self.result(v, status, it, RayStart::Warm)
+                } else {
+                    let mut r = self.cold(
+                        v,
+                        RayStart::ColdAfterWarmFailure {
+                            warm_status: status,
+                            warm_iterations: it,
+                        },
+                    )?;
+                    r.total_iterations += it;
+                    r
+                }
+            }
+            None => self.cold(v, RayStart::Cold)?,
+        };
+        res.wall_time = t0.elapsed();
+        let c = self.ev.counters;
+        log::debug!(
+            "reduced ray towards {v:?}: {} after {} iterations ({:?}), distance {:.6e} m, \
+             {} equilibria, {} factorizations, {:.3} s",
+            res.status.as_str(),
+            res.iterations,
+            res.start,
+            res.distance,
+            c.equilibria - c0.equilibria,
+            c.factorizations - c0.factorizations,
+            res.wall_time.as_secs_f64()
+        );
+        Ok(res)
+    }
+}
+
+/// The problem in u for Ipopt: n_u scaled variables, no constraints.
+struct ReducedNlp<'a, 'm> {
+    solver: &'a mut ReducedRaySolver<'m>,
+    v: Vector3<f64>,
+    t0: Vec<f64>,
+    error: Option<Error>,
+}
+
+impl ReducedNlp<'_, '_> {
+    /// Make `x` the evaluator's base point; false if it has no equilibrium.
+    fn at(&mut self, x: &[f64]) -> bool {
+        let s = &mut *self.solver;
+        let u: Vec<f64> = x.iter().zip(&s.ubar).map(|(t, b)| t * b).collect();
+        if u == s.ev.u() {
+            return true;
+        }
+        match s.ev.trial(&u) {
+            Ok(true) => {
+                s.ev.accept();
+                true
+            }
+            Ok(false) => false,
+            Err(e) => {
+                self.error.get_or_insert(e);
+                false
+            }
+        }
+    }
+}
+
+impl Nlp for ReducedNlp<'_, '_> {
+    fn n_vars(&self) -> usize {
+        self.solver.ubar.len()
+    }
+    fn n_cons(&self) -> usize {
+        0
+    }
+    fn bounds(&self, x_l: &mut [f64], x_u: &mut [f64], _: &mut [f64], _: &mut [f64]) {
+        x_l.copy_from_slice(&self.solver.lo);
+        x_u.copy_from_slice(&self.solver.hi);
+    }
+    fn initial_point(&self, x: &mut [f64]) {
+        x.copy_from_slice(&self.t0);
+    }
+    fn objective(&mut self, x: &[f64]) -> Option<f64> {
+        self.at(x)
+            .then(|| self.solver.phi(self.solver.ev.effector(), self.v))
+    }
+    fn gradient(&mut self, x: &[f64], g: &mut [f64]) -> bool {
+        if !self.at(x) {
+            return false;
+        }
+        let s = &mut *self.solver;
+        let j = match s.ev.effector_jacobian() {
+            Ok(j) => j,
+            Err(Error::LinearSolver(_)) => return false,
+            Err(e) => {
+                self.error.get_or_insert(e);
+                return false;
+            }
+        };
+        let w = s.ev.effector() - self.v;
+        let l2 = s.length * s.length;
+        for (k, gk) in g.iter_mut().enumerate() {
+            *gk = (0..3).map(|i| j[(i, k)] * w[i]).sum::<f64>() * s.ubar[k] / l2;
+        }
+        true
+    }
+    fn constraints(&mut self, x: &[f64], _: &mut [f64]) -> bool {
+        self.at(x)
+    }
+    fn jacobian_structure(&self) -> Vec<(usize, usize)> {
+        Vec::new()
+    }
+    fn jacobian_values(&mut self, x: &[f64], _: &mut [f64]) -> bool {
+        self.at(x)
+    }
+    fn hessian_structure(&self) -> Vec<(usize, usize)> {
+        let n = self.n_vars();
+        (0..n).flat_map(|a| (0..=a).map(move |b| (a, b))).collect()
+    }
+    fn hessian_values(&mut self, x: &[f64], sigma: f64, _: &[f64], vals: &mut [f64]) -> bool {
+        if !self.at(x) {
+            return false;
+        }
+        let v = self.v;
+        match self.solver.scaled_derivatives(v) {
+            Ok((_, h)) => {
+                let n = h.nrows();
+                let mut e = 0;
+                for a in 0..n {
+                    for b in 0..=a {
+                        vals[e] = sigma * h[(a, b)];
+                        e += 1;
+                    }
+                }
+                true
+            }
+            Err(Error::LinearSolver(_)) => false,
+            Err(e) => {
+                self.error.get_or_insert(e);
+                false
+            }
+        }
+    }
+}

@@ -1,0 +1,219 @@
+//! The reduced-space ray solver: its derivatives against finite differences of independently
+//! solved equilibria, its optima against the full-space Ipopt solver and a brute-force grid,
+//! and its behaviour on bad input.
+
+use nalgebra::Vector3;
+use softreach::fem::model::Model;
+use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayResult, RaySolver};
+use softreach::nlp::reduced::{
+    ReducedEvaluator, ReducedMethod, ReducedRaySolver, ReducedSettings, ReducedState,
+};
+use softreach::scenario::Scenario;
+use softreach::statics::{NewtonSettings, Start, StaticSolver};
+use std::path::Path;
+
+fn scenario_model(name: &str) -> Model {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name);
+    Scenario::load(&path).unwrap().build_model().unwrap().0
+}
+
+fn tight() -> NewtonSettings {
+    NewtonSettings {
+        rtol: 1e-12,
+        ..NewtonSettings::default()
+    }
+}
+
+/// Effector position at tensions `u`, solved from rest by the plain static solver.
+fn tip(model: &Model, u: &[f64]) -> Vector3<f64> {
+    let mut s = StaticSolver::new(model, tight()).unwrap();
+    let eq = s.solve(model, u, Start::Rest).unwrap();
+    assert!(eq.converged);
+    model.effector_position(&eq.q)
+}
+
+/// φ(u) = ½ ‖p(u) − v‖².
+fn phi(model: &Model, u: &[f64], v: Vector3<f64>) -> f64 {
+    0.5 * (tip(model, u) - v).norm_squared()
+}
+
+fn check_derivatives(name: &str, u: &[f64], v: Vector3<f64>) {
+    let model = scenario_model(name);
+    let mut ev = ReducedEvaluator::new(&model, tight()).unwrap();
+    assert!(ev.set_base_from_rest(u).unwrap());
+    let j = ev.effector_jacobian().unwrap();
+    let (g, h) = ev.distance_hessian(v).unwrap();
+    let nu = u.len();
+    // Central differences of independently solved equilibria, step 1e-4 of the range.
+    for k in 0..nu {
+        let hk = 1e-4 * model.tendons[k].max_tension;
+        let mut up = u.to_vec();
+        let mut um = u.to_vec();
+        up[k] += hk;
+        um[k] -= hk;
+        let dp = (tip(&model, &up) - tip(&model, &um)) / (2.0 * hk);
+        let jk = Vector3::new(j[(0, k)], j[(1, k)], j[(2, k)]);
+        let err = (dp - jk).norm() / jk.norm().max(1e-12);
+        println!("{name}: dp/du_{k} exact {jk:?} fd {dp:?} rel {err:.2e}");
+        assert!(err < 1e-6, "{name}: dp/du_{k} relative error {err:e}");
+        let dphi = (phi(&model, &up, v) - phi(&model, &um, v)) / (2.0 * hk);
+        let err = (dphi - g[k]).abs() / g[k].abs().max(1e-12);
+        assert!(
+            err < 1e-6,
+            "{name}: dphi/du_{k} {} vs fd {dphi}, rel {err:e}",
+            g[k]
+        );
+        // Hessian column: central differences of the exact gradient.
+        let mut evp = ReducedEvaluator::new(&model, tight()).unwrap();
+        assert!(evp.set_base_from_rest(&up).unwrap());
+        let (gp, _) = evp.distance_hessian(v).unwrap();
+        let mut evm = ReducedEvaluator::new(&model, tight()).unwrap();
+        assert!(evm.set_base_from_rest(&um).unwrap());
+        let (gm, _) = evm.distance_hessian(v).unwrap();
+        let hmax = h.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for a in 0..nu {
+            let fd = (gp[a] - gm[a]) / (2.0 * hk);
+            let err = (fd - h[(a, k)]).abs() / hmax;
+            println!(
+                "{name}: H[{a},{k}] exact {:.9e} fd {fd:.9e} rel {err:.2e}",
+                h[(a, k)]
+            );
+            assert!(err < 1e-5, "{name}: H[{a},{k}] = {} vs fd {fd}", h[(a, k)]);
+        }
+    }
+    // The Gauss-Newton part alone is measurably different: the exact Hessian is not JᵀJ.
+    let gn = j.transpose() * &j;
+    assert!(
+        (&h - &gn).norm() > 1e-3 * h.norm(),
+        "second-order term missing?"
+    );
+}
+
+#[test]
+fn reduced_gradient_and_hessian_agree_with_finite_differences() {
+    // Neo-Hookean trunk (large deformation, tendons active) and the StVK-free beam.
+    check_derivatives(
+        "trunk-small.toml",
+        &[40.0, 10.0, 0.0],
+        Vector3::new(0.25, -0.1, 0.15),
+    );
+    check_derivatives("beam-small.toml", &[0.8, 1.3], Vector3::new(0.1, 0.3, 0.2));
+    // A tendon at its upper bound and one nearly slack, target far away.
+    check_derivatives(
+        "trunk-small.toml",
+        &[100.0, 0.2, 0.0],
+        target(30.0, 20.0, Vector3::new(0.0, 0.0, 0.12), 0.4),
+    );
+}
+
+fn assert_solved<S>(r: &RayResult<S>, model: &Model, what: &str) {
+    assert!(
+        r.status.is_acceptable(),
+        "{what}: {:?} after {} iterations",
+        r.status,
+        r.iterations
+    );
+    assert!(r.residual <= 1e-6, "{what}: residual {:e}", r.residual);
+    for (k, t) in model.tendons.iter().enumerate() {
+        assert!(
+            (t.min_tension..=t.max_tension).contains(&r.u[k]),
+            "{what}: u {:?}",
+            r.u
+        );
+    }
+    let p = model.effector_position(&r.q);
+    assert!((p - r.p_e).norm() < 1e-12);
+}
+
+fn target(az: f64, el: f64, center: Vector3<f64>, radius: f64) -> Vector3<f64> {
+    let (a, e) = (az.to_radians(), el.to_radians());
+    center + Vector3::new(a.cos() * e.cos(), a.sin() * e.cos(), e.sin()) * radius
+}
+
+/// Reduced (both methods) and full-space solvers reach the same optima, warm-started along a
+/// ring of rays.
+#[test]
+fn reduced_and_full_space_optima_agree() {
+    let _ = env_logger::builder().is_test(true).try_init();
+    let model = scenario_model("trunk-small.toml");
+    let center = Vector3::new(0.0, 0.0, 0.12);
+    let mut full = FullSpaceRaySolver::new(&model, FullSpaceSettings::default()).unwrap();
+    let mut pn = ReducedRaySolver::new(&model, ReducedSettings::default()).unwrap();
+    let mut ip = ReducedRaySolver::new(
+        &model,
+        ReducedSettings {
+            method: ReducedMethod::Ipopt,
+            ..ReducedSettings::default()
+        },
+    )
+    .unwrap();
+    let mut warm_pn: Option<ReducedState> = None;
+    let mut warm_ip: Option<ReducedState> = None;
+    let mut warm_full = None;
+    for i in 0..12 {
+        let v = target(30.0 * i as f64, 20.0, center, 0.4);
+        let a = full.solve_ray(v, warm_full.as_ref()).unwrap();
+        let b = pn.solve_ray(v, warm_pn.as_ref()).unwrap();
+        let c = ip.solve_ray(v, warm_ip.as_ref()).unwrap();
+        assert_solved(&a, &model, "full");
+        assert_solved(&b, &model, "projected Newton");
+        assert_solved(&c, &model, "reduced Ipopt");
+        println!(
+            "ray {i}: full {} it d {:.9} | PN {} it d {:.9} u {:.3?} | Ipopt-u {} it d {:.9}",
+            a.iterations, a.distance, b.iterations, b.distance, b.u, c.iterations, c.distance
+        );
+        // Same local optimum: distances within 1 µm, tips within 10 µm.
+        for (name, r) in [("projected Newton", &b), ("reduced Ipopt", &c)] {
+            assert!(
+                (r.distance - a.distance).abs() < 1e-6 && (r.p_e - a.p_e).norm() < 1e-5,
+                "ray {i}: {name} distance {} tip {:?}, full {} tip {:?}",
+                r.distance,
+                r.p_e,
+                a.distance,
+                a.p_e
+            );
+        }
+        warm_full = a.state;
+        warm_pn = b.state;
+        warm_ip = c.state;
+    }
+    let c = pn.counters();
+    println!("projected Newton: {c:?}");
+}
+
+#[test]
+fn bad_warm_states_are_errors_not_panics() {
+    let model = scenario_model("beam-small.toml");
+    let mut s = ReducedRaySolver::new(&model, ReducedSettings::default()).unwrap();
+    let bad = ReducedState {
+        u: vec![1.0],
+        q: vec![0.0; model.n_free],
+    };
+    assert!(
+        s.solve_ray(Vector3::new(0.3, 0.0, 0.0), Some(&bad))
+            .is_err()
+    );
+    let bad = ReducedState {
+        u: vec![1.0, f64::NAN],
+        q: vec![0.0; model.n_free],
+    };
+    assert!(
+        s.solve_ray(Vector3::new(0.3, 0.0, 0.0), Some(&bad))
+            .is_err()
+    );
+    let bad = ReducedState {
+        u: vec![1.0, 1.0],
+        q: vec![0.0; 3],
+    };
+    assert!(
+        s.solve_ray(Vector3::new(0.3, 0.0, 0.0), Some(&bad))
+            .is_err()
+    );
+    let bad_settings = ReducedSettings {
+        gtol: 0.0,
+        ..ReducedSettings::default()
+    };
+    assert!(ReducedRaySolver::new(&model, bad_settings).is_err());
+}
