@@ -37,6 +37,7 @@
 pub mod actuation;
 pub mod error;
 pub mod fem;
+pub mod forward;
 pub mod io;
 pub mod mesh;
 pub mod nlp;

@@ -105,6 +105,66 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Forward method: solve every tension vector of a grid (or random samples) and collect
+    /// the tip positions (forward.csv, forward.vtp, summary.json).
+    Forward {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// Output folder.
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Grid values per tendon, both bounds included (n_d^n_u points).
+        #[arg(long, default_value_t = 100, conflicts_with = "samples")]
+        nd: usize,
+        /// Instead of the grid: this many uniform random tension vectors.
+        #[arg(long)]
+        samples: Option<usize>,
+        /// Seed of the random tensions.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Worker threads (default: one per core); the output does not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Validate the boundary against the forward cloud: overlay figure, enclosure, distances,
+    /// the paper's Tables I-II (report.md, report.json); or, with --combine, Fig. 11 from
+    /// several report.json files.
+    Report {
+        /// Scenario file (TOML); not used with --combine.
+        #[arg(required_unless_present = "combine")]
+        scenario: Option<PathBuf>,
+        /// Output folder (boundary/ and forward/ in it are reused when present).
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Use this boundary.csv instead of computing one.
+        #[arg(long)]
+        boundary: Option<PathBuf>,
+        /// Use this forward.csv instead of computing one.
+        #[arg(long)]
+        forward: Option<PathBuf>,
+        /// Grid values per tendon of the cloud (default: largest with n_d^n_u <= 10000).
+        #[arg(long)]
+        nd: Option<usize>,
+        /// Override [rays] n_z for the boundary run.
+        #[arg(long)]
+        n_z: Option<usize>,
+        /// Override [rays] n_x for the boundary run.
+        #[arg(long)]
+        n_x: Option<usize>,
+        /// Points of the n_d = 100 grid timed for Table II when the cloud is not that grid
+        /// (0: no timing).
+        #[arg(long, default_value_t = 10_000)]
+        timing_points: usize,
+        /// Worker threads of the forward runs.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Tolerance of the enclosure check (m).
+        #[arg(long, default_value_t = 1e-6)]
+        tol: f64,
+        /// Fig. 11: combine these report.json files (one per scenario) instead.
+        #[arg(long, num_args = 1.., conflicts_with_all = ["scenario", "boundary", "forward"])]
+        combine: Vec<PathBuf>,
+    },
     /// Describe the scenario's mesh: nodes, elements, free DOFs, volume, quality.
     Mesh {
         /// Scenario file (TOML).
@@ -150,6 +210,45 @@ fn main() -> ExitCode {
             json,
         } => cmd_reach(&mut out, &scenario, &target, tol, json),
         Command::Compare { a, b, tol, json } => cmd_compare(&mut out, &a, &b, tol, json),
+        Command::Forward {
+            scenario,
+            out: dir,
+            nd,
+            samples,
+            seed,
+            threads,
+        } => cmd_forward(&mut out, &scenario, &dir, nd, samples, seed, threads),
+        Command::Report {
+            scenario,
+            out: dir,
+            boundary,
+            forward,
+            nd,
+            n_z,
+            n_x,
+            timing_points,
+            threads,
+            tol,
+            combine,
+        } => match scenario {
+            _ if !combine.is_empty() => cmd_fig11(&mut out, &dir, &combine),
+            Some(sc) => {
+                let opts = softreach::forward::pipeline::ReportOptions {
+                    boundary,
+                    forward,
+                    n_d: nd,
+                    n_z,
+                    n_x,
+                    timing_points,
+                    threads,
+                    tol,
+                };
+                cmd_report(&mut out, &sc, &dir, &opts)
+            }
+            None => Err(Error::Usage(
+                "report needs a scenario file (or --combine REPORT.json...)".into(),
+            )),
+        },
     };
     emit(&out);
     match result {
@@ -630,4 +729,153 @@ fn cmd_compare(
     } else {
         ExitCode::from(1)
     })
+}
+
+fn cmd_forward(
+    out: &mut String,
+    path: &Path,
+    dir: &Path,
+    nd: usize,
+    samples: Option<usize>,
+    seed: u64,
+    threads: Option<usize>,
+) -> Result<ExitCode, Error> {
+    use softreach::forward::{ForwardSettings, TensionSet, run_forward, write_forward_outputs};
+    let (sc, model, _) = load(path)?;
+    let tensions = match samples {
+        Some(count) => TensionSet::Samples { count, seed },
+        None => TensionSet::Grid { n_d: nd },
+    };
+    let mut settings = ForwardSettings::new(tensions, sc.newton_settings());
+    settings.threads = threads;
+    let run = run_forward(Some(&sc), &model, &settings)?;
+    write_forward_outputs(dir, &run)?;
+    let s = &run.summary;
+    wln!(out, "scenario      {}", path.display());
+    wln!(out, "free dofs     {}", model.n_free);
+    wln!(
+        out,
+        "points        {} ({} converged, {} failed)",
+        s.points,
+        s.converged,
+        s.failures
+    );
+    wln!(
+        out,
+        "work          {} linear solves ({:.2} per point), {} factorizations, solved by {:?}",
+        s.counters.iterations,
+        s.mean_iterations,
+        s.factorizations,
+        s.solved_by
+    );
+    wln!(
+        out,
+        "wall time     {:.2} s ({:.2} ms per point) on {} threads",
+        s.wall_seconds,
+        1e3 * s.seconds_per_point,
+        s.threads
+    );
+    wln!(
+        out,
+        "wrote         {}/{{forward.csv, forward.vtp, summary.json}}",
+        dir.display()
+    );
+    if s.failures > 0 {
+        return Ok(ExitCode::from(4));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn cmd_report(
+    out: &mut String,
+    path: &Path,
+    dir: &Path,
+    opts: &softreach::forward::pipeline::ReportOptions,
+) -> Result<ExitCode, Error> {
+    let sc = Scenario::load(path)?;
+    let run = softreach::forward::pipeline::run_report(&sc, dir, opts)?;
+    let r = &run.report;
+    let e = &r.enclosure;
+    wln!(out, "scenario      {}", path.display());
+    wln!(
+        out,
+        "inputs        {} ({}), {} ({})",
+        r.boundary_file.display(),
+        if run.ran_boundary { "computed" } else { "read" },
+        r.forward_file.display(),
+        if run.ran_forward { "computed" } else { "read" }
+    );
+    wln!(
+        out,
+        "points        {} boundary ({} failed), {} cloud ({} failed)",
+        r.boundary_points,
+        r.boundary_failures,
+        r.cloud_points,
+        r.cloud_failures
+    );
+    wln!(
+        out,
+        "enclosure     {} along {} ray directions: worst violation {:.3e} m (tol {:.1e} m), plain h_F - h_B {:.3e} m",
+        if e.passed { "passes" } else { "FAILS" },
+        e.directions,
+        e.worst_violation,
+        e.tol,
+        e.worst_plain
+    );
+    wln!(
+        out,
+        "distance      boundary to cloud: max {:.3e} m, mean {:.3e} m",
+        r.distances.max,
+        r.distances.mean
+    );
+    let c = &r.costs;
+    let secs = |m: &softreach::forward::report::MethodCost| match m.seconds {
+        Some(s) if m.extrapolated => format!("~{s:.3e} s (extrapolated from {} ops)", m.measured_operations),
+        Some(s) => format!("{s:.1} s"),
+        None => "not measured".into(),
+    };
+    wln!(
+        out,
+        "forward       {:.0e} operations, {}",
+        c.forward.operations,
+        secs(&c.forward)
+    );
+    wln!(
+        out,
+        "optimization  {:.0} operations, {}",
+        c.optimization.operations,
+        secs(&c.optimization)
+    );
+    wln!(
+        out,
+        "wrote         {}/{{report.md, report.json, overlay.png, overlay.svg}}",
+        dir.display()
+    );
+    if r.cloud_failures > 0 || r.boundary_failures > 0 {
+        return Ok(ExitCode::from(4));
+    }
+    Ok(if e.passed {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn cmd_fig11(out: &mut String, dir: &Path, reports: &[PathBuf]) -> Result<ExitCode, Error> {
+    let rows = softreach::forward::report::write_fig11(dir, reports)?;
+    for r in &rows {
+        wln!(
+            out,
+            "n_u = {}     forward {:.0e} ops, optimization {:.0} ops",
+            r.n_u,
+            r.forward.operations,
+            r.optimization.operations
+        );
+    }
+    wln!(
+        out,
+        "wrote         {}/{{fig11.png, fig11.svg, costs.md}}",
+        dir.display()
+    );
+    Ok(ExitCode::SUCCESS)
 }

@@ -156,3 +156,170 @@ where
     }
     Ok(())
 }
+
+/// The paper's validation figure (Figs. 8–10): the forward cloud in blue under the
+/// optimization boundary in green, three views at one length scale.
+pub fn overlay_three_view(
+    title: &str,
+    cloud: &[Vector3<f64>],
+    boundary: &[Vector3<f64>],
+    png: Option<&Path>,
+    svg: Option<&Path>,
+) -> Result<()> {
+    let layers = [
+        Layer {
+            name: "forward cloud",
+            points: cloud,
+            color: (40, 90, 220),
+            size: 1,
+        },
+        Layer {
+            name: "optimization boundary",
+            points: boundary,
+            color: (30, 160, 60),
+            size: 2,
+        },
+    ];
+    three_view(title, &layers, png, svg)
+}
+
+/// One curve of a cost plot: `(n_u, value, extrapolated)` per point.
+#[derive(Debug, Clone)]
+pub struct CostSeries<'a> {
+    /// Legend text.
+    pub name: &'a str,
+    /// RGB colour.
+    pub color: (u8, u8, u8),
+    /// Operations per point: (number of tendons, operations, extrapolated).
+    pub operations: Vec<(f64, f64, bool)>,
+    /// Wall time per point: (number of tendons, seconds, extrapolated).
+    pub seconds: Vec<(f64, f64, bool)>,
+}
+
+/// The paper's Fig. 11: operations and wall time against the number of tendons, log scale,
+/// two panels; extrapolated values are drawn hollow.
+pub fn cost_plot(
+    title: &str,
+    series: &[CostSeries<'_>],
+    png: Option<&Path>,
+    svg: Option<&Path>,
+) -> Result<()> {
+    font_ready()?;
+    let ops: Vec<(f64, f64, bool)> = series.iter().flat_map(|s| s.operations.clone()).collect();
+    let secs: Vec<(f64, f64, bool)> = series.iter().flat_map(|s| s.seconds.clone()).collect();
+    if ops.is_empty() && secs.is_empty() {
+        return Err(Error::Usage("nothing to plot".into()));
+    }
+    if ops.iter().chain(&secs).any(|p| !(p.1 > 0.0 && p.1.is_finite())) {
+        return Err(Error::Usage(
+            "cost plot: every value must be positive and finite (log scale)".into(),
+        ));
+    }
+    let size = (1100u32, 480u32);
+    if let Some(path) = png {
+        let tmp = path.with_extension("tmp.png");
+        {
+            let root = BitMapBackend::new(&tmp, size).into_drawing_area();
+            draw_costs(&root, title, series, &ops, &secs)
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            root.present()
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+        }
+        std::fs::rename(&tmp, path).map_err(|e| {
+            let _ = std::fs::remove_file(&tmp);
+            Error::io(path, e)
+        })?;
+    }
+    if let Some(path) = svg {
+        let mut text = String::new();
+        {
+            let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+            draw_costs(&root, title, series, &ops, &secs)
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            root.present()
+                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+        }
+        write_atomic(path, |w| w.write_all(text.as_bytes()))?;
+    }
+    Ok(())
+}
+
+/// A cost panel: caption, axis label, points.
+type Panel<'a> = (&'a str, &'a str, &'a [(f64, f64, bool)]);
+
+fn draw_costs<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    series: &[CostSeries<'_>],
+    ops: &[(f64, f64, bool)],
+    secs: &[(f64, f64, bool)],
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let root = root.titled(title, ("sans-serif", 22))?;
+    let panels = root.split_evenly((1, 2));
+    let panel_data: [Panel<'_>; 2] = [
+        ("(a) operations", "operations", ops),
+        ("(b) wall time", "time (s)", secs),
+    ];
+    for (pi, (panel, (name, ylabel, data))) in panels.iter().zip(panel_data).enumerate() {
+        if data.is_empty() {
+            continue;
+        }
+        let (x0, x1) = data
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.0), b.max(p.0))
+            });
+        let (y0, y1) = data
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1), b.max(p.1))
+            });
+        let (y0, y1) = (
+            10f64.powf(y0.log10().floor()),
+            10f64.powf(y1.log10().ceil()).max(10f64.powf(y0.log10().floor() + 1.0)),
+        );
+        let mut chart = ChartBuilder::on(panel)
+            .caption(name, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(35)
+            .y_label_area_size(70)
+            .build_cartesian_2d((x0 - 0.3)..(x1 + 0.3), (y0..y1).log_scale())?;
+        chart
+            .configure_mesh()
+            .x_desc("number of tendons n_u")
+            .y_desc(ylabel)
+            .x_labels(((x1 - x0) as usize + 3).min(10))
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_label_formatter(&|y| format!("{y:.0e}"))
+            .draw()?;
+        for s in series {
+            let c = RGBColor(s.color.0, s.color.1, s.color.2);
+            let pts = if pi == 0 { &s.operations } else { &s.seconds };
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    pts.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>(),
+                    c,
+                )))?
+                .label(s.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+            chart.draw_series(pts.iter().map(|p| {
+                let style = if p.2 { c.stroke_width(2) } else { c.filled() };
+                Circle::new((p.0, p.1), 5, style)
+            }))?;
+        }
+        if pi == 0 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::UpperLeft)
+                .draw()?;
+        }
+    }
+    Ok(())
+}

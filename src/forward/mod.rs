@@ -1,0 +1,739 @@
+//! The forward method (the paper's Section IV-A): discretize the tension box `U`, solve the
+//! equilibrium `r(q; u) = 0` at every tension vector and collect the tip positions
+//! `p_E(q(u))`, a point cloud that fills the reachable workspace.
+//!
+//! - Tensions ([`TensionSet`]): a grid of `n_d` evenly spaced values per tendon over
+//!   `[min_tension, max_tension]`, both bounds included (`n_d^n_u` points; the paper's
+//!   `n_d = 100` on `[0, 100]` N is a step of 100/99 ≈ 1.01 N), or `M` uniform random tension
+//!   vectors from a seed.
+//! - Continuation: the grid is walked in serpentine (boustrophedon) order, so consecutive
+//!   points differ by one step of one tendon. Each point starts from a predictor extrapolated
+//!   from the walk's last equilibria (quadratic along a straight stretch of the walk) and is
+//!   solved by chord iterations ([`chord`]), falling back to full Newton and then to load
+//!   stepping from rest. A point without equilibrium is recorded as failed, never dropped.
+//! - Parallelism: the walk is cut into blocks of [`ForwardSettings::block_len`] points, a
+//!   length fixed independently of the number of threads; each block starts from rest with its
+//!   own solver and blocks run on a rayon pool. Every number written depends only on the block's
+//!   own walk, so the output files are identical whatever the thread count.
+//!
+//! Rows are written in grid order: index `Σ_k i_k n_d^{n_u−1−k}` (tendon 1 slowest), or the
+//! sample index.
+
+pub mod chord;
+pub mod pipeline;
+pub mod report;
+
+use crate::error::{Error, Result};
+use crate::fem::model::Model;
+use crate::io::atomic::write_atomic;
+use crate::io::vtu::{PointField, write_vtp_points};
+use crate::scenario::Scenario;
+use crate::statics::NewtonSettings;
+use crate::workspace::run::{MeshSize, mesh_size};
+use chord::{ChordSettings, ChordSolver, SolveCounters, SolveKind};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+/// Largest number of tension vectors one run accepts.
+pub const MAX_POINTS: usize = 20_000_000;
+
+/// Which tension vectors to solve.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "mode", rename_all = "lowercase")]
+pub enum TensionSet {
+    /// `n_d` evenly spaced values per tendon over its bounds, both included: `n_d^n_u` points.
+    Grid {
+        /// Values per tendon (≥ 2).
+        n_d: usize,
+    },
+    /// `count` tension vectors drawn uniformly from the box of bounds (splitmix64 from `seed`).
+    Samples {
+        /// Number of samples (≥ 1).
+        count: usize,
+        /// Seed of the generator.
+        seed: u64,
+    },
+}
+
+/// Settings of a forward run (documented defaults in [`ForwardSettings::new`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForwardSettings {
+    /// The tension vectors.
+    pub tensions: TensionSet,
+    /// Points per block of the walk (each block starts from rest). Fixed independently of the
+    /// thread count so that the output does not depend on it. Default 500.
+    pub block_len: usize,
+    /// Worker threads; None = one per core. Does not change the output.
+    #[serde(skip)]
+    pub threads: Option<usize>,
+    /// Solve only the first `limit` points of the walk (a contiguous subgrid at the full
+    /// resolution, used to time grids too large to run). None = all.
+    pub limit: Option<usize>,
+    /// Order of the predictor's extrapolation along the walk: 0 (previous equilibrium),
+    /// 1 (linear) or 2 (quadratic). Default 2.
+    pub predictor_order: usize,
+    /// Chord iteration settings.
+    pub chord: ChordSettings,
+    /// Newton settings: the convergence tolerance and the fallback solver.
+    #[serde(serialize_with = "serialize_newton")]
+    pub newton: NewtonSettings,
+}
+
+fn serialize_newton<S: serde::Serializer>(
+    n: &NewtonSettings,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    use serde::ser::SerializeStruct;
+    let mut st = s.serialize_struct("NewtonSettings", 5)?;
+    st.serialize_field("rtol", &n.rtol)?;
+    st.serialize_field("max_iterations", &n.max_iterations)?;
+    st.serialize_field("min_load_step", &n.min_load_step)?;
+    st.serialize_field("max_load_steps", &n.max_load_steps)?;
+    st.serialize_field("min_line_step", &n.min_line_step)?;
+    st.end()
+}
+
+impl ForwardSettings {
+    /// Defaults for `tensions` with the scenario's Newton settings.
+    pub fn new(tensions: TensionSet, newton: NewtonSettings) -> Self {
+        ForwardSettings {
+            tensions,
+            block_len: 500,
+            threads: None,
+            limit: None,
+            predictor_order: 2,
+            chord: ChordSettings::default(),
+            newton,
+        }
+    }
+
+    /// Check the settings.
+    pub fn validate(&self) -> Result<()> {
+        match self.tensions {
+            TensionSet::Grid { n_d } if n_d < 2 => {
+                return Err(Error::Usage(format!(
+                    "--nd must be at least 2 (both tension bounds are grid values), got {n_d}"
+                )));
+            }
+            TensionSet::Samples { count: 0, .. } => {
+                return Err(Error::Usage("--samples must be at least 1".into()));
+            }
+            _ => {}
+        }
+        if self.block_len == 0 {
+            return Err(Error::Usage("block length must be at least 1".into()));
+        }
+        if self.threads == Some(0) {
+            return Err(Error::Usage("--threads must be at least 1".into()));
+        }
+        if self.limit == Some(0) {
+            return Err(Error::Usage("the point limit must be at least 1".into()));
+        }
+        if self.predictor_order > 2 {
+            return Err(Error::Usage(format!(
+                "predictor order must be 0, 1 or 2, got {}",
+                self.predictor_order
+            )));
+        }
+        self.chord.validate()?;
+        self.newton.validate()
+    }
+}
+
+/// The tension vectors of a run and the order they are visited in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Tendons.
+    pub n_u: usize,
+    /// Tensions (N), row-major (n_points, n_u), in output (grid or sample) order.
+    pub u: Vec<f64>,
+    /// Visiting order: output indices.
+    pub walk: Vec<usize>,
+}
+
+impl Plan {
+    /// Number of tension vectors.
+    pub fn len(&self) -> usize {
+        self.walk.len()
+    }
+
+    /// True when there is no point.
+    pub fn is_empty(&self) -> bool {
+        self.walk.is_empty()
+    }
+
+    /// Tensions of point `i` (N).
+    pub fn tensions(&self, i: usize) -> &[f64] {
+        &self.u[i * self.n_u..(i + 1) * self.n_u]
+    }
+}
+
+/// Digits of a serpentine walk position `w` over `n` digits of radix `m` (last digit fastest):
+/// a digit runs backwards when the sum of the slower digits is odd, so consecutive positions
+/// differ by one in exactly one digit (a reflected Gray code).
+pub fn serpentine_digits(mut w: usize, n: usize, m: usize, out: &mut [usize]) {
+    for k in (0..n).rev() {
+        out[k] = w % m;
+        w /= m;
+    }
+    let mut sum = 0;
+    for d in out.iter_mut().take(n) {
+        if sum % 2 == 1 {
+            *d = m - 1 - *d;
+        }
+        sum += *d;
+    }
+}
+
+/// The walk position of digits `v` (inverse of [`serpentine_digits`]).
+pub fn serpentine_position(v: &[usize], m: usize) -> usize {
+    let mut sum = 0;
+    let mut w = 0;
+    for &d in v {
+        let c = if sum % 2 == 1 { m - 1 - d } else { d };
+        w = w * m + c;
+        sum += d;
+    }
+    w
+}
+
+/// splitmix64: a small, well-mixed, reproducible generator (no external crate needed).
+fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Build the tension vectors and the walk for `model`'s tendons.
+pub fn plan(model: &Model, tensions: &TensionSet) -> Result<Plan> {
+    let n_u = model.n_tendons();
+    if n_u == 0 {
+        return Err(Error::Usage(
+            "the scenario has no tendons: there is no tension to discretize".into(),
+        ));
+    }
+    let lo: Vec<f64> = model.tendons.iter().map(|t| t.min_tension).collect();
+    let hi: Vec<f64> = model.tendons.iter().map(|t| t.max_tension).collect();
+    let too_many = |what: String| {
+        Error::Usage(format!(
+            "{what} tension vectors exceed the limit of {MAX_POINTS}: use a smaller --nd or --samples"
+        ))
+    };
+    match *tensions {
+        TensionSet::Grid { n_d } => {
+            let total = (0..n_u)
+                .try_fold(1usize, |a, _| a.checked_mul(n_d))
+                .filter(|&t| t <= MAX_POINTS)
+                .ok_or_else(|| too_many(format!("{n_d}^{n_u}")))?;
+            let value = |k: usize, i: usize| lo[k] + (hi[k] - lo[k]) * i as f64 / (n_d - 1) as f64;
+            let mut u = Vec::with_capacity(total * n_u);
+            let mut digits = vec![0usize; n_u];
+            for idx in 0..total {
+                let mut r = idx;
+                for k in (0..n_u).rev() {
+                    digits[k] = r % n_d;
+                    r /= n_d;
+                }
+                u.extend(digits.iter().enumerate().map(|(k, &i)| value(k, i)));
+            }
+            let walk = (0..total)
+                .map(|w| {
+                    serpentine_digits(w, n_u, n_d, &mut digits);
+                    digits.iter().fold(0usize, |a, &d| a * n_d + d)
+                })
+                .collect();
+            Ok(Plan { n_u, u, walk })
+        }
+        TensionSet::Samples { count, seed } => {
+            if count > MAX_POINTS {
+                return Err(too_many(format!("{count}")));
+            }
+            let mut state = seed;
+            let mut u = Vec::with_capacity(count * n_u);
+            for _ in 0..count * n_u {
+                let k = u.len() % n_u;
+                let s = (splitmix64(&mut state) >> 11) as f64 / (1u64 << 53) as f64;
+                u.push(lo[k] + (hi[k] - lo[k]) * s);
+            }
+            // Visit the samples cell by cell along a serpentine walk of a coarse grid with
+            // about one sample per cell, so consecutive samples are close.
+            let m = ((count as f64).powf(1.0 / n_u as f64).ceil() as usize).max(1);
+            let mut cell = vec![0usize; n_u];
+            let mut keyed: Vec<(usize, usize)> = (0..count)
+                .map(|i| {
+                    for k in 0..n_u {
+                        let span = hi[k] - lo[k];
+                        let s = if span > 0.0 {
+                            (u[i * n_u + k] - lo[k]) / span
+                        } else {
+                            0.0
+                        };
+                        cell[k] = ((s * m as f64) as usize).min(m - 1);
+                    }
+                    (serpentine_position(&cell, m), i)
+                })
+                .collect();
+            keyed.sort_unstable();
+            Ok(Plan {
+                n_u,
+                u,
+                walk: keyed.into_iter().map(|(_, i)| i).collect(),
+            })
+        }
+    }
+}
+
+/// One solved tension vector: a row of `forward.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ForwardPoint {
+    /// Grid (or sample) index.
+    pub index: usize,
+    /// Tensions (N).
+    pub u: Vec<f64>,
+    /// Tip position p_E (m); NaN when the point failed.
+    pub p: Vector3<f64>,
+    /// Whether an equilibrium was found (relative residual ≤ rtol).
+    pub converged: bool,
+    /// Linear solves spent on the point (chord or Newton iterations).
+    pub iterations: usize,
+    /// Final relative residual.
+    pub residual: f64,
+    /// How it was solved.
+    pub solver: SolveKind,
+}
+
+/// What `forward` reports in `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ForwardSummary {
+    /// The scenario file.
+    pub scenario: Option<PathBuf>,
+    /// softreach version.
+    pub tool_version: String,
+    /// Mesh size.
+    pub mesh: MeshSize,
+    /// The settings.
+    pub settings: ForwardSettings,
+    /// Tension vectors of the whole set (`n_d^n_u` for a grid).
+    pub planned_points: usize,
+    /// Points solved (fewer than planned when `limit` cut the walk: a subgrid).
+    pub points: usize,
+    /// Points with an equilibrium.
+    pub converged: usize,
+    /// Points without one.
+    pub failures: usize,
+    /// Indices of the failed points (the first 1000).
+    pub failed_indices: Vec<usize>,
+    /// Points per solver kind (chord, newton, rest, failed).
+    pub solved_by: std::collections::BTreeMap<String, usize>,
+    /// Work counters over all points.
+    pub counters: SolveCounters,
+    /// Linear solves (Newton or chord iterations) per point.
+    pub mean_iterations: f64,
+    /// Numeric factorizations in total.
+    pub factorizations: usize,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Blocks of the walk.
+    pub blocks: usize,
+    /// Wall time of the solves (s), set-up of the plan included.
+    pub wall_seconds: f64,
+    /// Wall time per point (s).
+    pub seconds_per_point: f64,
+}
+
+/// A finished forward run.
+#[derive(Debug, Clone)]
+pub struct ForwardRun {
+    /// The solved points, in grid (or sample) order.
+    pub points: Vec<ForwardPoint>,
+    /// The summary.
+    pub summary: ForwardSummary,
+}
+
+/// Extrapolate from the last equilibria `(u, q)` (newest first) when the walk goes on along
+/// a straight line with equal steps; else start from the last equilibrium.
+fn predict(hist: &VecDeque<(Vec<f64>, Vec<f64>)>, u: &[f64], order: usize, q: &mut [f64]) {
+    let same_step = |a: &[f64], b: &[f64], c: &[f64]| {
+        // a − b == b − c, componentwise up to round-off of the grid values.
+        a.iter()
+            .zip(b)
+            .zip(c)
+            .all(|((a, b), c)| ((a - b) - (b - c)).abs() <= 1e-9 * (1.0 + a.abs() + b.abs()))
+    };
+    let n = if hist.len() >= 2 && order >= 1 && same_step(u, &hist[0].0, &hist[1].0) {
+        if hist.len() >= 3 && order >= 2 && same_step(&hist[0].0, &hist[1].0, &hist[2].0) {
+            3
+        } else {
+            2
+        }
+    } else {
+        1
+    };
+    match n {
+        3 => {
+            let (a, b, c) = (&hist[0].1, &hist[1].1, &hist[2].1);
+            for i in 0..q.len() {
+                q[i] = 3.0 * a[i] - 3.0 * b[i] + c[i];
+            }
+        }
+        2 => {
+            let (a, b) = (&hist[0].1, &hist[1].1);
+            for i in 0..q.len() {
+                q[i] = 2.0 * a[i] - b[i];
+            }
+        }
+        _ => q.copy_from_slice(&hist[0].1),
+    }
+}
+
+/// Logs progress every 5 % of the points.
+struct Progress {
+    done: AtomicUsize,
+    total: usize,
+    t0: Instant,
+}
+
+impl Progress {
+    fn tick(&self) {
+        let d = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        if d * 20 / self.total != (d - 1) * 20 / self.total {
+            log::info!(
+                "forward: {d}/{} points ({}%), {:.1} s",
+                self.total,
+                d * 100 / self.total,
+                self.t0.elapsed().as_secs_f64()
+            );
+        }
+    }
+}
+
+fn run_block(
+    model: &Model,
+    settings: &ForwardSettings,
+    plan: &Plan,
+    block: &[usize],
+    progress: &Progress,
+) -> Result<(Vec<ForwardPoint>, SolveCounters)> {
+    let mut solver = ChordSolver::new(model, settings.newton.clone(), settings.chord.clone())?;
+    let mut hist: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::with_capacity(4);
+    let mut q = vec![0.0; model.n_free];
+    let mut out = Vec::with_capacity(block.len());
+    for &idx in block {
+        let u = plan.tensions(idx);
+        if hist.is_empty() {
+            q.iter_mut().for_each(|v| *v = 0.0);
+        } else {
+            predict(&hist, u, settings.predictor_order, &mut q);
+        }
+        let prev = hist.front().map(|(u0, q0)| (q0.as_slice(), u0.as_slice()));
+        let o = solver.solve(model, u, &mut q, prev);
+        let converged = o.kind != SolveKind::Failed;
+        let p = if converged {
+            let mut entry = if hist.len() >= 3 {
+                hist.pop_back().expect("three entries")
+            } else {
+                (Vec::new(), Vec::new())
+            };
+            entry.0.clear();
+            entry.0.extend_from_slice(u);
+            entry.1.clear();
+            entry.1.extend_from_slice(&q);
+            hist.push_front(entry);
+            model.effector_position(&q)
+        } else {
+            Vector3::repeat(f64::NAN)
+        };
+        out.push(ForwardPoint {
+            index: idx,
+            u: u.to_vec(),
+            p,
+            converged,
+            iterations: o.iterations,
+            residual: o.residual,
+            solver: o.kind,
+        });
+        progress.tick();
+    }
+    Ok((out, solver.counters))
+}
+
+/// Run the forward method on `model`.
+pub fn run_forward(
+    scenario: Option<&Scenario>,
+    model: &Model,
+    settings: &ForwardSettings,
+) -> Result<ForwardRun> {
+    settings.validate()?;
+    let t0 = Instant::now();
+    let plan = plan(model, &settings.tensions)?;
+    let planned = plan.len();
+    let walk = match settings.limit {
+        Some(l) => &plan.walk[..l.min(planned)],
+        None => &plan.walk[..],
+    };
+    let threads = settings
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::Usage(format!("cannot start {threads} threads: {e}")))?;
+    let blocks: Vec<&[usize]> = walk.chunks(settings.block_len).collect();
+    log::info!(
+        "forward: {} of {planned} tension vectors, {} blocks on {threads} threads, {} free dofs",
+        walk.len(),
+        blocks.len(),
+        model.n_free
+    );
+    let progress = Progress {
+        done: AtomicUsize::new(0),
+        total: walk.len(),
+        t0,
+    };
+    let results: Vec<Result<(Vec<ForwardPoint>, SolveCounters)>> = pool.install(|| {
+        blocks
+            .par_iter()
+            .map(|b| run_block(model, settings, &plan, b, &progress))
+            .collect()
+    });
+    let mut points = Vec::with_capacity(walk.len());
+    let mut counters = SolveCounters::default();
+    for r in results {
+        let (p, c) = r?;
+        points.extend(p);
+        counters.add(&c);
+    }
+    points.sort_unstable_by_key(|p| p.index);
+    let wall = t0.elapsed().as_secs_f64();
+    let failed: Vec<usize> = points
+        .iter()
+        .filter(|p| !p.converged)
+        .map(|p| p.index)
+        .collect();
+    let mut solved_by = std::collections::BTreeMap::new();
+    for p in &points {
+        *solved_by.entry(p.solver.as_str().to_string()).or_insert(0) += 1;
+    }
+    let n = points.len();
+    let summary = ForwardSummary {
+        scenario: scenario.and_then(|s| s.path.clone()),
+        tool_version: env!("CARGO_PKG_VERSION").to_string(),
+        mesh: mesh_size(model),
+        settings: settings.clone(),
+        planned_points: planned,
+        points: n,
+        converged: n - failed.len(),
+        failures: failed.len(),
+        failed_indices: failed.iter().take(1000).copied().collect(),
+        solved_by,
+        counters,
+        mean_iterations: counters.iterations as f64 / n.max(1) as f64,
+        factorizations: counters.factorizations,
+        threads,
+        blocks: blocks.len(),
+        wall_seconds: wall,
+        seconds_per_point: wall / n.max(1) as f64,
+    };
+    log::info!(
+        "forward: {n} points in {wall:.2} s ({} failed, {} factorizations, {:.2} iterations per point)",
+        failed.len(),
+        counters.factorizations,
+        summary.mean_iterations
+    );
+    Ok(ForwardRun { points, summary })
+}
+
+/// CSV header for `n_u` tensions.
+pub fn csv_header(n_u: usize) -> String {
+    let mut h = String::from("index");
+    for k in 1..=n_u {
+        h.push_str(&format!(",u{k}"));
+    }
+    h.push_str(",px,py,pz,converged,iterations,residual,solver");
+    h
+}
+
+impl ForwardPoint {
+    /// The CSV row (full precision, shortest round-trip form).
+    pub fn csv_row(&self) -> String {
+        let mut s = self.index.to_string();
+        for u in &self.u {
+            s.push_str(&format!(",{u:e}"));
+        }
+        s.push_str(&format!(
+            ",{:e},{:e},{:e},{},{},{:e},{}",
+            self.p.x,
+            self.p.y,
+            self.p.z,
+            self.converged,
+            self.iterations,
+            self.residual,
+            self.solver.as_str()
+        ));
+        s
+    }
+}
+
+/// Write `forward.csv`, `forward.vtp` and `summary.json` into `dir` (created if needed), each
+/// atomically. Failed points stay in the CSV (NaN position) and are left out of the `.vtp`.
+pub fn write_forward_outputs(dir: &Path, run: &ForwardRun) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let n_u = run.summary.mesh.tendons;
+    write_atomic(&dir.join("forward.csv"), |w| {
+        writeln!(w, "{}", csv_header(n_u))?;
+        for p in &run.points {
+            writeln!(w, "{}", p.csv_row())?;
+        }
+        Ok(())
+    })?;
+    let ok: Vec<&ForwardPoint> = run.points.iter().filter(|p| p.converged).collect();
+    let pts: Vec<Vector3<f64>> = ok.iter().map(|p| p.p).collect();
+    let us: Vec<Vec<f64>> = (0..n_u)
+        .map(|k| ok.iter().map(|p| p.u[k]).collect())
+        .collect();
+    let names: Vec<String> = (1..=n_u).map(|k| format!("u{k}")).collect();
+    let iters: Vec<f64> = ok.iter().map(|p| p.iterations as f64).collect();
+    let index: Vec<f64> = ok.iter().map(|p| p.index as f64).collect();
+    let mut fields = vec![
+        PointField::Scalar("index", &index),
+        PointField::Scalar("iterations", &iters),
+    ];
+    for k in 0..n_u {
+        fields.push(PointField::Scalar(&names[k], &us[k]));
+    }
+    write_vtp_points(&dir.join("forward.vtp"), &pts, &fields)?;
+    let json =
+        serde_json::to_string_pretty(&run.summary).map_err(|e| Error::Usage(e.to_string()))?;
+    write_atomic(&dir.join("summary.json"), |w| w.write_all(json.as_bytes()))
+}
+
+/// Read `forward.csv` back. Errors name the file, line and column.
+pub fn read_forward_csv(path: &Path) -> Result<Vec<ForwardPoint>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad =
+        |line: usize, msg: String| Error::mesh_parse(Some(path.to_path_buf()), Some(line), msg);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else {
+        return Err(bad(1, "empty file: expected the forward.csv header".into()));
+    };
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let find = |name: &str| cols.iter().position(|c| *c == name);
+    let need = [
+        "index",
+        "px",
+        "py",
+        "pz",
+        "converged",
+        "iterations",
+        "residual",
+    ];
+    let idx: Vec<usize> = need
+        .iter()
+        .map(|n| find(n).ok_or_else(|| bad(1, format!("header has no `{n}` column: `{header}`"))))
+        .collect::<Result<_>>()?;
+    let u_cols: Vec<usize> = (1..).map_while(|k| find(&format!("u{k}"))).collect();
+    let i_solver = find("solver");
+    let mut out = Vec::new();
+    for (n, line) in lines {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != cols.len() {
+            return Err(bad(
+                n + 1,
+                format!("expected {} fields, found {}", cols.len(), f.len()),
+            ));
+        }
+        let field_err = |i: usize, what: &str| {
+            bad(
+                n + 1,
+                format!("column {} (`{}`): `{}` is not {what}", i + 1, cols[i], f[i]),
+            )
+        };
+        let num =
+            |i: usize| -> Result<f64> { f[i].parse::<f64>().map_err(|_| field_err(i, "a number")) };
+        let converged = f[idx[4]]
+            .parse::<bool>()
+            .map_err(|_| field_err(idx[4], "true or false"))?;
+        let p = Vector3::new(num(idx[1])?, num(idx[2])?, num(idx[3])?);
+        if converged && !p.iter().all(|c| c.is_finite()) {
+            return Err(field_err(idx[1], "a finite position of a converged point"));
+        }
+        let solver = match i_solver.map(|i| f[i]) {
+            Some("chord") => SolveKind::Chord,
+            Some("newton") => SolveKind::Newton,
+            Some("rest") => SolveKind::Rest,
+            Some("failed") => SolveKind::Failed,
+            None if converged => SolveKind::Newton,
+            None => SolveKind::Failed,
+            Some(_) => return Err(field_err(i_solver.unwrap_or(0), "a solver kind")),
+        };
+        out.push(ForwardPoint {
+            index: f[idx[0]]
+                .parse()
+                .map_err(|_| field_err(idx[0], "an index"))?,
+            u: u_cols.iter().map(|&i| num(i)).collect::<Result<_>>()?,
+            p,
+            converged,
+            iterations: f[idx[5]]
+                .parse()
+                .map_err(|_| field_err(idx[5], "a count"))?,
+            residual: num(idx[6])?,
+            solver,
+        });
+    }
+    if out.is_empty() {
+        return Err(bad(2, "no data rows".into()));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn serpentine_walk_is_a_gray_code_and_inverts() {
+        for (n, m) in [(1usize, 5usize), (2, 4), (3, 3), (4, 2), (3, 4)] {
+            let total = m.pow(n as u32);
+            let mut prev = vec![0usize; n];
+            let mut d = vec![0usize; n];
+            let mut seen = vec![false; total];
+            for w in 0..total {
+                serpentine_digits(w, n, m, &mut d);
+                assert_eq!(serpentine_position(&d, m), w);
+                let idx = d.iter().fold(0, |a, &x| a * m + x);
+                assert!(!seen[idx]);
+                seen[idx] = true;
+                if w > 0 {
+                    let steps: usize = d.iter().zip(&prev).map(|(a, b)| a.abs_diff(*b)).sum();
+                    assert_eq!(steps, 1, "n {n} m {m} w {w}: {prev:?} -> {d:?}");
+                }
+                prev.copy_from_slice(&d);
+            }
+        }
+    }
+
+    #[test]
+    fn predictor_is_exact_for_quadratics() {
+        let f = |t: f64| vec![1.0 + 2.0 * t - 0.5 * t * t, t * t];
+        let mut hist = VecDeque::new();
+        for t in [2.0, 1.0, 0.0] {
+            hist.push_back((vec![t, 7.0], f(t)));
+        }
+        let mut q = vec![0.0; 2];
+        predict(&hist, &[3.0, 7.0], 2, &mut q);
+        assert!(q.iter().zip(f(3.0)).all(|(a, b)| (a - b).abs() < 1e-12));
+        // A turn of the walk: no extrapolation.
+        predict(&hist, &[2.0, 8.0], 2, &mut q);
+        assert_eq!(q, f(2.0));
+    }
+}

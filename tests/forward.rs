@@ -1,0 +1,257 @@
+//! The forward method (tension grid → tip cloud) and its validation against the optimization
+//! boundary (the paper's Section VI).
+//!
+//! - Grid: `n_d^n_u` points, rows in grid order, both tension bounds on the grid.
+//! - Continuation by chord iterations gives the same equilibria as plain Newton from rest
+//!   (reference: `StaticSolver` at the same tensions; tolerance 1e-7 m on the tip, both
+//!   converged to the relative residual 1e-9).
+//! - The output does not depend on the thread count (bitwise-identical `forward.csv`).
+//! - Points without equilibrium are recorded (converged = false), not dropped.
+//! - Agreement on `scenarios/trunk-small.toml` (252 free DOFs, 3 tendons): the boundary of a
+//!   12 × 3 sweep encloses an 11^3 cloud along every ray direction (tolerance 1e-6 m beyond
+//!   the ray problem's slack), and every boundary point is within half the cloud's grid
+//!   spacing (and 1.5 mm) of a cloud point.
+
+use nalgebra::Vector3;
+use softreach::forward::chord::SolveKind;
+use softreach::forward::pipeline::{ReportOptions, default_nd, run_report};
+use softreach::forward::report::{enclosure, write_fig11};
+use softreach::forward::{
+    ForwardSettings, TensionSet, plan, read_forward_csv, run_forward, write_forward_outputs,
+};
+use softreach::scenario::Scenario;
+use softreach::statics::{Start, StaticSolver};
+use std::path::{Path, PathBuf};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("softreach-forward-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn small() -> (Scenario, softreach::fem::model::Model) {
+    let sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    (sc, model)
+}
+
+#[test]
+fn grid_has_nd_to_the_nu_points_in_grid_order_and_matches_newton() {
+    let (sc, model) = small();
+    let mut s = ForwardSettings::new(TensionSet::Grid { n_d: 4 }, sc.newton_settings());
+    s.block_len = 10;
+    let run = run_forward(Some(&sc), &model, &s).unwrap();
+    assert_eq!(run.points.len(), 64);
+    assert_eq!(run.summary.planned_points, 64);
+    assert_eq!(run.summary.failures, 0);
+    let step = 100.0 / 3.0;
+    for (i, p) in run.points.iter().enumerate() {
+        assert_eq!(p.index, i);
+        let digits = [i / 16, (i / 4) % 4, i % 4];
+        for k in 0..3 {
+            assert!((p.u[k] - step * digits[k] as f64).abs() < 1e-12, "{p:?}");
+        }
+        assert!(p.converged && p.residual <= 1e-9, "{p:?}");
+    }
+    assert_eq!(run.points[63].u, vec![100.0; 3]);
+    assert!(run.summary.solved_by.get("chord").copied().unwrap_or(0) > 40);
+    // Same equilibria as plain Newton from rest.
+    let mut newton = StaticSolver::new(&model, sc.newton_settings()).unwrap();
+    for i in [1, 21, 42, 63] {
+        let p = &run.points[i];
+        let eq = newton.solve(&model, &p.u, Start::Rest).unwrap();
+        let d = (model.effector_position(&eq.q) - p.p).norm();
+        assert!(d < 1e-7, "point {i}: chord and Newton differ by {d:.3e} m");
+    }
+}
+
+#[test]
+fn thread_count_does_not_change_the_output() {
+    let (sc, model) = small();
+    let mut files = Vec::new();
+    for threads in [1, 2] {
+        let mut s = ForwardSettings::new(TensionSet::Grid { n_d: 5 }, sc.newton_settings());
+        s.block_len = 17;
+        s.threads = Some(threads);
+        let run = run_forward(Some(&sc), &model, &s).unwrap();
+        assert_eq!(run.summary.threads, threads);
+        let dir = temp_dir(&format!("threads{threads}"));
+        write_forward_outputs(&dir, &run).unwrap();
+        files.push(std::fs::read(dir.join("forward.csv")).unwrap());
+        std::fs::remove_dir_all(dir).ok();
+    }
+    assert_eq!(
+        files[0], files[1],
+        "forward.csv differs between 1 and 2 threads"
+    );
+    // Random samples are reproducible from their seed and cover the whole box.
+    let t = TensionSet::Samples {
+        count: 200,
+        seed: 7,
+    };
+    let a = plan(&model, &t).unwrap();
+    assert_eq!(a, plan(&model, &t).unwrap());
+    assert!(a.u.iter().all(|&u| (0.0..=100.0).contains(&u)));
+    assert!(a.u.iter().any(|&u| u > 95.0) && a.u.iter().any(|&u| u < 5.0));
+    let mut w = a.walk.clone();
+    w.sort_unstable();
+    assert_eq!(w, (0..200).collect::<Vec<_>>());
+}
+
+#[test]
+fn failed_points_are_recorded_not_dropped() {
+    let (sc, model) = small();
+    let mut newton = sc.newton_settings();
+    newton.max_iterations = 1;
+    newton.max_load_steps = 1;
+    let mut s = ForwardSettings::new(TensionSet::Grid { n_d: 3 }, newton);
+    s.chord.max_iterations = 1;
+    let run = run_forward(Some(&sc), &model, &s).unwrap();
+    assert_eq!(run.points.len(), 27);
+    let failed: Vec<_> = run.points.iter().filter(|p| !p.converged).collect();
+    assert!(
+        !failed.is_empty(),
+        "a single iteration cannot converge every point"
+    );
+    assert_eq!(run.summary.failures, failed.len());
+    assert_eq!(run.summary.converged + run.summary.failures, 27);
+    for p in &failed {
+        assert_eq!(p.solver, SolveKind::Failed);
+        assert!(p.p.x.is_nan());
+    }
+    let dir = temp_dir("failed");
+    write_forward_outputs(&dir, &run).unwrap();
+    let back = read_forward_csv(&dir.join("forward.csv")).unwrap();
+    assert_eq!(back.len(), 27);
+    assert_eq!(back.iter().filter(|p| !p.converged).count(), failed.len());
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(summary.contains("\"failures\"") && summary.contains("\"factorizations\""));
+    // Bad input: a clear error, not a panic.
+    std::fs::write(
+        dir.join("bad.csv"),
+        "index,u1,px,py,pz,converged,iterations,residual\n0,1,2,3,x,true,1,0\n",
+    )
+    .unwrap();
+    let e = read_forward_csv(&dir.join("bad.csv"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("bad.csv:2") && e.contains("`pz`"), "{e}");
+    let bad = ForwardSettings::new(TensionSet::Grid { n_d: 1 }, sc.newton_settings());
+    assert!(
+        run_forward(None, &model, &bad)
+            .unwrap_err()
+            .to_string()
+            .contains("--nd")
+    );
+    let huge = ForwardSettings::new(TensionSet::Grid { n_d: 1000 }, sc.newton_settings());
+    assert!(
+        run_forward(None, &model, &huge)
+            .unwrap_err()
+            .to_string()
+            .contains("limit")
+    );
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn enclosure_check_detects_a_point_outside() {
+    let dirs: Vec<Vector3<f64>> = (0..40)
+        .map(|i| {
+            let t = i as f64 * std::f64::consts::TAU / 40.0;
+            Vector3::new(t.cos(), t.sin(), 0.0)
+        })
+        .collect();
+    let boundary = dirs.clone();
+    let rays: Vec<_> = dirs.iter().map(|d| (*d, *d)).collect();
+    let inside: Vec<Vector3<f64>> = dirs.iter().map(|d| d * 0.9).collect();
+    let e = enclosure(&boundary, &inside, &rays, None, 1e-9).unwrap();
+    assert!(e.passed && (e.worst_violation + 0.1).abs() < 1e-12, "{e:?}");
+    let mut outside = inside.clone();
+    outside.push(Vector3::new(1.05, 0.0, 0.0));
+    let e = enclosure(&boundary, &outside, &rays, None, 1e-9).unwrap();
+    assert!(
+        !e.passed && (e.worst_violation - 0.05).abs() < 1e-12,
+        "{e:?}"
+    );
+    assert_eq!(e.worst_direction, [1.0, 0.0, 0.0]);
+    assert_eq!(default_nd(2), 100);
+    assert_eq!(default_nd(3), 21);
+    assert_eq!(default_nd(4), 10);
+}
+
+/// The only test here that runs Ipopt (not re-entrant: one solve at a time per process).
+#[test]
+fn forward_and_optimization_agree_on_trunk_small() {
+    let (sc, _) = small();
+    let dir = temp_dir("report");
+    let opts = ReportOptions {
+        n_d: Some(11),
+        n_z: Some(12),
+        n_x: Some(3),
+        timing_points: 500,
+        ..ReportOptions::default()
+    };
+    let run = run_report(&sc, &dir, &opts).unwrap();
+    assert!(run.ran_boundary && run.ran_forward && run.ran_timing);
+    let r = &run.report;
+    assert_eq!(r.cloud_points, 1331);
+    assert_eq!((r.cloud_failures, r.boundary_failures), (0, 0));
+    assert!(r.enclosure.slack_used && r.enclosure.directions == 36);
+    assert!(r.enclosure.passed, "{:?}", r.enclosure);
+    let (spacing, _) = r.cloud_resolution.expect("a full grid");
+    assert!(
+        r.distances.max <= 0.5 * spacing && r.distances.max <= 1.5e-3,
+        "boundary point {} is {:.3e} m from the cloud (grid spacing {spacing:.3e} m)",
+        r.distances.worst_index,
+        r.distances.max
+    );
+    let c = &r.costs;
+    assert_eq!(c.forward.operations, 1e6);
+    assert!(c.forward.extrapolated && c.forward.measured_operations == 500);
+    assert!(c.optimization.extrapolated && c.optimization.measured_operations >= 36);
+    for f in [
+        "report.md",
+        "report.json",
+        "boundary/boundary.csv",
+        "forward/forward.csv",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    // A second report reuses the files instead of solving again.
+    let again = run_report(&sc, &dir, &opts).unwrap();
+    assert!(!again.ran_boundary && !again.ran_forward && !again.ran_timing);
+    assert_eq!(again.report.distances, r.distances);
+    // Fig. 11 from report.json files.
+    let rows = write_fig11(&dir.join("fig11"), &[dir.join("report.json")]).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert!(dir.join("fig11/costs.md").is_file());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn cli_forward_writes_outputs_and_rejects_bad_input() {
+    let exe = env!("CARGO_BIN_EXE_softreach");
+    let dir = temp_dir("cli");
+    let out = std::process::Command::new(exe)
+        .args(["forward", "scenarios/trunk-small.toml", "--nd", "3", "-o"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rows = read_forward_csv(&dir.join("forward.csv")).unwrap();
+    assert_eq!(rows.len(), 27);
+    assert!(dir.join("forward.vtp").is_file() && dir.join("summary.json").is_file());
+    let out = std::process::Command::new(exe)
+        .args(["forward", "scenarios/trunk-small.toml", "--nd", "1", "-o"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--nd must be at least 2"));
+    std::fs::remove_dir_all(dir).ok();
+}
