@@ -4,12 +4,12 @@
 //! Run: `cargo bench --bench boundary` (the full sweep), or
 //! `cargo bench --bench boundary -- --n-z 24 --n-x 4 [--scenario FILE] [--out DIR]` for a
 //! smaller one (`--out` also writes the usual boundary outputs there; `--solver full|reduced`,
-//! default reduced).
+//! default reduced; `--threads N` for the reduced solver).
 //! Prints the wall time, time and Ipopt iterations per ray, and warm vs cold starts.
 
 use softreach::scenario::Scenario;
 use softreach::workspace::run::{
-    SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
+    RunOptions, SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
 };
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -44,15 +44,19 @@ fn main() {
     let kind: SolverKind = arg("--solver")
         .map(|s| s.parse().expect("--solver full|reduced"))
         .unwrap_or_default();
+    let threads: usize = arg("--threads")
+        .map(|s| s.parse().expect("--threads N"))
+        .unwrap_or(1);
     let t0 = Instant::now();
     let (model, _) = sc.build_model().expect("model");
     let settings = boundary_settings(&sc, &model).expect("settings");
     let setup = t0.elapsed().as_secs_f64();
     let n_rays = settings.n_z * settings.n_x;
     println!(
-        "{}: {} solver, {} free dofs, {} rays ({} x {}), setup {:.2} s",
+        "{}: {} solver, {} thread(s), {} free dofs, {} rays ({} x {}), setup {:.2} s",
         path.display(),
         kind.as_str(),
+        threads,
         model.n_free,
         n_rays,
         settings.n_z,
@@ -64,7 +68,10 @@ fn main() {
         &sc,
         &model,
         settings,
-        kind,
+        RunOptions {
+            solver: kind,
+            threads,
+        },
         &AtomicBool::new(false),
         |d, planned, _| {
             if d % 50 == 0 {

@@ -72,6 +72,10 @@ enum Command {
         /// default) or full (the paper's (u, q) program through Ipopt).
         #[arg(long, default_value = "reduced")]
         solver: String,
+        /// Worker threads for the reduced solver (default: all cores; the output does not
+        /// depend on it). The full-space solver runs in one thread.
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Can the tip reach this point? The closest reachable point, its distance and tensions.
     Reach {
@@ -202,7 +206,8 @@ fn main() -> ExitCode {
             n_z,
             n_x,
             solver,
-        } => cmd_boundary(&mut out, &scenario, &dir, n_z, n_x, &solver),
+            threads,
+        } => cmd_boundary(&mut out, &scenario, &dir, n_z, n_x, &solver, threads),
         Command::Reach {
             scenario,
             target,
@@ -524,12 +529,29 @@ fn cmd_boundary(
     n_z: Option<usize>,
     n_x: Option<usize>,
     solver: &str,
+    threads: Option<usize>,
 ) -> Result<ExitCode, Error> {
     use softreach::workspace::run::{
-        SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
+        RunOptions, SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
     };
     use std::sync::atomic::AtomicBool;
     let kind: SolverKind = solver.parse()?;
+    let threads = match (kind, threads) {
+        (_, Some(0)) => return Err(Error::Usage("--threads must be at least 1".into())),
+        (SolverKind::Full, Some(n)) if n > 1 => {
+            return Err(Error::Usage(
+                "--threads applies to the reduced solver only: Debian's Ipopt is not thread-safe"
+                    .into(),
+            ));
+        }
+        (SolverKind::Full, _) => 1,
+        (SolverKind::Reduced, Some(n)) => n,
+        (SolverKind::Reduced, None) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    let options = RunOptions {
+        solver: kind,
+        threads,
+    };
     let t0 = Instant::now();
     let mut sc = Scenario::load(path)?;
     if let Some(n) = n_z {
@@ -556,7 +578,7 @@ fn cmd_boundary(
     );
     let stop = AtomicBool::new(false);
     let mut last = Instant::now();
-    let run = run_boundary_with(&sc, &model, settings, kind, &stop, |done, planned, p| {
+    let run = run_boundary_with(&sc, &model, settings, options, &stop, |done, planned, p| {
         if last.elapsed().as_secs_f64() >= 2.0 {
             last = Instant::now();
             eprintln!(
@@ -586,7 +608,13 @@ fn cmd_boundary(
         s.counters.interior,
         s.counters.failed
     );
-    wln!(out, "solver        {} ({})", s.solver, s.solver_description);
+    wln!(
+        out,
+        "solver        {} ({}), {} thread(s)",
+        s.solver,
+        s.solver_description,
+        s.threads
+    );
     wln!(
         out,
         "iterations    {} ({:.1} per solve); {} warm, {} cold, {} cold retries",
@@ -830,7 +858,10 @@ fn cmd_report(
     );
     let c = &r.costs;
     let secs = |m: &softreach::forward::report::MethodCost| match m.seconds {
-        Some(s) if m.extrapolated => format!("~{s:.3e} s (extrapolated from {} ops)", m.measured_operations),
+        Some(s) if m.extrapolated => format!(
+            "~{s:.3e} s (extrapolated from {} ops)",
+            m.measured_operations
+        ),
         Some(s) => format!("{s:.1} s"),
         None => "not measured".into(),
     };

@@ -15,7 +15,7 @@ use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use softreach::workspace::boundary::{PointKind, PointLabel, compare, read_csv};
 use softreach::workspace::run::{
-    SolverKind, boundary_settings, reach, run_boundary_with, write_boundary_outputs,
+    RunOptions, SolverKind, boundary_settings, reach, run_boundary_with, write_boundary_outputs,
 };
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -195,4 +195,68 @@ fn reference_with(kind: SolverKind) {
     assert!(c.hausdorff <= 1e-5, "{}: {c:?}", kind.as_str());
     assert_eq!(c.n_a, c.n_b);
     std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn reduced_sweep_output_does_not_depend_on_the_thread_count() {
+    let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
+    sc.spec.rays.n_z = 12;
+    sc.spec.rays.n_x = 3;
+    let (model, _) = sc.build_model().unwrap();
+    let runs: Vec<_> = [1, 2, 3]
+        .into_iter()
+        .map(|threads| {
+            let settings = boundary_settings(&sc, &model).unwrap();
+            let options = RunOptions {
+                solver: SolverKind::Reduced,
+                threads,
+            };
+            let mut order = Vec::new();
+            let run = run_boundary_with(
+                &sc,
+                &model,
+                settings,
+                options,
+                &AtomicBool::new(false),
+                |_, _, p| order.push(p.index),
+            )
+            .unwrap();
+            // Progress arrives in row order whatever the threads.
+            assert!(order.windows(2).all(|w| w[0] < w[1]), "{order:?}");
+            assert_eq!(run.summary.threads, threads);
+            run
+        })
+        .collect();
+    for r in &runs[1..] {
+        assert_eq!(r.points.len(), runs[0].points.len());
+        for (a, b) in r.points.iter().zip(&runs[0].points) {
+            // Everything but the wall time is bitwise the same.
+            assert_eq!(
+                (
+                    a.index,
+                    a.kind,
+                    a.label,
+                    a.p,
+                    &a.u,
+                    a.distance,
+                    &a.status,
+                    a.iterations,
+                    a.residual,
+                    &a.start
+                ),
+                (
+                    b.index,
+                    b.kind,
+                    b.label,
+                    b.p,
+                    &b.u,
+                    b.distance,
+                    &b.status,
+                    b.iterations,
+                    b.residual,
+                    &b.start
+                )
+            );
+        }
+    }
 }

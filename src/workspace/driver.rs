@@ -150,6 +150,19 @@ pub struct Gap {
     pub length: f64,
 }
 
+/// How warm starts chain through the sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub enum BlockSeeding {
+    /// Each ray starts from the last acceptable ray before it, across great circles (default).
+    #[default]
+    Chain,
+    /// Each great circle (a block of `n_z` consecutive rays) chains within itself and starts
+    /// from the first ray's solution (every circle passes through the first ray's direction
+    /// +x), so blocks are independent of each other and can be solved in parallel with the
+    /// same result as in one thread.
+    FirstRay,
+}
+
 /// The boundary driver.
 pub struct BoundaryDriver<'s, S: RaySolver> {
     solver: &'s mut S,
@@ -169,6 +182,7 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     pub phase: Phase,
     states: Vec<Option<S::State>>,
     last_good: Option<usize>,
+    seeding: BlockSeeding,
     polish: Option<(&'s Model, StaticSolver)>,
 }
 
@@ -187,6 +201,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             phase: Phase::Sweep { next: 0 },
             states: Vec::new(),
             last_good: None,
+            seeding: BlockSeeding::Chain,
             polish: None,
         }
     }
@@ -266,24 +281,78 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         }
     }
 
+    /// Seed every great circle of the sweep from the first ray (see [`BlockSeeding`]).
+    pub fn with_block_seeding(mut self) -> Self {
+        self.seeding = BlockSeeding::FirstRay;
+        self
+    }
+
+    /// How warm starts chain through the sweep.
+    pub fn seeding(&self) -> BlockSeeding {
+        self.seeding
+    }
+
+    /// The warm state for sweep ray `next` (all earlier rays recorded): the last ray that
+    /// ended acceptably, or with [`BlockSeeding::FirstRay`] the last such ray of the same
+    /// great circle, else the first ray's.
+    pub fn warm_for_ray(&self, next: usize) -> Option<&S::State> {
+        self.warm_row(next).and_then(|i| self.states[i].as_ref())
+    }
+
+    fn warm_row(&self, next: usize) -> Option<usize> {
+        let usable = |i: usize| self.states.get(i).is_some_and(|s| s.is_some());
+        match self.seeding {
+            BlockSeeding::Chain => self.last_good.filter(|&i| usable(i)),
+            BlockSeeding::FirstRay => {
+                if next == 0 {
+                    return None;
+                }
+                let start = next - next % self.settings.n_z;
+                (start.max(1)..next)
+                    .rev()
+                    .find(|&i| usable(i))
+                    .or(Some(0).filter(|&i| usable(i)))
+            }
+        }
+    }
+
+    /// The warm state recorded for row `row`, if its solve ended acceptably.
+    pub fn state(&self, row: usize) -> Option<&S::State> {
+        self.states.get(row).and_then(|s| s.as_ref())
+    }
+
+    /// Record the solve of sweep ray `next`, which must be the next one (`Phase::Sweep {
+    /// next }`): for callers that solve rays elsewhere (e.g. in worker threads) and hand the
+    /// results back in order. Returns the row.
+    pub fn record_ray(&mut self, next: usize, res: RayResult<S::State>) -> Result<usize> {
+        if self.phase != (Phase::Sweep { next }) || next >= self.rays.len() {
+            return Err(Error::Usage(format!(
+                "record_ray({next}) out of order: the driver is at {:?}",
+                self.phase
+            )));
+        }
+        let ray = self.rays[next];
+        let res = self.polished(res);
+        let row = self.record(res, PointKind::Ray, next, ray.theta_z, ray.theta_x);
+        self.counters.rays_done += 1;
+        if self.points[row].label == PointLabel::Interior {
+            return Err(Error::Usage(format!(
+                "ray {next} reached its radiating point ({:.4}, {:.4}, {:.4}) m: the [rays] radius {} m is too small for this workspace",
+                ray.v.x, ray.v.y, ray.v.z, self.settings.radius
+            )));
+        }
+        self.phase = Phase::Sweep { next: next + 1 };
+        Ok(row)
+    }
+
     /// One transition; returns the row of the point it solved, or None when done.
     pub fn step(&mut self) -> Result<Option<usize>> {
         match self.phase {
             Phase::Sweep { next } if next < self.rays.len() => {
                 let ray = self.rays[next];
-                let warm = self.last_good.and_then(|i| self.states[i].as_ref());
+                let warm = self.warm_row(next).and_then(|i| self.states[i].as_ref());
                 let res = self.solver.solve_ray(ray.v, warm)?;
-                let res = self.polished(res);
-                let row = self.record(res, PointKind::Ray, next, ray.theta_z, ray.theta_x);
-                self.counters.rays_done += 1;
-                if self.points[row].label == PointLabel::Interior {
-                    return Err(Error::Usage(format!(
-                        "ray {next} reached its radiating point ({:.4}, {:.4}, {:.4}) m: the [rays] radius {} m is too small for this workspace",
-                        ray.v.x, ray.v.y, ray.v.z, self.settings.radius
-                    )));
-                }
-                self.phase = Phase::Sweep { next: next + 1 };
-                Ok(Some(row))
+                self.record_ray(next, res).map(Some)
             }
             Phase::Sweep { .. } => {
                 self.detect_gaps();

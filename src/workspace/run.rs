@@ -7,8 +7,9 @@ use crate::error::{Error, Result};
 use crate::fem::model::Model;
 use crate::io::plot::{Layer, three_view};
 use crate::io::vtu::{PointField, write_vtp_points};
+use crate::nlp::ray::RayResult;
 use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver, RayState};
-use crate::nlp::reduced::{ReducedRaySolver, ReducedSettings};
+use crate::nlp::reduced::{EvalCounters, ReducedRaySolver, ReducedSettings, ReducedState};
 use crate::scenario::Scenario;
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
@@ -31,6 +32,8 @@ pub struct BoundarySummary {
     pub solver: String,
     /// What that solver does, in words.
     pub solver_description: String,
+    /// Worker threads of the sweep.
+    pub threads: usize,
     /// Mesh size.
     pub mesh: MeshSize,
     /// Resolved `[rays]` settings.
@@ -148,8 +151,38 @@ impl std::str::FromStr for SolverKind {
     }
 }
 
+/// How a boundary run is executed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct RunOptions {
+    /// Ray solver.
+    pub solver: SolverKind,
+    /// Worker threads for the reduced solver's sweep (the full-space solver always runs in
+    /// one thread: Debian's Ipopt and MUMPS are not thread-safe). Default 1. The output does
+    /// not depend on it: the reduced sweep seeds every great circle from the first ray
+    /// ([`super::driver::BlockSeeding::FirstRay`]), so circles are independent.
+    pub threads: usize,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            solver: SolverKind::default(),
+            threads: 1,
+        }
+    }
+}
+
+impl From<SolverKind> for RunOptions {
+    fn from(solver: SolverKind) -> Self {
+        RunOptions {
+            solver,
+            ..RunOptions::default()
+        }
+    }
+}
+
 /// Sweep the boundary of `scenario`'s model with the default ray solver
-/// ([`SolverKind::default`]); see [`run_boundary_with`].
+/// ([`SolverKind::default`]) in one thread; see [`run_boundary_with`].
 pub fn run_boundary(
     scenario: &Scenario,
     model: &Model,
@@ -161,75 +194,192 @@ pub fn run_boundary(
         scenario,
         model,
         settings,
-        SolverKind::default(),
+        RunOptions::default(),
         stop,
         progress,
     )
 }
 
-/// Sweep the boundary of `scenario`'s model with ray solver `kind`. `stop` ends the run early
-/// (finished points are kept); `progress(done, planned, point)` is called after every solve.
+/// Sweep the boundary of `scenario`'s model with the given solver and threads (a
+/// [`SolverKind`] alone means one thread). `stop` ends the run early (finished points are
+/// kept); `progress(done, planned, point)` is called after every recorded solve, in row order.
 pub fn run_boundary_with(
     scenario: &Scenario,
     model: &Model,
     settings: BoundarySettings,
-    kind: SolverKind,
+    options: impl Into<RunOptions>,
     stop: &AtomicBool,
-    progress: impl FnMut(usize, usize, &BoundaryPoint),
+    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
+    let options = options.into();
+    if options.threads == 0 {
+        return Err(Error::Usage("threads must be at least 1".into()));
+    }
     let t0 = Instant::now();
+    let kind = options.solver;
     match kind {
         SolverKind::Full => {
             let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
-            drive(
-                &mut solver,
-                scenario,
-                model,
-                settings,
-                kind,
-                stop,
-                progress,
-                t0,
-            )
+            let mut driver = BoundaryDriver::new(&mut solver, settings)
+                .with_polish(model, scenario.newton_settings())?;
+            driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
+            Ok(finish(&driver, scenario, model, kind, t0))
         }
         SolverKind::Reduced => {
             let reduced = ReducedSettings {
                 newton: scenario.newton_settings(),
                 ..ReducedSettings::default()
             };
-            let mut solver = ReducedRaySolver::new(model, reduced)?;
-            let mut run = drive(
-                &mut solver,
-                scenario,
-                model,
-                settings,
-                kind,
-                stop,
-                progress,
-                t0,
-            )?;
+            let mut solver = ReducedRaySolver::new(model, reduced.clone())?;
+            let mut driver = BoundaryDriver::new(&mut solver, settings)
+                .with_polish(model, scenario.newton_settings())?
+                .with_block_seeding();
+            let mut extra = EvalCounters::default();
+            if options.threads > 1 && driver.rays.len() > 1 {
+                // Ray 0 seeds every circle: solve it here, the rest in the workers.
+                if let Some(row) = driver.step()? {
+                    let p = driver.points[row].clone();
+                    progress(driver.points.len(), driver.planned(), &p);
+                }
+                extra = parallel_sweep(
+                    &mut driver,
+                    model,
+                    &reduced,
+                    options.threads,
+                    stop,
+                    &mut progress,
+                )?;
+            }
+            driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
+            let mut run = finish(&driver, scenario, model, kind, t0);
+            drop(driver);
             let c = solver.counters();
-            run.summary.factorizations = Some(c.factorizations);
-            run.summary.equilibria = Some(c.equilibria);
+            run.summary.factorizations = Some(c.factorizations + extra.factorizations);
+            run.summary.equilibria = Some(c.equilibria + extra.equilibria);
+            run.summary.threads = options.threads;
             Ok(run)
         }
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn drive<S: RaySolver>(
-    solver: &mut S,
+/// Solve sweep rays 1.. in `threads` workers, one great circle at a time (circles handed out
+/// in order), and record them in the driver in row order. Returns the workers' counters.
+fn parallel_sweep(
+    driver: &mut BoundaryDriver<'_, ReducedRaySolver<'_>>,
+    model: &Model,
+    settings: &ReducedSettings,
+    threads: usize,
+    stop: &AtomicBool,
+    progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<EvalCounters> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::mpsc;
+    let n = driver.rays.len();
+    let n_z = driver.settings.n_z;
+    let max_residual = driver.settings.max_residual;
+    let seed = driver.state(0).cloned();
+    let targets: Vec<Vector3<f64>> = driver.rays.iter().map(|r| r.v).collect();
+    let blocks: Vec<(usize, usize)> = (0..n.div_ceil(n_z))
+        .map(|b| ((b * n_z).max(1), ((b + 1) * n_z).min(n)))
+        .filter(|(a, b)| a < b)
+        .collect();
+    let next_block = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<Result<(usize, RayResult<ReducedState>)>>();
+    let mut totals = EvalCounters::default();
+    std::thread::scope(|scope| -> Result<()> {
+        let mut handles = Vec::new();
+        for _ in 0..threads.min(blocks.len()) {
+            let tx = tx.clone();
+            let (blocks, targets, seed, next_block) = (&blocks, &targets, &seed, &next_block);
+            handles.push(scope.spawn(move || -> EvalCounters {
+                let mut solver = match ReducedRaySolver::new(model, settings.clone()) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        let _ = tx.send(Err(e));
+                        return EvalCounters::default();
+                    }
+                };
+                loop {
+                    let b = next_block.fetch_add(1, Ordering::Relaxed);
+                    let Some(&(a, end)) = blocks.get(b) else {
+                        break;
+                    };
+                    let mut warm = seed.clone();
+                    for (i, &v) in targets.iter().enumerate().take(end).skip(a) {
+                        if stop.load(Ordering::Relaxed) {
+                            return solver.counters();
+                        }
+                        match solver.solve_ray(v, warm.as_ref()) {
+                            Ok(res) => {
+                                // The driver's rule: chain from solves that ended acceptably.
+                                let good = res.status.is_acceptable()
+                                    && res.residual.is_finite()
+                                    && res.residual <= max_residual;
+                                if good && res.state.is_some() {
+                                    warm = res.state.clone();
+                                }
+                                if tx.send(Ok((i, res))).is_err() {
+                                    return solver.counters();
+                                }
+                            }
+                            Err(e) => {
+                                let _ = tx.send(Err(e));
+                                return solver.counters();
+                            }
+                        }
+                    }
+                }
+                solver.counters()
+            }));
+        }
+        drop(tx);
+        // Record in row order as results arrive.
+        let mut pending: BTreeMap<usize, RayResult<ReducedState>> = BTreeMap::new();
+        let mut next = 1;
+        let mut failure = None;
+        for msg in rx {
+            match msg {
+                Ok((i, res)) => {
+                    pending.insert(i, res);
+                    while let Some(res) = pending.remove(&next) {
+                        let row = driver.record_ray(next, res)?;
+                        let p = driver.points[row].clone();
+                        progress(driver.points.len(), driver.planned(), &p);
+                        next += 1;
+                    }
+                }
+                Err(e) => {
+                    stop.store(true, Ordering::Relaxed);
+                    failure.get_or_insert(e);
+                }
+            }
+        }
+        for h in handles {
+            let c = h
+                .join()
+                .map_err(|_| Error::Optimizer("a sweep worker panicked".into()))?;
+            totals.equilibria += c.equilibria;
+            totals.factorizations += c.factorizations;
+            totals.newton_iterations += c.newton_iterations;
+            totals.fallbacks += c.fallbacks;
+            totals.failures += c.failures;
+            totals.hessians += c.hessians;
+        }
+        match failure {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    })?;
+    Ok(totals)
+}
+
+fn finish<S: RaySolver>(
+    driver: &BoundaryDriver<'_, S>,
     scenario: &Scenario,
     model: &Model,
-    settings: BoundarySettings,
     kind: SolverKind,
-    stop: &AtomicBool,
-    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
     t0: Instant,
-) -> Result<BoundaryRun> {
-    let mut driver =
-        BoundaryDriver::new(solver, settings).with_polish(model, scenario.newton_settings())?;
-    driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
+) -> BoundaryRun {
     let interrupted = matches!(driver.phase, super::driver::Phase::Interrupted);
     let points = driver.points.clone();
     let mut status_counts = BTreeMap::new();
@@ -244,6 +394,7 @@ fn drive<S: RaySolver>(
         ipopt_version: crate::nlp::ipopt::ipopt_version(),
         solver: kind.as_str().into(),
         solver_description: kind.describe().into(),
+        threads: 1,
         mesh: mesh_size(model),
         rays: driver.settings.clone(),
         gap_threshold: driver.gap_threshold,
@@ -262,7 +413,7 @@ fn drive<S: RaySolver>(
         seconds_per_solve: solve_seconds / n,
         interrupted,
     };
-    Ok(BoundaryRun { points, summary })
+    BoundaryRun { points, summary }
 }
 
 /// Resolve `[rays]` for a scenario (see [`resolve_settings`]).

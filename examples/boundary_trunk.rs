@@ -1,0 +1,101 @@
+//! The workspace boundary from Rust, end to end: sweep a trunk's boundary with both ray
+//! solvers, write the usual outputs, compare the two boundaries, drive a single ray solver by
+//! hand, and ask whether the tip can reach a point.
+//!
+//! Run: `cargo run --release --example boundary_trunk [-- scenarios/trunk-small.toml]`
+//! (writes `out/boundary_trunk/{full,reduced}/`).
+
+use nalgebra::Vector3;
+use softreach::nlp::ray::RaySolver;
+use softreach::nlp::reduced::{ReducedRaySolver, ReducedSettings};
+use softreach::scenario::Scenario;
+use softreach::workspace::boundary::{compare, read_csv};
+use softreach::workspace::run::{
+    SolverKind, boundary_settings, reach, run_boundary_with, write_boundary_outputs,
+};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+fn main() -> Result<(), softreach::Error> {
+    let path = std::env::args()
+        .nth(1)
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("scenarios/trunk-small.toml"));
+    let mut scenario = Scenario::load(&path)?;
+    // A coarser sweep than the paper's 72 x 12 so the full-space run stays short.
+    scenario.spec.rays.n_z = 24;
+    scenario.spec.rays.n_x = 4;
+    let (model, _) = scenario.build_model()?;
+    let stop = AtomicBool::new(false); // set it from another thread to stop early
+    for kind in [SolverKind::Reduced, SolverKind::Full] {
+        let settings = boundary_settings(&scenario, &model)?;
+        let run = run_boundary_with(
+            &scenario,
+            &model,
+            settings,
+            kind,
+            &stop,
+            |done, planned, _| {
+                if done % 25 == 0 {
+                    println!("  {}: {done}/{planned}", kind.as_str());
+                }
+            },
+        )?;
+        let dir = PathBuf::from("out/boundary_trunk").join(kind.as_str());
+        std::fs::create_dir_all(&dir).map_err(|e| softreach::Error::io(&dir, e))?;
+        write_boundary_outputs(&dir, &run, model.n_tendons())?;
+        let s = &run.summary;
+        println!(
+            "{}: {} solves, {} boundary, {} failed, {:.2} s -> {}",
+            kind.as_str(),
+            s.operations.total,
+            s.counters.boundary,
+            s.counters.failed,
+            s.wall_seconds,
+            dir.display()
+        );
+    }
+    let a = read_csv(&PathBuf::from("out/boundary_trunk/full/boundary.csv"))?;
+    let b = read_csv(&PathBuf::from("out/boundary_trunk/reduced/boundary.csv"))?;
+    let c = compare(&a, &b)?;
+    println!(
+        "full vs reduced: Hausdorff {:.3e} m, mean nearest {:.3e} m",
+        c.hausdorff, c.mean_nearest
+    );
+
+    // One ray by hand: the solver keeps its factorization workspace between rays.
+    let mut solver = ReducedRaySolver::new(
+        &model,
+        ReducedSettings {
+            newton: scenario.newton_settings(),
+            ..ReducedSettings::default()
+        },
+    )?;
+    let v = Vector3::new(0.3, 0.1, 0.2);
+    let first = solver.solve_ray(v, None)?;
+    let next = solver.solve_ray(Vector3::new(0.3, 0.12, 0.2), first.state.as_ref())?;
+    println!(
+        "ray: closest tip ({:.4}, {:.4}, {:.4}) m at u = {:.2?} N ({}), then {} iterations warm",
+        first.p_e.x,
+        first.p_e.y,
+        first.p_e.z,
+        first.u,
+        first.status.as_str(),
+        next.iterations
+    );
+
+    // Can the tip reach a point? Try one it reached, then one far away.
+    let target = first.p_e;
+    let yes = reach(&model, target, 1e-4, scenario.newton_settings())?;
+    let no = reach(
+        &model,
+        Vector3::new(0.0, 0.0, 1.0),
+        1e-4,
+        scenario.newton_settings(),
+    )?;
+    println!(
+        "reach {:?}: {} (distance {:.2e} m); reach (0, 0, 1): {} (closest {:.4?}, {:.3} m away)",
+        yes.target, yes.reachable, yes.distance, no.reachable, no.closest, no.distance
+    );
+    Ok(())
+}
