@@ -49,8 +49,8 @@ fn grid_has_nd_to_the_nu_points_in_grid_order_and_matches_newton() {
     for (i, p) in run.points.iter().enumerate() {
         assert_eq!(p.index, i);
         let digits = [i / 16, (i / 4) % 4, i % 4];
-        for k in 0..3 {
-            assert!((p.u[k] - step * digits[k] as f64).abs() < 1e-12, "{p:?}");
+        for (k, d) in digits.iter().enumerate() {
+            assert!((p.u[k] - step * *d as f64).abs() < 1e-12, "{p:?}");
         }
         assert!(p.converged && p.residual <= 1e-9, "{p:?}");
     }
