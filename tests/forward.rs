@@ -90,8 +90,8 @@ fn thread_count_does_not_change_the_output() {
         count: 200,
         seed: 7,
     };
-    let a = plan(&model, &t).unwrap();
-    assert_eq!(a, plan(&model, &t).unwrap());
+    let a = plan(&model, &t, None).unwrap();
+    assert_eq!(a, plan(&model, &t, None).unwrap());
     assert!(a.u.iter().all(|&u| (0.0..=100.0).contains(&u)));
     assert!(a.u.iter().any(|&u| u > 95.0) && a.u.iter().any(|&u| u < 5.0));
     let mut w = a.walk.clone();

@@ -150,10 +150,12 @@ impl ForwardSettings {
 pub struct Plan {
     /// Tendons.
     pub n_u: usize,
-    /// Tensions (N), row-major (n_points, n_u), in output (grid or sample) order.
+    /// Tensions (N), row-major (n_points, n_u), in visiting order.
     pub u: Vec<f64>,
-    /// Visiting order: output indices.
+    /// Output (grid or sample) index of each visited point.
     pub walk: Vec<usize>,
+    /// Points of the whole set (`n_d^n_u` for a grid), of which the walk may be a prefix.
+    pub planned: usize,
 }
 
 impl Plan {
@@ -167,9 +169,9 @@ impl Plan {
         self.walk.is_empty()
     }
 
-    /// Tensions of point `i` (N).
-    pub fn tensions(&self, i: usize) -> &[f64] {
-        &self.u[i * self.n_u..(i + 1) * self.n_u]
+    /// Tensions of the `w`-th visited point (N).
+    pub fn tensions(&self, w: usize) -> &[f64] {
+        &self.u[w * self.n_u..(w + 1) * self.n_u]
     }
 }
 
@@ -211,8 +213,9 @@ fn splitmix64(state: &mut u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Build the tension vectors and the walk for `model`'s tendons.
-pub fn plan(model: &Model, tensions: &TensionSet) -> Result<Plan> {
+/// Build the tension vectors and the walk for `model`'s tendons; `limit` keeps only the first
+/// points of the walk (a grid too large to solve can still be timed on a prefix).
+pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Result<Plan> {
     let n_u = model.n_tendons();
     if n_u == 0 {
         return Err(Error::Usage(
@@ -230,26 +233,26 @@ pub fn plan(model: &Model, tensions: &TensionSet) -> Result<Plan> {
         TensionSet::Grid { n_d } => {
             let total = (0..n_u)
                 .try_fold(1usize, |a, _| a.checked_mul(n_d))
-                .filter(|&t| t <= MAX_POINTS)
                 .ok_or_else(|| too_many(format!("{n_d}^{n_u}")))?;
+            let len = limit.map_or(total, |l| l.min(total));
+            if len > MAX_POINTS {
+                return Err(too_many(format!("{len} of the {n_d}^{n_u}")));
+            }
             let value = |k: usize, i: usize| lo[k] + (hi[k] - lo[k]) * i as f64 / (n_d - 1) as f64;
-            let mut u = Vec::with_capacity(total * n_u);
+            let mut u = Vec::with_capacity(len * n_u);
+            let mut walk = Vec::with_capacity(len);
             let mut digits = vec![0usize; n_u];
-            for idx in 0..total {
-                let mut r = idx;
-                for k in (0..n_u).rev() {
-                    digits[k] = r % n_d;
-                    r /= n_d;
-                }
+            for w in 0..len {
+                serpentine_digits(w, n_u, n_d, &mut digits);
+                walk.push(digits.iter().fold(0usize, |a, &d| a * n_d + d));
                 u.extend(digits.iter().enumerate().map(|(k, &i)| value(k, i)));
             }
-            let walk = (0..total)
-                .map(|w| {
-                    serpentine_digits(w, n_u, n_d, &mut digits);
-                    digits.iter().fold(0usize, |a, &d| a * n_d + d)
-                })
-                .collect();
-            Ok(Plan { n_u, u, walk })
+            Ok(Plan {
+                n_u,
+                u,
+                walk,
+                planned: total,
+            })
         }
         TensionSet::Samples { count, seed } => {
             if count > MAX_POINTS {
@@ -281,10 +284,17 @@ pub fn plan(model: &Model, tensions: &TensionSet) -> Result<Plan> {
                 })
                 .collect();
             keyed.sort_unstable();
+            keyed.truncate(limit.map_or(count, |l| l.min(count)));
+            let walk: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
+            let u = walk
+                .iter()
+                .flat_map(|&i| u[i * n_u..(i + 1) * n_u].iter().copied())
+                .collect();
             Ok(Plan {
                 n_u,
                 u,
-                walk: keyed.into_iter().map(|(_, i)| i).collect(),
+                walk,
+                planned: count,
             })
         }
     }
@@ -418,15 +428,16 @@ fn run_block(
     model: &Model,
     settings: &ForwardSettings,
     plan: &Plan,
-    block: &[usize],
+    block: std::ops::Range<usize>,
     progress: &Progress,
 ) -> Result<(Vec<ForwardPoint>, SolveCounters)> {
     let mut solver = ChordSolver::new(model, settings.newton.clone(), settings.chord.clone())?;
     let mut hist: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::with_capacity(4);
     let mut q = vec![0.0; model.n_free];
     let mut out = Vec::with_capacity(block.len());
-    for &idx in block {
-        let u = plan.tensions(idx);
+    for w in block {
+        let idx = plan.walk[w];
+        let u = plan.tensions(w);
         if hist.is_empty() {
             q.iter_mut().for_each(|v| *v = 0.0);
         } else {
@@ -472,12 +483,9 @@ pub fn run_forward(
 ) -> Result<ForwardRun> {
     settings.validate()?;
     let t0 = Instant::now();
-    let plan = plan(model, &settings.tensions)?;
-    let planned = plan.len();
-    let walk = match settings.limit {
-        Some(l) => &plan.walk[..l.min(planned)],
-        None => &plan.walk[..],
-    };
+    let plan = plan(model, &settings.tensions, settings.limit)?;
+    let planned = plan.planned;
+    let walk = &plan.walk;
     let threads = settings
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -485,7 +493,10 @@ pub fn run_forward(
         .num_threads(threads)
         .build()
         .map_err(|e| Error::Usage(format!("cannot start {threads} threads: {e}")))?;
-    let blocks: Vec<&[usize]> = walk.chunks(settings.block_len).collect();
+    let blocks: Vec<std::ops::Range<usize>> = (0..walk.len())
+        .step_by(settings.block_len)
+        .map(|a| a..(a + settings.block_len).min(walk.len()))
+        .collect();
     log::info!(
         "forward: {} of {planned} tension vectors, {} blocks on {threads} threads, {} free dofs",
         walk.len(),
@@ -500,7 +511,7 @@ pub fn run_forward(
     let results: Vec<Result<(Vec<ForwardPoint>, SolveCounters)>> = pool.install(|| {
         blocks
             .par_iter()
-            .map(|b| run_block(model, settings, &plan, b, &progress))
+            .map(|b| run_block(model, settings, &plan, b.clone(), &progress))
             .collect()
     });
     let mut points = Vec::with_capacity(walk.len());
