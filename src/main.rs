@@ -566,7 +566,7 @@ fn cmd_boundary(
         ));
     }
     let (model, _) = sc.build_model()?;
-    let settings = boundary_settings(&sc, &model)?;
+    let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
     log::info!(
         "{} rays around ({:.4}, {:.4}, {:.4}) m at radius {:.4} m, {} free dofs",
         settings.n_z * settings.n_x,

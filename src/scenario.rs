@@ -15,6 +15,19 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
+/// Most tetrahedra a `[mesh]` generator may produce (`18 rings² layers` for the trunk,
+/// `6 nx ny nz` for the beam). Checked before anything is generated, so a typo such as
+/// `layers = 44000` is an error naming the key instead of an allocation of gigabytes. A million
+/// tetrahedra is far beyond what a static solve on one machine handles comfortably (the largest
+/// benchmark mesh has 14 580).
+pub const MAX_GENERATED_TETS: usize = 1_000_000;
+
+/// Most radiating points of a sweep, `n_z × n_x` (the paper uses 864).
+pub const MAX_RAYS: usize = 1_000_000;
+
+/// Most gap-filling points per gap, `gap_samples`.
+pub const MAX_GAP_SAMPLES: usize = 10_000;
+
 /// `[mesh]`: a built-in generator or a file.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -259,13 +272,17 @@ impl Scenario {
     /// Read and parse `path`.
     pub fn load(path: &Path) -> Result<Scenario> {
         let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let source = String::from_utf8(bytes).map_err(|e| Error::Scenario {
-            location: Location::new(Some(path.to_path_buf()), None, None),
-            field: String::new(),
-            message: format!(
-                "not UTF-8 text (invalid byte at offset {})",
-                e.utf8_error().valid_up_to()
-            ),
+        let source = String::from_utf8(bytes).map_err(|e| {
+            let at = e.utf8_error().valid_up_to();
+            let valid = std::str::from_utf8(&e.as_bytes()[..at]).unwrap_or_default();
+            let (line, col) = line_col(valid, at);
+            Error::Scenario {
+                location: Location::new(Some(path.to_path_buf()), Some(line), Some(col)),
+                field: String::new(),
+                message: format!(
+                    "not UTF-8 text (invalid byte at offset {at}): save the file as UTF-8"
+                ),
+            }
         })?;
         Self::parse(&source, Some(path))
     }
@@ -287,10 +304,20 @@ impl Scenario {
                 .find_map(|l| l.strip_prefix("in `").and_then(|r| r.strip_suffix('`')))
                 .unwrap_or_default()
                 .to_string();
+            let mut message = e.message().trim().to_string();
+            // toml names neither the key nor the table of a duplicate; its span covers the key.
+            let snippet = e
+                .span()
+                .and_then(|s| source.get(s))
+                .map(str::trim)
+                .filter(|t| !t.is_empty() && t.len() <= 80 && !t.contains('\n'));
+            if let Some(k) = snippet.filter(|_| message.starts_with("duplicate")) {
+                message = format!("{message} `{k}`: give each key (and table) once; remove one");
+            }
             Error::Scenario {
                 location: Location::new(path.map(Path::to_path_buf), line, col),
                 field,
-                message: e.message().trim().to_string(),
+                message,
             }
         })?;
         let sc = Scenario {
@@ -316,6 +343,60 @@ impl Scenario {
             location: Location::new(self.path.clone(), line, column),
             field: key_name(path),
             message: message.into(),
+        }
+    }
+
+    /// Place a scenario error raised without a location (by a later stage that only knows the
+    /// dotted key, e.g. `rays.radius` from the sweep set-up) at that key in this file. Every
+    /// other error is returned unchanged.
+    pub fn locate(&self, e: Error) -> Error {
+        match e {
+            Error::Scenario {
+                location,
+                field,
+                message,
+            } if location.file.is_none() && location.line.is_none() => {
+                let mut keys = Vec::new();
+                for part in field.split('.') {
+                    let mut it = part.split('[');
+                    keys.push(Key::Name(it.next().unwrap_or_default()));
+                    keys.extend(
+                        it.filter_map(|i| i.strip_suffix(']')?.parse().ok())
+                            .map(Key::Index),
+                    );
+                }
+                let mut located = self.error_at(&keys, message);
+                if let Error::Scenario { field: f, .. } = &mut located {
+                    *f = field;
+                }
+                located
+            }
+            other => other,
+        }
+    }
+
+    /// Tetrahedra the `[mesh]` generator would produce (None for a mesh file, `usize::MAX`
+    /// when the count overflows). Known before anything is generated; see
+    /// [`MAX_GENERATED_TETS`].
+    pub fn generated_tets(&self) -> Option<usize> {
+        let m = &self.spec.mesh;
+        match m.generator.as_deref()? {
+            "trunk" => {
+                let p = self.trunk_params()?;
+                Some(
+                    18usize
+                        .checked_mul(p.rings)
+                        .and_then(|v| v.checked_mul(p.rings))
+                        .and_then(|v| v.checked_mul(p.layers))
+                        .unwrap_or(usize::MAX),
+                )
+            }
+            "beam" => Some(m.cells.map_or(0, |c| {
+                c.iter()
+                    .try_fold(6usize, |acc, &n| acc.checked_mul(n))
+                    .unwrap_or(usize::MAX)
+            })),
+            _ => None,
         }
     }
 
@@ -422,6 +503,28 @@ impl Scenario {
                         "generator \"beam\" needs `size = [Lx, Ly, Lz]` and `cells = [nx, ny, nz]`",
                     ));
                 }
+                let n = self.generated_tets().unwrap_or_default();
+                if n > MAX_GENERATED_TETS {
+                    let (key, what) = if g == "beam" {
+                        ("cells", "6 nx ny nz")
+                    } else if mesh.layers.is_some() {
+                        ("layers", "18 rings² layers")
+                    } else {
+                        ("rings", "18 rings² layers")
+                    };
+                    let shown = if n == usize::MAX {
+                        "too many".to_string()
+                    } else {
+                        n.to_string()
+                    };
+                    return Err(self.error_at(
+                        &[Name("mesh"), Name(key)],
+                        format!(
+                            "would generate {shown} tetrahedra ({what}), more than the limit of \
+                             {MAX_GENERATED_TETS}; reduce `{key}`"
+                        ),
+                    ));
+                }
             }
             (None, Some(_)) => {
                 if let Some(scale) = mesh.scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
@@ -451,7 +554,12 @@ impl Scenario {
             }
         }
         if s.fixed.is_none() && mesh.file.is_some() {
-            return Err(self.error_at(&[], "missing table [fixed]: give `box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]` around the nodes to fix"));
+            // Reported at `mesh.file`, the reason the table is required.
+            let mut e = self.error_at(&[Name("mesh"), Name("file")], "missing table [fixed]: a mesh file has no default support; give `box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]` around the nodes to fix");
+            if let Error::Scenario { field, .. } = &mut e {
+                *field = "fixed".into();
+            }
+            return Err(e);
         }
         if let Some(f) = &s.fixed {
             let [lo, hi] = f.bbox;
@@ -515,6 +623,24 @@ impl Scenario {
         }
         if r.n_x < 1 {
             return Err(self.error_at(&[Name("rays"), Name("n_x")], "needs at least 1 circle"));
+        }
+        if r.n_z.checked_mul(r.n_x).is_none_or(|n| n > MAX_RAYS) {
+            return Err(self.error_at(
+                &[Name("rays"), Name("n_z")],
+                format!(
+                    "n_z = {} and n_x = {} give more than {MAX_RAYS} rays; reduce them",
+                    r.n_z, r.n_x
+                ),
+            ));
+        }
+        if r.gap_samples > MAX_GAP_SAMPLES {
+            return Err(self.error_at(
+                &[Name("rays"), Name("gap_samples")],
+                format!(
+                    "must be at most {MAX_GAP_SAMPLES} points per gap, got {}",
+                    r.gap_samples
+                ),
+            ));
         }
         for (i, t) in s.tendon.iter().enumerate() {
             let at = |k: &'static str| [Name("tendon"), Index(i), Name(k)];
@@ -843,7 +969,11 @@ fn key_name(path: &[Key<'_>]) -> String {
 
 /// 1-based line and column of byte offset `pos`.
 fn line_col(src: &str, pos: usize) -> (usize, usize) {
-    let pos = pos.min(src.len());
+    let mut pos = pos.min(src.len());
+    // A span from the TOML parser may in principle end inside a multi-byte character.
+    while !src.is_char_boundary(pos) {
+        pos -= 1;
+    }
     let before = &src[..pos];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;

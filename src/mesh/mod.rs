@@ -66,7 +66,15 @@ impl TetMesh {
             ));
         }
         if raw.tets.is_empty() {
-            return Err(Error::mesh(file, "the mesh has no tetrahedra", vec![]));
+            return Err(Error::mesh(
+                file,
+                format!(
+                    "the mesh has no tetrahedra ({} other cells skipped; only 4-node tetrahedra \
+                     are read): export a volume mesh, e.g. `gmsh -3`",
+                    raw.skipped_cells
+                ),
+                vec![],
+            ));
         }
         if let Some(i) = raw
             .nodes
@@ -75,7 +83,10 @@ impl TetMesh {
         {
             return Err(Error::mesh(
                 file,
-                format!("node {i} has a non-finite coordinate"),
+                format!(
+                    "node {i} (0-based) has a non-finite coordinate: {:?}",
+                    raw.nodes[i]
+                ),
                 vec![],
             ));
         }
@@ -86,7 +97,7 @@ impl TetMesh {
         if !bad_index.is_empty() {
             return Err(Error::mesh(
                 file,
-                format!("node index out of range (the mesh has {n} nodes)"),
+                format!("node index out of range (the mesh has {n} nodes, 0-based indices)"),
                 bad_index,
             ));
         }
@@ -99,7 +110,7 @@ impl TetMesh {
         if !repeated.is_empty() {
             return Err(Error::mesh(
                 file,
-                "element uses the same node twice",
+                "element uses the same node twice: remove it or fix its connectivity",
                 repeated,
             ));
         }
@@ -124,7 +135,7 @@ impl TetMesh {
         if !degenerate.is_empty() {
             return Err(Error::mesh(
                 file,
-                "element has zero (or near-zero) volume",
+                "element has zero (or near-zero) volume: remesh, or remove the flat elements",
                 degenerate,
             ));
         }

@@ -70,15 +70,32 @@ pub fn resolve_settings(
         .iter()
         .map(|p| (p - center).norm())
         .fold(0.0, f64::max);
+    // Scenario errors without a location: the caller places them with `Scenario::locate`.
+    let rays_error = |field: &str, message: String| Error::Scenario {
+        location: Default::default(),
+        field: field.into(),
+        message,
+    };
     if radius <= far {
-        return Err(Error::Usage(format!(
-            "[rays] radius {radius} m leaves radiating points inside the robot: the farthest node is {far:.4} m from the centre ({:.4}, {:.4}, {:.4}); use a radius above {:.4} m (e.g. twice that)",
-            center.x, center.y, center.z, far
-        )));
+        return Err(rays_error(
+            "rays.radius",
+            format!(
+                "radius {radius} m leaves radiating points inside the robot: the farthest node is {far:.4} m from the centre ({:.4}, {:.4}, {:.4}); use a radius above {:.4} m (e.g. twice that)",
+                center.x, center.y, center.z, far
+            ),
+        ));
     }
-    if spec.n_z * spec.n_x == 0 {
-        return Err(Error::Usage(
-            "[rays] zero rays: n_z and n_x must be positive".into(),
+    let n_rays = spec.n_z.checked_mul(spec.n_x);
+    if !n_rays.is_some_and(|n| (1..=crate::scenario::MAX_RAYS).contains(&n)) {
+        return Err(rays_error(
+            "rays.n_z",
+            format!(
+                "n_z = {} and n_x = {} give {} rays: there must be between 1 and {}",
+                spec.n_z,
+                spec.n_x,
+                n_rays.map_or("too many".to_string(), |n| n.to_string()),
+                crate::scenario::MAX_RAYS
+            ),
         ));
     }
     Ok(BoundarySettings {

@@ -332,7 +332,14 @@ impl<'a> Reader<'a> {
 
     /// `$MeshFormat ... $EndMeshFormat`, which must open the file. Sets the binary layout.
     fn mesh_format(&mut self) -> Result<Version> {
-        if self.line("$MeshFormat")? != "$MeshFormat" {
+        // Binary garbage fails here, as not text: say what the file should have been.
+        let first = self.line("$MeshFormat").map_err(|e| match e {
+            Error::MeshParse { message, .. } if message.contains("not UTF-8") => {
+                self.err("not a Gmsh mesh: the file must start with $MeshFormat, not binary data")
+            }
+            other => other,
+        })?;
+        if first != "$MeshFormat" {
             return Err(self.err("not a Gmsh mesh: the file must start with $MeshFormat"));
         }
         let line = self.line("the format line `version file-type data-size`")?;
