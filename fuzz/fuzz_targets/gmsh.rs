@@ -1,0 +1,7 @@
+//! cargo-fuzz target: `entry::gmsh` on arbitrary bytes (see `fuzz/entry.rs`).
+#![no_main]
+
+#[path = "../entry.rs"]
+mod entry;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| entry::gmsh(data));
