@@ -535,25 +535,26 @@ pub fn write_fig11(dir: &Path, reports: &[PathBuf]) -> Result<Vec<CostRow>> {
         .filter_map(|r| r.paper.map(|p| (r.n_u, p)))
         .collect();
     if !paper.is_empty() {
-        let pick = |g: &dyn Fn(&PaperCost) -> (f64, f64)| -> (Vec<_>, Vec<_>) {
+        // The paper extrapolated the forward times for n_u >= 3 only.
+        let pick = |g: &dyn Fn(&PaperCost) -> (f64, f64), forward: bool| -> (Vec<_>, Vec<_>) {
             let ops = paper
                 .iter()
                 .map(|(n, p)| (*n as f64, g(p).0, false))
                 .collect();
             let secs = paper
                 .iter()
-                .map(|(n, p)| (*n as f64, g(p).1, *n >= 3))
+                .map(|(n, p)| (*n as f64, g(p).1, forward && *n >= 3))
                 .collect();
             (ops, secs)
         };
-        let (a, b) = pick(&|p| p.0);
+        let (a, b) = pick(&|p| p.0, true);
         all.push(crate::io::plot::CostSeries {
             name: "forward (paper)",
             color: (150, 170, 230),
             operations: a,
             seconds: b,
         });
-        let (a, b) = pick(&|p| p.1);
+        let (a, b) = pick(&|p| p.1, false);
         all.push(crate::io::plot::CostSeries {
             name: "optimization (paper)",
             color: (150, 210, 160),

@@ -210,7 +210,11 @@ pub fn cost_plot(
     if ops.is_empty() && secs.is_empty() {
         return Err(Error::Usage("nothing to plot".into()));
     }
-    if ops.iter().chain(&secs).any(|p| !(p.1 > 0.0 && p.1.is_finite())) {
+    if ops
+        .iter()
+        .chain(&secs)
+        .any(|p| !(p.1 > 0.0 && p.1.is_finite()))
+    {
         return Err(Error::Usage(
             "cost plot: every value must be positive and finite (log scale)".into(),
         ));
@@ -280,7 +284,9 @@ where
             });
         let (y0, y1) = (
             10f64.powf(y0.log10().floor()),
-            10f64.powf(y1.log10().ceil()).max(10f64.powf(y0.log10().floor() + 1.0)),
+            10f64
+                .powf(y1.log10().ceil())
+                .max(10f64.powf(y0.log10().floor() + 1.0)),
         );
         let mut chart = ChartBuilder::on(panel)
             .caption(name, ("sans-serif", 18))
@@ -292,8 +298,14 @@ where
             .configure_mesh()
             .x_desc("number of tendons n_u")
             .y_desc(ylabel)
-            .x_labels(((x1 - x0) as usize + 3).min(10))
-            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_labels((2 * (x1 - x0) as usize + 5).min(21))
+            .x_label_formatter(&|x| {
+                if (x - x.round()).abs() < 1e-6 {
+                    format!("{x:.0}")
+                } else {
+                    String::new()
+                }
+            })
             .y_label_formatter(&|y| format!("{y:.0e}"))
             .draw()?;
         for s in series {
