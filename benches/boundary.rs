@@ -22,6 +22,18 @@ fn arg(name: &str) -> Option<String> {
         .and_then(|i| a.get(i + 1).cloned())
 }
 
+/// User + system CPU time of this process from /proc/self/stat (Linux; 100 ticks/s).
+fn cpu_seconds() -> f64 {
+    std::fs::read_to_string("/proc/self/stat")
+        .ok()
+        .and_then(|t| {
+            let rest = &t[t.rfind(')')? + 2..];
+            let f: Vec<&str> = rest.split_whitespace().collect();
+            Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
+        })
+        .unwrap_or(f64::NAN)
+}
+
 fn stats(v: &mut [f64]) -> (f64, f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN, f64::NAN);
@@ -32,6 +44,7 @@ fn stats(v: &mut [f64]) -> (f64, f64, f64) {
 }
 
 fn main() {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let path =
         PathBuf::from(arg("--scenario").unwrap_or_else(|| "scenarios/trunk-3-tendons.toml".into()));
     let mut sc = Scenario::load(&path).expect("scenario");
@@ -127,6 +140,13 @@ fn main() {
         (),
     );
     let (m, a, _) = stats(&mut all);
+    if let Some(w) = &s.reduced_work {
+        println!("reduced work      {w:?}");
+    }
+    println!(
+        "process CPU time  {:.1} s (user + system, all threads)",
+        cpu_seconds()
+    );
     if let Some(f) = s.factorizations {
         let per = f as f64 / s.operations.total.max(1) as f64;
         println!(

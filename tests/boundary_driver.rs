@@ -202,6 +202,14 @@ fn reduced_sweep_output_does_not_depend_on_the_thread_count() {
     let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
     sc.spec.rays.n_z = 12;
     sc.spec.rays.n_x = 3;
+    same_output_for_any_thread_count(&sc);
+    // The arc has gaps: gap filling runs in the workers too.
+    let arc = Scenario::parse(ARC, None).unwrap();
+    same_output_for_any_thread_count(&arc);
+}
+
+fn same_output_for_any_thread_count(sc: &Scenario) {
+    let sc = sc.clone();
     let (model, _) = sc.build_model().unwrap();
     let runs: Vec<_> = [1, 2, 3]
         .into_iter()
@@ -227,6 +235,11 @@ fn reduced_sweep_output_does_not_depend_on_the_thread_count() {
             run
         })
         .collect();
+    println!(
+        "{} points, {} gaps",
+        runs[0].points.len(),
+        runs[0].summary.counters.gaps
+    );
     for r in &runs[1..] {
         assert_eq!(r.points.len(), runs[0].points.len());
         for (a, b) in r.points.iter().zip(&runs[0].points) {

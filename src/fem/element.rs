@@ -78,22 +78,26 @@ impl Tet4 {
     #[allow(non_snake_case)]
     pub fn compute_matrix(&self, T: &SMatrix<f64, 9, 9>) -> ElementMatrix {
         let mut K = ElementMatrix::zeros();
-        // G[(3 i + k), (3 a + j)] would be wasteful; contract directly.
-        for a in 0..4 {
-            let ga = self.grads[a];
+        // Two stages (756 instead of 2592 multiply-adds):
+        // W[(3i+k), (3b+j)] = Σ_l T[(3i+k), (3j+l)] g_b[l], then
+        // K[(3a+i), (3b+j)] = V Σ_k g_a[k] W[(3i+k), (3b+j)].
+        let mut W = [[0.0f64; 12]; 9];
+        for (r, w) in W.iter_mut().enumerate() {
             for b in 0..4 {
                 let gb = self.grads[b];
-                for i in 0..3 {
-                    for j in 0..3 {
-                        let mut s = 0.0;
-                        for k in 0..3 {
-                            let gak = ga[k];
-                            for l in 0..3 {
-                                s += T[(3 * i + k, 3 * j + l)] * gak * gb[l];
-                            }
-                        }
-                        K[(3 * a + i, 3 * b + j)] = s * self.volume;
-                    }
+                for j in 0..3 {
+                    let c = 3 * j;
+                    w[3 * b + j] =
+                        T[(r, c)] * gb[0] + T[(r, c + 1)] * gb[1] + T[(r, c + 2)] * gb[2];
+                }
+            }
+        }
+        for a in 0..4 {
+            let ga = self.grads[a] * self.volume;
+            for i in 0..3 {
+                let (w0, w1, w2) = (&W[3 * i], &W[3 * i + 1], &W[3 * i + 2]);
+                for col in 0..12 {
+                    K[(3 * a + i, col)] = ga[0] * w0[col] + ga[1] * w1[col] + ga[2] * w2[col];
                 }
             }
         }

@@ -362,6 +362,83 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         Ok(row)
     }
 
+    /// End the sweep once every ray is recorded: detect the gaps and move to the gap phase
+    /// (or to `Done`). Does nothing in any other phase.
+    pub fn finish_sweep(&mut self) {
+        if self.phase
+            == (Phase::Sweep {
+                next: self.rays.len(),
+            })
+        {
+            self.detect_gaps();
+            self.phase = if self.gaps.is_empty() {
+                Phase::Done
+            } else {
+                Phase::Gaps { gap: 0, sample: 0 }
+            };
+        }
+    }
+
+    /// Target of sample `sample` of gap `gap`: evenly spaced on the segment between the gap's
+    /// two boundary points.
+    pub fn gap_target(&self, gap: usize, sample: usize) -> Vector3<f64> {
+        let g = self.gaps[gap];
+        let (pa, pb) = (self.points[g.a].p, self.points[g.b].p);
+        let f = (sample + 1) as f64 / (self.settings.gap_samples + 1) as f64;
+        pa + (pb - pa) * f
+    }
+
+    /// The warm state for a gap sample: the previous sample of the same gap if it did not
+    /// fail, else the gap's first boundary point. (Gaps are independent of each other.)
+    pub fn gap_warm(&self, gap: usize, sample: usize) -> Option<&S::State> {
+        self.gap_warm_row(gap, sample)
+            .and_then(|i| self.states[i].as_ref())
+    }
+
+    fn gap_warm_row(&self, gap: usize, sample: usize) -> Option<usize> {
+        let g = self.gaps[gap];
+        let prev = (sample > 0).then(|| self.points.len() - 1);
+        prev.filter(|&i| self.points[i].label != PointLabel::Failed)
+            .or(Some(g.a))
+    }
+
+    /// Record the solve of sample `sample` of gap `gap`, which must be the next one
+    /// (`Phase::Gaps { gap, sample }`). Returns the row.
+    pub fn record_gap(
+        &mut self,
+        gap: usize,
+        sample: usize,
+        res: RayResult<S::State>,
+    ) -> Result<usize> {
+        if self.phase != (Phase::Gaps { gap, sample }) {
+            return Err(Error::Usage(format!(
+                "record_gap({gap}, {sample}) out of order: the driver is at {:?}",
+                self.phase
+            )));
+        }
+        let g = self.gaps[gap];
+        let n_s = self.settings.gap_samples;
+        let res = self.polished(res);
+        let parent = self.points[g.b].parent;
+        let (tz, tx) = (self.points[g.b].theta_z, self.points[g.b].theta_x);
+        let row = self.record(res, PointKind::Gap, parent, tz, tx);
+        self.counters.gap_solves += 1;
+        self.phase = if sample + 1 < n_s {
+            Phase::Gaps {
+                gap,
+                sample: sample + 1,
+            }
+        } else if gap + 1 < self.gaps.len() {
+            Phase::Gaps {
+                gap: gap + 1,
+                sample: 0,
+            }
+        } else {
+            Phase::Done
+        };
+        Ok(row)
+    }
+
     /// One transition; returns the row of the point it solved, or None when done.
     pub fn step(&mut self) -> Result<Option<usize>> {
         match self.phase {
@@ -372,50 +449,16 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 self.record_ray(next, res).map(Some)
             }
             Phase::Sweep { .. } => {
-                self.detect_gaps();
-                self.phase = if self.gaps.is_empty() {
-                    Phase::Done
-                } else {
-                    Phase::Gaps { gap: 0, sample: 0 }
-                };
+                self.finish_sweep();
                 self.step()
             }
             Phase::Gaps { gap, sample } => {
-                let g = self.gaps[gap];
-                let n_s = self.settings.gap_samples;
-                let (pa, pb) = (self.points[g.a].p, self.points[g.b].p);
-                let f = (sample + 1) as f64 / (n_s + 1) as f64;
-                let v = pa + (pb - pa) * f;
-                // Warm start from the previous gap sample, else from the gap's first point.
-                let prev = if sample > 0 {
-                    Some(self.points.len() - 1)
-                } else {
-                    None
-                };
-                let warm = prev
-                    .filter(|&i| self.points[i].label != PointLabel::Failed)
-                    .or(Some(g.a))
+                let v = self.gap_target(gap, sample);
+                let warm = self
+                    .gap_warm_row(gap, sample)
                     .and_then(|i| self.states[i].as_ref());
                 let res = self.solver.solve_ray(v, warm)?;
-                let res = self.polished(res);
-                let parent = self.points[g.b].parent;
-                let (tz, tx) = (self.points[g.b].theta_z, self.points[g.b].theta_x);
-                let row = self.record(res, PointKind::Gap, parent, tz, tx);
-                self.counters.gap_solves += 1;
-                self.phase = if sample + 1 < n_s {
-                    Phase::Gaps {
-                        gap,
-                        sample: sample + 1,
-                    }
-                } else if gap + 1 < self.gaps.len() {
-                    Phase::Gaps {
-                        gap: gap + 1,
-                        sample: 0,
-                    }
-                } else {
-                    Phase::Done
-                };
-                Ok(Some(row))
+                self.record_gap(gap, sample, res).map(Some)
             }
             Phase::Done | Phase::Interrupted => Ok(None),
         }

@@ -53,6 +53,9 @@ pub struct BoundarySummary {
     pub factorizations: Option<usize>,
     /// Equilibrium solves (reduced solver only).
     pub equilibria: Option<usize>,
+    /// The reduced solver's work counters (equilibria, factorizations, chord and Newton
+    /// iterations, fallbacks, Hessians).
+    pub reduced_work: Option<EvalCounters>,
     /// Wall time of the whole run inside the process (s), set-up included.
     pub wall_seconds: f64,
     /// Wall time spent in ray and gap solves (s).
@@ -241,7 +244,7 @@ pub fn run_boundary_with(
                     let p = driver.points[row].clone();
                     progress(driver.points.len(), driver.planned(), &p);
                 }
-                extra = parallel_sweep(
+                extra = parallel_run(
                     &mut driver,
                     model,
                     &reduced,
@@ -253,44 +256,47 @@ pub fn run_boundary_with(
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
             let mut run = finish(&driver, scenario, model, kind, t0);
             drop(driver);
-            let c = solver.counters();
-            run.summary.factorizations = Some(c.factorizations + extra.factorizations);
-            run.summary.equilibria = Some(c.equilibria + extra.equilibria);
+            let c = solver.counters().plus(extra);
+            run.summary.factorizations = Some(c.factorizations);
+            run.summary.equilibria = Some(c.equilibria);
+            run.summary.reduced_work = Some(c);
             run.summary.threads = options.threads;
             Ok(run)
         }
     }
 }
 
-/// Solve sweep rays 1.. in `threads` workers, one great circle at a time (circles handed out
-/// in order), and record them in the driver in row order. Returns the workers' counters.
-fn parallel_sweep(
-    driver: &mut BoundaryDriver<'_, ReducedRaySolver<'_>>,
+/// A run of targets solved one after the other, each warm-started from the last good one
+/// (or, with `reset_on_failure`, from the previous one when it was good), the first from
+/// `initial`.
+struct Chain {
+    targets: Vec<Vector3<f64>>,
+    initial: Option<ReducedState>,
+    reset_on_failure: bool,
+}
+
+/// Solve `chains` in `threads` workers (chains handed out in order, each solved by one worker
+/// with its own solver) and pass every result to `sink(chain, index, result)` in order: all
+/// of chain 0, then chain 1, …. Returns the workers' counters.
+fn solve_chains(
     model: &Model,
     settings: &ReducedSettings,
     threads: usize,
+    max_residual: f64,
+    chains: &[Chain],
     stop: &AtomicBool,
-    progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
+    mut sink: impl FnMut(usize, usize, RayResult<ReducedState>) -> Result<()>,
 ) -> Result<EvalCounters> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::mpsc;
-    let n = driver.rays.len();
-    let n_z = driver.settings.n_z;
-    let max_residual = driver.settings.max_residual;
-    let seed = driver.state(0).cloned();
-    let targets: Vec<Vector3<f64>> = driver.rays.iter().map(|r| r.v).collect();
-    let blocks: Vec<(usize, usize)> = (0..n.div_ceil(n_z))
-        .map(|b| ((b * n_z).max(1), ((b + 1) * n_z).min(n)))
-        .filter(|(a, b)| a < b)
-        .collect();
-    let next_block = AtomicUsize::new(0);
-    let (tx, rx) = mpsc::channel::<Result<(usize, RayResult<ReducedState>)>>();
+    let next_chain = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<Result<(usize, usize, RayResult<ReducedState>)>>();
     let mut totals = EvalCounters::default();
     std::thread::scope(|scope| -> Result<()> {
         let mut handles = Vec::new();
-        for _ in 0..threads.min(blocks.len()) {
+        for _ in 0..threads.min(chains.len()) {
             let tx = tx.clone();
-            let (blocks, targets, seed, next_block) = (&blocks, &targets, &seed, &next_block);
+            let next_chain = &next_chain;
             handles.push(scope.spawn(move || -> EvalCounters {
                 let mut solver = match ReducedRaySolver::new(model, settings.clone()) {
                     Ok(s) => s,
@@ -300,25 +306,26 @@ fn parallel_sweep(
                     }
                 };
                 loop {
-                    let b = next_block.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(a, end)) = blocks.get(b) else {
-                        break;
-                    };
-                    let mut warm = seed.clone();
-                    for (i, &v) in targets.iter().enumerate().take(end).skip(a) {
+                    let c = next_chain.fetch_add(1, Ordering::Relaxed);
+                    let Some(chain) = chains.get(c) else { break };
+                    let mut warm = chain.initial.clone();
+                    for (i, &v) in chain.targets.iter().enumerate() {
                         if stop.load(Ordering::Relaxed) {
                             return solver.counters();
                         }
                         match solver.solve_ray(v, warm.as_ref()) {
                             Ok(res) => {
-                                // The driver's rule: chain from solves that ended acceptably.
+                                // The driver's rule: chain from solves that did not fail.
                                 let good = res.status.is_acceptable()
                                     && res.residual.is_finite()
-                                    && res.residual <= max_residual;
-                                if good && res.state.is_some() {
+                                    && res.residual <= max_residual
+                                    && res.state.is_some();
+                                if good {
                                     warm = res.state.clone();
+                                } else if chain.reset_on_failure {
+                                    warm = chain.initial.clone();
                                 }
-                                if tx.send(Ok((i, res))).is_err() {
+                                if tx.send(Ok((c, i, res))).is_err() {
                                     return solver.counters();
                                 }
                             }
@@ -333,19 +340,24 @@ fn parallel_sweep(
             }));
         }
         drop(tx);
-        // Record in row order as results arrive.
-        let mut pending: BTreeMap<usize, RayResult<ReducedState>> = BTreeMap::new();
-        let mut next = 1;
+        let mut pending = BTreeMap::new();
+        let mut next = (0usize, 0usize);
         let mut failure = None;
         for msg in rx {
             match msg {
-                Ok((i, res)) => {
-                    pending.insert(i, res);
+                Ok((c, i, res)) => {
+                    pending.insert((c, i), res);
                     while let Some(res) = pending.remove(&next) {
-                        let row = driver.record_ray(next, res)?;
-                        let p = driver.points[row].clone();
-                        progress(driver.points.len(), driver.planned(), &p);
-                        next += 1;
+                        if failure.is_none()
+                            && let Err(e) = sink(next.0, next.1, res)
+                        {
+                            stop.store(true, Ordering::Relaxed);
+                            failure = Some(e);
+                        }
+                        next.1 += 1;
+                        while next.0 < chains.len() && next.1 >= chains[next.0].targets.len() {
+                            next = (next.0 + 1, 0);
+                        }
                     }
                 }
                 Err(e) => {
@@ -358,12 +370,7 @@ fn parallel_sweep(
             let c = h
                 .join()
                 .map_err(|_| Error::Optimizer("a sweep worker panicked".into()))?;
-            totals.equilibria += c.equilibria;
-            totals.factorizations += c.factorizations;
-            totals.newton_iterations += c.newton_iterations;
-            totals.fallbacks += c.fallbacks;
-            totals.failures += c.failures;
-            totals.hessians += c.hessians;
+            totals = totals.plus(c);
         }
         match failure {
             Some(e) => Err(e),
@@ -371,6 +378,87 @@ fn parallel_sweep(
         }
     })?;
     Ok(totals)
+}
+
+/// Solve the sweep (rays 1.., one chain per great circle, each seeded from ray 0) and then
+/// the gaps (one chain per gap) in `threads` workers, recording everything in the driver in
+/// row order. Returns the workers' counters.
+fn parallel_run(
+    driver: &mut BoundaryDriver<'_, ReducedRaySolver<'_>>,
+    model: &Model,
+    settings: &ReducedSettings,
+    threads: usize,
+    stop: &AtomicBool,
+    progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<EvalCounters> {
+    // A private flag: the workers stop on the caller's Ctrl-C and on our own errors.
+    let halt = AtomicBool::new(false);
+    let n = driver.rays.len();
+    let n_z = driver.settings.n_z;
+    let max_residual = driver.settings.max_residual;
+    let seed = driver.state(0).cloned();
+    let chains: Vec<Chain> = (0..n.div_ceil(n_z))
+        .map(|b| ((b * n_z).max(1), ((b + 1) * n_z).min(n)))
+        .filter(|(a, b)| a < b)
+        .map(|(a, b)| Chain {
+            targets: driver.rays[a..b].iter().map(|r| r.v).collect(),
+            initial: seed.clone(),
+            reset_on_failure: false,
+        })
+        .collect();
+    let watch = |halt: &AtomicBool| {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            halt.store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+    };
+    let mut next_ray = 1;
+    let mut work = solve_chains(
+        model,
+        settings,
+        threads,
+        max_residual,
+        &chains,
+        &halt,
+        |_, _, res| {
+            let row = driver.record_ray(next_ray, res)?;
+            next_ray += 1;
+            let p = driver.points[row].clone();
+            progress(driver.points.len(), driver.planned(), &p);
+            watch(&halt);
+            Ok(())
+        },
+    )?;
+    if next_ray < n {
+        return Ok(work); // stopped early
+    }
+    driver.finish_sweep();
+    if let super::driver::Phase::Gaps { .. } = driver.phase {
+        let n_s = driver.settings.gap_samples;
+        let chains: Vec<Chain> = (0..driver.gaps.len())
+            .map(|g| Chain {
+                targets: (0..n_s).map(|k| driver.gap_target(g, k)).collect(),
+                initial: driver.gap_warm(g, 0).cloned(),
+                reset_on_failure: true,
+            })
+            .collect();
+        let gaps = solve_chains(
+            model,
+            settings,
+            threads,
+            max_residual,
+            &chains,
+            &halt,
+            |g, k, res| {
+                let row = driver.record_gap(g, k, res)?;
+                let p = driver.points[row].clone();
+                progress(driver.points.len(), driver.planned(), &p);
+                watch(&halt);
+                Ok(())
+            },
+        )?;
+        work = work.plus(gaps);
+    }
+    Ok(work)
 }
 
 fn finish<S: RaySolver>(
@@ -408,6 +496,7 @@ fn finish<S: RaySolver>(
         mean_iterations: driver.counters.ipopt_iterations as f64 / n,
         factorizations: None,
         equilibria: None,
+        reduced_work: None,
         wall_seconds: t0.elapsed().as_secs_f64(),
         solve_seconds,
         seconds_per_solve: solve_seconds / n,

@@ -24,7 +24,7 @@ use crate::statics::linear::SparseCholesky;
 use crate::statics::{NewtonSettings, Start, StaticSolver};
 
 /// Work counters of a [`ReducedEvaluator`].
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct EvalCounters {
     /// Equilibria solved (trial points).
     pub equilibria: usize,
@@ -36,8 +36,20 @@ pub struct EvalCounters {
     pub fallbacks: usize,
     /// Trial points with no equilibrium found.
     pub failures: usize,
+    /// Chord iterations (back-solves with the base point's factor, no factorization).
+    pub chord_iterations: usize,
     /// Reduced Hessians evaluated.
     pub hessians: usize,
+}
+
+/// How the chord iterations of a trial ended.
+enum ChordOutcome {
+    Converged,
+    /// Not converged, but the residual fell: Newton continues from the last iterate.
+    Improved,
+    /// The residual did not fall (or the iterate became invalid): Newton restarts from the
+    /// predictor.
+    Worse,
 }
 
 /// Equilibria and exact reduced derivatives for one model, with factorization workspaces and
@@ -46,6 +58,7 @@ pub struct ReducedEvaluator<'m> {
     model: &'m Model,
     rtol: f64,
     max_newton: usize,
+    max_chord: usize,
     chol: SparseCholesky,
     fallback: StaticSolver,
     selection: Vec<(usize, usize, f64)>,
@@ -63,6 +76,7 @@ pub struct ReducedEvaluator<'m> {
     // The last trial.
     u_trial: Vec<f64>,
     q_trial: Vec<f64>,
+    q_pred: Vec<f64>,
     trial_ok: bool,
     trial_kv: bool,
     trial_residual: f64,
@@ -80,6 +94,21 @@ pub struct ReducedEvaluator<'m> {
     pub counters: EvalCounters,
 }
 
+impl EvalCounters {
+    /// Sum of two counters (e.g. of several workers).
+    pub fn plus(self, o: EvalCounters) -> EvalCounters {
+        EvalCounters {
+            equilibria: self.equilibria + o.equilibria,
+            factorizations: self.factorizations + o.factorizations,
+            newton_iterations: self.newton_iterations + o.newton_iterations,
+            fallbacks: self.fallbacks + o.fallbacks,
+            failures: self.failures + o.failures,
+            chord_iterations: self.chord_iterations + o.chord_iterations,
+            hessians: self.hessians + o.hessians,
+        }
+    }
+}
+
 impl<'m> ReducedEvaluator<'m> {
     /// Prepare for `model`; `newton.rtol` is the relative residual every equilibrium is solved
     /// to, and `newton` configures the safeguarded fallback.
@@ -91,6 +120,7 @@ impl<'m> ReducedEvaluator<'m> {
             model,
             rtol: newton.rtol,
             max_newton: 6,
+            max_chord: 10,
             chol: SparseCholesky::new(&model.pattern)?,
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
@@ -103,6 +133,7 @@ impl<'m> ReducedEvaluator<'m> {
             s: vec![vec![0.0; n]; nu],
             u_trial: vec![0.0; nu],
             q_trial: vec![0.0; n],
+            q_pred: vec![0.0; n],
             trial_ok: false,
             trial_kv: false,
             trial_residual: f64::NAN,
@@ -256,6 +287,19 @@ impl<'m> ReducedEvaluator<'m> {
                 }
             }
         }
+        // Chord steps with the base factor first (cheap when the predictor is close), then
+        // Newton from wherever they stopped, restarting from the predictor if they diverged.
+        if self.factored {
+            self.q_pred.copy_from_slice(&self.q_trial);
+            match self.chord_trial()? {
+                ChordOutcome::Converged => {
+                    self.trial_ok = true;
+                    return Ok(true);
+                }
+                ChordOutcome::Improved => {}
+                ChordOutcome::Worse => self.q_trial.copy_from_slice(&self.q_pred),
+            }
+        }
         if self.newton_trial()? {
             self.trial_ok = true;
             return Ok(true);
@@ -295,6 +339,67 @@ impl<'m> ReducedEvaluator<'m> {
         }
     }
 
+    /// Chord iterations with the base point's factor (residual assemblies and back-solves
+    /// only), while they contract fast; true when converged.
+    fn chord_trial(&mut self) -> Result<ChordOutcome> {
+        let model = self.model;
+        let mut prev = f64::INFINITY;
+        let mut first = f64::INFINITY;
+        let mut outcome = ChordOutcome::Worse;
+        for _ in 0..self.max_chord {
+            let scale = match model.assemble_into(
+                &self.q_trial,
+                &self.u_trial,
+                1.0,
+                &mut self.r,
+                None,
+                &mut self.scratch,
+            ) {
+                Ok(s) => s,
+                Err(Error::InvalidState { .. }) => return Ok(ChordOutcome::Worse),
+                Err(e) => return Err(e),
+            };
+            let rn = norm(&self.r);
+            let rel = if rn == 0.0 {
+                0.0
+            } else {
+                rn / scale.max(f64::MIN_POSITIVE)
+            };
+            if !rel.is_finite() {
+                return Ok(ChordOutcome::Worse);
+            }
+            // Chord steps are cheap: go a thousand times below the tolerance (derivatives and
+            // φ at the point are then as accurate as after Newton's quadratic last step),
+            // but accept the tolerance where round-off stops the contraction.
+            if rel <= 1e-3 * self.rtol || (rel <= self.rtol && rel > 0.25 * prev) {
+                self.trial_residual = rel;
+                self.trial_kv = false;
+                return Ok(ChordOutcome::Converged);
+            }
+            if first.is_infinite() {
+                first = rel;
+            } else if rel < first {
+                outcome = ChordOutcome::Improved;
+            } else {
+                return Ok(ChordOutcome::Worse);
+            }
+            // Contraction slower than 1/4 per step: hand over to Newton from here.
+            if rel > 0.25 * prev {
+                return Ok(outcome);
+            }
+            prev = rel;
+            self.counters.chord_iterations += 1;
+            for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
+                *d = -ri;
+            }
+            self.chol.solve_in_place(&mut self.tmp)?;
+            for (qi, d) in self.q_trial.iter_mut().zip(&self.tmp) {
+                *qi += d;
+            }
+        }
+        Ok(outcome)
+    }
+
     /// Plain Newton from `q_trial`; true when converged (then `kv` holds K(q_trial)).
     fn newton_trial(&mut self) -> Result<bool> {
         let model = self.model;
@@ -311,7 +416,10 @@ impl<'m> ReducedEvaluator<'m> {
                 &mut self.scratch,
             ) {
                 Ok(s) => s,
-                Err(Error::InvalidState { .. }) => return Ok(false),
+                Err(Error::InvalidState { .. }) => {
+                    log::trace!("Newton from the predictor: inverted elements at iteration {it}");
+                    return Ok(false);
+                }
                 Err(e) => return Err(e),
             };
             let rn = norm(&self.r);
@@ -330,11 +438,16 @@ impl<'m> ReducedEvaluator<'m> {
             }
             // Newton converges quadratically from a good predictor: give up on a slow start.
             if it == self.max_newton || (it > 0 && rel > 0.5 * prev) {
+                log::trace!(
+                    "Newton from the predictor stalls: iteration {it}, residual {rel:.2e} after {prev:.2e}"
+                );
                 return Ok(false);
             }
             prev = rel;
             self.counters.factorizations += 1;
             if !self.chol.factorize(&self.kv) {
+                log::trace!("Newton from the predictor: indefinite tangent at iteration {it}");
+                self.factored = false;
                 return Ok(false);
             }
             self.factored = false; // the factor no longer belongs to the base

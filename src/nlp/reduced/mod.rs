@@ -177,6 +177,15 @@ impl<'m> ReducedRaySolver<'m> {
         }
     }
 
+    fn scaled_gradient(&mut self, v: Vector3<f64>) -> Result<DVector<f64>> {
+        let j = self.ev.effector_jacobian()?;
+        let w = self.ev.effector() - v;
+        let l2 = self.length * self.length;
+        Ok(DVector::from_fn(self.ubar.len(), |k, _| {
+            (0..3).map(|i| j[(i, k)] * w[i]).sum::<f64>() * self.ubar[k] / l2
+        }))
+    }
+
     fn scaled_derivatives(&mut self, v: Vector3<f64>) -> Result<(DVector<f64>, DMatrix<f64>)> {
         let (g, h) = self.ev.distance_hessian(v)?;
         let l2 = self.length * self.length;
@@ -190,8 +199,10 @@ impl<'m> ReducedRaySolver<'m> {
         let n = self.ubar.len();
         let mut it = 0;
         loop {
-            let (g, h) = match self.scaled_derivatives(v) {
-                Ok(d) => d,
+            // The gradient first (sensitivities only); the Hessian (an assembly of third
+            // derivatives) only when a step is needed.
+            let g = match self.scaled_gradient(v) {
+                Ok(g) => g,
                 Err(Error::LinearSolver(m)) => {
                     log::debug!("reduced solver: {m}");
                     return Ok((IpoptStatus::ErrorInStepComputation, it));
@@ -199,7 +210,8 @@ impl<'m> ReducedRaySolver<'m> {
                 Err(e) => return Err(e),
             };
             let t: Vec<f64> = (0..n).map(|k| self.ev.u()[k] / self.ubar[k]).collect();
-            let clamp = |k: usize, x: f64| x.clamp(self.lo[k], self.hi[k]);
+            let (lo, hi) = (self.lo.clone(), self.hi.clone());
+            let clamp = |k: usize, x: f64| x.clamp(lo[k], hi[k]);
             let pg = (0..n)
                 .map(|k| (t[k] - clamp(k, t[k] - g[k])).abs())
                 .fold(0.0, f64::max);
@@ -212,6 +224,14 @@ impl<'m> ReducedRaySolver<'m> {
             if it >= self.settings.max_iterations {
                 return Ok((IpoptStatus::MaximumIterationsExceeded, it));
             }
+            let h = match self.scaled_derivatives(v) {
+                Ok((_, h)) => h,
+                Err(Error::LinearSolver(m)) => {
+                    log::debug!("reduced solver: {m}");
+                    return Ok((IpoptStatus::ErrorInStepComputation, it));
+                }
+                Err(e) => return Err(e),
+            };
             // ε-active set (Bertsekas 1982): bounds within ε whose gradient pushes outwards.
             let eps = pg.min(1e-3);
             let active: Vec<bool> = (0..n)
