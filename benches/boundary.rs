@@ -4,7 +4,7 @@
 //! Run: `cargo bench --bench boundary` (the full sweep), or
 //! `cargo bench --bench boundary -- --n-z 24 --n-x 4 [--scenario FILE] [--out DIR]` for a
 //! smaller one (`--out` also writes the usual boundary outputs there; `--solver full|reduced`,
-//! default reduced; `--threads N` for the reduced solver).
+//! default reduced; `--threads N` for the reduced solver; `--gap-samples 0` for the sweep alone).
 //! Prints the wall time, time and Ipopt iterations per ray, and warm vs cold starts.
 
 use softreach::scenario::Scenario;
@@ -20,6 +20,29 @@ fn arg(name: &str) -> Option<String> {
     a.iter()
         .position(|x| x == name)
         .and_then(|i| a.get(i + 1).cloned())
+}
+
+/// Median wall time of one numeric Cholesky factorization of the tangent at rest.
+fn factorization_seconds(model: &softreach::fem::model::Model) -> f64 {
+    use softreach::fem::model::ModelScratch;
+    use softreach::statics::linear::SparseCholesky;
+    let q = vec![0.0; model.n_free];
+    let u = vec![0.0; model.n_tendons()];
+    let mut r = vec![0.0; model.n_free];
+    let mut k = vec![0.0; model.pattern.nnz()];
+    model
+        .assemble_into(&q, &u, 1.0, &mut r, Some(&mut k), &mut ModelScratch::default())
+        .expect("assembly at rest");
+    let mut chol = SparseCholesky::new(&model.pattern).expect("symbolic analysis");
+    let mut times: Vec<f64> = (0..21)
+        .map(|_| {
+            let t = Instant::now();
+            assert!(chol.factorize(&k));
+            t.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(|a, b| a.total_cmp(b));
+    times[times.len() / 2]
 }
 
 /// User + system CPU time of this process from /proc/self/stat (Linux; 100 ticks/s).
@@ -54,6 +77,9 @@ fn main() {
     if let Some(n) = arg("--n-x") {
         sc.spec.rays.n_x = n.parse().expect("--n-x");
     }
+    if let Some(n) = arg("--gap-samples") {
+        sc.spec.rays.gap_samples = n.parse().expect("--gap-samples");
+    }
     let kind: SolverKind = arg("--solver")
         .map(|s| s.parse().expect("--solver full|reduced"))
         .unwrap_or_default();
@@ -62,6 +88,7 @@ fn main() {
         .unwrap_or(1);
     let t0 = Instant::now();
     let (model, _) = sc.build_model().expect("model");
+    let floor = factorization_seconds(&model);
     let settings = boundary_settings(&sc, &model).expect("settings");
     let setup = t0.elapsed().as_secs_f64();
     let n_rays = settings.n_z * settings.n_x;
@@ -146,6 +173,12 @@ fn main() {
     println!(
         "process CPU time  {:.1} s (user + system, all threads)",
         cpu_seconds()
+    );
+    let per_ray = s.solve_seconds / s.operations.total.max(1) as f64;
+    println!(
+        "floor             one numeric factorization {:.2} ms (median of 21); mean time per solve = {:.1} factorizations",
+        floor * 1e3,
+        per_ray / floor
     );
     if let Some(f) = s.factorizations {
         let per = f as f64 / s.operations.total.max(1) as f64;

@@ -16,7 +16,9 @@ use super::{ForwardSettings, TensionSet, read_forward_csv, run_forward, write_fo
 use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 use crate::workspace::boundary::read_csv;
-use crate::workspace::run::{boundary_settings, run_boundary, write_boundary_outputs};
+use crate::workspace::run::{
+    RunOptions, boundary_settings, run_boundary_with, write_boundary_outputs,
+};
 use nalgebra::Vector3;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -128,15 +130,29 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
                         "--n-z must be at least 2 and --n-x at least 1".into(),
                     ));
                 }
-                let settings = boundary_settings(&sc, &model)?;
+                let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
                 let mut last = 0;
-                let run =
-                    run_boundary(&sc, &model, settings, &AtomicBool::new(false), |d, n, _| {
+                // The default (reduced) ray solver on every core: its output does not depend
+                // on the thread count.
+                let options = RunOptions {
+                    threads: opts.threads.unwrap_or_else(|| {
+                        std::thread::available_parallelism().map_or(1, |n| n.get())
+                    }),
+                    ..RunOptions::default()
+                };
+                let run = run_boundary_with(
+                    &sc,
+                    &model,
+                    settings,
+                    options,
+                    &AtomicBool::new(false),
+                    |d, n, _| {
                         if d * 20 / n.max(1) != last {
                             last = d * 20 / n.max(1);
                             log::info!("boundary: {d}/{n} solves");
                         }
-                    })?;
+                    },
+                )?;
                 write_boundary_outputs(&dir.join("boundary"), &run, n_u)?;
                 ran_boundary = true;
             }

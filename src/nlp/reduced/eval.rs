@@ -269,6 +269,13 @@ impl<'m> ReducedEvaluator<'m> {
     /// The base stays unchanged; [`accept`](Self::accept) makes the trial the new base.
     /// Returns false when no equilibrium was found (the trial is then rejected).
     pub fn trial(&mut self, u: &[f64]) -> Result<bool> {
+        self.trial_with(u, true)
+    }
+
+    /// [`trial`](Self::trial), with the safeguarded fallback solver only when `fallback` is
+    /// true (without it a trial costs at most a few factorizations, and a caller that can
+    /// shorten its step instead may prefer that).
+    pub fn trial_with(&mut self, u: &[f64], fallback: bool) -> Result<bool> {
         self.check_u(u)?;
         if !self.have_base {
             return Err(Error::Usage("reduced evaluator: no base point".into()));
@@ -304,7 +311,12 @@ impl<'m> ReducedEvaluator<'m> {
             self.trial_ok = true;
             return Ok(true);
         }
-        // Safeguarded fallback from the base (continuation in u with line search).
+        if !fallback {
+            return Ok(false);
+        }
+        // Safeguarded fallback from the base (continuation in u with line search). Measured
+        // on the 864 rays of the 3-tendon trunk: starting it from the predictor instead took
+        // 3942 instead of 3547 factorizations (the tangent is often indefinite there).
         self.counters.fallbacks += 1;
         let f0 = self.fallback.factorizations();
         let res = self.fallback.solve(
