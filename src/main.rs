@@ -13,6 +13,7 @@ use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// Append a line to the command's output buffer (printed at the end; a closed pipe is not an
@@ -76,6 +77,10 @@ enum Command {
         /// depend on it). The full-space solver runs in one thread.
         #[arg(long)]
         threads: Option<usize>,
+        /// Continue the interrupted run in the output folder: only the missing points are
+        /// solved (refused when the scenario, mesh or settings changed).
+        #[arg(long)]
+        resume: bool,
     },
     /// Can the tip reach this point? The closest reachable point, its distance and tensions.
     Reach {
@@ -182,10 +187,23 @@ enum Command {
     },
 }
 
+/// Set by the first Ctrl-C / SIGTERM: long runs finish the point in flight, save their
+/// finished work and stop. A second signal exits at once.
+static STOP: AtomicBool = AtomicBool::new(false);
+
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
         .format_timestamp(None)
         .init();
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, Ordering::SeqCst) {
+            eprintln!("\nsecond interrupt: exiting now");
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\ninterrupt: finishing the solves in flight and saving the finished work (press Ctrl-C again to exit at once)"
+        );
+    });
     let cli = Cli::parse();
     let mut out = String::new();
     let result = match cli.command {
@@ -207,7 +225,10 @@ fn main() -> ExitCode {
             n_x,
             solver,
             threads,
-        } => cmd_boundary(&mut out, &scenario, &dir, n_z, n_x, &solver, threads),
+            resume,
+        } => cmd_boundary(
+            &mut out, &scenario, &dir, n_z, n_x, &solver, threads, resume,
+        ),
         Command::Reach {
             scenario,
             target,
@@ -522,6 +543,7 @@ fn cmd_mesh(
     Ok(ExitCode::SUCCESS)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn cmd_boundary(
     out: &mut String,
     path: &Path,
@@ -530,11 +552,14 @@ fn cmd_boundary(
     n_x: Option<usize>,
     solver: &str,
     threads: Option<usize>,
+    resume: bool,
 ) -> Result<ExitCode, Error> {
+    use softreach::io::progress::Progress;
+    use softreach::workspace::boundary::{read_points, write_csv};
     use softreach::workspace::run::{
-        RunOptions, SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
+        RunOptions, SolverKind, boundary_settings, resume_boundary, run_fingerprint,
+        write_boundary_outputs,
     };
-    use std::sync::atomic::AtomicBool;
     let kind: SolverKind = solver.parse()?;
     let threads = match (kind, threads) {
         (_, Some(0)) => return Err(Error::Usage("--threads must be at least 1".into())),
@@ -576,19 +601,62 @@ fn cmd_boundary(
         settings.radius,
         model.n_free
     );
-    let stop = AtomicBool::new(false);
-    let mut last = Instant::now();
-    let run = run_boundary_with(&sc, &model, settings, options, &stop, |done, planned, p| {
-        if last.elapsed().as_secs_f64() >= 2.0 {
-            last = Instant::now();
-            eprintln!(
-                "  {done}/{planned} solves, last: {} {} in {:.2} s",
-                p.label.as_str(),
-                p.status,
-                p.wall_seconds
-            );
-        }
-    })?;
+    let fingerprint = run_fingerprint(&sc, &settings, kind)?;
+    let state_file = dir.join("resume.json");
+    let previous = if resume {
+        read_resume_state(&state_file, &fingerprint)?;
+        let rows = read_points(&dir.join("boundary.csv"), model.n_tendons())?;
+        log::info!("resuming: {} rows already done", rows.len());
+        rows
+    } else {
+        Vec::new()
+    };
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let n_u = model.n_tendons();
+    let checkpoint = |rows: &[softreach::workspace::boundary::BoundaryPoint], complete: bool| {
+        write_csv(&dir.join("boundary.csv"), rows, n_u)?;
+        let state = serde_json::json!({
+            "fingerprint": fingerprint,
+            "rows": rows.len(),
+            "complete": complete,
+            "resume": format!("softreach boundary {} -o {} --resume", path.display(), dir.display()),
+        });
+        softreach::io::atomic::write_atomic(&state_file, |w| writeln!(w, "{state:#}"))
+    };
+    let mut rows = previous.clone();
+    checkpoint(&rows, false)?;
+    let mut progress = Progress::new("boundary");
+    let mut failed = rows.iter().filter(|p| p.label.as_str() == "failed").count();
+    let mut last_save = Instant::now();
+    let mut save_error = None;
+    let run = resume_boundary(
+        &sc,
+        &model,
+        settings,
+        options,
+        &previous,
+        &STOP,
+        |done, planned, p| {
+            if p.index >= rows.len() {
+                rows.push(p.clone());
+                failed += usize::from(p.label.as_str() == "failed");
+            }
+            progress.update(done, planned, failed);
+            // Finished rows reach the disk every few seconds, so even a killed run can resume.
+            if last_save.elapsed().as_secs_f64() >= 5.0 && save_error.is_none() {
+                last_save = Instant::now();
+                if let Err(e) = checkpoint(&rows, false) {
+                    save_error = Some(e);
+                }
+            }
+        },
+    )?;
+    progress.finish();
+    if let Some(e) = save_error {
+        return Err(e);
+    }
+    let interrupted = run.summary.interrupted;
+    checkpoint(&run.points, !interrupted)?;
     write_boundary_outputs(dir, &run, model.n_tendons())?;
     let s = &run.summary;
     wln!(out, "scenario      {}", path.display());
@@ -644,10 +712,47 @@ fn cmd_boundary(
         "wrote         {}/{{boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg}}",
         dir.display()
     );
+    if interrupted {
+        eprintln!(
+            "interrupted: {} of {} planned solves done and saved in {}; continue with\n  softreach boundary {} -o {} --resume",
+            run.points.len(),
+            s.rays.n_z * s.rays.n_x + s.counters.gaps * s.rays.gap_samples,
+            dir.display(),
+            path.display(),
+            dir.display()
+        );
+        return Ok(ExitCode::from(130));
+    }
     if s.counters.failed > 0 {
         return Ok(ExitCode::from(4));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Check that `resume.json` describes an unfinished run of the same inputs.
+fn read_resume_state(file: &Path, fingerprint: &str) -> Result<(), Error> {
+    let text = std::fs::read_to_string(file).map_err(|e| {
+        Error::Usage(format!(
+            "cannot resume: {} is missing ({e}); was the run started in this folder?",
+            file.display()
+        ))
+    })?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| Error::Usage(format!("cannot resume: {}: {e}", file.display())))?;
+    if v["complete"].as_bool() == Some(true) {
+        return Err(Error::Usage(format!(
+            "nothing to resume: the run in {} is complete",
+            file.parent().unwrap_or(Path::new(".")).display()
+        )));
+    }
+    if v["fingerprint"].as_str() != Some(fingerprint) {
+        return Err(Error::Usage(format!(
+            "cannot resume: the scenario, its mesh, the [rays] settings or the solver changed since the run in {} started (fingerprint {} vs {fingerprint}); start a new run in another folder",
+            file.parent().unwrap_or(Path::new(".")).display(),
+            v["fingerprint"].as_str().unwrap_or("?")
+        )));
+    }
+    Ok(())
 }
 
 fn cmd_reach(

@@ -749,6 +749,13 @@ pub trait RaySolver {
         v: Vector3<f64>,
         warm: Option<&Self::State>,
     ) -> Result<RayResult<Self::State>>;
+
+    /// A warm state rebuilt from tensions alone (e.g. a point read back from a file when a run
+    /// is resumed): the equilibrium at `u`. None when the solver cannot build one.
+    fn state_at(&mut self, u: &[f64]) -> Result<Option<Self::State>> {
+        let _ = u;
+        Ok(None)
+    }
 }
 
 /// Settings of [`FullSpaceRaySolver`], fixed at construction.
@@ -911,6 +918,24 @@ impl<'m> FullSpaceRaySolver<'m> {
 
 impl RaySolver for FullSpaceRaySolver<'_> {
     type State = RayState;
+
+    fn state_at(&mut self, u: &[f64]) -> Result<Option<RayState>> {
+        let model = self.nlp.model();
+        let mut statics = StaticSolver::new(model, crate::statics::NewtonSettings::default())?;
+        let eq = match statics.solve(model, u, crate::statics::Start::Rest) {
+            Ok(eq) if eq.converged => eq,
+            _ => return Ok(None),
+        };
+        let n = u.len() + model.n_free;
+        let mut x = vec![0.0; n];
+        self.nlp.scale_into(u, &eq.q, &mut x);
+        Ok(Some(RayState {
+            x,
+            z_l: vec![0.0; n],
+            z_u: vec![0.0; n],
+            lambda: vec![0.0; model.n_free],
+        }))
+    }
 
     fn solve_ray(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {
         let t0 = Instant::now();

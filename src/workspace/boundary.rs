@@ -228,6 +228,88 @@ pub fn read_csv(path: &Path) -> Result<Vec<CsvPoint>> {
     Ok(out)
 }
 
+/// Read every column of a `boundary.csv` written by [`write_csv`] back into points (for
+/// resuming an interrupted run). `n_u` must match the file's `u1..un` columns. Errors name the
+/// file and line.
+pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let bad = |line: usize, msg: String| Error::MeshParse {
+        location: crate::error::Location::new(Some(path.to_path_buf()), Some(line), None),
+        message: msg,
+    };
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.trim() == csv_header(n_u) => {}
+        Some((_, h)) => {
+            return Err(bad(
+                1,
+                format!(
+                    "header `{}` is not that of a {n_u}-tendon boundary.csv (`{}`)",
+                    h.trim(),
+                    csv_header(n_u)
+                ),
+            ));
+        }
+        None => return Err(bad(1, "empty file".into())),
+    }
+    let mut out = Vec::new();
+    for (n, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let want = 12 + n_u + 6;
+        if f.len() != want {
+            return Err(bad(
+                n + 1,
+                format!("expected {want} fields, found {}", f.len()),
+            ));
+        }
+        let num = |i: usize| -> Result<f64> {
+            f[i].parse::<f64>().map_err(|_| {
+                bad(
+                    n + 1,
+                    format!("field {}: `{}` is not a number", i + 1, f[i]),
+                )
+            })
+        };
+        let int = |i: usize| -> Result<usize> {
+            f[i].parse::<usize>()
+                .map_err(|_| bad(n + 1, format!("field {}: `{}` is not a count", i + 1, f[i])))
+        };
+        let kind = match f[1] {
+            "ray" => PointKind::Ray,
+            "gap" => PointKind::Gap,
+            k => return Err(bad(n + 1, format!("unknown kind `{k}`"))),
+        };
+        let label = match f[2] {
+            "boundary" => PointLabel::Boundary,
+            "interior" => PointLabel::Interior,
+            "failed" => PointLabel::Failed,
+            l => return Err(bad(n + 1, format!("unknown label `{l}`"))),
+        };
+        let o = 12 + n_u;
+        out.push(BoundaryPoint {
+            index: int(0)?,
+            kind,
+            label,
+            parent: int(3)?,
+            theta_z: num(4)?,
+            theta_x: num(5)?,
+            v: Vector3::new(num(6)?, num(7)?, num(8)?),
+            p: Vector3::new(num(9)?, num(10)?, num(11)?),
+            u: (0..n_u).map(|k| num(12 + k)).collect::<Result<_>>()?,
+            distance: num(o)?,
+            status: f[o + 1].to_string(),
+            iterations: int(o + 2)?,
+            residual: num(o + 3)?,
+            wall_seconds: num(o + 4)?,
+            start: f[o + 5].to_string(),
+        });
+    }
+    Ok(out)
+}
+
 /// Distances between two boundary point sets.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {

@@ -12,6 +12,7 @@ use super::boundary::{BoundaryPoint, PointKind, PointLabel};
 use super::rays::{Ray, sweep};
 use crate::error::{Error, Result};
 use crate::fem::model::Model;
+use crate::nlp::ipopt::IpoptStatus;
 use crate::nlp::ray::{RayResult, RaySolver, RayStart};
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
@@ -439,6 +440,140 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         Ok(row)
     }
 
+    /// Put back a point of an earlier, interrupted run of the same sweep: it must be the next
+    /// row (the rows of a run are always a prefix of the full run's rows). Its label, counters
+    /// and the phase advance as if it had just been solved; its warm state is rebuilt later by
+    /// [`rebuild_warm_states`](Self::rebuild_warm_states).
+    pub fn restore(&mut self, p: &BoundaryPoint) -> Result<()> {
+        let bad = |what: String| Err(Error::Usage(format!("cannot resume: {what}")));
+        if p.index != self.points.len() {
+            return bad(format!(
+                "row {} is out of order (expected {})",
+                p.index,
+                self.points.len()
+            ));
+        }
+        if p.kind == PointKind::Gap {
+            self.finish_sweep();
+        }
+        let status = IpoptStatus::from_name(&p.status)
+            .ok_or_else(|| Error::Usage(format!("cannot resume: unknown status `{}`", p.status)))?;
+        let start = match p.start.as_str() {
+            "warm" => RayStart::Warm,
+            "cold" => RayStart::Cold,
+            "cold-retry" => RayStart::ColdAfterWarmFailure {
+                warm_status: IpoptStatus::Unknown(0),
+                warm_iterations: 0,
+            },
+            s => return bad(format!("unknown start `{s}`")),
+        };
+        let res = RayResult {
+            target: p.v,
+            p_e: p.p,
+            u: p.u.clone(),
+            q: Vec::new(),
+            distance: p.distance,
+            status,
+            iterations: p.iterations,
+            total_iterations: p.iterations,
+            residual: p.residual,
+            wall_time: std::time::Duration::from_secs_f64(p.wall_seconds.max(0.0)),
+            start,
+            state: None,
+        };
+        let row = match (self.phase, p.kind) {
+            (Phase::Sweep { next }, PointKind::Ray) if next < self.rays.len() => {
+                if (self.rays[next].v - p.v).norm() > 1e-12 * (1.0 + p.v.norm()) {
+                    return bad(format!("row {} targets another radiating point", p.index));
+                }
+                self.record_ray(next, res)?
+            }
+            (Phase::Gaps { gap, sample }, PointKind::Gap) => {
+                let v = self.gap_target(gap, sample);
+                if (v - p.v).norm() > 1e-9 * (1.0 + p.v.norm()) {
+                    return bad(format!("row {} targets another gap point", p.index));
+                }
+                self.record_gap(gap, sample, res)?
+            }
+            (phase, kind) => {
+                return bad(format!(
+                    "row {} ({}) does not fit the run at {phase:?}",
+                    p.index,
+                    kind.as_str()
+                ));
+            }
+        };
+        if self.points[row].label != p.label {
+            return bad(format!(
+                "row {} was labelled {} but is {} now (different settings?)",
+                p.index,
+                p.label.as_str(),
+                self.points[row].label.as_str()
+            ));
+        }
+        self.points[row].wall_seconds = p.wall_seconds;
+        Ok(())
+    }
+
+    /// Rebuild (by an equilibrium solve at their tensions) the warm states that the rest of
+    /// the run will start from, for rows put back by [`restore`](Self::restore). Returns how
+    /// many were rebuilt.
+    pub fn rebuild_warm_states(&mut self) -> Result<usize> {
+        let mut need: Vec<usize> = Vec::new();
+        match self.phase {
+            Phase::Sweep { next } if next < self.rays.len() => {
+                need.extend(self.warm_row_ignoring_states(next));
+                if self.seeding == BlockSeeding::FirstRay && !self.points.is_empty() {
+                    need.push(0);
+                }
+            }
+            Phase::Sweep { .. } => {
+                self.finish_sweep();
+                return self.rebuild_warm_states();
+            }
+            Phase::Gaps { gap, sample } => {
+                if sample > 0 {
+                    need.push(self.points.len() - 1);
+                }
+                need.extend(self.gaps[gap..].iter().map(|g| g.a));
+            }
+            Phase::Done | Phase::Interrupted => {}
+        }
+        need.sort_unstable();
+        need.dedup();
+        let mut rebuilt = 0;
+        for i in need {
+            if self.states[i].is_none() && self.points[i].label != PointLabel::Failed {
+                let u = self.points[i].u.clone();
+                self.states[i] = self.solver.state_at(&u)?;
+                rebuilt += 1;
+            }
+        }
+        Ok(rebuilt)
+    }
+
+    /// Like `warm_row`, but treating every non-failed row as usable.
+    fn warm_row_ignoring_states(&self, next: usize) -> Option<usize> {
+        let ok = |i: usize| {
+            self.points
+                .get(i)
+                .is_some_and(|p| p.label != PointLabel::Failed)
+        };
+        match self.seeding {
+            BlockSeeding::Chain => (0..next).rev().find(|&i| ok(i)),
+            BlockSeeding::FirstRay => {
+                if next == 0 {
+                    return None;
+                }
+                let start = next - next % self.settings.n_z;
+                (start.max(1)..next)
+                    .rev()
+                    .find(|&i| ok(i))
+                    .or(Some(0).filter(|&i| ok(i)))
+            }
+        }
+    }
+
     /// One transition; returns the row of the point it solved, or None when done.
     pub fn step(&mut self) -> Result<Option<usize>> {
         match self.phase {
@@ -450,6 +585,8 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             }
             Phase::Sweep { .. } => {
                 self.finish_sweep();
+                // Gaps may open at rows put back by `restore`: give them warm states.
+                self.rebuild_warm_states()?;
                 self.step()
             }
             Phase::Gaps { gap, sample } => {

@@ -212,6 +212,24 @@ pub fn run_boundary_with(
     settings: BoundarySettings,
     options: impl Into<RunOptions>,
     stop: &AtomicBool,
+    progress: impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<BoundaryRun> {
+    resume_boundary(scenario, model, settings, options, &[], stop, progress)
+}
+
+/// Continue an interrupted run: `previous` are its rows (a prefix of the full run's rows, as
+/// written to `boundary.csv` when it stopped); they are put back unchanged, the warm states
+/// the rest needs are rebuilt by equilibrium solves at their tensions, and only the missing
+/// points are solved. With the same scenario and settings the result has the rows of an
+/// uninterrupted run (the continued chains start from rebuilt states, so values agree to the
+/// solvers' tolerance).
+pub fn resume_boundary(
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    options: impl Into<RunOptions>,
+    previous: &[BoundaryPoint],
+    stop: &AtomicBool,
     mut progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     let options = options.into();
@@ -225,6 +243,10 @@ pub fn run_boundary_with(
             let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?;
+            for p in previous {
+                driver.restore(p)?;
+            }
+            driver.rebuild_warm_states()?;
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
             Ok(finish(&driver, scenario, model, kind, t0))
         }
@@ -237,10 +259,16 @@ pub fn run_boundary_with(
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?
                 .with_block_seeding();
+            for p in previous {
+                driver.restore(p)?;
+            }
+            driver.rebuild_warm_states()?;
             let mut extra = EvalCounters::default();
             if options.threads > 1 && driver.rays.len() > 1 {
                 // Ray 0 seeds every circle: solve it here, the rest in the workers.
-                if let Some(row) = driver.step()? {
+                if driver.points.is_empty()
+                    && let Some(row) = driver.step()?
+                {
                     let p = driver.points[row].clone();
                     progress(driver.points.len(), driver.planned(), &p);
                 }
@@ -272,7 +300,8 @@ pub fn run_boundary_with(
 struct Chain {
     targets: Vec<Vector3<f64>>,
     initial: Option<ReducedState>,
-    reset_on_failure: bool,
+    /// With `Some`, a failed solve makes the next one start from this state.
+    reset: Option<Option<ReducedState>>,
 }
 
 /// Solve `chains` in `threads` workers (chains handed out in order, each solved by one worker
@@ -322,8 +351,8 @@ fn solve_chains(
                                     && res.state.is_some();
                                 if good {
                                     warm = res.state.clone();
-                                } else if chain.reset_on_failure {
-                                    warm = chain.initial.clone();
+                                } else if let Some(reset) = &chain.reset {
+                                    warm = reset.clone();
                                 }
                                 if tx.send(Ok((c, i, res))).is_err() {
                                     return solver.counters();
@@ -396,49 +425,69 @@ fn parallel_run(
     let n = driver.rays.len();
     let n_z = driver.settings.n_z;
     let max_residual = driver.settings.max_residual;
-    let seed = driver.state(0).cloned();
-    let chains: Vec<Chain> = (0..n.div_ceil(n_z))
-        .map(|b| ((b * n_z).max(1), ((b + 1) * n_z).min(n)))
-        .filter(|(a, b)| a < b)
-        .map(|(a, b)| Chain {
-            targets: driver.rays[a..b].iter().map(|r| r.v).collect(),
-            initial: seed.clone(),
-            reset_on_failure: false,
-        })
-        .collect();
     let watch = |halt: &AtomicBool| {
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             halt.store(true, std::sync::atomic::Ordering::Relaxed);
         }
     };
-    let mut next_ray = 1;
-    let mut work = solve_chains(
-        model,
-        settings,
-        threads,
-        max_residual,
-        &chains,
-        &halt,
-        |_, _, res| {
-            let row = driver.record_ray(next_ray, res)?;
-            next_ray += 1;
-            let p = driver.points[row].clone();
-            progress(driver.points.len(), driver.planned(), &p);
-            watch(&halt);
-            Ok(())
-        },
-    )?;
-    if next_ray < n {
-        return Ok(work); // stopped early
+    let mut work = EvalCounters::default();
+    if let super::driver::Phase::Sweep { next: first } = driver.phase
+        && first < n
+    {
+        // One chain per great circle from `first` on; the first (maybe partial) circle starts
+        // from the warm state the driver would use, the others from ray 0's solution.
+        let seed = driver.state(0).cloned();
+        let chains: Vec<Chain> = (0..n.div_ceil(n_z))
+            .map(|b| ((b * n_z).max(first).max(1), ((b + 1) * n_z).min(n)))
+            .filter(|(a, b)| a < b)
+            .map(|(a, b)| Chain {
+                targets: driver.rays[a..b].iter().map(|r| r.v).collect(),
+                initial: if a == first {
+                    driver.warm_for_ray(a).cloned()
+                } else {
+                    seed.clone()
+                },
+                reset: None,
+            })
+            .collect();
+        let mut next_ray = first;
+        work = solve_chains(
+            model,
+            settings,
+            threads,
+            max_residual,
+            &chains,
+            &halt,
+            |_, _, res| {
+                let row = driver.record_ray(next_ray, res)?;
+                next_ray += 1;
+                let p = driver.points[row].clone();
+                progress(driver.points.len(), driver.planned(), &p);
+                watch(&halt);
+                Ok(())
+            },
+        )?;
+        if next_ray < n {
+            return Ok(work); // stopped early
+        }
     }
     driver.finish_sweep();
-    if let super::driver::Phase::Gaps { .. } = driver.phase {
+    // Gaps may open at rows put back from an interrupted run: give them warm states.
+    driver.rebuild_warm_states()?;
+    if let super::driver::Phase::Gaps {
+        gap: g0,
+        sample: s0,
+    } = driver.phase
+    {
         let n_s = driver.settings.gap_samples;
-        let chains: Vec<Chain> = (0..driver.gaps.len())
-            .map(|g| Chain {
-                targets: (0..n_s).map(|k| driver.gap_target(g, k)).collect(),
-                initial: driver.gap_warm(g, 0).cloned(),
-                reset_on_failure: true,
+        let chains: Vec<Chain> = (g0..driver.gaps.len())
+            .map(|g| {
+                let k0 = if g == g0 { s0 } else { 0 };
+                Chain {
+                    targets: (k0..n_s).map(|k| driver.gap_target(g, k)).collect(),
+                    initial: driver.gap_warm(g, k0).cloned(),
+                    reset: Some(driver.gap_warm(g, 0).cloned()),
+                }
             })
             .collect();
         let gaps = solve_chains(
@@ -448,8 +497,11 @@ fn parallel_run(
             max_residual,
             &chains,
             &halt,
-            |g, k, res| {
-                let row = driver.record_gap(g, k, res)?;
+            |_, _, res| {
+                let super::driver::Phase::Gaps { gap, sample } = driver.phase else {
+                    return Err(Error::Usage("gap result after the gap phase".into()));
+                };
+                let row = driver.record_gap(gap, sample, res)?;
                 let p = driver.points[row].clone();
                 progress(driver.points.len(), driver.planned(), &p);
                 watch(&halt);
@@ -713,4 +765,47 @@ pub fn reach(
         starts,
         wall_seconds: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// A fingerprint (16 hex digits, FNV-1a 64) of everything that determines a boundary run's
+/// rows: the scenario text, the mesh file's bytes, the resolved `[rays]` settings, the solver
+/// and the tool version. `boundary --resume` refuses to continue a run whose fingerprint
+/// differs.
+pub fn run_fingerprint(
+    scenario: &Scenario,
+    settings: &BoundarySettings,
+    kind: SolverKind,
+) -> Result<String> {
+    let mut h = Fnv::default();
+    h.add(scenario.source().as_bytes());
+    if let Some(file) = &scenario.spec.mesh.file {
+        let path = scenario.base_dir().join(file);
+        h.add(&std::fs::read(&path).map_err(|e| Error::io(&path, e))?);
+    }
+    h.add(
+        serde_json::to_string(settings)
+            .map_err(|e| Error::Usage(format!("settings: {e}")))?
+            .as_bytes(),
+    );
+    h.add(kind.as_str().as_bytes());
+    h.add(env!("CARGO_PKG_VERSION").as_bytes());
+    Ok(format!("{:016x}", h.0))
+}
+
+struct Fnv(u64);
+
+impl Default for Fnv {
+    fn default() -> Self {
+        Fnv(0xcbf2_9ce4_8422_2325)
+    }
+}
+
+impl Fnv {
+    fn add(&mut self, bytes: &[u8]) {
+        // Length first, so that concatenations of different parts cannot collide trivially.
+        for b in (bytes.len() as u64).to_le_bytes().iter().chain(bytes) {
+            self.0 ^= *b as u64;
+            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
 }

@@ -181,6 +181,18 @@ impl IpoptStatus {
         }
     }
 
+    /// The status named by [`as_str`](Self::as_str) (`"unknown"` gives `Unknown(0)`); None for
+    /// any other text.
+    pub fn from_name(name: &str) -> Option<Self> {
+        if name == "unknown" {
+            return Some(IpoptStatus::Unknown(0));
+        }
+        TABLE
+            .iter()
+            .find(|&&(_, _, n)| n == name)
+            .map(|&(s, _, _)| s)
+    }
+
     /// True for `SolveSucceeded` only: converged to the desired tolerances.
     pub fn is_success(self) -> bool {
         self == IpoptStatus::SolveSucceeded

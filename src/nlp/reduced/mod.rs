@@ -394,6 +394,13 @@ impl<'m> ReducedRaySolver<'m> {
 impl RaySolver for ReducedRaySolver<'_> {
     type State = ReducedState;
 
+    fn state_at(&mut self, u: &[f64]) -> Result<Option<ReducedState>> {
+        Ok(self.ev.set_base_from_rest(u)?.then(|| ReducedState {
+            u: self.ev.u().to_vec(),
+            q: self.ev.q().to_vec(),
+        }))
+    }
+
     fn solve_ray(
         &mut self,
         v: Vector3<f64>,

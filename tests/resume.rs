@@ -1,0 +1,254 @@
+//! Interrupting a boundary run and resuming it gives the rows of an uninterrupted run.
+
+use softreach::scenario::Scenario;
+use softreach::workspace::boundary::{BoundaryPoint, read_points, write_csv};
+use softreach::workspace::run::{
+    BoundaryRun, RunOptions, SolverKind, boundary_settings, resume_boundary, run_boundary_with,
+};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+const ARC: &str = r#"
+[mesh]
+generator = "beam"
+size = [0.1, 0.01, 0.01]
+cells = [20, 2, 2]
+[material]
+young = 1.0e6
+poisson = 0.3
+[effector]
+point = [0.1, 0.005, 0.005]
+[[tendon]]
+points = [[0.0, 0.005, 0.009], [0.025, 0.005, 0.009], [0.05, 0.005, 0.009], [0.075, 0.005, 0.009], [0.1, 0.005, 0.009]]
+max_tension = 6.0
+[rays]
+center = [0.05, 0.005, 0.03]
+radius = 0.5
+n_z = 16
+n_x = 2
+"#;
+
+fn run(
+    sc: &Scenario,
+    options: RunOptions,
+    previous: &[BoundaryPoint],
+    stop_after: usize,
+) -> BoundaryRun {
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(sc, &model).unwrap();
+    let stop = AtomicBool::new(false);
+    let mut seen = 0;
+    resume_boundary(
+        sc,
+        &model,
+        settings,
+        options,
+        previous,
+        &stop,
+        |done, _, _| {
+            seen += 1;
+            if done >= stop_after {
+                stop.store(true, Ordering::Relaxed);
+            }
+        },
+    )
+    .unwrap()
+}
+
+fn check(sc: &Scenario, options: RunOptions, stop_after: usize, tol: f64) {
+    let (model, _) = sc.build_model().unwrap();
+    let full = {
+        let settings = boundary_settings(sc, &model).unwrap();
+        run_boundary_with(
+            sc,
+            &model,
+            settings,
+            options,
+            &AtomicBool::new(false),
+            |_, _, _| {},
+        )
+        .unwrap()
+    };
+    let first = run(sc, options, &[], stop_after);
+    assert!(first.summary.interrupted, "the first part must stop early");
+    assert!(first.points.len() >= stop_after && first.points.len() < full.points.len());
+    // Through the file, as the CLI does.
+    let dir = std::env::temp_dir().join(format!(
+        "softreach-resume-{}-{}-{}",
+        std::process::id(),
+        options.solver.as_str(),
+        stop_after
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("boundary.csv");
+    write_csv(&csv, &first.points, model.n_tendons()).unwrap();
+    let back = read_points(&csv, model.n_tendons()).unwrap();
+    assert_eq!(back.len(), first.points.len());
+    let resumed = run(sc, options, &back, usize::MAX);
+    assert!(!resumed.summary.interrupted);
+    assert_eq!(resumed.points.len(), full.points.len(), "same rows");
+    for (a, b) in resumed.points.iter().zip(&full.points) {
+        assert_eq!((a.index, a.kind, a.label), (b.index, b.kind, b.label));
+        assert!((a.v - b.v).norm() < 1e-9, "row {}: targets differ", a.index);
+        assert!(
+            (a.p - b.p).norm() < tol,
+            "row {}: {:?} vs {:?} ({:.2e} m)",
+            a.index,
+            a.p,
+            b.p,
+            (a.p - b.p).norm()
+        );
+    }
+    // The restored prefix is kept as it was.
+    for (a, b) in resumed.points.iter().zip(&first.points) {
+        assert_eq!(a.p, b.p);
+        assert_eq!(a.u, b.u);
+    }
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn resumed_reduced_runs_match_uninterrupted_ones() {
+    let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
+    sc.spec.rays.n_z = 12;
+    sc.spec.rays.n_x = 3;
+    for threads in [1, 2] {
+        let options = RunOptions {
+            solver: SolverKind::Reduced,
+            threads,
+        };
+        // Mid-circle, and at a circle boundary.
+        check(&sc, options, 17, 1e-7);
+        check(&sc, options, 12, 1e-7);
+    }
+    // Interrupted during gap filling.
+    let arc = Scenario::parse(ARC, None).unwrap();
+    let options = RunOptions {
+        solver: SolverKind::Reduced,
+        threads: 2,
+    };
+    check(&arc, options, 36, 1e-7);
+}
+
+#[test]
+fn resumed_full_space_run_matches_an_uninterrupted_one() {
+    let arc = Scenario::parse(ARC, None).unwrap();
+    check(&arc, SolverKind::Full.into(), 20, 1e-6);
+}
+
+#[test]
+fn resuming_rows_of_another_sweep_is_refused() {
+    let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
+    sc.spec.rays.n_z = 12;
+    sc.spec.rays.n_x = 3;
+    let first = run(&sc, SolverKind::Reduced.into(), &[], 5);
+    sc.spec.rays.n_z = 16;
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(&sc, &model).unwrap();
+    let err = resume_boundary(
+        &sc,
+        &model,
+        settings,
+        SolverKind::Reduced,
+        &first.points,
+        &AtomicBool::new(false),
+        |_, _, _| {},
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("cannot resume"), "{err}");
+}
+
+/// The CLI on SIGTERM: finished rows saved, exit code 130 with a resume hint; `--resume`
+/// completes the run; a second resume is refused, and so is one with other settings.
+#[test]
+fn cli_interrupt_and_resume() {
+    use std::process::{Command, Stdio};
+    let exe = env!("CARGO_BIN_EXE_softreach");
+    let dir = std::env::temp_dir().join(format!("softreach-cli-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let args_nz = |nz: &str, extra: &[&str]| {
+        let mut a: Vec<String> = [
+            "boundary",
+            "scenarios/trunk-small.toml",
+            "-o",
+            dir.to_str().unwrap(),
+            "--solver",
+            "full",
+            "--n-z",
+            nz,
+            "--n-x",
+            "3",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let args = |extra: &[&str]| args_nz("24", extra);
+    let child = Command::new(exe)
+        .args(args(&[]))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait until some rows are on disk, then ask it to stop.
+    let t0 = std::time::Instant::now();
+    while !dir.join("resume.json").exists() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if out.status.code() == Some(0) {
+        // The run finished before the signal arrived (a very fast machine): nothing to test.
+        eprintln!("run finished before the signal; skipping the resume part");
+        return;
+    }
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("--resume"), "{stderr}");
+    let state = std::fs::read_to_string(dir.join("resume.json")).unwrap();
+    assert!(state.contains("\"complete\": false"), "{state}");
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(summary.contains("\"interrupted\": true"));
+    // Other settings: refused, nothing changed.
+    let other = Command::new(exe)
+        .args(args_nz("30", &["--resume"]))
+        .output()
+        .unwrap();
+    assert_eq!(other.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&other.stderr).contains("changed"));
+    let done = Command::new(exe)
+        .args(args(&["--resume"]))
+        .output()
+        .unwrap();
+    assert_eq!(
+        done.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let rows = std::fs::read_to_string(dir.join("boundary.csv")).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["interrupted"], false);
+    assert_eq!(summary["operations"]["rays"], 72);
+    let total = summary["operations"]["total"].as_u64().unwrap() as usize;
+    assert_eq!(
+        rows.lines().count(),
+        1 + total,
+        "header + every ray and gap point"
+    );
+    let again = Command::new(exe)
+        .args(args(&["--resume"]))
+        .output()
+        .unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("complete"));
+    std::fs::remove_dir_all(&dir).ok();
+}
