@@ -81,6 +81,27 @@ enum Command {
         /// solved (refused when the scenario, mesh or settings changed).
         #[arg(long)]
         resume: bool,
+        /// Solve only shard I of N of the sweep (every N-th great circle), e.g. one task of a
+        /// Slurm job array; combine the shards' folders with `softreach merge`.
+        #[arg(long, value_name = "I/N", conflicts_with_all = ["resume", "jobs"])]
+        shard: Option<String>,
+        /// Run the sweep as N worker processes (shards, each owning whole great circles, so
+        /// warm starts still chain), then merge and fill the gaps. The output is the same for
+        /// any N. Meant for the full-space solver (Ipopt is not thread-safe).
+        #[arg(long, value_name = "N", conflicts_with = "resume")]
+        jobs: Option<usize>,
+    },
+    /// Merge the folders of a sharded boundary sweep (`boundary --shard I/N`) and fill the gaps.
+    Merge {
+        /// The shards' output folders (any order).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Worker threads for the reduced solver's gap filling (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
     },
     /// Can the tip reach this point? The closest reachable point, its distance and tensions.
     Reach {
@@ -226,9 +247,20 @@ fn main() -> ExitCode {
             solver,
             threads,
             resume,
-        } => cmd_boundary(
-            &mut out, &scenario, &dir, n_z, n_x, &solver, threads, resume,
-        ),
+            shard,
+            jobs,
+        } => match (shard, jobs) {
+            (Some(sh), _) => cmd_shard(&mut out, &scenario, &dir, n_z, n_x, &solver, &sh),
+            (None, Some(j)) => cmd_jobs(&mut out, &scenario, &dir, n_z, n_x, &solver, j, threads),
+            (None, None) => cmd_boundary(
+                &mut out, &scenario, &dir, n_z, n_x, &solver, threads, resume,
+            ),
+        },
+        Command::Merge {
+            dirs,
+            out: dir,
+            threads,
+        } => cmd_merge(&mut out, &dirs, &dir, threads),
         Command::Reach {
             scenario,
             target,
@@ -578,18 +610,7 @@ fn cmd_boundary(
         threads,
     };
     let t0 = Instant::now();
-    let mut sc = Scenario::load(path)?;
-    if let Some(n) = n_z {
-        sc.spec.rays.n_z = n;
-    }
-    if let Some(n) = n_x {
-        sc.spec.rays.n_x = n;
-    }
-    if sc.spec.rays.n_z < 2 || sc.spec.rays.n_x < 1 {
-        return Err(Error::Usage(
-            "--n-z must be at least 2 and --n-x at least 1".into(),
-        ));
-    }
+    let sc = boundary_scenario(path, n_z, n_x)?;
     let (model, _) = sc.build_model()?;
     let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
     log::info!(
@@ -721,6 +742,277 @@ fn cmd_boundary(
             path.display(),
             dir.display()
         );
+        return Ok(ExitCode::from(130));
+    }
+    if s.counters.failed > 0 {
+        return Ok(ExitCode::from(4));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Load a scenario with the `boundary` overrides applied.
+fn boundary_scenario(
+    path: &Path,
+    n_z: Option<usize>,
+    n_x: Option<usize>,
+) -> Result<Scenario, Error> {
+    let mut sc = Scenario::load(path)?;
+    if let Some(n) = n_z {
+        sc.spec.rays.n_z = n;
+    }
+    if let Some(n) = n_x {
+        sc.spec.rays.n_x = n;
+    }
+    if sc.spec.rays.n_z < 2 || sc.spec.rays.n_x < 1 {
+        return Err(Error::Usage(
+            "--n-z must be at least 2 and --n-x at least 1".into(),
+        ));
+    }
+    Ok(sc)
+}
+
+fn cmd_shard(
+    out: &mut String,
+    path: &Path,
+    dir: &Path,
+    n_z: Option<usize>,
+    n_x: Option<usize>,
+    solver: &str,
+    shard: &str,
+) -> Result<ExitCode, Error> {
+    use softreach::io::progress::Progress;
+    use softreach::workspace::boundary::write_csv;
+    use softreach::workspace::run::{
+        SolverKind, boundary_settings, run_boundary_shard, run_fingerprint,
+    };
+    let bad = || Error::Usage(format!("--shard {shard}: expected I/N with 0 <= I < N"));
+    let (i, n) = shard.split_once('/').ok_or_else(bad)?;
+    let (i, n): (usize, usize) = (i.parse().map_err(|_| bad())?, n.parse().map_err(|_| bad())?);
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    let kind: SolverKind = solver.parse()?;
+    let sc = boundary_scenario(path, n_z, n_x)?;
+    let (model, _) = sc.build_model()?;
+    let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
+    let fingerprint = run_fingerprint(&sc, &settings, kind)?;
+    let (nz, nx) = (settings.n_z, settings.n_x);
+    let mut progress = Progress::new(&format!("shard {i}/{n}"));
+    let mut failed = 0;
+    let run = run_boundary_shard(
+        &sc,
+        &model,
+        settings,
+        kind,
+        (i, n),
+        &STOP,
+        |done, planned, p| {
+            failed += usize::from(p.label.as_str() == "failed");
+            progress.update(done, planned, failed);
+        },
+    )?;
+    progress.finish();
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_csv(&dir.join("boundary.csv"), &run.points, model.n_tendons())?;
+    let abs = std::fs::canonicalize(path).map_err(|e| Error::io(path, e))?;
+    let meta = json!({
+        "fingerprint": fingerprint,
+        "shard": i,
+        "shards": n,
+        "scenario": abs,
+        "n_z": nz,
+        "n_x": nx,
+        "solver": kind.as_str(),
+        "rows": run.points.len(),
+        "complete": !run.summary.interrupted,
+    });
+    softreach::io::atomic::write_atomic(&dir.join("shard.json"), |w| writeln!(w, "{meta:#}"))?;
+    wln!(
+        out,
+        "shard         {i}/{n} of {} ({} rays)",
+        abs.display(),
+        run.points.len()
+    );
+    wln!(
+        out,
+        "wrote         {}/{{boundary.csv, shard.json}}",
+        dir.display()
+    );
+    if run.summary.interrupted {
+        eprintln!("interrupted: shard {i}/{n} is incomplete; run it again");
+        return Ok(ExitCode::from(130));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn cmd_jobs(
+    out: &mut String,
+    path: &Path,
+    dir: &Path,
+    n_z: Option<usize>,
+    n_x: Option<usize>,
+    solver: &str,
+    jobs: usize,
+    threads: Option<usize>,
+) -> Result<ExitCode, Error> {
+    if jobs == 0 {
+        return Err(Error::Usage("--jobs must be at least 1".into()));
+    }
+    // Check the inputs once here, before starting any worker.
+    let sc = boundary_scenario(path, n_z, n_x)?;
+    let (model, _) = sc.build_model()?;
+    softreach::workspace::run::boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
+    let exe = std::env::current_exe().map_err(|e| Error::io("softreach executable", e))?;
+    let shards_dir = dir.join("shards");
+    let mut children = Vec::new();
+    for k in 0..jobs {
+        let sd = shards_dir.join(k.to_string());
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.arg("boundary")
+            .arg(path)
+            .arg("-o")
+            .arg(&sd)
+            .arg("--solver")
+            .arg(solver)
+            .arg("--shard")
+            .arg(format!("{k}/{jobs}"));
+        if let Some(n) = n_z {
+            cmd.arg("--n-z").arg(n.to_string());
+        }
+        if let Some(n) = n_x {
+            cmd.arg("--n-x").arg(n.to_string());
+        }
+        cmd.stdout(std::process::Stdio::null());
+        let child = cmd.spawn().map_err(|e| Error::io(&exe, e))?;
+        children.push((k, sd, child));
+    }
+    let mut failed = Vec::new();
+    let mut dirs = Vec::new();
+    for (k, sd, mut child) in children {
+        let status = child.wait().map_err(|e| Error::io(&exe, e))?;
+        if !status.success() {
+            failed.push(format!("worker {k} ({status})"));
+        }
+        dirs.push(sd);
+    }
+    if !failed.is_empty() {
+        return Err(Error::Optimizer(format!(
+            "{} failed; their finished rays are in {}/<k>; rerun the command",
+            failed.join(", "),
+            shards_dir.display()
+        )));
+    }
+    let code = cmd_merge(out, &dirs, dir, threads)?;
+    if code == ExitCode::SUCCESS {
+        let _ = std::fs::remove_dir_all(&shards_dir);
+    }
+    Ok(code)
+}
+
+fn cmd_merge(
+    out: &mut String,
+    dirs: &[PathBuf],
+    dir: &Path,
+    threads: Option<usize>,
+) -> Result<ExitCode, Error> {
+    use softreach::workspace::boundary::read_points;
+    use softreach::workspace::run::{
+        RunOptions, SolverKind, boundary_settings, merge_shards, run_fingerprint,
+        write_boundary_outputs,
+    };
+    let t0 = Instant::now();
+    let mut metas = Vec::new();
+    for d in dirs {
+        let f = d.join("shard.json");
+        let text = std::fs::read_to_string(&f).map_err(|e| Error::io(&f, e))?;
+        let v: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| Error::Usage(format!("{}: {e}", f.display())))?;
+        if v["complete"].as_bool() != Some(true) {
+            return Err(Error::Usage(format!(
+                "{}: shard {} is incomplete; run it again first",
+                f.display(),
+                v["shard"]
+            )));
+        }
+        metas.push((d.clone(), v));
+    }
+    let first = &metas[0].1;
+    let n = first["shards"].as_u64().unwrap_or(0) as usize;
+    let mut seen = vec![false; n];
+    for (d, v) in &metas {
+        if v["fingerprint"] != first["fingerprint"] || v["shards"] != first["shards"] {
+            return Err(Error::Usage(format!(
+                "{} is a shard of another sweep (fingerprint or shard count differ)",
+                d.display()
+            )));
+        }
+        let k = v["shard"].as_u64().unwrap_or(u64::MAX) as usize;
+        if k >= n || std::mem::replace(&mut seen[k], true) {
+            return Err(Error::Usage(format!(
+                "{}: shard {k} given twice or out of range",
+                d.display()
+            )));
+        }
+    }
+    if let Some(k) = seen.iter().position(|s| !s) {
+        return Err(Error::Usage(format!("shard {k}/{n} is missing")));
+    }
+    let path = PathBuf::from(first["scenario"].as_str().unwrap_or_default());
+    let kind: SolverKind = first["solver"].as_str().unwrap_or_default().parse()?;
+    let sc = boundary_scenario(
+        &path,
+        first["n_z"].as_u64().map(|v| v as usize),
+        first["n_x"].as_u64().map(|v| v as usize),
+    )?;
+    let (model, _) = sc.build_model()?;
+    let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
+    if run_fingerprint(&sc, &settings, kind)? != first["fingerprint"].as_str().unwrap_or_default() {
+        return Err(Error::Usage(format!(
+            "{} or its mesh changed since the shards were solved; solve them again",
+            path.display()
+        )));
+    }
+    let shards: Vec<_> = metas
+        .iter()
+        .map(|(d, _)| read_points(&d.join("boundary.csv"), model.n_tendons()))
+        .collect::<Result<_, _>>()?;
+    let threads =
+        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let options = RunOptions {
+        solver: kind,
+        threads: if kind == SolverKind::Full { 1 } else { threads },
+    };
+    let mut progress = softreach::io::progress::Progress::new("merge (gaps)");
+    let run = merge_shards(&sc, &model, settings, options, &shards, &STOP, |d, p, _| {
+        progress.update(d, p, 0)
+    })?;
+    progress.finish();
+    write_boundary_outputs(dir, &run, model.n_tendons())?;
+    let s = &run.summary;
+    wln!(out, "merged        {n} shards of {}", path.display());
+    wln!(
+        out,
+        "solves        {} rays + {} gap points ({} gaps); {} boundary, {} interior, {} failed",
+        s.operations.rays,
+        s.operations.gap_solves,
+        s.counters.gaps,
+        s.counters.boundary,
+        s.counters.interior,
+        s.counters.failed
+    );
+    wln!(
+        out,
+        "wall time     {:.2} s (merge and gaps)",
+        t0.elapsed().as_secs_f64()
+    );
+    wln!(
+        out,
+        "wrote         {}/{{boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg}}",
+        dir.display()
+    );
+    if s.interrupted {
+        eprintln!("interrupted while filling gaps; run merge again");
         return Ok(ExitCode::from(130));
     }
     if s.counters.failed > 0 {

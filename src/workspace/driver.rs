@@ -168,6 +168,9 @@ pub struct Gap {
     pub length: f64,
 }
 
+/// Status of the placeholder rows a shard keeps for other shards' rays.
+pub const SKIPPED: &str = "skipped";
+
 /// How warm starts chain through the sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub enum BlockSeeding {
@@ -201,6 +204,7 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     states: Vec<Option<S::State>>,
     last_good: Option<usize>,
     seeding: BlockSeeding,
+    shard: Option<(usize, usize)>,
     polish: Option<(&'s Model, StaticSolver)>,
 }
 
@@ -220,6 +224,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             states: Vec::new(),
             last_good: None,
             seeding: BlockSeeding::Chain,
+            shard: None,
             polish: None,
         }
     }
@@ -297,6 +302,43 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 None => return Ok(()),
             }
         }
+    }
+
+    /// Solve only shard `index` of `count` of the sweep: the great circles `c` with
+    /// `c % count == index` (and ray 0, which seeds every circle, in every shard; it is
+    /// reported by shard 0 only). Implies [`BlockSeeding::FirstRay`]; no gap filling (that
+    /// happens when the shards are merged). The other rays appear as placeholder rows with
+    /// status [`SKIPPED`], which [`shard_points`](Self::shard_points) leaves out.
+    pub fn with_shard(mut self, index: usize, count: usize) -> Result<Self> {
+        if count == 0 || index >= count {
+            return Err(Error::Usage(format!(
+                "shard {index}/{count}: need 0 <= index < count"
+            )));
+        }
+        self.seeding = BlockSeeding::FirstRay;
+        self.shard = Some((index, count));
+        Ok(self)
+    }
+
+    /// Whether this run solves sweep ray `i` (always true without a shard).
+    pub fn owns(&self, i: usize) -> bool {
+        match self.shard {
+            None => true,
+            Some((k, n)) => i == 0 || (i / self.settings.n_z) % n == k,
+        }
+    }
+
+    /// The rows this shard reports: its own rays (ray 0 in shard 0 only).
+    pub fn shard_points(&self) -> Vec<BoundaryPoint> {
+        self.points
+            .iter()
+            .filter(|p| p.status != SKIPPED)
+            .filter(|p| match self.shard {
+                Some((k, _)) => p.index != 0 || k == 0,
+                None => true,
+            })
+            .cloned()
+            .collect()
     }
 
     /// Seed every great circle of the sweep from the first ray (see [`BlockSeeding`]).
@@ -579,9 +621,37 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         match self.phase {
             Phase::Sweep { next } if next < self.rays.len() => {
                 let ray = self.rays[next];
+                if !self.owns(next) {
+                    // Another shard's ray: a placeholder row, dropped from the shard's output.
+                    self.points.push(BoundaryPoint {
+                        index: next,
+                        kind: PointKind::Ray,
+                        label: PointLabel::Failed,
+                        parent: next,
+                        theta_z: ray.theta_z,
+                        theta_x: ray.theta_x,
+                        v: ray.v,
+                        p: Vector3::repeat(f64::NAN),
+                        u: Vec::new(),
+                        distance: f64::NAN,
+                        status: SKIPPED.into(),
+                        iterations: 0,
+                        residual: f64::NAN,
+                        wall_seconds: 0.0,
+                        start: "none".into(),
+                    });
+                    self.states.push(None);
+                    self.phase = Phase::Sweep { next: next + 1 };
+                    return self.step();
+                }
                 let warm = self.warm_row(next).and_then(|i| self.states[i].as_ref());
                 let res = self.solver.solve_ray(ray.v, warm)?;
                 self.record_ray(next, res).map(Some)
+            }
+            Phase::Sweep { .. } if self.shard.is_some() => {
+                // A shard solves its share of the sweep only; gaps are filled after merging.
+                self.phase = Phase::Done;
+                Ok(None)
             }
             Phase::Sweep { .. } => {
                 self.finish_sweep();

@@ -809,3 +809,84 @@ impl Fnv {
         }
     }
 }
+
+/// Solve shard `index` of `count` of the sweep (see
+/// [`BoundaryDriver::with_shard`]): the rays of every `count`-th great circle, one thread, no
+/// gap filling. The returned run holds only this shard's rows; [`merge_shards`] combines the
+/// shards of a sweep and fills the gaps.
+pub fn run_boundary_shard(
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    kind: SolverKind,
+    (index, count): (usize, usize),
+    stop: &AtomicBool,
+    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<BoundaryRun> {
+    let t0 = Instant::now();
+    macro_rules! sweep {
+        ($solver:expr) => {{
+            let mut solver = $solver;
+            let mut driver = BoundaryDriver::new(&mut solver, settings)
+                .with_polish(model, scenario.newton_settings())?
+                .with_shard(index, count)?;
+            let planned = (0..driver.rays.len()).filter(|&i| driver.owns(i)).count();
+            let mut done = 0;
+            driver.run(stop, |_, p| {
+                done += 1;
+                progress(done, planned, p)
+            })?;
+            let mut run = finish(&driver, scenario, model, kind, t0);
+            run.points = driver.shard_points();
+            run
+        }};
+    }
+    Ok(match kind {
+        SolverKind::Full => sweep!(FullSpaceRaySolver::new(
+            model,
+            FullSpaceSettings::default()
+        )?),
+        SolverKind::Reduced => sweep!(ReducedRaySolver::new(
+            model,
+            ReducedSettings {
+                newton: scenario.newton_settings(),
+                ..ReducedSettings::default()
+            }
+        )?),
+    })
+}
+
+/// Merge the rows of a sweep's shards (in any order) and finish the run: the rows are put back
+/// in ray order, then the gaps are detected and filled. Every ray must be present exactly once.
+pub fn merge_shards(
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    options: impl Into<RunOptions>,
+    shards: &[Vec<BoundaryPoint>],
+    stop: &AtomicBool,
+    progress: impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<BoundaryRun> {
+    let n = settings.n_z * settings.n_x;
+    let mut rows: Vec<BoundaryPoint> = shards.iter().flatten().cloned().collect();
+    rows.sort_by_key(|p| p.index);
+    for (i, p) in rows.iter().enumerate() {
+        if p.index != i || p.kind != super::boundary::PointKind::Ray {
+            return Err(Error::Usage(format!(
+                "cannot merge: ray {i} is {} (the shards must hold every ray of the sweep once)",
+                if p.index > i {
+                    "missing"
+                } else {
+                    "present twice"
+                }
+            )));
+        }
+    }
+    if rows.len() != n {
+        return Err(Error::Usage(format!(
+            "cannot merge: the shards hold {} of the sweep's {n} rays",
+            rows.len()
+        )));
+    }
+    resume_boundary(scenario, model, settings, options, &rows, stop, progress)
+}

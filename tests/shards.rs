@@ -1,0 +1,151 @@
+//! Sharded sweeps (`boundary --shard I/N` + `merge`, and `boundary --jobs N`): the merged
+//! boundary is the same for any number of shards, and bad merges are refused.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const ARC: &str = r#"
+[mesh]
+generator = "beam"
+size = [0.1, 0.01, 0.01]
+cells = [20, 2, 2]
+[material]
+young = 1.0e6
+poisson = 0.3
+[effector]
+point = [0.1, 0.005, 0.005]
+[[tendon]]
+points = [[0.0, 0.005, 0.009], [0.025, 0.005, 0.009], [0.05, 0.005, 0.009], [0.075, 0.005, 0.009], [0.1, 0.005, 0.009]]
+max_tension = 6.0
+[rays]
+center = [0.05, 0.005, 0.03]
+radius = 0.5
+n_z = 16
+n_x = 3
+"#;
+
+fn exe() -> &'static str {
+    env!("CARGO_BIN_EXE_softreach")
+}
+
+fn run(args: &[&str]) -> (i32, String) {
+    let out = Command::new(exe()).args(args).output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// The rows without the wall-time column.
+fn rows(dir: &Path) -> Vec<String> {
+    let text = std::fs::read_to_string(dir.join("boundary.csv")).unwrap();
+    text.lines()
+        .map(|l| {
+            let mut f: Vec<&str> = l.split(',').collect();
+            let n = f.len();
+            f.remove(n - 2); // wall_seconds
+            f.join(",")
+        })
+        .collect()
+}
+
+#[test]
+fn jobs_and_shards_give_the_same_boundary_for_any_count() {
+    let base = std::env::temp_dir().join(format!("softreach-shards-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    std::fs::create_dir_all(&base).unwrap();
+    let scenario = base.join("arc.toml");
+    std::fs::write(&scenario, ARC).unwrap();
+    let sc = scenario.to_str().unwrap();
+    for solver in ["full", "reduced"] {
+        let mut outputs: Vec<PathBuf> = Vec::new();
+        for jobs in [1, 3] {
+            let d = base.join(format!("{solver}-jobs{jobs}"));
+            let (code, err) = run(&[
+                "boundary",
+                sc,
+                "-o",
+                d.to_str().unwrap(),
+                "--solver",
+                solver,
+                "--jobs",
+                &jobs.to_string(),
+            ]);
+            assert_eq!(code, 0, "{err}");
+            assert!(!d.join("shards").exists(), "worker folders are removed");
+            outputs.push(d);
+        }
+        // By hand: two shards, merged in reverse order.
+        let s: Vec<PathBuf> = (0..2)
+            .map(|k| base.join(format!("{solver}-s{k}")))
+            .collect();
+        for (k, d) in s.iter().enumerate() {
+            let (code, err) = run(&[
+                "boundary",
+                sc,
+                "-o",
+                d.to_str().unwrap(),
+                "--solver",
+                solver,
+                "--shard",
+                &format!("{k}/2"),
+            ]);
+            assert_eq!(code, 0, "{err}");
+        }
+        let merged = base.join(format!("{solver}-merged"));
+        let (code, err) = run(&[
+            "merge",
+            s[1].to_str().unwrap(),
+            s[0].to_str().unwrap(),
+            "-o",
+            merged.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        outputs.push(merged);
+        let reference = rows(&outputs[0]);
+        let summary = std::fs::read_to_string(outputs[0].join("summary.json")).unwrap();
+        assert!(summary.contains("\"gaps\": "), "{summary}");
+        assert!(
+            !summary.contains("\"gaps\": 0,"),
+            "the arc has gaps to fill: {summary}"
+        );
+        assert_eq!(reference.len(), 1 + 48 + 5 * reference_gaps(&summary));
+        for o in &outputs[1..] {
+            assert_eq!(rows(o), reference, "{solver}: {} differs", o.display());
+        }
+        // A merge with a shard missing, or twice, is refused.
+        let (code, err) = run(&[
+            "merge",
+            s[0].to_str().unwrap(),
+            "-o",
+            base.join("x").to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2);
+        assert!(err.contains("missing"), "{err}");
+        let (code, err) = run(&[
+            "merge",
+            s[0].to_str().unwrap(),
+            s[0].to_str().unwrap(),
+            "-o",
+            base.join("x").to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2);
+        assert!(err.contains("twice"), "{err}");
+    }
+    let (code, err) = run(&[
+        "boundary",
+        sc,
+        "-o",
+        base.join("y").to_str().unwrap(),
+        "--shard",
+        "2/2",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--shard 2/2"), "{err}");
+    std::fs::remove_dir_all(&base).ok();
+}
+
+fn reference_gaps(summary: &str) -> usize {
+    let v: serde_json::Value = serde_json::from_str(summary).unwrap();
+    v["counters"]["gaps"].as_u64().unwrap() as usize
+}
