@@ -124,22 +124,27 @@ fn scenario(layers: usize, rings: usize, n_z: usize, n_x: usize) -> Scenario {
     sc
 }
 
-/// Full-space settings of a named variant (`--tune`): the default plus one change.
+/// Full-space settings of a named variant (`--tune`): the default plus the changes joined by
+/// `&` (e.g. `pivot_order=4&mumps_scaling=1`).
 fn variant(name: &str) -> FullSpaceSettings {
     let mut s = FullSpaceSettings::default();
+    for part in name.split('&') {
+        apply(&mut s, part);
+    }
+    s
+}
+
+/// One change of a variant.
+fn apply(s: &mut FullSpaceSettings, name: &str) {
     let raw = |s: &mut FullSpaceSettings, k: &str, v: RawOption| {
         s.ipopt.raw.push((k.to_string(), v));
     };
     if let Some(p) = name.strip_prefix("pivot_order=") {
-        raw(
-            &mut s,
-            "mumps_pivot_order",
-            RawOption::Int(p.parse().unwrap()),
-        );
+        raw(s, "mumps_pivot_order", RawOption::Int(p.parse().unwrap()));
     } else if let Some(p) = name.strip_prefix("mumps_scaling=") {
-        raw(&mut s, "mumps_scaling", RawOption::Int(p.parse().unwrap()));
+        raw(s, "mumps_scaling", RawOption::Int(p.parse().unwrap()));
     } else if let Some(p) = name.strip_prefix("pivtol=") {
-        raw(&mut s, "mumps_pivtol", RawOption::Num(p.parse().unwrap()));
+        raw(s, "mumps_pivtol", RawOption::Num(p.parse().unwrap()));
     } else if let Some(p) = name.strip_prefix("linear_solver=") {
         s.ipopt.linear_solver = p.to_string();
     } else if let Some(p) = name.strip_prefix("mu_init=") {
@@ -164,23 +169,18 @@ fn variant(name: &str) -> FullSpaceSettings {
             (_, Ok(x)) => RawOption::Num(x),
             _ => RawOption::Str(v.to_string()),
         };
-        raw(&mut s, k, v);
+        raw(s, k, v);
     } else {
         match name {
             "default" => {}
             "monotone" => s.ipopt.mu_strategy = MuStrategy::Monotone,
             "diag" => {
                 s.ipopt.print_level = 5;
-                raw(
-                    &mut s,
-                    "print_timing_statistics",
-                    RawOption::Str("yes".into()),
-                );
+                raw(s, "print_timing_statistics", RawOption::Str("yes".into()));
             }
             _ => panic!("unknown variant {name}"),
         }
     }
-    s
 }
 
 /// One configuration in this process: prints `RESULT k=v ...` and, with `--points`, one
@@ -271,8 +271,8 @@ fn child() {
     if flag("--points") {
         for p in &points {
             println!(
-                "PT {} {:.15e} {:.15e} {:.15e} {} {:.4} {}",
-                p.index, p.p.x, p.p.y, p.p.z, p.iterations, p.wall_seconds, p.start
+                "PT {} {:.15e} {:.15e} {:.15e} {} {:.4} {} {}",
+                p.index, p.p.x, p.p.y, p.p.z, p.iterations, p.wall_seconds, p.start, p.status
             );
         }
     }
@@ -518,9 +518,10 @@ fn tune() {
     );
     println!(
         "| variant | solves | run wall | CPU | median warm ray | mean per ray | first (cold) ray | \
-         iterations (total; warm median) | failed | cold retries | max ‖Δp‖ vs default |"
+         iterations (total; warm median) | ms per iteration | failed | cold retries | \
+         max ‖Δp‖ vs default |"
     );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for name in list.split(',').filter(|s| !s.is_empty()) {
         let a = vec![
             "--variant".into(),
@@ -534,7 +535,7 @@ fn tune() {
             "--points".into(),
         ];
         let Some(o) = run_child(&a) else {
-            println!("| {name} | did not run (see stderr) | | | | | | | | | |");
+            println!("| {name} | did not run (see stderr) | | | | | | | | | | |");
             continue;
         };
         let dev = match &base {
@@ -558,7 +559,7 @@ fn tune() {
         let n = o.f("solves").max(1.0);
         println!(
             "| {name} | {} | {:.2} s | {:.2} s | {:.3} s | {:.3} s | {:.2} s ({} it) | {}; {} | \
-             {} | {} | {dev} |",
+             {:.0} | {} | {} | {dev} |",
             o.s("solves"),
             o.f("wall"),
             o.f("cpu"),
@@ -568,6 +569,7 @@ fn tune() {
             o.s("first_it"),
             o.s("iterations"),
             o.s("warm_it_median"),
+            o.f("solve_sum") / o.f("iterations") * 1e3,
             o.s("failed"),
             (o.f("not_warm") - 1.0).max(0.0),
         );

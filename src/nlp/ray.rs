@@ -772,7 +772,15 @@ pub struct FullSpaceSettings {
     ///   capped, all 36 converge in 987, the worst in 51;
     /// - the adaptive barrier update ([`MuStrategy::Adaptive`]): with the cap, the monotone
     ///   default needs about as many iterations on trunk-small (496 vs 488) but 1022 in 284 s
-    ///   vs 987 in 216 s on the fine trunk.
+    ///   vs 987 in 216 s on the fine trunk;
+    /// - `mumps_pivot_order = 4` (PORD; Ipopt's default 7 lets MUMPS choose, and it chose AMF
+    ///   here: the same iterates as an explicit 2): one KKT factorization per iteration costs
+    ///   64 instead of 198 ms at 2508 free DOFs (40 warm-chained rays: 18.7 s instead of 61.2 s,
+    ///   median warm ray 0.30 s instead of 0.69 s) and 463 instead of 2527 ms at 9990 (6 rays),
+    ///   same iterations and no failures, and boundary points within 1.2e-9 m of the reduced
+    ///   solver's (the AMF run was 1.5e-7 m off on one ray). AMD (0) was close; SCOTCH (3), QAMD
+    ///   (6) slower; METIS (5) is not compiled into Debian's MUMPS (`cargo bench --bench scaling
+    ///   -- --tune`, see `vendor-notes.md`).
     pub ipopt: IpoptOptions,
     /// Units of the scaled problem. Default `None`: [`RayScaling::for_model`].
     pub scaling: Option<RayScaling>,
@@ -793,7 +801,10 @@ impl Default for FullSpaceSettings {
         FullSpaceSettings {
             ipopt: IpoptOptions {
                 mu_strategy: MuStrategy::Adaptive,
-                raw: vec![("theta_max_fact".into(), RawOption::Num(10.0))],
+                raw: vec![
+                    ("theta_max_fact".into(), RawOption::Num(10.0)),
+                    ("mumps_pivot_order".into(), RawOption::Int(4)),
+                ],
                 ..IpoptOptions::default()
             },
             scaling: None,
