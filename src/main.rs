@@ -155,6 +155,10 @@ enum Command {
         /// Worker threads (default: one per core); the output does not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Continue the interrupted run in the output folder (same options): the finished
+        /// blocks are kept, the rest is solved.
+        #[arg(long)]
+        resume: bool,
     },
     /// Validate the boundary against the forward cloud: overlay figure, enclosure, distances,
     /// the paper's Tables I-II (report.md, report.json); or, with --combine, Fig. 11 from
@@ -275,7 +279,10 @@ fn main() -> ExitCode {
             samples,
             seed,
             threads,
-        } => cmd_forward(&mut out, &scenario, &dir, nd, samples, seed, threads),
+            resume,
+        } => cmd_forward(
+            &mut out, &scenario, &dir, nd, samples, seed, threads, resume,
+        ),
         Command::Report {
             scenario,
             out: dir,
@@ -1156,6 +1163,7 @@ fn cmd_compare(
     })
 }
 
+#[allow(clippy::too_many_arguments)]
 fn cmd_forward(
     out: &mut String,
     path: &Path,
@@ -1164,8 +1172,11 @@ fn cmd_forward(
     samples: Option<usize>,
     seed: u64,
     threads: Option<usize>,
+    resume: bool,
 ) -> Result<ExitCode, Error> {
-    use softreach::forward::{ForwardSettings, TensionSet, run_forward, write_forward_outputs};
+    use softreach::forward::{
+        ForwardSettings, TensionSet, read_forward_csv, resume_forward, write_forward_outputs,
+    };
     let (sc, model, _) = load(path)?;
     let tensions = match samples {
         Some(count) => TensionSet::Samples { count, seed },
@@ -1173,9 +1184,44 @@ fn cmd_forward(
     };
     let mut settings = ForwardSettings::new(tensions, sc.newton_settings());
     settings.threads = threads;
-    let run = run_forward(Some(&sc), &model, &settings)?;
+    // Everything but the thread count determines the rows.
+    let key = format!(
+        "{:?} {:?} {}",
+        settings.tensions, settings.newton, settings.block_len
+    );
+    let fingerprint = softreach::workspace::run::inputs_fingerprint(&sc, &[key.as_bytes()])?;
+    let state_file = dir.join("resume.json");
+    let previous = if resume {
+        read_resume_state(&state_file, &fingerprint)?;
+        read_forward_csv(&dir.join("forward.csv"))?
+    } else {
+        Vec::new()
+    };
+    let progress = std::sync::Mutex::new(softreach::io::progress::Progress::new("forward"));
+    let run = resume_forward(
+        Some(&sc),
+        &model,
+        &settings,
+        &previous,
+        &STOP,
+        &|done, total| {
+            if let Ok(mut p) = progress.lock() {
+                p.update(done, total, 0);
+            }
+        },
+    )?;
+    if let Ok(mut p) = progress.lock() {
+        p.finish();
+    }
     write_forward_outputs(dir, &run)?;
     let s = &run.summary;
+    let state = json!({
+        "fingerprint": fingerprint,
+        "rows": s.points,
+        "complete": !s.interrupted,
+        "resume": format!("softreach forward {} -o {} --resume (with the same options)", path.display(), dir.display()),
+    });
+    softreach::io::atomic::write_atomic(&state_file, |w| writeln!(w, "{state:#}"))?;
     wln!(out, "scenario      {}", path.display());
     wln!(out, "free dofs     {}", model.n_free);
     wln!(
@@ -1205,6 +1251,15 @@ fn cmd_forward(
         "wrote         {}/{{forward.csv, forward.vtp, summary.json}}",
         dir.display()
     );
+    if s.interrupted {
+        eprintln!(
+            "interrupted: {} of {} points done (whole blocks) and saved in {}; continue with the same command plus --resume",
+            s.points,
+            s.planned_points,
+            dir.display()
+        );
+        return Ok(ExitCode::from(130));
+    }
     if s.failures > 0 {
         return Ok(ExitCode::from(4));
     }

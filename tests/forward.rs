@@ -255,3 +255,38 @@ fn cli_forward_writes_outputs_and_rejects_bad_input() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--nd must be at least 2"));
     std::fs::remove_dir_all(dir).ok();
 }
+
+#[test]
+fn interrupted_run_resumes_to_the_same_points() {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let (sc, model) = small();
+    let mut s = ForwardSettings::new(TensionSet::Grid { n_d: 11 }, sc.newton_settings());
+    s.block_len = 200;
+    s.threads = Some(1);
+    let full = run_forward(Some(&sc), &model, &s).unwrap();
+    assert!(!full.summary.interrupted);
+    let stop = AtomicBool::new(false);
+    let first = softreach::forward::resume_forward(Some(&sc), &model, &s, &[], &stop, &|d, _| {
+        if d >= 450 {
+            stop.store(true, Ordering::Relaxed);
+        }
+    })
+    .unwrap();
+    assert!(first.summary.interrupted);
+    // Whole blocks only: 2 blocks of 200 finished before the stop at point 450.
+    assert_eq!(first.points.len(), 400);
+    let resumed = softreach::forward::resume_forward(
+        Some(&sc),
+        &model,
+        &s,
+        &first.points,
+        &AtomicBool::new(false),
+        &|_, _| {},
+    )
+    .unwrap();
+    assert!(!resumed.summary.interrupted);
+    assert_eq!(resumed.points.len(), full.points.len());
+    for (a, b) in resumed.points.iter().zip(&full.points) {
+        assert_eq!(a.csv_row(), b.csv_row());
+    }
+}

@@ -324,6 +324,9 @@ pub struct ForwardPoint {
 pub struct ForwardSummary {
     /// The scenario file.
     pub scenario: Option<PathBuf>,
+    /// True when the run was stopped before every block was solved (the points of the
+    /// finished blocks are kept; `forward --resume` solves the rest).
+    pub interrupted: bool,
     /// softreach version.
     pub tool_version: String,
     /// Mesh size.
@@ -404,15 +407,20 @@ fn predict(hist: &VecDeque<(Vec<f64>, Vec<f64>)>, u: &[f64], order: usize, q: &m
 }
 
 /// Logs progress every 5 % of the points.
-struct Progress {
+/// A solved block's points and work, or None when it was abandoned (stop requested).
+type BlockResult = Option<(Vec<ForwardPoint>, SolveCounters)>;
+
+struct Progress<'a> {
     done: AtomicUsize,
     total: usize,
     t0: Instant,
+    on_point: &'a (dyn Fn(usize, usize) + Sync),
 }
 
-impl Progress {
+impl Progress<'_> {
     fn tick(&self) {
         let d = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        (self.on_point)(d, self.total);
         if d * 20 / self.total != (d - 1) * 20 / self.total {
             log::info!(
                 "forward: {d}/{} points ({}%), {:.1} s",
@@ -429,13 +437,17 @@ fn run_block(
     settings: &ForwardSettings,
     plan: &Plan,
     block: std::ops::Range<usize>,
-    progress: &Progress,
-) -> Result<(Vec<ForwardPoint>, SolveCounters)> {
+    progress: &Progress<'_>,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<BlockResult> {
     let mut solver = ChordSolver::new(model, settings.newton.clone(), settings.chord.clone())?;
     let mut hist: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::with_capacity(4);
     let mut q = vec![0.0; model.n_free];
     let mut out = Vec::with_capacity(block.len());
     for w in block {
+        if stop.load(Ordering::Relaxed) {
+            return Ok(None); // abandoned: a resumed run solves the whole block again
+        }
         let idx = plan.walk[w];
         let u = plan.tensions(w);
         if hist.is_empty() {
@@ -472,7 +484,7 @@ fn run_block(
         });
         progress.tick();
     }
-    Ok((out, solver.counters))
+    Ok(Some((out, solver.counters)))
 }
 
 /// Run the forward method on `model`.
@@ -480,6 +492,29 @@ pub fn run_forward(
     scenario: Option<&Scenario>,
     model: &Model,
     settings: &ForwardSettings,
+) -> Result<ForwardRun> {
+    resume_forward(
+        scenario,
+        model,
+        settings,
+        &[],
+        &std::sync::atomic::AtomicBool::new(false),
+        &|_, _| {},
+    )
+}
+
+/// [`run_forward`], resumable and interruptible: the blocks whose points are all in
+/// `previous` (rows of an interrupted run with the same settings) are kept as they are, only
+/// the others are solved. When `stop` becomes true, blocks in flight are abandoned and the
+/// run returns the finished blocks with `summary.interrupted` set. `on_point(done, total)` is
+/// called after every solved point (from the worker threads).
+pub fn resume_forward(
+    scenario: Option<&Scenario>,
+    model: &Model,
+    settings: &ForwardSettings,
+    previous: &[ForwardPoint],
+    stop: &std::sync::atomic::AtomicBool,
+    on_point: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<ForwardRun> {
     settings.validate()?;
     let t0 = Instant::now();
@@ -503,23 +538,49 @@ pub fn run_forward(
         blocks.len(),
         model.n_free
     );
+    // Blocks already solved by the interrupted run being resumed.
+    let mut have: std::collections::HashMap<usize, &ForwardPoint> =
+        std::collections::HashMap::with_capacity(previous.len());
+    for p in previous {
+        have.insert(p.index, p);
+    }
+    let kept: Vec<Option<Vec<ForwardPoint>>> = blocks
+        .iter()
+        .map(|b| {
+            walk[b.clone()]
+                .iter()
+                .map(|i| have.get(i).map(|&p| p.clone()))
+                .collect::<Option<Vec<_>>>()
+        })
+        .collect();
+    let done0: usize = kept.iter().flatten().map(Vec::len).sum();
     let progress = Progress {
-        done: AtomicUsize::new(0),
+        done: AtomicUsize::new(done0),
         total: walk.len(),
         t0,
+        on_point,
     };
-    let results: Vec<Result<(Vec<ForwardPoint>, SolveCounters)>> = pool.install(|| {
+    let results: Vec<Result<BlockResult>> = pool.install(|| {
         blocks
             .par_iter()
-            .map(|b| run_block(model, settings, &plan, b.clone(), &progress))
+            .zip(&kept)
+            .map(|(b, k)| match k {
+                Some(points) => Ok(Some((points.clone(), SolveCounters::default()))),
+                None => run_block(model, settings, &plan, b.clone(), &progress, stop),
+            })
             .collect()
     });
     let mut points = Vec::with_capacity(walk.len());
     let mut counters = SolveCounters::default();
+    let mut interrupted = false;
     for r in results {
-        let (p, c) = r?;
-        points.extend(p);
-        counters.add(&c);
+        match r? {
+            Some((p, c)) => {
+                points.extend(p);
+                counters.add(&c);
+            }
+            None => interrupted = true,
+        }
     }
     points.sort_unstable_by_key(|p| p.index);
     let wall = t0.elapsed().as_secs_f64();
@@ -549,6 +610,7 @@ pub fn run_forward(
         factorizations: counters.factorizations,
         threads,
         blocks: blocks.len(),
+        interrupted,
         wall_seconds: wall,
         seconds_per_point: wall / n.max(1) as f64,
     };

@@ -776,18 +776,23 @@ pub fn run_fingerprint(
     settings: &BoundarySettings,
     kind: SolverKind,
 ) -> Result<String> {
+    let settings =
+        serde_json::to_string(settings).map_err(|e| Error::Usage(format!("settings: {e}")))?;
+    inputs_fingerprint(scenario, &[settings.as_bytes(), kind.as_str().as_bytes()])
+}
+
+/// A fingerprint (16 hex digits, FNV-1a 64) of a scenario's text, its mesh file's bytes, the
+/// tool version and `extra` (the run's settings): what `--resume` compares.
+pub fn inputs_fingerprint(scenario: &Scenario, extra: &[&[u8]]) -> Result<String> {
     let mut h = Fnv::default();
     h.add(scenario.source().as_bytes());
     if let Some(file) = &scenario.spec.mesh.file {
         let path = scenario.base_dir().join(file);
         h.add(&std::fs::read(&path).map_err(|e| Error::io(&path, e))?);
     }
-    h.add(
-        serde_json::to_string(settings)
-            .map_err(|e| Error::Usage(format!("settings: {e}")))?
-            .as_bytes(),
-    );
-    h.add(kind.as_str().as_bytes());
+    for e in extra {
+        h.add(e);
+    }
     h.add(env!("CARGO_PKG_VERSION").as_bytes());
     Ok(format!("{:016x}", h.0))
 }
