@@ -8,7 +8,7 @@ use crate::fem::model::Model;
 use crate::io::plot::{Layer, three_view};
 use crate::io::vtu::{PointField, write_vtp_points};
 use crate::nlp::ray::RayResult;
-use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver, RayState};
+use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver};
 use crate::nlp::reduced::{EvalCounters, ReducedRaySolver, ReducedSettings, ReducedState};
 use crate::scenario::Scenario;
 use crate::statics::{Start, StaticSolver};
@@ -682,8 +682,10 @@ pub struct ReachAnswer {
     pub wall_seconds: f64,
 }
 
-/// Can the tip reach `target`? Solves eq. 4 from several starts — rest, and the best points of
-/// a coarse tension grid (3 values per tendon) — and keeps the closest acceptable answer.
+/// Can the tip reach `target`? Solves eq. 4 with the reduced ray solver from several starts —
+/// mid-range tensions, and the best points of a coarse tension grid (3 values per tendon) —
+/// and keeps the closest acceptable answer. (The full-space solver, tried from the same
+/// starts, failed from all of them on a target 1 m above the small trunk.)
 pub fn reach(
     model: &Model,
     target: Vector3<f64>,
@@ -691,11 +693,16 @@ pub fn reach(
     newton: crate::statics::NewtonSettings,
 ) -> Result<ReachAnswer> {
     let t0 = Instant::now();
-    let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
-    let mut best: Option<crate::nlp::ray::RayResult> = None;
+    let mut solver = ReducedRaySolver::new(
+        model,
+        ReducedSettings {
+            newton: newton.clone(),
+            ..ReducedSettings::default()
+        },
+    )?;
+    let mut best: Option<RayResult<ReducedState>> = None;
     let mut starts = 0;
-    let consider = |r: crate::nlp::ray::RayResult,
-                    best: &mut Option<crate::nlp::ray::RayResult>| {
+    let consider = |r: RayResult<ReducedState>, best: &mut Option<RayResult<ReducedState>>| {
         let ok = r.status.is_acceptable() && r.residual <= 1e-6;
         if ok && best.as_ref().is_none_or(|b| r.distance < b.distance) {
             *best = Some(r);
@@ -734,17 +741,8 @@ pub fn reach(
         }
         grid.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (_, u, q) in grid.into_iter().take(2) {
-            let n = nu + model.n_free;
-            let mut x = vec![0.0; n];
-            solver.nlp().scale_into(&u, &q, &mut x);
-            let state = RayState {
-                x,
-                z_l: vec![0.0; n],
-                z_u: vec![0.0; n],
-                lambda: vec![0.0; model.n_free],
-            };
             starts += 1;
-            let r = solver.solve_ray(target, Some(&state))?;
+            let r = solver.solve_ray(target, Some(&ReducedState { u, q }))?;
             consider(r, &mut best);
         }
     }
