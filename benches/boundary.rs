@@ -31,7 +31,14 @@ fn factorization_seconds(model: &softreach::fem::model::Model) -> f64 {
     let mut r = vec![0.0; model.n_free];
     let mut k = vec![0.0; model.pattern.nnz()];
     model
-        .assemble_into(&q, &u, 1.0, &mut r, Some(&mut k), &mut ModelScratch::default())
+        .assemble_into(
+            &q,
+            &u,
+            1.0,
+            &mut r,
+            Some(&mut k),
+            &mut ModelScratch::default(),
+        )
         .expect("assembly at rest");
     let mut chol = SparseCholesky::new(&model.pattern).expect("symbolic analysis");
     let mut times: Vec<f64> = (0..21)
