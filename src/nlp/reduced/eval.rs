@@ -21,7 +21,7 @@ use crate::error::{Error, Result};
 use crate::fem::hessian::HessianScratch;
 use crate::fem::model::{Model, ModelScratch, norm};
 use crate::statics::linear::SparseCholesky;
-use crate::statics::{NewtonSettings, Start, StaticSolver};
+use crate::statics::{Equilibrium, NewtonSettings, Start, StaticSolver};
 
 /// Work counters of a [`ReducedEvaluator`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
@@ -223,30 +223,22 @@ impl<'m> ReducedEvaluator<'m> {
     pub fn set_base_from_rest(&mut self, u: &[f64]) -> Result<bool> {
         self.check_u(u)?;
         self.clear();
-        let f0 = self.fallback.factorizations();
-        let eq = self.fallback.solve(self.model, u, Start::Rest);
-        self.counters.factorizations += self.fallback.factorizations() - f0;
         self.counters.equilibria += 1;
-        match eq {
-            Ok(eq) if eq.converged => {
-                self.counters.newton_iterations += eq.iterations;
+        match safeguarded(
+            &mut self.fallback,
+            &mut self.counters,
+            self.model,
+            u,
+            Start::Rest,
+        )? {
+            Some(eq) => {
                 self.u.copy_from_slice(u);
                 self.q.copy_from_slice(&eq.q);
                 self.base_residual = eq.residual;
                 self.have_base = true;
                 Ok(true)
             }
-            Ok(_) => {
-                self.counters.failures += 1;
-                Ok(false)
-            }
-            Err(Error::NotConverged { message: m, .. })
-            | Err(Error::InvalidState { message: m, .. }) => {
-                log::debug!("no equilibrium from rest at u = {u:?}: {m}");
-                self.counters.failures += 1;
-                Ok(false)
-            }
-            Err(e) => Err(e),
+            None => Ok(false),
         }
     }
 
@@ -269,13 +261,6 @@ impl<'m> ReducedEvaluator<'m> {
     /// The base stays unchanged; [`accept`](Self::accept) makes the trial the new base.
     /// Returns false when no equilibrium was found (the trial is then rejected).
     pub fn trial(&mut self, u: &[f64]) -> Result<bool> {
-        self.trial_with(u, true)
-    }
-
-    /// [`trial`](Self::trial), with the safeguarded fallback solver only when `fallback` is
-    /// true (without it a trial costs at most a few factorizations, and a caller that can
-    /// shorten its step instead may prefer that).
-    pub fn trial_with(&mut self, u: &[f64], fallback: bool) -> Result<bool> {
         self.check_u(u)?;
         if !self.have_base {
             return Err(Error::Usage("reduced evaluator: no base point".into()));
@@ -311,75 +296,36 @@ impl<'m> ReducedEvaluator<'m> {
             self.trial_ok = true;
             return Ok(true);
         }
-        if !fallback {
-            return Ok(false);
-        }
         // Safeguarded fallback from the base (continuation in u with line search). Measured
         // on the 864 rays of the 3-tendon trunk: starting it from the predictor instead took
         // 3942 instead of 3547 factorizations (the tangent is often indefinite there).
         self.counters.fallbacks += 1;
-        let f0 = self.fallback.factorizations();
-        let res = self.fallback.solve(
-            self.model,
-            u,
-            Start::From {
-                q: &self.q,
-                u: &self.u,
-            },
-        );
-        self.counters.factorizations += self.fallback.factorizations() - f0;
-        match res {
-            Ok(eq) if eq.converged => {
-                self.counters.newton_iterations += eq.iterations;
+        let start = Start::From {
+            q: &self.q,
+            u: &self.u,
+        };
+        match safeguarded(&mut self.fallback, &mut self.counters, self.model, u, start)? {
+            Some(eq) => {
                 self.q_trial.copy_from_slice(&eq.q);
                 self.trial_residual = eq.residual;
                 self.trial_kv = false;
                 self.trial_ok = true;
                 Ok(true)
             }
-            Ok(_) => {
-                self.counters.failures += 1;
-                Ok(false)
-            }
-            Err(Error::NotConverged { message: m, .. })
-            | Err(Error::InvalidState { message: m, .. }) => {
-                log::debug!("no equilibrium at u = {u:?}: {m}");
-                self.counters.failures += 1;
-                Ok(false)
-            }
-            Err(e) => Err(e),
+            None => Ok(false),
         }
     }
 
     /// Chord iterations with the base point's factor (residual assemblies and back-solves
     /// only), while they contract fast; true when converged.
     fn chord_trial(&mut self) -> Result<ChordOutcome> {
-        let model = self.model;
         let mut prev = f64::INFINITY;
         let mut first = f64::INFINITY;
         let mut outcome = ChordOutcome::Worse;
         for _ in 0..self.max_chord {
-            let scale = match model.assemble_into(
-                &self.q_trial,
-                &self.u_trial,
-                1.0,
-                &mut self.r,
-                None,
-                &mut self.scratch,
-            ) {
-                Ok(s) => s,
-                Err(Error::InvalidState { .. }) => return Ok(ChordOutcome::Worse),
-                Err(e) => return Err(e),
-            };
-            let rn = norm(&self.r);
-            let rel = if rn == 0.0 {
-                0.0
-            } else {
-                rn / scale.max(f64::MIN_POSITIVE)
-            };
-            if !rel.is_finite() {
+            let Some(rel) = self.trial_residual_at(false)? else {
                 return Ok(ChordOutcome::Worse);
-            }
+            };
             // Chord steps are cheap: go a thousand times below the tolerance (derivatives and
             // φ at the point are then as accurate as after Newton's quadratic last step),
             // but accept the tolerance where round-off stops the contraction.
@@ -401,48 +347,62 @@ impl<'m> ReducedEvaluator<'m> {
             }
             prev = rel;
             self.counters.chord_iterations += 1;
-            for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
-                *d = -ri;
-            }
-            self.chol.solve_in_place(&mut self.tmp)?;
-            for (qi, d) in self.q_trial.iter_mut().zip(&self.tmp) {
-                *qi += d;
-            }
+            self.correct_trial()?;
         }
         Ok(outcome)
     }
 
+    /// The residual at the trial point into `r` (with `tangent`, K into `kv` too): its
+    /// relative norm, or None at an invalid point (inverted elements, non-finite values).
+    fn trial_residual_at(&mut self, tangent: bool) -> Result<Option<f64>> {
+        let kv = if tangent {
+            Some(&mut self.kv[..])
+        } else {
+            None
+        };
+        let scale = match self.model.assemble_into(
+            &self.q_trial,
+            &self.u_trial,
+            1.0,
+            &mut self.r,
+            kv,
+            &mut self.scratch,
+        ) {
+            Ok(s) => s,
+            Err(Error::InvalidState { .. }) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        let rn = norm(&self.r);
+        let rel = if rn == 0.0 {
+            0.0
+        } else {
+            rn / scale.max(f64::MIN_POSITIVE)
+        };
+        Ok(rel.is_finite().then_some(rel))
+    }
+
+    /// `q_trial -= F⁻¹ r` with the factor `F` in `chol` and the residual in `r`.
+    fn correct_trial(&mut self) -> Result<()> {
+        for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
+            *d = -ri;
+        }
+        self.chol.solve_in_place(&mut self.tmp)?;
+        for (qi, d) in self.q_trial.iter_mut().zip(&self.tmp) {
+            *qi += d;
+        }
+        Ok(())
+    }
+
     /// Plain Newton from `q_trial`; true when converged (then `kv` holds K(q_trial)).
     fn newton_trial(&mut self) -> Result<bool> {
-        let model = self.model;
         let mut prev = f64::INFINITY;
         // `kv` is about to be overwritten with trial tangents.
         self.kv_base = false;
         for it in 0..=self.max_newton {
-            let scale = match model.assemble_into(
-                &self.q_trial,
-                &self.u_trial,
-                1.0,
-                &mut self.r,
-                Some(&mut self.kv),
-                &mut self.scratch,
-            ) {
-                Ok(s) => s,
-                Err(Error::InvalidState { .. }) => {
-                    log::trace!("Newton from the predictor: inverted elements at iteration {it}");
-                    return Ok(false);
-                }
-                Err(e) => return Err(e),
-            };
-            let rn = norm(&self.r);
-            let rel = if rn == 0.0 {
-                0.0
-            } else {
-                rn / scale.max(f64::MIN_POSITIVE)
-            };
-            if !rel.is_finite() {
+            let Some(rel) = self.trial_residual_at(true)? else {
+                log::trace!("Newton from the predictor: invalid point at iteration {it}");
                 return Ok(false);
-            }
+            };
             if rel <= self.rtol {
                 self.trial_residual = rel;
                 self.trial_kv = true;
@@ -457,20 +417,13 @@ impl<'m> ReducedEvaluator<'m> {
             }
             prev = rel;
             self.counters.factorizations += 1;
+            self.factored = false; // the factor no longer belongs to the base
             if !self.chol.factorize(&self.kv) {
                 log::trace!("Newton from the predictor: indefinite tangent at iteration {it}");
-                self.factored = false;
                 return Ok(false);
             }
-            self.factored = false; // the factor no longer belongs to the base
             self.counters.newton_iterations += 1;
-            for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
-                *d = -ri;
-            }
-            self.chol.solve_in_place(&mut self.tmp)?;
-            for (qi, d) in self.q_trial.iter_mut().zip(&self.tmp) {
-                *qi += d;
-            }
+            self.correct_trial()?;
         }
         Ok(false)
     }
@@ -608,6 +561,37 @@ impl<'m> ReducedEvaluator<'m> {
         // Symmetrize round-off.
         let h = (&h + h.transpose()) * 0.5;
         Ok((grad, h))
+    }
+}
+
+/// An equilibrium at `u` by the safeguarded static solver (line search, shifted tangents,
+/// load stepping), its work counted; None (a failure counted) when it finds none.
+fn safeguarded(
+    fallback: &mut StaticSolver,
+    counters: &mut EvalCounters,
+    model: &Model,
+    u: &[f64],
+    start: Start<'_>,
+) -> Result<Option<Equilibrium>> {
+    let f0 = fallback.factorizations();
+    let res = fallback.solve(model, u, start);
+    counters.factorizations += fallback.factorizations() - f0;
+    match res {
+        Ok(eq) if eq.converged => {
+            counters.newton_iterations += eq.iterations;
+            Ok(Some(eq))
+        }
+        Ok(_) => {
+            counters.failures += 1;
+            Ok(None)
+        }
+        Err(Error::NotConverged { message: m, .. })
+        | Err(Error::InvalidState { message: m, .. }) => {
+            log::debug!("no equilibrium at u = {u:?}: {m}");
+            counters.failures += 1;
+            Ok(None)
+        }
+        Err(e) => Err(e),
     }
 }
 

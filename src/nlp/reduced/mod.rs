@@ -500,21 +500,18 @@ impl Nlp for ReducedNlp<'_, '_> {
         if !self.at(x) {
             return false;
         }
-        let s = &mut *self.solver;
-        let j = match s.ev.effector_jacobian() {
-            Ok(j) => j,
-            Err(Error::LinearSolver(_)) => return false,
+        let v = self.v;
+        match self.solver.scaled_gradient(v) {
+            Ok(gs) => {
+                g.copy_from_slice(gs.as_slice());
+                true
+            }
+            Err(Error::LinearSolver(_)) => false,
             Err(e) => {
                 self.error.get_or_insert(e);
-                return false;
+                false
             }
-        };
-        let w = s.ev.effector() - self.v;
-        let l2 = s.length * s.length;
-        for (k, gk) in g.iter_mut().enumerate() {
-            *gk = (0..3).map(|i| j[(i, k)] * w[i]).sum::<f64>() * s.ubar[k] / l2;
         }
-        true
     }
     fn constraints(&mut self, x: &[f64], _: &mut [f64]) -> bool {
         self.at(x)
