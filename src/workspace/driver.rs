@@ -360,7 +360,11 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     }
 
     fn warm_row(&self, next: usize) -> Option<usize> {
-        let usable = |i: usize| self.states.get(i).is_some_and(|s| s.is_some());
+        self.warm_row_where(next, |i| self.states.get(i).is_some_and(|s| s.is_some()))
+    }
+
+    /// The row whose state ray `next` starts from, among the rows that are `usable`.
+    fn warm_row_where(&self, next: usize, usable: impl Fn(usize) -> bool) -> Option<usize> {
         match self.seeding {
             BlockSeeding::Chain => self.last_good.filter(|&i| usable(i)),
             BlockSeeding::FirstRay => {
@@ -557,6 +561,16 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         Ok(())
     }
 
+    /// [`restore`](Self::restore) every row of an interrupted run, then
+    /// [`rebuild_warm_states`](Self::rebuild_warm_states) for the rest of it.
+    pub fn restore_all(&mut self, rows: &[BoundaryPoint]) -> Result<()> {
+        for p in rows {
+            self.restore(p)?;
+        }
+        self.rebuild_warm_states()?;
+        Ok(())
+    }
+
     /// Rebuild (by an equilibrium solve at their tensions) the warm states that the rest of
     /// the run will start from, for rows put back by [`restore`](Self::restore). Returns how
     /// many were rebuilt.
@@ -564,7 +578,10 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         let mut need: Vec<usize> = Vec::new();
         match self.phase {
             Phase::Sweep { next } if next < self.rays.len() => {
-                need.extend(self.warm_row_ignoring_states(next));
+                // Every non-failed row can have its state rebuilt.
+                need.extend(
+                    self.warm_row_where(next, |i| self.points[i].label != PointLabel::Failed),
+                );
                 if self.seeding == BlockSeeding::FirstRay && !self.points.is_empty() {
                     need.push(0);
                 }
@@ -592,28 +609,6 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             }
         }
         Ok(rebuilt)
-    }
-
-    /// Like `warm_row`, but treating every non-failed row as usable.
-    fn warm_row_ignoring_states(&self, next: usize) -> Option<usize> {
-        let ok = |i: usize| {
-            self.points
-                .get(i)
-                .is_some_and(|p| p.label != PointLabel::Failed)
-        };
-        match self.seeding {
-            BlockSeeding::Chain => (0..next).rev().find(|&i| ok(i)),
-            BlockSeeding::FirstRay => {
-                if next == 0 {
-                    return None;
-                }
-                let start = next - next % self.settings.n_z;
-                (start.max(1)..next)
-                    .rev()
-                    .find(|&i| ok(i))
-                    .or(Some(0).filter(|&i| ok(i)))
-            }
-        }
     }
 
     /// One transition; returns the row of the point it solved, or None when done.

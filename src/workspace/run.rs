@@ -243,26 +243,17 @@ pub fn resume_boundary(
             let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?;
-            for p in previous {
-                driver.restore(p)?;
-            }
-            driver.rebuild_warm_states()?;
+            driver.restore_all(previous)?;
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
             Ok(finish(&driver, scenario, model, kind, t0))
         }
         SolverKind::Reduced => {
-            let reduced = ReducedSettings {
-                newton: scenario.newton_settings(),
-                ..ReducedSettings::default()
-            };
+            let reduced = reduced_settings(scenario);
             let mut solver = ReducedRaySolver::new(model, reduced.clone())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?
                 .with_block_seeding();
-            for p in previous {
-                driver.restore(p)?;
-            }
-            driver.rebuild_warm_states()?;
+            driver.restore_all(previous)?;
             let mut extra = EvalCounters::default();
             if options.threads > 1 && driver.rays.len() > 1 {
                 // Ray 0 seeds every circle: solve it here, the rest in the workers.
@@ -827,36 +818,70 @@ pub fn run_boundary_shard(
     mut progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     let t0 = Instant::now();
-    macro_rules! sweep {
-        ($solver:expr) => {{
-            let mut solver = $solver;
-            let mut driver = BoundaryDriver::new(&mut solver, settings)
-                .with_polish(model, scenario.newton_settings())?
-                .with_shard(index, count)?;
-            let planned = (0..driver.rays.len()).filter(|&i| driver.owns(i)).count();
-            let mut done = 0;
-            driver.run(stop, |_, p| {
-                done += 1;
-                progress(done, planned, p)
-            })?;
-            let mut run = finish(&driver, scenario, model, kind, t0);
-            run.points = driver.shard_points();
-            run
-        }};
+    match kind {
+        SolverKind::Full => {
+            let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
+            shard_sweep(
+                &mut solver,
+                scenario,
+                model,
+                settings,
+                kind,
+                (index, count),
+                stop,
+                &mut progress,
+                t0,
+            )
+        }
+        SolverKind::Reduced => {
+            let mut solver = ReducedRaySolver::new(model, reduced_settings(scenario))?;
+            shard_sweep(
+                &mut solver,
+                scenario,
+                model,
+                settings,
+                kind,
+                (index, count),
+                stop,
+                &mut progress,
+                t0,
+            )
+        }
     }
-    Ok(match kind {
-        SolverKind::Full => sweep!(FullSpaceRaySolver::new(
-            model,
-            FullSpaceSettings::default()
-        )?),
-        SolverKind::Reduced => sweep!(ReducedRaySolver::new(
-            model,
-            ReducedSettings {
-                newton: scenario.newton_settings(),
-                ..ReducedSettings::default()
-            }
-        )?),
-    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn shard_sweep<S: RaySolver>(
+    solver: &mut S,
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    kind: SolverKind,
+    (index, count): (usize, usize),
+    stop: &AtomicBool,
+    progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
+    t0: Instant,
+) -> Result<BoundaryRun> {
+    let mut driver = BoundaryDriver::new(solver, settings)
+        .with_polish(model, scenario.newton_settings())?
+        .with_shard(index, count)?;
+    let planned = (0..driver.rays.len()).filter(|&i| driver.owns(i)).count();
+    let mut done = 0;
+    driver.run(stop, |_, p| {
+        done += 1;
+        progress(done, planned, p)
+    })?;
+    let mut run = finish(&driver, scenario, model, kind, t0);
+    run.points = driver.shard_points();
+    Ok(run)
+}
+
+/// The reduced solver's settings for a scenario (its `[solver]` equilibrium tolerance).
+fn reduced_settings(scenario: &Scenario) -> ReducedSettings {
+    ReducedSettings {
+        newton: scenario.newton_settings(),
+        ..ReducedSettings::default()
+    }
 }
 
 /// Merge the rows of a sweep's shards (in any order) and finish the run: the rows are put back
