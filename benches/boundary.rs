@@ -15,54 +15,8 @@ use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-fn arg(name: &str) -> Option<String> {
-    let a: Vec<String> = std::env::args().collect();
-    a.iter()
-        .position(|x| x == name)
-        .and_then(|i| a.get(i + 1).cloned())
-}
-
-/// Median wall time of one numeric Cholesky factorization of the tangent at rest.
-fn factorization_seconds(model: &softreach::fem::model::Model) -> f64 {
-    use softreach::fem::model::ModelScratch;
-    use softreach::statics::linear::SparseCholesky;
-    let q = vec![0.0; model.n_free];
-    let u = vec![0.0; model.n_tendons()];
-    let mut r = vec![0.0; model.n_free];
-    let mut k = vec![0.0; model.pattern.nnz()];
-    model
-        .assemble_into(
-            &q,
-            &u,
-            1.0,
-            &mut r,
-            Some(&mut k),
-            &mut ModelScratch::default(),
-        )
-        .expect("assembly at rest");
-    let mut chol = SparseCholesky::new(&model.pattern).expect("symbolic analysis");
-    let mut times: Vec<f64> = (0..21)
-        .map(|_| {
-            let t = Instant::now();
-            assert!(chol.factorize(&k));
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    times.sort_by(|a, b| a.total_cmp(b));
-    times[times.len() / 2]
-}
-
-/// User + system CPU time of this process from /proc/self/stat (Linux; 100 ticks/s).
-fn cpu_seconds() -> f64 {
-    std::fs::read_to_string("/proc/self/stat")
-        .ok()
-        .and_then(|t| {
-            let rest = &t[t.rfind(')')? + 2..];
-            let f: Vec<&str> = rest.split_whitespace().collect();
-            Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
-        })
-        .unwrap_or(f64::NAN)
-}
+mod common;
+use common::{arg, cpu_seconds, factorization_seconds};
 
 fn stats(v: &mut [f64]) -> (f64, f64, f64) {
     if v.is_empty() {
@@ -95,7 +49,7 @@ fn main() {
         .unwrap_or(1);
     let t0 = Instant::now();
     let (model, _) = sc.build_model().expect("model");
-    let floor = factorization_seconds(&model);
+    let floor = factorization_seconds(&model, 21);
     let settings = boundary_settings(&sc, &model).expect("settings");
     let setup = t0.elapsed().as_secs_f64();
     let n_rays = settings.n_z * settings.n_x;

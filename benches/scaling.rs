@@ -15,7 +15,6 @@
 //! CPU time is user + system of the child during the run (/proc/self/stat, 100 ticks/s).
 //! Prints markdown tables.
 
-use softreach::fem::model::Model;
 use softreach::nlp::ipopt::{MuStrategy, RawOption};
 use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings};
 use softreach::scenario::Scenario;
@@ -27,12 +26,8 @@ use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-fn arg(name: &str) -> Option<String> {
-    let a: Vec<String> = std::env::args().collect();
-    a.iter()
-        .position(|x| x == name)
-        .and_then(|i| a.get(i + 1).cloned())
-}
+mod common;
+use common::{arg, cpu_seconds, factorization_seconds, median};
 
 fn parsed<T: std::str::FromStr>(name: &str) -> Option<T> {
     arg(name).map(|v| {
@@ -45,18 +40,6 @@ fn flag(name: &str) -> bool {
     std::env::args().any(|a| a == name)
 }
 
-/// User + system CPU time of this process (all threads) from /proc/self/stat.
-fn cpu_seconds() -> f64 {
-    std::fs::read_to_string("/proc/self/stat")
-        .ok()
-        .and_then(|t| {
-            let rest = &t[t.rfind(')')? + 2..];
-            let f: Vec<&str> = rest.split_whitespace().collect();
-            Some((f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?) / 100.0)
-        })
-        .unwrap_or(f64::NAN)
-}
-
 /// Peak resident set size of this process (VmHWM, kB).
 fn vm_hwm_kb() -> f64 {
     std::fs::read_to_string("/proc/self/status")
@@ -67,44 +50,6 @@ fn vm_hwm_kb() -> f64 {
                 .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
         })
         .unwrap_or(f64::NAN)
-}
-
-fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = v.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
-/// Median wall time of one numeric Cholesky factorization of the tangent at rest (faer).
-fn factorization_seconds(model: &Model, reps: usize) -> f64 {
-    use softreach::fem::model::ModelScratch;
-    use softreach::statics::linear::SparseCholesky;
-    let q = vec![0.0; model.n_free];
-    let u = vec![0.0; model.n_tendons()];
-    let mut r = vec![0.0; model.n_free];
-    let mut k = vec![0.0; model.pattern.nnz()];
-    model
-        .assemble_into(
-            &q,
-            &u,
-            1.0,
-            &mut r,
-            Some(&mut k),
-            &mut ModelScratch::default(),
-        )
-        .expect("assembly at rest");
-    let mut chol = SparseCholesky::new(&model.pattern).expect("symbolic analysis");
-    let times: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            assert!(chol.factorize(&k));
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    median(&times)
 }
 
 /// The trunk meshes: (layers, rings) → about 1k, 2.5k, 10k and 30k free DOFs (as in

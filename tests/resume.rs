@@ -8,25 +8,8 @@ use softreach::workspace::run::{
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-const ARC: &str = r#"
-[mesh]
-generator = "beam"
-size = [0.1, 0.01, 0.01]
-cells = [20, 2, 2]
-[material]
-young = 1.0e6
-poisson = 0.3
-[effector]
-point = [0.1, 0.005, 0.005]
-[[tendon]]
-points = [[0.0, 0.005, 0.009], [0.025, 0.005, 0.009], [0.05, 0.005, 0.009], [0.075, 0.005, 0.009], [0.1, 0.005, 0.009]]
-max_tension = 6.0
-[rays]
-center = [0.05, 0.005, 0.03]
-radius = 0.5
-n_z = 16
-n_x = 2
-"#;
+mod common;
+use common::ARC;
 
 fn run(
     sc: &Scenario,

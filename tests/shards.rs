@@ -4,25 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const ARC: &str = r#"
-[mesh]
-generator = "beam"
-size = [0.1, 0.01, 0.01]
-cells = [20, 2, 2]
-[material]
-young = 1.0e6
-poisson = 0.3
-[effector]
-point = [0.1, 0.005, 0.005]
-[[tendon]]
-points = [[0.0, 0.005, 0.009], [0.025, 0.005, 0.009], [0.05, 0.005, 0.009], [0.075, 0.005, 0.009], [0.1, 0.005, 0.009]]
-max_tension = 6.0
-[rays]
-center = [0.05, 0.005, 0.03]
-radius = 0.5
-n_z = 16
-n_x = 3
-"#;
+mod common;
+use common::ARC;
 
 fn exe() -> &'static str {
     env!("CARGO_BIN_EXE_softreach")
@@ -55,7 +38,8 @@ fn jobs_and_shards_give_the_same_boundary_for_any_count() {
     let _ = std::fs::remove_dir_all(&base);
     std::fs::create_dir_all(&base).unwrap();
     let scenario = base.join("arc.toml");
-    std::fs::write(&scenario, ARC).unwrap();
+    // Three great circles, so three shards have work.
+    std::fs::write(&scenario, ARC.replace("n_x = 2", "n_x = 3")).unwrap();
     let sc = scenario.to_str().unwrap();
     for solver in ["full", "reduced"] {
         let mut outputs: Vec<PathBuf> = Vec::new();
