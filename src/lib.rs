@@ -46,3 +46,8 @@ pub mod statics;
 pub mod workspace;
 
 pub use error::{Error, Result};
+
+/// Worker threads to use when the caller does not say: one per core (1 if unknown).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}

@@ -610,7 +610,7 @@ fn cmd_boundary(
         }
         (SolverKind::Full, _) => 1,
         (SolverKind::Reduced, Some(n)) => n,
-        (SolverKind::Reduced, None) => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        (SolverKind::Reduced, None) => softreach::cores(),
     };
     let options = RunOptions {
         solver: kind,
@@ -641,18 +641,21 @@ fn cmd_boundary(
     };
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let n_u = model.n_tendons();
-    let checkpoint = |rows: &[softreach::workspace::boundary::BoundaryPoint], complete: bool| {
-        write_csv(&dir.join("boundary.csv"), rows, n_u)?;
+    let save_state = |rows: usize, complete: bool| {
         let state = serde_json::json!({
             "fingerprint": fingerprint,
-            "rows": rows.len(),
+            "rows": rows,
             "complete": complete,
             "resume": format!("softreach boundary {} -o {} --resume", path.display(), dir.display()),
         });
         softreach::io::atomic::write_atomic(&state_file, |w| writeln!(w, "{state:#}"))
     };
+    let checkpoint = |rows: &[softreach::workspace::boundary::BoundaryPoint]| {
+        write_csv(&dir.join("boundary.csv"), rows, n_u)?;
+        save_state(rows.len(), false)
+    };
     let mut rows = previous.clone();
-    checkpoint(&rows, false)?;
+    checkpoint(&rows)?;
     let mut progress = Progress::new("boundary");
     let mut failed = rows.iter().filter(|p| p.label.as_str() == "failed").count();
     let mut last_save = Instant::now();
@@ -673,7 +676,7 @@ fn cmd_boundary(
             // Finished rows reach the disk every few seconds, so even a killed run can resume.
             if last_save.elapsed().as_secs_f64() >= 5.0 && save_error.is_none() {
                 last_save = Instant::now();
-                if let Err(e) = checkpoint(&rows, false) {
+                if let Err(e) = checkpoint(&rows) {
                     save_error = Some(e);
                 }
             }
@@ -684,8 +687,9 @@ fn cmd_boundary(
         return Err(e);
     }
     let interrupted = run.summary.interrupted;
-    checkpoint(&run.points, !interrupted)?;
+    // The outputs first, then the state that says whether they are complete.
     write_boundary_outputs(dir, &run, model.n_tendons())?;
+    save_state(run.points.len(), !interrupted)?;
     let s = &run.summary;
     wln!(out, "scenario      {}", path.display());
     wln!(out, "free dofs     {}", model.n_free);
@@ -984,8 +988,7 @@ fn cmd_merge(
         .iter()
         .map(|(d, _)| read_points(&d.join("boundary.csv"), model.n_tendons()))
         .collect::<Result<_, _>>()?;
-    let threads =
-        threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = threads.unwrap_or_else(softreach::cores);
     let options = RunOptions {
         solver: kind,
         threads: if kind == SolverKind::Full { 1 } else { threads },

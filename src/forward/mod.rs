@@ -521,9 +521,7 @@ pub fn resume_forward(
     let plan = plan(model, &settings.tensions, settings.limit)?;
     let planned = plan.planned;
     let walk = &plan.walk;
-    let threads = settings
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = settings.threads.unwrap_or_else(crate::cores);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -135,9 +135,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
                 // The default (reduced) ray solver on every core: its output does not depend
                 // on the thread count.
                 let options = RunOptions {
-                    threads: opts.threads.unwrap_or_else(|| {
-                        std::thread::available_parallelism().map_or(1, |n| n.get())
-                    }),
+                    threads: opts.threads.unwrap_or_else(crate::cores),
                     ..RunOptions::default()
                 };
                 let run = run_boundary_with(
