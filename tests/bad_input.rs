@@ -18,6 +18,10 @@ use softreach::workspace::run::boundary_settings;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+#[path = "common/scenario_text.rs"]
+mod scenario_text;
+use scenario_text::{position, replace_key};
+
 const BASE: &str = r#"description = "bad-input fixture"
 
 [mesh]
@@ -60,23 +64,7 @@ n_x = 2
 
 /// BASE with the first line starting with `key =` inside `[table]` replaced by `line`.
 fn with(table: &str, key: &str, line: &str) -> String {
-    let mut in_table = false;
-    let mut done = false;
-    let mut out = String::new();
-    for l in BASE.lines() {
-        if l.starts_with('[') {
-            in_table = l.trim_matches(['[', ']']) == table;
-        }
-        if in_table && !done && l.starts_with(&format!("{key} =")) {
-            out.push_str(line);
-            done = true;
-        } else {
-            out.push_str(l);
-        }
-        out.push('\n');
-    }
-    assert!(done, "no `{key}` in [{table}]");
-    out
+    replace_key(BASE, table, key, line)
 }
 
 /// BASE with `lines` added at the end of `[table]` (just after its header line).
@@ -88,18 +76,6 @@ fn add(table: &str, lines: &str) -> String {
     };
     assert!(BASE.contains(&header), "no [{table}]");
     BASE.replacen(&header, &format!("{header}{lines}\n"), 1)
-}
-
-/// 1-based (line, column) of the first occurrence of `needle` in `text`.
-fn position(text: &str, needle: &str) -> (usize, usize) {
-    let at = text
-        .find(needle)
-        .unwrap_or_else(|| panic!("`{needle}` not in the text"));
-    let before = &text[..at];
-    (
-        before.matches('\n').count() + 1,
-        before.rsplit('\n').next().unwrap().chars().count() + 1,
-    )
 }
 
 /// The error of parsing and building `text` as `x.toml`.
@@ -536,16 +512,7 @@ fn everything_fixed() {
 
 /// A fresh directory for this test's files, under the system temp dir.
 fn temp_dir(name: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos();
-    let dir = std::env::temp_dir().join(format!(
-        "softreach-bad-input-{}-{name}-{nanos}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scenario_text::temp_dir("bad-input", name)
 }
 
 /// A scenario in `dir` reading `mesh_file`; returns its path.

@@ -16,6 +16,10 @@
 use softreach::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
+#[path = "common/scenario_text.rs"]
+mod scenario_text;
+use scenario_text::{position, replace_key};
+
 const BASE: &str = r#"description = "error-path fixture"
 
 [mesh]
@@ -54,35 +58,7 @@ rtol = 1e-9
 
 /// BASE with the line starting with `key =` inside `[table]` replaced by `line`.
 fn with(table: &str, key: &str, line: &str) -> String {
-    let mut in_table = false;
-    let mut done = false;
-    let mut out = String::new();
-    for l in BASE.lines() {
-        if l.starts_with('[') {
-            in_table = l.trim_matches(['[', ']']) == table;
-        }
-        if in_table && !done && l.starts_with(&format!("{key} =")) {
-            out.push_str(line);
-            done = true;
-        } else {
-            out.push_str(l);
-        }
-        out.push('\n');
-    }
-    assert!(done, "no `{key}` in [{table}]");
-    out
-}
-
-/// 1-based (line, column) of the first occurrence of `needle` in `text`.
-fn position(text: &str, needle: &str) -> (usize, usize) {
-    let at = text
-        .find(needle)
-        .unwrap_or_else(|| panic!("`{needle}` not in the text"));
-    let before = &text[..at];
-    (
-        before.matches('\n').count() + 1,
-        before.rsplit('\n').next().unwrap().chars().count() + 1,
-    )
+    replace_key(BASE, table, key, line)
 }
 
 /// The error of parsing and building `text` as `x.toml`.
@@ -401,16 +377,7 @@ fn other_validated_keys_name_the_field() {
 
 /// A fresh directory for this test's files.
 fn temp_dir(name: &str) -> PathBuf {
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap()
-        .as_nanos();
-    let dir = std::env::temp_dir().join(format!(
-        "softreach-scenario-errors-{}-{name}-{nanos}",
-        std::process::id()
-    ));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scenario_text::temp_dir("scenario-errors", name)
 }
 
 /// A scenario reading `mesh_file`, written into `dir`; returns the path of the scenario.
