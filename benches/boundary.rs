@@ -44,6 +44,9 @@ fn main() {
     let kind: SolverKind = arg("--solver")
         .map(|s| s.parse().expect("--solver full|reduced"))
         .unwrap_or_default();
+    let kkt: softreach::nlp::ipopt::kkt::KktSolver = arg("--kkt")
+        .map(|s| s.parse().expect("--kkt structured|mumps"))
+        .unwrap_or_default();
     let threads: usize = arg("--threads")
         .map(|s| s.parse().expect("--threads N"))
         .unwrap_or(1);
@@ -72,6 +75,7 @@ fn main() {
         RunOptions {
             solver: kind,
             threads,
+            kkt,
         },
         &AtomicBool::new(false),
         |d, planned, _| {
@@ -130,6 +134,12 @@ fn main() {
     let (m, a, _) = stats(&mut all);
     if let Some(w) = &s.reduced_work {
         println!("reduced work      {w:?}");
+    }
+    if kind == SolverKind::Full {
+        println!(
+            "kkt factorizations {:?}",
+            softreach::nlp::ipopt::kkt::counters()
+        );
     }
     println!(
         "process CPU time  {:.1} s (user + system, all threads)",

@@ -84,7 +84,9 @@ fn apply(s: &mut FullSpaceSettings, name: &str) {
     let raw = |s: &mut FullSpaceSettings, k: &str, v: RawOption| {
         s.ipopt.raw.push((k.to_string(), v));
     };
-    if let Some(p) = name.strip_prefix("pivot_order=") {
+    if let Some(p) = name.strip_prefix("kkt=") {
+        s.kkt = p.parse().expect("kkt=structured|mumps");
+    } else if let Some(p) = name.strip_prefix("pivot_order=") {
         raw(s, "mumps_pivot_order", RawOption::Int(p.parse().unwrap()));
     } else if let Some(p) = name.strip_prefix("mumps_scaling=") {
         raw(s, "mumps_scaling", RawOption::Int(p.parse().unwrap()));
@@ -177,6 +179,7 @@ fn child() {
                 RunOptions {
                     solver: kind,
                     threads,
+                    ..RunOptions::default()
                 },
                 &stop,
                 |done, _, _| {

@@ -73,6 +73,11 @@ enum Command {
         /// default) or full (the paper's (u, q) program through Ipopt).
         #[arg(long, default_value = "reduced")]
         solver: String,
+        /// Who factorizes the full-space solver's KKT systems: structured (an exact
+        /// elimination on the stiffness matrix, one sparse Cholesky per Ipopt iteration;
+        /// default) or mumps (Ipopt's MUMPS, as in the paper's setup).
+        #[arg(long, default_value = "structured")]
+        kkt: String,
         /// Worker threads for the reduced solver (default: all cores; the output does not
         /// depend on it). The full-space solver runs in one thread.
         #[arg(long)]
@@ -249,17 +254,23 @@ fn main() -> ExitCode {
             n_z,
             n_x,
             solver,
+            kkt,
             threads,
             resume,
             shard,
             jobs,
-        } => match (shard, jobs) {
-            (Some(sh), _) => cmd_shard(&mut out, &scenario, &dir, n_z, n_x, &solver, &sh),
-            (None, Some(j)) => cmd_jobs(&mut out, &scenario, &dir, n_z, n_x, &solver, j, threads),
-            (None, None) => cmd_boundary(
-                &mut out, &scenario, &dir, n_z, n_x, &solver, threads, resume,
-            ),
-        },
+        } => {
+            let solver = (solver.as_str(), kkt.as_str());
+            match (shard, jobs) {
+                (Some(sh), _) => cmd_shard(&mut out, &scenario, &dir, n_z, n_x, solver, &sh),
+                (None, Some(j)) => {
+                    cmd_jobs(&mut out, &scenario, &dir, n_z, n_x, solver, j, threads)
+                }
+                (None, None) => {
+                    cmd_boundary(&mut out, &scenario, &dir, n_z, n_x, solver, threads, resume)
+                }
+            }
+        }
         Command::Merge {
             dirs,
             out: dir,
@@ -589,7 +600,7 @@ fn cmd_boundary(
     dir: &Path,
     n_z: Option<usize>,
     n_x: Option<usize>,
-    solver: &str,
+    (solver, kkt): (&str, &str),
     threads: Option<usize>,
     resume: bool,
 ) -> Result<ExitCode, Error> {
@@ -615,6 +626,7 @@ fn cmd_boundary(
     let options = RunOptions {
         solver: kind,
         threads,
+        kkt: kkt.parse()?,
     };
     let t0 = Instant::now();
     let sc = boundary_scenario(path, n_z, n_x)?;
@@ -629,7 +641,7 @@ fn cmd_boundary(
         settings.radius,
         model.n_free
     );
-    let fingerprint = run_fingerprint(&sc, &settings, kind)?;
+    let fingerprint = run_fingerprint(&sc, &settings, options)?;
     let state_file = dir.join("resume.json");
     let previous = if resume {
         read_resume_state(&state_file, &fingerprint)?;
@@ -788,13 +800,13 @@ fn cmd_shard(
     dir: &Path,
     n_z: Option<usize>,
     n_x: Option<usize>,
-    solver: &str,
+    (solver, kkt): (&str, &str),
     shard: &str,
 ) -> Result<ExitCode, Error> {
     use softreach::io::progress::Progress;
     use softreach::workspace::boundary::write_csv;
     use softreach::workspace::run::{
-        SolverKind, boundary_settings, run_boundary_shard, run_fingerprint,
+        RunOptions, SolverKind, boundary_settings, run_boundary_shard, run_fingerprint,
     };
     let bad = || Error::Usage(format!("--shard {shard}: expected I/N with 0 <= I < N"));
     let (i, n) = shard.split_once('/').ok_or_else(bad)?;
@@ -803,10 +815,15 @@ fn cmd_shard(
         return Err(bad());
     }
     let kind: SolverKind = solver.parse()?;
+    let options = RunOptions {
+        solver: kind,
+        kkt: kkt.parse()?,
+        ..RunOptions::default()
+    };
     let sc = boundary_scenario(path, n_z, n_x)?;
     let (model, _) = sc.build_model()?;
     let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
-    let fingerprint = run_fingerprint(&sc, &settings, kind)?;
+    let fingerprint = run_fingerprint(&sc, &settings, options)?;
     let (nz, nx) = (settings.n_z, settings.n_x);
     let mut progress = Progress::new(&format!("shard {i}/{n}"));
     let mut failed = 0;
@@ -814,7 +831,7 @@ fn cmd_shard(
         &sc,
         &model,
         settings,
-        kind,
+        options,
         (i, n),
         &STOP,
         |done, planned, p| {
@@ -834,6 +851,7 @@ fn cmd_shard(
         "n_z": nz,
         "n_x": nx,
         "solver": kind.as_str(),
+        "kkt": options.kkt.as_str(),
         "rows": run.points.len(),
         "complete": !run.summary.interrupted,
     });
@@ -863,7 +881,7 @@ fn cmd_jobs(
     dir: &Path,
     n_z: Option<usize>,
     n_x: Option<usize>,
-    solver: &str,
+    (solver, kkt): (&str, &str),
     jobs: usize,
     threads: Option<usize>,
 ) -> Result<ExitCode, Error> {
@@ -886,6 +904,8 @@ fn cmd_jobs(
             .arg(&sd)
             .arg("--solver")
             .arg(solver)
+            .arg("--kkt")
+            .arg(kkt)
             .arg("--shard")
             .arg(format!("{k}/{jobs}"));
         if let Some(n) = n_z {
@@ -971,6 +991,12 @@ fn cmd_merge(
     }
     let path = PathBuf::from(first["scenario"].as_str().unwrap_or_default());
     let kind: SolverKind = first["solver"].as_str().unwrap_or_default().parse()?;
+    let threads = threads.unwrap_or_else(softreach::cores);
+    let options = RunOptions {
+        solver: kind,
+        threads: if kind == SolverKind::Full { 1 } else { threads },
+        kkt: first["kkt"].as_str().unwrap_or("structured").parse()?,
+    };
     let sc = boundary_scenario(
         &path,
         first["n_z"].as_u64().map(|v| v as usize),
@@ -978,7 +1004,9 @@ fn cmd_merge(
     )?;
     let (model, _) = sc.build_model()?;
     let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
-    if run_fingerprint(&sc, &settings, kind)? != first["fingerprint"].as_str().unwrap_or_default() {
+    if run_fingerprint(&sc, &settings, options)?
+        != first["fingerprint"].as_str().unwrap_or_default()
+    {
         return Err(Error::Usage(format!(
             "{} or its mesh changed since the shards were solved; solve them again",
             path.display()
@@ -988,11 +1016,6 @@ fn cmd_merge(
         .iter()
         .map(|(d, _)| read_points(&d.join("boundary.csv"), model.n_tendons()))
         .collect::<Result<_, _>>()?;
-    let threads = threads.unwrap_or_else(softreach::cores);
-    let options = RunOptions {
-        solver: kind,
-        threads: if kind == SolverKind::Full { 1 } else { threads },
-    };
     let mut progress = softreach::io::progress::Progress::new("merge (gaps)");
     let run = merge_shards(&sc, &model, settings, options, &shards, &STOP, |d, p, _| {
         progress.update(d, p, 0)

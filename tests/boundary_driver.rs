@@ -201,6 +201,7 @@ fn same_output_for_any_thread_count(sc: &Scenario) {
             let options = RunOptions {
                 solver: SolverKind::Reduced,
                 threads,
+                ..RunOptions::default()
             };
             let mut order = Vec::new();
             let run = run_boundary_with(

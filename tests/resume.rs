@@ -99,6 +99,7 @@ fn resumed_reduced_runs_match_uninterrupted_ones() {
         let options = RunOptions {
             solver: SolverKind::Reduced,
             threads,
+            ..RunOptions::default()
         };
         // Mid-circle, and at a circle boundary.
         check(&sc, options, 17, 1e-7);
@@ -109,6 +110,7 @@ fn resumed_reduced_runs_match_uninterrupted_ones() {
     let options = RunOptions {
         solver: SolverKind::Reduced,
         threads: 2,
+        ..RunOptions::default()
     };
     check(&arc, options, 36, 1e-7);
 }

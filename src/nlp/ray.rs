@@ -44,6 +44,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::Nlp;
+use super::ipopt::kkt::{self, KktSolver};
 use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus, MuStrategy, RawOption, Solution};
 use crate::fem::assembly::NONE;
 use crate::fem::hessian::HessianScratch;
@@ -794,6 +795,11 @@ pub struct FullSpaceSettings {
     /// other side of the workspace (a tension moving from one bound to the other) can crawl for
     /// thousands, where a cold start takes ~25. Default 60.
     pub warm_max_iter: i32,
+    /// Who factorizes Ipopt's KKT systems. Default [`KktSolver::Structured`]: an exact
+    /// elimination on the stiffness matrix (one faer Cholesky of K per factorization instead of
+    /// MUMPS's LDLᵀ of the whole 2 n + n_u system; see [`crate::nlp::ipopt::kkt`]), with MUMPS
+    /// for what it declines.
+    pub kkt: KktSolver,
 }
 
 impl Default for FullSpaceSettings {
@@ -811,6 +817,7 @@ impl Default for FullSpaceSettings {
             cold_start: ColdStart::default(),
             retry_cold: true,
             warm_max_iter: 60,
+            kkt: KktSolver::default(),
         }
     }
 }
@@ -886,6 +893,8 @@ impl<'m> FullSpaceRaySolver<'m> {
             };
             self.ipopt.set_options(&options)?;
         }
+        let _announced = (self.settings.kkt == KktSolver::Structured)
+            .then(|| kkt::expect(self.nlp.model().n_tendons(), self.nlp.model().n_free));
         self.ipopt.solve(&mut self.nlp)
     }
 

@@ -7,6 +7,7 @@ use crate::error::{Error, Result};
 use crate::fem::model::Model;
 use crate::io::plot::{Layer, three_view};
 use crate::io::vtu::{PointField, write_vtp_points};
+use crate::nlp::ipopt::kkt::KktSolver;
 use crate::nlp::ray::RayResult;
 use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver};
 use crate::nlp::reduced::{EvalCounters, ReducedRaySolver, ReducedSettings, ReducedState};
@@ -164,6 +165,9 @@ pub struct RunOptions {
     /// not depend on it: the reduced sweep seeds every great circle from the first ray
     /// ([`super::driver::BlockSeeding::FirstRay`]), so circles are independent.
     pub threads: usize,
+    /// Who factorizes the full-space solver's KKT systems ([`FullSpaceSettings::kkt`]);
+    /// ignored by the reduced solver. Default [`KktSolver::Structured`].
+    pub kkt: KktSolver,
 }
 
 impl Default for RunOptions {
@@ -171,6 +175,28 @@ impl Default for RunOptions {
         RunOptions {
             solver: SolverKind::default(),
             threads: 1,
+            kkt: KktSolver::default(),
+        }
+    }
+}
+
+impl RunOptions {
+    /// The solver's name and what it does, for summaries.
+    fn describe(&self) -> String {
+        match self.solver {
+            SolverKind::Full => format!(
+                "{}, {} KKT solver",
+                self.solver.describe(),
+                self.kkt.as_str()
+            ),
+            SolverKind::Reduced => self.solver.describe().into(),
+        }
+    }
+
+    fn full_space_settings(&self) -> FullSpaceSettings {
+        FullSpaceSettings {
+            kkt: self.kkt,
+            ..FullSpaceSettings::default()
         }
     }
 }
@@ -240,12 +266,12 @@ pub fn resume_boundary(
     let kind = options.solver;
     match kind {
         SolverKind::Full => {
-            let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
+            let mut solver = FullSpaceRaySolver::new(model, options.full_space_settings())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?;
             driver.restore_all(previous)?;
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
-            Ok(finish(&driver, scenario, model, kind, t0))
+            Ok(finish(&driver, scenario, model, &options, t0))
         }
         SolverKind::Reduced => {
             let reduced = reduced_settings(scenario);
@@ -273,7 +299,7 @@ pub fn resume_boundary(
                 )?;
             }
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
-            let mut run = finish(&driver, scenario, model, kind, t0);
+            let mut run = finish(&driver, scenario, model, &options, t0);
             drop(driver);
             let c = solver.counters().plus(extra);
             run.summary.factorizations = Some(c.factorizations);
@@ -508,9 +534,10 @@ fn finish<S: RaySolver>(
     driver: &BoundaryDriver<'_, S>,
     scenario: &Scenario,
     model: &Model,
-    kind: SolverKind,
+    options: &RunOptions,
     t0: Instant,
 ) -> BoundaryRun {
+    let kind = options.solver;
     let interrupted = matches!(driver.phase, super::driver::Phase::Interrupted);
     let points = driver.points.clone();
     let mut status_counts = BTreeMap::new();
@@ -524,7 +551,7 @@ fn finish<S: RaySolver>(
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         ipopt_version: crate::nlp::ipopt::ipopt_version(),
         solver: kind.as_str().into(),
-        solver_description: kind.describe().into(),
+        solver_description: options.describe(),
         threads: 1,
         mesh: mesh_size(model),
         rays: driver.settings.clone(),
@@ -763,11 +790,16 @@ pub fn reach(
 pub fn run_fingerprint(
     scenario: &Scenario,
     settings: &BoundarySettings,
-    kind: SolverKind,
+    options: impl Into<RunOptions>,
 ) -> Result<String> {
+    let options = options.into();
     let settings =
         serde_json::to_string(settings).map_err(|e| Error::Usage(format!("settings: {e}")))?;
-    inputs_fingerprint(scenario, &[settings.as_bytes(), kind.as_str().as_bytes()])
+    let solver = match options.solver {
+        SolverKind::Full => format!("full/{}", options.kkt.as_str()),
+        SolverKind::Reduced => "reduced".into(),
+    };
+    inputs_fingerprint(scenario, &[settings.as_bytes(), solver.as_bytes()])
 }
 
 /// A fingerprint (16 hex digits, FNV-1a 64) of a scenario's text, its mesh file's bytes, the
@@ -812,21 +844,22 @@ pub fn run_boundary_shard(
     scenario: &Scenario,
     model: &Model,
     settings: BoundarySettings,
-    kind: SolverKind,
+    options: impl Into<RunOptions>,
     (index, count): (usize, usize),
     stop: &AtomicBool,
     mut progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     let t0 = Instant::now();
-    match kind {
+    let options = options.into();
+    match options.solver {
         SolverKind::Full => {
-            let mut solver = FullSpaceRaySolver::new(model, FullSpaceSettings::default())?;
+            let mut solver = FullSpaceRaySolver::new(model, options.full_space_settings())?;
             shard_sweep(
                 &mut solver,
                 scenario,
                 model,
                 settings,
-                kind,
+                options,
                 (index, count),
                 stop,
                 &mut progress,
@@ -840,7 +873,7 @@ pub fn run_boundary_shard(
                 scenario,
                 model,
                 settings,
-                kind,
+                options,
                 (index, count),
                 stop,
                 &mut progress,
@@ -856,7 +889,7 @@ fn shard_sweep<S: RaySolver>(
     scenario: &Scenario,
     model: &Model,
     settings: BoundarySettings,
-    kind: SolverKind,
+    options: RunOptions,
     (index, count): (usize, usize),
     stop: &AtomicBool,
     progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
@@ -871,7 +904,7 @@ fn shard_sweep<S: RaySolver>(
         done += 1;
         progress(done, planned, p)
     })?;
-    let mut run = finish(&driver, scenario, model, kind, t0);
+    let mut run = finish(&driver, scenario, model, &options, t0);
     run.points = driver.shard_points();
     Ok(run)
 }

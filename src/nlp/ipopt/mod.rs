@@ -25,6 +25,7 @@
 //! a callback is an error (it would deadlock). [`IpoptSolver`] is neither `Send` nor `Sync`.
 
 mod callbacks;
+pub mod kkt;
 pub mod status;
 
 use std::cell::Cell;

@@ -1,0 +1,876 @@
+//! A structured solver for the KKT systems Ipopt builds for the full-space ray problem.
+//!
+//! # Why
+//! Each Ipopt iteration on the ray problem solves the primal-dual system
+//!
+//! ```text
+//!   ⎡ H_uu  H_uqᵀ  Gᵀ ⎤ ⎡du⎤   ⎡r_u⎤      H = ∇²Lagrangian + Σ + δ_w I   (x = (u, q))
+//!   ⎢ H_qu  H_qq   K  ⎥ ⎢dq⎥ = ⎢r_q⎥      J = [G  K]: the equilibrium rows' Jacobian,
+//!   ⎣ G     K      0  ⎦ ⎣dλ⎦   ⎣r_λ⎦      K = ∂r/∂q the symmetric tangent stiffness
+//! ```
+//!
+//! of 2 n + n_u rows. Debian's Ipopt 3.11 can only hand it to MUMPS (its C interface has no
+//! other linear solver), whose general indefinite LDLᵀ of it costs ≈ 47 ms at 2508 free DOFs:
+//! ≈ 17 Cholesky factorizations of K, and 85 % of a warm ray (vendor-notes.md). But K is
+//! nonsingular (positive definite at every stable equilibrium and near it), so the system
+//! reduces exactly to K and an n_u × n_u Schur complement (null-space elimination, Z = [I; −K⁻¹G]
+//! spans the null space of J):
+//!
+//! ```text
+//!   Z_q = −K⁻¹ G                                   (n_u solves, once per factorization)
+//!   R   = H_uu + H_quᵀ Z_q + Z_qᵀ (H_qq Z_q + H_qu)   (= Zᵀ H Z, the reduced Hessian)
+//!   dq₀ = K⁻¹ r_λ
+//!   R du = r_u + Z_qᵀ r_q − H_quᵀ dq₀ − Z_qᵀ H_qq dq₀
+//!   dq  = dq₀ + Z_q du,    dλ = K⁻¹ (r_q − H_qu du − H_qq dq)
+//! ```
+//!
+//! One sparse Cholesky of K (faer, the same as the static solver's) per factorization and two
+//! triangular solve pairs per right-hand side. The inertia Ipopt asks for follows from
+//! Sylvester's law: with J of full row rank the KKT matrix has n + (negative eigenvalues of R)
+//! negative eigenvalues, so Ipopt's inertia correction works unchanged. Ipopt's own iterative
+//! refinement still checks every solve against the full residual. Ipopt's algorithm and iterates
+//! are untouched; only its linear algebra is done differently.
+//!
+//! # How Ipopt reaches it
+//! Ipopt calls MUMPS through the dynamic symbol `dmumps_c`. `csrc/mumps_hook.c` defines that
+//! symbol in this package's binaries (exported by build.rs) and offers every call to
+//! [`softreach_kkt_hook`] first. A MUMPS instance is taken over only when
+//! - a ray solve has announced its sizes ([`expect`], called by
+//!   [`FullSpaceRaySolver`](crate::nlp::ray::FullSpaceRaySolver) around each solve with
+//!   [`KktSolver::Structured`]), and
+//! - the matrix has 2 n + n_u rows and exactly the block pattern above (variables in the order
+//!   (u, q), no slack rows, the λλ block diagonal).
+//!
+//! Everything else goes to MUMPS unchanged. A factorization is also handed back to MUMPS (which
+//! then runs its analysis once for that instance) when Ipopt regularizes the constraint block
+//! (δ_c ≠ 0), when the q block of J is not numerically symmetric (Ipopt row scaling), or when K
+//! is not positive definite (an unstable iterate); [`counters`] counts both kinds.
+//!
+//! Programs outside this package that link softreach must export `dmumps_c` themselves
+//! (`-C link-arg=-Wl,--export-dynamic-symbol=dmumps_c`) to get the structured solver; without it
+//! [`active`] is false and MUMPS factorizes, with the same results (slower).
+
+use std::collections::HashMap;
+use std::os::raw::c_int;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use nalgebra::{DMatrix, SymmetricEigen};
+use serde::{Deserialize, Serialize};
+
+use crate::fem::assembly::Pattern;
+use crate::statics::linear::SparseCholesky;
+
+/// Which linear solver factorizes the full-space ray problem's KKT systems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KktSolver {
+    /// The structured elimination on K (this module); MUMPS for what it declines.
+    #[default]
+    Structured,
+    /// Ipopt's MUMPS for every factorization.
+    Mumps,
+}
+
+impl KktSolver {
+    /// The name used on the command line and in summaries.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            KktSolver::Structured => "structured",
+            KktSolver::Mumps => "mumps",
+        }
+    }
+}
+
+impl std::str::FromStr for KktSolver {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> crate::Result<Self> {
+        match s {
+            "structured" => Ok(KktSolver::Structured),
+            "mumps" => Ok(KktSolver::Mumps),
+            _ => Err(crate::Error::Usage(format!(
+                "unknown KKT solver {s:?}: use structured or mumps"
+            ))),
+        }
+    }
+}
+
+/// Process-wide counts of the KKT factorizations seen by the hook (all solves so far).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct KktCounters {
+    /// Factorizations done by the structured solver.
+    pub structured: u64,
+    /// Factorizations of taken-over instances handed back to MUMPS.
+    pub fallback: u64,
+    /// Right-hand sides solved by the structured solver.
+    pub solves: u64,
+    /// Announced problems whose matrix did not have the expected pattern (left to MUMPS).
+    pub declined: u64,
+}
+
+impl KktCounters {
+    /// `self − earlier`, field by field.
+    pub fn since(&self, earlier: &KktCounters) -> KktCounters {
+        KktCounters {
+            structured: self.structured - earlier.structured,
+            fallback: self.fallback - earlier.fallback,
+            solves: self.solves - earlier.solves,
+            declined: self.declined - earlier.declined,
+        }
+    }
+}
+
+static STRUCTURED: AtomicU64 = AtomicU64::new(0);
+static FALLBACK: AtomicU64 = AtomicU64::new(0);
+static SOLVES: AtomicU64 = AtomicU64::new(0);
+static DECLINED: AtomicU64 = AtomicU64::new(0);
+static WARNED_INACTIVE: AtomicBool = AtomicBool::new(false);
+
+/// The counters so far.
+pub fn counters() -> KktCounters {
+    KktCounters {
+        structured: STRUCTURED.load(Ordering::Relaxed),
+        fallback: FALLBACK.load(Ordering::Relaxed),
+        solves: SOLVES.load(Ordering::Relaxed),
+        declined: DECLINED.load(Ordering::Relaxed),
+    }
+}
+
+unsafe extern "C" {
+    fn softreach_kkt_hook_active() -> c_int;
+}
+
+/// Whether Ipopt's MUMPS calls reach the hook in this process (the running binary exports
+/// `dmumps_c`; see the module docs).
+pub fn active() -> bool {
+    // SAFETY: a C function without arguments that only calls dlsym.
+    unsafe { softreach_kkt_hook_active() != 0 }
+}
+
+/// Sizes of the ray problem about to be solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Expected {
+    n_u: usize,
+    n: usize,
+}
+
+static EXPECTED: Mutex<Option<Expected>> = Mutex::new(None);
+
+/// While alive, MUMPS instances of a KKT matrix with `2 n + n_u` rows in the ray problem's
+/// block pattern are factorized by the structured solver.
+pub(crate) struct Announcement(());
+
+impl Drop for Announcement {
+    fn drop(&mut self) {
+        *EXPECTED.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+/// Announces the next solve's sizes: `n_u` tensions first, then `n` displacements, and `n`
+/// equality rows. Warns once per process when the hook is not reachable.
+pub(crate) fn expect(n_u: usize, n: usize) -> Announcement {
+    if !active() && !WARNED_INACTIVE.swap(true, Ordering::Relaxed) {
+        log::warn!(
+            "the structured KKT solver is not reachable in this program (it does not export \
+             dmumps_c); MUMPS factorizes the ray problems"
+        );
+    }
+    *EXPECTED.lock().unwrap_or_else(|e| e.into_inner()) = Some(Expected { n_u, n });
+    Announcement(())
+}
+
+// ---------------------------------------------------------------------------------------------
+// The hook
+
+const FORWARD: c_int = 0;
+const HANDLED: c_int = 1;
+const ANALYSE_FORWARD: c_int = 2;
+
+/// MUMPS's INFO(1) for a numerically singular matrix.
+const SINGULAR: c_int = -10;
+
+struct Instance {
+    layout: Box<Layout>,
+    /// MUMPS's own analysis has been run on this instance.
+    mumps_analysed: bool,
+    /// The last factorization is ours (solves are ours), not MUMPS's.
+    ours: bool,
+}
+
+#[derive(Default)]
+struct Hook {
+    instances: HashMap<usize, Instance>,
+    /// The layout of the last finished instance, re-used when the next has the same pattern.
+    cache: Option<Box<Layout>>,
+}
+
+static HOOK: Mutex<Option<Hook>> = Mutex::new(None);
+
+/// Called by `csrc/mumps_hook.c` for every `dmumps_c` call: `instance` is the MUMPS structure's
+/// address, the rest its fields. Returns 0 (let MUMPS do it), 1 (done here; `info1` and
+/// `negative_pivots` are the results) or 2 (run MUMPS's analysis first, then let MUMPS do it).
+///
+/// # Safety
+/// For jobs 1 and 2 `irn`, `jcn` (and for job 2 `a`) must point to `nz` valid entries of an
+/// `n × n` matrix (1-based); for job 3 `rhs` to `n` values. That is MUMPS's own contract, which
+/// Ipopt honours.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn softreach_kkt_hook(
+    instance: usize,
+    job: c_int,
+    n: c_int,
+    nz: i64,
+    irn: *const c_int,
+    jcn: *const c_int,
+    a: *const f64,
+    rhs: *mut f64,
+    info1: *mut c_int,
+    negative_pivots: *mut c_int,
+) -> c_int {
+    let call = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        // SAFETY: forwarded from the caller's contract.
+        unsafe { dispatch(instance, job, n, nz, irn, jcn, a, rhs) }
+    }));
+    match call {
+        Ok((action, info, negative)) => {
+            // SAFETY: the C caller passes pointers to two local ints.
+            unsafe {
+                *info1 = info;
+                *negative_pivots = negative;
+            }
+            action
+        }
+        Err(_) => {
+            log::error!("the structured KKT solver panicked; MUMPS takes over this instance");
+            let mut hook = HOOK.lock().unwrap_or_else(|e| e.into_inner());
+            let analysed = hook
+                .as_mut()
+                .and_then(|h| h.instances.remove(&instance))
+                .map(|i| i.mumps_analysed);
+            match (job, analysed) {
+                (2, Some(false)) => ANALYSE_FORWARD,
+                _ => FORWARD,
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+unsafe fn dispatch(
+    instance: usize,
+    job: c_int,
+    n: c_int,
+    nz: i64,
+    irn: *const c_int,
+    jcn: *const c_int,
+    a: *const f64,
+    rhs: *mut f64,
+) -> (c_int, c_int, c_int) {
+    let mut guard = HOOK.lock().unwrap_or_else(|e| e.into_inner());
+    let hook = guard.get_or_insert_with(Hook::default);
+    match job {
+        // Init: a new structure may reuse a freed one's address.
+        -1 => {
+            hook.instances.remove(&instance);
+            (FORWARD, 0, 0)
+        }
+        -2 => {
+            if let Some(inst) = hook.instances.remove(&instance) {
+                hook.cache = Some(inst.layout);
+            }
+            (FORWARD, 0, 0)
+        }
+        1 => {
+            hook.instances.remove(&instance);
+            let expected = *EXPECTED.lock().unwrap_or_else(|e| e.into_inner());
+            let Some(exp) = expected else {
+                return (FORWARD, 0, 0);
+            };
+            if n < 0
+                || nz < 0
+                || n as usize != 2 * exp.n + exp.n_u
+                || irn.is_null()
+                || jcn.is_null()
+            {
+                return (FORWARD, 0, 0);
+            }
+            // SAFETY: MUMPS's contract for job 1 (see `softreach_kkt_hook`).
+            let (rows, cols) = unsafe {
+                (
+                    std::slice::from_raw_parts(irn, nz as usize),
+                    std::slice::from_raw_parts(jcn, nz as usize),
+                )
+            };
+            let layout = match hook.cache.take() {
+                Some(l) if l.matches(exp, rows, cols) => Ok(l),
+                _ => Layout::new(exp.n_u, exp.n, rows, cols).map(Box::new),
+            };
+            match layout {
+                Ok(layout) => {
+                    hook.instances.insert(
+                        instance,
+                        Instance {
+                            layout,
+                            mumps_analysed: false,
+                            ours: false,
+                        },
+                    );
+                    (HANDLED, 0, 0)
+                }
+                Err(why) => {
+                    DECLINED.fetch_add(1, Ordering::Relaxed);
+                    log::info!("structured KKT solver declined a ray problem: {why}; using MUMPS");
+                    (FORWARD, 0, 0)
+                }
+            }
+        }
+        2 => {
+            let Some(inst) = hook.instances.get_mut(&instance) else {
+                return (FORWARD, 0, 0);
+            };
+            let nz = inst.layout.rows.len();
+            if a.is_null() {
+                return (FORWARD, 0, 0);
+            }
+            // SAFETY: MUMPS's contract for job 2, with the structure analysed in job 1.
+            let values = unsafe { std::slice::from_raw_parts(a, nz) };
+            match inst.layout.factorize(values) {
+                Ok(negative) => {
+                    inst.ours = true;
+                    STRUCTURED.fetch_add(1, Ordering::Relaxed);
+                    (HANDLED, 0, negative as c_int)
+                }
+                Err(Refusal::Singular) => {
+                    inst.ours = false;
+                    STRUCTURED.fetch_add(1, Ordering::Relaxed);
+                    (HANDLED, SINGULAR, 0)
+                }
+                Err(Refusal::Decline(why)) => {
+                    log::debug!("structured KKT factorization handed to MUMPS: {why}");
+                    inst.ours = false;
+                    FALLBACK.fetch_add(1, Ordering::Relaxed);
+                    if inst.mumps_analysed {
+                        (FORWARD, 0, 0)
+                    } else {
+                        inst.mumps_analysed = true;
+                        (ANALYSE_FORWARD, 0, 0)
+                    }
+                }
+            }
+        }
+        3 => {
+            let Some(inst) = hook.instances.get_mut(&instance) else {
+                return (FORWARD, 0, 0);
+            };
+            if !inst.ours || rhs.is_null() {
+                return (FORWARD, 0, 0);
+            }
+            // SAFETY: MUMPS's contract for job 3: `rhs` holds n values.
+            let b = unsafe { std::slice::from_raw_parts_mut(rhs, inst.layout.dim()) };
+            inst.layout.solve(b);
+            SOLVES.fetch_add(1, Ordering::Relaxed);
+            (HANDLED, 0, 0)
+        }
+        // Jobs Ipopt does not use: MUMPS needs its analysis for them.
+        _ => match hook.instances.get_mut(&instance) {
+            Some(inst) if !inst.mumps_analysed => {
+                inst.mumps_analysed = true;
+                inst.ours = false;
+                (ANALYSE_FORWARD, 0, 0)
+            }
+            _ => (FORWARD, 0, 0),
+        },
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The elimination
+
+/// Where one triplet of the KKT matrix goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Slot {
+    /// K, lower triangle (slot in `k_lower`).
+    KLower(u32),
+    /// K, upper triangle: compared with the lower slot for symmetry.
+    KUpper(u32),
+    /// G (i + k n).
+    G(u32),
+    /// H_qu (i + k n).
+    Hqu(u32),
+    /// H_uu (a + b n_u), mirrored.
+    Huu(u32, u32),
+    /// H_qq, lower triangle (slot in `hqq`).
+    Hqq(u32),
+    /// The diagonal of the λλ block (−δ_c).
+    Dc,
+}
+
+/// Why a factorization is not done here.
+#[derive(Debug)]
+enum Refusal {
+    /// The reduced Hessian is singular: the KKT matrix is (MUMPS's INFO(1) = −10).
+    Singular,
+    /// Not ours to do; MUMPS does it.
+    Decline(&'static str),
+}
+
+/// A symmetric sparse matrix, lower triangle in compressed columns.
+struct LowerCsc {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl LowerCsc {
+    /// From lower-triangle positions (i ≥ j), optionally with the whole diagonal.
+    fn new(n: usize, mut entries: Vec<(usize, usize)>, with_diagonal: bool) -> LowerCsc {
+        if with_diagonal {
+            entries.extend((0..n).map(|j| (j, j)));
+        }
+        entries.sort_unstable_by_key(|&(i, j)| (j, i));
+        entries.dedup();
+        let mut col_ptr = vec![0; n + 1];
+        for &(_, j) in &entries {
+            col_ptr[j + 1] += 1;
+        }
+        for j in 0..n {
+            col_ptr[j + 1] += col_ptr[j];
+        }
+        let row_idx = entries.iter().map(|&(i, _)| i).collect::<Vec<_>>();
+        LowerCsc {
+            values: vec![0.0; row_idx.len()],
+            col_ptr,
+            row_idx,
+        }
+    }
+
+    fn slot(&self, i: usize, j: usize) -> Option<usize> {
+        let col = &self.row_idx[self.col_ptr[j]..self.col_ptr[j + 1]];
+        col.binary_search(&i).ok().map(|k| self.col_ptr[j] + k)
+    }
+
+    /// y += A x (A symmetric).
+    fn mul_add(&self, x: &[f64], y: &mut [f64]) {
+        for j in 0..self.col_ptr.len() - 1 {
+            let xj = x[j];
+            let mut acc = 0.0;
+            for s in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let i = self.row_idx[s];
+                let v = self.values[s];
+                y[i] += v * xj;
+                if i != j {
+                    acc += v * x[i];
+                }
+            }
+            y[j] += acc;
+        }
+    }
+}
+
+/// The pattern-dependent part of the structured solver for one KKT pattern, and its numeric
+/// workspace.
+struct Layout {
+    n_u: usize,
+    n: usize,
+    /// The pattern (1-based, as given), to recognise it again.
+    rows: Vec<c_int>,
+    cols: Vec<c_int>,
+    slots: Vec<Slot>,
+    k: LowerCsc,
+    /// The upper triangle of K's q block, in `k`'s slots (for the symmetry check).
+    k_upper: Vec<f64>,
+    chol: SparseCholesky,
+    hqq: LowerCsc,
+    g: Vec<f64>,
+    hqu: Vec<f64>,
+    huu: Vec<f64>,
+    dc_max: f64,
+    /// Z_q = −K⁻¹ G, (n, n_u) column-major.
+    z: Vec<f64>,
+    /// H_qq Z_q + H_qu, (n, n_u).
+    hz: Vec<f64>,
+    /// R⁻¹ (n_u × n_u).
+    r_inv: DMatrix<f64>,
+    work: Vec<f64>,
+    work2: Vec<f64>,
+}
+
+impl Layout {
+    fn dim(&self) -> usize {
+        self.n_u + 2 * self.n
+    }
+
+    fn matches(&self, exp: Expected, rows: &[c_int], cols: &[c_int]) -> bool {
+        self.n_u == exp.n_u && self.n == exp.n && self.rows == rows && self.cols == cols
+    }
+
+    /// Classifies every triplet; `Err` when the pattern is not the ray problem's.
+    fn new(n_u: usize, n: usize, rows: &[c_int], cols: &[c_int]) -> Result<Layout, String> {
+        let dim = n_u + 2 * n;
+        let (q0, l0) = (n_u, n_u + n);
+        #[derive(Clone, Copy)]
+        enum Raw {
+            K(usize, usize),
+            G(usize),
+            Hqu(usize),
+            Huu(usize, usize),
+            Hqq(usize, usize),
+            Dc,
+        }
+        let mut raw = Vec::with_capacity(rows.len());
+        let mut k_entries = Vec::new();
+        let mut hqq_entries = Vec::new();
+        for (t, (&r, &c)) in rows.iter().zip(cols).enumerate() {
+            if r < 1 || c < 1 || r as usize > dim || c as usize > dim {
+                return Err(format!(
+                    "entry {t} at ({r}, {c}) is outside the {dim}-row matrix"
+                ));
+            }
+            let (r, c) = (r as usize - 1, c as usize - 1);
+            let (r, c) = if r >= c { (r, c) } else { (c, r) };
+            raw.push(if c < q0 {
+                if r < q0 {
+                    Raw::Huu(r, c)
+                } else if r < l0 {
+                    Raw::Hqu(r - q0 + c * n)
+                } else {
+                    Raw::G(r - l0 + c * n)
+                }
+            } else if c < l0 {
+                let j = c - q0;
+                if r < l0 {
+                    hqq_entries.push((r - q0, j));
+                    Raw::Hqq(r - q0, j)
+                } else {
+                    let i = r - l0;
+                    k_entries.push((i.max(j), i.min(j)));
+                    Raw::K(i, j)
+                }
+            } else if r == c {
+                Raw::Dc
+            } else {
+                return Err(format!(
+                    "entry {t} couples two equality rows ({}, {})",
+                    r - l0,
+                    c - l0
+                ));
+            });
+        }
+        let k = LowerCsc::new(n, k_entries, true);
+        let hqq = LowerCsc::new(n, hqq_entries, false);
+        let slots = raw
+            .into_iter()
+            .map(|e| match e {
+                Raw::K(i, j) if i >= j => Slot::KLower(k.slot(i, j).unwrap() as u32),
+                Raw::K(i, j) => Slot::KUpper(k.slot(j, i).unwrap() as u32),
+                Raw::G(s) => Slot::G(s as u32),
+                Raw::Hqu(s) => Slot::Hqu(s as u32),
+                Raw::Huu(a, b) => Slot::Huu((a + b * n_u) as u32, (b + a * n_u) as u32),
+                Raw::Hqq(i, j) => Slot::Hqq(hqq.slot(i, j).unwrap() as u32),
+                Raw::Dc => Slot::Dc,
+            })
+            .collect();
+        let diag = (0..n).map(|j| k.slot(j, j).unwrap()).collect();
+        let pattern = Pattern {
+            n,
+            col_ptr: k.col_ptr.clone(),
+            row_idx: k.row_idx.clone(),
+            diag,
+        };
+        let chol = SparseCholesky::new(&pattern).map_err(|e| e.to_string())?;
+        Ok(Layout {
+            n_u,
+            n,
+            rows: rows.to_vec(),
+            cols: cols.to_vec(),
+            slots,
+            k_upper: vec![0.0; k.values.len()],
+            k,
+            chol,
+            hqq,
+            g: vec![0.0; n * n_u],
+            hqu: vec![0.0; n * n_u],
+            huu: vec![0.0; n_u * n_u],
+            dc_max: 0.0,
+            z: vec![0.0; n * n_u],
+            hz: vec![0.0; n * n_u],
+            r_inv: DMatrix::zeros(n_u, n_u),
+            work: vec![0.0; n],
+            work2: vec![0.0; n],
+        })
+    }
+
+    /// Factorizes the matrix with values `a` (one per triplet); returns the number of negative
+    /// eigenvalues of the whole KKT matrix.
+    fn factorize(&mut self, a: &[f64]) -> Result<usize, Refusal> {
+        let (n, n_u) = (self.n, self.n_u);
+        self.k.values.fill(0.0);
+        self.k_upper.fill(0.0);
+        self.hqq.values.fill(0.0);
+        self.g.fill(0.0);
+        self.hqu.fill(0.0);
+        self.huu.fill(0.0);
+        self.dc_max = 0.0;
+        for (&slot, &v) in self.slots.iter().zip(a) {
+            match slot {
+                Slot::KLower(s) => self.k.values[s as usize] += v,
+                Slot::KUpper(s) => self.k_upper[s as usize] += v,
+                Slot::G(s) => self.g[s as usize] += v,
+                Slot::Hqu(s) => self.hqu[s as usize] += v,
+                Slot::Huu(s, t) => {
+                    self.huu[s as usize] += v;
+                    if s != t {
+                        self.huu[t as usize] += v;
+                    }
+                }
+                Slot::Hqq(s) => self.hqq.values[s as usize] += v,
+                Slot::Dc => self.dc_max = self.dc_max.max(v.abs()),
+            }
+        }
+        if !a.iter().all(|v| v.is_finite()) {
+            return Err(Refusal::Decline("the matrix has non-finite entries"));
+        }
+        if self.dc_max != 0.0 {
+            return Err(Refusal::Decline(
+                "Ipopt regularized the equality block (δ_c ≠ 0)",
+            ));
+        }
+        let k_max = self.k.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let tol = 1e-10 * k_max;
+        for j in 0..n {
+            for s in self.k.col_ptr[j]..self.k.col_ptr[j + 1] {
+                if self.k.row_idx[s] != j && (self.k.values[s] - self.k_upper[s]).abs() > tol {
+                    return Err(Refusal::Decline(
+                        "the Jacobian's displacement block is not symmetric",
+                    ));
+                }
+            }
+        }
+        if !self.chol.factorize(&self.k.values) {
+            return Err(Refusal::Decline("K is not positive definite"));
+        }
+        // Z_q = −K⁻¹ G and H_qq Z_q + H_qu.
+        for k in 0..n_u {
+            let zk = &mut self.z[k * n..(k + 1) * n];
+            for (z, g) in zk.iter_mut().zip(&self.g[k * n..(k + 1) * n]) {
+                *z = -g;
+            }
+            self.chol
+                .solve_in_place(zk)
+                .map_err(|_| Refusal::Decline("the K solve failed"))?;
+            let hzk = &mut self.hz[k * n..(k + 1) * n];
+            hzk.copy_from_slice(&self.hqu[k * n..(k + 1) * n]);
+            self.hqq.mul_add(&self.z[k * n..(k + 1) * n], hzk);
+        }
+        let mut r = DMatrix::zeros(n_u, n_u);
+        for a in 0..n_u {
+            for b in 0..n_u {
+                let za = &self.z[a * n..(a + 1) * n];
+                let hza = &self.hqu[a * n..(a + 1) * n];
+                let zb = &self.z[b * n..(b + 1) * n];
+                let hzb = &self.hz[b * n..(b + 1) * n];
+                r[(a, b)] = self.huu[a + b * n_u] + dot(hza, zb) + dot(za, hzb);
+            }
+        }
+        let r = (&r + r.transpose()) * 0.5;
+        if !r.iter().all(|v| v.is_finite()) {
+            return Err(Refusal::Decline("the reduced Hessian is not finite"));
+        }
+        let eig = SymmetricEigen::new(r);
+        let scale = eig.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if n_u > 0 && eig.eigenvalues.iter().any(|&l| l.abs() <= 1e-14 * scale) {
+            return Err(Refusal::Singular);
+        }
+        let negative = eig.eigenvalues.iter().filter(|&&l| l < 0.0).count();
+        let inv = eig.eigenvalues.map(|l| 1.0 / l);
+        self.r_inv =
+            &eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose();
+        Ok(n + negative)
+    }
+
+    /// Solves with the last factorization, in place: `b = (r_u, r_q, r_λ)` in, `(du, dq, dλ)`
+    /// out.
+    fn solve(&mut self, b: &mut [f64]) {
+        let (n, n_u) = (self.n, self.n_u);
+        let (ru, rest) = b.split_at_mut(n_u);
+        let (rq, rl) = rest.split_at_mut(n);
+        // dq₀ = K⁻¹ r_λ (in `work`), t = H_qq dq₀ (in `work2`).
+        self.work.copy_from_slice(rl);
+        self.chol
+            .solve_in_place(&mut self.work)
+            .expect("factorized before solving");
+        self.work2.fill(0.0);
+        self.hqq.mul_add(&self.work, &mut self.work2);
+        let mut rhs = nalgebra::DVector::zeros(n_u);
+        for a in 0..n_u {
+            let za = &self.z[a * n..(a + 1) * n];
+            let ha = &self.hqu[a * n..(a + 1) * n];
+            rhs[a] = ru[a] + dot(za, rq) - dot(ha, &self.work) - dot(za, &self.work2);
+        }
+        let du = &self.r_inv * rhs;
+        // dq = dq₀ + Z_q du (into `work`), then s = r_q − H_qu du − H_qq dq (into r_λ's place).
+        for a in 0..n_u {
+            let za = &self.z[a * n..(a + 1) * n];
+            for (w, z) in self.work.iter_mut().zip(za) {
+                *w += z * du[a];
+            }
+        }
+        self.work2.fill(0.0);
+        self.hqq.mul_add(&self.work, &mut self.work2);
+        for i in 0..n {
+            let mut s = rq[i] - self.work2[i];
+            for a in 0..n_u {
+                s -= self.hqu[i + a * n] * du[a];
+            }
+            rl[i] = s;
+        }
+        self.chol
+            .solve_in_place(rl)
+            .expect("factorized before solving");
+        rq.copy_from_slice(&self.work);
+        for a in 0..n_u {
+            ru[a] = du[a];
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small random KKT system in the ray problem's pattern, as Ipopt hands it to MUMPS:
+    /// 1-based triplets, mixed triangles, duplicated diagonal entries (Σ + δ_w added apart),
+    /// the full J block. Returns (rows, cols, values, dense matrix).
+    fn kkt(n_u: usize, n: usize, seed: u64) -> (Vec<c_int>, Vec<c_int>, Vec<f64>, DMatrix<f64>) {
+        let mut s = seed;
+        let mut rnd = move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let dim = n_u + 2 * n;
+        // K: a banded SPD matrix; H_qq: banded symmetric (indefinite); G, H_qu dense.
+        let mut k = DMatrix::<f64>::zeros(n, n);
+        let mut hqq = DMatrix::<f64>::zeros(n, n);
+        for i in 0..n {
+            for j in 0..=i {
+                if i - j <= 2 {
+                    let v = rnd();
+                    k[(i, j)] = v;
+                    k[(j, i)] = v;
+                    let w = rnd();
+                    hqq[(i, j)] = w;
+                    hqq[(j, i)] = w;
+                }
+            }
+            k[(i, i)] += 4.0;
+        }
+        let mut m = DMatrix::<f64>::zeros(dim, dim);
+        let (mut rows, mut cols, mut vals) = (vec![], vec![], vec![]);
+        let mut push = |i: usize, j: usize, v: f64, m: &mut DMatrix<f64>| {
+            rows.push(i as c_int + 1);
+            cols.push(j as c_int + 1);
+            vals.push(v);
+            m[(i, j)] += v;
+            if i != j {
+                m[(j, i)] += v;
+            }
+        };
+        for a in 0..n_u {
+            push(a, a, 0.5 + rnd().abs(), &mut m); // Σ_u
+            for b in 0..a {
+                push(a, b, 0.1 * rnd(), &mut m);
+            }
+            for i in 0..n {
+                push(n_u + i, a, rnd(), &mut m); // H_qu
+                push(n_u + n + i, a, rnd(), &mut m); // G
+            }
+        }
+        for i in 0..n {
+            for j in 0..=i {
+                if hqq[(i, j)] != 0.0 {
+                    push(n_u + i, n_u + j, hqq[(i, j)], &mut m);
+                }
+            }
+            push(n_u + i, n_u + i, 1e-3, &mut m); // δ_w, separately
+            push(n_u + n + i, n_u + n + i, 0.0, &mut m); // −δ_c
+        }
+        for i in 0..n {
+            for j in 0..n {
+                if k[(i, j)] != 0.0 {
+                    // Ipopt's J block: row λ_i, column q_j (upper entries given transposed).
+                    if i >= j {
+                        push(n_u + n + i, n_u + j, k[(i, j)], &mut m);
+                    } else {
+                        push(n_u + j, n_u + n + i, k[(i, j)], &mut m);
+                    }
+                }
+            }
+        }
+        (rows, cols, vals, m)
+    }
+
+    #[test]
+    fn structured_solve_matches_dense_lu_and_inertia() {
+        for (n_u, n, seed) in [(1, 5, 1), (2, 9, 2), (3, 12, 3), (4, 20, 4)] {
+            let (rows, cols, vals, m) = kkt(n_u, n, seed);
+            let mut layout = Layout::new(n_u, n, &rows, &cols).unwrap();
+            let negative = layout.factorize(&vals).unwrap();
+            let eig = SymmetricEigen::new(m.clone()).eigenvalues;
+            let dense_negative = eig.iter().filter(|&&l| l < 0.0).count();
+            assert_eq!(negative, dense_negative, "inertia, n_u {n_u} n {n}");
+            let dim = n_u + 2 * n;
+            let b = nalgebra::DVector::from_fn(dim, |i, _| ((i * 7 % 11) as f64) - 5.0);
+            let x = m.clone().lu().solve(&b).unwrap();
+            let mut y = b.as_slice().to_vec();
+            layout.solve(&mut y);
+            let err = (nalgebra::DVector::from_vec(y) - &x).norm() / x.norm();
+            assert!(err < 1e-10, "relative error {err:e}, n_u {n_u} n {n}");
+        }
+    }
+
+    #[test]
+    fn declines_what_it_cannot_do() {
+        let (n_u, n) = (2, 6);
+        let (rows, cols, mut vals, _) = kkt(n_u, n, 7);
+        let mut layout = Layout::new(n_u, n, &rows, &cols).unwrap();
+        // δ_c ≠ 0.
+        let dc = (0..rows.len())
+            .find(|&t| rows[t] == cols[t] && rows[t] as usize > n_u + n)
+            .unwrap();
+        vals[dc] = -1e-8;
+        assert!(matches!(layout.factorize(&vals), Err(Refusal::Decline(_))));
+        vals[dc] = 0.0;
+        // An unsymmetric q block (row scaling).
+        let up = (0..rows.len())
+            .find(|&t| cols[t] as usize > n_u + n && (rows[t] as usize) <= n_u + n)
+            .unwrap();
+        let saved = vals[up];
+        vals[up] *= 1.5;
+        assert!(matches!(layout.factorize(&vals), Err(Refusal::Decline(_))));
+        vals[up] = saved;
+        assert!(layout.factorize(&vals).is_ok());
+        // A matrix coupling two equality rows is not the ray problem's.
+        let mut rows2 = rows.clone();
+        let mut cols2 = cols.clone();
+        rows2.push((n_u + n + 2) as c_int);
+        cols2.push((n_u + n + 1) as c_int);
+        assert!(Layout::new(n_u, n, &rows2, &cols2).is_err());
+        // Out of range.
+        rows2.pop();
+        cols2.pop();
+        rows2.push((n_u + 2 * n + 1) as c_int);
+        cols2.push(1);
+        assert!(Layout::new(n_u, n, &rows2, &cols2).is_err());
+    }
+
+    #[test]
+    fn the_hook_is_reachable_from_this_test_binary() {
+        assert!(active(), "build.rs exports dmumps_c from test binaries");
+    }
+}
