@@ -30,8 +30,8 @@ enum {
 };
 
 extern int softreach_kkt_hook(uintptr_t instance, int job, int n, int64_t nz, const int *irn,
-                              const int *jcn, const double *a, double *rhs, int *info1,
-                              int *negative_pivots);
+                              const int *jcn, const double *a, double *rhs, double pivtol,
+                              int *info1, int *negative_pivots);
 
 typedef void (*dmumps_fn)(DMUMPS_STRUC_C *);
 
@@ -54,7 +54,7 @@ void dmumps_c(DMUMPS_STRUC_C *id)
     int info1 = 0;
     int negative = 0;
     int action = softreach_kkt_hook((uintptr_t)id, id->job, id->n, nz, id->irn, id->jcn, id->a,
-                                    id->rhs, &info1, &negative);
+                                    id->rhs, id->cntl[0], &info1, &negative);
     if (action == SOFTREACH_HANDLED) {
         id->info[0] = info1;
         id->infog[0] = info1;

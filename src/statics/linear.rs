@@ -4,9 +4,10 @@
 use crate::error::{Error, Result};
 use crate::fem::assembly::Pattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LltRef, SymbolicCholesky, SymmetricOrdering,
+    CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky, SymmetricOrdering,
     factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -20,6 +21,8 @@ pub struct SparseCholesky {
     l_values: Vec<f64>,
     mem: MemBuffer,
     factorized: bool,
+    /// The factor is LDLᵀ ([`SparseCholesky::factorize_ldlt`]), not LLᵀ.
+    ldlt: bool,
     /// Numeric factorizations performed (successful or not).
     pub factorizations: usize,
 }
@@ -49,6 +52,7 @@ impl SparseCholesky {
         .map_err(|e| Error::LinearSolver(format!("symbolic analysis failed: {e:?}")))?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
         let mem = MemBuffer::try_new(req).map_err(|_| {
@@ -62,6 +66,7 @@ impl SparseCholesky {
             l_values,
             mem,
             factorized: false,
+            ldlt: false,
             factorizations: 0,
         })
     }
@@ -91,6 +96,33 @@ impl SparseCholesky {
             )
             .is_ok();
         self.factorized = ok;
+        self.ldlt = false;
+        ok
+    }
+
+    /// Numeric LDLᵀ factorization without pivoting (same ordering and pattern) of a symmetric
+    /// matrix that may be indefinite. Returns `false` at a zero pivot. Without pivoting an
+    /// indefinite matrix can give an inaccurate factor: callers check their solves.
+    pub fn factorize_ldlt(&mut self, values: &[f64]) -> bool {
+        let n = self.col_ptr.len() - 1;
+        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let a = SparseColMatRef::new(sym, values);
+        self.factorizations += 1;
+        let ok = self
+            .symbolic
+            .factorize_numeric_ldlt(
+                &mut self.l_values,
+                a,
+                Side::Lower,
+                LdltRegularization::default(),
+                Par::Seq,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .is_ok()
+            && self.l_values.iter().all(|v| v.is_finite());
+        self.factorized = ok;
+        self.ldlt = true;
         ok
     }
 
@@ -103,9 +135,23 @@ impl SparseCholesky {
             ));
         }
         let n = rhs.len();
-        let llt = LltRef::new(&self.symbolic, &self.l_values);
         let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        llt.solve_in_place_with_conj(Conj::No, rhs_mat, Par::Seq, MemStack::new(&mut self.mem));
+        let stack = MemStack::new(&mut self.mem);
+        if self.ldlt {
+            LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+                Conj::No,
+                rhs_mat,
+                Par::Seq,
+                stack,
+            );
+        } else {
+            LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+                Conj::No,
+                rhs_mat,
+                Par::Seq,
+                stack,
+            );
+        }
         Ok(())
     }
 }

@@ -106,6 +106,8 @@ pub struct KktCounters {
     pub solves: u64,
     /// Announced problems whose matrix did not have the expected pattern (left to MUMPS).
     pub declined: u64,
+    /// Structured factorizations where K was indefinite (LDLᵀ instead of Cholesky).
+    pub indefinite: u64,
 }
 
 impl KktCounters {
@@ -116,6 +118,7 @@ impl KktCounters {
             fallback: self.fallback - earlier.fallback,
             solves: self.solves - earlier.solves,
             declined: self.declined - earlier.declined,
+            indefinite: self.indefinite - earlier.indefinite,
         }
     }
 }
@@ -124,6 +127,7 @@ static STRUCTURED: AtomicU64 = AtomicU64::new(0);
 static FALLBACK: AtomicU64 = AtomicU64::new(0);
 static SOLVES: AtomicU64 = AtomicU64::new(0);
 static DECLINED: AtomicU64 = AtomicU64::new(0);
+static INDEFINITE: AtomicU64 = AtomicU64::new(0);
 static WARNED_INACTIVE: AtomicBool = AtomicBool::new(false);
 
 /// The counters so far.
@@ -133,6 +137,7 @@ pub fn counters() -> KktCounters {
         fallback: FALLBACK.load(Ordering::Relaxed),
         solves: SOLVES.load(Ordering::Relaxed),
         declined: DECLINED.load(Ordering::Relaxed),
+        indefinite: INDEFINITE.load(Ordering::Relaxed),
     }
 }
 
@@ -195,6 +200,11 @@ struct Instance {
     mumps_analysed: bool,
     /// The last factorization is ours (solves are ours), not MUMPS's.
     ours: bool,
+    /// MUMPS's pivot tolerance at the analysis.
+    pivtol: f64,
+    /// Ipopt raised the pivot tolerance (its iterative refinement was not satisfied): MUMPS
+    /// factorizes from then on.
+    mumps_only: bool,
 }
 
 #[derive(Default)]
@@ -224,12 +234,13 @@ pub unsafe extern "C" fn softreach_kkt_hook(
     jcn: *const c_int,
     a: *const f64,
     rhs: *mut f64,
+    pivtol: f64,
     info1: *mut c_int,
     negative_pivots: *mut c_int,
 ) -> c_int {
     let call = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         // SAFETY: forwarded from the caller's contract.
-        unsafe { dispatch(instance, job, n, nz, irn, jcn, a, rhs) }
+        unsafe { dispatch(instance, job, n, nz, irn, jcn, a, rhs, pivtol) }
     }));
     match call {
         Ok((action, info, negative)) => {
@@ -265,6 +276,7 @@ unsafe fn dispatch(
     jcn: *const c_int,
     a: *const f64,
     rhs: *mut f64,
+    pivtol: f64,
 ) -> (c_int, c_int, c_int) {
     let mut guard = HOOK.lock().unwrap_or_else(|e| e.into_inner());
     let hook = guard.get_or_insert_with(Hook::default);
@@ -281,7 +293,11 @@ unsafe fn dispatch(
             (FORWARD, 0, 0)
         }
         1 => {
-            hook.instances.remove(&instance);
+            // A re-analysis of a live instance (Ipopt's re-optimization): its layout is the
+            // candidate for re-use.
+            if let Some(inst) = hook.instances.remove(&instance) {
+                hook.cache = Some(inst.layout);
+            }
             let expected = *EXPECTED.lock().unwrap_or_else(|e| e.into_inner());
             let Some(exp) = expected else {
                 return (FORWARD, 0, 0);
@@ -313,6 +329,8 @@ unsafe fn dispatch(
                             layout,
                             mumps_analysed: false,
                             ours: false,
+                            pivtol,
+                            mumps_only: false,
                         },
                     );
                     (HANDLED, 0, 0)
@@ -334,7 +352,20 @@ unsafe fn dispatch(
             }
             // SAFETY: MUMPS's contract for job 2, with the structure analysed in job 1.
             let values = unsafe { std::slice::from_raw_parts(a, nz) };
-            match inst.layout.factorize(values) {
+            if pivtol > inst.pivtol && !inst.mumps_only {
+                log::debug!(
+                    "Ipopt asked for a more accurate factorization (pivot tolerance {:.1e} -> \
+                     {pivtol:.1e}); MUMPS factorizes this problem from now on",
+                    inst.pivtol
+                );
+                inst.mumps_only = true;
+            }
+            let result = if inst.mumps_only {
+                Err(Refusal::Decline("Ipopt raised the pivot tolerance"))
+            } else {
+                inst.layout.factorize(values)
+            };
+            match result {
                 Ok(negative) => {
                     inst.ours = true;
                     STRUCTURED.fetch_add(1, Ordering::Relaxed);
@@ -647,7 +678,14 @@ impl Layout {
             }
         }
         if !self.chol.factorize(&self.k.values) {
-            return Err(Refusal::Decline("K is not positive definite"));
+            // An indefinite K (an iterate past a limit point): LDLᵀ without pivoting, kept
+            // only if it solves a system with a known solution accurately.
+            if !self.chol.factorize_ldlt(&self.k.values) || !self.ldlt_is_accurate() {
+                return Err(Refusal::Decline(
+                    "K is indefinite and its unpivoted LDLᵀ is inaccurate",
+                ));
+            }
+            INDEFINITE.fetch_add(1, Ordering::Relaxed);
         }
         // Z_q = −K⁻¹ G and H_qq Z_q + H_qu.
         for k in 0..n_u {
@@ -686,6 +724,27 @@ impl Layout {
         self.r_inv =
             &eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose();
         Ok(n + negative)
+    }
+
+    /// Whether the last factorization of K solves K x = K x* for x*_i = 1 + (i mod 7) / 7 to a
+    /// relative error of 1e-9.
+    fn ldlt_is_accurate(&mut self) -> bool {
+        let n = self.n;
+        let want: Vec<f64> = (0..n).map(|i| 1.0 + (i % 7) as f64 / 7.0).collect();
+        self.work.fill(0.0);
+        self.k.mul_add(&want, &mut self.work);
+        if self.chol.solve_in_place(&mut self.work).is_err() {
+            return false;
+        }
+        let err = self
+            .work
+            .iter()
+            .zip(&want)
+            .map(|(x, w)| (x - w) * (x - w))
+            .sum::<f64>()
+            .sqrt();
+        let scale = want.iter().map(|w| w * w).sum::<f64>().sqrt();
+        err <= 1e-9 * scale
     }
 
     /// Solves with the last factorization, in place: `b = (r_u, r_q, r_λ)` in, `(du, dq, dλ)`
@@ -745,7 +804,12 @@ mod tests {
     /// A small random KKT system in the ray problem's pattern, as Ipopt hands it to MUMPS:
     /// 1-based triplets, mixed triangles, duplicated diagonal entries (Σ + δ_w added apart),
     /// the full J block. Returns (rows, cols, values, dense matrix).
-    fn kkt(n_u: usize, n: usize, seed: u64) -> (Vec<c_int>, Vec<c_int>, Vec<f64>, DMatrix<f64>) {
+    fn kkt(
+        n_u: usize,
+        n: usize,
+        seed: u64,
+        indefinite: bool,
+    ) -> (Vec<c_int>, Vec<c_int>, Vec<f64>, DMatrix<f64>) {
         let mut s = seed;
         let mut rnd = move || {
             s = s
@@ -768,7 +832,8 @@ mod tests {
                     hqq[(j, i)] = w;
                 }
             }
-            k[(i, i)] += 4.0;
+            // Every third diagonal entry negative: an indefinite K.
+            k[(i, i)] += if indefinite && i % 3 == 1 { -4.0 } else { 4.0 };
         }
         let mut m = DMatrix::<f64>::zeros(dim, dim);
         let (mut rows, mut cols, mut vals) = (vec![], vec![], vec![]);
@@ -817,27 +882,35 @@ mod tests {
 
     #[test]
     fn structured_solve_matches_dense_lu_and_inertia() {
-        for (n_u, n, seed) in [(1, 5, 1), (2, 9, 2), (3, 12, 3), (4, 20, 4)] {
-            let (rows, cols, vals, m) = kkt(n_u, n, seed);
+        let cases = [(1, 5, 1), (2, 9, 2), (3, 12, 3), (4, 20, 4)];
+        for ((n_u, n, seed), indefinite) in cases.into_iter().flat_map(|c| [(c, false), (c, true)])
+        {
+            let (rows, cols, vals, m) = kkt(n_u, n, seed, indefinite);
             let mut layout = Layout::new(n_u, n, &rows, &cols).unwrap();
             let negative = layout.factorize(&vals).unwrap();
             let eig = SymmetricEigen::new(m.clone()).eigenvalues;
             let dense_negative = eig.iter().filter(|&&l| l < 0.0).count();
-            assert_eq!(negative, dense_negative, "inertia, n_u {n_u} n {n}");
+            assert_eq!(
+                negative, dense_negative,
+                "inertia, n_u {n_u} n {n} {indefinite}"
+            );
             let dim = n_u + 2 * n;
             let b = nalgebra::DVector::from_fn(dim, |i, _| ((i * 7 % 11) as f64) - 5.0);
             let x = m.clone().lu().solve(&b).unwrap();
             let mut y = b.as_slice().to_vec();
             layout.solve(&mut y);
             let err = (nalgebra::DVector::from_vec(y) - &x).norm() / x.norm();
-            assert!(err < 1e-10, "relative error {err:e}, n_u {n_u} n {n}");
+            assert!(
+                err < 1e-10,
+                "relative error {err:e}, n_u {n_u} n {n} {indefinite}"
+            );
         }
     }
 
     #[test]
     fn declines_what_it_cannot_do() {
         let (n_u, n) = (2, 6);
-        let (rows, cols, mut vals, _) = kkt(n_u, n, 7);
+        let (rows, cols, mut vals, _) = kkt(n_u, n, 7, false);
         let mut layout = Layout::new(n_u, n, &rows, &cols).unwrap();
         // δ_c ≠ 0.
         let dc = (0..rows.len())

@@ -1,0 +1,119 @@
+//! The structured KKT solver (`softreach::nlp::ipopt::kkt`) inside Ipopt, against Ipopt's own
+//! MUMPS on the same ray problems: same optima, same iterations, and MUMPS still factorizes
+//! what the structured solver declines.
+//!
+//! One test function: the hook's counters are process-wide, so the checks run in sequence.
+
+use nalgebra::Vector3;
+use softreach::fem::model::Model;
+use softreach::nlp::ipopt::RawOption;
+use softreach::nlp::ipopt::kkt::{self, KktCounters, KktSolver};
+use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayResult, RaySolver};
+use softreach::scenario::Scenario;
+use std::path::Path;
+
+fn scenario_model(name: &str) -> Model {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(name);
+    Scenario::load(&path).unwrap().build_model().unwrap().0
+}
+
+fn target(az: f64, el: f64, center: Vector3<f64>, radius: f64) -> Vector3<f64> {
+    let (a, e) = (az.to_radians(), el.to_radians());
+    center + Vector3::new(a.cos() * e.cos(), a.sin() * e.cos(), e.sin()) * radius
+}
+
+/// Solves a warm-chained ring of 12 rays; returns the results and what the hook counted.
+fn ring(model: &Model, settings: FullSpaceSettings) -> (Vec<RayResult>, KktCounters) {
+    let mut solver = FullSpaceRaySolver::new(model, settings).unwrap();
+    let before = kkt::counters();
+    let mut warm = None;
+    let mut out = Vec::new();
+    for i in 0..12 {
+        let v = target(30.0 * i as f64, 20.0, Vector3::new(0.0, 0.0, 0.12), 0.4);
+        let r = solver.solve_ray(v, warm.as_ref()).unwrap();
+        assert!(r.status.is_acceptable(), "ray {i}: {}", r.status.as_str());
+        assert!(r.residual < 1e-6, "ray {i}: residual {:e}", r.residual);
+        warm = r.state.clone();
+        out.push(r);
+    }
+    (out, kkt::counters().since(&before))
+}
+
+fn settings(kkt: KktSolver) -> FullSpaceSettings {
+    FullSpaceSettings {
+        kkt,
+        ..FullSpaceSettings::default()
+    }
+}
+
+#[test]
+fn structured_kkt_reproduces_mumps_and_hands_back_what_it_cannot_do() {
+    let _ = env_logger::builder().is_test(true).try_init();
+    assert!(
+        kkt::active(),
+        "this test binary must export dmumps_c (build.rs); otherwise MUMPS factorizes everything"
+    );
+    let model = scenario_model("trunk-small.toml");
+
+    let (mumps, c_mumps) = ring(&model, settings(KktSolver::Mumps));
+    assert_eq!(
+        c_mumps,
+        KktCounters::default(),
+        "--kkt mumps must not touch the hook"
+    );
+
+    let (structured, c) = ring(&model, settings(KktSolver::Structured));
+    println!("structured: {c:?}");
+    let iterations: usize = structured.iter().map(|r| r.iterations).sum();
+    assert!(
+        c.structured as usize >= iterations,
+        "at least one structured factorization per iteration ({c:?}, {iterations} iterations)"
+    );
+    assert!(c.fallback * 10 <= c.structured, "few fallbacks: {c:?}");
+    assert!(c.solves >= c.structured);
+    assert_eq!(c.declined, 0);
+    for (i, (a, b)) in structured.iter().zip(&mumps).enumerate() {
+        println!(
+            "ray {i}: structured {} it, MUMPS {} it, |Δp| {:.2e} m",
+            a.iterations,
+            b.iterations,
+            (a.p_e - b.p_e).norm()
+        );
+        assert!((a.p_e - b.p_e).norm() < 1e-8, "ray {i}: tips differ");
+        assert!(
+            (a.distance - b.distance).abs() < 1e-9,
+            "ray {i}: distances differ"
+        );
+    }
+    // Rounding differs, so a long solve may take a few iterations more or less; in total the
+    // same work.
+    let it_mumps: usize = mumps.iter().map(|r| r.iterations).sum();
+    println!("iterations: structured {iterations}, MUMPS {it_mumps}");
+    assert!(iterations.abs_diff(it_mumps) * 5 <= it_mumps, "iterations");
+
+    // Ipopt's per-row scaling makes the Jacobian's q block unsymmetric: every factorization
+    // goes back to MUMPS (analysis on first use) and the optima are MUMPS's.
+    let mut scaled = settings(KktSolver::Structured);
+    scaled
+        .ipopt
+        .raw
+        .push(("nlp_scaling_max_gradient".into(), RawOption::Num(1.0)));
+    let (fallback, c) = ring(&model, scaled);
+    println!("row-scaled: {c:?}");
+    assert!(c.fallback > 0 && c.structured == 0, "{c:?}");
+    let mut scaled_mumps = settings(KktSolver::Mumps);
+    scaled_mumps
+        .ipopt
+        .raw
+        .push(("nlp_scaling_max_gradient".into(), RawOption::Num(1.0)));
+    let (reference, _) = ring(&model, scaled_mumps);
+    for (i, (a, b)) in fallback.iter().zip(&reference).enumerate() {
+        assert_eq!(
+            a.iterations, b.iterations,
+            "ray {i}: MUMPS did the same work"
+        );
+        assert!((a.p_e - b.p_e).norm() < 1e-12, "ray {i}: tips differ");
+    }
+}
