@@ -2,7 +2,8 @@
 //! 2508), 10k and 30k free DOFs, and the reduced solver against the number of rays; plus the
 //! full-space Ipopt option comparison (`--tune`).
 //!
-//! Run: `cargo bench --bench scaling` (every size; `-- --quick` for 1k and 2.5k only), or
+//! Run: `cargo bench --bench scaling` (every size; `-- --quick` for 1k and 2.5k only; `--full-only`
+//! for the full-space rows alone, with the structured and the MUMPS KKT solver), or
 //! `cargo bench --bench scaling -- --tune [--variants a,b,..]` for the Ipopt option table.
 //!
 //! Every configuration runs in its own child process (this binary re-executed with `--child`),
@@ -15,6 +16,7 @@
 //! CPU time is user + system of the child during the run (/proc/self/stat, 100 ticks/s).
 //! Prints markdown tables.
 
+use softreach::nlp::ipopt::kkt::{self, KktSolver};
 use softreach::nlp::ipopt::{MuStrategy, RawOption};
 use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings};
 use softreach::scenario::Scenario;
@@ -142,6 +144,7 @@ fn child() {
         .map(|s| s.parse().expect("--solver full|reduced"))
         .unwrap_or_default();
     let threads: usize = parsed("--threads").unwrap_or(1);
+    let kkt: KktSolver = parsed("--kkt").unwrap_or_default();
     let sc = scenario(layers, rings, n_z, n_x);
     let t0 = Instant::now();
     let (model, _) = sc.build_model().expect("model");
@@ -179,7 +182,7 @@ fn child() {
                 RunOptions {
                     solver: kind,
                     threads,
-                    ..RunOptions::default()
+                    kkt,
                 },
                 &stop,
                 |done, _, _| {
@@ -189,9 +192,18 @@ fn child() {
                 },
             )
             .expect("run");
+            // The full-space solver's factorizations: the structured KKT solver's (those
+            // handed back to MUMPS included); with MUMPS alone they are not counted.
+            let kkt_work = kkt::counters();
+            let factorizations = match (kind, kkt) {
+                (SolverKind::Full, KktSolver::Structured) => {
+                    Some((kkt_work.structured + kkt_work.fallback) as usize)
+                }
+                _ => run.summary.factorizations,
+            };
             (
                 run.points,
-                run.summary.factorizations,
+                factorizations,
                 run.summary.counters.ipopt_iterations,
             )
         };
@@ -310,7 +322,7 @@ fn strings(a: &[&str]) -> Vec<String> {
 }
 
 /// The scaling tables.
-fn scaling(quick: bool) {
+fn scaling(quick: bool, full_only: bool) {
     let sizes: &[(usize, usize)] = if quick { &SIZES[..2] } else { &SIZES };
     let full_limit = |rings: usize| if rings >= 4 { 5 } else { 13 };
     let reduced_limit = |rings: usize| if rings >= 4 { Some(72) } else { None };
@@ -324,36 +336,42 @@ fn scaling(quick: bool) {
         ];
         let mut jobs: Vec<(String, Vec<String>)> = Vec::new();
         let rl = reduced_limit(rings);
-        let mut a = strings(&["--solver", "reduced"]);
-        if let Some(l) = rl {
-            a.extend(["--limit".into(), l.to_string()]);
-        }
-        jobs.push((
-            match rl {
-                Some(l) => format!("reduced, first {l} rays of 72 × 12"),
-                None => "reduced, 72 × 12".into(),
-            },
-            a,
-        ));
         let fl = full_limit(rings);
-        jobs.push((
-            format!("reduced, first {fl} rays of 72 × 12"),
-            vec![
-                "--solver".into(),
-                "reduced".into(),
-                "--limit".into(),
-                fl.to_string(),
-            ],
-        ));
-        jobs.push((
-            format!("full, first {fl} rays of 72 × 12"),
-            vec![
-                "--solver".into(),
-                "full".into(),
-                "--limit".into(),
-                fl.to_string(),
-            ],
-        ));
+        if !full_only {
+            let mut a = strings(&["--solver", "reduced"]);
+            if let Some(l) = rl {
+                a.extend(["--limit".into(), l.to_string()]);
+            }
+            jobs.push((
+                match rl {
+                    Some(l) => format!("reduced, first {l} rays of 72 × 12"),
+                    None => "reduced, 72 × 12".into(),
+                },
+                a,
+            ));
+            jobs.push((
+                format!("reduced, first {fl} rays of 72 × 12"),
+                vec![
+                    "--solver".into(),
+                    "reduced".into(),
+                    "--limit".into(),
+                    fl.to_string(),
+                ],
+            ));
+        }
+        for k in ["structured", "mumps"] {
+            jobs.push((
+                format!("full ({k} KKT), first {fl} rays of 72 × 12"),
+                vec![
+                    "--solver".into(),
+                    "full".into(),
+                    "--kkt".into(),
+                    k.into(),
+                    "--limit".into(),
+                    fl.to_string(),
+                ],
+            ));
+        }
         for (label, mut a) in jobs {
             a.extend(mesh.iter().cloned());
             if let Some(o) = run_child(&a) {
@@ -397,6 +415,9 @@ fn scaling(quick: bool) {
             o.f("vmhwm_mb"),
             o.f("floor_ms"),
         );
+    }
+    if full_only {
+        return;
     }
     // Reduced solver against the number of rays at the default mesh.
     let mut rows = Vec::new();
@@ -531,6 +552,6 @@ fn main() {
     } else if flag("--tune") {
         tune();
     } else {
-        scaling(flag("--quick"));
+        scaling(flag("--quick"), flag("--full-only"));
     }
 }

@@ -1,17 +1,19 @@
 //! The workspace boundary from Rust, end to end: sweep a trunk's boundary with both ray
-//! solvers, write the usual outputs, compare the two boundaries, drive a single ray solver by
-//! hand, and ask whether the tip can reach a point.
+//! solvers (the full-space one with its structured KKT solver and with MUMPS), write the usual
+//! outputs, compare the boundaries, drive a single ray solver by hand, and ask whether the tip
+//! can reach a point.
 //!
 //! Run: `cargo run --release --example boundary_trunk [-- scenarios/trunk-small.toml]`
-//! (writes `out/boundary_trunk/{full,reduced}/`).
+//! (writes `out/boundary_trunk/{reduced,full,full-mumps}/`).
 
 use nalgebra::Vector3;
+use softreach::nlp::ipopt::kkt::{self, KktSolver};
 use softreach::nlp::ray::RaySolver;
 use softreach::nlp::reduced::{ReducedRaySolver, ReducedSettings};
 use softreach::scenario::Scenario;
 use softreach::workspace::boundary::{compare, read_csv};
 use softreach::workspace::run::{
-    SolverKind, boundary_settings, reach, run_boundary_with, write_boundary_outputs,
+    RunOptions, SolverKind, boundary_settings, reach, run_boundary_with, write_boundary_outputs,
 };
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -27,41 +29,70 @@ fn main() -> Result<(), softreach::Error> {
     scenario.spec.rays.n_x = 4;
     let (model, _) = scenario.build_model()?;
     let stop = AtomicBool::new(false); // set it from another thread to stop early
-    for kind in [SolverKind::Reduced, SolverKind::Full] {
+    let runs = [
+        ("reduced", SolverKind::Reduced, KktSolver::Structured),
+        ("full", SolverKind::Full, KktSolver::Structured),
+        ("full-mumps", SolverKind::Full, KktSolver::Mumps),
+    ];
+    for (name, solver, kkt_solver) in runs {
         let settings = boundary_settings(&scenario, &model)?;
+        let options = RunOptions {
+            solver,
+            kkt: kkt_solver,
+            threads: 1,
+        };
+        let before = kkt::counters();
         let run = run_boundary_with(
             &scenario,
             &model,
             settings,
-            kind,
+            options,
             &stop,
             |done, planned, _| {
                 if done % 25 == 0 {
-                    println!("  {}: {done}/{planned}", kind.as_str());
+                    println!("  {name}: {done}/{planned}");
                 }
             },
         )?;
-        let dir = PathBuf::from("out/boundary_trunk").join(kind.as_str());
+        let dir = PathBuf::from("out/boundary_trunk").join(name);
         std::fs::create_dir_all(&dir).map_err(|e| softreach::Error::io(&dir, e))?;
         write_boundary_outputs(&dir, &run, model.n_tendons())?;
         let s = &run.summary;
         println!(
-            "{}: {} solves, {} boundary, {} failed, {:.2} s -> {}",
-            kind.as_str(),
+            "{name}: {} solves, {} boundary, {} failed, {:.2} s -> {}",
             s.operations.total,
             s.counters.boundary,
             s.counters.failed,
             s.wall_seconds,
             dir.display()
         );
+        if solver == SolverKind::Full {
+            // What the structured KKT solver did (process-wide counters, so take differences).
+            println!("  KKT factorizations: {:?}", kkt::counters().since(&before));
+        }
     }
-    let a = read_csv(&PathBuf::from("out/boundary_trunk/full/boundary.csv"))?;
-    let b = read_csv(&PathBuf::from("out/boundary_trunk/reduced/boundary.csv"))?;
-    let c = compare(&a, &b)?;
-    println!(
-        "full vs reduced: Hausdorff {:.3e} m, mean nearest {:.3e} m",
-        c.hausdorff, c.mean_nearest
+    let boundary = |name: &str| {
+        read_csv(
+            &PathBuf::from("out/boundary_trunk")
+                .join(name)
+                .join("boundary.csv"),
+        )
+    };
+    let (full, reduced, mumps) = (
+        boundary("full")?,
+        boundary("reduced")?,
+        boundary("full-mumps")?,
     );
+    for (what, a, b) in [
+        ("full vs reduced", &full, &reduced),
+        ("structured vs MUMPS KKT", &full, &mumps),
+    ] {
+        let c = compare(a, b)?;
+        println!(
+            "{what}: Hausdorff {:.3e} m, mean nearest {:.3e} m",
+            c.hausdorff, c.mean_nearest
+        );
+    }
 
     // One ray by hand: the solver keeps its factorization workspace between rays.
     let mut solver = ReducedRaySolver::new(

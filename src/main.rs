@@ -745,6 +745,17 @@ fn cmd_boundary(
             f as f64 / s.operations.total.max(1) as f64
         );
     }
+    if let Some(k) = s.kkt.filter(|k| k.structured + k.fallback > 0) {
+        wln!(
+            out,
+            "KKT systems   {} factorized by the structured solver ({} with indefinite K), {} by \
+             MUMPS; {} solves",
+            k.structured,
+            k.indefinite,
+            k.fallback,
+            k.solves
+        );
+    }
     wln!(
         out,
         "wall time     {:.2} s ({:.3} s per solve)",

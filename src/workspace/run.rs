@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::fem::model::Model;
 use crate::io::plot::{Layer, three_view};
 use crate::io::vtu::{PointField, write_vtp_points};
-use crate::nlp::ipopt::kkt::KktSolver;
+use crate::nlp::ipopt::kkt::{self, KktCounters, KktSolver};
 use crate::nlp::ray::RayResult;
 use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver};
 use crate::nlp::reduced::{EvalCounters, ReducedRaySolver, ReducedSettings, ReducedState};
@@ -57,6 +57,10 @@ pub struct BoundarySummary {
     /// The reduced solver's work counters (equilibria, factorizations, chord and Newton
     /// iterations, fallbacks, Hessians).
     pub reduced_work: Option<EvalCounters>,
+    /// The full-space solver's KKT factorizations during this run: by the structured solver,
+    /// handed to MUMPS, and right-hand sides solved (None for the reduced solver; all zero
+    /// with [`KktSolver::Mumps`], whose factorizations MUMPS does without counting).
+    pub kkt: Option<KktCounters>,
     /// Wall time of the whole run inside the process (s), set-up included.
     pub wall_seconds: f64,
     /// Wall time spent in ray and gap solves (s).
@@ -266,12 +270,15 @@ pub fn resume_boundary(
     let kind = options.solver;
     match kind {
         SolverKind::Full => {
+            let kkt_before = kkt::counters();
             let mut solver = FullSpaceRaySolver::new(model, options.full_space_settings())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?;
             driver.restore_all(previous)?;
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
-            Ok(finish(&driver, scenario, model, &options, t0))
+            let mut run = finish(&driver, scenario, model, &options, t0);
+            run.summary.kkt = Some(kkt::counters().since(&kkt_before));
+            Ok(run)
         }
         SolverKind::Reduced => {
             let reduced = reduced_settings(scenario);
@@ -565,6 +572,7 @@ fn finish<S: RaySolver>(
         counters: driver.counters.clone(),
         mean_iterations: driver.counters.ipopt_iterations as f64 / n,
         factorizations: None,
+        kkt: None,
         equilibria: None,
         reduced_work: None,
         wall_seconds: t0.elapsed().as_secs_f64(),

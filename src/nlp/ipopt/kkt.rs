@@ -35,7 +35,7 @@
 //! Ipopt calls MUMPS through the dynamic symbol `dmumps_c`. `csrc/mumps_hook.c` defines that
 //! symbol in this package's binaries (exported by build.rs) and offers every call to
 //! [`softreach_kkt_hook`] first. A MUMPS instance is taken over only when
-//! - a ray solve has announced its sizes ([`expect`], called by
+//! - a ray solve has announced its sizes (`expect`, called by
 //!   [`FullSpaceRaySolver`](crate::nlp::ray::FullSpaceRaySolver) around each solve with
 //!   [`KktSolver::Structured`]), and
 //! - the matrix has 2 n + n_u rows and exactly the block pattern above (variables in the order
