@@ -336,8 +336,14 @@ unsafe fn dispatch(
                     (HANDLED, 0, 0)
                 }
                 Err(why) => {
-                    DECLINED.fetch_add(1, Ordering::Relaxed);
-                    log::info!("structured KKT solver declined a ray problem: {why}; using MUMPS");
+                    // Once at info level (every ray of a sweep would repeat it), then debug.
+                    if DECLINED.fetch_add(1, Ordering::Relaxed) == 0 {
+                        log::info!(
+                            "structured KKT solver declined a ray problem: {why}; using MUMPS"
+                        );
+                    } else {
+                        log::debug!("structured KKT solver declined a ray problem: {why}");
+                    }
                     (FORWARD, 0, 0)
                 }
             }
@@ -520,7 +526,8 @@ struct Layout {
     z: Vec<f64>,
     /// H_qq Z_q + H_qu, (n, n_u).
     hz: Vec<f64>,
-    /// R⁻¹ (n_u × n_u).
+    /// The reduced Hessian R and R⁻¹ (n_u × n_u).
+    r: DMatrix<f64>,
     r_inv: DMatrix<f64>,
     work: Vec<f64>,
     work2: Vec<f64>,
@@ -625,6 +632,7 @@ impl Layout {
             dc_max: 0.0,
             z: vec![0.0; n * n_u],
             hz: vec![0.0; n * n_u],
+            r: DMatrix::zeros(n_u, n_u),
             r_inv: DMatrix::zeros(n_u, n_u),
             work: vec![0.0; n],
             work2: vec![0.0; n],
@@ -714,15 +722,27 @@ impl Layout {
         if !r.iter().all(|v| v.is_finite()) {
             return Err(Refusal::Decline("the reduced Hessian is not finite"));
         }
-        let eig = SymmetricEigen::new(r);
+        // Symmetric diagonal scaling before the eigenvalues: tensions at a bound carry barrier
+        // terms Σ of 1e14 and more next to O(1) curvature of the free ones, and an unscaled
+        // eigen-decomposition would lose the small eigenvalues to rounding. D R D is congruent
+        // to R (same inertia) and R⁻¹ = D (D R D)⁻¹ D.
+        let d = nalgebra::DVector::from_fn(n_u, |a, _| {
+            let v = r[(a, a)].abs();
+            if v > 0.0 { 1.0 / v.sqrt() } else { 1.0 }
+        });
+        let scaled = DMatrix::from_fn(n_u, n_u, |a, b| d[a] * r[(a, b)] * d[b]);
+        let eig = SymmetricEigen::new(scaled);
         let scale = eig.eigenvalues.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if n_u > 0 && eig.eigenvalues.iter().any(|&l| l.abs() <= 1e-14 * scale) {
             return Err(Refusal::Singular);
         }
         let negative = eig.eigenvalues.iter().filter(|&&l| l < 0.0).count();
         let inv = eig.eigenvalues.map(|l| 1.0 / l);
-        self.r_inv =
-            &eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose();
+        let dm = DMatrix::from_diagonal(&d);
+        self.r = r;
+        self.r_inv = &dm
+            * (&eig.eigenvectors * DMatrix::from_diagonal(&inv) * eig.eigenvectors.transpose())
+            * &dm;
         Ok(n + negative)
     }
 
@@ -766,7 +786,14 @@ impl Layout {
             let ha = &self.hqu[a * n..(a + 1) * n];
             rhs[a] = ru[a] + dot(za, rq) - dot(ha, &self.work) - dot(za, &self.work2);
         }
-        let du = &self.r_inv * rhs;
+        // Two steps of refinement: with barrier terms of 1e14 on some tensions, R⁻¹ from the
+        // scaled eigen-decomposition is accurate only relative to the largest component, and
+        // the rows of R with huge diagonals need their small components to full precision.
+        let mut du = &self.r_inv * &rhs;
+        for _ in 0..2 {
+            let s = &rhs - &self.r * &du;
+            du += &self.r_inv * s;
+        }
         // dq = dq₀ + Z_q du (into `work`), then s = r_q − H_qu du − H_qq dq (into r_λ's place).
         for a in 0..n_u {
             let za = &self.z[a * n..(a + 1) * n];
@@ -905,6 +932,47 @@ mod tests {
                 "relative error {err:e}, n_u {n_u} n {n} {indefinite}"
             );
         }
+    }
+
+    /// Tensions at their bounds carry barrier terms ~1e14 beside O(1) entries: not singular,
+    /// and solved accurately.
+    #[test]
+    fn huge_barrier_terms_on_some_tensions_are_not_singular() {
+        let (n_u, n) = (3, 12);
+        let (rows, cols, mut vals, mut m) = kkt(n_u, n, 11, false);
+        for a in 0..n_u - 1 {
+            let t = (0..rows.len())
+                .find(|&t| rows[t] == cols[t] && rows[t] as usize == a + 1)
+                .unwrap();
+            vals[t] += 1e14 * (a + 1) as f64;
+            m[(a, a)] += 1e14 * (a + 1) as f64;
+        }
+        let mut layout = Layout::new(n_u, n, &rows, &cols).unwrap();
+        let negative = layout.factorize(&vals).expect("not singular");
+        // Inertia from the congruent, well-scaled matrix D M D.
+        let dim = n_u + 2 * n;
+        let d = nalgebra::DVector::from_fn(dim, |i, _| 1.0 / m[(i, i)].abs().max(1.0).sqrt());
+        let scaled = DMatrix::from_fn(dim, dim, |i, j| d[i] * m[(i, j)] * d[j]);
+        let dense_negative = SymmetricEigen::new(scaled)
+            .eigenvalues
+            .iter()
+            .filter(|&&l| l < 0.0)
+            .count();
+        assert_eq!(negative, dense_negative);
+        let b = nalgebra::DVector::from_fn(dim, |i, _| ((i * 5 % 13) as f64) - 6.0);
+        let mut y = b.as_slice().to_vec();
+        layout.solve(&mut y);
+        let x = nalgebra::DVector::from_vec(y);
+        let res = (&m * &x - &b).norm() / b.norm();
+        // Dense LU with partial pivoting on the same matrix, for scale.
+        let lu = m.clone().lu().solve(&b).unwrap();
+        let res_lu = (&m * &lu - &b).norm() / b.norm();
+        println!("relative residual {res:e} (dense LU {res_lu:e})");
+
+        assert!(
+            res < 1e-8 && res <= 100.0 * res_lu.max(1e-12),
+            "relative residual {res:e}"
+        );
     }
 
     #[test]
