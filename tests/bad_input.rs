@@ -931,6 +931,31 @@ fn cli_rejects_bad_input_with_exit_code_2_and_writes_nothing() {
     assert_eq!(code, 2, "{stderr}");
     assert!(stderr.contains("--n-z"), "{stderr}");
 
+    // An unknown solver or KKT solver name.
+    for (extra, want) in [
+        (
+            &["--solver", "fast"][..],
+            "unknown ray solver \"fast\": use full or reduced",
+        ),
+        (
+            &["--solver", "full", "--kkt", "lu"][..],
+            "unknown KKT solver \"lu\": use structured or mumps",
+        ),
+    ] {
+        let sc = write("ok.toml", BASE);
+        let mut args = vec![
+            os(Path::new("boundary")),
+            os(&sc),
+            "-o".into(),
+            os(&out_dir),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsString::from));
+        let args: Vec<&std::ffi::OsStr> = args.iter().map(|a| a.as_os_str()).collect();
+        let (code, stderr) = softreach(&args);
+        assert_eq!(code, 2, "{stderr}");
+        assert!(stderr.contains(want), "{stderr}");
+    }
+
     assert!(!vtu.exists(), "a .vtu was written");
     assert!(!out_dir.exists(), "the boundary output folder was created");
     std::fs::remove_dir_all(&dir).unwrap();
