@@ -1,6 +1,6 @@
 //! The structured KKT solver (`softreach::nlp::ipopt::kkt`) inside Ipopt, against Ipopt's own
-//! MUMPS on the same ray problems: same optima, same iterations, and MUMPS still factorizes
-//! what the structured solver declines.
+//! MUMPS on the same ray problems: same optima, same iterations, with Ipopt's row scaling too,
+//! and MUMPS still factorizes what the structured solver hands back.
 //!
 //! One test function: the hook's counters are process-wide, so the checks run in sequence.
 
@@ -93,23 +93,35 @@ fn structured_kkt_reproduces_mumps_and_hands_back_what_it_cannot_do() {
     println!("iterations: structured {iterations}, MUMPS {it_mumps}");
     assert!(iterations.abs_diff(it_mumps) * 5 <= it_mumps, "iterations");
 
-    // Ipopt's per-row scaling makes the Jacobian's q block unsymmetric: every factorization
-    // goes back to MUMPS (analysis on first use) and the optima are MUMPS's.
-    let mut scaled = settings(KktSolver::Structured);
-    scaled
-        .ipopt
-        .raw
-        .push(("nlp_scaling_max_gradient".into(), RawOption::Num(1.0)));
-    let (fallback, c) = ring(&model, scaled);
+    // Ipopt's per-row scaling (forced on here: trunk-small's rows are below the default
+    // threshold) divides the equality rows: the q block is D K, the solver recovers D, and the
+    // optima are MUMPS's under the same scaling.
+    let row_scaled = |kkt| {
+        let mut s = settings(kkt);
+        s.ipopt
+            .raw
+            .push(("nlp_scaling_max_gradient".into(), RawOption::Num(1.0)));
+        s
+    };
+    let (scaled, c) = ring(&model, row_scaled(KktSolver::Structured));
     println!("row-scaled: {c:?}");
-    assert!(c.fallback > 0 && c.structured == 0, "{c:?}");
-    let mut scaled_mumps = settings(KktSolver::Mumps);
-    scaled_mumps
-        .ipopt
-        .raw
-        .push(("nlp_scaling_max_gradient".into(), RawOption::Num(1.0)));
-    let (reference, _) = ring(&model, scaled_mumps);
-    for (i, (a, b)) in fallback.iter().zip(&reference).enumerate() {
+    assert!(c.structured > 0 && c.fallback * 10 <= c.structured, "{c:?}");
+    let (reference, _) = ring(&model, row_scaled(KktSolver::Mumps));
+    for (i, (a, b)) in scaled.iter().zip(&reference).enumerate() {
+        assert!((a.p_e - b.p_e).norm() < 1e-8, "ray {i}: tips differ");
+    }
+
+    // The hand-back path: every factorization goes to MUMPS (its analysis on first use), with
+    // exactly MUMPS's iterates.
+    kkt::hand_back_all(true);
+    let (handed, c) = ring(&model, settings(KktSolver::Structured));
+    kkt::hand_back_all(false);
+    println!("handed back: {c:?}");
+    assert!(
+        c.fallback > 0 && c.structured == 0 && c.solves == 0,
+        "{c:?}"
+    );
+    for (i, (a, b)) in handed.iter().zip(&mumps).enumerate() {
         assert_eq!(
             a.iterations, b.iterations,
             "ray {i}: MUMPS did the same work"

@@ -41,10 +41,18 @@
 //! - the matrix has 2 n + n_u rows and exactly the block pattern above (variables in the order
 //!   (u, q), no slack rows, the λλ block diagonal).
 //!
-//! Everything else goes to MUMPS unchanged. A factorization is also handed back to MUMPS (which
-//! then runs its analysis once for that instance) when Ipopt regularizes the constraint block
-//! (δ_c ≠ 0), when the q block of J is not numerically symmetric (Ipopt row scaling), or when K
-//! is not positive definite (an unstable iterate); [`counters`] counts both kinds.
+//! Everything else goes to MUMPS unchanged.
+//!
+//! Ipopt's gradient-based scaling may divide some equality rows (when a row's largest entry
+//! exceeds `nlp_scaling_max_gradient`, e.g. on SOFA's Trunk mesh): the q block of J is then
+//! D K, and D is recovered from the ratios of mirrored entries (D K D⁻¹-symmetry along the
+//! graph of K), after which the same elimination applies with dλ = D⁻¹ dλ'. An indefinite K (an
+//! iterate past a limit point) is factorized by unpivoted LDLᵀ, kept only when it solves a
+//! system with a known solution to 1e-9. A factorization is handed back to MUMPS (which then
+//! runs its analysis once for that instance) when Ipopt regularizes the equality block
+//! (δ_c ≠ 0), when the q block is not a row-scaled symmetric matrix, when the LDLᵀ check fails,
+//! or once Ipopt raises MUMPS's pivot tolerance (its iterative refinement was not satisfied);
+//! [`counters`] counts both kinds.
 //!
 //! Programs outside this package that link softreach must export `dmumps_c` themselves
 //! (`-C link-arg=-Wl,--export-dynamic-symbol=dmumps_c`) to get the structured solver; without it
@@ -129,6 +137,15 @@ static SOLVES: AtomicU64 = AtomicU64::new(0);
 static DECLINED: AtomicU64 = AtomicU64::new(0);
 static INDEFINITE: AtomicU64 = AtomicU64::new(0);
 static WARNED_INACTIVE: AtomicBool = AtomicBool::new(false);
+static HAND_BACK_ALL: AtomicBool = AtomicBool::new(false);
+
+/// For tests of the hand-back path: while on, every factorization of a taken-over instance goes
+/// to MUMPS (which runs its analysis on the instance first), as if the structured solver had
+/// declined it.
+#[doc(hidden)]
+pub fn hand_back_all(on: bool) {
+    HAND_BACK_ALL.store(on, Ordering::Relaxed);
+}
 
 /// The counters so far.
 pub fn counters() -> KktCounters {
@@ -368,6 +385,8 @@ unsafe fn dispatch(
             }
             let result = if inst.mumps_only {
                 Err(Refusal::Decline("Ipopt raised the pivot tolerance"))
+            } else if HAND_BACK_ALL.load(Ordering::Relaxed) {
+                Err(Refusal::Decline("hand-back requested (hand_back_all)"))
             } else {
                 inst.layout.factorize(values)
             };
@@ -526,6 +545,13 @@ struct Layout {
     z: Vec<f64>,
     /// H_qq Z_q + H_qu, (n, n_u).
     hz: Vec<f64>,
+    /// Graph of K for the row-scale recovery: neighbours of node a are
+    /// `adj[adj_ptr[a]..adj_ptr[a + 1]]`, as (neighbour, slot in `k`).
+    adj_ptr: Vec<usize>,
+    adj: Vec<(usize, usize)>,
+    /// The equality rows' scales d (J_q = D K) when `scaled_rows`.
+    row_scale: Vec<f64>,
+    scaled_rows: bool,
     /// The reduced Hessian R and R⁻¹ (n_u × n_u).
     r: DMatrix<f64>,
     r_inv: DMatrix<f64>,
@@ -616,6 +642,33 @@ impl Layout {
             diag,
         };
         let chol = SparseCholesky::new(&pattern).map_err(|e| e.to_string())?;
+        let mut degree = vec![0usize; n + 1];
+        for j in 0..n {
+            for s in k.col_ptr[j]..k.col_ptr[j + 1] {
+                let i = k.row_idx[s];
+                if i != j {
+                    degree[i + 1] += 1;
+                    degree[j + 1] += 1;
+                }
+            }
+        }
+        for a in 0..n {
+            degree[a + 1] += degree[a];
+        }
+        let adj_ptr = degree;
+        let mut fill = adj_ptr.clone();
+        let mut adj = vec![(0, 0); adj_ptr[n]];
+        for j in 0..n {
+            for s in k.col_ptr[j]..k.col_ptr[j + 1] {
+                let i = k.row_idx[s];
+                if i != j {
+                    adj[fill[i]] = (j, s);
+                    fill[i] += 1;
+                    adj[fill[j]] = (i, s);
+                    fill[j] += 1;
+                }
+            }
+        }
         Ok(Layout {
             n_u,
             n,
@@ -632,6 +685,10 @@ impl Layout {
             dc_max: 0.0,
             z: vec![0.0; n * n_u],
             hz: vec![0.0; n * n_u],
+            adj_ptr,
+            adj,
+            row_scale: vec![1.0; n],
+            scaled_rows: false,
             r: DMatrix::zeros(n_u, n_u),
             r_inv: DMatrix::zeros(n_u, n_u),
             work: vec![0.0; n],
@@ -674,16 +731,18 @@ impl Layout {
                 "Ipopt regularized the equality block (δ_c ≠ 0)",
             ));
         }
-        let k_max = self.k.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let tol = 1e-10 * k_max;
-        for j in 0..n {
-            for s in self.k.col_ptr[j]..self.k.col_ptr[j + 1] {
-                if self.k.row_idx[s] != j && (self.k.values[s] - self.k_upper[s]).abs() > tol {
-                    return Err(Refusal::Decline(
-                        "the Jacobian's displacement block is not symmetric",
-                    ));
-                }
+        // The q block of J is K itself, unless Ipopt scaled the equality rows (its
+        // gradient-based scaling does when a row's largest entry exceeds
+        // `nlp_scaling_max_gradient`): then it is D K, D diagonal, and the rows' scales are
+        // recovered from the ratios of mirrored entries.
+        self.scaled_rows = false;
+        if !self.k_is_symmetric() {
+            if !self.recover_row_scaling() || !self.k_is_symmetric() {
+                return Err(Refusal::Decline(
+                    "the Jacobian's displacement block is not a row-scaled symmetric matrix",
+                ));
             }
+            self.scaled_rows = true;
         }
         if !self.chol.factorize(&self.k.values) {
             // An indefinite K (an iterate past a limit point): LDLᵀ without pivoting, kept
@@ -746,6 +805,86 @@ impl Layout {
         Ok(n + negative)
     }
 
+    /// Whether the q block is symmetric to 1e-10 of its largest entry.
+    fn k_is_symmetric(&self) -> bool {
+        let k_max = self.k.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let tol = 1e-10 * k_max;
+        (0..self.n).all(|j| {
+            (self.k.col_ptr[j]..self.k.col_ptr[j + 1]).all(|s| {
+                self.k.row_idx[s] == j || (self.k.values[s] - self.k_upper[s]).abs() <= tol
+            })
+        })
+    }
+
+    /// Row scales d with J_q = D K, K symmetric, up to one factor per connected block: from
+    /// d_0 = 1 along the graph of K, d_i = d_j J_ij / J_ji over entries that are not
+    /// negligible (≥ 1e-6 of their rows' largest). Then the q block, G and (in solves) the
+    /// equality rows are divided by d and the multipliers recovered as dλ = D⁻¹ dλ'. False when
+    /// some row is reached by no usable entry or a scale is not positive and finite.
+    fn recover_row_scaling(&mut self) -> bool {
+        let n = self.n;
+        // Largest entry of each row of J_q: the lower slot (i, j) holds J_ij, the mirrored
+        // J_ji is in `k_upper`.
+        let mut row_max = vec![0.0f64; n];
+        for j in 0..n {
+            for s in self.k.col_ptr[j]..self.k.col_ptr[j + 1] {
+                let i = self.k.row_idx[s];
+                row_max[i] = row_max[i].max(self.k.values[s].abs());
+                row_max[j] = row_max[j].max(self.k_upper[s].abs());
+            }
+        }
+        let d = &mut self.row_scale;
+        let mut seen = vec![false; n];
+        let mut queue = std::collections::VecDeque::new();
+        for start in 0..n {
+            if seen[start] {
+                continue;
+            }
+            seen[start] = true;
+            d[start] = 1.0;
+            queue.push_back(start);
+            while let Some(a) = queue.pop_front() {
+                for e in self.adj_ptr[a]..self.adj_ptr[a + 1] {
+                    let (b, s) = self.adj[e];
+                    if seen[b] {
+                        continue;
+                    }
+                    // Slot s is (max(a,b), min(a,b)): values = J_{max,min}, upper = J_{min,max}.
+                    let (j_ab, j_ba) = if a > b {
+                        (self.k.values[s], self.k_upper[s])
+                    } else {
+                        (self.k_upper[s], self.k.values[s])
+                    };
+                    if j_ab.abs() < 1e-6 * row_max[a] || j_ba.abs() < 1e-6 * row_max[b] {
+                        continue;
+                    }
+                    // J_ab = d_a K_ab, J_ba = d_b K_ab.
+                    let db = d[a] * j_ba / j_ab;
+                    if !(db.is_finite() && db > 0.0) {
+                        return false;
+                    }
+                    d[b] = db;
+                    seen[b] = true;
+                    queue.push_back(b);
+                }
+            }
+        }
+        // Divide the q block's rows and G by d.
+        for j in 0..n {
+            for s in self.k.col_ptr[j]..self.k.col_ptr[j + 1] {
+                let i = self.k.row_idx[s];
+                self.k.values[s] /= d[i];
+                self.k_upper[s] /= d[j];
+            }
+        }
+        for k in 0..self.n_u {
+            for (g, di) in self.g[k * n..(k + 1) * n].iter_mut().zip(d.iter()) {
+                *g /= di;
+            }
+        }
+        true
+    }
+
     /// Whether the last factorization of K solves K x = K x* for x*_i = 1 + (i mod 7) / 7 to a
     /// relative error of 1e-9.
     fn ldlt_is_accurate(&mut self) -> bool {
@@ -773,6 +912,12 @@ impl Layout {
         let (n, n_u) = (self.n, self.n_u);
         let (ru, rest) = b.split_at_mut(n_u);
         let (rq, rl) = rest.split_at_mut(n);
+        if self.scaled_rows {
+            // The rows D (G du + K dq) = r_λ.
+            for (r, d) in rl.iter_mut().zip(&self.row_scale) {
+                *r /= d;
+            }
+        }
         // dq₀ = K⁻¹ r_λ (in `work`), t = H_qq dq₀ (in `work2`).
         self.work.copy_from_slice(rl);
         self.chol
@@ -813,6 +958,12 @@ impl Layout {
         self.chol
             .solve_in_place(rl)
             .expect("factorized before solving");
+        if self.scaled_rows {
+            // That was dλ' = D dλ.
+            for (r, d) in rl.iter_mut().zip(&self.row_scale) {
+                *r /= d;
+            }
+        }
         rq.copy_from_slice(&self.work);
         for a in 0..n_u {
             ru[a] = du[a];
@@ -931,6 +1082,44 @@ mod tests {
                 err < 1e-10,
                 "relative error {err:e}, n_u {n_u} n {n} {indefinite}"
             );
+        }
+    }
+
+    /// Ipopt's gradient-based scaling divides some equality rows: the q block of J becomes
+    /// D K. The solver recovers D and solves exactly.
+    #[test]
+    fn row_scaled_equalities_are_solved_exactly() {
+        for (n_u, n, seed, indefinite) in [(2, 9, 5, false), (3, 14, 6, true)] {
+            let (rows, cols, mut vals, m) = kkt(n_u, n, seed, indefinite);
+            let dim = n_u + 2 * n;
+            // Rows λ_i scaled by d_i in (0.01, 1] (a few left at 1, as Ipopt does).
+            let scale: Vec<f64> = (0..dim)
+                .map(|i| match i.checked_sub(n_u + n) {
+                    Some(l) if l % 3 != 0 => 0.01 + 0.99 * ((l * 37 % 17) as f64 / 17.0),
+                    _ => 1.0,
+                })
+                .collect();
+            for t in 0..rows.len() {
+                vals[t] *= scale[rows[t] as usize - 1] * scale[cols[t] as usize - 1];
+            }
+            let m = DMatrix::from_fn(dim, dim, |i, j| scale[i] * m[(i, j)] * scale[j]);
+            let mut layout = Layout::new(n_u, n, &rows, &cols).unwrap();
+            let negative = layout
+                .factorize(&vals)
+                .expect("a row-scaled symmetric block");
+            assert!(layout.scaled_rows);
+            let dense_negative = SymmetricEigen::new(m.clone())
+                .eigenvalues
+                .iter()
+                .filter(|&&l| l < 0.0)
+                .count();
+            assert_eq!(negative, dense_negative);
+            let b = nalgebra::DVector::from_fn(dim, |i, _| ((i * 3 % 7) as f64) - 3.0);
+            let x = m.clone().lu().solve(&b).unwrap();
+            let mut y = b.as_slice().to_vec();
+            layout.solve(&mut y);
+            let err = (nalgebra::DVector::from_vec(y) - &x).norm() / x.norm();
+            assert!(err < 1e-10, "relative error {err:e}");
         }
     }
 
