@@ -200,6 +200,12 @@ enum Command {
         /// Tolerance of the enclosure check (m).
         #[arg(long, default_value_t = 1e-6)]
         tol: f64,
+        /// Ray solver of the boundary run: reduced (default, all cores) or full (one thread).
+        #[arg(long, default_value = "reduced")]
+        solver: String,
+        /// KKT solver of the full-space ray solver: structured (default) or mumps.
+        #[arg(long, default_value = "structured")]
+        kkt: String,
         /// Fig. 11: combine these report.json files (one per scenario) instead.
         #[arg(long, num_args = 1.., conflicts_with_all = ["scenario", "boundary", "forward"])]
         combine: Vec<PathBuf>,
@@ -305,10 +311,12 @@ fn main() -> ExitCode {
             timing_points,
             threads,
             tol,
+            solver,
+            kkt,
             combine,
         } => match scenario {
             _ if !combine.is_empty() => cmd_fig11(&mut out, &dir, &combine),
-            Some(sc) => {
+            Some(sc) => (|| {
                 let opts = softreach::forward::pipeline::ReportOptions {
                     boundary,
                     forward,
@@ -318,9 +326,11 @@ fn main() -> ExitCode {
                     timing_points,
                     threads,
                     tol,
+                    solver: solver.parse()?,
+                    kkt: kkt.parse()?,
                 };
                 cmd_report(&mut out, &sc, &dir, &opts)
-            }
+            })(),
             None => Err(Error::Usage(
                 "report needs a scenario file (or --combine REPORT.json...)".into(),
             )),

@@ -222,6 +222,26 @@ fn forward_and_optimization_agree_on_trunk_small() {
     let again = run_report(&sc, &dir, &opts).unwrap();
     assert!(!again.ran_boundary && !again.ran_forward && !again.ran_timing);
     assert_eq!(again.report.distances, r.distances);
+    // The boundary by the full-space solver (structured KKT), against the same cloud: the
+    // enclosure holds too and the distances match the reduced solver's.
+    let full_dir = dir.join("full");
+    let full_opts = ReportOptions {
+        forward: Some(dir.join("forward/forward.csv")),
+        solver: softreach::workspace::run::SolverKind::Full,
+        timing_points: 0,
+        ..opts.clone()
+    };
+    let full = run_report(&sc, &full_dir, &full_opts).unwrap();
+    assert!(full.ran_boundary && !full.ran_forward);
+    let f = &full.report;
+    assert!(f.enclosure.passed, "{:?}", f.enclosure);
+    assert_eq!(f.boundary_failures, 0);
+    assert!(
+        (f.distances.max - r.distances.max).abs() < 1e-8,
+        "{:?} vs {:?}",
+        f.distances,
+        r.distances
+    );
     // Fig. 11 from report.json files.
     let rows = write_fig11(&dir.join("fig11"), &[dir.join("report.json")]).unwrap();
     assert_eq!(rows.len(), 1);

@@ -14,10 +14,11 @@ use super::report::{
 };
 use super::{ForwardSettings, TensionSet, read_forward_csv, run_forward, write_forward_outputs};
 use crate::error::{Error, Result};
+use crate::nlp::ipopt::kkt::KktSolver;
 use crate::scenario::Scenario;
 use crate::workspace::boundary::read_csv;
 use crate::workspace::run::{
-    RunOptions, boundary_settings, run_boundary_with, write_boundary_outputs,
+    RunOptions, SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
 };
 use nalgebra::Vector3;
 use serde_json::Value;
@@ -49,6 +50,11 @@ pub struct ReportOptions {
     pub threads: Option<usize>,
     /// Tolerance of the enclosure check (m). Default 1e-6.
     pub tol: f64,
+    /// Ray solver of a boundary run. Default [`SolverKind::Reduced`] (on every core; its
+    /// output does not depend on the thread count); [`SolverKind::Full`] runs in one thread.
+    pub solver: SolverKind,
+    /// KKT solver of the full-space ray solver. Default [`KktSolver::Structured`].
+    pub kkt: KktSolver,
 }
 
 impl Default for ReportOptions {
@@ -62,6 +68,8 @@ impl Default for ReportOptions {
             timing_points: 10_000,
             threads: None,
             tol: 1e-6,
+            solver: SolverKind::Reduced,
+            kkt: KktSolver::Structured,
         }
     }
 }
@@ -132,11 +140,15 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
                 }
                 let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
                 let mut last = 0;
-                // The default (reduced) ray solver on every core: its output does not depend
-                // on the thread count.
+                // The reduced solver on every core (its output does not depend on the thread
+                // count); the full-space one in one thread (Ipopt is not thread-safe).
                 let options = RunOptions {
-                    threads: opts.threads.unwrap_or_else(crate::cores),
-                    ..RunOptions::default()
+                    solver: opts.solver,
+                    threads: match opts.solver {
+                        SolverKind::Reduced => opts.threads.unwrap_or_else(crate::cores),
+                        SolverKind::Full => 1,
+                    },
+                    kkt: opts.kkt,
                 };
                 let run = run_boundary_with(
                     &sc,
