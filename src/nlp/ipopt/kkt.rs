@@ -165,8 +165,10 @@ unsafe extern "C" {
 /// Whether Ipopt's MUMPS calls reach the hook in this process (the running binary exports
 /// `dmumps_c`; see the module docs).
 pub fn active() -> bool {
+    // Fixed for the life of the process: looked up once, not on every ray solve.
+    static ACTIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     // SAFETY: a C function without arguments that only calls dlsym.
-    unsafe { softreach_kkt_hook_active() != 0 }
+    *ACTIVE.get_or_init(|| unsafe { softreach_kkt_hook_active() != 0 })
 }
 
 /// Sizes of the ray problem about to be solved.
@@ -229,6 +231,15 @@ struct Hook {
     instances: HashMap<usize, Instance>,
     /// The layout of the last finished instance, re-used when the next has the same pattern.
     cache: Option<Box<Layout>>,
+}
+
+impl Hook {
+    /// Stops tracking `instance`; its layout becomes the candidate for re-use.
+    fn retire(&mut self, instance: usize) {
+        if let Some(inst) = self.instances.remove(&instance) {
+            self.cache = Some(inst.layout);
+        }
+    }
 }
 
 static HOOK: Mutex<Option<Hook>> = Mutex::new(None);
@@ -304,17 +315,12 @@ unsafe fn dispatch(
             (FORWARD, 0, 0)
         }
         -2 => {
-            if let Some(inst) = hook.instances.remove(&instance) {
-                hook.cache = Some(inst.layout);
-            }
+            hook.retire(instance);
             (FORWARD, 0, 0)
         }
         1 => {
-            // A re-analysis of a live instance (Ipopt's re-optimization): its layout is the
-            // candidate for re-use.
-            if let Some(inst) = hook.instances.remove(&instance) {
-                hook.cache = Some(inst.layout);
-            }
+            // A re-analysis of a live instance (Ipopt's re-optimization).
+            hook.retire(instance);
             let expected = *EXPECTED.lock().unwrap_or_else(|e| e.into_inner());
             let Some(exp) = expected else {
                 return (FORWARD, 0, 0);
@@ -540,7 +546,6 @@ struct Layout {
     g: Vec<f64>,
     hqu: Vec<f64>,
     huu: Vec<f64>,
-    dc_max: f64,
     /// Z_q = −K⁻¹ G, (n, n_u) column-major.
     z: Vec<f64>,
     /// H_qq Z_q + H_qu, (n, n_u).
@@ -682,7 +687,6 @@ impl Layout {
             g: vec![0.0; n * n_u],
             hqu: vec![0.0; n * n_u],
             huu: vec![0.0; n_u * n_u],
-            dc_max: 0.0,
             z: vec![0.0; n * n_u],
             hz: vec![0.0; n * n_u],
             adj_ptr,
@@ -706,7 +710,7 @@ impl Layout {
         self.g.fill(0.0);
         self.hqu.fill(0.0);
         self.huu.fill(0.0);
-        self.dc_max = 0.0;
+        let mut dc_max = 0.0f64;
         for (&slot, &v) in self.slots.iter().zip(a) {
             match slot {
                 Slot::KLower(s) => self.k.values[s as usize] += v,
@@ -720,13 +724,13 @@ impl Layout {
                     }
                 }
                 Slot::Hqq(s) => self.hqq.values[s as usize] += v,
-                Slot::Dc => self.dc_max = self.dc_max.max(v.abs()),
+                Slot::Dc => dc_max = dc_max.max(v.abs()),
             }
         }
         if !a.iter().all(|v| v.is_finite()) {
             return Err(Refusal::Decline("the matrix has non-finite entries"));
         }
-        if self.dc_max != 0.0 {
+        if dc_max != 0.0 {
             return Err(Refusal::Decline(
                 "Ipopt regularized the equality block (δ_c ≠ 0)",
             ));
