@@ -79,50 +79,50 @@ impl SparseCholesky {
     /// Numeric factorization of the matrix whose lower triangle is `values` (in the pattern's
     /// order). Returns `false` when the matrix is not numerically positive definite.
     pub fn factorize(&mut self, values: &[f64]) -> bool {
-        let n = self.col_ptr.len() - 1;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
-        let a = SparseColMatRef::new(sym, values);
-        self.factorizations += 1;
-        let ok = self
-            .symbolic
-            .factorize_numeric_llt(
-                &mut self.l_values,
-                a,
-                Side::Lower,
-                LltRegularization::default(),
-                Par::Seq,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .is_ok();
-        self.factorized = ok;
-        self.ldlt = false;
-        ok
+        self.numeric(values, false)
     }
 
     /// Numeric LDLᵀ factorization without pivoting (same ordering and pattern) of a symmetric
     /// matrix that may be indefinite. Returns `false` at a zero pivot. Without pivoting an
     /// indefinite matrix can give an inaccurate factor: callers check their solves.
     pub fn factorize_ldlt(&mut self, values: &[f64]) -> bool {
+        self.numeric(values, true)
+    }
+
+    fn numeric(&mut self, values: &[f64], ldlt: bool) -> bool {
         let n = self.col_ptr.len() - 1;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
         let a = SparseColMatRef::new(sym, values);
         self.factorizations += 1;
-        let ok = self
-            .symbolic
-            .factorize_numeric_ldlt(
-                &mut self.l_values,
-                a,
-                Side::Lower,
-                LdltRegularization::default(),
-                Par::Seq,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .is_ok()
-            && self.l_values.iter().all(|v| v.is_finite());
+        let stack = MemStack::new(&mut self.mem);
+        let ok = if ldlt {
+            self.symbolic
+                .factorize_numeric_ldlt(
+                    &mut self.l_values,
+                    a,
+                    Side::Lower,
+                    LdltRegularization::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                )
+                .is_ok()
+                && self.l_values.iter().all(|v| v.is_finite())
+        } else {
+            self.symbolic
+                .factorize_numeric_llt(
+                    &mut self.l_values,
+                    a,
+                    Side::Lower,
+                    LltRegularization::default(),
+                    Par::Seq,
+                    stack,
+                    Default::default(),
+                )
+                .is_ok()
+        };
         self.factorized = ok;
-        self.ldlt = true;
+        self.ldlt = ldlt;
         ok
     }
 
