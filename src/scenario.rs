@@ -10,7 +10,7 @@ use crate::fem::material::{Material, MaterialModel};
 use crate::fem::model::{Model, ModelParts, PointLoad};
 use crate::mesh::generate::{self, TrunkParams};
 use crate::mesh::locate::PointLocator;
-use crate::mesh::{MeshReport, RawMesh, TetMesh};
+use crate::mesh::{MeshReport, Order, RawMesh, TetMesh};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -53,6 +53,11 @@ pub struct MeshSpec {
     pub size: Option<[f64; 3]>,
     /// beam: cells `[nx, ny, nz]` (each hex is split into tetrahedra).
     pub cells: Option<[usize; 3]>,
+    /// Element order: 2 (default) for 10-node quadratic tetrahedra, 1 for 4-node linear ones.
+    /// Generated meshes are built linear and elevated (the trunk's lateral mid-edge nodes go
+    /// onto the true conical surface); a linear mesh file is elevated (mid-edge nodes at the
+    /// edge midpoints); a quadratic file with `order = 1` keeps only its corners.
+    pub order: Option<usize>,
 }
 
 /// `[material]`.
@@ -450,6 +455,15 @@ impl Scenario {
             return Err(self.error_at(&[Name("material"), Name(field)], msg));
         }
         let mesh = &s.mesh;
+        if let Some(o) = mesh.order.filter(|&o| Order::from_degree(o).is_none()) {
+            return Err(self.error_at(
+                &[Name("mesh"), Name("order")],
+                format!(
+                    "element order must be 1 (linear 4-node tetrahedra) or 2 (quadratic 10-node \
+                     tetrahedra), got {o}"
+                ),
+            ));
+        }
         match (&mesh.generator, &mesh.file) {
             (Some(_), Some(_)) => {
                 return Err(self.error_at(
@@ -756,7 +770,12 @@ impl Scenario {
                 ));
             }
             let raw = read_mesh_file(&path)?;
-            return TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path));
+            let (mesh, report) = TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path))?;
+            let mesh = match self.order() {
+                Order::Linear => mesh.linear(),
+                Order::Quadratic => mesh.elevate(|_, _, mid| mid),
+            };
+            return Ok((mesh, report));
         }
         let raw: RawMesh = match m.generator.as_deref() {
             Some("trunk") => generate::trunk(&self.trunk_params().expect("trunk"))
@@ -765,7 +784,22 @@ impl Scenario {
                 .map_err(|e| self.error_at(&[Name("mesh")], e))?,
             _ => unreachable!("validated"),
         };
-        TetMesh::try_new(raw, 1.0, None)
+        let (mesh, report) = TetMesh::try_new(raw, 1.0, None)?;
+        let mesh = match (self.order(), self.trunk_params()) {
+            (Order::Linear, _) => mesh,
+            (Order::Quadratic, Some(p)) => mesh.elevate(|a, b, mid| p.surface_place(a, b, mid)),
+            (Order::Quadratic, None) => mesh.elevate(|_, _, mid| mid),
+        };
+        Ok((mesh, report))
+    }
+
+    /// The element order from `[mesh] order` (default quadratic).
+    pub fn order(&self) -> Order {
+        self.spec
+            .mesh
+            .order
+            .and_then(Order::from_degree)
+            .unwrap_or(Order::Quadratic)
     }
 
     /// The material.

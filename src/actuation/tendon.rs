@@ -30,11 +30,11 @@ impl TendonPoint {
 
     /// `(node, weight)` pairs through which this point moves (empty for an anchor).
     pub fn node_weights(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let (nodes, weights, n) = match self {
-            TendonPoint::Anchor(_) => ([0; 4], [0.0; 4], 0),
-            TendonPoint::Guide(e) => (e.nodes, e.weights, 4),
+        let guide = match self {
+            TendonPoint::Anchor(_) => None,
+            TendonPoint::Guide(e) => Some(e),
         };
-        (0..n).map(move |a| (nodes[a], weights[a]))
+        guide.into_iter().flat_map(|e| e.node_weights())
     }
 }
 
@@ -158,21 +158,9 @@ mod tests {
 
     fn sample(x: &[Vector3<f64>]) -> Tendon {
         let _ = x;
-        let g1 = EmbeddedPoint {
-            tet: 0,
-            nodes: [0, 1, 2, 3],
-            weights: [0.1, 0.2, 0.3, 0.4],
-        };
-        let g2 = EmbeddedPoint {
-            tet: 1,
-            nodes: [2, 3, 4, 5],
-            weights: [0.25, 0.25, 0.4, 0.1],
-        };
-        let g3 = EmbeddedPoint {
-            tet: 1,
-            nodes: [2, 3, 4, 5],
-            weights: [0.0, 0.1, 0.1, 0.8],
-        };
+        let g1 = EmbeddedPoint::new(0, &[0, 1, 2, 3], &[0.1, 0.2, 0.3, 0.4]);
+        let g2 = EmbeddedPoint::new(1, &[2, 3, 4, 5], &[0.25, 0.25, 0.4, 0.1]);
+        let g3 = EmbeddedPoint::new(1, &[2, 3, 4, 5], &[0.0, 0.1, 0.1, 0.8]);
         Tendon {
             name: "t".into(),
             points: vec![
@@ -370,12 +358,8 @@ mod third_order_tests {
     use super::*;
 
     fn tendon() -> Tendon {
-        let g = |tet, nodes, weights| {
-            TendonPoint::Guide(EmbeddedPoint {
-                tet,
-                nodes,
-                weights,
-            })
+        let g = |tet: usize, nodes: [usize; 4], weights: [f64; 4]| {
+            TendonPoint::Guide(EmbeddedPoint::new(tet, &nodes, &weights))
         };
         Tendon {
             name: "t".into(),

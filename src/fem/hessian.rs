@@ -12,8 +12,9 @@
 //! where `G_e(λ) = Σ_a λ_a ⊗ ∇N_a` is the "deformation-gradient change" the multipliers would
 //! cause in element `e` (λ restricted to its nodes, zero on fixed nodes), `dA[G]` the
 //! directional derivative of the material tangent ([`Material::tangent_derivative`]) and
-//! `B` the element's gradient operator ([`Tet4::compute_matrix`] does `Bᵀ T B`). This holds
-//! because `λᵀ f_int = Σ_e V_e P(F_e) : G_e(λ)` and `F_e` is affine in `q`; the third
+//! `B` the element's gradient operator ([`Element::accumulate_matrix`] does `Bᵀ T B`), summed
+//! over each element's quadrature points with their weights. This holds
+//! because `λᵀ f_int = Σ_e Σ_g w_g P(F_g) : G_g(λ)` and each `F_g` is affine in `q`; the third
 //! derivative of `W` is fully symmetric, so which slot `G` fills does not matter. The tendon
 //! terms are in [`crate::actuation::tendon`]'s third-order section.
 //!
@@ -21,9 +22,10 @@
 //! through the same scatter maps as the stiffness.
 //!
 //! [`Material::tangent_derivative`]: super::material::Material::tangent_derivative
-//! [`Tet4::compute_matrix`]: super::element::Tet4::compute_matrix
+//! [`Element::accumulate_matrix`]: super::element::Element::accumulate_matrix
 
 use super::assembly::NONE;
+use super::element::{ElementBuffer, MAX_DOFS};
 use super::material::MaterialModel;
 use super::model::{Model, ModelScratch};
 use crate::error::{Error, Result};
@@ -61,35 +63,37 @@ impl Model {
         let mut bad = Vec::new();
         // The linear model's tangent is constant: nothing to add (but inversion still counts).
         let constant_tangent = self.material.model == MaterialModel::Linear;
-        for (e, el) in self.elements.iter().enumerate() {
-            let F = el.deformation_gradient(&self.element_displacements(&s.model.d, e));
-            if constant_tangent {
-                if !(F.determinant() > 0.0) {
-                    bad.push(e);
-                }
-                continue;
-            }
-            let n = el.nodes;
-            let mut G = Matrix3::zeros();
-            for a in 1..4 {
-                G += (s.dir[n[a]] - s.dir[n[0]]) * el.grads[a].transpose();
-            }
-            let Some(dA) = self.material.tangent_derivative(&F, &G) else {
-                bad.push(e);
-                continue;
-            };
-            if G == Matrix3::zeros() {
-                continue;
-            }
-            let block = el.compute_matrix(&dA);
-            let map = &self.elem_scatter[e * 144..(e + 1) * 144];
-            for p in 0..12 {
-                for c in 0..12 {
-                    let slot = map[p * 12 + c];
-                    if slot != NONE {
-                        hv[slot as usize] += block[(p, c)];
+        let nd = self.element_dofs();
+        let mut block: ElementBuffer = [0.0; MAX_DOFS * MAX_DOFS];
+        'elements: for (e, el) in self.elements.iter().enumerate() {
+            let block = &mut block[..nd * nd];
+            let mut any = false;
+            for g in 0..el.weights.len() {
+                let F = el.deformation_gradient(g, &s.model.d);
+                if constant_tangent {
+                    if !(F.determinant() > 0.0) {
+                        bad.push(e);
+                        continue 'elements;
                     }
+                    continue;
                 }
+                // G = Σ_a λ_a ⊗ ∇N_a, the same difference form as the displacement gradient.
+                let G = el.displacement_gradient(g, &s.dir);
+                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
+                    bad.push(e);
+                    continue 'elements;
+                };
+                if G == Matrix3::zeros() {
+                    continue;
+                }
+                if !any {
+                    block.iter_mut().for_each(|v| *v = 0.0);
+                    any = true;
+                }
+                el.accumulate_matrix(g, &dA, block);
+            }
+            if any {
+                self.scatter_element_matrix(e, block, hv);
             }
         }
         if !bad.is_empty() {

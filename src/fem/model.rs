@@ -10,12 +10,13 @@
 //! `K(q; u) = ∂f_int/∂q + Σ_k u_k ∇²L_k(q)` (symmetric: every load here is conservative).
 
 use super::assembly::{NONE, Pattern};
-use super::element::Tet4;
+use super::element::{ElementBuffer, Elements, MAX_DOFS};
 use super::material::Material;
 use crate::actuation::Tendon;
 use crate::error::{Error, Result};
 use crate::mesh::TetMesh;
 use crate::mesh::locate::EmbeddedPoint;
+use crate::mesh::shape::MAX_NODES;
 use nalgebra::{Matrix3, Vector3};
 
 /// A dead (constant) force applied at an embedded point.
@@ -53,8 +54,8 @@ pub struct Model {
     pub mesh: TetMesh,
     /// The material.
     pub material: Material,
-    /// Precomputed elements.
-    pub elements: Vec<Tet4>,
+    /// Precomputed elements (linear or quadratic, per the mesh).
+    pub elements: Elements,
     /// Free dof index of global dof `3 node + i`, or [`NONE`] when fixed.
     pub dof_map: Vec<u32>,
     /// Number of free dofs.
@@ -71,7 +72,8 @@ pub struct Model {
     pub gravity: Vector3<f64>,
     /// Pattern of the tangent (free × free, lower triangle).
     pub pattern: Pattern,
-    pub(crate) elem_dofs: Vec<[u32; 12]>,
+    /// Free dofs of each element, `3 n_nodes` per element (flat), [`NONE`] when fixed.
+    pub(crate) elem_dofs: Vec<u32>,
     pub(crate) elem_scatter: Vec<u32>,
     pub(crate) tendon_seg_nodes: Vec<Vec<Vec<usize>>>,
     pub(crate) tendon_scatter: Vec<Vec<Vec<u32>>>,
@@ -125,44 +127,41 @@ impl Model {
                 }
             }
         }
-        let mut elements = Vec::with_capacity(mesh.n_tets());
-        for (e, t) in mesh.tets.iter().enumerate() {
-            let el = Tet4::try_new(*t, &mesh.edge_matrix(e))
-                .ok_or_else(|| Error::mesh(None, "degenerate element", vec![e]))?;
-            elements.push(el);
-        }
-        // External loads.
+        let elements = Elements::try_new(&mesh).map_err(|bad| {
+            Error::mesh(
+                None,
+                "degenerate element (its Jacobian is not positive at a quadrature point or a \
+                 corner): remesh, or move its mid-edge nodes back towards the edge midpoints",
+                bad,
+            )
+        })?;
+        // External loads: gravity as the consistent load ∫ N_a ρ g dV, point loads spread by
+        // the shape functions at their rest position.
         let mut f_ext = vec![0.0; n_free];
         let rho = parts.material.density;
-        for el in &elements {
-            let fw = parts.gravity * (rho * el.volume / 4.0);
-            for &node in &el.nodes {
-                add_node(&dof_map, &mut f_ext, node, &fw);
+        let mut lw = [0.0; MAX_NODES];
+        for el in elements.iter() {
+            el.load_weights(&mut lw);
+            for (a, &node) in el.nodes.iter().enumerate() {
+                add_node(&dof_map, &mut f_ext, node, &(parts.gravity * (rho * lw[a])));
             }
         }
         for pl in &parts.point_loads {
-            for a in 0..4 {
-                add_node(
-                    &dof_map,
-                    &mut f_ext,
-                    pl.at.nodes[a],
-                    &(pl.force * pl.at.weights[a]),
-                );
+            for (node, w) in pl.at.node_weights() {
+                add_node(&dof_map, &mut f_ext, node, &(pl.force * w));
             }
         }
         // Pattern: elements and tendon segments.
-        let elem_dofs: Vec<[u32; 12]> = elements
+        let elem_dofs: Vec<u32> = elements
             .iter()
-            .map(|el| {
-                let mut d = [NONE; 12];
-                for a in 0..4 {
-                    for i in 0..3 {
-                        d[3 * a + i] = dof_map[3 * el.nodes[a] + i];
-                    }
-                }
-                d
+            .flat_map(|el| {
+                el.nodes
+                    .iter()
+                    .flat_map(|&n| (0..3).map(move |i| 3 * n + i))
             })
+            .map(|g| dof_map[g])
             .collect();
+        let nd = 3 * elements.n_nodes;
         let tendon_seg_nodes: Vec<Vec<Vec<usize>>> = parts
             .tendons
             .iter()
@@ -183,12 +182,11 @@ impl Model {
             })
             .collect();
         let groups = elem_dofs
-            .iter()
-            .map(|d| d.as_slice())
+            .chunks(nd)
             .chain(tendon_groups.iter().flatten().map(|g| g.as_slice()));
         let pattern = Pattern::from_groups(n_free, groups);
-        let mut elem_scatter = Vec::with_capacity(elements.len() * 144);
-        for d in &elem_dofs {
+        let mut elem_scatter = Vec::with_capacity(elements.len() * nd * nd);
+        for d in elem_dofs.chunks(nd) {
             elem_scatter.extend(pattern.scatter_map(d));
         }
         let tendon_scatter = tendon_groups
@@ -267,9 +265,31 @@ impl Model {
         d
     }
 
-    pub(crate) fn element_displacements(&self, d: &[Vector3<f64>], e: usize) -> [Vector3<f64>; 4] {
-        let n = self.elements[e].nodes;
-        [0, 1, 2, 3].map(|a| d[n[a]])
+    /// Dofs per element (12 or 30).
+    pub(crate) fn element_dofs(&self) -> usize {
+        3 * self.elements.n_nodes
+    }
+
+    /// Free dofs of element `e` ([`NONE`] when fixed), local order `3 a + i`.
+    pub(crate) fn elem_dofs(&self, e: usize) -> &[u32] {
+        let nd = self.element_dofs();
+        &self.elem_dofs[e * nd..(e + 1) * nd]
+    }
+
+    /// Scatter map of element `e`: slot of local entry `(p, q)` at `p n_dofs + q`.
+    pub(crate) fn elem_scatter(&self, e: usize) -> &[u32] {
+        let nd = self.element_dofs();
+        &self.elem_scatter[e * nd * nd..(e + 1) * nd * nd]
+    }
+
+    /// Adds the `n_dofs × n_dofs` element matrix `ke` of element `e` into `kv` (lower
+    /// triangle values in [`Model::pattern`] order).
+    pub(crate) fn scatter_element_matrix(&self, e: usize, ke: &[f64], kv: &mut [f64]) {
+        for (&slot, &v) in self.elem_scatter(e).iter().zip(ke) {
+            if slot != NONE {
+                kv[slot as usize] += v;
+            }
+        }
     }
 
     /// Total potential energy Π(q; u) (J), or None when an element is inverted (det F ≤ 0).
@@ -284,9 +304,11 @@ impl Model {
     ) -> Option<f64> {
         self.update(q, s);
         let mut w = 0.0;
-        for (e, el) in self.elements.iter().enumerate() {
-            let H = el.displacement_gradient(&self.element_displacements(&s.d, e));
-            w += el.volume * self.material.energy_density_grad(&H)?;
+        for el in self.elements.iter() {
+            for (g, &wg) in el.weights.iter().enumerate() {
+                let H = el.displacement_gradient(g, &s.d);
+                w += wg * self.material.energy_density_grad(&H)?;
+            }
         }
         for (k, t) in self.tendons.iter().enumerate() {
             w += u[k] * t.length(&s.x);
@@ -302,8 +324,9 @@ impl Model {
         self.update(q, s);
         (0..self.elements.len())
             .filter(|&e| {
-                let F = self.elements[e].deformation_gradient(&self.element_displacements(&s.d, e));
-                !(F.determinant() > 0.0)
+                let el = self.elements.get(e);
+                (0..self.elements.n_qp)
+                    .any(|g| !(el.deformation_gradient(g, &s.d).determinant() > 0.0))
             })
             .collect()
     }
@@ -331,39 +354,39 @@ impl Model {
             k.iter_mut().for_each(|v| *v = 0.0);
         }
         let mut bad = Vec::new();
-        for (e, el) in self.elements.iter().enumerate() {
-            let H = el.displacement_gradient(&self.element_displacements(&s.d, e));
-            let dofs = &self.elem_dofs[e];
-            let mut fe = [0.0; 12];
-            match k_values.as_deref_mut() {
-                Some(kv) => {
+        let nd = self.element_dofs();
+        let mut fe = [0.0; MAX_DOFS];
+        let mut ke: ElementBuffer = [0.0; MAX_DOFS * MAX_DOFS];
+        'elements: for (e, el) in self.elements.iter().enumerate() {
+            let fe = &mut fe[..nd];
+            fe.iter_mut().for_each(|v| *v = 0.0);
+            let ke = &mut ke[..nd * nd];
+            if k_values.is_some() {
+                ke.iter_mut().for_each(|v| *v = 0.0);
+            }
+            for g in 0..el.weights.len() {
+                let H = el.displacement_gradient(g, &s.d);
+                if k_values.is_some() {
                     let Some((_, P, A)) = self.material.evaluate_grad(&H) else {
                         bad.push(e);
-                        continue;
+                        continue 'elements;
                     };
-                    el.accumulate_forces(&P, &mut fe);
-                    let ke = el.compute_matrix(&A);
-                    let map = &self.elem_scatter[e * 144..(e + 1) * 144];
-                    for p in 0..12 {
-                        for q in 0..12 {
-                            let slot = map[p * 12 + q];
-                            if slot != NONE {
-                                kv[slot as usize] += ke[(p, q)];
-                            }
-                        }
-                    }
-                }
-                None => {
+                    el.accumulate_forces(g, &P, fe);
+                    el.accumulate_matrix(g, &A, ke);
+                } else {
                     let Some(P) = self.material.first_piola_grad(&H) else {
                         bad.push(e);
-                        continue;
+                        continue 'elements;
                     };
-                    el.accumulate_forces(&P, &mut fe);
+                    el.accumulate_forces(g, &P, fe);
                 }
             }
-            for p in 0..12 {
-                if dofs[p] != NONE {
-                    r[dofs[p] as usize] += fe[p];
+            if let Some(kv) = k_values.as_deref_mut() {
+                self.scatter_element_matrix(e, ke, kv);
+            }
+            for (&d, &f) in self.elem_dofs(e).iter().zip(fe.iter()) {
+                if d != NONE {
+                    r[d as usize] += f;
                 }
             }
         }
@@ -459,12 +482,11 @@ impl Model {
     /// Effector position p_E(q) (m).
     pub fn effector_position(&self, q: &[f64]) -> Vector3<f64> {
         let mut p = self.effector.position(&self.mesh.nodes);
-        for a in 0..4 {
-            let node = self.effector.nodes[a];
+        for (node, w) in self.effector.node_weights() {
             for i in 0..3 {
                 let d = self.dof_map[3 * node + i];
                 if d != NONE {
-                    p[i] += self.effector.weights[a] * q[d as usize];
+                    p[i] += w * q[d as usize];
                 }
             }
         }
@@ -479,12 +501,11 @@ impl Model {
     /// The selection matrix C of p_E = p_E^(0) + C q as triplets (component, free dof, weight).
     pub fn effector_selection(&self) -> Vec<(usize, usize, f64)> {
         let mut out = Vec::new();
-        for a in 0..4 {
-            let node = self.effector.nodes[a];
+        for (node, w) in self.effector.node_weights() {
             for i in 0..3 {
                 let d = self.dof_map[3 * node + i];
-                if d != NONE && self.effector.weights[a] != 0.0 {
-                    out.push((i, d as usize, self.effector.weights[a]));
+                if d != NONE && w != 0.0 {
+                    out.push((i, d as usize, w));
                 }
             }
         }
@@ -512,23 +533,29 @@ pub fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-/// Von Mises equivalent of the Cauchy stress `σ = P Fᵀ / J` per element (Pa); 0 for an invalid
-/// element.
+/// Von Mises equivalent of the Cauchy stress `σ = P Fᵀ / J` per element (Pa), the
+/// volume-weighted mean over its quadrature points; 0 for an invalid element.
 #[allow(non_snake_case)]
 pub fn von_mises_per_element(model: &Model, q: &[f64]) -> Vec<f64> {
     let d = model.displacements(q);
-    (0..model.elements.len())
-        .map(|e| {
-            let F = model.elements[e].deformation_gradient(&model.element_displacements(&d, e));
-            let J = F.determinant();
-            match model.material.first_piola(&F) {
-                Some(P) if J > 0.0 => {
-                    let s = P * F.transpose() / J;
-                    let dev = s - Matrix3::identity() * (s.trace() / 3.0);
-                    (1.5 * dev.norm_squared()).sqrt()
+    model
+        .elements
+        .iter()
+        .map(|el| {
+            let mut sum = 0.0;
+            for (g, &w) in el.weights.iter().enumerate() {
+                let F = el.deformation_gradient(g, &d);
+                let J = F.determinant();
+                match model.material.first_piola(&F) {
+                    Some(P) if J > 0.0 => {
+                        let s = P * F.transpose() / J;
+                        let dev = s - Matrix3::identity() * (s.trace() / 3.0);
+                        sum += w * (1.5 * dev.norm_squared()).sqrt();
+                    }
+                    _ => return 0.0,
                 }
-                _ => 0.0,
             }
+            sum / el.volume()
         })
         .collect()
 }

@@ -5,6 +5,7 @@
 //! elements), so [`super::TetMesh::try_new`] reorients nothing and drops nothing.
 
 use super::RawMesh;
+use nalgebra::Vector3;
 use std::f64::consts::PI;
 
 /// Geometry and resolution of the trunk: a solid cylinder along +z from `z = 0` to
@@ -119,6 +120,29 @@ impl TrunkParams {
     /// Radius (m) at height `z` (m): linear from `base_radius` to `tip_radius`.
     pub fn radius_at(&self, z: f64) -> f64 {
         self.base_radius + (self.tip_radius - self.base_radius) * (z / self.length)
+    }
+
+    /// Where the mid-edge node of the edge `x_a`–`x_b` goes on the quadratic trunk (`mid` is the
+    /// straight midpoint): an edge on the lateral surface (both ends on it) gets its node on
+    /// the true surface, the cone `r = radius_at(z)` at the midpoint's height and angle, so
+    /// the quadratic mesh follows the round cross-section instead of its `6 rings`-gon. Every
+    /// other node stays at the midpoint.
+    pub fn surface_place(
+        &self,
+        xa: &Vector3<f64>,
+        xb: &Vector3<f64>,
+        mid: Vector3<f64>,
+    ) -> Vector3<f64> {
+        let on_surface = |p: &Vector3<f64>| {
+            let r = self.radius_at(p.z);
+            ((p.x * p.x + p.y * p.y).sqrt() - r).abs() <= 1e-9 * r
+        };
+        let rho = (mid.x * mid.x + mid.y * mid.y).sqrt();
+        if !(on_surface(xa) && on_surface(xb)) || rho == 0.0 {
+            return mid;
+        }
+        let r = self.radius_at(mid.z);
+        Vector3::new(mid.x * r / rho, mid.y * r / rho, mid.z)
     }
 
     /// Heights (m) of the `layers + 1` cross-sections, graded so that `dz ∝ r(z)`:
@@ -273,7 +297,7 @@ pub fn trunk(p: &TrunkParams) -> Result<RawMesh, String> {
     Ok(RawMesh {
         nodes,
         tets,
-        skipped_cells: 0,
+        ..Default::default()
     })
 }
 
@@ -345,7 +369,7 @@ pub fn beam(size: [f64; 3], cells: [usize; 3]) -> Result<RawMesh, String> {
     Ok(RawMesh {
         nodes,
         tets,
-        skipped_cells: 0,
+        ..Default::default()
     })
 }
 

@@ -1,27 +1,96 @@
-//! Points embedded in the mesh: which tetrahedron holds a point and its barycentric weights.
+//! Points embedded in the mesh: which tetrahedron holds a point, and its shape-function weights.
 //!
 //! Tendon guides, point loads and the effector are such points: their current position is
-//! `x(q) = Σ_a w_a x_a(q)` over the 4 nodes of their element, with weights fixed at rest.
+//! `x(q) = Σ_a w_a x_a(q)` over the nodes of their element (4 or 10), with the weights
+//! `w_a = N_a(ξ)` fixed at rest, `ξ` the point's reference coordinates in the element. On a
+//! quadratic mesh `ξ` solves the element's (possibly curved) isoparametric map
+//! `X(ξ) = Σ_a N_a(ξ) X_a = p` by Newton's method from the straight-sided guess.
 
-use super::TetMesh;
+use super::shape::{self, MAX_NODES};
+use super::{Order, TetMesh};
 use nalgebra::{Matrix3, Vector3};
 
-/// A point embedded in a tetrahedron, with barycentric weights summing to 1.
+/// A point embedded in a tetrahedron, with shape-function weights summing to 1.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EmbeddedPoint {
     /// Element index.
     pub tet: usize,
-    /// Node indices of that element.
-    pub nodes: [usize; 4],
-    /// Barycentric weights of the rest position (each in [0, 1] up to round-off).
-    pub weights: [f64; 4],
+    nodes: [usize; MAX_NODES],
+    weights: [f64; MAX_NODES],
+    len: usize,
 }
 
 impl EmbeddedPoint {
+    /// A point moving with `nodes` by `weights` (same length, at most 10).
+    pub fn new(tet: usize, nodes: &[usize], weights: &[f64]) -> Self {
+        assert!(nodes.len() == weights.len() && nodes.len() <= MAX_NODES);
+        let mut p = EmbeddedPoint {
+            tet,
+            nodes: [0; MAX_NODES],
+            weights: [0.0; MAX_NODES],
+            len: nodes.len(),
+        };
+        p.nodes[..p.len].copy_from_slice(nodes);
+        p.weights[..p.len].copy_from_slice(weights);
+        p
+    }
+
+    /// Node indices of its element (4 or 10).
+    pub fn nodes(&self) -> &[usize] {
+        &self.nodes[..self.len]
+    }
+
+    /// Weights `N_a(ξ)` of the rest position, one per node; linear weights lie in [0, 1],
+    /// quadratic corner weights may be slightly negative.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights[..self.len]
+    }
+
+    /// `(node, weight)` pairs.
+    pub fn node_weights(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.nodes()
+            .iter()
+            .copied()
+            .zip(self.weights().iter().copied())
+    }
+
     /// Position from node positions `x` (m).
     pub fn position(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
-        (0..4).map(|a| x[self.nodes[a]] * self.weights[a]).sum()
+        self.node_weights().map(|(n, w)| x[n] * w).sum()
     }
+}
+
+/// Reference coordinates of `p` in the (possibly curved) quadratic element `t`, by Newton's
+/// method from `xi` (the straight-sided guess). None if it does not converge.
+fn inverse_map(
+    mesh: &TetMesh,
+    t: usize,
+    p: &Vector3<f64>,
+    mut xi: Vector3<f64>,
+) -> Option<Vector3<f64>> {
+    let nodes: Vec<usize> = mesh.element_nodes(t).collect();
+    let h = (mesh.nodes[nodes[1]] - mesh.nodes[nodes[0]]).norm();
+    let (mut n, mut g) = ([0.0; MAX_NODES], [Vector3::zeros(); MAX_NODES]);
+    for _ in 0..30 {
+        let l = shape::barycentric(&xi);
+        shape::values(Order::Quadratic, &l, &mut n);
+        shape::gradients(Order::Quadratic, &l, &mut g);
+        let mut x = Vector3::zeros();
+        let mut jac = Matrix3::zeros();
+        for (a, &node) in nodes.iter().enumerate() {
+            x += mesh.nodes[node] * n[a];
+            jac += mesh.nodes[node] * g[a].transpose();
+        }
+        let r = x - p;
+        if r.norm() <= 1e-13 * h {
+            return Some(xi);
+        }
+        xi -= jac.try_inverse()? * r;
+        if !xi.iter().all(|c| c.is_finite()) {
+            return None;
+        }
+    }
+    None
 }
 
 /// Barycentric coordinates of `p` in element `t`, or None for a degenerate element.
@@ -35,6 +104,20 @@ pub fn barycentric(mesh: &TetMesh, t: usize, p: &Vector3<f64>) -> Option<[f64; 4
     ]);
     let l = m.try_inverse()? * (p - x0);
     Some([1.0 - l[0] - l[1] - l[2], l[0], l[1], l[2]])
+}
+
+/// Barycentric coordinates of `p` in the reference element of `t`: through the straight-sided
+/// map for a linear mesh, through the isoparametric (possibly curved) map for a quadratic one.
+fn reference_barycentric(mesh: &TetMesh, t: usize, p: &Vector3<f64>) -> Option<[f64; 4]> {
+    let l = barycentric(mesh, t, p)?;
+    if mesh.order() == Order::Linear {
+        return Some(l);
+    }
+    // Far outside the straight element the curved one cannot hold the point either.
+    if l.iter().cloned().fold(f64::INFINITY, f64::min) < -0.5 {
+        return Some(l);
+    }
+    inverse_map(mesh, t, p, Vector3::new(l[1], l[2], l[3])).map(|xi| shape::barycentric(&xi))
 }
 
 /// Spatial index over element bounding boxes for repeated point location.
@@ -68,10 +151,10 @@ impl PointLocator {
             dims,
             buckets: vec![Vec::new(); dims[0] * dims[1] * dims[2]],
         };
-        for (e, t) in mesh.tets.iter().enumerate() {
+        for e in 0..mesh.n_tets() {
             let mut a = Vector3::repeat(f64::INFINITY);
             let mut b = Vector3::repeat(f64::NEG_INFINITY);
-            for &v in t {
+            for v in mesh.element_nodes(e) {
                 a = a.inf(&mesh.nodes[v]);
                 b = b.sup(&mesh.nodes[v]);
             }
@@ -123,7 +206,7 @@ impl PointLocator {
                 for j in c[1].saturating_sub(ring)..=(c[1] + ring).min(self.dims[1] - 1) {
                     for k in c[2].saturating_sub(ring)..=(c[2] + ring).min(self.dims[2] - 1) {
                         for &e in &self.buckets[self.flat([i, j, k])] {
-                            if let Some(w) = barycentric(mesh, e, p) {
+                            if let Some(w) = reference_barycentric(mesh, e, p) {
                                 let m = w.iter().cloned().fold(f64::INFINITY, f64::min);
                                 if best.is_none_or(|(bm, _, _)| m > bm) {
                                     best = Some((m, e, w));
@@ -138,16 +221,16 @@ impl PointLocator {
             }
         }
         match best {
-            Some((m, e, w)) if m >= -INSIDE_TOL => {
-                // Clamp the round-off outside [0, 1] so weights stay a convex combination.
-                let mut w = w.map(|x| x.max(0.0));
-                let s: f64 = w.iter().sum();
-                w.iter_mut().for_each(|x| *x /= s);
-                Ok(EmbeddedPoint {
-                    tet: e,
-                    nodes: mesh.tets[e],
-                    weights: w,
-                })
+            Some((m, e, l)) if m >= -INSIDE_TOL => {
+                // Clamp the round-off outside [0, 1] so the point stays in its element.
+                let mut l = l.map(|x| x.max(0.0));
+                let s: f64 = l.iter().sum();
+                l.iter_mut().for_each(|x| *x /= s);
+                let order = mesh.order();
+                let mut w = [0.0; MAX_NODES];
+                shape::values(order, &l, &mut w);
+                let nodes: Vec<usize> = mesh.element_nodes(e).collect();
+                Ok(EmbeddedPoint::new(e, &nodes, &w[..nodes.len()]))
             }
             Some((m, _, _)) => Err(-m),
             None => Err(f64::INFINITY),
@@ -184,7 +267,7 @@ mod tests {
             RawMesh {
                 nodes,
                 tets,
-                skipped_cells: 0,
+                ..Default::default()
             },
             1.0,
             None,
@@ -206,7 +289,29 @@ mod tests {
         ] {
             let e = loc.locate(&m, &p).expect("inside");
             assert!((e.position(&m.nodes) - p).norm() < 1e-12, "{p:?}");
-            assert!(e.weights.iter().all(|&w| w >= 0.0));
+            assert!(e.weights().iter().all(|&w| w >= 0.0));
+        }
+    }
+
+    #[test]
+    fn locates_in_curved_quadratic_elements() {
+        // Bulge the mid-edge nodes: x -> x + 0.05 sin(pi y) sin(pi z) (corners do not move).
+        let bulge = |p: Vector3<f64>| {
+            let s = (std::f64::consts::PI * p.y).sin() * (std::f64::consts::PI * p.z).sin();
+            p + Vector3::new(0.05 * s, 0.0, 0.0)
+        };
+        let m = cube().elevate(|_, _, mid| bulge(mid));
+        let loc = PointLocator::new(&m);
+        for p in [
+            Vector3::new(0.3, 0.6, 0.2),
+            Vector3::new(0.7, 0.5, 0.5),
+            // Outside the straight elements, inside the bulge of the face x = 1.
+            Vector3::new(1.01, 0.5, 0.5),
+        ] {
+            let e = loc.locate(&m, &p).expect("inside");
+            assert_eq!(e.nodes().len(), 10);
+            assert!((e.position(&m.nodes) - p).norm() < 1e-12, "{p:?}");
+            assert!((e.weights().iter().sum::<f64>() - 1.0).abs() < 1e-14);
         }
     }
 

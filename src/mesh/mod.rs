@@ -1,14 +1,20 @@
-//! Linear tetrahedral meshes: the container, built-in generators, file readers and validation.
+//! Tetrahedral meshes, linear (4-node) or quadratic (10-node): the container, built-in
+//! generators, file readers, validation and elevation to second order.
 //!
-//! A [`TetMesh`] holds node coordinates (m) and 4-node tetrahedra with positive orientation
-//! (`det[x1-x0, x2-x0, x3-x0] > 0`). Meshes from any source pass through [`TetMesh::try_new`],
-//! which rejects out-of-range indices, repeated nodes and zero-volume elements (naming the
-//! element ids), reorients negatively oriented elements and drops unused nodes.
+//! A [`TetMesh`] holds node coordinates (m), the corners of every tetrahedron with positive
+//! orientation (`det[x1-x0, x2-x0, x3-x0] > 0`) and, for a quadratic mesh, the six mid-edge
+//! nodes of every tetrahedron in the edge order [`EDGES`] (VTK's `VTK_QUADRATIC_TETRA` order;
+//! readers translate their own orders). Meshes from any source pass through
+//! [`TetMesh::try_new`], which rejects out-of-range indices, repeated nodes and zero-volume
+//! elements (naming the element ids), reorients negatively oriented elements (permuting their
+//! mid-edge nodes with them) and drops unused nodes. [`TetMesh::elevate`] turns a linear mesh
+//! into a quadratic one with shared mid-edge nodes.
 
 pub mod generate;
 pub mod gmsh;
 pub mod locate;
 pub mod quality;
+pub mod shape;
 pub mod vtk;
 
 use crate::error::{Error, Result};
@@ -20,8 +26,12 @@ use std::path::{Path, PathBuf};
 pub struct RawMesh {
     /// Node coordinates, in file units (scaled later).
     pub nodes: Vec<[f64; 3]>,
-    /// Tetrahedra as 0-based indices into `nodes`. May be invalid: validation checks them.
+    /// Tetrahedra (their corners) as 0-based indices into `nodes`. May be invalid: validation
+    /// checks them.
     pub tets: Vec<[usize; 4]>,
+    /// Mid-edge nodes of each tetrahedron in [`EDGES`] order: empty for a linear mesh, else one
+    /// entry per tetrahedron.
+    pub edge_nodes: Vec<[usize; 6]>,
     /// Number of cells of other types that were skipped (triangles, lines, ...).
     pub skipped_cells: usize,
 }
@@ -37,13 +47,55 @@ pub struct MeshReport {
     pub skipped_cells: usize,
 }
 
-/// A validated linear tetrahedral mesh.
+/// Polynomial order of a mesh's elements.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Order {
+    /// 4-node tetrahedra, linear shape functions (constant strain).
+    Linear,
+    /// 10-node tetrahedra (corners + mid-edge nodes), quadratic shape functions.
+    Quadratic,
+}
+
+impl Order {
+    /// 1 or 2.
+    pub fn degree(self) -> usize {
+        match self {
+            Order::Linear => 1,
+            Order::Quadratic => 2,
+        }
+    }
+
+    /// From 1 or 2.
+    pub fn from_degree(d: usize) -> Option<Order> {
+        match d {
+            1 => Some(Order::Linear),
+            2 => Some(Order::Quadratic),
+            _ => None,
+        }
+    }
+
+    /// Nodes per element: 4 or 10.
+    pub fn nodes_per_element(self) -> usize {
+        match self {
+            Order::Linear => 4,
+            Order::Quadratic => 10,
+        }
+    }
+}
+
+/// The six edges of a tetrahedron as corner pairs, in the order of its mid-edge nodes 4..9
+/// (VTK's quadratic tetrahedron; Gmsh swaps the last two).
+pub const EDGES: [[usize; 2]; 6] = [[0, 1], [1, 2], [2, 0], [0, 3], [1, 3], [2, 3]];
+
+/// A validated tetrahedral mesh, linear or quadratic.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TetMesh {
     /// Node coordinates (m), shape (n_nodes,).
     pub nodes: Vec<Vector3<f64>>,
-    /// Positively oriented tetrahedra, indices into `nodes`.
+    /// Positively oriented tetrahedra (their corners), indices into `nodes`.
     pub tets: Vec<[usize; 4]>,
+    /// Mid-edge nodes of each tetrahedron in [`EDGES`] order; empty for a linear mesh.
+    pub edge_nodes: Vec<[usize; 6]>,
 }
 
 /// Relative volume below which a tetrahedron counts as degenerate: |V_e| < tol * (h_e)^3 with h_e
@@ -69,7 +121,7 @@ impl TetMesh {
             return Err(Error::mesh(
                 file,
                 format!(
-                    "the mesh has no tetrahedra ({} other cells skipped; only 4-node tetrahedra \
+                    "the mesh has no tetrahedra ({} other cells skipped; only 4- and 10-node tetrahedra \
                      are read): export a volume mesh, e.g. `gmsh -3`",
                     raw.skipped_cells
                 ),
@@ -91,8 +143,25 @@ impl TetMesh {
             ));
         }
         let n = raw.nodes.len();
+        let quadratic = !raw.edge_nodes.is_empty();
+        if quadratic && raw.edge_nodes.len() != raw.tets.len() {
+            return Err(Error::mesh(
+                file,
+                format!(
+                    "{} tetrahedra but {} sets of mid-edge nodes: a mesh is either all linear \
+                     or all quadratic",
+                    raw.tets.len(),
+                    raw.edge_nodes.len()
+                ),
+                vec![],
+            ));
+        }
+        let all_nodes = |e: usize| {
+            let mid: &[usize] = if quadratic { &raw.edge_nodes[e] } else { &[] };
+            raw.tets[e].iter().chain(mid.iter()).copied()
+        };
         let bad_index: Vec<usize> = (0..raw.tets.len())
-            .filter(|&e| raw.tets[e].iter().any(|&v| v >= n))
+            .filter(|&e| all_nodes(e).any(|v| v >= n))
             .collect();
         if !bad_index.is_empty() {
             return Err(Error::mesh(
@@ -103,8 +172,8 @@ impl TetMesh {
         }
         let repeated: Vec<usize> = (0..raw.tets.len())
             .filter(|&e| {
-                let t = raw.tets[e];
-                (0..4).any(|a| (a + 1..4).any(|b| t[a] == t[b]))
+                let t: Vec<usize> = all_nodes(e).collect();
+                (0..t.len()).any(|a| (a + 1..t.len()).any(|b| t[a] == t[b]))
             })
             .collect();
         if !repeated.is_empty() {
@@ -120,6 +189,7 @@ impl TetMesh {
             .map(|p| Vector3::new(p[0], p[1], p[2]) * scale)
             .collect();
         let mut tets = raw.tets;
+        let mut edge_nodes = raw.edge_nodes;
         let mut degenerate = Vec::new();
         let mut reoriented = Vec::new();
         for (e, t) in tets.iter_mut().enumerate() {
@@ -129,6 +199,11 @@ impl TetMesh {
                 degenerate.push(e);
             } else if v6 < 0.0 {
                 t.swap(2, 3);
+                if let Some(m) = edge_nodes.get_mut(e) {
+                    // Swapping corners 2 and 3 maps the edges (0,1) (1,2) (2,0) (0,3) (1,3)
+                    // (2,3) to (0,1) (1,3) (3,0) (0,2) (1,2) (3,2).
+                    *m = [m[0], m[4], m[3], m[2], m[1], m[5]];
+                }
                 reoriented.push(e);
             }
         }
@@ -141,10 +216,8 @@ impl TetMesh {
         }
         // Drop unused nodes, keeping the order of the rest.
         let mut new_index = vec![usize::MAX; n];
-        for t in &tets {
-            for &v in t {
-                new_index[v] = 0;
-            }
+        for &v in tets.iter().flatten().chain(edge_nodes.iter().flatten()) {
+            new_index[v] = 0;
         }
         let mut nodes = Vec::with_capacity(n);
         for (i, slot) in new_index.iter_mut().enumerate() {
@@ -154,10 +227,12 @@ impl TetMesh {
             }
         }
         let dropped_nodes = n - nodes.len();
-        for t in &mut tets {
-            for v in t.iter_mut() {
-                *v = new_index[*v];
-            }
+        for v in tets
+            .iter_mut()
+            .flatten()
+            .chain(edge_nodes.iter_mut().flatten())
+        {
+            *v = new_index[*v];
         }
         if !reoriented.is_empty() {
             log::info!(
@@ -169,7 +244,11 @@ impl TetMesh {
             log::info!("dropped {dropped_nodes} nodes not used by any tetrahedron");
         }
         Ok((
-            TetMesh { nodes, tets },
+            TetMesh {
+                nodes,
+                tets,
+                edge_nodes,
+            },
             MeshReport {
                 reoriented,
                 dropped_nodes,
@@ -186,6 +265,85 @@ impl TetMesh {
     /// Number of tetrahedra.
     pub fn n_tets(&self) -> usize {
         self.tets.len()
+    }
+
+    /// Element order: quadratic when the mesh has mid-edge nodes.
+    pub fn order(&self) -> Order {
+        if self.edge_nodes.is_empty() {
+            Order::Linear
+        } else {
+            Order::Quadratic
+        }
+    }
+
+    /// Nodes of element `e`: the 4 corners, then (quadratic) the 6 mid-edge nodes in
+    /// [`EDGES`] order.
+    pub fn element_nodes(&self, e: usize) -> impl Iterator<Item = usize> + '_ {
+        let mid: &[usize] = self.edge_nodes.get(e).map_or(&[], |m| m.as_slice());
+        self.tets[e].iter().chain(mid).copied()
+    }
+
+    /// Nodes that are corners of some element (true) or only mid-edge nodes (false).
+    pub fn corner_flags(&self) -> Vec<bool> {
+        let mut c = vec![false; self.n_nodes()];
+        for &v in self.tets.iter().flatten() {
+            c[v] = true;
+        }
+        c
+    }
+
+    /// This mesh with quadratic elements: a linear mesh gains one node at the midpoint of every
+    /// edge (shared by the elements around it, numbered after the existing nodes in order of
+    /// first use); a quadratic mesh is returned unchanged. `place(x_a, x_b, midpoint)` may move
+    /// a new node, given the positions of the edge's end nodes (e.g. onto a curved surface).
+    pub fn elevate(
+        &self,
+        place: impl Fn(&Vector3<f64>, &Vector3<f64>, Vector3<f64>) -> Vector3<f64>,
+    ) -> TetMesh {
+        if self.order() == Order::Quadratic {
+            return self.clone();
+        }
+        let mut nodes = self.nodes.clone();
+        let mut index: std::collections::HashMap<(usize, usize), usize> =
+            std::collections::HashMap::with_capacity(self.tets.len() * 2);
+        let edge_nodes = self
+            .tets
+            .iter()
+            .map(|t| {
+                EDGES.map(|[i, j]| {
+                    let (a, b) = (t[i].min(t[j]), t[i].max(t[j]));
+                    *index.entry((a, b)).or_insert_with(|| {
+                        let mid = (self.nodes[a] + self.nodes[b]) * 0.5;
+                        nodes.push(place(&self.nodes[a], &self.nodes[b], mid));
+                        nodes.len() - 1
+                    })
+                })
+            })
+            .collect();
+        TetMesh {
+            nodes,
+            tets: self.tets.clone(),
+            edge_nodes,
+        }
+    }
+
+    /// This mesh with linear elements: mid-edge nodes are dropped (corners keep their order
+    /// and indices when every node is a corner or comes after them, as after [`elevate`]).
+    ///
+    /// [`elevate`]: Self::elevate
+    pub fn linear(&self) -> TetMesh {
+        if self.order() == Order::Linear {
+            return self.clone();
+        }
+        let raw = RawMesh {
+            nodes: self.nodes.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            tets: self.tets.clone(),
+            edge_nodes: vec![],
+            skipped_cells: 0,
+        };
+        TetMesh::try_new(raw, 1.0, None)
+            .expect("the corners of a valid mesh are a valid mesh")
+            .0
     }
 
     /// Rest volume of element `e` (m³), positive.
@@ -249,7 +407,57 @@ mod tests {
                 [0.0, 0.0, 1.0],
             ],
             tets: vec![[0, 1, 2, 3]],
+            edge_nodes: vec![],
             skipped_cells: 0,
+        }
+    }
+
+    #[test]
+    fn elevation_shares_mid_edge_nodes_and_survives_reorientation() {
+        let raw = RawMesh {
+            nodes: vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 1.0, 0.0],
+                [0.0, 0.0, 1.0],
+                [1.0, 1.0, 1.0],
+            ],
+            tets: vec![[0, 1, 2, 3], [1, 2, 3, 4]],
+            ..Default::default()
+        };
+        let (m, _) = TetMesh::try_new(raw, 1.0, None).unwrap();
+        let q = m.elevate(|_, _, p| p);
+        assert_eq!(q.order(), Order::Quadratic);
+        // 9 distinct edges (the shared face has 3).
+        assert_eq!(q.n_nodes(), 5 + 9);
+        for (e, t) in q.tets.iter().enumerate() {
+            for (k, [i, j]) in EDGES.iter().enumerate() {
+                let mid = (q.nodes[t[*i]] + q.nodes[t[*j]]) * 0.5;
+                assert!((q.nodes[q.edge_nodes[e][k]] - mid).norm() < 1e-15);
+            }
+        }
+        // A quadratic element given with negative orientation is flipped with its edges.
+        let mut raw = RawMesh {
+            nodes: q.nodes.iter().map(|p| [p.x, p.y, p.z]).collect(),
+            tets: q.tets.clone(),
+            edge_nodes: q.edge_nodes.clone(),
+            skipped_cells: 0,
+        };
+        raw.tets[0].swap(2, 3);
+        let m = raw.edge_nodes[0];
+        raw.edge_nodes[0] = [m[0], m[4], m[3], m[2], m[1], m[5]];
+        let (r, rep) = TetMesh::try_new(raw, 1.0, None).unwrap();
+        assert_eq!(rep.reoriented, vec![0]);
+        assert_eq!(r.tets[0], q.tets[0]);
+        assert_eq!(r.edge_nodes[0], q.edge_nodes[0]);
+        assert_eq!(r.linear(), m_linear(&q));
+    }
+
+    fn m_linear(q: &TetMesh) -> TetMesh {
+        TetMesh {
+            nodes: q.nodes[..5].to_vec(),
+            tets: q.tets.clone(),
+            edge_nodes: vec![],
         }
     }
 
@@ -306,8 +514,8 @@ mod tests {
 
         let raw = RawMesh {
             nodes: vec![[0.0; 3]],
-            tets: vec![],
             skipped_cells: 3,
+            ..Default::default()
         };
         let e = TetMesh::try_new(raw, 1.0, None).unwrap_err().to_string();
         assert!(e.contains("no tetrahedra"), "{e}");
