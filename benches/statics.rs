@@ -1,7 +1,8 @@
-//! Static-model benchmark: assembly, one sparse factorization (the floor) and one full Newton
-//! solve on trunks of about 1k, 3k, 10k (and, with `--large`, 30k) free DOFs.
+//! Static-model benchmark, linear (P1) and quadratic (P2) tetrahedra side by side: assembly,
+//! one sparse factorization (the floor), a Newton solve from rest at u = (60, 20, 0) N and one
+//! at u = (100, 0, 0) N, on the 3-tendon trunk at several meshes.
 //!
-//! Run: `cargo bench --bench statics` (add `-- --large` for the 30k mesh). Prints medians.
+//! Run: `cargo bench --bench statics` (add `-- --large` for the 30k-DOF meshes). Prints medians.
 
 use softreach::fem::model::ModelScratch;
 use softreach::scenario::Scenario;
@@ -9,11 +10,12 @@ use softreach::statics::linear::SparseCholesky;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::time::Instant;
 
-fn scenario(layers: usize, rings: usize) -> String {
+fn scenario(order: usize, layers: usize, rings: usize) -> String {
     let mut s = format!(
         r#"
 [mesh]
 generator = "trunk"
+order = {order}
 layers = {layers}
 rings = {rings}
 [material]
@@ -51,13 +53,24 @@ fn time<F: FnMut()>(reps: usize, mut f: F) -> f64 {
 
 fn main() {
     let large = std::env::args().any(|a| a == "--large");
-    let mut cases = vec![(17, 2), (44, 2), (90, 3)];
+    // (order, layers, rings): the former P1 default and its refinements, the P2 default and
+    // its neighbours.
+    let mut cases = vec![
+        (1, 44, 2),
+        (1, 90, 3),
+        (2, 11, 2),
+        (2, 16, 2),
+        (2, 22, 2),
+        (2, 33, 2),
+    ];
     if large {
-        cases.push((164, 4));
+        cases.extend([(1, 164, 4), (2, 44, 2)]);
     }
     println!("softreach statics benchmark (medians; times in ms)");
     println!(
-        "{:>9} {:>7} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8} {:>8} {:>12}",
+        "{:>5} {:>7} {:>9} {:>7} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8} {:>8} {:>12} {:>13} {:>8}",
+        "order",
+        "mesh",
         "free_dofs",
         "tets",
         "residual",
@@ -67,10 +80,12 @@ fn main() {
         "newton_solve",
         "iters",
         "factors",
-        "solve/llt"
+        "solve/llt",
+        "solve_u100_ms",
+        "iters"
     );
-    for (layers, rings) in cases {
-        let sc = Scenario::parse(&scenario(layers, rings), None).expect("scenario");
+    for (order, layers, rings) in cases {
+        let sc = Scenario::parse(&scenario(order, layers, rings), None).expect("scenario");
         let (model, _) = sc.build_model().expect("model");
         let n = model.n_free;
         let u = [60.0, 20.0, 0.0];
@@ -106,8 +121,16 @@ fn main() {
             iters = e.iterations;
             factors = e.factorizations;
         });
+        let u100 = [100.0, 0.0, 0.0];
+        let mut iters100 = 0;
+        let t_100 = time(reps.min(5), || {
+            let e = solver.solve(&model, &u100, Start::Rest).expect("solve");
+            iters100 = e.iterations;
+        });
         println!(
-            "{:>9} {:>7} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>11.2} {:>8} {:>8} {:>12.1}",
+            "{:>5} {:>7} {:>9} {:>7} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>11.2} {:>8} {:>8} {:>12.1} {:>13.1} {:>8}",
+            format!("P{order}"),
+            format!("{layers}x{rings}"),
             n,
             model.mesh.n_tets(),
             t_res * 1e3,
@@ -117,7 +140,9 @@ fn main() {
             t_solve * 1e3,
             iters,
             factors,
-            t_solve / t_llt
+            t_solve / t_llt,
+            t_100 * 1e3,
+            iters100
         );
     }
     println!(

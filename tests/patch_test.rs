@@ -1,12 +1,14 @@
 //! Patch test: an affine displacement field on an irregular mesh is an exact equilibrium of the
-//! discrete problem, with exactly uniform stress.
+//! discrete problem, with exactly uniform stress, for linear (4-node) and for quadratic
+//! (10-node) tetrahedra.
 //!
 //! Reference: the patch test of Irons (Bazeley, Cheung, Irons & Zienkiewicz 1965; Zienkiewicz &
 //! Taylor, *The Finite Element Method*, vol. 1, ch. 9): with `u = G X` everywhere, every element
 //! has `F = I + G`, so `P = P(F)` is the same everywhere and the internal force at an interior
-//! node, `P Σ_e V_e ∇N_a^e`, vanishes (the element gradients around a node sum to the closed
+//! node, `P Σ_e ∫ ∇N_a^e`, vanishes (the element gradients around a node sum to the closed
 //! surface integral of `N_a n`). At a boundary node it equals the consistent nodal traction
-//! `Σ_faces P (A n)_f / 3` of the uniform stress. The stresses are checked against closed forms
+//! `Σ_faces P (A n)_f ∫_f N_a / A_f` of the uniform stress: `1/3` at the corners of a linear
+//! face; `0` at the corners and `1/3` at the mid-edge nodes of a straight quadratic face. The stresses are checked against closed forms
 //! written out here (independent of `src/fem/material`):
 //! linear `P = 2μ ε + λ tr ε I`, StVK `P = F (2μ E + λ tr E I)`,
 //! neo-Hookean `P = μ (F − F⁻ᵀ) + λ ln J F⁻ᵀ`.
@@ -15,7 +17,8 @@
 //! nodes, 36 interior), every node coordinate that is not on the box boundary moved by a
 //! deterministic pseudo-random amount uniform in ±0.2 h (face and edge nodes slide within their
 //! face or edge), all elements still positively oriented (smallest volume 0.40 of the unperturbed
-//! h³/6).
+//! h³/6). The quadratic mesh is the same mesh elevated (straight-sided, mid-edge nodes at the
+//! midpoints of the distorted edges, so the 4-point rule integrates ∇N_a exactly).
 //! BCs: the corner node at the origin is fixed (the field vanishes there); `q` is the affine
 //! field at every other node. No loads, no tendons.
 //! Parameters: E = 1e6 Pa, ν = 0.3; `F = R(35° about (1, 2, 2)) · U` with U a stretch/shear of
@@ -31,7 +34,7 @@ use softreach::fem::material::{Material, MaterialModel};
 use softreach::fem::model::{Model, ModelParts, ModelScratch};
 use softreach::mesh::generate;
 use softreach::mesh::locate::PointLocator;
-use softreach::mesh::{RawMesh, TetMesh};
+use softreach::mesh::{EDGES, Order, RawMesh, TetMesh};
 use std::collections::HashMap;
 
 const SIZE: [f64; 3] = [1.0, 0.8, 0.8];
@@ -54,7 +57,7 @@ fn on_boundary(p: &[f64; 3], d: usize) -> bool {
     p[d] == 0.0 || p[d] == SIZE[d]
 }
 
-fn irregular_mesh() -> TetMesh {
+fn irregular_mesh(order: Order) -> TetMesh {
     let mut raw: RawMesh = generate::beam(SIZE, CELLS).unwrap();
     let mut rng = Lcg(20240607);
     for p in &mut raw.nodes {
@@ -72,7 +75,10 @@ fn irregular_mesh() -> TetMesh {
         "perturbation inverted elements {:?}",
         report.reoriented
     );
-    mesh
+    match order {
+        Order::Linear => mesh,
+        Order::Quadratic => mesh.elevate(|_, _, mid| mid),
+    }
 }
 
 fn build(mesh: TetMesh, model: MaterialModel) -> Model {
@@ -142,9 +148,17 @@ fn field(model: &Model, u: impl Fn(&Vector3<f64>) -> Vector3<f64>) -> Vec<f64> {
     q
 }
 
-/// Σ over boundary faces of `P (A n) / 3` at each node: the consistent load of traction P N.
+/// Σ over boundary faces of `P (A n) ∫N_a/A` at each node: the consistent load of traction P N.
 #[allow(non_snake_case)]
 fn consistent_traction(mesh: &TetMesh, P: &Matrix3<f64>) -> Vec<Vector3<f64>> {
+    // Mid-edge node of each corner pair (quadratic meshes).
+    let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
+    for (t, m) in mesh.tets.iter().zip(&mesh.edge_nodes) {
+        for (k, [i, j]) in EDGES.iter().enumerate() {
+            mid.insert((t[*i].min(t[*j]), t[*i].max(t[*j])), m[k]);
+        }
+    }
+    let quadratic = mesh.order() == Order::Quadratic;
     let mut faces: HashMap<[usize; 3], (usize, [usize; 3], usize)> = HashMap::new();
     for t in &mesh.tets {
         for opp in 0..4 {
@@ -167,17 +181,32 @@ fn consistent_traction(mesh: &TetMesh, P: &Matrix3<f64>) -> Vec<Vector3<f64>> {
         if an.dot(&(a - mesh.nodes[opp])) < 0.0 {
             an = -an;
         }
-        for &v in &f {
-            out[v] += P * an / 3.0;
+        if quadratic {
+            for (a, b) in [(f[0], f[1]), (f[1], f[2]), (f[0], f[2])] {
+                out[mid[&(a.min(b), a.max(b))]] += P * an / 3.0;
+            }
+        } else {
+            for &v in &f {
+                out[v] += P * an / 3.0;
+            }
         }
     }
     out
 }
 
 #[test]
+fn affine_field_is_an_exact_equilibrium_with_uniform_stress_linear() {
+    patch_test(Order::Linear);
+}
+
+#[test]
+fn affine_field_is_an_exact_equilibrium_with_uniform_stress_quadratic() {
+    patch_test(Order::Quadratic);
+}
+
 #[allow(non_snake_case)]
-fn affine_field_is_an_exact_equilibrium_with_uniform_stress() {
-    let mesh = irregular_mesh();
+fn patch_test(order: Order) {
+    let mesh = irregular_mesh(order);
     let vmin = (0..mesh.n_tets())
         .map(|e| mesh.tet_volume(e))
         .fold(f64::INFINITY, f64::min);
@@ -187,7 +216,9 @@ fn affine_field_is_an_exact_equilibrium_with_uniform_stress() {
         .map(|p| (0..3).any(|d| p[d] == 0.0 || p[d] == SIZE[d]))
         .collect();
     let n_interior = boundary.iter().filter(|&&b| !b).count();
-    assert_eq!(n_interior, 4 * 3 * 3);
+    if order == Order::Linear {
+        assert_eq!(n_interior, 4 * 3 * 3);
+    }
     println!(
         "{} nodes, {} tets, {n_interior} interior nodes, min volume / (h³/6) = {:.3}",
         mesh.n_nodes(),
@@ -234,11 +265,13 @@ fn affine_field_is_an_exact_equilibrium_with_uniform_stress() {
         // Element stresses.
         let d = model.displacements(&q);
         let (mut f_err, mut p_err): (f64, f64) = (0.0, 0.0);
-        for el in &model.elements {
-            let Fe = el.deformation_gradient(&el.nodes.map(|a| d[a]));
-            f_err = f_err.max((Fe - F).norm());
-            let Pe = model.material.first_piola(&Fe).unwrap();
-            p_err = p_err.max((Pe - P).norm() / P.norm());
+        for el in model.elements.iter() {
+            for g in 0..el.weights.len() {
+                let Fe = el.deformation_gradient(g, &d);
+                f_err = f_err.max((Fe - F).norm());
+                let Pe = model.material.first_piola(&Fe).unwrap();
+                p_err = p_err.max((Pe - P).norm() / P.norm());
+            }
         }
         println!(
             "{model_kind:?}: max interior |f| / max |f| = {interior:.1e}, boundary vs traction {bnd:.1e}, max ‖F_e − F‖ = {f_err:.1e}, max ‖P_e − P(F)‖/‖P‖ = {p_err:.1e} (‖P‖ = {:.3e} Pa)",
@@ -256,7 +289,10 @@ fn affine_field_is_an_exact_equilibrium_with_uniform_stress() {
         assert!(p_err < 1e-10, "{model_kind:?}: P error {p_err:e}");
 
         // Negative control: a quadratic field is not reproduced, interior nodes carry force.
-        let q2 = field(&model, |X| G * X + Vector3::new(0.0, 0.0, 0.3 * X.x * X.x));
+        // (Cubic: a quadratic field is in the quadratic elements' span.)
+        let q2 = field(&model, |X| {
+            G * X + Vector3::new(0.0, 0.0, 0.3 * X.x * X.x * X.x)
+        });
         model
             .assemble_into(&q2, &[], 0.0, &mut r, None, &mut s)
             .unwrap();

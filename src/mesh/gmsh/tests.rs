@@ -36,6 +36,7 @@ pub(crate) fn expected_box() -> RawMesh {
             [1, 3, 4, 6],
         ],
         skipped_cells: 5,
+        ..Default::default()
     }
 }
 
