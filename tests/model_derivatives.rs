@@ -6,7 +6,8 @@
 //! `∂Π/∂u_k = L_k(q)` and `∂r/∂u_k = ∇L_k(q)`. Frame indifference: for `x = R X + c` with `R` a
 //! rotation, `W(R) = 0` and `P(R) = 0` for StVK and neo-Hookean (not for the linear model).
 //!
-//! Mesh: beam generator, box 0.08 × 0.02 × 0.02 m, cells 4 × 1 × 1 (24 tets, 20 nodes).
+//! Mesh: beam generator, box 0.08 × 0.02 × 0.02 m, cells 4 × 1 × 1 (24 tets, 20 nodes), with
+//! linear (4-node) and with quadratic (10-node, 89 nodes) tetrahedra: every check runs on both.
 //! BCs: derivative checks clamp the x = 0 face (48 free dofs); the rigid-motion checks fix only the
 //! corner node at the origin (57 free dofs) and rotate about it, plus an element-level check
 //! (no supports at all) with a rotation about an arbitrary point and a translation.
@@ -22,7 +23,7 @@
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use softreach::fem::assembly::NONE;
-use softreach::fem::element::Tet4;
+use softreach::fem::element::Elements;
 use softreach::fem::material::{Material, MaterialModel};
 use softreach::fem::model::{Model, ModelScratch, norm};
 use softreach::mesh::TetMesh;
@@ -41,11 +42,15 @@ const NU: f64 = 0.3;
 /// Relative tolerance of the finite-difference checks.
 const TOL: f64 = 1e-7;
 
-fn scenario(material: &str, fixed: &str) -> String {
+/// Element orders every check runs on.
+const ORDERS: [usize; 2] = [1, 2];
+
+fn scenario(order: usize, material: &str, fixed: &str) -> String {
     format!(
         r#"
 [mesh]
 generator = "beam"
+order = {order}
 size = [0.08, 0.02, 0.02]
 cells = [4, 1, 1]
 
@@ -75,8 +80,8 @@ max_tension = 2.0
     )
 }
 
-fn clamped_model(material: &str) -> Model {
-    let text = scenario(material, "[[0.0, 0.0, 0.0], [0.0, 0.02, 0.02]]");
+fn clamped_model(order: usize, material: &str) -> Model {
+    let text = scenario(order, material, "[[0.0, 0.0, 0.0], [0.0, 0.02, 0.02]]");
     Scenario::parse(&text, None)
         .unwrap()
         .build_model()
@@ -131,10 +136,12 @@ fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
 fn energy_residual_tangent_agree_with_finite_differences() {
     let u = [0.6, 0.4];
     let h = 1e-7;
-    for (name, _) in MODELS {
-        let model = clamped_model(name);
+    for (order, (name, _)) in ORDERS.iter().flat_map(|&o| MODELS.map(|m| (o, m))) {
+        let model = clamped_model(order, name);
         let n = model.n_free;
-        assert_eq!(n, 48);
+        // The x = 0 face is clamped: its 4 corners (and, quadratic, its 5 mid-edge nodes).
+        let clamped = if order == 1 { 4 } else { 9 };
+        assert_eq!(n, 3 * (model.mesh.n_nodes() - clamped));
         let q = test_point(&model, &u, 1e-3);
         let mut s = ModelScratch::default();
 
@@ -226,7 +233,7 @@ fn energy_residual_tangent_agree_with_finite_differences() {
             e_u = e_u.max(diff_norm(&dr, &g) / norm(&g));
         }
         println!(
-            "{name:12} ‖r‖ {:.3e} N, E→r rel {e_r:.2e}; ‖K‖ {:.3e} N/m, r→K rel {e_k:.2e} (worst entry {worst:.2e}), FD asym {asym:.2e}, outside pattern {outside:.2e}; u-derivatives {e_u:.2e}",
+            "P{order} {name:12} ‖r‖ {:.3e} N, E→r rel {e_r:.2e}; ‖K‖ {:.3e} N/m, r→K rel {e_k:.2e} (worst entry {worst:.2e}), FD asym {asym:.2e}, outside pattern {outside:.2e}; u-derivatives {e_u:.2e}",
             norm(&r),
             norm(&kd)
         );
@@ -247,7 +254,7 @@ fn energy_residual_tangent_agree_with_finite_differences() {
             .assemble_into(&q, &[0.0, 0.0], 1.0, &mut r, Some(&mut k0), &mut s)
             .unwrap();
         let share = diff_norm(&k, &k0) / norm(&k);
-        println!("{name:12} tendon share of the tangent {share:.2e}");
+        println!("P{order} {name:12} tendon share of the tangent {share:.2e}");
         assert!(
             share > 1e3 * TOL,
             "{name}: tendon Hessian too small to be tested ({share:e})"
@@ -262,14 +269,18 @@ fn rotation(axis: [f64; 3], deg: f64) -> Matrix3<f64> {
 /// Model level: rotate the whole mesh about the single fixed node (the origin corner).
 #[test]
 fn rigid_rotation_about_the_fixed_node_gives_no_energy_and_no_force() {
-    for (name, model_kind) in MODELS {
-        let text = scenario(name, "[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]");
+    for (order, (name, model_kind)) in ORDERS.iter().flat_map(|&o| MODELS.map(|m| (o, m))) {
+        let text = scenario(order, name, "[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]");
         let model = Scenario::parse(&text, None)
             .unwrap()
             .build_model()
             .unwrap()
             .0;
-        assert_eq!(model.n_free, 57, "only the corner node is fixed");
+        assert_eq!(
+            model.n_free,
+            3 * (model.mesh.n_nodes() - 1),
+            "only the corner node is fixed"
+        );
         let (mu, _) = model.material.lame();
         let volume = model.mesh.volume();
         let face = 0.02 * 0.02;
@@ -298,7 +309,7 @@ fn rigid_rotation_about_the_fixed_node_gives_no_energy_and_no_force() {
                 .unwrap();
             let fmax = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             println!(
-                "{name:12} rotation {deg:5.1}°: W/(μV) = {:.2e}, max|f|/(μ A) = {:.2e}",
+                "P{order} {name:12} rotation {deg:5.1}°: W/(μV) = {:.2e}, max|f|/(μ A) = {:.2e}",
                 w / (mu * volume),
                 fmax / (mu * face)
             );
@@ -325,10 +336,15 @@ fn rigid_rotation_about_the_fixed_node_gives_no_energy_and_no_force() {
 #[allow(non_snake_case)]
 fn rigid_motion_of_free_elements_gives_no_energy_and_no_force() {
     let raw = generate::beam([0.08, 0.02, 0.02], [4, 1, 1]).unwrap();
-    let (mesh, _) = TetMesh::try_new(raw, 1.0, None).unwrap();
-    let elements: Vec<Tet4> = (0..mesh.n_tets())
-        .map(|e| Tet4::try_new(mesh.tets[e], &mesh.edge_matrix(e)).unwrap())
-        .collect();
+    let (linear, _) = TetMesh::try_new(raw, 1.0, None).unwrap();
+    for mesh in [linear.clone(), linear.elevate(|_, _, mid| mid)] {
+        rigid_motion_of_free_elements(&mesh);
+    }
+}
+
+#[allow(non_snake_case)]
+fn rigid_motion_of_free_elements(mesh: &TetMesh) {
+    let elements = Elements::try_new(mesh).unwrap();
     let centre = Vector3::new(0.3, -0.2, 0.5);
     let shift = Vector3::new(-1.0, 2.5, 0.7);
     for model in [MaterialModel::Stvk, MaterialModel::NeoHookean] {
@@ -344,15 +360,16 @@ fn rigid_motion_of_free_elements_gives_no_energy_and_no_force() {
             let mut w = 0.0;
             let mut forces = vec![Vector3::zeros(); mesh.n_nodes()];
             let mut f_err: f64 = 0.0;
-            for el in &elements {
-                let u = el.nodes.map(|a| disp[a]);
-                let F = el.deformation_gradient(&u);
-                f_err = f_err.max((F - rot).norm());
-                w += el.volume * mat.energy_density(&F).unwrap();
-                let mut fe = [0.0; 12];
-                el.accumulate_forces(&mat.first_piola(&F).unwrap(), &mut fe);
-                for a in 0..4 {
-                    forces[el.nodes[a]] += Vector3::new(fe[3 * a], fe[3 * a + 1], fe[3 * a + 2]);
+            for el in elements.iter() {
+                let mut fe = [0.0; 30];
+                for g in 0..el.weights.len() {
+                    let F = el.deformation_gradient(g, &disp);
+                    f_err = f_err.max((F - rot).norm());
+                    w += el.weights[g] * mat.energy_density(&F).unwrap();
+                    el.accumulate_forces(g, &mat.first_piola(&F).unwrap(), &mut fe);
+                }
+                for (a, &node) in el.nodes.iter().enumerate() {
+                    forces[node] += Vector3::new(fe[3 * a], fe[3 * a + 1], fe[3 * a + 2]);
                 }
             }
             let fmax = forces.iter().map(|f| f.norm()).fold(0.0, f64::max);
