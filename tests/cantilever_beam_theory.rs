@@ -1,5 +1,6 @@
-//! Small-load cantilever with a tip shear load against Timoshenko beam theory, under mesh
-//! refinement.
+//! Small-load cantilever with a tip shear load against beam theory: linear tetrahedra under
+//! mesh refinement (they lock), and a slender quadratic-tetrahedron cantilever at ν = 0.45 with
+//! two elements through the depth against Euler–Bernoulli.
 //!
 //! Reference: Timoshenko & Gere, *Mechanics of Materials*: tip deflection of a cantilever under a
 //! tip load, `δ = P L³ / (3 E I) + P L / (κ G A)` (Euler–Bernoulli bending plus Timoshenko shear,
@@ -40,31 +41,32 @@ fn weight(j: usize, n: usize) -> f64 {
     }
 }
 
-fn scenario(cells: [usize; 3]) -> String {
+fn scenario(order: usize, cells: [usize; 3], h: f64, nu: f64) -> String {
     let [nx, ny, nz] = cells;
     let mut s = format!(
         r#"
 [mesh]
 generator = "beam"
-size = [{L}, {H}, {H}]
+order = {order}
+size = [{L}, {h}, {h}]
 cells = [{nx}, {ny}, {nz}]
 
 [material]
 model = "linear"
 young = {E}
-poisson = 0.0
+poisson = {nu}
 
 [fixed]
-box = [[0.0, 0.0, 0.0], [0.0, {H}, {H}]]
+box = [[0.0, 0.0, 0.0], [0.0, {h}, {h}]]
 
 [effector]
 point = [{L}, {c}, {c}]
 "#,
-        c = H / 2.0
+        c = h / 2.0
     );
     for j in 0..=ny {
         for k in 0..=nz {
-            let (y, z) = (H * j as f64 / ny as f64, H * k as f64 / nz as f64);
+            let (y, z) = (h * j as f64 / ny as f64, h * k as f64 / nz as f64);
             let f = -P * weight(j, ny) * weight(k, nz);
             s.push_str(&format!(
                 "[[loads.point]]\nat = [{L}, {y}, {z}]\nforce = [0.0, 0.0, {f:e}]\n"
@@ -75,8 +77,8 @@ point = [{L}, {c}, {c}]
 }
 
 /// Work-conjugate tip deflection (m) and the number of free dofs.
-fn tip_deflection(cells: [usize; 3]) -> (f64, usize) {
-    let (model, _) = Scenario::parse(&scenario(cells), None)
+fn tip_deflection(order: usize, cells: [usize; 3], h: f64, nu: f64) -> (f64, usize) {
+    let (model, _) = Scenario::parse(&scenario(order, cells, h, nu), None)
         .unwrap()
         .build_model()
         .unwrap();
@@ -103,7 +105,7 @@ fn tip_deflection_converges_to_timoshenko_from_below() {
     let mut errors = Vec::new();
     for cells in meshes {
         let t = Instant::now();
-        let (delta, n_free) = tip_deflection(cells);
+        let (delta, n_free) = tip_deflection(1, cells, H, nu);
         let ratio = delta / theory;
         println!(
             "cells {cells:?}: {n_free:6} free dofs, δ = {delta:.6e} m, δ/δ_T = {ratio:.4}, δ/δ_EB = {:.4}, {:.2} s",
@@ -142,3 +144,33 @@ fn tip_deflection_converges_to_timoshenko_from_below() {
         "extrapolated ratio {extrapolated:.4} (measured 0.990)"
     );
 }
+
+/// Quadratic tetrahedra: a slender cantilever (L/h = 20) at ν = 0.45 with two elements through
+/// the depth against Euler–Bernoulli, EI = E h⁴/12 from the cross-section (no calibration).
+/// Cells 120 × 2 × 2 (hexes 0.0083 × 0.025 × 0.025 m, 6 tets each), as in the elastica test. Timoshenko's shear term is
+/// `(E/κG)(h/L)²/4` ≈ +0.2 % here; the full clamp at x = 0 holds the root section's Poisson
+/// contraction and stiffens by a few tenths of a per cent at ν = 0.45.
+/// Measured δ/δ_EB at ν = 0.45: 0.9916 (120 × 2 × 2), 0.9906 (80 × 2 × 2), 0.9918 (80 × 4 × 4),
+/// 0.9930 (160 × 4 × 4);
+/// with longer elements 0.9734 (20 × 2 × 2) and 0.9863 (40 × 2 × 2): near incompressibility
+/// wants elements no longer than they are deep. At ν = 0 on 20 × 2 × 2: 1.0013.
+/// Tolerance 1 %.
+#[test]
+fn quadratic_slender_cantilever_matches_euler_bernoulli() {
+    let (h, nu): (f64, f64) = (0.05, 0.45);
+    let i = h.powi(4) / 12.0;
+    let bending = P * L.powi(3) / (3.0 * E * i);
+    let cells = [120, 2, 2];
+    let (delta, n_free) = tip_deflection(2, cells, h, nu);
+    let ratio = delta / bending;
+    println!("P2 cantilever L/h = 20, nu = 0.45, cells {cells:?}: {n_free} free dofs, δ = {delta:.6e} m, δ/δ_EB = {ratio:.5}");
+    assert!(
+        (ratio - 1.0).abs() < 0.01,
+        "δ/δ_EB = {ratio:.5}: quadratic tetrahedra should be within 1 % of beam theory"
+    );
+    // Linear tetrahedra on the same mesh lock: the contrast keeps the check honest.
+    let (delta1, _) = tip_deflection(1, cells, h, nu);
+    println!("P1 on the same mesh: δ/δ_EB = {:.4}", delta1 / bending);
+    assert!(delta1 / bending < 0.8, "linear tetrahedra should lock here");
+}
+

@@ -24,6 +24,15 @@
 //! (40 × 2 × 2, EI_eff = 1.82 EI: within 0.71 %; 80 × 4 × 4, EI_eff = 1.21 EI: within 0.39 %).
 //! Tolerance: 1 % relative on both ratios (measured at most 0.37 %). Without the calibration the
 //! 37 % locking stiffness would dominate.
+//!
+//! Quadratic tetrahedra need no calibration: the same cantilever as in
+//! `cantilever_beam_theory.rs` (L/h = 20, ν = 0.45, cells 120 × 2 × 2, two elements through the
+//! depth) with EI = E h⁴/12 from the cross-section, within 1.5 % of Mattiasson on both ratios
+//! (`elastica_with_quadratic_elements_and_the_cross_section_ei`). Measured, v/L and (L − x)/L:
+//! StVK        PL²/EI = 1: −0.70 %, −1.16 %; 2: −0.49 %, −0.82 %; 5: −0.18 %, −0.35 %
+//! neo-Hookean PL²/EI = 1: −0.69 %, −1.40 %; 2: −0.47 %, −1.06 %; 5: −0.12 %, −0.57 %
+//! The shortening, second order in the deflection, carries about twice the mesh's 0.8 % bending
+//! stiffness excess (0.9906 at 80 × 2 × 2 gave −1.54 %, outside the tolerance).
 
 use softreach::fem::assembly::NONE;
 use softreach::fem::model::Model;
@@ -54,18 +63,23 @@ fn weight(j: usize, n: usize) -> f64 {
 }
 
 fn model(material: &str, p: f64) -> Model {
-    let [nx, ny, nz] = MESH;
+    model_on(1, MESH, 0.0, material, p)
+}
+
+fn model_on(order: usize, cells: [usize; 3], nu: f64, material: &str, p: f64) -> Model {
+    let [nx, ny, nz] = cells;
     let mut s = format!(
         r#"
 [mesh]
 generator = "beam"
+order = {order}
 size = [{L}, {H}, {H}]
 cells = [{nx}, {ny}, {nz}]
 
 [material]
 model = "{material}"
 young = {E}
-poisson = 0.0
+poisson = {nu}
 
 [fixed]
 box = [[0.0, 0.0, 0.0], [0.0, {H}, {H}]]
@@ -157,4 +171,43 @@ fn tip_displacements_follow_the_elastica() {
         }
     }
     println!("total {:.2} s", t0.elapsed().as_secs_f64());
+}
+
+/// Quadratic tetrahedra, no calibration: EI = E h⁴/12, ν = 0.45, cells 120 × 2 × 2.
+#[test]
+fn elastica_with_quadratic_elements_and_the_cross_section_ei() {
+    let cells = [120, 2, 2];
+    let ei = E * H.powi(4) / 12.0;
+    for material in ["stvk", "neo-hookean"] {
+        let mut prev: Option<Vec<f64>> = None;
+        for (k, v_ref, s_ref) in MATTIASSON {
+            let t = Instant::now();
+            let m = model_on(2, cells, 0.45, material, k * ei / (L * L));
+            let mut solver = StaticSolver::new(&m, NewtonSettings::default()).unwrap();
+            let start = match &prev {
+                Some(q) => Start::From { q, u: &[] },
+                None => Start::Rest,
+            };
+            let eq = solver.solve(&m, &[], start).unwrap();
+            assert!(eq.converged);
+            let (ux, uz) = tip_displacement(&m, &eq.q);
+            let (v, s) = (-uz / L, -ux / L);
+            println!(
+                "P2 {material:12} PL²/EI = {k}: v/L = {v:.5} (ref {v_ref}, {:+.2} %), (L−x)/L = {s:.5} (ref {s_ref}, {:+.2} %); {} iterations, {:.2} s",
+                100.0 * (v / v_ref - 1.0),
+                100.0 * (s / s_ref - 1.0),
+                eq.iterations,
+                t.elapsed().as_secs_f64()
+            );
+            assert!(
+                (v / v_ref - 1.0).abs() < 0.015,
+                "P2 {material} PL²/EI = {k}: v/L = {v:.5}, ref {v_ref}"
+            );
+            assert!(
+                (s / s_ref - 1.0).abs() < 0.015,
+                "P2 {material} PL²/EI = {k}: (L−x)/L = {s:.5}, ref {s_ref}"
+            );
+            prev = Some(eq.q);
+        }
+    }
 }

@@ -33,6 +33,14 @@
 //! κL = 0.6:  1.0000, 1.0009, 1.0020; 1.0009; 0.9957; 2.1e-4
 //! κL = 1.5:  1.0028, 1.0052, 1.0061; 1.0049; 0.9980; 2.1e-3
 //! Tolerances: the TOL_* constants below (about 2–3 times the measured worst case).
+//!
+//! Quadratic tetrahedra (cells 30 × 2 × 2, two elements through the depth) against T d / EI with
+//! the cross-section's EI = E h⁴/12, no calibration (their tip-load EI_eff is 0.9985 EI).
+//! Measured (local κ / κ_ref at L/4, L/2, 3L/4; tip rotation / κs; |tip − arc| / L):
+//! κL = 0.05: 1.0002 (all three); 0.9990; δ / (κL²/2) = 1.0003
+//! κL = 0.6:  1.0032; 1.0019; 9.5e-4
+//! κL = 1.5:  1.0093; 1.0084; 6.5e-3 (neo-Hookean's compression softening, as above)
+//! Tolerance: 1 % on the curvatures (TOL_KAPPA_P2), TOL_TIP_P2 on the tip.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 use softreach::fem::model::Model;
@@ -43,9 +51,29 @@ const L: f64 = 1.0;
 const H: f64 = 0.05;
 const D: f64 = 0.02;
 const E: f64 = 1.0e6;
-const CELLS: [usize; 3] = [60, 3, 3];
+/// The meshes: linear tetrahedra with the calibrated EI_eff, and quadratic ones with the
+/// cross-section's EI (no calibration).
+#[derive(Clone, Copy)]
+struct Mesh {
+    order: usize,
+    cells: [usize; 3],
+}
+const P1: Mesh = Mesh {
+    order: 1,
+    cells: [60, 3, 3],
+};
+const P2: Mesh = Mesh {
+    order: 2,
+    cells: [30, 2, 2],
+};
 /// Relative tolerance on curvatures (local, fitted) and on δ / (κL²/2) (measured at most 0.61 %).
 const TOL_KAPPA: f64 = 0.015;
+/// Relative tolerance on curvatures and δ / (κL²/2) for quadratic elements against T d / EI
+/// with the cross-section's EI (the issue's 1 %).
+const TOL_KAPPA_P2: f64 = 0.01;
+/// Tip position against the arc's, over L, for quadratic elements: a 1 % curvature error moves
+/// the tip by about κL · 1 % · L, 1.5e-2 L at κL = 1.5 (measured 6.5e-3, curvature +0.93 %).
+const TOL_TIP_P2: f64 = 1e-2;
 /// Largest over smallest local curvature, minus 1 (measured at most 0.33 %).
 const TOL_UNIFORM: f64 = 0.01;
 /// Relative tolerance on the tip rotation against κ s (measured at most 0.43 %).
@@ -61,12 +89,14 @@ fn weight(j: usize, n: usize) -> f64 {
     }
 }
 
-fn header(material: &str) -> String {
-    let [nx, ny, nz] = CELLS;
+fn header(m: Mesh, material: &str) -> String {
+    let [nx, ny, nz] = m.cells;
+    let order = m.order;
     format!(
         r#"
 [mesh]
 generator = "beam"
+order = {order}
 size = [{L}, {H}, {H}]
 cells = [{nx}, {ny}, {nz}]
 
@@ -94,10 +124,10 @@ fn build(text: &str) -> Model {
 }
 
 /// EI_eff (N m²) from a tip shear load P on the same mesh, linear material.
-fn effective_ei() -> f64 {
-    let [_, ny, nz] = CELLS;
+fn effective_ei(m: Mesh) -> f64 {
+    let [_, ny, nz] = m.cells;
     let p = 1.0;
-    let mut s = header("linear");
+    let mut s = header(m, "linear");
     for j in 0..=ny {
         for k in 0..=nz {
             let (y, z) = (H * j as f64 / ny as f64, H * k as f64 / nz as f64);
@@ -120,26 +150,31 @@ fn effective_ei() -> f64 {
     p * L.powi(3) / (3.0 * delta)
 }
 
-fn tendon_model(material: &str) -> Model {
-    let nx = CELLS[0];
+fn tendon_model(m: Mesh, material: &str) -> Model {
+    let nx = m.cells[0];
     let (y, z) = (H / 2.0, H / 2.0 + D);
     let points: Vec<String> = (0..=nx)
         .map(|i| format!("[{}, {y}, {z}]", L * i as f64 / nx as f64))
         .collect();
     let s = format!(
         "{}\n[[tendon]]\npoints = [{}]\nmax_tension = 100.0\n",
-        header(material),
+        header(m, material),
         points.join(", ")
     );
     build(&s)
 }
 
-/// Deformed section centroids (x, z) at x_i = i L / nx, i = 0..=nx.
-fn centreline(model: &Model, q: &[f64]) -> Vec<Vector2<f64>> {
-    let [nx, ny, nz] = CELLS;
+/// Deformed section centroids (x, z) at x_i = i L / nx, i = 0..=nx, from the corner nodes
+/// (they form the cells' grid; mid-edge nodes do not).
+fn centreline(m: Mesh, model: &Model, q: &[f64]) -> Vec<Vector2<f64>> {
+    let [nx, ny, nz] = m.cells;
     let x = model.positions(q);
+    let corner = model.mesh.corner_flags();
     let mut c = vec![Vector2::zeros(); nx + 1];
     for (node, p) in model.mesh.nodes.iter().enumerate() {
+        if !corner[node] {
+            continue;
+        }
         let i = (p.x / L * nx as f64).round() as usize;
         let j = (p.y / H * ny as f64).round() as usize;
         let k = (p.z / H * nz as f64).round() as usize;
@@ -152,8 +187,12 @@ fn centreline(model: &Model, q: &[f64]) -> Vec<Vector2<f64>> {
 /// line from its bottom node row to its top node row against +z.
 fn tip_rotation(model: &Model, q: &[f64]) -> f64 {
     let x = model.positions(q);
+    let corner = model.mesh.corner_flags();
     let (mut top, mut bottom) = (Vector3::zeros(), Vector3::zeros());
     for (node, p) in model.mesh.nodes.iter().enumerate() {
+        if !corner[node] {
+            continue;
+        }
         if p.x == L && p.z == H {
             top += x[node];
         }
@@ -202,9 +241,9 @@ struct Arc {
     rotation: f64,
 }
 
-fn measure(model: &Model, q: &[f64]) -> Arc {
-    let nx = CELLS[0];
-    let c = centreline(model, q);
+fn measure(m: Mesh, model: &Model, q: &[f64]) -> Arc {
+    let nx = m.cells[0];
+    let c = centreline(m, model, q);
     let w = nx / 8;
     let local = [nx / 4, nx / 2, 3 * nx / 4].map(|i| menger(c[i - w], c[i], c[i + w]));
     let (fit, fit_rms) = fit_circle(&c[nx / 8..=7 * nx / 8]);
@@ -225,14 +264,14 @@ fn arc_tip(kappa: f64, s: f64) -> Vector2<f64> {
     )
 }
 
-fn solve_case(material: &str, kappa_l: f64, ei: f64) -> (Arc, f64, f64) {
-    let model = tendon_model(material);
+fn solve_case(m: Mesh, material: &str, kappa_l: f64, ei: f64) -> (Arc, f64, f64) {
+    let model = tendon_model(m, material);
     let kappa = kappa_l / L;
     let t = kappa * ei / D;
     let mut solver = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
     let eq = solver.solve(&model, &[t], Start::Rest).unwrap();
     assert!(eq.converged);
-    (measure(&model, &eq.q), kappa, t)
+    (measure(m, &model, &eq.q), kappa, t)
 }
 
 fn report(name: &str, a: &Arc, kappa: f64, t: f64, tip_ref: Vector2<f64>, arc_len: f64) {
@@ -253,23 +292,38 @@ fn report(name: &str, a: &Arc, kappa: f64, t: f64, tip_ref: Vector2<f64>, arc_le
 }
 
 #[test]
-fn tendon_bends_the_beam_into_a_uniform_arc() {
-    let ei = effective_ei();
+fn tendon_bends_the_beam_into_a_uniform_arc_linear_calibrated() {
+    let ei = effective_ei(P1);
     let ei_nominal = E * H.powi(4) / 12.0;
     println!(
         "EI = {ei_nominal:.5} N m², EI_eff = {ei:.5} N m² ({:.4} EI)",
         ei / ei_nominal
     );
+    check_arcs(P1, ei, TOL_KAPPA, TOL_TIP);
+}
 
+/// Quadratic tetrahedra need no calibration: T d / EI with the cross-section's EI = E h⁴/12.
+#[test]
+fn tendon_bends_the_beam_into_a_uniform_arc_quadratic() {
+    let ei = E * H.powi(4) / 12.0;
+    let ei_mesh = effective_ei(P2);
+    println!(
+        "EI = {ei:.5} N m²; the quadratic mesh's tip-load EI_eff = {ei_mesh:.5} N m² ({:.4} EI)",
+        ei_mesh / ei
+    );
+    check_arcs(P2, ei, TOL_KAPPA_P2, TOL_TIP_P2);
+}
+
+fn check_arcs(m: Mesh, ei: f64, tol_kappa: f64, tol_tip: f64) {
     for kappa_l in [0.05, 0.6, 1.5] {
-        let (a, kappa, t) = solve_case("neo-hookean", kappa_l, ei);
+        let (a, kappa, t) = solve_case(m, "neo-hookean", kappa_l, ei);
         let arc_len = L * (1.0 - t / (E * H * H));
         let tip_ref = arc_tip(kappa, arc_len);
-        let name = format!("neo-Hookean, κL = {kappa_l}");
+        let name = format!("P{} neo-Hookean, κL = {kappa_l}", m.order);
         report(&name, &a, kappa, t, tip_ref, arc_len);
         for (s, k) in ["L/4", "L/2", "3L/4"].iter().zip(a.local) {
             assert!(
-                (k / kappa - 1.0).abs() < TOL_KAPPA,
+                (k / kappa - 1.0).abs() < tol_kappa,
                 "{name}: curvature at {s} is {:.4} κ",
                 k / kappa
             );
@@ -286,7 +340,7 @@ fn tendon_bends_the_beam_into_a_uniform_arc() {
             a.local
         );
         assert!(
-            (a.fit / kappa - 1.0).abs() < TOL_KAPPA,
+            (a.fit / kappa - 1.0).abs() < tol_kappa,
             "{name}: fitted curvature {:.4} κ",
             a.fit / kappa
         );
@@ -301,7 +355,7 @@ fn tendon_bends_the_beam_into_a_uniform_arc() {
             a.rotation / (kappa * arc_len)
         );
         assert!(
-            (a.tip - tip_ref).norm() < TOL_TIP * L,
+            (a.tip - tip_ref).norm() < tol_tip * L,
             "{name}: tip {:?}, arc {:?}",
             a.tip,
             tip_ref
@@ -310,7 +364,7 @@ fn tendon_bends_the_beam_into_a_uniform_arc() {
             let ratio = (a.tip.y - H / 2.0) / (kappa * L * L / 2.0);
             println!("  δ / (κ L²/2) = {ratio:.4}");
             assert!(
-                (ratio - 1.0).abs() < TOL_KAPPA,
+                (ratio - 1.0).abs() < tol_kappa,
                 "{name}: δ / (κL²/2) = {ratio:.4}"
             );
         }
