@@ -163,7 +163,9 @@ fn quadratic_slender_cantilever_matches_euler_bernoulli() {
     let cells = [120, 2, 2];
     let (delta, n_free) = tip_deflection(2, cells, h, nu);
     let ratio = delta / bending;
-    println!("P2 cantilever L/h = 20, nu = 0.45, cells {cells:?}: {n_free} free dofs, δ = {delta:.6e} m, δ/δ_EB = {ratio:.5}");
+    println!(
+        "P2 cantilever L/h = 20, nu = 0.45, cells {cells:?}: {n_free} free dofs, δ = {delta:.6e} m, δ/δ_EB = {ratio:.5}"
+    );
     assert!(
         (ratio - 1.0).abs() < 0.01,
         "δ/δ_EB = {ratio:.5}: quadratic tetrahedra should be within 1 % of beam theory"
@@ -173,4 +175,3 @@ fn quadratic_slender_cantilever_matches_euler_bernoulli() {
     println!("P1 on the same mesh: δ/δ_EB = {:.4}", delta1 / bending);
     assert!(delta1 / bending < 0.8, "linear tetrahedra should lock here");
 }
-

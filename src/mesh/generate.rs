@@ -45,21 +45,25 @@ pub struct TrunkParams {
 impl Default for TrunkParams {
     /// The SOFA Trunk geometry: 0.195 m long, radius 0.013 m tapering to 0.005 m.
     ///
-    /// `rings = 2, layers = 44` gives 855 nodes, of which the 19 at `z = 0` are fixed: 2508 free
-    /// DOFs and 3168 tetrahedra, radius ratio min 0.699 / mean 0.782. With `rings = 2` the
-    /// in-plane edge is about `r(z) / 2`, and 44 graded layers make the layer height about 1.05
-    /// times that. Along `rings = 2` the worst radius ratio peaks at 0.713 near 55 layers
-    /// (3100 DOFs); 44 layers sits mid-budget within 2 % of that. Other rings cannot reach such
-    /// shapes inside 2000–3000 DOFs: `rings = 3` needs layers about 2.6 times taller than wide
-    /// (27 layers, 2997 DOFs: min 0.44, mean 0.54), `rings = 1` thin slabs (95 layers: 0.47).
-    /// The price of `rings = 2` is a coarse section (4 elements across the diameter) and a
-    /// 4.5 % volume deficit from the 12-gon boundary.
+    /// `rings = 2, layers = 33`: 646 corner nodes and 2376 tetrahedra; as the default quadratic
+    /// mesh (`[mesh] order = 2`) 4087 nodes, of which the 61 at `z = 0` are fixed: **12078 free
+    /// DOFs**. It is the quadratic trunk with the fewest DOFs whose tip displacement along x at
+    /// u = (30, 0, 0) and (100, 0, 0) N on the 3-tendon trunk is within 1 % of the
+    /// mesh-converged value (Richardson extrapolation over 22/44/88 and 33/66/132 layers, plus
+    /// the 2 → 3 ring correction): 31.51 mm against about 31.65 mm (−0.45 %) and 84.41 mm against
+    /// about 85.15 mm (−0.87 %). 22 layers miss at 100 N (84.14 mm, −1.2 %); `rings = 1` misses
+    /// at every layer count (31.14 mm at 30 N with 44 layers). The figures and the search are in
+    /// `cargo bench --bench convergence` and the README. With `order = 1` the same parameters
+    /// give linear tetrahedra (1881 free DOFs), which lock: about 40 % too stiff.
+    ///
+    /// Shape (corner tetrahedra): radius ratio min 0.643, mean 0.736; in-plane edge about
+    /// `r(z) / 2`, layers about 1.4 times as tall as that.
     fn default() -> Self {
         Self {
             length: 0.195,
             base_radius: 0.013,
             tip_radius: 0.005,
-            layers: 44,
+            layers: 33,
             rings: 2,
         }
     }
@@ -576,8 +580,10 @@ mod tests {
             q.min_edge,
             q.max_edge
         );
-        assert!((2000..=3000).contains(&free_dofs), "{free_dofs}");
-        assert!(q.min > 0.69 && q.mean > 0.75, "{q:?}");
+        assert_eq!(free_dofs, 1881);
+        let quadratic = m.elevate(|a, b, mid| p.surface_place(a, b, mid));
+        assert_eq!(3 * (quadratic.n_nodes() - 61), 12078);
+        assert!(q.min > 0.64 && q.mean > 0.73, "{q:?}");
     }
 
     #[test]

@@ -6,7 +6,7 @@ pub const ARC: &str = r#"
 [mesh]
 generator = "beam"
 size = [0.1, 0.01, 0.01]
-cells = [20, 2, 2]
+cells = [10, 1, 1]
 [material]
 young = 1.0e6
 poisson = 0.3
