@@ -161,6 +161,7 @@ mod tests {
         let mesh = TetMesh {
             nodes,
             tets: vec![[0, 1, 2, 3], [0, 2, 3, 4]],
+            edge_nodes: vec![],
         };
         let s = quality_stats(&mesh);
         assert!((s.max - 1.0).abs() < 1e-12);
