@@ -1,14 +1,16 @@
 //! Reader for Gmsh `.msh` meshes: MSH 4.1 (ASCII or binary, either endianness) and MSH 2.2
 //! (ASCII).
 //!
-//! Only 4-node tetrahedra (Gmsh element type 4) are kept; every other element is counted in
-//! [`RawMesh::skipped_cells`]. Gmsh node tags may be sparse: they become 0-based indices in the
+//! Only tetrahedra are kept, 4-node (Gmsh element type 4) or 10-node (type 11, second order,
+//! its mid-edge nodes translated to [`super::EDGES`] order); every other element (second-order
+//! triangles included) is counted in [`RawMesh::skipped_cells`]. A file must hold tetrahedra of
+//! one order only. Gmsh node tags may be sparse: they become 0-based indices in the
 //! order the nodes appear. Sections other than `$MeshFormat`, `$Nodes` and `$Elements` are
 //! skipped. The input is untrusted: every count is checked against the bytes that remain before
 //! anything is allocated from it, and every failure is an [`Error::MeshParse`] with the line
 //! (ASCII) or the byte offset (binary) where it happened.
 
-use super::RawMesh;
+use super::{EDGES, RawMesh};
 use crate::error::{Error, Result};
 use std::collections::HashMap;
 use std::collections::hash_map::Entry;
@@ -16,6 +18,95 @@ use std::path::Path;
 
 /// Gmsh element type of the 4-node tetrahedron.
 const TET4: u64 = 4;
+/// Gmsh element type of the 10-node (second-order) tetrahedron.
+const TET10: u64 = 11;
+
+/// Gmsh's edges of the tetrahedron, in the order of its nodes 4..9 (`MTetrahedron::edges_tetra`
+/// and the `MTetrahedron10` sketch in Gmsh's source: node 8 is on edge (3,2), node 9 on (3,1)).
+const GMSH_EDGES: [[usize; 2]; 6] = [[0, 1], [1, 2], [2, 0], [3, 0], [3, 2], [3, 1]];
+
+/// For each of our mid-edge slots (in [`EDGES`] order), the Gmsh node (0..9) on that edge.
+const FROM_GMSH: [usize; 6] = gmsh_slots();
+
+const fn gmsh_slots() -> [usize; 6] {
+    let mut out = [0; 6];
+    let mut k = 0;
+    while k < 6 {
+        let [i, j] = EDGES[k];
+        let mut g = 0;
+        while g < 6 {
+            let [a, b] = GMSH_EDGES[g];
+            if (a == i && b == j) || (a == j && b == i) {
+                out[k] = 4 + g;
+            }
+            g += 1;
+        }
+        k += 1;
+    }
+    out
+}
+
+/// Tetrahedra as read, before the orders are checked: corners, mid-edge nodes of the
+/// quadratic ones, and the Gmsh tags of each kind for the mixed-order error.
+#[derive(Default)]
+struct Tets {
+    tets: Vec<[usize; 4]>,
+    edge_nodes: Vec<[usize; 6]>,
+    /// (read index, Gmsh tag) of the linear and of the quadratic tetrahedra.
+    linear: Vec<(usize, u64)>,
+    quadratic: Vec<(usize, u64)>,
+}
+
+impl Tets {
+    /// Add a tetrahedron from its node indices in Gmsh order (4 or 10 of them).
+    fn push(&mut self, tag: u64, nodes: &[usize]) {
+        let e = self.tets.len();
+        let corners = [nodes[0], nodes[1], nodes[2], nodes[3]];
+        self.tets.push(corners);
+        if nodes.len() == 10 {
+            self.edge_nodes.push(FROM_GMSH.map(|g| nodes[g]));
+            self.quadratic.push((e, tag));
+        } else {
+            self.linear.push((e, tag));
+        }
+    }
+
+    /// Into `mesh`, or the error for a file mixing linear and quadratic tetrahedra (naming the
+    /// elements of the less common order).
+    fn finish(self, mesh: &mut RawMesh, file: Option<&Path>) -> Result<()> {
+        if !self.linear.is_empty() && !self.quadratic.is_empty() {
+            let (few, few_name, many_name) = if self.linear.len() <= self.quadratic.len() {
+                (&self.linear, "4-node (type 4)", "10-node (type 11)")
+            } else {
+                (&self.quadratic, "10-node (type 11)", "4-node (type 4)")
+            };
+            let tags: Vec<String> = few.iter().take(10).map(|(_, t)| t.to_string()).collect();
+            let more = if few.len() > 10 { ", ..." } else { "" };
+            return Err(Error::mesh(
+                file.map(Path::to_path_buf),
+                format!(
+                    "the file mixes {} linear and {} quadratic tetrahedra; a mesh must be all                      one order: the {few_name} tetrahedra (Gmsh tags {}{more}) sit among                      {many_name} ones. Re-export the whole mesh at one order (e.g.                      `gmsh -3 -order 2`)",
+                    self.linear.len(),
+                    self.quadratic.len(),
+                    tags.join(", ")
+                ),
+                few.iter().map(|&(e, _)| e).collect(),
+            ));
+        }
+        mesh.tets = self.tets;
+        mesh.edge_nodes = self.edge_nodes;
+        Ok(())
+    }
+}
+
+/// Nodes of a Gmsh tetrahedron type, or `None` for other types.
+fn tet_nodes(element_type: u64) -> Option<usize> {
+    match element_type {
+        TET4 => Some(4),
+        TET10 => Some(10),
+        _ => None,
+    }
+}
 
 const SUPPORTED: &str = "supported are MSH 2.2 (ASCII) and MSH 4.1 (ASCII or binary); \
                          re-export the mesh with `gmsh -format msh41` (or `-format msh22`)";
@@ -28,13 +119,15 @@ const SUPPORTED: &str = "supported are MSH 2.2 (ASCII) and MSH 4.1 (ASCII or bin
 ///
 /// Errors: anything that is not such a file, an unsupported version, truncation, counts that do
 /// not match the data, duplicate node tags, non-finite coordinates, a tetrahedron with other than
-/// 4 nodes or referencing a node tag that `$Nodes` does not define (the error names the element
-/// tag), and, in binary files, element types whose node count is unknown.
+/// 4 (type 4) or 10 (type 11) nodes or referencing a node tag that `$Nodes` does not define (the
+/// error names the element tag), in binary files element types whose node count is unknown, and
+/// ([`Error::Mesh`]) a file holding both 4-node and 10-node tetrahedra.
 pub fn read_msh(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
     let mut r = Reader::new(bytes, file);
     let version = r.mesh_format()?;
     let mut nodes = NodeTable::default();
     let mut mesh = RawMesh::default();
+    let mut tets = Tets::default();
     let (mut seen_nodes, mut seen_elements) = (false, false);
     while let Some(header) = r.section_header()? {
         match header {
@@ -59,9 +152,9 @@ pub fn read_msh(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
                 }
                 seen_elements = true;
                 match (version, r.binary.is_some()) {
-                    (Version::V2, _) => r.elements_v2(&nodes, &mut mesh)?,
-                    (Version::V4, false) => r.elements_v4_ascii(&nodes, &mut mesh)?,
-                    (Version::V4, true) => r.elements_v4_binary(&nodes, &mut mesh)?,
+                    (Version::V2, _) => r.elements_v2(&nodes, &mut tets, &mut mesh)?,
+                    (Version::V4, false) => r.elements_v4_ascii(&nodes, &mut tets, &mut mesh)?,
+                    (Version::V4, true) => r.elements_v4_binary(&nodes, &mut tets, &mut mesh)?,
                 }
                 r.expect_line("$EndElements")?;
             }
@@ -71,11 +164,17 @@ pub fn read_msh(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
     if !seen_elements {
         return Err(r.err("the file has no $Elements section"));
     }
+    tets.finish(&mut mesh, file)?;
     mesh.nodes = nodes.coords;
     log::debug!(
-        "read msh: {} nodes, {} tetrahedra, {} other elements skipped",
+        "read msh: {} nodes, {} tetrahedra ({}), {} other elements skipped",
         mesh.nodes.len(),
         mesh.tets.len(),
+        if mesh.edge_nodes.is_empty() {
+            "linear"
+        } else {
+            "quadratic"
+        },
         mesh.skipped_cells
     );
     Ok(mesh)
@@ -457,43 +556,49 @@ impl<'a> Reader<'a> {
         }
     }
 
-    /// Map the node tags of tetrahedron `element` to indices.
-    fn tet(&self, table: &NodeTable, element: u64, tags: [u64; 4]) -> Result<[usize; 4]> {
-        let mut t = [0; 4];
-        for (slot, tag) in t.iter_mut().zip(tags) {
+    /// Map the node tags of tetrahedron `element` to indices (in place, Gmsh order kept).
+    fn tet(&self, table: &NodeTable, element: u64, tags: &[u64], out: &mut [usize]) -> Result<()> {
+        for (slot, &tag) in out.iter_mut().zip(tags) {
             *slot = *table.index.get(&tag).ok_or_else(|| {
                 self.err(format!(
                     "element {element} references node {tag}, which $Nodes does not define"
                 ))
             })?;
         }
-        Ok(t)
+        Ok(())
     }
 
-    /// Read a tetrahedron's four node tags from the rest of an ASCII element line.
+    /// Read a tetrahedron's `n` (4 or 10) node tags from the rest of an ASCII element line and
+    /// add it to `tets`.
     fn tet_ascii(
         &self,
         table: &NodeTable,
         element: u64,
+        n: usize,
         mut f: std::str::SplitAsciiWhitespace<'_>,
-    ) -> Result<[usize; 4]> {
-        let mut tags = [0; 4];
-        for tag in &mut tags {
+        tets: &mut Tets,
+    ) -> Result<()> {
+        let mut tags = [0; 10];
+        for tag in &mut tags[..n] {
             *tag = f
                 .next()
                 .and_then(|t| t.parse::<u64>().ok())
-                .ok_or_else(|| self.tet_arity_error(element))?;
+                .ok_or_else(|| self.tet_arity_error(element, n))?;
         }
         if f.next().is_some() {
-            return Err(self.tet_arity_error(element));
+            return Err(self.tet_arity_error(element, n));
         }
-        self.tet(table, element, tags)
+        let mut nodes = [0; 10];
+        self.tet(table, element, &tags[..n], &mut nodes[..n])?;
+        tets.push(element, &nodes[..n]);
+        Ok(())
     }
 
-    fn tet_arity_error(&self, element: u64) -> Error {
+    fn tet_arity_error(&self, element: u64, n: usize) -> Error {
+        let ty = if n == 10 { TET10 } else { TET4 };
         self.err(format!(
-            "element {element} is a 4-node tetrahedron (type 4) but does not list exactly 4 \
-             integer node tags"
+            "element {element} is a {n}-node tetrahedron (type {ty}) but does not list exactly \
+             {n} integer node tags"
         ))
     }
 
@@ -523,7 +628,12 @@ impl<'a> Reader<'a> {
     }
 
     /// MSH 2.2 `$Elements`: a count, then `tag type ntags tags... nodes...` lines.
-    fn elements_v2(&mut self, table: &NodeTable, mesh: &mut RawMesh) -> Result<()> {
+    fn elements_v2(
+        &mut self,
+        table: &NodeTable,
+        tets: &mut Tets,
+        mesh: &mut RawMesh,
+    ) -> Result<()> {
         let mut f = self.fields("the number of elements")?;
         let n = self.count(f.next(), "number of elements")?;
         self.no_more(f, "the number of elements")?;
@@ -536,9 +646,8 @@ impl<'a> Reader<'a> {
             for _ in 0..n_tags {
                 self.int(f.next(), "element tag value")?;
             }
-            if element_type == TET4 {
-                let t = self.tet_ascii(table, tag, f)?;
-                mesh.tets.push(t);
+            if let Some(nn) = tet_nodes(element_type) {
+                self.tet_ascii(table, tag, nn, f, tets)?;
             } else {
                 mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
             }
@@ -660,7 +769,12 @@ impl<'a> Reader<'a> {
     }
 
     /// MSH 4.1 ASCII `$Elements`: blocks of one element type, one element per line.
-    fn elements_v4_ascii(&mut self, table: &NodeTable, mesh: &mut RawMesh) -> Result<()> {
+    fn elements_v4_ascii(
+        &mut self,
+        table: &NodeTable,
+        tets: &mut Tets,
+        mesh: &mut RawMesh,
+    ) -> Result<()> {
         let names = [
             "number of entity blocks",
             "number of elements",
@@ -679,9 +793,8 @@ impl<'a> Reader<'a> {
             for _ in 0..n {
                 let mut f = self.fields("an element line `tag node-tags...`")?;
                 let tag = self.uint(f.next(), "element tag")?;
-                if element_type == TET4 {
-                    let t = self.tet_ascii(table, tag, f)?;
-                    mesh.tets.push(t);
+                if let Some(nn) = tet_nodes(element_type) {
+                    self.tet_ascii(table, tag, nn, f, tets)?;
                 } else {
                     mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
                 }
@@ -702,7 +815,12 @@ impl<'a> Reader<'a> {
     }
 
     /// MSH 4.1 binary `$Elements`: per block, `(1 + nodes)` size_t's per element.
-    fn elements_v4_binary(&mut self, table: &NodeTable, mesh: &mut RawMesh) -> Result<()> {
+    fn elements_v4_binary(
+        &mut self,
+        table: &NodeTable,
+        tets: &mut Tets,
+        mesh: &mut RawMesh,
+    ) -> Result<()> {
         let size_t = self.layout().size_t;
         let blocks = self.bin_count("the number of element blocks")?;
         let total = self.bin_size("the number of elements")?;
@@ -726,14 +844,16 @@ impl<'a> Reader<'a> {
                 })?;
             let record = size_t.saturating_mul(per_element.saturating_add(1));
             self.check_count(n, record, "elements in a block")?;
-            if u64::try_from(element_type).ok() == Some(TET4) {
+            if let Some(nn) = u64::try_from(element_type).ok().and_then(tet_nodes) {
                 for _ in 0..n {
                     let tag = self.bin_size("an element tag")?;
-                    let mut tags = [0; 4];
-                    for t in &mut tags {
+                    let mut tags = [0; 10];
+                    for t in &mut tags[..nn] {
                         *t = self.bin_size("a node tag")?;
                     }
-                    mesh.tets.push(self.tet(table, tag, tags)?);
+                    let mut nodes = [0; 10];
+                    self.tet(table, tag, &tags[..nn], &mut nodes[..nn])?;
+                    tets.push(tag, &nodes[..nn]);
                 }
             } else {
                 // `check_count` has bounded n * record by the file size.

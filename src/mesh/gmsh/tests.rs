@@ -35,6 +35,7 @@ pub(crate) fn expected_box() -> RawMesh {
             [7, 6, 4, 3],
             [1, 3, 4, 6],
         ],
+        edge_nodes: vec![],
         skipped_cells: 5,
     }
 }
@@ -366,4 +367,236 @@ fn element_sizes_match_gmsh_names() {
     for t in [0, 34, 35, 67, 76, 84, 99, u64::MAX] {
         assert_eq!(nodes_per_element(t), None, "type {t}");
     }
+}
+
+/// The box elevated to quadratic tetrahedra (mid-edge nodes numbered after the corners).
+pub(crate) fn quadratic_box() -> TetMesh {
+    let (m, _) = TetMesh::try_new(expected_box(), 1.0, None).unwrap();
+    m.elevate(|_, _, mid| mid)
+}
+
+/// Gmsh's order of a 10-node tetrahedron's nodes as positions in ours (corners, then our mid-edge
+/// slots): Gmsh's node 8 lies on edge (3,2), our slot 9; its node 9 on edge (3,1), our slot 8
+/// (Gmsh reference manual, "Node ordering"; `MTetrahedron10` in Gmsh's source).
+pub(crate) const GMSH_FROM_OURS: [usize; 10] = [0, 1, 2, 3, 4, 5, 6, 7, 9, 8];
+
+/// Node tag of node `i` in the files written below: sparse and not in index order.
+fn node_tag(i: usize) -> u64 {
+    1000 - 7 * i as u64
+}
+
+/// The elements of `m` as (Gmsh type, element tag, node tags in Gmsh order), plus a
+/// second-order triangle (type 9) and a line, which the reader must skip.
+fn gmsh_elements(m: &TetMesh, linear_ids: &[usize]) -> Vec<(u64, u64, Vec<u64>)> {
+    let mut out: Vec<(u64, u64, Vec<u64>)> = vec![
+        (9, 1, (0..6).map(node_tag).collect()),
+        (1, 2, vec![node_tag(0), node_tag(1)]),
+    ];
+    for e in 0..m.n_tets() {
+        let ours: Vec<usize> = m.element_nodes(e).collect();
+        let tags: Vec<u64> = if linear_ids.contains(&e) {
+            ours[..4].iter().map(|&v| node_tag(v)).collect()
+        } else {
+            GMSH_FROM_OURS.iter().map(|&k| node_tag(ours[k])).collect()
+        };
+        let ty = if tags.len() == 10 { 11 } else { 4 };
+        out.push((ty, 10 + e as u64, tags));
+    }
+    out
+}
+
+/// `m` as MSH 2.2 ASCII; the elements in `linear_ids` are written as 4-node tetrahedra.
+fn write_msh22(m: &TetMesh, linear_ids: &[usize]) -> Vec<u8> {
+    let mut s = String::from("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n");
+    s += &format!("{}\n", m.n_nodes());
+    for (i, p) in m.nodes.iter().enumerate() {
+        s += &format!("{} {} {} {}\n", node_tag(i), p.x, p.y, p.z);
+    }
+    let elements = gmsh_elements(m, linear_ids);
+    s += &format!("$EndNodes\n$Elements\n{}\n", elements.len());
+    for (ty, tag, nodes) in elements {
+        let nodes: Vec<String> = nodes.iter().map(u64::to_string).collect();
+        s += &format!("{tag} {ty} 2 1 1 {}\n", nodes.join(" "));
+    }
+    s += "$EndElements\n";
+    s.into_bytes()
+}
+
+/// One Gmsh entity block per element type, in first-use order.
+fn blocks(elements: Vec<(u64, u64, Vec<u64>)>) -> Vec<(u64, Vec<(u64, Vec<u64>)>)> {
+    let mut out: Vec<(u64, Vec<(u64, Vec<u64>)>)> = Vec::new();
+    for (ty, tag, nodes) in elements {
+        match out.iter_mut().find(|(t, _)| *t == ty) {
+            Some((_, b)) => b.push((tag, nodes)),
+            None => out.push((ty, vec![(tag, nodes)])),
+        }
+    }
+    out
+}
+
+fn dim_of(ty: u64) -> u64 {
+    match ty {
+        1 => 1,
+        9 => 2,
+        _ => 3,
+    }
+}
+
+/// `m` as MSH 4.1 ASCII (one node block).
+fn write_msh41(m: &TetMesh, linear_ids: &[usize]) -> Vec<u8> {
+    let n = m.n_nodes();
+    let (lo, hi) = (node_tag(n - 1), node_tag(0));
+    let mut s = String::from("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Nodes\n");
+    s += &format!("1 {n} {lo} {hi}\n3 1 0 {n}\n");
+    for i in 0..n {
+        s += &format!("{}\n", node_tag(i));
+    }
+    for p in &m.nodes {
+        s += &format!("{} {} {}\n", p.x, p.y, p.z);
+    }
+    let elements = gmsh_elements(m, linear_ids);
+    let total = elements.len();
+    let blocks = blocks(elements);
+    s += &format!(
+        "$EndNodes\n$Elements\n{} {total} 1 {}\n",
+        blocks.len(),
+        10 + m.n_tets()
+    );
+    for (ty, elems) in blocks {
+        s += &format!("{} 1 {ty} {}\n", dim_of(ty), elems.len());
+        for (tag, nodes) in elems {
+            let nodes: Vec<String> = nodes.iter().map(u64::to_string).collect();
+            s += &format!("{tag} {}\n", nodes.join(" "));
+        }
+    }
+    s += "$EndElements\n";
+    s.into_bytes()
+}
+
+/// `m` as MSH 4.1 binary, little-endian, 8-byte size_t (one node block).
+fn write_msh41_binary(m: &TetMesh, linear_ids: &[usize]) -> Vec<u8> {
+    let n = m.n_nodes();
+    let int = |v: i32| v.to_le_bytes().to_vec();
+    let mut b = b"$MeshFormat\n4.1 1 8\n".to_vec();
+    b.extend(int(1));
+    b.extend(b"\n$EndMeshFormat\n$Nodes\n");
+    b.extend(le(&[1, n as u64, node_tag(n - 1), node_tag(0)]));
+    b.extend([int(3), int(1), int(0)].concat());
+    b.extend(le(&[n as u64]));
+    b.extend(le(&(0..n).map(node_tag).collect::<Vec<_>>()));
+    for p in &m.nodes {
+        b.extend([p.x, p.y, p.z].iter().flat_map(|c| c.to_le_bytes()));
+    }
+    let elements = gmsh_elements(m, linear_ids);
+    let total = elements.len() as u64;
+    let blocks = blocks(elements);
+    b.extend(b"\n$EndNodes\n$Elements\n");
+    b.extend(le(&[blocks.len() as u64, total, 1, 10 + m.n_tets() as u64]));
+    for (ty, elems) in blocks {
+        b.extend([int(dim_of(ty) as i32), int(1), int(ty as i32)].concat());
+        b.extend(le(&[elems.len() as u64]));
+        for (tag, nodes) in elems {
+            b.extend(le(&[tag]));
+            b.extend(le(&nodes));
+        }
+    }
+    b.extend(b"\n$EndElements\n");
+    b
+}
+
+type Writer = fn(&TetMesh, &[usize]) -> Vec<u8>;
+const WRITERS: [(&str, Writer); 3] = [
+    ("msh22", write_msh22),
+    ("msh41", write_msh41),
+    ("msh41 binary", write_msh41_binary),
+];
+
+#[test]
+fn gmsh_order_is_our_edge_order_with_the_last_two_swapped() {
+    // Gmsh node 4 + g lies on GMSH_EDGES[g]; in our order that node sits at GMSH_FROM_OURS.
+    for (g, [a, b]) in GMSH_EDGES.iter().enumerate() {
+        let ours = EDGES[GMSH_FROM_OURS[4 + g] - 4];
+        assert!(ours == [*a, *b] || ours == [*b, *a], "gmsh node {}", 4 + g);
+        assert_eq!(FROM_GMSH[GMSH_FROM_OURS[4 + g] - 4], 4 + g);
+    }
+}
+
+#[test]
+fn reads_quadratic_tetrahedra_in_every_format() {
+    let q = quadratic_box();
+    assert_eq!(q.n_nodes(), 8 + 18);
+    for (name, write) in WRITERS {
+        let raw = read(&write(&q, &[])).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(
+            raw.skipped_cells, 2,
+            "{name}: the 6-node triangle and the line"
+        );
+        assert_eq!(raw.tets, q.tets, "{name}");
+        assert_eq!(raw.edge_nodes, q.edge_nodes, "{name}");
+        let (m, report) = TetMesh::try_new(raw, 1.0, None).unwrap();
+        assert!(
+            report.reoriented.is_empty() && report.dropped_nodes == 0,
+            "{name}"
+        );
+        assert_eq!(m, q, "{name}");
+        // Each mid-edge node is the midpoint of the edge it is listed for.
+        for (e, t) in m.tets.iter().enumerate() {
+            for (k, [i, j]) in EDGES.iter().enumerate() {
+                let mid = (m.nodes[t[*i]] + m.nodes[t[*j]]) * 0.5;
+                assert_eq!(
+                    m.nodes[m.edge_nodes[e][k]], mid,
+                    "{name} element {e} edge {k}"
+                );
+            }
+        }
+        // A linear file written by the same writer still reads as linear.
+        let raw = read(&write(&q, &[0, 1, 2, 3, 4])).unwrap();
+        assert!(raw.edge_nodes.is_empty(), "{name}");
+        assert_eq!(raw.tets, q.tets, "{name}");
+    }
+}
+
+#[test]
+fn rejects_files_mixing_linear_and_quadratic_tetrahedra() {
+    let q = quadratic_box();
+    // Element ids count tetrahedra in read order; MSH 4.1 groups them in blocks by type.
+    let ids = [
+        ("msh22", "3", "1, 3"),
+        ("msh41", "4", "3, 4"),
+        ("msh41 binary", "4", "3, 4"),
+    ];
+    for ((name, write), (_, one, two)) in WRITERS.into_iter().zip(ids) {
+        let err = read(&write(&q, &[3])).unwrap_err();
+        assert!(matches!(err, Error::Mesh { .. }), "{name}: {err:?}");
+        let e = err.to_string();
+        assert!(
+            e.contains("box.msh")
+                && e.contains("mixes 1 linear and 4 quadratic")
+                && e.contains("Gmsh tags 13")
+                && e.contains(&format!("element ids: {one}]")),
+            "{name}: {e}"
+        );
+        let e = read(&write(&q, &[0, 2, 4])).unwrap_err().to_string();
+        assert!(
+            e.contains("10-node (type 11) tetrahedra (Gmsh tags 11, 13)")
+                && e.contains(&format!("element ids: {two}]")),
+            "{name}: {e}"
+        );
+    }
+}
+
+#[test]
+fn rejects_quadratic_tetrahedra_with_the_wrong_node_count() {
+    let q = quadratic_box();
+    let b = write_msh22(&q, &[]);
+    let line = format!("10 11 2 1 1 {}", node_tag(q.tets[0][0]));
+    let text = String::from_utf8(b).unwrap();
+    let start = text.find(&line).unwrap();
+    let end = start + text[start..].find('\n').unwrap();
+    let cut = format!("{} 5\n{}", &text[..end], &text[end + 1..]);
+    let e = message(cut.as_bytes());
+    assert!(
+        e.contains("element 10 is a 10-node tetrahedron (type 11)") && e.contains("exactly 10"),
+        "{e}"
+    );
 }
