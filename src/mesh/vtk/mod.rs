@@ -1,8 +1,10 @@
 //! Reader for legacy VTK files (`# vtk DataFile Version 2.0` to `5.1`) holding an
 //! `UNSTRUCTURED_GRID`, in ASCII or big-endian BINARY (as Gmsh, SOFA and VTK write it).
 //!
-//! Only `VTK_TETRA` cells (type 10) are kept; every other cell is counted in
-//! [`RawMesh::skipped_cells`]. Versions before 5 store cells as `CELLS n size` with a point count
+//! Only tetrahedra are kept: `VTK_TETRA` (type 10) or `VTK_QUADRATIC_TETRA` (type 24, 10
+//! points, corners then mid-edge nodes in [`super::EDGES`] order, which is VTK's); every other
+//! cell is counted in [`RawMesh::skipped_cells`]. A file must hold tetrahedra of one order
+//! only. Versions before 5 store cells as `CELLS n size` with a point count
 //! before each cell; version 5.x stores `OFFSETS` and `CONNECTIVITY` arrays. `FIELD` and
 //! `METADATA` blocks before the cells are stepped over, and reading stops once `POINTS`, `CELLS`
 //! and `CELL_TYPES` are in, so `POINT_DATA`, `CELL_DATA` and anything later are ignored. The
@@ -15,6 +17,8 @@ use std::path::Path;
 
 /// VTK cell type of the linear tetrahedron.
 const VTK_TETRA: i64 = 10;
+/// VTK cell type of the 10-node tetrahedron.
+const VTK_QUADRATIC_TETRA: i64 = 24;
 
 /// Parse a legacy VTK file held in `bytes`; `file` is only used in error messages.
 ///
@@ -22,8 +26,9 @@ const VTK_TETRA: i64 = 10;
 ///
 /// Errors: anything that is not such a file, a version outside 2.0–5.x, a dataset other than
 /// `UNSTRUCTURED_GRID`, truncation, counts that do not match the data, non-finite points, a
-/// `VTK_TETRA` cell with other than 4 points or referencing a missing point (the error names the
-/// 0-based cell id), and missing `POINTS`, `CELLS` or `CELL_TYPES`.
+/// `VTK_TETRA` cell with other than 4 points (`VTK_QUADRATIC_TETRA`: 10) or referencing a missing
+/// point (the error names the 0-based cell id), missing `POINTS`, `CELLS` or `CELL_TYPES`, and
+/// ([`Error::Mesh`]) a file holding both linear and quadratic tetrahedra.
 pub fn read_vtk(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
     let mut r = Reader::new(bytes, file);
     let version_major = r.header()?;
@@ -66,9 +71,14 @@ pub fn read_vtk(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
     let types = types.ok_or_else(|| missing("CELL_TYPES"))?;
     let mesh = r.assemble(nodes, cells, types)?;
     log::debug!(
-        "read vtk: {} points, {} tetrahedra, {} other cells skipped",
+        "read vtk: {} points, {} tetrahedra ({}), {} other cells skipped",
         mesh.nodes.len(),
         mesh.tets.len(),
+        if mesh.edge_nodes.is_empty() {
+            "linear"
+        } else {
+            "quadratic"
+        },
         mesh.skipped_cells
     );
     Ok(mesh)
@@ -655,7 +665,8 @@ impl<'a> Reader<'a> {
         }
     }
 
-    /// Keep the `VTK_TETRA` cells, checking their point ids.
+    /// Keep the `VTK_TETRA` and `VTK_QUADRATIC_TETRA` cells, checking their point ids and that
+    /// they are not mixed.
     fn assemble(&self, nodes: Vec<[f64; 3]>, cells: Cells, types: Vec<i64>) -> Result<RawMesh> {
         let n_cells = cells.offsets.len().saturating_sub(1);
         let at = cells.at;
@@ -673,26 +684,32 @@ impl<'a> Reader<'a> {
             nodes,
             ..RawMesh::default()
         };
+        // (tetrahedron index, cell id) of the linear and of the quadratic tetrahedra.
+        let (mut linear, mut quadratic) = (Vec::new(), Vec::new());
         for (i, (&cell_type, span)) in types.iter().zip(cells.offsets.windows(2)).enumerate() {
-            if cell_type != VTK_TETRA {
-                mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
-                continue;
-            }
+            let (n, name) = match cell_type {
+                VTK_TETRA => (4, "VTK_TETRA"),
+                VTK_QUADRATIC_TETRA => (10, "VTK_QUADRATIC_TETRA"),
+                _ => {
+                    mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
+                    continue;
+                }
+            };
             let ids = match *span {
                 [a, b] => cells.conn.get(a..b).unwrap_or_default(),
                 _ => &[],
             };
-            let [a, b, c, d] = *ids else {
+            if ids.len() != n {
                 return Err(self.err_at(
                     at,
                     format!(
-                        "cell {i} is a VTK_TETRA (type 10) but has {} points, not 4",
+                        "cell {i} is a {name} (type {cell_type}) but has {} points, not {n}",
                         ids.len()
                     ),
                 ));
-            };
-            let mut tet = [0; 4];
-            for (slot, id) in tet.iter_mut().zip([a, b, c, d]) {
+            }
+            let mut nodes = [0; 10];
+            for (slot, &id) in nodes.iter_mut().zip(ids) {
                 *slot = usize::try_from(id)
                     .ok()
                     .filter(|&k| k < n_points)
@@ -700,13 +717,50 @@ impl<'a> Reader<'a> {
                         self.err_at(
                             at,
                             format!(
-                                "cell {i} (VTK_TETRA) references point {id}, but the file has \
+                                "cell {i} ({name}) references point {id}, but the file has \
                                  {n_points} points"
                             ),
                         )
                     })?;
             }
-            mesh.tets.push(tet);
+            let e = mesh.tets.len();
+            mesh.tets.push([nodes[0], nodes[1], nodes[2], nodes[3]]);
+            if n == 10 {
+                mesh.edge_nodes
+                    .push([nodes[4], nodes[5], nodes[6], nodes[7], nodes[8], nodes[9]]);
+                quadratic.push((e, i));
+            } else {
+                linear.push((e, i));
+            }
+        }
+        if !linear.is_empty() && !quadratic.is_empty() {
+            let (few, few_name, many_name) = if linear.len() <= quadratic.len() {
+                (
+                    &linear,
+                    "VTK_TETRA (type 10)",
+                    "VTK_QUADRATIC_TETRA (type 24)",
+                )
+            } else {
+                (
+                    &quadratic,
+                    "VTK_QUADRATIC_TETRA (type 24)",
+                    "VTK_TETRA (type 10)",
+                )
+            };
+            let cell_ids: Vec<String> = few.iter().take(10).map(|(_, c)| c.to_string()).collect();
+            let more = if few.len() > 10 { ", ..." } else { "" };
+            return Err(Error::mesh(
+                self.file.map(Path::to_path_buf),
+                format!(
+                    "the file mixes {} linear and {} quadratic tetrahedra; a mesh must be all \
+                     one order: the {few_name} cells (cell ids {}{more}) sit among {many_name} \
+                     ones. Export the whole mesh at one order",
+                    linear.len(),
+                    quadratic.len(),
+                    cell_ids.join(", ")
+                ),
+                few.iter().map(|&(e, _)| e).collect(),
+            ));
         }
         Ok(mesh)
     }

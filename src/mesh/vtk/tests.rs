@@ -294,3 +294,99 @@ fn rejects_inconsistent_cells() {
         "{e}"
     );
 }
+
+/// `m` as a classic legacy file (version 4.2, `CELLS n size`), ASCII or big-endian binary, with
+/// a 6-node triangle (type 22) that the reader must skip. The elements in `linear_ids` are
+/// written as `VTK_TETRA`, the others as `VTK_QUADRATIC_TETRA` in VTK's order, which is ours.
+fn write_legacy(m: &TetMesh, linear_ids: &[usize], binary: bool) -> Vec<u8> {
+    let mut cells: Vec<(i32, Vec<i32>)> = vec![(22, (0..6).collect())];
+    for e in 0..m.n_tets() {
+        let mut nodes: Vec<i32> = m.element_nodes(e).map(|v| v as i32).collect();
+        if linear_ids.contains(&e) {
+            nodes.truncate(4);
+        }
+        cells.push((if nodes.len() == 10 { 24 } else { 10 }, nodes));
+    }
+    let size: usize = cells.iter().map(|(_, n)| 1 + n.len()).sum();
+    let format = if binary { "BINARY" } else { "ASCII" };
+    let mut b = format!(
+        "# vtk DataFile Version 4.2\nquadratic box\n{format}\nDATASET UNSTRUCTURED_GRID\n\
+         POINTS {} double\n",
+        m.n_nodes()
+    )
+    .into_bytes();
+    let ints = |v: &[i32]| -> Vec<u8> {
+        if binary {
+            v.iter().flat_map(|x| x.to_be_bytes()).collect()
+        } else {
+            let s: Vec<String> = v.iter().map(i32::to_string).collect();
+            format!("{}\n", s.join(" ")).into_bytes()
+        }
+    };
+    for p in &m.nodes {
+        if binary {
+            b.extend([p.x, p.y, p.z].iter().flat_map(|c| c.to_be_bytes()));
+        } else {
+            b.extend(format!("{} {} {}\n", p.x, p.y, p.z).as_bytes());
+        }
+    }
+    b.extend(format!("\nCELLS {} {size}\n", cells.len()).as_bytes());
+    for (_, nodes) in &cells {
+        b.extend(ints(&[[nodes.len() as i32].as_slice(), nodes].concat()));
+    }
+    b.extend(format!("\nCELL_TYPES {}\n", cells.len()).as_bytes());
+    b.extend(ints(&cells.iter().map(|(t, _)| *t).collect::<Vec<_>>()));
+    b.extend(b"\n");
+    b
+}
+
+#[test]
+fn reads_quadratic_tetrahedra_ascii_and_binary() {
+    let q = crate::mesh::gmsh::tests::quadratic_box();
+    for binary in [false, true] {
+        let raw = read(&write_legacy(&q, &[], binary)).unwrap();
+        assert_eq!(raw.skipped_cells, 1, "binary {binary}");
+        assert_eq!(raw.tets, q.tets, "binary {binary}");
+        assert_eq!(raw.edge_nodes, q.edge_nodes, "binary {binary}");
+        let (m, _) = TetMesh::try_new(raw, 1.0, None).unwrap();
+        assert_eq!(m, q, "binary {binary}");
+        let raw = read(&write_legacy(&q, &[0, 1, 2, 3, 4], binary)).unwrap();
+        assert!(raw.edge_nodes.is_empty());
+        assert_eq!(raw.tets, q.tets);
+    }
+    // A 4-point cell typed as quadratic.
+    let e = message(&replace(
+        &write_legacy(&q, &[0], false),
+        b"\n22 10 24 ",
+        b"\n22 24 24 ",
+    ));
+    assert!(
+        e.contains("cell 1 is a VTK_QUADRATIC_TETRA (type 24) but has 4 points, not 10"),
+        "{e}"
+    );
+}
+
+#[test]
+fn rejects_files_mixing_linear_and_quadratic_tetrahedra() {
+    let q = crate::mesh::gmsh::tests::quadratic_box();
+    for binary in [false, true] {
+        let err = read(&write_legacy(&q, &[2], binary)).unwrap_err();
+        assert!(matches!(err, Error::Mesh { .. }), "{err:?}");
+        let e = err.to_string();
+        assert!(
+            e.contains("box.vtk")
+                && e.contains("mixes 1 linear and 4 quadratic")
+                && e.contains("VTK_TETRA (type 10) cells (cell ids 3)")
+                && e.contains("element ids: 2]"),
+            "{e}"
+        );
+        let e = read(&write_legacy(&q, &[0, 1, 3], binary))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("VTK_QUADRATIC_TETRA (type 24) cells (cell ids 3, 5)")
+                && e.contains("element ids: 2, 4]"),
+            "{e}"
+        );
+    }
+}
