@@ -47,7 +47,7 @@ fn main() -> Result<(), softreach::Error> {
     write_vtu(
         &out,
         &model.positions(&q),
-        &model.mesh.tets,
+        &model.mesh,
         &[PointField::Vector("displacement", &model.displacements(&q))],
         &[],
     )?;

@@ -489,7 +489,7 @@ fn write_solution_vtu(path: &Path, model: &Model, q: &[f64]) -> Result<(), Error
     write_vtu(
         path,
         &x,
-        &model.mesh.tets,
+        &model.mesh,
         &[PointField::Vector("displacement", &disp)],
         &[CellField::Scalar("von_mises", &vm)],
     )
@@ -524,7 +524,7 @@ fn cmd_mesh(
         write_vtu(
             p,
             &mesh.nodes,
-            &mesh.tets,
+            mesh,
             &[PointField::Scalar("fixed", &fixed)],
             &[CellField::Scalar("radius_ratio", &rr)],
         )?;

@@ -1,9 +1,11 @@
-//! VTK XML writers for ParaView: tetrahedral meshes with fields (`.vtu`) and point clouds
-//! (`.vtp`). ASCII, full `f64` precision (shortest round-trip exponent form, e.g. `1.25e-3`),
+//! VTK XML writers for ParaView: tetrahedral meshes with fields (`.vtu`; linear meshes as
+//! `VTK_TETRA` cells, quadratic ones as `VTK_QUADRATIC_TETRA` so that curved elements are drawn
+//! curved) and point clouds (`.vtp`). ASCII, full `f64` precision (shortest round-trip exponent form, e.g. `1.25e-3`),
 //! written atomically through [`super::atomic::write_atomic`].
 
 use super::atomic::write_atomic;
 use crate::error::{Error, Result};
+use crate::mesh::TetMesh;
 use nalgebra::Vector3;
 use std::io::{self, Write};
 use std::path::Path;
@@ -26,6 +28,9 @@ pub enum CellField<'a> {
 
 /// VTK cell type of the linear tetrahedron.
 const VTK_TETRA: u8 = 10;
+/// VTK cell type of the 10-node tetrahedron (corners, then mid-edge nodes in
+/// [`crate::mesh::EDGES`] order, which is VTK's).
+const VTK_QUADRATIC_TETRA: u8 = 24;
 
 impl PointField<'_> {
     fn name(&self) -> &str {
@@ -52,27 +57,43 @@ fn first_non_finite_vector(v: &[Vector3<f64>]) -> Option<usize> {
     v.iter().position(|x| x.iter().any(|c| !c.is_finite()))
 }
 
-/// Write `points` (m, e.g. the deformed positions) and the tetrahedra `tets` (indices into
-/// `points`) as a VTK XML UnstructuredGrid (`.vtu`, ASCII, version 0.1, cell type 10) with the
-/// given point and cell data.
+/// Write the elements of `mesh` placed at `points` (m, one per mesh node: `mesh.nodes` for the
+/// rest shape, or the deformed positions) as a VTK XML UnstructuredGrid (`.vtu`, ASCII, version
+/// 0.1) with the given point data (one value per node, mid-edge nodes included) and cell data
+/// (one value per element). A linear mesh gives `VTK_TETRA` cells (type 10, 4 points each), a
+/// quadratic one `VTK_QUADRATIC_TETRA` cells (type 24, 10 points each in
+/// [`crate::mesh::EDGES`] order).
 ///
-/// Errors: [`Error::Usage`] if a field's length is not `points.len()` (point data) or
-/// `tets.len()` (cell data), a field name is empty or repeated, a cell refers to a missing
-/// point, or a coordinate or value is NaN or infinite (VTK's ASCII reader cannot read them);
-/// [`Error::Io`] if the file cannot be written.
+/// Errors: [`Error::Usage`] if a field's length is not `points.len()` (point data) or the
+/// number of elements (cell data), a field name is empty or repeated, a cell refers to a missing
+/// point, the mesh has mid-edge nodes for some elements only, or a coordinate or value is NaN or
+/// infinite (VTK's ASCII reader cannot read them); [`Error::Io`] if the file cannot be written.
 pub fn write_vtu(
     path: &Path,
     points: &[Vector3<f64>],
-    tets: &[[usize; 4]],
+    mesh: &TetMesh,
     point_fields: &[PointField<'_>],
     cell_fields: &[CellField<'_>],
 ) -> Result<()> {
     check_points(points)?;
-    if let Some((e, &v)) = tets
-        .iter()
-        .enumerate()
-        .find_map(|(e, t)| t.iter().find(|&&v| v >= points.len()).map(|v| (e, v)))
-    {
+    let tets = &mesh.tets;
+    if !mesh.edge_nodes.is_empty() && mesh.edge_nodes.len() != tets.len() {
+        return Err(Error::Usage(format!(
+            "the mesh has {} elements but mid-edge nodes for {}",
+            tets.len(),
+            mesh.edge_nodes.len()
+        )));
+    }
+    let (per_cell, cell_type) = if mesh.edge_nodes.is_empty() {
+        (4, VTK_TETRA)
+    } else {
+        (10, VTK_QUADRATIC_TETRA)
+    };
+    if let Some((e, v)) = (0..tets.len()).find_map(|e| {
+        mesh.element_nodes(e)
+            .find(|&v| v >= points.len())
+            .map(|v| (e, v))
+    }) {
         return Err(Error::Usage(format!(
             "cell {e} refers to point {v}, but there are only {} points",
             points.len()
@@ -101,15 +122,21 @@ pub fn write_vtu(
             w,
             "Int64",
             "connectivity",
-            tets.iter().flatten().copied(),
-            4,
+            (0..tets.len()).flat_map(|e| mesh.element_nodes(e)),
+            per_cell,
         )?;
-        write_int_array(w, "Int64", "offsets", (1..=tets.len()).map(|c| 4 * c), 10)?;
+        write_int_array(
+            w,
+            "Int64",
+            "offsets",
+            (1..=tets.len()).map(|c| per_cell * c),
+            10,
+        )?;
         write_int_array(
             w,
             "UInt8",
             "types",
-            tets.iter().map(|_| VTK_TETRA as usize),
+            tets.iter().map(|_| usize::from(cell_type)),
             20,
         )?;
         writeln!(w, "      </Cells>")?;
@@ -356,7 +383,15 @@ mod tests {
         array(xml, key).iter().map(|s| s.parse().unwrap()).collect()
     }
 
-    fn two_tets() -> (Vec<Vector3<f64>>, Vec<[usize; 4]>) {
+    fn mesh_of(tets: Vec<[usize; 4]>) -> TetMesh {
+        TetMesh {
+            nodes: vec![],
+            tets,
+            edge_nodes: vec![],
+        }
+    }
+
+    fn two_tets() -> (Vec<Vector3<f64>>, TetMesh) {
         let pts = vec![
             Vector3::new(0.0, 0.0, 0.0),
             Vector3::new(0.1, 0.0, 0.0),
@@ -364,21 +399,23 @@ mod tests {
             Vector3::new(0.0, 0.0, -2.5e17),
             Vector3::new(1e-300, f64::MIN_POSITIVE, -0.0),
         ];
-        (pts, vec![[0, 1, 2, 3], [1, 2, 3, 4]])
+        let mut mesh = mesh_of(vec![[0, 1, 2, 3], [1, 2, 3, 4]]);
+        mesh.nodes = pts.clone();
+        (pts, mesh)
     }
 
     #[test]
     fn vtu_structure_and_round_trip() {
         let dir = test_dir("vtu");
         let path = dir.join("mesh.vtu");
-        let (pts, tets) = two_tets();
+        let (pts, mesh) = two_tets();
         let temp: Vec<f64> = (0..5).map(|i| 0.1 * i as f64 + 1.0 / 7.0).collect();
         let disp: Vec<Vector3<f64>> = pts.iter().map(|p| p * 0.5 + Vector3::x() * 1e-9).collect();
         let quality = [0.25, std::f64::consts::PI];
         write_vtu(
             &path,
             &pts,
-            &tets,
+            &mesh,
             &[
                 PointField::Scalar("temp", &temp),
                 PointField::Vector("u <m>", &disp),
@@ -469,7 +506,7 @@ mod tests {
     fn bad_inputs_are_usage_errors_and_write_nothing() {
         let dir = test_dir("bad");
         let path = dir.join("bad.vtu");
-        let (pts, tets) = two_tets();
+        let (pts, mesh) = two_tets();
         let short = [1.0; 4];
         let nan = [0.0, f64::NAN, 0.0, 0.0, 0.0];
         let usage = |r: Result<()>| match r {
@@ -479,7 +516,7 @@ mod tests {
         let m = usage(write_vtu(
             &path,
             &pts,
-            &tets,
+            &mesh,
             &[PointField::Scalar("s", &short)],
             &[],
         ));
@@ -490,17 +527,23 @@ mod tests {
         let m = usage(write_vtu(
             &path,
             &pts,
-            &tets,
+            &mesh,
             &[],
             &[CellField::Scalar("q", &short)],
         ));
         assert!(m.contains("'q'") && m.contains("2 cells"), "{m}");
-        let m = usage(write_vtu(&path, &pts, &[[0, 1, 2, 5]], &[], &[]));
+        let m = usage(write_vtu(
+            &path,
+            &pts,
+            &mesh_of(vec![[0, 1, 2, 5]]),
+            &[],
+            &[],
+        ));
         assert!(m.contains("cell 0") && m.contains("point 5"), "{m}");
         let m = usage(write_vtu(
             &path,
             &pts,
-            &tets,
+            &mesh,
             &[PointField::Scalar("s", &nan)],
             &[],
         ));
@@ -508,7 +551,7 @@ mod tests {
         let m = usage(write_vtu(
             &path,
             &pts,
-            &tets,
+            &mesh,
             &[
                 PointField::Scalar("s", &nan[..]),
                 PointField::Vector("s", &pts),
@@ -520,7 +563,74 @@ mod tests {
         bad_pts[3].y = f64::INFINITY;
         let m = usage(write_vtp_points(&path, &bad_pts, &[]));
         assert!(m.contains("point 3"), "{m}");
+        let mut partial = mesh.elevate(|_, _, p| p);
+        partial.edge_nodes.pop();
+        let m = usage(write_vtu(&path, &partial.nodes, &partial, &[], &[]));
+        assert!(m.contains("mid-edge nodes for 1"), "{m}");
+        let q = mesh.elevate(|_, _, p| p);
+        let m = usage(write_vtu(&path, &pts, &q, &[], &[]));
+        assert!(m.contains("cell 0") && m.contains("point 5"), "{m}");
         assert!(fs::read_dir(&dir).unwrap().next().is_none());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn quadratic_mesh_is_written_as_quadratic_tetrahedra() {
+        let dir = test_dir("p2");
+        let path = dir.join("p2.vtu");
+        let mesh = TetMesh {
+            nodes: vec![
+                Vector3::new(0.0, 0.0, 0.0),
+                Vector3::new(1.0, 0.0, 0.0),
+                Vector3::new(0.0, 1.0, 0.0),
+                Vector3::new(0.0, 0.0, 1.0),
+            ],
+            tets: vec![[0, 1, 2, 3]],
+            edge_nodes: vec![],
+        };
+        // Bow the mid-edge nodes out of the edges from node 0 so the cell is curved.
+        let bow =
+            |a: &Vector3<f64>, mid: Vector3<f64>| if *a == mesh.nodes[0] { mid * 1.1 } else { mid };
+        let q = mesh.elevate(|a, _, mid| bow(a, mid));
+        let n = q.n_nodes();
+        assert_eq!(n, 10);
+        let ids: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        write_vtu(
+            &path,
+            &q.nodes,
+            &q,
+            &[PointField::Scalar("id", &ids)],
+            &[CellField::Scalar("e", &[7.0])],
+        )
+        .unwrap();
+        let xml = fs::read_to_string(&path).unwrap();
+        assert!(
+            xml.contains(r#"NumberOfPoints="10" NumberOfCells="1""#),
+            "{xml}"
+        );
+        assert_eq!(array(&xml, r#"Name="types""#), vec!["24"]);
+        assert_eq!(array(&xml, r#"Name="offsets""#), vec!["10"]);
+        let conn: Vec<usize> = array(&xml, r#"Name="connectivity""#)
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
+        assert_eq!(conn, q.element_nodes(0).collect::<Vec<_>>());
+        // VTK's order: connectivity entry 4 + k is the node on edge EDGES[k].
+        let x = floats(&xml[xml.find("<Points>").unwrap()..], "<DataArray");
+        assert_eq!(x.len(), 30);
+        let point = |v: usize| Vector3::new(x[3 * v], x[3 * v + 1], x[3 * v + 2]);
+        for (k, [i, j]) in crate::mesh::EDGES.iter().enumerate() {
+            let (a, b) = (conn[*i].min(conn[*j]), conn[*i].max(conn[*j]));
+            let expected = bow(&point(a), (point(a) + point(b)) * 0.5);
+            assert_eq!(point(conn[4 + k]), expected, "edge {k}");
+        }
+        assert_eq!(floats(&xml, r#"Name="id""#), ids);
+        assert_eq!(floats(&xml, r#"Name="e""#), vec![7.0]);
+        // A linear mesh keeps 4-node cells.
+        write_vtu(&path, &mesh.nodes, &mesh, &[], &[]).unwrap();
+        let xml = fs::read_to_string(&path).unwrap();
+        assert_eq!(array(&xml, r#"Name="types""#), vec!["10"]);
+        assert_eq!(array(&xml, r#"Name="connectivity""#).len(), 4);
         fs::remove_dir_all(&dir).unwrap();
     }
 }
