@@ -6,6 +6,7 @@ use serde_json::json;
 use softreach::error::Error;
 use softreach::fem::model::Model;
 use softreach::io::vtu::{CellField, PointField, write_vtu};
+use softreach::mesh::Order;
 use softreach::mesh::quality::{quality_stats, radius_ratio};
 use softreach::scenario::Scenario;
 use softreach::statics::{Start, StaticSolver};
@@ -506,6 +507,13 @@ fn cmd_mesh(
     let q = quality_stats(mesh);
     let (lo, hi) = mesh.bounding_box();
     let fixed_nodes = mesh.n_nodes() - model.n_free / 3;
+    // Through the elements' quadrature: a quadratic element's volume includes its curved faces.
+    let volume: f64 = model.elements.iter().map(|el| el.volume()).sum();
+    let order = mesh.order();
+    let elements = match order {
+        Order::Linear => "linear (4-node tetrahedra)",
+        Order::Quadratic => "quadratic (10-node tetrahedra)",
+    };
     if let Some(p) = vtu {
         let rr: Vec<f64> = mesh
             .tets
@@ -535,9 +543,10 @@ fn cmd_mesh(
             "scenario": path,
             "nodes": mesh.n_nodes(),
             "tets": mesh.n_tets(),
+            "order": order.degree(),
             "fixed_nodes": fixed_nodes,
             "free_dofs": model.n_free,
-            "volume": mesh.volume(),
+            "volume": volume,
             "bounding_box": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
             "quality": q,
             "reoriented": report.reoriented.len(),
@@ -557,8 +566,9 @@ fn cmd_mesh(
             fixed_nodes
         );
         wln!(out, "tetrahedra    {}", mesh.n_tets());
+        wln!(out, "elements      {elements}");
         wln!(out, "free dofs     {}", model.n_free);
-        wln!(out, "volume        {:.6e} m^3", mesh.volume());
+        wln!(out, "volume        {:.6e} m^3", volume);
         wln!(
             out,
             "bounding box  ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4}) m",
