@@ -385,10 +385,15 @@ fn node_tag(i: usize) -> u64 {
     1000 - 7 * i as u64
 }
 
+/// An element to write: (Gmsh type, element tag, node tags in Gmsh order).
+type GmshElement = (u64, u64, Vec<u64>);
+/// A block of elements of one type: (Gmsh type, [(element tag, node tags)]).
+type GmshBlock = (u64, Vec<(u64, Vec<u64>)>);
+
 /// The elements of `m` as (Gmsh type, element tag, node tags in Gmsh order), plus a
 /// second-order triangle (type 9) and a line, which the reader must skip.
-fn gmsh_elements(m: &TetMesh, linear_ids: &[usize]) -> Vec<(u64, u64, Vec<u64>)> {
-    let mut out: Vec<(u64, u64, Vec<u64>)> = vec![
+fn gmsh_elements(m: &TetMesh, linear_ids: &[usize]) -> Vec<GmshElement> {
+    let mut out: Vec<GmshElement> = vec![
         (9, 1, (0..6).map(node_tag).collect()),
         (1, 2, vec![node_tag(0), node_tag(1)]),
     ];
@@ -423,8 +428,8 @@ fn write_msh22(m: &TetMesh, linear_ids: &[usize]) -> Vec<u8> {
 }
 
 /// One Gmsh entity block per element type, in first-use order.
-fn blocks(elements: Vec<(u64, u64, Vec<u64>)>) -> Vec<(u64, Vec<(u64, Vec<u64>)>)> {
-    let mut out: Vec<(u64, Vec<(u64, Vec<u64>)>)> = Vec::new();
+fn blocks(elements: Vec<GmshElement>) -> Vec<GmshBlock> {
+    let mut out: Vec<GmshBlock> = Vec::new();
     for (ty, tag, nodes) in elements {
         match out.iter_mut().find(|(t, _)| *t == ty) {
             Some((_, b)) => b.push((tag, nodes)),
