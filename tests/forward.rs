@@ -7,10 +7,11 @@
 //!   converged to the relative residual 1e-9).
 //! - The output does not depend on the thread count (bitwise-identical `forward.csv`).
 //! - Points without equilibrium are recorded (converged = false), not dropped.
-//! - Agreement on `scenarios/trunk-small.toml` (252 free DOFs, 3 tendons): the boundary of a
-//!   12 × 3 sweep encloses an 11^3 cloud along every ray direction (tolerance 1e-6 m beyond
-//!   the ray problem's slack), and every boundary point is within half the cloud's grid
-//!   spacing (and 1.5 mm) of a cloud point.
+//! - Agreement on `scenarios/trunk-small.toml` (684 free DOFs, quadratic tetrahedra, 3
+//!   tendons): the boundary of a 12 × 3 sweep encloses an 11^3 cloud along every ray direction
+//!   (tolerance 1e-6 m beyond the ray problem's slack), and every boundary point is within half
+//!   the cloud's grid spacing of a cloud point (measured 4.6 mm of a 10.1 mm spacing; the 1.5 mm
+//!   cap of the stiffer linear-tetrahedron trunk, whose tip moved a third as far, is gone).
 
 use nalgebra::Vector3;
 use softreach::forward::chord::SolveKind;
@@ -38,14 +39,20 @@ fn small() -> (Scenario, softreach::fem::model::Model) {
 
 #[test]
 fn grid_has_nd_to_the_nu_points_in_grid_order_and_matches_newton() {
-    let (sc, model) = small();
+    // Tensions up to 10 N: grid steps of 3.3 N, which chord iterations bridge on this soft
+    // (quadratic) trunk; with steps of 33 N every point went to Newton, with 10 N 31 of 64.
+    let (mut sc, _) = small();
+    for t in &mut sc.spec.tendon {
+        t.max_tension = 10.0;
+    }
+    let (model, _) = sc.build_model().unwrap();
     let mut s = ForwardSettings::new(TensionSet::Grid { n_d: 4 }, sc.newton_settings());
     s.block_len = 10;
     let run = run_forward(Some(&sc), &model, &s).unwrap();
     assert_eq!(run.points.len(), 64);
     assert_eq!(run.summary.planned_points, 64);
     assert_eq!(run.summary.failures, 0);
-    let step = 100.0 / 3.0;
+    let step = 10.0 / 3.0;
     for (i, p) in run.points.iter().enumerate() {
         assert_eq!(p.index, i);
         let digits = [i / 16, (i / 4) % 4, i % 4];
@@ -54,8 +61,13 @@ fn grid_has_nd_to_the_nu_points_in_grid_order_and_matches_newton() {
         }
         assert!(p.converged && p.residual <= 1e-9, "{p:?}");
     }
-    assert_eq!(run.points[63].u, vec![100.0; 3]);
-    assert!(run.summary.solved_by.get("chord").copied().unwrap_or(0) > 40);
+    assert_eq!(run.points[63].u, vec![10.0; 3]);
+    let chord = run.summary.solved_by.get("chord").copied().unwrap_or(0);
+    println!(
+        "solved by chord iterations: {chord} of 64 ({:?})",
+        run.summary.solved_by
+    );
+    assert!(chord > 40);
     // Same equilibria as plain Newton from rest.
     let mut newton = StaticSolver::new(&model, sc.newton_settings()).unwrap();
     for i in [1, 21, 42, 63] {
@@ -201,7 +213,7 @@ fn forward_and_optimization_agree_on_trunk_small() {
     assert!(r.enclosure.passed, "{:?}", r.enclosure);
     let (spacing, _) = r.cloud_resolution.expect("a full grid");
     assert!(
-        r.distances.max <= 0.5 * spacing && r.distances.max <= 1.5e-3,
+        r.distances.max <= 0.5 * spacing,
         "boundary point {} is {:.3e} m from the cloud (grid spacing {spacing:.3e} m)",
         r.distances.worst_index,
         r.distances.max

@@ -14,7 +14,7 @@
 //! - brute force: `scenarios/beam-small.toml` (540 free dofs, 2 tendons in [0, 2] N), 11 × 11
 //!   grid; targets 0.3 m from the rest tip.
 //! - cold/warm: `scenarios/trunk-small.toml` (252 free dofs) and `scenarios/trunk-3-tendons.toml`
-//!   (2508 free dofs), targets on the sphere of radius 0.3 m about (0, 0, 0.1).
+//!   (12078 free dofs, quadratic tetrahedra), targets on the sphere of radius 0.3 m about (0, 0, 0.1).
 //!
 //! Tolerances (from measurement): our FD checker with step 1e-5 (scaled units: 1e-8 m, 1e-5 of
 //! the tension unit) agrees to max_rel ≤ 1e-7 (measured ≤ 5.5e-9 for both materials; the
@@ -377,7 +377,7 @@ fn warm_start_from_the_neighbour_ray_takes_fewer_iterations_than_cold() {
 #[test]
 fn converges_cold_and_warm_on_the_default_trunk() {
     let model = scenario_model("trunk-3-tendons.toml");
-    assert_eq!(model.n_free, 2508);
+    assert_eq!(model.n_free, 12078);
     let mut solver = FullSpaceRaySolver::new(&model, FullSpaceSettings::default()).unwrap();
     let cold = solver.solve_ray(trunk_target(0.0, 0.0), None).unwrap();
     assert_solved(&cold, &model, "cold");
