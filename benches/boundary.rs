@@ -1,10 +1,12 @@
-//! Boundary-sweep benchmark: the paper's 3-tendon trunk at the default mesh (2508 free DOFs),
-//! 72 × 12 = 864 rays, full-space Ipopt ray solver.
+//! Boundary-sweep benchmark: the paper's 3-tendon trunk at the default mesh (quadratic
+//! tetrahedra, 12078 free DOFs), 72 × 12 = 864 rays.
 //!
 //! Run: `cargo bench --bench boundary` (the full sweep), or
 //! `cargo bench --bench boundary -- --n-z 24 --n-x 4 [--scenario FILE] [--out DIR]` for a
 //! smaller one (`--out` also writes the usual boundary outputs there; `--solver full|reduced`,
-//! default reduced; `--threads N` for the reduced solver; `--gap-samples 0` for the sweep alone).
+//! default reduced; `--threads N` for the reduced solver; `--gap-samples 0` for the sweep alone;
+//! `--order 1|2 --layers L --rings R` to change the mesh, e.g. `--order 1 --layers 44 --rings 2`
+//! for the former linear default).
 //! Prints the wall time, time and Ipopt iterations per ray, and warm vs cold starts.
 
 use softreach::scenario::Scenario;
@@ -38,6 +40,15 @@ fn main() {
     if let Some(n) = arg("--n-x") {
         sc.spec.rays.n_x = n.parse().expect("--n-x");
     }
+    if let Some(o) = arg("--order") {
+        sc.spec.mesh.order = Some(o.parse().expect("--order 1|2"));
+    }
+    if let Some(n) = arg("--layers") {
+        sc.spec.mesh.layers = Some(n.parse().expect("--layers"));
+    }
+    if let Some(n) = arg("--rings") {
+        sc.spec.mesh.rings = Some(n.parse().expect("--rings"));
+    }
     if let Some(n) = arg("--gap-samples") {
         sc.spec.rays.gap_samples = n.parse().expect("--gap-samples");
     }
@@ -57,10 +68,11 @@ fn main() {
     let setup = t0.elapsed().as_secs_f64();
     let n_rays = settings.n_z * settings.n_x;
     println!(
-        "{}: {} solver, {} thread(s), {} free dofs, {} rays ({} x {}), setup {:.2} s",
+        "{}: {} solver, {} thread(s), {:?} elements, {} free dofs, {} rays ({} x {}), setup {:.2} s",
         path.display(),
         kind.as_str(),
         threads,
+        model.mesh.order(),
         model.n_free,
         n_rays,
         settings.n_z,

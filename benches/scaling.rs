@@ -1,8 +1,10 @@
-//! Scaling benchmark: both ray solvers on the 3-tendon trunk at about 1k, 2.5k (the default
-//! 2508), 10k and 30k free DOFs, and the reduced solver against the number of rays; plus the
-//! full-space Ipopt option comparison (`--tune`).
+//! Scaling benchmark: both ray solvers on the 3-tendon trunk with linear tetrahedra at about 1k,
+//! 2.5k (the former default), 10k and 30k free DOFs and with quadratic ones at 4k, 12k (the
+//! default) and 24k, and the reduced solver against the number of rays; plus the full-space
+//! Ipopt option comparison (`--tune`).
 //!
-//! Run: `cargo bench --bench scaling` (every size; `-- --quick` for 1k and 2.5k only; `--full-only`
+//! Run: `cargo bench --bench scaling` (every size; `-- --quick` for P1 1k, 2.5k and P2 4k, 12k;
+//! `--full-only`
 //! for the full-space rows alone, with the structured and the MUMPS KKT solver), or
 //! `cargo bench --bench scaling -- --tune [--variants a,b,..]` for the Ipopt option table.
 //!
@@ -12,7 +14,8 @@
 //! path) in one thread, with gap filling off (`gap_samples = 0`), so every row solves a fixed
 //! set of rays. A subset is the first N solves of the sweep in its visiting order (stopped
 //! through the run's stop flag): for the full-space solver the first 13 rays of the 72 × 12
-//! sweep (1 cold start, 12 warm starts 5° apart, as in a real sweep); at 30k DOFs 5 rays.
+//! sweep (1 cold start, 12 warm starts 5° apart, as in a real sweep); at 30k (P1) and 24k (P2)
+//! DOFs 5 rays, and the reduced solver the first great circle (72 rays).
 //! CPU time is user + system of the child during the run (/proc/self/stat, 100 ticks/s).
 //! Prints markdown tables.
 
@@ -54,15 +57,32 @@ fn vm_hwm_kb() -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// The trunk meshes: (layers, rings) → about 1k, 2.5k, 10k and 30k free DOFs (as in
-/// `benches/statics.rs`).
-const SIZES: [(usize, usize); 4] = [(17, 2), (44, 2), (90, 3), (164, 4)];
+/// The trunk meshes: (order, layers, rings). Linear tetrahedra at about 1k, 2.5k (the former
+/// default), 10k and 30k free DOFs; quadratic ones at 4k, 12k (the default) and 24k.
+const SIZES: [(usize, usize, usize); 7] = [
+    (1, 17, 2),
+    (1, 44, 2),
+    (1, 90, 3),
+    (1, 164, 4),
+    (2, 11, 2),
+    (2, 33, 2),
+    (2, 66, 2),
+];
+
+/// The sizes `--quick` runs.
+const QUICK: [(usize, usize, usize); 4] = [(1, 17, 2), (1, 44, 2), (2, 11, 2), (2, 33, 2)];
+
+/// The largest meshes (30k linear, 24k quadratic) solve fewer rays.
+fn large(order: usize, layers: usize, rings: usize) -> bool {
+    (order, layers, rings) == (1, 164, 4) || (order, layers, rings) == (2, 66, 2)
+}
 
 /// The scenario (default `scenarios/trunk-3-tendons.toml`) with the trunk mesh resized and gap
 /// filling off.
-fn scenario(layers: usize, rings: usize, n_z: usize, n_x: usize) -> Scenario {
+fn scenario(order: usize, layers: usize, rings: usize, n_z: usize, n_x: usize) -> Scenario {
     let path = arg("--scenario").unwrap_or_else(|| "scenarios/trunk-3-tendons.toml".into());
     let mut sc = Scenario::load(std::path::Path::new(&path)).expect("scenario");
+    sc.spec.mesh.order = Some(order);
     sc.spec.mesh.layers = Some(layers);
     sc.spec.mesh.rings = Some(rings);
     sc.spec.rays.n_z = n_z;
@@ -135,7 +155,8 @@ fn apply(s: &mut FullSpaceSettings, name: &str) {
 /// One configuration in this process: prints `RESULT k=v ...` and, with `--points`, one
 /// `PT index px py pz` line per solve.
 fn child() {
-    let layers: usize = parsed("--layers").unwrap_or(44);
+    let order: usize = parsed("--order").unwrap_or(2);
+    let layers: usize = parsed("--layers").unwrap_or(33);
     let rings: usize = parsed("--rings").unwrap_or(2);
     let n_z: usize = parsed("--n-z").unwrap_or(72);
     let n_x: usize = parsed("--n-x").unwrap_or(12);
@@ -145,7 +166,7 @@ fn child() {
         .unwrap_or_default();
     let threads: usize = parsed("--threads").unwrap_or(1);
     let kkt: KktSolver = parsed("--kkt").unwrap_or_default();
-    let sc = scenario(layers, rings, n_z, n_x);
+    let sc = scenario(order, layers, rings, n_z, n_x);
     let t0 = Instant::now();
     let (model, _) = sc.build_model().expect("model");
     let settings = boundary_settings(&sc, &model).expect("settings");
@@ -323,20 +344,21 @@ fn strings(a: &[&str]) -> Vec<String> {
 
 /// The scaling tables.
 fn scaling(quick: bool, full_only: bool) {
-    let sizes: &[(usize, usize)] = if quick { &SIZES[..2] } else { &SIZES };
-    let full_limit = |rings: usize| if rings >= 4 { 5 } else { 13 };
-    let reduced_limit = |rings: usize| if rings >= 4 { Some(72) } else { None };
-    let mut rows: Vec<(String, Outcome)> = Vec::new();
-    for &(layers, rings) in sizes {
+    let sizes: &[(usize, usize, usize)] = if quick { &QUICK } else { &SIZES };
+    let mut rows: Vec<(String, String, Outcome)> = Vec::new();
+    for &(order, layers, rings) in sizes {
+        let big = large(order, layers, rings);
+        let fl = if big { 5 } else { 13 };
+        let rl = big.then_some(72);
         let mesh = [
+            "--order".into(),
+            order.to_string(),
             "--layers".into(),
             layers.to_string(),
             "--rings".into(),
             rings.to_string(),
         ];
         let mut jobs: Vec<(String, Vec<String>)> = Vec::new();
-        let rl = reduced_limit(rings);
-        let fl = full_limit(rings);
         if !full_only {
             let mut a = strings(&["--solver", "reduced"]);
             if let Some(l) = rl {
@@ -375,23 +397,25 @@ fn scaling(quick: bool, full_only: bool) {
         for (label, mut a) in jobs {
             a.extend(mesh.iter().cloned());
             if let Some(o) = run_child(&a) {
-                rows.push((label, o));
+                rows.push((format!("P{order} {layers}×{rings}"), label, o));
             }
         }
     }
     println!();
     println!("### Both solvers against mesh size (3-tendon trunk, 1 thread, gap filling off)\n");
     println!(
-        "| free DOFs | tets | run | solves | wall | CPU | wall per ray (mean) | median ray | \
+        "| mesh | free DOFs | tets | run | solves | wall | CPU | wall per ray (mean) | median ray | \
          first (cold) ray | median warm ray | iterations per ray (mean; warm median) | \
          factorizations per ray | failed | cold retries | peak RSS | faer LLT |"
     );
-    println!("|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for (label, o) in &rows {
+    println!(
+        "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for (mesh, label, o) in &rows {
         let n = o.f("solves").max(1.0);
         let fact = o.f("fact");
         println!(
-            "| {} | {} | {label} | {} | {:.2} s | {:.2} s | {:.1} ms | {:.2} ms | {:.0} ms ({} it) | \
+            "| {mesh} | {} | {} | {label} | {} | {:.2} s | {:.2} s | {:.1} ms | {:.2} ms | {:.0} ms ({} it) | \
              {:.2} ms | {:.2}; {} | {} | {} | {} | {:.0} MB | {:.2} ms |",
             o.s("dofs"),
             o.s("tets"),
@@ -441,7 +465,7 @@ fn scaling(quick: bool, full_only: bool) {
     }
     println!();
     println!(
-        "### Reduced solver against the number of rays (2508 free DOFs, 1 thread, gap filling off)\n"
+        "### Reduced solver against the number of rays (default mesh, 1 thread, gap filling off)\n"
     );
     println!(
         "| rays | wall | CPU | wall per ray (mean) | median ray | iterations per ray | \
@@ -473,17 +497,13 @@ fn tune() {
          warm_push=1e-9,mu_init=1e-6,warm_push+mu=1e-9,linear_solver=ma27"
             .into()
     });
-    let layers: usize = parsed("--layers").unwrap_or(44);
+    let order: usize = parsed("--order").unwrap_or(2);
+    let layers: usize = parsed("--layers").unwrap_or(33);
     let rings: usize = parsed("--rings").unwrap_or(2);
     let mut base: Option<Vec<[f64; 3]>> = None;
     println!(
-        "\n### Full-space Ipopt options ({} free-DOF trunk, first {limit} rays of 72 × 12, \
-         1 cold + warm chain)\n",
-        if (layers, rings) == (44, 2) {
-            "2508".to_string()
-        } else {
-            format!("{layers}×{rings}")
-        }
+        "\n### Full-space Ipopt options (P{order} {layers}×{rings} trunk, first {limit} rays of \
+         72 × 12, 1 cold + warm chain)\n"
     );
     println!(
         "| variant | solves | run wall | CPU | median warm ray | mean per ray | first (cold) ray | \
@@ -497,6 +517,8 @@ fn tune() {
             name.to_string(),
             "--limit".into(),
             limit.to_string(),
+            "--order".into(),
+            order.to_string(),
             "--layers".into(),
             layers.to_string(),
             "--rings".into(),
