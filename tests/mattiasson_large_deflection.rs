@@ -133,11 +133,28 @@ fn tip_displacements_follow_the_elastica() {
         "mesh {MESH:?}: EI = {ei:.5} N m², EI_eff = {ei_eff:.5} N m² (ratio {:.4})",
         ei_eff / ei
     );
+    follow_elastica("P1", ei_eff, TOL, |material, p| model(material, p));
+    println!("total {:.2} s", t0.elapsed().as_secs_f64());
+}
+
+/// Quadratic tetrahedra, no calibration: EI = E h⁴/12, ν = 0.45, cells 120 × 2 × 2.
+#[test]
+fn elastica_with_quadratic_elements_and_the_cross_section_ei() {
+    let ei = E * H.powi(4) / 12.0;
+    follow_elastica("P2", ei, 0.015, |material, p| {
+        model_on(2, [120, 2, 2], 0.45, material, p)
+    });
+}
+
+/// Solve at PL²/EI = 1, 2, 5 (continuing each from the previous load) for StVK and
+/// neo-Hookean on the models `build(material, P)` gives, and check v/L and (L − x)/L against
+/// Mattiasson within `tol` (relative).
+fn follow_elastica(label: &str, ei: f64, tol: f64, build: impl Fn(&str, f64) -> Model) {
     for material in ["stvk", "neo-hookean"] {
         let mut prev: Option<Vec<f64>> = None;
         for (k, v_ref, s_ref) in MATTIASSON {
             let t = Instant::now();
-            let m = model(material, k * ei_eff / (L * L));
+            let m = build(material, k * ei / (L * L));
             let mut solver = StaticSolver::new(&m, NewtonSettings::default()).unwrap();
             let start = match &prev {
                 Some(q) => Start::From { q, u: &[] },
@@ -152,7 +169,7 @@ fn tip_displacements_follow_the_elastica() {
             let (ux, uz) = tip_displacement(&m, &eq.q);
             let (v, s) = (-uz / L, -ux / L);
             println!(
-                "{material:12} PL²/EI_eff = {k}: v/L = {v:.5} (ref {v_ref}, {:+.2} %), (L−x)/L = {s:.5} (ref {s_ref}, {:+.2} %); {} load steps, {} iterations, {:.2} s",
+                "{label} {material:12} PL²/EI = {k}: v/L = {v:.5} (ref {v_ref}, {:+.2} %), (L−x)/L = {s:.5} (ref {s_ref}, {:+.2} %); {} load steps, {} iterations, {:.2} s",
                 100.0 * (v / v_ref - 1.0),
                 100.0 * (s / s_ref - 1.0),
                 eq.load_steps,
@@ -160,52 +177,12 @@ fn tip_displacements_follow_the_elastica() {
                 t.elapsed().as_secs_f64()
             );
             assert!(
-                (v / v_ref - 1.0).abs() < TOL,
-                "{material} PL²/EI = {k}: v/L = {v:.5}, ref {v_ref}"
+                (v / v_ref - 1.0).abs() < tol,
+                "{label} {material} PL²/EI = {k}: v/L = {v:.5}, ref {v_ref}"
             );
             assert!(
-                (s / s_ref - 1.0).abs() < TOL,
-                "{material} PL²/EI = {k}: (L−x)/L = {s:.5}, ref {s_ref}"
-            );
-            prev = Some(eq.q);
-        }
-    }
-    println!("total {:.2} s", t0.elapsed().as_secs_f64());
-}
-
-/// Quadratic tetrahedra, no calibration: EI = E h⁴/12, ν = 0.45, cells 120 × 2 × 2.
-#[test]
-fn elastica_with_quadratic_elements_and_the_cross_section_ei() {
-    let cells = [120, 2, 2];
-    let ei = E * H.powi(4) / 12.0;
-    for material in ["stvk", "neo-hookean"] {
-        let mut prev: Option<Vec<f64>> = None;
-        for (k, v_ref, s_ref) in MATTIASSON {
-            let t = Instant::now();
-            let m = model_on(2, cells, 0.45, material, k * ei / (L * L));
-            let mut solver = StaticSolver::new(&m, NewtonSettings::default()).unwrap();
-            let start = match &prev {
-                Some(q) => Start::From { q, u: &[] },
-                None => Start::Rest,
-            };
-            let eq = solver.solve(&m, &[], start).unwrap();
-            assert!(eq.converged);
-            let (ux, uz) = tip_displacement(&m, &eq.q);
-            let (v, s) = (-uz / L, -ux / L);
-            println!(
-                "P2 {material:12} PL²/EI = {k}: v/L = {v:.5} (ref {v_ref}, {:+.2} %), (L−x)/L = {s:.5} (ref {s_ref}, {:+.2} %); {} iterations, {:.2} s",
-                100.0 * (v / v_ref - 1.0),
-                100.0 * (s / s_ref - 1.0),
-                eq.iterations,
-                t.elapsed().as_secs_f64()
-            );
-            assert!(
-                (v / v_ref - 1.0).abs() < 0.015,
-                "P2 {material} PL²/EI = {k}: v/L = {v:.5}, ref {v_ref}"
-            );
-            assert!(
-                (s / s_ref - 1.0).abs() < 0.015,
-                "P2 {material} PL²/EI = {k}: (L−x)/L = {s:.5}, ref {s_ref}"
+                (s / s_ref - 1.0).abs() < tol,
+                "{label} {material} PL²/EI = {k}: (L−x)/L = {s:.5}, ref {s_ref}"
             );
             prev = Some(eq.q);
         }
