@@ -133,7 +133,7 @@ fn tip_displacements_follow_the_elastica() {
         "mesh {MESH:?}: EI = {ei:.5} N m², EI_eff = {ei_eff:.5} N m² (ratio {:.4})",
         ei_eff / ei
     );
-    follow_elastica("P1", ei_eff, TOL, |material, p| model(material, p));
+    follow_elastica("P1", ei_eff, TOL, model);
     println!("total {:.2} s", t0.elapsed().as_secs_f64());
 }
 

@@ -37,7 +37,6 @@ pub(crate) fn expected_box() -> RawMesh {
         ],
         edge_nodes: vec![],
         skipped_cells: 5,
-        ..Default::default()
     }
 }
 
