@@ -140,6 +140,21 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Check a boundary ray by ray against a point cloud: no cloud point may be closer to a
+    /// ray's target than the ray's boundary point. Exit 0 when none is, 1 when some are, 2 on
+    /// bad input.
+    Verify {
+        /// boundary.csv (needs the vx,vy,vz and px,py,pz columns).
+        boundary: PathBuf,
+        /// The cloud: forward.csv, another boundary.csv, or any CSV with px,py,pz.
+        cloud: PathBuf,
+        /// A cloud point beats a ray when it is closer to the target by more than this (m).
+        #[arg(long, default_value_t = 1e-6)]
+        tol: f64,
+        /// Print a JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Forward method: solve every tension vector of a grid (or random samples) and collect
     /// the tip positions (forward.csv, forward.vtp, summary.json).
     Forward {
@@ -289,6 +304,12 @@ fn main() -> ExitCode {
             json,
         } => cmd_reach(&mut out, &scenario, &target, tol, json),
         Command::Compare { a, b, tol, json } => cmd_compare(&mut out, &a, &b, tol, json),
+        Command::Verify {
+            boundary,
+            cloud,
+            tol,
+            json,
+        } => cmd_verify(&mut out, &boundary, &cloud, tol, json),
         Command::Forward {
             scenario,
             out: dir,
@@ -693,6 +714,11 @@ fn cmd_boundary(
             if p.index >= rows.len() {
                 rows.push(p.clone());
                 failed += usize::from(p.label.as_str() == "failed");
+            } else {
+                // A row the neighbour pass improved.
+                failed -= usize::from(rows[p.index].label.as_str() == "failed");
+                failed += usize::from(p.label.as_str() == "failed");
+                rows[p.index] = p.clone();
             }
             progress.update(done, planned, failed);
             // Finished rows reach the disk every few seconds, so even a killed run can resume.
@@ -772,6 +798,7 @@ fn cmd_boundary(
         t0.elapsed().as_secs_f64(),
         s.seconds_per_solve
     );
+    let certified = print_certificate(out, s);
     wln!(
         out,
         "wrote         {}/{{boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg}}",
@@ -788,10 +815,60 @@ fn cmd_boundary(
         );
         return Ok(ExitCode::from(130));
     }
-    if s.counters.failed > 0 {
+    if s.counters.failed > 0 || !certified {
         return Ok(ExitCode::from(4));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Print the seeding, the neighbour passes and the optimality certificate of a boundary run;
+/// warn (naming the rays) when a point is beaten. Returns whether the certificate holds.
+fn print_certificate(out: &mut String, s: &softreach::workspace::run::BoundarySummary) -> bool {
+    let c = &s.counters;
+    wln!(
+        out,
+        "seeds         {} equilibria ({}^{} grid) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
+        s.seeding.seeds,
+        s.seeding.n_d,
+        s.mesh.tendons,
+        s.seeding.seconds,
+        c.seed_resolves,
+        c.seed_wins,
+        c.seed_resolve_seconds
+    );
+    let rounds: Vec<String> = s
+        .pass_rounds
+        .iter()
+        .map(|r| format!("{} {}: {}/{}", r.after, r.round, r.improved, r.resolved))
+        .collect();
+    wln!(
+        out,
+        "neighbours    {} re-solves, {} improved, {:.2} s (rounds, improved/solved: {})",
+        c.neighbour_resolves,
+        c.neighbour_wins,
+        c.neighbour_seconds,
+        if rounds.is_empty() {
+            "none".to_string()
+        } else {
+            rounds.join(", ")
+        }
+    );
+    let k = &s.certificate;
+    wln!(
+        out,
+        "certificate   {} of {} points beaten by another point or seed (tolerance {:.1e} m); worst min_w |w - v| - d = {:.3e} m",
+        k.violations,
+        k.checked,
+        k.tol,
+        k.worst
+    );
+    if !k.passes() {
+        eprintln!(
+            "warning: {} points are not the closest point to their target (worst by {:.3e} m); rays {:?}",
+            k.violations, -k.worst, k.violating_rays
+        );
+    }
+    k.passes()
 }
 
 /// Load a scenario with the `boundary` overrides applied.
@@ -1060,6 +1137,7 @@ fn cmd_merge(
         "wall time     {:.2} s (merge and gaps)",
         t0.elapsed().as_secs_f64()
     );
+    let certified = print_certificate(out, s);
     wln!(
         out,
         "wrote         {}/{{boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg}}",
@@ -1069,7 +1147,7 @@ fn cmd_merge(
         eprintln!("interrupted while filling gaps; run merge again");
         return Ok(ExitCode::from(130));
     }
-    if s.counters.failed > 0 {
+    if s.counters.failed > 0 || !certified {
         return Ok(ExitCode::from(4));
     }
     Ok(ExitCode::SUCCESS)
@@ -1204,6 +1282,62 @@ fn cmd_compare(
         );
     }
     Ok(if within {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn cmd_verify(
+    out: &mut String,
+    boundary: &Path,
+    cloud: &Path,
+    tol: f64,
+    json: bool,
+) -> Result<ExitCode, Error> {
+    if !(tol >= 0.0 && tol.is_finite()) {
+        return Err(Error::Usage("--tol must be a length >= 0 in m".into()));
+    }
+    let c = softreach::workspace::certificate::verify_files(boundary, cloud, tol)?;
+    if json {
+        let js = json!({ "boundary": boundary, "cloud": cloud, "passed": c.passes(), "check": c });
+        wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
+    } else {
+        wln!(
+            out,
+            "checked       {} boundary rows against {} cloud points",
+            c.checked,
+            c.against
+        );
+        wln!(
+            out,
+            "beaten        {} rows (a cloud point closer to the target by more than {:.1e} m)",
+            c.violations,
+            c.tol
+        );
+        wln!(
+            out,
+            "worst         min_w |w - v| - d = {:.6e} m{}",
+            c.worst,
+            c.worst_row
+                .map(|r| format!(" at row {r}"))
+                .unwrap_or_default()
+        );
+        if !c.passes() {
+            wln!(out, "rows          {:?}", c.violating_rows);
+            wln!(out, "rays          {:?}", c.violating_rays);
+        }
+        wln!(
+            out,
+            "verdict       {}",
+            if c.passes() {
+                "every ray holds"
+            } else {
+                "BEATEN"
+            }
+        );
+    }
+    Ok(if c.passes() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

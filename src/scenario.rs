@@ -25,6 +25,8 @@ pub const MAX_GENERATED_TETS: usize = 1_000_000;
 /// Most radiating points of a sweep, `n_z × n_x` (the paper uses 864).
 pub const MAX_RAYS: usize = 1_000_000;
 
+/// Most seeds of a sweep, `seed_nd^n_u` (each keeps an equilibrium in memory).
+pub const MAX_SEEDS: usize = 100_000;
 /// Most gap-filling points per gap, `gap_samples`.
 pub const MAX_GAP_SAMPLES: usize = 10_000;
 
@@ -194,6 +196,20 @@ pub struct RaysSpec {
     /// A gap point closer than this to its target (m) lies inside the workspace and is labelled
     /// `interior`. Default: 1e-3 times the gap threshold.
     pub interior_tol: Option<f64>,
+    /// Seeds: equilibria on an `seed_nd^n_u` grid over the tension box (its vertices
+    /// included), solved before the sweep; a ray whose solution a seed beats is solved again
+    /// from that seed. 0 turns seeding off. Default: the largest grid with at most half as
+    /// many points as rays (at least 2, the vertices), about a tenth of the sweep's cost.
+    pub seed_nd: Option<usize>,
+    /// After the sweep and after gap filling, solve again every point whose target is closer
+    /// to another point found (or a seed) than to its own solution, in rounds until none
+    /// improves. Default true.
+    #[serde(default = "default_neighbour_pass")]
+    pub neighbour_pass: bool,
+}
+
+fn default_neighbour_pass() -> bool {
+    true
 }
 
 fn default_n_z() -> usize {
@@ -216,6 +232,8 @@ impl Default for RaysSpec {
             gap_threshold: None,
             gap_samples: default_gap_samples(),
             interior_tol: None,
+            seed_nd: None,
+            neighbour_pass: default_neighbour_pass(),
         }
     }
 }
@@ -641,6 +659,18 @@ impl Scenario {
                     r.gap_samples
                 ),
             ));
+        }
+        if let Some(n_d) = r.seed_nd {
+            let points = n_d.checked_pow(s.tendon.len() as u32);
+            if n_d == 1 || !points.is_some_and(|n| n <= MAX_SEEDS) {
+                return Err(self.error_at(
+                    &[Name("rays"), Name("seed_nd")],
+                    format!(
+                        "must be 0 (no seeds) or at least 2 (both tension bounds) with seed_nd^{} at most {MAX_SEEDS} seeds, got {n_d}",
+                        s.tendon.len()
+                    ),
+                ));
+            }
         }
         for (i, t) in s.tendon.iter().enumerate() {
             let at = |k: &'static str| [Name("tendon"), Index(i), Name(k)];

@@ -82,6 +82,10 @@ pub struct ForwardSettings {
     /// Newton settings: the convergence tolerance and the fallback solver.
     #[serde(serialize_with = "serialize_newton")]
     pub newton: NewtonSettings,
+    /// Keep every converged point's equilibrium q in [`ForwardRun::states`] (for warm starts
+    /// of the ray solvers from the cloud; costs n_free floats per point). Default false.
+    #[serde(skip)]
+    pub keep_states: bool,
 }
 
 fn serialize_newton<S: serde::Serializer>(
@@ -109,6 +113,7 @@ impl ForwardSettings {
             predictor_order: 2,
             chord: ChordSettings::default(),
             newton,
+            keep_states: false,
         }
     }
 
@@ -368,6 +373,10 @@ pub struct ForwardRun {
     pub points: Vec<ForwardPoint>,
     /// The summary.
     pub summary: ForwardSummary,
+    /// With [`ForwardSettings::keep_states`]: the equilibrium displacements (m, (n_free,)) of
+    /// `points[i]`, None where it did not converge or was kept from an interrupted run; else
+    /// empty.
+    pub states: Vec<Option<Vec<f64>>>,
 }
 
 /// Extrapolate from the last equilibria `(u, q)` (newest first) when the walk goes on along
@@ -407,8 +416,9 @@ fn predict(hist: &VecDeque<(Vec<f64>, Vec<f64>)>, u: &[f64], order: usize, q: &m
 }
 
 /// Logs progress every 5 % of the points.
-/// A solved block's points and work, or None when it was abandoned (stop requested).
-type BlockResult = Option<(Vec<ForwardPoint>, SolveCounters)>;
+/// A solved block's points, work and (with [`ForwardSettings::keep_states`]) equilibria, or
+/// None when it was abandoned (stop requested).
+type BlockResult = Option<(Vec<ForwardPoint>, SolveCounters, Vec<Option<Vec<f64>>>)>;
 
 struct Progress<'a> {
     done: AtomicUsize,
@@ -444,6 +454,7 @@ fn run_block(
     let mut hist: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::with_capacity(4);
     let mut q = vec![0.0; model.n_free];
     let mut out = Vec::with_capacity(block.len());
+    let mut states = Vec::new();
     for w in block {
         if stop.load(Ordering::Relaxed) {
             return Ok(None); // abandoned: a resumed run solves the whole block again
@@ -458,6 +469,9 @@ fn run_block(
         let prev = hist.front().map(|(u0, q0)| (q0.as_slice(), u0.as_slice()));
         let o = solver.solve(model, u, &mut q, prev);
         let converged = o.kind != SolveKind::Failed;
+        if settings.keep_states {
+            states.push(converged.then(|| q.clone()));
+        }
         let p = if converged {
             let mut entry = if hist.len() >= 3 {
                 hist.pop_back().expect("three entries")
@@ -484,7 +498,7 @@ fn run_block(
         });
         progress.tick();
     }
-    Ok(Some((out, solver.counters)))
+    Ok(Some((out, solver.counters, states)))
 }
 
 /// Run the forward method on `model`.
@@ -563,24 +577,31 @@ pub fn resume_forward(
             .par_iter()
             .zip(&kept)
             .map(|(b, k)| match k {
-                Some(points) => Ok(Some((points.clone(), SolveCounters::default()))),
+                Some(points) => Ok(Some((points.clone(), SolveCounters::default(), Vec::new()))),
                 None => run_block(model, settings, &plan, b.clone(), &progress, stop),
             })
             .collect()
     });
-    let mut points = Vec::with_capacity(walk.len());
+    let mut rows: Vec<(ForwardPoint, Option<Vec<f64>>)> = Vec::with_capacity(walk.len());
     let mut counters = SolveCounters::default();
     let mut interrupted = false;
     for r in results {
         match r? {
-            Some((p, c)) => {
-                points.extend(p);
+            Some((p, c, q)) => {
+                let q = q.into_iter().map(Some).chain(std::iter::repeat(None));
+                rows.extend(p.into_iter().zip(q).map(|(p, q)| (p, q.flatten())));
                 counters.add(&c);
             }
             None => interrupted = true,
         }
     }
-    points.sort_unstable_by_key(|p| p.index);
+    rows.sort_unstable_by_key(|(p, _)| p.index);
+    let (points, states): (Vec<ForwardPoint>, Vec<Option<Vec<f64>>>) = rows.into_iter().unzip();
+    let states = if settings.keep_states {
+        states
+    } else {
+        Vec::new()
+    };
     let wall = t0.elapsed().as_secs_f64();
     let failed: Vec<usize> = points
         .iter()
@@ -618,7 +639,11 @@ pub fn resume_forward(
         counters.factorizations,
         summary.mean_iterations
     );
-    Ok(ForwardRun { points, summary })
+    Ok(ForwardRun {
+        points,
+        summary,
+        states,
+    })
 }
 
 /// CSV header for `n_u` tensions.

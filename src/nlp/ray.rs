@@ -757,6 +757,14 @@ pub trait RaySolver {
         let _ = u;
         Ok(None)
     }
+
+    /// A warm state from a known equilibrium: tensions `u` (N, (n_u,)) and displacements `q`
+    /// (m, (n_free,)) in equilibrium at `u` (e.g. a seed of the forward method). No solve; None
+    /// when the solver cannot start from it.
+    fn state_from_equilibrium(&mut self, u: &[f64], q: &[f64]) -> Option<Self::State> {
+        let _ = (u, q);
+        None
+    }
 }
 
 /// Settings of [`FullSpaceRaySolver`], fixed at construction.
@@ -946,15 +954,25 @@ impl RaySolver for FullSpaceRaySolver<'_> {
             Ok(eq) if eq.converged => eq,
             _ => return Ok(None),
         };
-        let n = u.len() + model.n_free;
+        Ok(self.state_from_equilibrium(u, &eq.q))
+    }
+
+    /// The scaled point of `(u, q)` with zero multipliers (Ipopt's warm start then rebuilds
+    /// them from its barrier parameter).
+    fn state_from_equilibrium(&mut self, u: &[f64], q: &[f64]) -> Option<RayState> {
+        let n_free = self.nlp.model().n_free;
+        if q.len() != n_free {
+            return None;
+        }
+        let n = u.len() + n_free;
         let mut x = vec![0.0; n];
-        self.nlp.scale_into(u, &eq.q, &mut x);
-        Ok(Some(RayState {
+        self.nlp.scale_into(u, q, &mut x);
+        Some(RayState {
             x,
             z_l: vec![0.0; n],
             z_u: vec![0.0; n],
-            lambda: vec![0.0; model.n_free],
-        }))
+            lambda: vec![0.0; n_free],
+        })
     }
 
     fn solve_ray(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {

@@ -152,10 +152,17 @@ pub struct CsvPoint {
     pub label: String,
     /// Effector position (m).
     pub p: Vector3<f64>,
+    /// The target v (m), when the file has `vx,vy,vz` (a boundary file).
+    pub v: Option<Vector3<f64>>,
+    /// The parent ray, when the file has a `parent` column.
+    pub parent: Option<usize>,
+    /// Whether the point is a solution: not labelled `failed` and not `converged = false`.
+    pub usable: bool,
 }
 
-/// Read `px,py,pz` (and index, kind, label when present) from a CSV with a header row.
-/// Errors name the file, line and column.
+/// Read `px,py,pz` (and index, kind, label, parent, `vx,vy,vz` and `converged` when present)
+/// from a CSV with a header row: a `boundary.csv`, a `forward.csv` or any point list. Errors
+/// name the file, line and column.
 pub fn read_csv(path: &Path) -> Result<Vec<CsvPoint>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let bad = |line: usize, msg: String| Error::MeshParse {
@@ -181,6 +188,11 @@ pub fn read_csv(path: &Path) -> Result<Vec<CsvPoint>> {
         ));
     };
     let (i_index, i_kind, i_label) = (find("index"), find("kind"), find("label"));
+    let i_v = match (find("vx"), find("vy"), find("vz")) {
+        (Some(a), Some(b), Some(c)) => Some((a, b, c)),
+        _ => None,
+    };
+    let (i_parent, i_converged) = (find("parent"), find("converged"));
     let mut out = Vec::new();
     for (n, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -215,11 +227,36 @@ pub fn read_csv(path: &Path) -> Result<Vec<CsvPoint>> {
             })?,
             None => out.len(),
         };
+        let label = i_label.map_or("boundary", |i| f[i]).to_string();
+        let converged = i_converged.is_none_or(|i| f[i] == "true");
+        // A failed point may have no finite position: it is kept, not a solution.
+        let usable = converged && label != "failed";
+        let p = if usable {
+            Vector3::new(num(ix)?, num(iy)?, num(iz)?)
+        } else {
+            Vector3::from_fn(|k, _| f[[ix, iy, iz][k]].parse().unwrap_or(f64::NAN))
+        };
+        let v = match i_v {
+            Some((a, b, c)) => Some(Vector3::new(num(a)?, num(b)?, num(c)?)),
+            None => None,
+        };
+        let parent = match i_parent {
+            Some(i) => Some(f[i].parse::<usize>().map_err(|_| {
+                bad(
+                    n + 1,
+                    format!("column {} (`parent`): `{}` is not an index", i + 1, f[i]),
+                )
+            })?),
+            None => None,
+        };
         out.push(CsvPoint {
             index,
             kind: i_kind.map_or("ray", |i| f[i]).to_string(),
-            label: i_label.map_or("boundary", |i| f[i]).to_string(),
-            p: Vector3::new(num(ix)?, num(iy)?, num(iz)?),
+            label,
+            p,
+            v,
+            parent,
+            usable,
         });
     }
     if out.is_empty() {
@@ -387,6 +424,9 @@ mod tests {
             kind: "ray".into(),
             label: "boundary".into(),
             p: Vector3::from(p),
+            v: None,
+            parent: None,
+            usable: true,
         }
     }
 
@@ -427,7 +467,10 @@ mod tests {
         let f = dir.join("b.csv");
         write_csv(&f, std::slice::from_ref(&p), 2).unwrap();
         let back = read_csv(&f).unwrap();
-        assert_eq!(back, vec![pt(0, [0.1, 0.2, 0.3])]);
+        let mut want = pt(0, [0.1, 0.2, 0.3]);
+        want.v = Some(Vector3::new(1.0, 2.0, 3.0));
+        want.parent = Some(0);
+        assert_eq!(back, vec![want]);
         std::fs::write(&f, "px,py,pz\n1,2\n").unwrap();
         let e = read_csv(&f).unwrap_err().to_string();
         assert!(e.contains(":2") && e.contains("expected 3 fields"), "{e}");

@@ -9,7 +9,9 @@
 //! default to a multiple of the sweep's own median spacing.
 
 use super::boundary::{BoundaryPoint, PointKind, PointLabel};
+use super::certificate::{ClosestPointCheck, Promise, closest_point_check};
 use super::rays::{Ray, sweep};
+use super::seeds::{SeedWork, Seeds, acceptable, solve_seeded};
 use crate::error::{Error, Result};
 use crate::fem::model::Model;
 use crate::nlp::ipopt::IpoptStatus;
@@ -17,7 +19,10 @@ use crate::nlp::ray::{RayResult, RaySolver, RayStart};
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
 use serde::Serialize;
+use std::collections::HashSet;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 /// Resolved sweep parameters (the scenario's `[rays]` with defaults filled in).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -39,6 +44,13 @@ pub struct BoundarySettings {
     pub interior_tol: Option<f64>,
     /// Largest acceptable relative equilibrium residual of a solution. Default 1e-6.
     pub max_residual: f64,
+    /// Seed grid values per tendon (0: no seeds); see [`crate::scenario::RaysSpec::seed_nd`].
+    pub seed_nd: usize,
+    /// Run the neighbour pass after the sweep and after gap filling.
+    pub neighbour_pass: bool,
+    /// Tolerance of the optimality certificate and of the re-solve triggers (m): a point or
+    /// seed must be closer to a target than its solution by more than this. Default 1e-6.
+    pub certificate_tol: f64,
 }
 
 /// Fill in the defaults of `[rays]` for `model` and check that the sphere lies outside the
@@ -108,6 +120,11 @@ pub fn resolve_settings(
         gap_samples: spec.gap_samples,
         interior_tol: spec.interior_tol,
         max_residual: 1e-6,
+        seed_nd: spec.seed_nd.unwrap_or_else(|| {
+            super::seeds::default_seed_nd(model.n_tendons(), spec.n_z * spec.n_x)
+        }),
+        neighbour_pass: spec.neighbour_pass,
+        certificate_tol: 1e-6,
     })
 }
 
@@ -134,7 +151,51 @@ pub struct Counters {
     pub cold_starts: usize,
     /// Warm starts that failed and were retried cold.
     pub cold_retries: usize,
+    /// Ray and gap solves repeated from a seed that beat the first solution.
+    pub seed_resolves: usize,
+    /// Points whose kept solution came from a seed.
+    pub seed_wins: usize,
+    /// Wall time of the seed re-solves (s).
+    pub seed_resolve_seconds: f64,
+    /// Re-solves of the neighbour pass.
+    pub neighbour_resolves: usize,
+    /// Points the neighbour pass improved.
+    pub neighbour_wins: usize,
+    /// Wall time of the neighbour pass (s), both passes.
+    pub neighbour_seconds: f64,
 }
+
+/// One round of the neighbour pass.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PassRound {
+    /// `sweep` (before gap filling) or `gaps` (after it).
+    pub after: &'static str,
+    /// Round number within that pass (from 1).
+    pub round: usize,
+    /// Points solved again (their target was closer to another point than to their own).
+    pub resolved: usize,
+    /// Of those, points whose solution improved.
+    pub improved: usize,
+    /// Wall time (s).
+    pub seconds: f64,
+}
+
+/// Rounds of one neighbour pass at most (each round re-solves every point a neighbour or a
+/// seed beats; a point improves at most once per round).
+pub const MAX_PASS_ROUNDS: usize = 10;
+
+/// Where a neighbour-pass re-solve starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+enum Source {
+    /// Another row's solution.
+    Row(usize),
+    /// A seed.
+    Seed(usize),
+}
+
+/// Solves a batch of (target, warm state) pairs, results in the same order: how the neighbour
+/// pass hands its re-solves to worker threads.
+pub type BatchSolve<'a, T> = dyn FnMut(&[(Vector3<f64>, T)]) -> Result<Vec<RayResult<T>>> + 'a;
 
 /// Phase of the state machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -150,6 +211,11 @@ pub enum Phase {
         gap: usize,
         /// Next sample within the gap.
         sample: usize,
+    },
+    /// The neighbour pass, after the sweep (`after_gaps` false) or after gap filling.
+    Pass {
+        /// Whether gap filling is done.
+        after_gaps: bool,
     },
     /// Finished.
     Done,
@@ -201,6 +267,10 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     pub counters: Counters,
     /// Current phase.
     pub phase: Phase,
+    /// Rounds of the neighbour passes so far.
+    pub pass_rounds: Vec<PassRound>,
+    seeds: Arc<Seeds>,
+    updated: Vec<usize>,
     states: Vec<Option<S::State>>,
     last_good: Option<usize>,
     seeding: BlockSeeding,
@@ -221,6 +291,9 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             gap_threshold: None,
             counters: Counters::default(),
             phase: Phase::Sweep { next: 0 },
+            pass_rounds: Vec::new(),
+            seeds: Arc::new(Seeds::default()),
+            updated: Vec::new(),
             states: Vec::new(),
             last_good: None,
             seeding: BlockSeeding::Chain,
@@ -277,6 +350,24 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         res
     }
 
+    /// Use `seeds` (equilibria of the seeding grid, [`super::seeds::compute_seeds`]): every
+    /// ray and gap solve that a seed beats is repeated from it, the neighbour pass and the
+    /// certificate include them.
+    pub fn with_seeds(mut self, seeds: Arc<Seeds>) -> Self {
+        self.seeds = seeds;
+        self
+    }
+
+    /// The seeds in use (none unless [`with_seeds`](Self::with_seeds)).
+    pub fn seeds(&self) -> &Arc<Seeds> {
+        &self.seeds
+    }
+
+    /// Rows changed by the neighbour pass since the last call (for progress and checkpoints).
+    pub fn take_updated(&mut self) -> Vec<usize> {
+        std::mem::take(&mut self.updated)
+    }
+
     /// Total solves planned so far (rays, plus gap points once gaps are known).
     pub fn planned(&self) -> usize {
         self.rays.len() + self.gaps.len() * self.settings.gap_samples
@@ -294,7 +385,12 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 self.phase = Phase::Interrupted;
                 return Ok(());
             }
-            match self.step()? {
+            let step = self.step()?;
+            for i in self.take_updated() {
+                let p = self.points[i].clone();
+                progress(self, &p);
+            }
+            match step {
                 Some(i) => {
                     let p = self.points[i].clone();
                     progress(self, &p);
@@ -389,6 +485,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// next }`): for callers that solve rays elsewhere (e.g. in worker threads) and hand the
     /// results back in order. Returns the row.
     pub fn record_ray(&mut self, next: usize, res: RayResult<S::State>) -> Result<usize> {
+        self.record_ray_seeded(next, res, SeedWork::default())
+    }
+
+    /// [`record_ray`](Self::record_ray) of a solve done by [`solve_seeded`], with the work of
+    /// its seed re-solves.
+    pub fn record_ray_seeded(
+        &mut self,
+        next: usize,
+        res: RayResult<S::State>,
+        work: SeedWork,
+    ) -> Result<usize> {
         if self.phase != (Phase::Sweep { next }) || next >= self.rays.len() {
             return Err(Error::Usage(format!(
                 "record_ray({next}) out of order: the driver is at {:?}",
@@ -398,6 +505,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         let ray = self.rays[next];
         let res = self.polished(res);
         let row = self.record(res, PointKind::Ray, next, ray.theta_z, ray.theta_x);
+        self.note_seed_work(row, work);
         self.counters.rays_done += 1;
         if self.points[row].label == PointLabel::Interior {
             return Err(Error::Usage(format!(
@@ -409,20 +517,57 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         Ok(row)
     }
 
-    /// End the sweep once every ray is recorded: detect the gaps and move to the gap phase
-    /// (or to `Done`). Does nothing in any other phase.
+    fn note_seed_work(&mut self, row: usize, work: SeedWork) {
+        self.counters.seed_resolves += work.tries;
+        self.counters.seed_resolve_seconds += work.time.as_secs_f64();
+        if work.won {
+            self.counters.seed_wins += 1;
+            self.points[row].start = "seed".into();
+        }
+    }
+
+    /// End the sweep once every ray is recorded: move to the neighbour pass, or without it
+    /// detect the gaps and move to the gap phase (or to `Done`). Does nothing in any other
+    /// phase.
     pub fn finish_sweep(&mut self) {
         if self.phase
             == (Phase::Sweep {
                 next: self.rays.len(),
             })
         {
-            self.detect_gaps();
-            self.phase = if self.gaps.is_empty() {
-                Phase::Done
+            if self.settings.neighbour_pass {
+                self.phase = Phase::Pass { after_gaps: false };
             } else {
-                Phase::Gaps { gap: 0, sample: 0 }
-            };
+                self.start_gaps();
+            }
+        }
+    }
+
+    fn start_gaps(&mut self) {
+        self.detect_gaps();
+        self.phase = if self.gaps.is_empty() {
+            self.after_gaps()
+        } else {
+            Phase::Gaps { gap: 0, sample: 0 }
+        };
+    }
+
+    /// The phase after gap filling: the second neighbour pass, or done.
+    fn after_gaps(&self) -> Phase {
+        if self.settings.neighbour_pass && !self.gaps.is_empty() {
+            Phase::Pass { after_gaps: true }
+        } else {
+            Phase::Done
+        }
+    }
+
+    /// End a neighbour pass without running (more of) it: to the gaps after the first, to
+    /// `Done` after the second. Does nothing in any other phase.
+    pub fn finish_pass(&mut self) {
+        match self.phase {
+            Phase::Pass { after_gaps: false } => self.start_gaps(),
+            Phase::Pass { after_gaps: true } => self.phase = Phase::Done,
+            _ => {}
         }
     }
 
@@ -457,6 +602,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         sample: usize,
         res: RayResult<S::State>,
     ) -> Result<usize> {
+        self.record_gap_seeded(gap, sample, res, SeedWork::default())
+    }
+
+    /// [`record_gap`](Self::record_gap) of a solve done by [`solve_seeded`].
+    pub fn record_gap_seeded(
+        &mut self,
+        gap: usize,
+        sample: usize,
+        res: RayResult<S::State>,
+        work: SeedWork,
+    ) -> Result<usize> {
         if self.phase != (Phase::Gaps { gap, sample }) {
             return Err(Error::Usage(format!(
                 "record_gap({gap}, {sample}) out of order: the driver is at {:?}",
@@ -469,6 +625,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         let parent = self.points[g.b].parent;
         let (tz, tx) = (self.points[g.b].theta_z, self.points[g.b].theta_x);
         let row = self.record(res, PointKind::Gap, parent, tz, tx);
+        self.note_seed_work(row, work);
         self.counters.gap_solves += 1;
         self.phase = if sample + 1 < n_s {
             Phase::Gaps {
@@ -481,7 +638,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 sample: 0,
             }
         } else {
-            Phase::Done
+            self.after_gaps()
         };
         Ok(row)
     }
@@ -500,12 +657,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             ));
         }
         if p.kind == PointKind::Gap {
+            // The rows were written after the first neighbour pass: do not run it again.
             self.finish_sweep();
+            if self.phase == (Phase::Pass { after_gaps: false }) {
+                self.finish_pass();
+            }
         }
         let status = IpoptStatus::from_name(&p.status)
             .ok_or_else(|| Error::Usage(format!("cannot resume: unknown status `{}`", p.status)))?;
         let start = match p.start.as_str() {
-            "warm" => RayStart::Warm,
+            // Re-solves from a seed or a neighbour are warm starts.
+            "warm" | "seed" | "neighbour" => RayStart::Warm,
             "cold" => RayStart::Cold,
             "cold-retry" => RayStart::ColdAfterWarmFailure {
                 warm_status: IpoptStatus::Unknown(0),
@@ -558,6 +720,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             ));
         }
         self.points[row].wall_seconds = p.wall_seconds;
+        self.points[row].start = p.start.clone();
         Ok(())
     }
 
@@ -596,7 +759,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 }
                 need.extend(self.gaps[gap..].iter().map(|g| g.a));
             }
-            Phase::Done | Phase::Interrupted => {}
+            Phase::Pass { .. } | Phase::Done | Phase::Interrupted => {}
         }
         need.sort_unstable();
         need.dedup();
@@ -640,8 +803,15 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                     return self.step();
                 }
                 let warm = self.warm_row(next).and_then(|i| self.states[i].as_ref());
-                let res = self.solver.solve_ray(ray.v, warm)?;
-                self.record_ray(next, res).map(Some)
+                let (res, work) = solve_seeded(
+                    self.solver,
+                    ray.v,
+                    warm,
+                    &self.seeds,
+                    self.settings.certificate_tol,
+                    self.settings.max_residual,
+                )?;
+                self.record_ray_seeded(next, res, work).map(Some)
             }
             Phase::Sweep { .. } if self.shard.is_some() => {
                 // A shard solves its share of the sweep only; gaps are filled after merging.
@@ -659,11 +829,229 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 let warm = self
                     .gap_warm_row(gap, sample)
                     .and_then(|i| self.states[i].as_ref());
-                let res = self.solver.solve_ray(v, warm)?;
-                self.record_gap(gap, sample, res).map(Some)
+                let (res, work) = solve_seeded(
+                    self.solver,
+                    v,
+                    warm,
+                    &self.seeds,
+                    self.settings.certificate_tol,
+                    self.settings.max_residual,
+                )?;
+                self.record_gap_seeded(gap, sample, res, work).map(Some)
+            }
+            Phase::Pass { .. } => {
+                self.run_pass(None)?;
+                self.step()
             }
             Phase::Done | Phase::Interrupted => Ok(None),
         }
+    }
+
+    /// Whether row `j` holds a solution other rows may start from (not failed, not another
+    /// shard's placeholder).
+    fn is_found(&self, j: usize) -> bool {
+        let p = &self.points[j];
+        p.label != PointLabel::Failed && p.status != SKIPPED && p.p.iter().all(|c| c.is_finite())
+    }
+
+    /// The rows the neighbour pass solves again now, each with its start: every row (failed
+    /// ones too) whose target is closer, by more than the certificate tolerance, to another
+    /// row's solution or to a seed than to its own solution; the start is the closest of
+    /// those (rows before seeds, then the lower index, on ties).
+    fn pass_candidates(&self) -> Vec<(usize, Source)> {
+        let tol = self.settings.certificate_tol;
+        let found: Vec<usize> = (0..self.points.len())
+            .filter(|&j| self.is_found(j))
+            .collect();
+        let mut out = Vec::new();
+        for (i, p) in self.points.iter().enumerate() {
+            if p.status == SKIPPED {
+                continue;
+            }
+            let own = if p.label == PointLabel::Failed {
+                f64::INFINITY
+            } else {
+                p.distance
+            };
+            let rows = found
+                .iter()
+                .filter(|&&j| j != i)
+                .map(|&j| ((self.points[j].p - p.v).norm(), Source::Row(j)));
+            let seeds = (self.seeds.points.iter().enumerate())
+                .map(|(k, s)| ((s.p - p.v).norm(), Source::Seed(k)));
+            let best = rows
+                .chain(seeds)
+                .fold(None, |b: Option<(f64, Source)>, c| match b {
+                    Some(b) if b.0 <= c.0 => Some(b),
+                    _ => Some(c),
+                });
+            if let Some((d, source)) = best
+                && d < own - tol
+            {
+                out.push((i, source));
+            }
+        }
+        out
+    }
+
+    /// The neighbour pass (phase [`Phase::Pass`]): in rounds, solve again every point whose
+    /// target is closer to another point found or to a seed than to its own solution, from
+    /// that point's state, and keep the result when it is closer. All re-solves of a round
+    /// start from the solutions at the round's start (so `batch` may solve them in any order
+    /// or in parallel: the result is the same); a start that did not help is not tried again
+    /// unless that point changed. Ends after a round without improvement or
+    /// [`MAX_PASS_ROUNDS`] rounds, then moves on (to the gaps, or to `Done`). `batch` solves
+    /// a round's re-solves; None uses the driver's solver, one after the other.
+    pub fn run_pass(&mut self, mut batch: Option<&mut BatchSolve<'_, S::State>>) -> Result<()> {
+        let Phase::Pass { after_gaps } = self.phase else {
+            return Ok(());
+        };
+        let after = if after_gaps { "gaps" } else { "sweep" };
+        let t_pass = Instant::now();
+        let mut tried: HashSet<(usize, Source, u64)> = HashSet::new();
+        let key = |d: &Self, i: usize, source: Source| {
+            let gen_of = match source {
+                Source::Row(j) => d.points[j].distance.to_bits(),
+                Source::Seed(_) => 0,
+            };
+            (i, source, gen_of)
+        };
+        for round in 1..=MAX_PASS_ROUNDS {
+            let t0 = Instant::now();
+            let candidates: Vec<(usize, Source)> = self
+                .pass_candidates()
+                .into_iter()
+                .filter(|&(i, source)| !tried.contains(&key(self, i, source)))
+                .collect();
+            if candidates.is_empty() {
+                break;
+            }
+            let mut jobs = Vec::with_capacity(candidates.len());
+            let mut rows = Vec::with_capacity(candidates.len());
+            for &(i, source) in &candidates {
+                tried.insert(key(self, i, source));
+                let state = match source {
+                    Source::Row(j) => {
+                        if self.states[j].is_none() {
+                            let u = self.points[j].u.clone();
+                            self.states[j] = self.solver.state_at(&u)?;
+                        }
+                        self.states[j].clone()
+                    }
+                    Source::Seed(k) => {
+                        let s = &self.seeds.points[k];
+                        self.solver.state_from_equilibrium(&s.u, &s.q)
+                    }
+                };
+                if let Some(state) = state {
+                    jobs.push((self.points[i].v, state));
+                    rows.push(i);
+                }
+            }
+            let results = match batch.as_mut() {
+                Some(solve) => solve(&jobs)?,
+                None => jobs
+                    .iter()
+                    .map(|(v, st)| self.solver.solve_ray(*v, Some(st)))
+                    .collect::<Result<Vec<_>>>()?,
+            };
+            if results.len() > rows.len() {
+                return Err(Error::Optimizer(format!(
+                    "neighbour pass: {} results for {} re-solves",
+                    results.len(),
+                    rows.len()
+                )));
+            }
+            // Fewer results: the batch was stopped (Ctrl-C); keep what was solved.
+            let stopped = results.len() < rows.len();
+            let mut improved = 0;
+            for (i, res) in rows.iter().copied().zip(results) {
+                let res = self.polished(res);
+                self.counters.neighbour_resolves += 1;
+                self.counters.ipopt_iterations += res.total_iterations;
+                let p = &mut self.points[i];
+                p.iterations += res.total_iterations;
+                p.wall_seconds += res.wall_time.as_secs_f64();
+                let own = if p.label == PointLabel::Failed {
+                    f64::INFINITY
+                } else {
+                    p.distance
+                };
+                if acceptable(&res, self.settings.max_residual) && res.distance < own {
+                    self.replace(i, res);
+                    improved += 1;
+                }
+            }
+            let r = PassRound {
+                after,
+                round,
+                resolved: rows.len(),
+                improved,
+                seconds: t0.elapsed().as_secs_f64(),
+            };
+            log::info!(
+                "neighbour pass after the {after}, round {round}: {} points solved again, {} improved, {:.2} s",
+                r.resolved,
+                r.improved,
+                r.seconds
+            );
+            self.pass_rounds.push(r);
+            if stopped {
+                self.counters.neighbour_seconds += t_pass.elapsed().as_secs_f64();
+                self.phase = Phase::Interrupted;
+                return Ok(());
+            }
+            if improved == 0 {
+                break;
+            }
+        }
+        self.counters.neighbour_seconds += t_pass.elapsed().as_secs_f64();
+        self.finish_pass();
+        // The gaps start from rows that may have been put back by `restore`.
+        self.rebuild_warm_states()?;
+        Ok(())
+    }
+
+    /// Put a better solution of the neighbour pass into row `row`.
+    fn replace(&mut self, row: usize, res: RayResult<S::State>) {
+        let label = self.label_of(&res);
+        *self.label_count(self.points[row].label) -= 1;
+        *self.label_count(label) += 1;
+        let p = &mut self.points[row];
+        p.label = label;
+        p.p = res.p_e;
+        p.u = res.u;
+        p.distance = res.distance;
+        p.status = res.status.as_str().to_string();
+        p.residual = res.residual;
+        p.start = "neighbour".into();
+        self.states[row] = res.state;
+        self.counters.neighbour_wins += 1;
+        self.updated.push(row);
+    }
+
+    /// The optimality certificate: every solved row (not failed) against every solution
+    /// found and every seed, c_i = min_w ‖w − v_i‖ − d_i ≥ −tol ([`closest_point_check`]).
+    pub fn certificate(&self) -> ClosestPointCheck {
+        let found: Vec<usize> = (0..self.points.len())
+            .filter(|&j| self.is_found(j))
+            .collect();
+        let promises: Vec<Promise> = found
+            .iter()
+            .map(|&i| {
+                let p = &self.points[i];
+                Promise {
+                    row: i,
+                    ray: p.parent,
+                    v: p.v,
+                    d: p.distance,
+                }
+            })
+            .collect();
+        let cloud: Vec<Vector3<f64>> = (found.iter().map(|&j| self.points[j].p))
+            .chain(self.seeds.points.iter().map(|s| s.p))
+            .collect();
+        closest_point_check(&promises, &cloud, self.settings.certificate_tol)
     }
 
     fn detect_gaps(&mut self) {
@@ -713,6 +1101,29 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         }
     }
 
+    fn label_of(&self, res: &RayResult<S::State>) -> PointLabel {
+        let interior_tol = self
+            .settings
+            .interior_tol
+            .or(self.gap_threshold.map(|r| 1e-3 * r))
+            .unwrap_or(1e-9 * self.settings.radius);
+        if !acceptable(res, self.settings.max_residual) {
+            PointLabel::Failed
+        } else if res.distance <= interior_tol {
+            PointLabel::Interior
+        } else {
+            PointLabel::Boundary
+        }
+    }
+
+    fn label_count(&mut self, label: PointLabel) -> &mut usize {
+        match label {
+            PointLabel::Boundary => &mut self.counters.boundary,
+            PointLabel::Interior => &mut self.counters.interior,
+            PointLabel::Failed => &mut self.counters.failed,
+        }
+    }
+
     fn record(
         &mut self,
         res: RayResult<S::State>,
@@ -721,26 +1132,8 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         theta_z: f64,
         theta_x: f64,
     ) -> usize {
-        let ok = res.status.is_acceptable()
-            && res.residual.is_finite()
-            && res.residual <= self.settings.max_residual;
-        let interior_tol = self
-            .settings
-            .interior_tol
-            .or(self.gap_threshold.map(|r| 1e-3 * r))
-            .unwrap_or(1e-9 * self.settings.radius);
-        let label = if !ok {
-            PointLabel::Failed
-        } else if res.distance <= interior_tol {
-            PointLabel::Interior
-        } else {
-            PointLabel::Boundary
-        };
-        match label {
-            PointLabel::Boundary => self.counters.boundary += 1,
-            PointLabel::Interior => self.counters.interior += 1,
-            PointLabel::Failed => self.counters.failed += 1,
-        }
+        let label = self.label_of(&res);
+        *self.label_count(label) += 1;
         self.counters.ipopt_iterations += res.total_iterations;
         let start = match res.start {
             RayStart::Warm => {

@@ -2,7 +2,11 @@
 //! files, and the single-target reachability question.
 
 use super::boundary::{BoundaryPoint, PointLabel, write_csv};
-use super::driver::{BoundaryDriver, BoundarySettings, Counters, resolve_settings};
+use super::certificate::ClosestPointCheck;
+use super::driver::{
+    BoundaryDriver, BoundarySettings, Counters, PassRound, Phase, resolve_settings,
+};
+use super::seeds::{SeedWork, Seeds, compute_seeds, solve_seeded};
 use crate::error::{Error, Result};
 use crate::fem::model::Model;
 use crate::io::plot::{Layer, three_view};
@@ -17,6 +21,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -69,6 +74,38 @@ pub struct BoundarySummary {
     pub seconds_per_solve: f64,
     /// True when the run was stopped before finishing.
     pub interrupted: bool,
+    /// The seeds: grid values per tendon, equilibria kept, grid points without equilibrium,
+    /// wall time.
+    pub seeding: SeedingSummary,
+    /// Rounds of the neighbour passes.
+    pub pass_rounds: Vec<PassRound>,
+    /// The optimality certificate: every solved point against every point found and every
+    /// seed (min_w ‖w − v_i‖ − d_i; violations are points beaten by more than `tol`).
+    pub certificate: ClosestPointCheck,
+}
+
+/// What the seeding step did.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SeedingSummary {
+    /// Grid values per tendon (0: off).
+    pub n_d: usize,
+    /// Seeds kept (converged grid points).
+    pub seeds: usize,
+    /// Grid points without equilibrium.
+    pub failed: usize,
+    /// Wall time of the forward run (s).
+    pub seconds: f64,
+}
+
+impl From<&Seeds> for SeedingSummary {
+    fn from(s: &Seeds) -> Self {
+        SeedingSummary {
+            n_d: s.n_d,
+            seeds: s.points.len(),
+            failed: s.failed,
+            seconds: s.wall_seconds,
+        }
+    }
 }
 
 /// Mesh size for reports.
@@ -268,12 +305,24 @@ pub fn resume_boundary(
     }
     let t0 = Instant::now();
     let kind = options.solver;
+    // The forward method runs in threads even for the full-space solver (no Ipopt in it).
+    let seed_threads = match kind {
+        SolverKind::Full => crate::cores(),
+        SolverKind::Reduced => options.threads,
+    };
+    let seeds = Arc::new(compute_seeds(
+        model,
+        settings.seed_nd,
+        scenario.newton_settings(),
+        seed_threads,
+    )?);
     match kind {
         SolverKind::Full => {
             let kkt_before = kkt::counters();
             let mut solver = FullSpaceRaySolver::new(model, options.full_space_settings())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
-                .with_polish(model, scenario.newton_settings())?;
+                .with_polish(model, scenario.newton_settings())?
+                .with_seeds(seeds);
             driver.restore_all(previous)?;
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
             let mut run = finish(&driver, scenario, model, &options, t0);
@@ -285,7 +334,8 @@ pub fn resume_boundary(
             let mut solver = ReducedRaySolver::new(model, reduced.clone())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?
-                .with_block_seeding();
+                .with_block_seeding()
+                .with_seeds(seeds);
             driver.restore_all(previous)?;
             let mut extra = EvalCounters::default();
             if options.threads > 1 && driver.rays.len() > 1 {
@@ -328,22 +378,28 @@ struct Chain {
     reset: Option<Option<ReducedState>>,
 }
 
+/// One solved target of a chain, with the work of its seed re-solves.
+type Solved = (RayResult<ReducedState>, SeedWork);
+
 /// Solve `chains` in `threads` workers (chains handed out in order, each solved by one worker
-/// with its own solver) and pass every result to `sink(chain, index, result)` in order: all
-/// of chain 0, then chain 1, …. Returns the workers' counters.
+/// with its own solver; every target by [`solve_seeded`] with `seeds`, tolerance `tol`) and
+/// pass every result to `sink(chain, index, result)` in order: all of chain 0, then chain 1,
+/// …. Returns the workers' counters.
+#[allow(clippy::too_many_arguments)]
 fn solve_chains(
     model: &Model,
     settings: &ReducedSettings,
     threads: usize,
-    max_residual: f64,
+    (max_residual, tol): (f64, f64),
+    seeds: &Seeds,
     chains: &[Chain],
     stop: &AtomicBool,
-    mut sink: impl FnMut(usize, usize, RayResult<ReducedState>) -> Result<()>,
+    mut sink: impl FnMut(usize, usize, Solved) -> Result<()>,
 ) -> Result<EvalCounters> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::mpsc;
     let next_chain = AtomicUsize::new(0);
-    let (tx, rx) = mpsc::channel::<Result<(usize, usize, RayResult<ReducedState>)>>();
+    let (tx, rx) = mpsc::channel::<Result<(usize, usize, Solved)>>();
     let mut totals = EvalCounters::default();
     std::thread::scope(|scope| -> Result<()> {
         let mut handles = Vec::new();
@@ -366,15 +422,14 @@ fn solve_chains(
                         if stop.load(Ordering::Relaxed) {
                             return solver.counters();
                         }
-                        match solver.solve_ray(v, warm.as_ref()) {
+                        match solve_seeded(&mut solver, v, warm.as_ref(), seeds, tol, max_residual)
+                        {
                             Ok(res) => {
                                 // The driver's rule: chain from solves that did not fail.
-                                let good = res.status.is_acceptable()
-                                    && res.residual.is_finite()
-                                    && res.residual <= max_residual
-                                    && res.state.is_some();
+                                let good = super::seeds::acceptable(&res.0, max_residual)
+                                    && res.0.state.is_some();
                                 if good {
-                                    warm = res.state.clone();
+                                    warm = res.0.state.clone();
                                 } else if let Some(reset) = &chain.reset {
                                     warm = reset.clone();
                                 }
@@ -433,9 +488,9 @@ fn solve_chains(
     Ok(totals)
 }
 
-/// Solve the sweep (rays 1.., one chain per great circle, each seeded from ray 0) and then
-/// the gaps (one chain per gap) in `threads` workers, recording everything in the driver in
-/// row order. Returns the workers' counters.
+/// Solve the sweep (rays 1.., one chain per great circle, each seeded from ray 0), the
+/// neighbour pass, the gaps (one chain per gap) and the second pass in `threads` workers,
+/// recording everything in the driver in row order. Returns the workers' counters.
 fn parallel_run(
     driver: &mut BoundaryDriver<'_, ReducedRaySolver<'_>>,
     model: &Model,
@@ -448,14 +503,18 @@ fn parallel_run(
     let halt = AtomicBool::new(false);
     let n = driver.rays.len();
     let n_z = driver.settings.n_z;
-    let max_residual = driver.settings.max_residual;
+    let tols = (
+        driver.settings.max_residual,
+        driver.settings.certificate_tol,
+    );
+    let seeds = driver.seeds().clone();
     let watch = |halt: &AtomicBool| {
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             halt.store(true, std::sync::atomic::Ordering::Relaxed);
         }
     };
     let mut work = EvalCounters::default();
-    if let super::driver::Phase::Sweep { next: first } = driver.phase
+    if let Phase::Sweep { next: first } = driver.phase
         && first < n
     {
         // One chain per great circle from `first` on; the first (maybe partial) circle starts
@@ -479,11 +538,12 @@ fn parallel_run(
             model,
             settings,
             threads,
-            max_residual,
+            tols,
+            &seeds,
             &chains,
             &halt,
-            |_, _, res| {
-                let row = driver.record_ray(next_ray, res)?;
+            |_, _, (res, seed_work)| {
+                let row = driver.record_ray_seeded(next_ray, res, seed_work)?;
                 next_ray += 1;
                 let p = driver.points[row].clone();
                 progress(driver.points.len(), driver.planned(), &p);
@@ -496,9 +556,12 @@ fn parallel_run(
         }
     }
     driver.finish_sweep();
+    work = work.plus(parallel_pass(
+        driver, model, settings, threads, &halt, stop, progress,
+    )?);
     // Gaps may open at rows put back from an interrupted run: give them warm states.
     driver.rebuild_warm_states()?;
-    if let super::driver::Phase::Gaps {
+    if let Phase::Gaps {
         gap: g0,
         sample: s0,
     } = driver.phase
@@ -518,14 +581,15 @@ fn parallel_run(
             model,
             settings,
             threads,
-            max_residual,
+            tols,
+            &seeds,
             &chains,
             &halt,
-            |_, _, res| {
-                let super::driver::Phase::Gaps { gap, sample } = driver.phase else {
+            |_, _, (res, seed_work)| {
+                let Phase::Gaps { gap, sample } = driver.phase else {
                     return Err(Error::Usage("gap result after the gap phase".into()));
                 };
-                let row = driver.record_gap(gap, sample, res)?;
+                let row = driver.record_gap_seeded(gap, sample, res, seed_work)?;
                 let p = driver.points[row].clone();
                 progress(driver.points.len(), driver.planned(), &p);
                 watch(&halt);
@@ -533,6 +597,68 @@ fn parallel_run(
             },
         )?;
         work = work.plus(gaps);
+    }
+    work = work.plus(parallel_pass(
+        driver, model, settings, threads, &halt, stop, progress,
+    )?);
+    Ok(work)
+}
+
+/// Run the driver's neighbour pass (when it is in that phase) with every round's re-solves
+/// in `threads` workers, one single-target chain each. Returns the workers' counters.
+fn parallel_pass(
+    driver: &mut BoundaryDriver<'_, ReducedRaySolver<'_>>,
+    model: &Model,
+    settings: &ReducedSettings,
+    threads: usize,
+    halt: &AtomicBool,
+    stop: &AtomicBool,
+    progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<EvalCounters> {
+    if !matches!(driver.phase, Phase::Pass { .. }) {
+        return Ok(EvalCounters::default());
+    }
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        driver.phase = Phase::Interrupted;
+        return Ok(EvalCounters::default());
+    }
+    let tols = (
+        driver.settings.max_residual,
+        driver.settings.certificate_tol,
+    );
+    let no_seeds = Seeds::default();
+    let mut work = EvalCounters::default();
+    let mut batch =
+        |jobs: &[(Vector3<f64>, ReducedState)]| -> Result<Vec<RayResult<ReducedState>>> {
+            let chains: Vec<Chain> = jobs
+                .iter()
+                .map(|(v, st)| Chain {
+                    targets: vec![*v],
+                    initial: Some(st.clone()),
+                    reset: None,
+                })
+                .collect();
+            let mut out = Vec::with_capacity(jobs.len());
+            let w = solve_chains(
+                model,
+                settings,
+                threads,
+                tols,
+                &no_seeds,
+                &chains,
+                halt,
+                |_, _, (res, _)| {
+                    out.push(res);
+                    Ok(())
+                },
+            )?;
+            work = work.plus(w);
+            Ok(out) // shorter than `jobs` when stopped: the driver keeps what was solved
+        };
+    driver.run_pass(Some(&mut batch))?;
+    for row in driver.take_updated() {
+        let p = driver.points[row].clone();
+        progress(driver.points.len(), driver.planned(), &p);
     }
     Ok(work)
 }
@@ -545,7 +671,7 @@ fn finish<S: RaySolver>(
     t0: Instant,
 ) -> BoundaryRun {
     let kind = options.solver;
-    let interrupted = matches!(driver.phase, super::driver::Phase::Interrupted);
+    let interrupted = matches!(driver.phase, Phase::Interrupted);
     let points = driver.points.clone();
     let mut status_counts = BTreeMap::new();
     for p in &points {
@@ -579,6 +705,9 @@ fn finish<S: RaySolver>(
         solve_seconds,
         seconds_per_solve: solve_seconds / n,
         interrupted,
+        seeding: SeedingSummary::from(driver.seeds().as_ref()),
+        pass_rounds: driver.pass_rounds.clone(),
+        certificate: driver.certificate(),
     };
     BoundaryRun { points, summary }
 }
@@ -903,9 +1032,17 @@ fn shard_sweep<S: RaySolver>(
     progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
     t0: Instant,
 ) -> Result<BoundaryRun> {
+    // Every shard solves the same seeds (they do not depend on the thread count).
+    let seeds = compute_seeds(
+        model,
+        settings.seed_nd,
+        scenario.newton_settings(),
+        options.threads,
+    )?;
     let mut driver = BoundaryDriver::new(solver, settings)
         .with_polish(model, scenario.newton_settings())?
-        .with_shard(index, count)?;
+        .with_shard(index, count)?
+        .with_seeds(Arc::new(seeds));
     let planned = (0..driver.rays.len()).filter(|&i| driver.owns(i)).count();
     let mut done = 0;
     driver.run(stop, |_, p| {

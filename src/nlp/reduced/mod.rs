@@ -401,6 +401,13 @@ impl RaySolver for ReducedRaySolver<'_> {
         }))
     }
 
+    fn state_from_equilibrium(&mut self, u: &[f64], q: &[f64]) -> Option<ReducedState> {
+        Some(ReducedState {
+            u: u.to_vec(),
+            q: q.to_vec(),
+        })
+    }
+
     fn solve_ray(
         &mut self,
         v: Vector3<f64>,

@@ -1,0 +1,174 @@
+//! The per-ray optimality test. Ray i promises p_i = argmin ‖p − v_i‖ over the workspace, so no
+//! known equilibrium w may lie closer to its target v_i than p_i does:
+//! c_i = min_w ‖w − v_i‖ − d_i ≥ −tol, d_i = ‖p_i − v_i‖. The driver checks it against every
+//! point it found and its seeds (the certificate in `summary.json`), `report` and `verify`
+//! against a forward cloud.
+
+use super::boundary::{CsvPoint, read_csv};
+use crate::error::{Error, Result};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Rows listed by name in a [`ClosestPointCheck`] (the rest are counted).
+const MAX_LISTED: usize = 50;
+
+/// One promise to check: row `row` claims `d` (m) is the least distance to target `v` (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Promise {
+    /// Row index (of `boundary.csv`).
+    pub row: usize,
+    /// Parent ray of the row.
+    pub ray: usize,
+    /// The target (m).
+    pub v: Vector3<f64>,
+    /// The claimed least distance (m).
+    pub d: f64,
+}
+
+/// Result of the per-ray test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClosestPointCheck {
+    /// Tolerance (m): a point beats a ray when it is closer by more than this.
+    pub tol: f64,
+    /// Rows checked.
+    pub checked: usize,
+    /// Points they were checked against.
+    pub against: usize,
+    /// Rows beaten by some point (c_i < −tol).
+    pub violations: usize,
+    /// min_i c_i (m): ≥ −tol when every row holds; its negative is the worst excess.
+    pub worst: f64,
+    /// The row of `worst`.
+    pub worst_row: Option<usize>,
+    /// The beaten rows (at most 50, worst first).
+    pub violating_rows: Vec<usize>,
+    /// Their parent rays, sorted, without repeats (at most 50).
+    pub violating_rays: Vec<usize>,
+}
+
+impl ClosestPointCheck {
+    /// True when no row is beaten.
+    pub fn passes(&self) -> bool {
+        self.violations == 0
+    }
+}
+
+/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for every promise, and the summary against
+/// `tol` (m). Non-finite cloud points are ignored.
+pub fn closest_point_check(
+    promises: &[Promise],
+    cloud: &[Vector3<f64>],
+    tol: f64,
+) -> ClosestPointCheck {
+    let cloud: Vec<&Vector3<f64>> = cloud
+        .iter()
+        .filter(|w| w.iter().all(|c| c.is_finite()))
+        .collect();
+    let mut beaten: Vec<(f64, usize, usize)> = Vec::new();
+    let mut worst = f64::INFINITY;
+    let mut worst_row = None;
+    for p in promises {
+        let nearest = cloud
+            .iter()
+            .map(|w| (*w - p.v).norm_squared())
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
+        let c = nearest - p.d;
+        if c < worst {
+            worst = c;
+            worst_row = Some(p.row);
+        }
+        if c < -tol {
+            beaten.push((c, p.row, p.ray));
+        }
+    }
+    beaten.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let mut rays: Vec<usize> = beaten.iter().map(|b| b.2).collect();
+    rays.sort_unstable();
+    rays.dedup();
+    rays.truncate(MAX_LISTED);
+    ClosestPointCheck {
+        tol,
+        checked: promises.len(),
+        against: cloud.len(),
+        violations: beaten.len(),
+        worst: if promises.is_empty() { 0.0 } else { worst },
+        worst_row,
+        violating_rows: beaten.iter().take(MAX_LISTED).map(|b| b.1).collect(),
+        violating_rays: rays,
+    }
+}
+
+/// The promises of a boundary file's rows: every row labelled `boundary` or `interior`
+/// (rays and gap points), d = ‖p − v‖ recomputed from its columns. The file needs `vx,vy,vz`.
+pub fn promises_from_csv(rows: &[CsvPoint]) -> Result<Vec<Promise>> {
+    rows.iter()
+        .filter(|r| r.usable && (r.label == "boundary" || r.label == "interior"))
+        .map(|r| {
+            let v = r.v.ok_or_else(|| {
+                Error::Usage(
+                    "the boundary file has no vx,vy,vz columns: the per-ray test needs each ray's target"
+                        .into(),
+                )
+            })?;
+            Ok(Promise {
+                row: r.index,
+                ray: r.parent.unwrap_or(r.index),
+                v,
+                d: (r.p - v).norm(),
+            })
+        })
+        .collect()
+}
+
+/// The usable points of a cloud file (converged forward points, or solved boundary points).
+pub fn cloud_from_csv(rows: &[CsvPoint]) -> Vec<Vector3<f64>> {
+    rows.iter().filter(|r| r.usable).map(|r| r.p).collect()
+}
+
+/// The per-ray test of `boundary` (a `boundary.csv`) against `cloud` (a `forward.csv`, another
+/// boundary, or any CSV with `px,py,pz`), tolerance `tol` (m): what `softreach verify` runs.
+pub fn verify_files(boundary: &Path, cloud: &Path, tol: f64) -> Result<ClosestPointCheck> {
+    let promises = promises_from_csv(&read_csv(boundary)?)
+        .map_err(|e| Error::Usage(format!("{}: {e}", boundary.display())))?;
+    if promises.is_empty() {
+        return Err(Error::Usage(format!(
+            "{}: no boundary or interior rows to check",
+            boundary.display()
+        )));
+    }
+    let points = cloud_from_csv(&read_csv(cloud)?);
+    if points.is_empty() {
+        return Err(Error::Usage(format!(
+            "{}: no converged points",
+            cloud.display()
+        )));
+    }
+    Ok(closest_point_check(&promises, &points, tol))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_closer_point_beats_a_promise() {
+        let promise = |row, x: f64, d| Promise {
+            row,
+            ray: row,
+            v: Vector3::new(x, 0.0, 0.0),
+            d,
+        };
+        let cloud = vec![Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0)];
+        // Row 0: target at 3, claims 2 (true: the point at 1). Row 1: target at −2, claims 3
+        // but the origin is 2 away: beaten by 1.
+        let c = closest_point_check(&[promise(0, 3.0, 2.0), promise(1, -2.0, 3.0)], &cloud, 1e-9);
+        assert_eq!((c.checked, c.against, c.violations), (2, 2, 1));
+        assert!((c.worst + 1.0).abs() < 1e-12 && c.worst_row == Some(1));
+        assert_eq!(c.violating_rows, vec![1]);
+        assert!(!c.passes());
+        let c = closest_point_check(&[promise(0, 3.0, 2.0)], &cloud, 1e-9);
+        assert!(c.passes() && c.worst.abs() < 1e-12);
+    }
+}
