@@ -5,11 +5,21 @@
 //! `cargo bench --bench boundary -- --n-z 24 --n-x 4 [--scenario FILE] [--out DIR]` for a
 //! smaller one (`--out` also writes the usual boundary outputs there; `--solver full|reduced`,
 //! default reduced; `--threads N` for the reduced solver; `--gap-samples 0` for the sweep alone).
-//! Prints the wall time, time and Ipopt iterations per ray, and warm vs cold starts.
+//! Prints the wall time, time and Ipopt iterations per ray, and warm vs cold starts, and the
+//! optimality certificate with the time of seeding, seed re-solves and the neighbour pass.
+//!
+//! `--baseline` first runs the same sweep without seeds and without the neighbour pass
+//! (`seed_nd = 0`, `neighbour_pass = false`) and prints the ratio of the wall times;
+//! `--cloud-nd N` also solves the forward cloud on the N^n_u tension grid and checks every
+//! point of both runs against it (the per-ray test of `softreach verify`); `--seed-nd N`
+//! overrides the seed grid.
 
+use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
+use softreach::workspace::certificate::{Promise, closest_point_check};
 use softreach::workspace::run::{
-    RunOptions, SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
+    BoundaryRun, RunOptions, SolverKind, boundary_settings, run_boundary_with,
+    write_boundary_outputs,
 };
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
@@ -41,6 +51,9 @@ fn main() {
     if let Some(n) = arg("--gap-samples") {
         sc.spec.rays.gap_samples = n.parse().expect("--gap-samples");
     }
+    if let Some(n) = arg("--seed-nd") {
+        sc.spec.rays.seed_nd = Some(n.parse().expect("--seed-nd"));
+    }
     let kind: SolverKind = arg("--solver")
         .map(|s| s.parse().expect("--solver full|reduced"))
         .unwrap_or_default();
@@ -56,6 +69,11 @@ fn main() {
     let settings = boundary_settings(&sc, &model).expect("settings");
     let setup = t0.elapsed().as_secs_f64();
     let n_rays = settings.n_z * settings.n_x;
+    let options = RunOptions {
+        solver: kind,
+        threads,
+        kkt,
+    };
     println!(
         "{}: {} solver, {} thread(s), {} free dofs, {} rays ({} x {}), setup {:.2} s",
         path.display(),
@@ -67,16 +85,87 @@ fn main() {
         settings.n_x,
         setup
     );
+    let baseline = std::env::args().any(|a| a == "--baseline").then(|| {
+        let mut old = sc.clone();
+        old.spec.rays.seed_nd = Some(0);
+        old.spec.rays.neighbour_pass = false;
+        println!("== baseline: no seeds, no neighbour pass");
+        sweep(&old, &model, options, floor)
+    });
+    if baseline.is_some() {
+        println!("== with seeds and the neighbour pass");
+    }
+    let run = sweep(&sc, &model, options, floor);
+    if let Some(dir) = arg("--out") {
+        std::fs::create_dir_all(&dir).expect("output folder");
+        write_boundary_outputs(std::path::Path::new(&dir), &run, model.n_tendons())
+            .expect("write outputs");
+    }
+    if let Some(b) = &baseline {
+        println!(
+            "wall ratio        {:.3} ({:.1} s with seeds and the pass / {:.1} s without)",
+            run.summary.wall_seconds / b.summary.wall_seconds,
+            run.summary.wall_seconds,
+            b.summary.wall_seconds
+        );
+    }
+    if let Some(n_d) = arg("--cloud-nd") {
+        let n_d: usize = n_d.parse().expect("--cloud-nd N");
+        let mut fs = softreach::forward::ForwardSettings::new(
+            softreach::forward::TensionSet::Grid { n_d },
+            sc.newton_settings(),
+        );
+        fs.threads = Some(threads);
+        let t = Instant::now();
+        let cloud = softreach::forward::run_forward(Some(&sc), &model, &fs).expect("forward");
+        let pts: Vec<_> = cloud
+            .points
+            .iter()
+            .filter(|p| p.converged)
+            .map(|p| p.p)
+            .collect();
+        println!(
+            "cloud             {n_d}^{} grid: {} converged points in {:.1} s",
+            model.n_tendons(),
+            pts.len(),
+            t.elapsed().as_secs_f64()
+        );
+        for (name, r) in [("baseline", baseline.as_ref()), ("this run", Some(&run))] {
+            let Some(r) = r else { continue };
+            let promises: Vec<Promise> = r
+                .points
+                .iter()
+                .filter(|p| p.label.as_str() != "failed")
+                .map(|p| Promise {
+                    row: p.index,
+                    ray: p.parent,
+                    v: p.v,
+                    d: p.distance,
+                })
+                .collect();
+            let c = closest_point_check(&promises, &pts, 1e-6);
+            println!(
+                "cloud check       {name}: {} of {} points beaten by the cloud, worst excess {:.3} mm, rays {:?}",
+                c.violations,
+                c.checked,
+                -c.worst.min(0.0) * 1e3,
+                c.violating_rays
+            );
+        }
+    }
+}
+
+/// One boundary run with its statistics printed.
+fn sweep(sc: &Scenario, model: &Model, options: RunOptions, floor: f64) -> BoundaryRun {
+    let t0 = Instant::now();
+    let kind = options.solver;
+    let settings = boundary_settings(sc, model).expect("settings");
     let mut done = 0;
     let run = run_boundary_with(
-        &sc,
-        &model,
+        sc,
+        model,
         settings,
-        RunOptions {
-            solver: kind,
-            threads,
-            kkt,
-        },
+        options,
         &AtomicBool::new(false),
         |d, planned, _| {
             if d % 50 == 0 {
@@ -89,11 +178,7 @@ fn main() {
         },
     )
     .expect("run");
-    if let Some(dir) = arg("--out") {
-        std::fs::create_dir_all(&dir).expect("output folder");
-        write_boundary_outputs(std::path::Path::new(&dir), &run, model.n_tendons())
-            .expect("write outputs");
-    }
+    let _ = done;
     let s = &run.summary;
     let by = |start: &str| -> (Vec<f64>, Vec<f64>) {
         let pts: Vec<_> = run.points.iter().filter(|p| p.start == start).collect();
@@ -114,7 +199,7 @@ fn main() {
         "{:<16} {:>6} {:>12} {:>12} {:>12} {:>10} {:>10}",
         "start", "solves", "median_s", "mean_s", "max_s", "median_it", "mean_it"
     );
-    for start in ["warm", "cold", "cold-retry"] {
+    for start in ["warm", "cold", "cold-retry", "seed", "neighbour"] {
         let (mut t, mut it) = by(start);
         if t.is_empty() {
             continue;
@@ -161,4 +246,30 @@ fn main() {
     println!(
         "per solve         median {m:.3} s, mean {a:.3} s; paper: ~1.2 s per ray, 1034 s for 864 rays"
     );
+    let c = &s.counters;
+    println!(
+        "seeding           {} seeds ({}^{} grid) in {:.2} s; {} seed re-solves ({} won) in {:.2} s",
+        s.seeding.seeds,
+        s.seeding.n_d,
+        model.n_tendons(),
+        s.seeding.seconds,
+        c.seed_resolves,
+        c.seed_wins,
+        c.seed_resolve_seconds
+    );
+    for r in &s.pass_rounds {
+        println!(
+            "neighbour pass    after the {}, round {}: {} solved again, {} improved, {:.2} s",
+            r.after, r.round, r.resolved, r.improved, r.seconds
+        );
+    }
+    println!(
+        "neighbour pass    {} re-solves, {} improved, {:.2} s in all",
+        c.neighbour_resolves, c.neighbour_wins, c.neighbour_seconds
+    );
+    println!(
+        "certificate       {} of {} points beaten by another point or seed (worst {:.3e} m)",
+        s.certificate.violations, s.certificate.checked, s.certificate.worst
+    );
+    run
 }

@@ -1483,6 +1483,23 @@ fn cmd_report(
         e.tol,
         e.worst_plain
     );
+    let per_ray = r.closest_point.as_ref().is_none_or(|c| c.passes());
+    if let Some(k) = &r.closest_point {
+        wln!(
+            out,
+            "per ray       {}: {} of {} rows beaten by a cloud point (tol {:.1e} m), worst excess {:.3} mm{}",
+            if k.passes() { "holds" } else { "FAILS" },
+            k.violations,
+            k.checked,
+            k.tol,
+            -k.worst.min(0.0) * 1e3,
+            if k.passes() {
+                String::new()
+            } else {
+                format!(", rays {:?}", k.violating_rays)
+            }
+        );
+    }
     wln!(
         out,
         "distance      boundary to cloud: max {:.3e} m, mean {:.3e} m",
@@ -1518,7 +1535,7 @@ fn cmd_report(
     if r.cloud_failures > 0 || r.boundary_failures > 0 {
         return Ok(ExitCode::from(4));
     }
-    Ok(if e.passed {
+    Ok(if e.passed && per_ray {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)

@@ -198,8 +198,8 @@ pub struct RaysSpec {
     pub interior_tol: Option<f64>,
     /// Seeds: equilibria on an `seed_nd^n_u` grid over the tension box (its vertices
     /// included), solved before the sweep; a ray whose solution a seed beats is solved again
-    /// from that seed. 0 turns seeding off. Default: the largest grid with at most half as
-    /// many points as rays (at least 2, the vertices), about a tenth of the sweep's cost.
+    /// from that seed. 0 turns seeding off. Default: the largest grid with at most one point
+    /// per 100 rays, at least 2 (the vertices): about a tenth of the sweep's cost.
     pub seed_nd: Option<usize>,
     /// After the sweep and after gap filling, solve again every point whose target is closer
     /// to another point found (or a seed) than to its own solution, in rounds until none

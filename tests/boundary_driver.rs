@@ -203,18 +203,26 @@ fn same_output_for_any_thread_count(sc: &Scenario) {
                 threads,
                 ..RunOptions::default()
             };
-            let mut order = Vec::new();
+            let mut order: Vec<usize> = Vec::new();
             let run = run_boundary_with(
                 &sc,
                 &model,
                 settings,
                 options,
                 &AtomicBool::new(false),
-                |_, _, p| order.push(p.index),
+                |_, _, p| {
+                    // New rows arrive in row order whatever the threads; rows the neighbour
+                    // pass improved come again later.
+                    if p.index >= order.len() {
+                        assert_eq!(p.index, order.len(), "rows out of order");
+                        order.push(p.index);
+                    } else {
+                        assert_eq!(p.start, "neighbour", "row {} sent twice", p.index);
+                    }
+                },
             )
             .unwrap();
-            // Progress arrives in row order whatever the threads.
-            assert!(order.windows(2).all(|w| w[0] < w[1]), "{order:?}");
+            assert_eq!(order.len(), run.points.len());
             assert_eq!(run.summary.threads, threads);
             run
         })

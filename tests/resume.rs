@@ -82,11 +82,18 @@ fn check(sc: &Scenario, options: RunOptions, stop_after: usize, tol: f64) {
             (a.p - b.p).norm()
         );
     }
-    // The restored prefix is kept as it was.
+    // The restored prefix is kept as it was, unless the neighbour pass improved a row.
     for (a, b) in resumed.points.iter().zip(&first.points) {
-        assert_eq!(a.p, b.p);
-        assert_eq!(a.u, b.u);
+        if a.start != "neighbour" || b.start == "neighbour" {
+            assert_eq!(a.p, b.p);
+            assert_eq!(a.u, b.u);
+        }
     }
+    assert!(
+        resumed.summary.certificate.passes(),
+        "{:?}",
+        resumed.summary.certificate
+    );
     std::fs::remove_dir_all(dir).ok();
 }
 
@@ -113,6 +120,13 @@ fn resumed_reduced_runs_match_uninterrupted_ones() {
         ..RunOptions::default()
     };
     check(&arc, options, 36, 1e-7);
+    // Without seeds the neighbour pass has work after the sweep: interrupted before it, and
+    // interrupted in the gap filling that follows it.
+    sc.spec.rays.seed_nd = Some(0);
+    check(&sc, options, 30, 1e-7);
+    let mut arc = arc;
+    arc.spec.rays.seed_nd = Some(0);
+    check(&arc, options, 52, 1e-7);
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! Sharded sweeps (`boundary --shard I/N` + `merge`, and `boundary --jobs N`): the merged
-//! boundary is the same for any number of shards, and bad merges are refused.
+//! boundary is the same for any number of shards, and bad merges are refused. Every shard
+//! solves the same seeds (here only the two ends of the tension range, so that the merge's
+//! neighbour pass has points to improve), and the merged boundary is certified.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -39,7 +41,7 @@ fn jobs_and_shards_give_the_same_boundary_for_any_count() {
     std::fs::create_dir_all(&base).unwrap();
     let scenario = base.join("arc.toml");
     // Three great circles, so three shards have work.
-    std::fs::write(&scenario, ARC.replace("n_x = 2", "n_x = 3")).unwrap();
+    std::fs::write(&scenario, ARC.replace("n_x = 2", "n_x = 3\nseed_nd = 2")).unwrap();
     let sc = scenario.to_str().unwrap();
     for solver in ["full", "reduced"] {
         let mut outputs: Vec<PathBuf> = Vec::new();
@@ -94,6 +96,15 @@ fn jobs_and_shards_give_the_same_boundary_for_any_count() {
             "the arc has gaps to fill: {summary}"
         );
         assert_eq!(reference.len(), 1 + 48 + 5 * reference_gaps(&summary));
+        let v: serde_json::Value = serde_json::from_str(&summary).unwrap();
+        assert_eq!(v["certificate"]["violations"], 0, "{summary}");
+        assert_eq!(v["seeding"]["seeds"], 2, "{summary}");
+        let won = v["counters"]["neighbour_wins"].as_u64().unwrap()
+            + v["counters"]["seed_wins"].as_u64().unwrap();
+        assert!(
+            won > 0,
+            "seeds or the pass must have improved a point: {summary}"
+        );
         for o in &outputs[1..] {
             assert_eq!(rows(o), reference, "{solver}: {} differs", o.display());
         }

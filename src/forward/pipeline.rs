@@ -320,6 +320,16 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
     });
     let enc = enclosure(&bnd_p, &cloud, &rays, sphere, opts.tol)?;
     let distances = boundary_to_cloud(&bnd, &cloud)?;
+    // A boundary file without targets (written elsewhere) gets the enclosure check only.
+    let closest_point = match crate::workspace::certificate::promises_from_csv(&bpoints) {
+        Ok(promises) => Some(crate::workspace::certificate::closest_point_check(
+            &promises, &cloud, opts.tol,
+        )),
+        Err(e) => {
+            log::warn!("{}: no per-ray test: {e}", boundary_file.display());
+            None
+        }
+    };
     let resolution = cloud_nd.and_then(|n| grid_resolution(&cloud_rows, n, n_u));
     let report = Report {
         scenario: scenario.path.clone(),
@@ -330,6 +340,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
         cloud_failures: cloud_rows.len() - cloud.len(),
         boundary_failures: bpoints.iter().filter(|p| p.label == "failed").count(),
         enclosure: enc,
+        closest_point,
         distances,
         cloud_resolution: resolution,
         costs: CostRow {

@@ -8,6 +8,10 @@
 //!   `d·(w − p_d) ≤ (‖w − c‖² − ‖p_d − c‖²) / (2R)` (expand `‖w − v‖² ≥ ‖p_d − v‖²`), so
 //!   `slack(d) = max(0, ‖w* − c‖² − ‖p_d − c‖²) / (2R)` with `w*` the cloud's extreme point
 //!   along `d`. The plain worst `h_F − h_B` is reported too.
+//! - The exact per-ray test: ray i promises p_i = argmin ‖p − v_i‖ over the workspace, so no
+//!   cloud point may be closer to v_i than p_i, by more than tol
+//!   ([`crate::workspace::certificate`]); the count of beaten rows and the worst excess.
+//!   Stronger than the enclosure, which compares support functions of whole point sets.
 //! - Distance from each boundary point to the nearest cloud point (every boundary point is
 //!   reachable, so a fine cloud comes close to it): max and mean, next to the cloud's own
 //!   resolution (the largest distance between grid neighbours).
@@ -261,6 +265,9 @@ pub struct Report {
     pub boundary_failures: usize,
     /// Enclosure along the ray directions.
     pub enclosure: Enclosure,
+    /// The exact per-ray test against the cloud (None in reports written before it existed).
+    #[serde(default)]
+    pub closest_point: Option<crate::workspace::certificate::ClosestPointCheck>,
     /// Boundary → cloud distances.
     pub distances: Distances,
     /// Cloud resolution (max, mean neighbour distance, m) when the cloud is a full grid.
@@ -463,6 +470,26 @@ fn markdown(r: &Report) -> String {
         e.worst_direction[2],
         e.worst_plain
     );
+    if let Some(c) = &r.closest_point {
+        let _ = writeln!(s, "## Per-ray test\n");
+        let _ = writeln!(
+            s,
+            "No cloud point may be closer to a ray's target v_i than its boundary point: min_w ‖w − v_i‖ − d_i ≥ −tol, tol = {:.1e} m.\n",
+            c.tol
+        );
+        let _ = writeln!(
+            s,
+            "- verdict: **{}** ({} of {} rows beaten)\n- worst excess: {:.3} mm{}\n",
+            if c.passes() { "holds" } else { "BEATEN" },
+            c.violations,
+            c.checked,
+            -c.worst.min(0.0) * 1e3,
+            c.worst_row
+                .filter(|_| !c.passes())
+                .map(|r| format!(" (row {r}; rays {:?})", c.violating_rays))
+                .unwrap_or_default()
+        );
+    }
     let d = &r.distances;
     let _ = writeln!(s, "## Boundary points to the cloud\n");
     let _ = writeln!(

@@ -15,8 +15,8 @@ use crate::statics::NewtonSettings;
 use nalgebra::Vector3;
 use std::time::{Duration, Instant};
 
-/// Points of the seeding walk per forward block (fixed, so that the seeds do not depend on
-/// the thread count; small, so that the few hundred seeds still spread over the threads).
+/// Points of the seeding walk per forward block at most (the block length depends on the grid
+/// only, so that the seeds do not depend on the thread count).
 const SEED_BLOCK: usize = 64;
 
 /// Seeds tried per ray, closest first, while they still beat the best solution.
@@ -46,12 +46,13 @@ pub struct Seeds {
     pub wall_seconds: f64,
 }
 
-/// Default grid values per tendon: the largest `n_d ≥ 2` with `n_d^n_u ≤ n_rays / 2`. A seed
-/// costs about one chord-iterated equilibrium (≈ 1.2 factorizations) and a warm ray about 5–9
-/// factorizations, so this keeps seeding near or under a tenth of the sweep; `n_d = 2` (the
-/// box's vertices, where most optima sit) is the floor.
+/// Default grid values per tendon: the largest `n_d ≥ 2` with `n_d^n_u ≤ n_rays / 100`. On a
+/// grid this coarse the forward method's continuation steps are large (a vertex costs about
+/// one Newton solve from rest, ~15 rays' worth of warm ray solves on the 3-tendon trunk), so
+/// this keeps seeding near a tenth of the sweep; `n_d = 2`, the box's vertices (where most
+/// optima sit), is the floor: on the paper's sweeps of 2–4 tendons the default is the vertices.
 pub fn default_seed_nd(n_u: usize, n_rays: usize) -> usize {
-    let budget = (n_rays / 2).max(1);
+    let budget = (n_rays / 100).max(1);
     let mut n_d = 2usize;
     while (n_d + 1)
         .checked_pow(n_u as u32)
@@ -75,7 +76,15 @@ pub fn compute_seeds(
     }
     let t0 = Instant::now();
     let mut settings = ForwardSettings::new(TensionSet::Grid { n_d }, newton);
-    settings.block_len = SEED_BLOCK;
+    // Vertex-only grids: one block per pair, so the few costly solves spread over the threads.
+    let points = n_d
+        .checked_pow(model.n_tendons() as u32)
+        .unwrap_or(usize::MAX);
+    settings.block_len = if points <= SEED_BLOCK {
+        n_d
+    } else {
+        SEED_BLOCK
+    };
     settings.threads = Some(threads.max(1));
     settings.keep_states = true;
     let never = std::sync::atomic::AtomicBool::new(false);
@@ -190,11 +199,12 @@ mod tests {
 
     #[test]
     fn default_grid_follows_the_ray_budget() {
-        assert_eq!(default_seed_nd(3, 864), 7); // 343 <= 432 < 512
-        assert_eq!(default_seed_nd(2, 864), 20); // 400 <= 432 < 441
-        assert_eq!(default_seed_nd(4, 864), 4);
-        assert_eq!(default_seed_nd(3, 36), 2); // the vertices at least
-        assert_eq!(default_seed_nd(1, 10), 5);
+        assert_eq!(default_seed_nd(3, 864), 2); // 8 <= 8 < 27
+        assert_eq!(default_seed_nd(2, 864), 2); // 4 <= 8 < 9
+        assert_eq!(default_seed_nd(4, 864), 2); // the vertices at least
+        assert_eq!(default_seed_nd(3, 36), 2);
+        assert_eq!(default_seed_nd(1, 864), 8);
+        assert_eq!(default_seed_nd(2, 2500), 5);
     }
 
     #[test]

@@ -1,0 +1,235 @@
+//! Seeded and neighbour-checked ray solves, and the per-ray optimality certificate.
+//!
+//! Ray i promises p_i = argmin ‖p − v_i‖ over the workspace, so no equilibrium at any tension in
+//! the box may lie closer to v_i than p_i (tolerance 1e-6 m).
+//!
+//! - A fold: `scenarios/trunk-small.toml` (252 free DOFs) at the paper's 72 × 12 sweep. Warm
+//!   starts alone (`seed_nd = 0`, `neighbour_pass = false`: the old behaviour) leave some rays
+//!   on one vertex of the tension box while an equilibrium elsewhere is closer to their target:
+//!   an 11³ forward cloud beats them, and so does the run's own certificate. With seeds and the
+//!   neighbour pass (the defaults) the certificate holds and the cloud beats no point.
+//!   Reference: the forward cloud (the exact per-ray test). No mechanics numbers are assumed
+//!   beyond "the old behaviour is beaten at least once".
+//! - Both solvers give the same certified boundary (within 1e-6 m) on a 24 × 4 sweep of the
+//!   same robot, which folds too.
+//! - `softreach verify` passes a certified file, catches a doctored one (one point moved 1 cm
+//!   away from its target: exit 1, the row named) and refuses bad input (exit 2).
+
+use softreach::forward::{ForwardSettings, TensionSet, run_forward};
+use softreach::scenario::Scenario;
+use softreach::workspace::boundary::{BoundaryPoint, compare, read_csv};
+use softreach::workspace::certificate::{ClosestPointCheck, Promise, closest_point_check};
+use softreach::workspace::run::{
+    BoundaryRun, RunOptions, SolverKind, boundary_settings, run_boundary_with,
+    write_boundary_outputs,
+};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+
+const TOL: f64 = 1e-6;
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("softreach-cert-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn trunk_small(n_z: usize, n_x: usize, old: bool) -> Scenario {
+    let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
+    sc.spec.rays.n_z = n_z;
+    sc.spec.rays.n_x = n_x;
+    if old {
+        sc.spec.rays.seed_nd = Some(0);
+        sc.spec.rays.neighbour_pass = false;
+    }
+    sc
+}
+
+fn run(sc: &Scenario, solver: SolverKind, threads: usize) -> BoundaryRun {
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(sc, &model).unwrap();
+    let options = RunOptions {
+        solver,
+        threads,
+        ..RunOptions::default()
+    };
+    let r = run_boundary_with(
+        sc,
+        &model,
+        settings,
+        options,
+        &AtomicBool::new(false),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(
+        r.summary.counters.failed, 0,
+        "{:?}",
+        r.summary.status_counts
+    );
+    r
+}
+
+fn cloud(sc: &Scenario, n_d: usize) -> Vec<nalgebra::Vector3<f64>> {
+    let (model, _) = sc.build_model().unwrap();
+    let f = run_forward(
+        Some(sc),
+        &model,
+        &ForwardSettings::new(TensionSet::Grid { n_d }, sc.newton_settings()),
+    )
+    .unwrap();
+    f.points
+        .iter()
+        .filter(|p| p.converged)
+        .map(|p| p.p)
+        .collect()
+}
+
+fn against(points: &[BoundaryPoint], cloud: &[nalgebra::Vector3<f64>]) -> ClosestPointCheck {
+    let promises: Vec<Promise> = points
+        .iter()
+        .map(|p| Promise {
+            row: p.index,
+            ray: p.parent,
+            v: p.v,
+            d: p.distance,
+        })
+        .collect();
+    closest_point_check(&promises, cloud, TOL)
+}
+
+#[test]
+fn seeds_and_the_neighbour_pass_fix_the_fold_that_warm_starts_miss() {
+    let old = trunk_small(72, 12, true);
+    let cloud = cloud(&old, 11);
+    let before = run(&old, SolverKind::Reduced, 2);
+    let beaten = against(&before.points, &cloud);
+    println!("old: {beaten:?}");
+    assert!(
+        beaten.violations > 0,
+        "warm starts alone should miss the fold: {beaten:?}"
+    );
+    assert!(
+        !before.summary.certificate.passes(),
+        "the run's own certificate sees it: {:?}",
+        before.summary.certificate
+    );
+    let new = trunk_small(72, 12, false);
+    let after = run(&new, SolverKind::Reduced, 2);
+    let s = &after.summary;
+    println!(
+        "new: seeds {:?}, {} seed wins, {} neighbour wins, rounds {:?}",
+        s.seeding, s.counters.seed_wins, s.counters.neighbour_wins, s.pass_rounds
+    );
+    assert!(s.seeding.seeds >= 8, "the box's vertices at least");
+    assert!(s.certificate.passes(), "{:?}", s.certificate);
+    assert!(s.certificate.worst >= -TOL);
+    let check = against(&after.points, &cloud);
+    assert!(check.passes(), "{check:?}");
+    // boundary.csv says which start won.
+    let won: Vec<&str> = after.points.iter().map(|p| p.start.as_str()).collect();
+    assert!(
+        won.iter().any(|s| *s == "seed" || *s == "neighbour"),
+        "some point must have been won by a seed or a neighbour"
+    );
+    // The file round trip: `verify` against the cloud's own file.
+    let dir = temp_dir("fold");
+    let (model, _) = new.build_model().unwrap();
+    write_boundary_outputs(&dir, &after, model.n_tendons()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["certificate"]["violations"], 0);
+    assert!(summary["seeding"]["seconds"].as_f64().is_some());
+    std::fs::remove_dir_all(dir).ok();
+}
+
+#[test]
+fn both_solvers_give_the_same_certified_boundary() {
+    let sc = trunk_small(24, 4, false);
+    let reduced = run(&sc, SolverKind::Reduced, 1);
+    let full = run(&sc, SolverKind::Full, 1);
+    for r in [&reduced, &full] {
+        assert!(
+            r.summary.certificate.passes(),
+            "{}: {:?}",
+            r.summary.solver,
+            r.summary.certificate
+        );
+    }
+    let dir = temp_dir("solvers");
+    let (model, _) = sc.build_model().unwrap();
+    let (a, b) = (dir.join("reduced"), dir.join("full"));
+    write_boundary_outputs(&a, &reduced, model.n_tendons()).unwrap();
+    write_boundary_outputs(&b, &full, model.n_tendons()).unwrap();
+    let c = compare(
+        &read_csv(&a.join("boundary.csv")).unwrap(),
+        &read_csv(&b.join("boundary.csv")).unwrap(),
+    )
+    .unwrap();
+    println!("reduced vs full: {c:?}");
+    assert!(c.hausdorff <= 1e-6, "{c:?}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
+fn verify(args: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_softreach"))
+        .arg("verify")
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        ),
+    )
+}
+
+#[test]
+fn verify_catches_a_doctored_boundary_file() {
+    let dir = temp_dir("verify");
+    let sc = trunk_small(12, 3, false);
+    let (model, _) = sc.build_model().unwrap();
+    let b = dir.join("b");
+    let good = run(&sc, SolverKind::Reduced, 1);
+    write_boundary_outputs(&b, &good, model.n_tendons()).unwrap();
+    let fw = dir.join("forward.csv");
+    let f = run_forward(
+        Some(&sc),
+        &model,
+        &ForwardSettings::new(TensionSet::Grid { n_d: 6 }, sc.newton_settings()),
+    )
+    .unwrap();
+    softreach::forward::write_forward_outputs(&dir, &f).unwrap();
+    let boundary = b.join("boundary.csv");
+    let (code, out) = verify(&[boundary.to_str().unwrap(), fw.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("every ray holds"), "{out}");
+    // Doctor row 5: its point 1 cm farther from its target (still a plausible number).
+    let mut p = good.points.clone();
+    let row = &mut p[5];
+    let away = (row.p - row.v).normalize();
+    row.p += away * 0.01;
+    row.distance = (row.p - row.v).norm();
+    let doctored = dir.join("doctored.csv");
+    softreach::workspace::boundary::write_csv(&doctored, &p, model.n_tendons()).unwrap();
+    let (code, out) = verify(&[doctored.to_str().unwrap(), fw.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 1, "{out}");
+    let js: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(js["passed"], false);
+    assert_eq!(js["check"]["violating_rows"], serde_json::json!([5]));
+    assert!(js["check"]["worst"].as_f64().unwrap() < -5e-3, "{out}");
+    // Bad input: a missing file, a cloud without points, a boundary without targets.
+    let (code, out) = verify(&[dir.join("nope.csv").to_str().unwrap(), fw.to_str().unwrap()]);
+    assert_eq!(code, 2, "{out}");
+    let targetless = dir.join("targetless.csv");
+    std::fs::write(&targetless, "px,py,pz\n0,0,0\n").unwrap();
+    let (code, out) = verify(&[targetless.to_str().unwrap(), fw.to_str().unwrap()]);
+    assert_eq!(code, 2, "{out}");
+    assert!(out.contains("vx,vy,vz"), "{out}");
+    std::fs::remove_dir_all(dir).ok();
+}
