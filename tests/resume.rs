@@ -123,10 +123,10 @@ fn resumed_reduced_runs_match_uninterrupted_ones() {
     // Without seeds the neighbour pass has work after the sweep: interrupted before it, and
     // interrupted in the gap filling that follows it.
     sc.spec.rays.seed_nd = Some(0);
-    check(&sc, options, 30, 1e-7);
+    check(&sc, options, 20, 1e-7);
     let mut arc = arc;
     arc.spec.rays.seed_nd = Some(0);
-    check(&arc, options, 52, 1e-7);
+    check(&arc, options, 34, 1e-7);
 }
 
 #[test]

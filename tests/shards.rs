@@ -99,12 +99,12 @@ fn jobs_and_shards_give_the_same_boundary_for_any_count() {
         let v: serde_json::Value = serde_json::from_str(&summary).unwrap();
         assert_eq!(v["certificate"]["violations"], 0, "{summary}");
         assert_eq!(v["seeding"]["seeds"], 2, "{summary}");
-        let won = v["counters"]["neighbour_wins"].as_u64().unwrap()
-            + v["counters"]["seed_wins"].as_u64().unwrap();
-        assert!(
-            won > 0,
-            "seeds or the pass must have improved a point: {summary}"
-        );
+        // The shards' seed re-solves are in their rows; the merge's pass in its counters.
+        let won = reference
+            .iter()
+            .filter(|r| r.ends_with(",seed") || r.ends_with(",neighbour"))
+            .count();
+        assert!(won > 0, "seeds or the pass must have improved a point");
         for o in &outputs[1..] {
             assert_eq!(rows(o), reference, "{solver}: {} differs", o.display());
         }
