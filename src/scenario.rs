@@ -662,7 +662,7 @@ impl Scenario {
         }
         if let Some(n_d) = r.seed_nd {
             let points = n_d.checked_pow(s.tendon.len() as u32);
-            if n_d == 1 || !points.is_some_and(|n| n <= MAX_SEEDS) {
+            if n_d == 1 || points.is_none_or(|n| n > MAX_SEEDS) {
                 return Err(self.error_at(
                     &[Name("rays"), Name("seed_nd")],
                     format!(

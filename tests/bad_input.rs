@@ -808,6 +808,18 @@ fn zero_or_too_many_rays() {
         "rays.gap_samples",
         &["at most 10000", "100000000"],
     );
+    // A seed grid of one value per tendon misses a bound; one too big for memory.
+    for (line, parts) in [
+        ("seed_nd = 1", vec!["0 (no seeds) or at least 2", "got 1"]),
+        (
+            "seed_nd = 1000000",
+            vec!["at most 100000 seeds", "got 1000000"],
+        ),
+    ] {
+        let text = add("rays", line);
+        let e = error(&text);
+        check_scenario(&e, &text, line, "rays.seed_nd", &parts);
+    }
 }
 
 #[test]

@@ -143,7 +143,7 @@ pub fn acceptable<S>(r: &RayResult<S>, max_residual: f64) -> bool {
 
 /// Solve the ray towards `v` from `warm`, then, while a seed is closer to `v` than the best
 /// solution by more than `tol` (m) (any seed, when the solve failed), solve again from that
-/// seed's state and keep the closer acceptable result (at most [`MAX_SEED_TRIES`] seeds,
+/// seed's state and keep the closer acceptable result (at most `MAX_SEED_TRIES` = 3 seeds,
 /// closest first). Iterations and wall time of every attempt are added to the result.
 pub fn solve_seeded<S: RaySolver>(
     solver: &mut S,
