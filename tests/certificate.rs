@@ -13,7 +13,8 @@
 //! - Both solvers give the same certified boundary (within 1e-6 m) on a 24 × 4 sweep of the
 //!   same robot, which folds too.
 //! - `softreach verify` passes a certified file, catches a doctored one (one point moved 1 cm
-//!   away from its target: exit 1, the row named) and refuses bad input (exit 2).
+//!   away from its target: exit 1, the row named) and refuses bad input (exit 2); `report`
+//!   fails (exit 1) on the doctored file and passes the certified one.
 
 use softreach::forward::{ForwardSettings, TensionSet, run_forward};
 use softreach::scenario::Scenario;
@@ -223,6 +224,22 @@ fn verify_catches_a_doctored_boundary_file() {
     assert_eq!(js["passed"], false);
     assert_eq!(js["check"]["violating_rows"], serde_json::json!([5]));
     assert!(js["check"]["worst"].as_f64().unwrap() < -5e-3, "{out}");
+    // `report` runs the same test and fails on it; the certified file passes.
+    for (file, code, verdict) in [(&doctored, 1, "FAILS"), (&boundary, 0, "holds")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_softreach"))
+            .args(["report", "scenarios/trunk-small.toml", "-o"])
+            .arg(dir.join(format!("report-{code}")))
+            .arg("--boundary")
+            .arg(file)
+            .arg("--forward")
+            .arg(&fw)
+            .args(["--timing-points", "0"])
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(code), "{text}");
+        assert!(text.contains(&format!("per ray       {verdict}")), "{text}");
+    }
     // Bad input: a missing file, a cloud without points, a boundary without targets.
     let (code, out) = verify(&[dir.join("nope.csv").to_str().unwrap(), fw.to_str().unwrap()]);
     assert_eq!(code, 2, "{out}");

@@ -9,8 +9,9 @@
 //! - Points without equilibrium are recorded (converged = false), not dropped.
 //! - Agreement on `scenarios/trunk-small.toml` (252 free DOFs, 3 tendons): the boundary of a
 //!   12 × 3 sweep encloses an 11^3 cloud along every ray direction (tolerance 1e-6 m beyond
-//!   the ray problem's slack), and every boundary point is within half the cloud's grid
-//!   spacing (and 1.5 mm) of a cloud point.
+//!   the ray problem's slack), no cloud point is closer to a ray's target than its boundary
+//!   point (the per-ray test, tolerance 1e-6 m), and every boundary point is within half the
+//!   cloud's grid spacing (and 1.5 mm) of a cloud point.
 
 use nalgebra::Vector3;
 use softreach::forward::chord::SolveKind;
@@ -199,6 +200,9 @@ fn forward_and_optimization_agree_on_trunk_small() {
     assert_eq!((r.cloud_failures, r.boundary_failures), (0, 0));
     assert!(r.enclosure.slack_used && r.enclosure.directions == 36);
     assert!(r.enclosure.passed, "{:?}", r.enclosure);
+    // The exact per-ray test: no cloud point beats a boundary point.
+    let k = r.closest_point.as_ref().expect("per-ray test");
+    assert!(k.passes() && k.checked == r.boundary_points, "{k:?}");
     let (spacing, _) = r.cloud_resolution.expect("a full grid");
     assert!(
         r.distances.max <= 0.5 * spacing && r.distances.max <= 1.5e-3,
@@ -235,6 +239,7 @@ fn forward_and_optimization_agree_on_trunk_small() {
     assert!(full.ran_boundary && !full.ran_forward);
     let f = &full.report;
     assert!(f.enclosure.passed, "{:?}", f.enclosure);
+    assert!(f.closest_point.as_ref().is_some_and(|k| k.passes()));
     assert_eq!(f.boundary_failures, 0);
     assert!(
         (f.distances.max - r.distances.max).abs() < 1e-8,
