@@ -136,12 +136,7 @@ fn main() {
                 .points
                 .iter()
                 .filter(|p| p.label.as_str() != "failed")
-                .map(|p| Promise {
-                    row: p.index,
-                    ray: p.parent,
-                    v: p.v,
-                    d: p.distance,
-                })
+                .map(Promise::of)
                 .collect();
             let c = closest_point_check(&promises, &pts, 1e-6);
             println!(

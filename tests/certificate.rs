@@ -89,15 +89,7 @@ fn cloud(sc: &Scenario, n_d: usize) -> Vec<nalgebra::Vector3<f64>> {
 }
 
 fn against(points: &[BoundaryPoint], cloud: &[nalgebra::Vector3<f64>]) -> ClosestPointCheck {
-    let promises: Vec<Promise> = points
-        .iter()
-        .map(|p| Promise {
-            row: p.index,
-            ray: p.parent,
-            v: p.v,
-            d: p.distance,
-        })
-        .collect();
+    let promises: Vec<Promise> = points.iter().map(Promise::of).collect();
     closest_point_check(&promises, cloud, TOL)
 }
 

@@ -4,7 +4,7 @@
 //! point it found and its seeds (the certificate in `summary.json`), `report` and `verify`
 //! against a forward cloud.
 
-use super::boundary::{CsvPoint, read_csv};
+use super::boundary::{BoundaryPoint, CsvPoint, read_csv};
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -24,6 +24,18 @@ pub struct Promise {
     pub v: Vector3<f64>,
     /// The claimed least distance (m).
     pub d: f64,
+}
+
+impl Promise {
+    /// The promise of a solved row of a run: its target and distance.
+    pub fn of(p: &BoundaryPoint) -> Promise {
+        Promise {
+            row: p.index,
+            ray: p.parent,
+            v: p.v,
+            d: p.distance,
+        }
+    }
 }
 
 /// Result of the per-ray test.

@@ -1038,15 +1038,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             .collect();
         let promises: Vec<Promise> = found
             .iter()
-            .map(|&i| {
-                let p = &self.points[i];
-                Promise {
-                    row: i,
-                    ray: p.parent,
-                    v: p.v,
-                    d: p.distance,
-                }
-            })
+            .map(|&i| Promise::of(&self.points[i]))
             .collect();
         let cloud: Vec<Vector3<f64>> = (found.iter().map(|&j| self.points[j].p))
             .chain(self.seeds.points.iter().map(|s| s.p))
