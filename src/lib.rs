@@ -14,6 +14,12 @@
 //!
 //! The workspace boundary is found, ray by ray, by solving
 //! `min_{u, q} ‖p_E(q) − v‖²  s.t.  r(q; u) = 0, u ∈ U` with Ipopt ([`nlp`]).
+//! Each ray promises `p = argmin ‖p_E − v‖` over the whole workspace; warm starts alone can stop
+//! at a local optimum where the workspace folds, so the sweep is seeded with equilibria of a
+//! coarse tension grid and checked against its own points ([`workspace::seeds`],
+//! [`workspace::driver`]), and every run carries a per-ray certificate
+//! ([`workspace::certificate`]): no point found and no seed is closer to a target than its
+//! solution.
 //!
 //! Data flows one way: [`scenario`] → [`mesh`] → [`fem`] + [`actuation`] → [`statics`] /
 //! [`nlp`] → [`io`].
