@@ -8,10 +8,10 @@
 //! (each gap point warm-starts from the ray that opens its gap), and the threshold r can then
 //! default to a multiple of the sweep's own median spacing.
 //!
-//! Phases: `Sweep` → `Pass` (the neighbour pass, `driver/pass.rs`) → `Gaps` → `Pass` → `Done`. Every
-//! ray and gap solve is repeated from a seed that beats it ([`solve_seeded`]); the pass then
-//! re-solves every point that another point found beats, and [`BoundaryDriver::certificate`]
-//! checks them all.
+//! Phases: `Sweep` → `Pass` (the neighbour pass, `driver/pass.rs`) → `Gaps` → `Pass` →
+//! `Done`. Every ray and gap solve is repeated from a seed that beats it ([`solve_seeded`]);
+//! the pass then re-solves every point that another point found beats, and
+//! [`BoundaryDriver::certificate`] checks them all.
 
 mod pass;
 
