@@ -7,9 +7,19 @@
 //! Gap filling runs after the sweep rather than interleaved with it: the solves are the same
 //! (each gap point warm-starts from the ray that opens its gap), and the threshold r can then
 //! default to a multiple of the sweep's own median spacing.
+//!
+//! Phases: `Sweep` → `Pass` (the neighbour pass, `driver/pass.rs`) → `Gaps` → `Pass` →
+//! `Done`. Every ray and gap solve is repeated from a seed that beats it ([`solve_seeded`]);
+//! the pass then re-solves every point that another point found beats, and
+//! [`BoundaryDriver::certificate`] checks them all.
+
+mod pass;
+
+pub use pass::{BatchSolve, MAX_PASS_ROUNDS, PassRound};
 
 use super::boundary::{BoundaryPoint, PointKind, PointLabel};
 use super::rays::{Ray, sweep};
+use super::seeds::{SeedWork, Seeds, acceptable, solve_seeded};
 use crate::error::{Error, Result};
 use crate::fem::model::Model;
 use crate::nlp::ipopt::IpoptStatus;
@@ -17,6 +27,7 @@ use crate::nlp::ray::{RayResult, RaySolver, RayStart};
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
 use serde::Serialize;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Resolved sweep parameters (the scenario's `[rays]` with defaults filled in).
@@ -39,6 +50,13 @@ pub struct BoundarySettings {
     pub interior_tol: Option<f64>,
     /// Largest acceptable relative equilibrium residual of a solution. Default 1e-6.
     pub max_residual: f64,
+    /// Seed grid values per tendon (0: no seeds); see [`crate::scenario::RaysSpec::seed_nd`].
+    pub seed_nd: usize,
+    /// Run the neighbour pass after the sweep and after gap filling.
+    pub neighbour_pass: bool,
+    /// Tolerance of the optimality certificate and of the re-solve triggers (m): a point or
+    /// seed must be closer to a target than its solution by more than this. Default 1e-6.
+    pub certificate_tol: f64,
 }
 
 /// Fill in the defaults of `[rays]` for `model` and check that the sphere lies outside the
@@ -108,6 +126,11 @@ pub fn resolve_settings(
         gap_samples: spec.gap_samples,
         interior_tol: spec.interior_tol,
         max_residual: 1e-6,
+        seed_nd: spec.seed_nd.unwrap_or_else(|| {
+            super::seeds::default_seed_nd(model.n_tendons(), spec.n_z * spec.n_x)
+        }),
+        neighbour_pass: spec.neighbour_pass,
+        certificate_tol: 1e-6,
     })
 }
 
@@ -134,6 +157,18 @@ pub struct Counters {
     pub cold_starts: usize,
     /// Warm starts that failed and were retried cold.
     pub cold_retries: usize,
+    /// Ray and gap solves repeated from a seed that beat the first solution.
+    pub seed_resolves: usize,
+    /// Points whose kept solution came from a seed.
+    pub seed_wins: usize,
+    /// Wall time of the seed re-solves (s).
+    pub seed_resolve_seconds: f64,
+    /// Re-solves of the neighbour pass.
+    pub neighbour_resolves: usize,
+    /// Points the neighbour pass improved.
+    pub neighbour_wins: usize,
+    /// Wall time of the neighbour pass (s), both passes.
+    pub neighbour_seconds: f64,
 }
 
 /// Phase of the state machine.
@@ -150,6 +185,11 @@ pub enum Phase {
         gap: usize,
         /// Next sample within the gap.
         sample: usize,
+    },
+    /// The neighbour pass, after the sweep (`after_gaps` false) or after gap filling.
+    Pass {
+        /// Whether gap filling is done.
+        after_gaps: bool,
     },
     /// Finished.
     Done,
@@ -201,6 +241,10 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     pub counters: Counters,
     /// Current phase.
     pub phase: Phase,
+    /// Rounds of the neighbour passes so far.
+    pub pass_rounds: Vec<PassRound>,
+    seeds: Arc<Seeds>,
+    updated: Vec<usize>,
     states: Vec<Option<S::State>>,
     last_good: Option<usize>,
     seeding: BlockSeeding,
@@ -221,6 +265,9 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             gap_threshold: None,
             counters: Counters::default(),
             phase: Phase::Sweep { next: 0 },
+            pass_rounds: Vec::new(),
+            seeds: Arc::new(Seeds::default()),
+            updated: Vec::new(),
             states: Vec::new(),
             last_good: None,
             seeding: BlockSeeding::Chain,
@@ -277,6 +324,24 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         res
     }
 
+    /// Use `seeds` (equilibria of the seeding grid, [`super::seeds::compute_seeds`]): every
+    /// ray and gap solve that a seed beats is repeated from it, the neighbour pass and the
+    /// certificate include them.
+    pub fn with_seeds(mut self, seeds: Arc<Seeds>) -> Self {
+        self.seeds = seeds;
+        self
+    }
+
+    /// The seeds in use (none unless [`with_seeds`](Self::with_seeds)).
+    pub fn seeds(&self) -> &Arc<Seeds> {
+        &self.seeds
+    }
+
+    /// Rows changed by the neighbour pass since the last call (for progress and checkpoints).
+    pub fn take_updated(&mut self) -> Vec<usize> {
+        std::mem::take(&mut self.updated)
+    }
+
     /// Total solves planned so far (rays, plus gap points once gaps are known).
     pub fn planned(&self) -> usize {
         self.rays.len() + self.gaps.len() * self.settings.gap_samples
@@ -294,7 +359,12 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 self.phase = Phase::Interrupted;
                 return Ok(());
             }
-            match self.step()? {
+            let step = self.step()?;
+            for i in self.take_updated() {
+                let p = self.points[i].clone();
+                progress(self, &p);
+            }
+            match step {
                 Some(i) => {
                     let p = self.points[i].clone();
                     progress(self, &p);
@@ -389,6 +459,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// next }`): for callers that solve rays elsewhere (e.g. in worker threads) and hand the
     /// results back in order. Returns the row.
     pub fn record_ray(&mut self, next: usize, res: RayResult<S::State>) -> Result<usize> {
+        self.record_ray_seeded(next, res, SeedWork::default())
+    }
+
+    /// [`record_ray`](Self::record_ray) of a solve done by [`solve_seeded`], with the work of
+    /// its seed re-solves.
+    pub fn record_ray_seeded(
+        &mut self,
+        next: usize,
+        res: RayResult<S::State>,
+        work: SeedWork,
+    ) -> Result<usize> {
         if self.phase != (Phase::Sweep { next }) || next >= self.rays.len() {
             return Err(Error::Usage(format!(
                 "record_ray({next}) out of order: the driver is at {:?}",
@@ -398,6 +479,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         let ray = self.rays[next];
         let res = self.polished(res);
         let row = self.record(res, PointKind::Ray, next, ray.theta_z, ray.theta_x);
+        self.note_seed_work(row, work);
         self.counters.rays_done += 1;
         if self.points[row].label == PointLabel::Interior {
             return Err(Error::Usage(format!(
@@ -409,20 +491,57 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         Ok(row)
     }
 
-    /// End the sweep once every ray is recorded: detect the gaps and move to the gap phase
-    /// (or to `Done`). Does nothing in any other phase.
+    fn note_seed_work(&mut self, row: usize, work: SeedWork) {
+        self.counters.seed_resolves += work.tries;
+        self.counters.seed_resolve_seconds += work.time.as_secs_f64();
+        if work.won {
+            self.counters.seed_wins += 1;
+            self.points[row].start = "seed".into();
+        }
+    }
+
+    /// End the sweep once every ray is recorded: move to the neighbour pass, or without it
+    /// detect the gaps and move to the gap phase (or to `Done`). Does nothing in any other
+    /// phase.
     pub fn finish_sweep(&mut self) {
         if self.phase
             == (Phase::Sweep {
                 next: self.rays.len(),
             })
         {
-            self.detect_gaps();
-            self.phase = if self.gaps.is_empty() {
-                Phase::Done
+            if self.settings.neighbour_pass {
+                self.phase = Phase::Pass { after_gaps: false };
             } else {
-                Phase::Gaps { gap: 0, sample: 0 }
-            };
+                self.start_gaps();
+            }
+        }
+    }
+
+    fn start_gaps(&mut self) {
+        self.detect_gaps();
+        self.phase = if self.gaps.is_empty() {
+            self.after_gaps()
+        } else {
+            Phase::Gaps { gap: 0, sample: 0 }
+        };
+    }
+
+    /// The phase after gap filling: the second neighbour pass, or done.
+    fn after_gaps(&self) -> Phase {
+        if self.settings.neighbour_pass && !self.gaps.is_empty() {
+            Phase::Pass { after_gaps: true }
+        } else {
+            Phase::Done
+        }
+    }
+
+    /// End a neighbour pass without running (more of) it: to the gaps after the first, to
+    /// `Done` after the second. Does nothing in any other phase.
+    pub fn finish_pass(&mut self) {
+        match self.phase {
+            Phase::Pass { after_gaps: false } => self.start_gaps(),
+            Phase::Pass { after_gaps: true } => self.phase = Phase::Done,
+            _ => {}
         }
     }
 
@@ -457,6 +576,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         sample: usize,
         res: RayResult<S::State>,
     ) -> Result<usize> {
+        self.record_gap_seeded(gap, sample, res, SeedWork::default())
+    }
+
+    /// [`record_gap`](Self::record_gap) of a solve done by [`solve_seeded`].
+    pub fn record_gap_seeded(
+        &mut self,
+        gap: usize,
+        sample: usize,
+        res: RayResult<S::State>,
+        work: SeedWork,
+    ) -> Result<usize> {
         if self.phase != (Phase::Gaps { gap, sample }) {
             return Err(Error::Usage(format!(
                 "record_gap({gap}, {sample}) out of order: the driver is at {:?}",
@@ -469,6 +599,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         let parent = self.points[g.b].parent;
         let (tz, tx) = (self.points[g.b].theta_z, self.points[g.b].theta_x);
         let row = self.record(res, PointKind::Gap, parent, tz, tx);
+        self.note_seed_work(row, work);
         self.counters.gap_solves += 1;
         self.phase = if sample + 1 < n_s {
             Phase::Gaps {
@@ -481,7 +612,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 sample: 0,
             }
         } else {
-            Phase::Done
+            self.after_gaps()
         };
         Ok(row)
     }
@@ -500,12 +631,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             ));
         }
         if p.kind == PointKind::Gap {
+            // The rows were written after the first neighbour pass: do not run it again.
             self.finish_sweep();
+            if self.phase == (Phase::Pass { after_gaps: false }) {
+                self.finish_pass();
+            }
         }
         let status = IpoptStatus::from_name(&p.status)
             .ok_or_else(|| Error::Usage(format!("cannot resume: unknown status `{}`", p.status)))?;
         let start = match p.start.as_str() {
-            "warm" => RayStart::Warm,
+            // Re-solves from a seed or a neighbour are warm starts.
+            "warm" | "seed" | "neighbour" => RayStart::Warm,
             "cold" => RayStart::Cold,
             "cold-retry" => RayStart::ColdAfterWarmFailure {
                 warm_status: IpoptStatus::Unknown(0),
@@ -558,6 +694,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             ));
         }
         self.points[row].wall_seconds = p.wall_seconds;
+        self.points[row].start = p.start.clone();
         Ok(())
     }
 
@@ -596,7 +733,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 }
                 need.extend(self.gaps[gap..].iter().map(|g| g.a));
             }
-            Phase::Done | Phase::Interrupted => {}
+            Phase::Pass { .. } | Phase::Done | Phase::Interrupted => {}
         }
         need.sort_unstable();
         need.dedup();
@@ -640,8 +777,15 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                     return self.step();
                 }
                 let warm = self.warm_row(next).and_then(|i| self.states[i].as_ref());
-                let res = self.solver.solve_ray(ray.v, warm)?;
-                self.record_ray(next, res).map(Some)
+                let (res, work) = solve_seeded(
+                    self.solver,
+                    ray.v,
+                    warm,
+                    &self.seeds,
+                    self.settings.certificate_tol,
+                    self.settings.max_residual,
+                )?;
+                self.record_ray_seeded(next, res, work).map(Some)
             }
             Phase::Sweep { .. } if self.shard.is_some() => {
                 // A shard solves its share of the sweep only; gaps are filled after merging.
@@ -659,8 +803,19 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 let warm = self
                     .gap_warm_row(gap, sample)
                     .and_then(|i| self.states[i].as_ref());
-                let res = self.solver.solve_ray(v, warm)?;
-                self.record_gap(gap, sample, res).map(Some)
+                let (res, work) = solve_seeded(
+                    self.solver,
+                    v,
+                    warm,
+                    &self.seeds,
+                    self.settings.certificate_tol,
+                    self.settings.max_residual,
+                )?;
+                self.record_gap_seeded(gap, sample, res, work).map(Some)
+            }
+            Phase::Pass { .. } => {
+                self.run_pass(None)?;
+                self.step()
             }
             Phase::Done | Phase::Interrupted => Ok(None),
         }
@@ -713,6 +868,29 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         }
     }
 
+    fn label_of(&self, res: &RayResult<S::State>) -> PointLabel {
+        let interior_tol = self
+            .settings
+            .interior_tol
+            .or(self.gap_threshold.map(|r| 1e-3 * r))
+            .unwrap_or(1e-9 * self.settings.radius);
+        if !acceptable(res, self.settings.max_residual) {
+            PointLabel::Failed
+        } else if res.distance <= interior_tol {
+            PointLabel::Interior
+        } else {
+            PointLabel::Boundary
+        }
+    }
+
+    fn label_count(&mut self, label: PointLabel) -> &mut usize {
+        match label {
+            PointLabel::Boundary => &mut self.counters.boundary,
+            PointLabel::Interior => &mut self.counters.interior,
+            PointLabel::Failed => &mut self.counters.failed,
+        }
+    }
+
     fn record(
         &mut self,
         res: RayResult<S::State>,
@@ -721,26 +899,8 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         theta_z: f64,
         theta_x: f64,
     ) -> usize {
-        let ok = res.status.is_acceptable()
-            && res.residual.is_finite()
-            && res.residual <= self.settings.max_residual;
-        let interior_tol = self
-            .settings
-            .interior_tol
-            .or(self.gap_threshold.map(|r| 1e-3 * r))
-            .unwrap_or(1e-9 * self.settings.radius);
-        let label = if !ok {
-            PointLabel::Failed
-        } else if res.distance <= interior_tol {
-            PointLabel::Interior
-        } else {
-            PointLabel::Boundary
-        };
-        match label {
-            PointLabel::Boundary => self.counters.boundary += 1,
-            PointLabel::Interior => self.counters.interior += 1,
-            PointLabel::Failed => self.counters.failed += 1,
-        }
+        let label = self.label_of(&res);
+        *self.label_count(label) += 1;
         self.counters.ipopt_iterations += res.total_iterations;
         let start = match res.start {
             RayStart::Warm => {
