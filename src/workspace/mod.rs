@@ -1,6 +1,8 @@
-//! Workspace estimation: the ray sweep and driver (Algorithm 1) and boundary point sets.
+//! Workspace estimation: the ray sweep and driver (Algorithm 1), boundary point sets, and the
+//! boundary as a closed surface with its volume.
 
 pub mod boundary;
 pub mod driver;
 pub mod rays;
 pub mod run;
+pub mod surface;
