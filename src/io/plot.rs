@@ -1,5 +1,6 @@
 //! Three-view scatter plots (Oxy, Ozy, Ozx) with one length scale for all panels, like the
-//! paper's Figs. 8–10, as PNG and SVG.
+//! paper's Figs. 8–10, as PNG and SVG; for a boundary with its surface, a fourth panel with an
+//! oblique, shaded 3D view of the surface.
 //!
 //! Labels need a TrueType font: DejaVu Sans from Debian's `fonts-dejavu-core`
 //! (`scripts/install-deps.sh` installs it), loaded once at run time.
@@ -49,10 +50,34 @@ fn font_ready() -> Result<()> {
     .map_err(Error::Usage)
 }
 
+/// A triangulated surface for the 3D panel.
+#[derive(Debug, Clone, Copy)]
+pub struct SurfaceView<'a> {
+    /// Vertices (m).
+    pub vertices: &'a [Vector3<f64>],
+    /// Triangles, outward.
+    pub triangles: &'a [[usize; 3]],
+    /// Per triangle: folded (drawn red).
+    pub folded: &'a [bool],
+}
+
 /// Draw the three views of `layers` into `png` and `svg` (either may be None).
 pub fn three_view(
     title: &str,
     layers: &[Layer<'_>],
+    png: Option<&Path>,
+    svg: Option<&Path>,
+) -> Result<()> {
+    views(title, layers, None, png, svg)
+}
+
+/// The three views of `layers` and, when `surface` is given, a fourth panel with an oblique
+/// view of it (seen from azimuth −60°, elevation 25°, z up; flat-shaded by one light from the
+/// viewer's upper left; folded triangles red) into `png` and `svg` (either may be None).
+pub fn views(
+    title: &str,
+    layers: &[Layer<'_>],
+    surface: Option<SurfaceView<'_>>,
     png: Option<&Path>,
     svg: Option<&Path>,
 ) -> Result<()> {
@@ -70,12 +95,16 @@ pub fn three_view(
     // One scale for all panels: every panel spans the largest extent (plus a margin).
     let half = ((hi - lo).max() * 0.55).max(1e-6);
     let mid = (hi + lo) * 0.5;
-    let size = (1500u32, 560u32);
+    let size = if surface.is_some() {
+        (2000u32, 560u32)
+    } else {
+        (1500u32, 560u32)
+    };
     if let Some(path) = png {
         let tmp = path.with_extension("tmp.png");
         {
             let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-            draw(&root, title, layers, mid, half)
+            draw(&root, title, layers, surface, mid, half)
                 .map_err(|e| Error::Usage(format!("plot: {e}")))?;
             root.present()
                 .map_err(|e| Error::Usage(format!("plot: {e}")))?;
@@ -89,7 +118,7 @@ pub fn three_view(
         let mut text = String::new();
         {
             let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-            draw(&root, title, layers, mid, half)
+            draw(&root, title, layers, surface, mid, half)
                 .map_err(|e| Error::Usage(format!("plot: {e}")))?;
             root.present()
                 .map_err(|e| Error::Usage(format!("plot: {e}")))?;
@@ -105,6 +134,7 @@ fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, plotters::coord::Shift>,
     title: &str,
     layers: &[Layer<'_>],
+    surface: Option<SurfaceView<'_>>,
     mid: Vector3<f64>,
     half: f64,
 ) -> DrawResult
@@ -113,7 +143,10 @@ where
 {
     root.fill(&WHITE)?;
     let root = root.titled(title, ("sans-serif", 22))?;
-    let panels = root.split_evenly((1, 3));
+    let panels = root.split_evenly((1, if surface.is_some() { 4 } else { 3 }));
+    if let (Some(s), Some(panel)) = (surface, panels.get(3)) {
+        draw_oblique(panel, s, mid, half)?;
+    }
     // (horizontal axis, vertical axis, panel name)
     let views = [(0usize, 1usize, "Oxy"), (1, 2, "Ozy"), (0, 2, "Ozx")];
     let axis = ["x (mm)", "y (mm)", "z (mm)"];
@@ -154,6 +187,74 @@ where
                 .draw()?;
         }
     }
+    Ok(())
+}
+
+/// The 3D panel: painter's algorithm over the triangles, far ones first.
+fn draw_oblique<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, plotters::coord::Shift>,
+    s: SurfaceView<'_>,
+    mid: Vector3<f64>,
+    half: f64,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let (az, el) = ((-60f64).to_radians(), 25f64.to_radians());
+    // Towards the viewer, screen right and screen up.
+    let eye = Vector3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+    let right = Vector3::new(-az.sin(), az.cos(), 0.0);
+    let up = eye.cross(&right);
+    let light = (eye + up * 0.6 - right * 0.4).normalize();
+    let mm = 1e3;
+    let r = half * 3f64.sqrt() * mm;
+    let mut chart = ChartBuilder::on(panel)
+        .caption("3D (azimuth -60°, elevation 25°)", ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(55)
+        .build_cartesian_2d(-r..r, -r..r)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("screen right (mm)")
+        .y_desc("screen up (mm)")
+        .x_labels(6)
+        .y_labels(6)
+        .draw()?;
+    let mut order: Vec<(f64, usize)> = s
+        .triangles
+        .iter()
+        .enumerate()
+        .map(|(k, t)| {
+            let c = (s.vertices[t[0]] + s.vertices[t[1]] + s.vertices[t[2]]) / 3.0;
+            ((c - mid).dot(&eye), k)
+        })
+        .collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0));
+    chart.draw_series(order.iter().map(|&(_, k)| {
+        let t = s.triangles[k];
+        let p: Vec<Vector3<f64>> = t.iter().map(|&v| s.vertices[v] - mid).collect();
+        let n = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        let lit = if n.norm() > 0.0 {
+            0.35 + 0.65 * n.normalize().dot(&light).abs()
+        } else {
+            0.35
+        };
+        let base = if s.folded.get(k).copied().unwrap_or(false) {
+            (220.0, 40.0, 40.0)
+        } else {
+            (110.0, 190.0, 130.0)
+        };
+        let shade = |x: f64| (x * lit).clamp(0.0, 255.0) as u8;
+        let colour = RGBColor(shade(base.0), shade(base.1), shade(base.2));
+        Polygon::new(
+            p.iter()
+                .map(|q| (q.dot(&right) * mm, q.dot(&up) * mm))
+                .collect::<Vec<_>>(),
+            colour.filled(),
+        )
+    }))?;
     Ok(())
 }
 

@@ -128,9 +128,36 @@ pub fn write_vtp_points(
     points: &[Vector3<f64>],
     point_fields: &[PointField<'_>],
 ) -> Result<()> {
+    write_vtp(path, points, &[], point_fields, &[])
+}
+
+/// Write `points` (m) and the triangles `polys` (indices into `points`) as VTK XML PolyData
+/// (`.vtp`, ASCII): one vertex cell per point, then one polygon cell per triangle, so ParaView
+/// shows both the points and the surface. Cell fields have one value per cell in that order:
+/// shape (n_points + n_triangles,).
+///
+/// Errors: as [`write_vtu`] for the points, the cells and the fields.
+pub fn write_vtp(
+    path: &Path,
+    points: &[Vector3<f64>],
+    polys: &[[usize; 3]],
+    point_fields: &[PointField<'_>],
+    cell_fields: &[CellField<'_>],
+) -> Result<()> {
     check_points(points)?;
     check_point_fields(point_fields, points.len())?;
     let n = points.len();
+    if let Some((e, &v)) = polys
+        .iter()
+        .enumerate()
+        .find_map(|(e, t)| t.iter().find(|&&v| v >= n).map(|v| (e, v)))
+    {
+        return Err(Error::Usage(format!(
+            "polygon {e} refers to point {v}, but there are only {n} points"
+        )));
+    }
+    check_cell_fields(cell_fields, n + polys.len())?;
+    let np = polys.len();
     write_atomic(path, |w| {
         writeln!(w, r#"<?xml version="1.0"?>"#)?;
         writeln!(
@@ -140,14 +167,27 @@ pub fn write_vtp_points(
         writeln!(w, "  <PolyData>")?;
         writeln!(
             w,
-            r#"    <Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="0">"#
+            r#"    <Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="{np}">"#
         )?;
         write_point_data(w, point_fields)?;
+        write_cell_data(w, cell_fields)?;
         write_points(w, points)?;
         writeln!(w, "      <Verts>")?;
         write_int_array(w, "Int64", "connectivity", 0..n, 10)?;
         write_int_array(w, "Int64", "offsets", 1..=n, 10)?;
         writeln!(w, "      </Verts>")?;
+        if np > 0 {
+            writeln!(w, "      <Polys>")?;
+            write_int_array(
+                w,
+                "Int64",
+                "connectivity",
+                polys.iter().flatten().copied(),
+                9,
+            )?;
+            write_int_array(w, "Int64", "offsets", (1..=np).map(|c| 3 * c), 10)?;
+            writeln!(w, "      </Polys>")?;
+        }
         writeln!(w, "    </Piece>")?;
         writeln!(w, "  </PolyData>")?;
         writeln!(w, "</VTKFile>")

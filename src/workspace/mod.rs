@@ -3,6 +3,7 @@
 
 pub mod boundary;
 pub mod driver;
+pub mod output;
 pub mod rays;
 pub mod run;
 pub mod surface;

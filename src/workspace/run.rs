@@ -1,12 +1,11 @@
 //! End-to-end runs used by the CLI and by library users: the boundary sweep with its output
 //! files, and the single-target reachability question.
 
-use super::boundary::{BoundaryPoint, PointLabel, write_csv};
+use super::boundary::BoundaryPoint;
 use super::driver::{BoundaryDriver, BoundarySettings, Counters, resolve_settings};
+pub use super::output::write_boundary_outputs;
 use crate::error::{Error, Result};
 use crate::fem::model::Model;
-use crate::io::plot::{Layer, three_view};
-use crate::io::vtu::{PointField, write_vtp_points};
 use crate::nlp::ipopt::kkt::{self, KktCounters, KktSolver};
 use crate::nlp::ray::RayResult;
 use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver};
@@ -16,7 +15,7 @@ use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -586,101 +585,6 @@ fn finish<S: RaySolver>(
 /// Resolve `[rays]` for a scenario (see [`resolve_settings`]).
 pub fn boundary_settings(scenario: &Scenario, model: &Model) -> Result<BoundarySettings> {
     resolve_settings(model, &scenario.spec.rays, scenario.newton_settings())
-}
-
-/// Write `boundary.csv`, `summary.json`, `boundary.vtp`, `boundary.png` and `boundary.svg`
-/// into `dir` (created if needed), each atomically. Plot failures (e.g. no font) are reported
-/// as warnings and do not fail the run.
-pub fn write_boundary_outputs(dir: &Path, run: &BoundaryRun, n_u: usize) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    write_csv(&dir.join("boundary.csv"), &run.points, n_u)?;
-    let json =
-        serde_json::to_string_pretty(&run.summary).map_err(|e| Error::Usage(e.to_string()))?;
-    crate::io::atomic::write_atomic(&dir.join("summary.json"), |w| w.write_all(json.as_bytes()))?;
-    // VTK's ASCII reader cannot hold non-finite values: a failed point without a finite iterate
-    // stays in the CSV (with its status) but is left out of the .vtp.
-    let kept: Vec<&BoundaryPoint> = run
-        .points
-        .iter()
-        .filter(|p| {
-            p.p.iter().all(|c| c.is_finite())
-                && p.distance.is_finite()
-                && p.u.iter().all(|u| u.is_finite())
-        })
-        .collect();
-    let pts: Vec<Vector3<f64>> = kept.iter().map(|p| p.p).collect();
-    let column =
-        |f: &dyn Fn(&BoundaryPoint) -> f64| -> Vec<f64> { kept.iter().map(|p| f(p)).collect() };
-    let dist = column(&|p| p.distance);
-    let label = column(&|p| match p.label {
-        PointLabel::Boundary => 0.0,
-        PointLabel::Interior => 1.0,
-        PointLabel::Failed => 2.0,
-    });
-    let kind = column(&|p| {
-        if p.kind == super::boundary::PointKind::Gap {
-            1.0
-        } else {
-            0.0
-        }
-    });
-    let iters = column(&|p| p.iterations as f64);
-    let us: Vec<Vec<f64>> = (0..n_u).map(|k| column(&|p| p.u[k])).collect();
-    let names: Vec<String> = (1..=n_u).map(|k| format!("u{k}")).collect();
-    let mut fields = vec![
-        PointField::Scalar("distance", &dist),
-        PointField::Scalar("label", &label),
-        PointField::Scalar("gap", &kind),
-        PointField::Scalar("iterations", &iters),
-    ];
-    for k in 0..n_u {
-        fields.push(PointField::Scalar(&names[k], &us[k]));
-    }
-    write_vtp_points(&dir.join("boundary.vtp"), &pts, &fields)?;
-    let by = |l: PointLabel| -> Vec<Vector3<f64>> {
-        run.points
-            .iter()
-            .filter(|p| p.label == l && p.p.iter().all(|c| c.is_finite()))
-            .map(|p| p.p)
-            .collect()
-    };
-    let (b, i, f) = (
-        by(PointLabel::Boundary),
-        by(PointLabel::Interior),
-        by(PointLabel::Failed),
-    );
-    let mut layers = vec![Layer {
-        name: "boundary",
-        points: &b,
-        color: (30, 160, 60),
-        size: 2,
-    }];
-    if !i.is_empty() {
-        layers.push(Layer {
-            name: "interior (gap)",
-            points: &i,
-            color: (240, 150, 20),
-            size: 2,
-        });
-    }
-    if !f.is_empty() {
-        layers.push(Layer {
-            name: "failed",
-            points: &f,
-            color: (220, 30, 30),
-            size: 3,
-        });
-    }
-    let title = format!("Workspace boundary ({} points)", b.len());
-    if let Err(e) = three_view(
-        &title,
-        &layers,
-        Some(&dir.join("boundary.png")),
-        Some(&dir.join("boundary.svg")),
-    ) {
-        log::warn!("plots not written: {e}");
-    }
-    Ok(())
 }
 
 /// The answer to "can the tip reach this point?".
