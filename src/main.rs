@@ -108,6 +108,18 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Rebuild the surface and its numbers (volume, area, convex hull, folds) from a stored
+    /// boundary.csv, and write boundary.vtp/.stl/.ply/.html/.png/.svg and surface.json.
+    Surface {
+        /// A boundary.csv of a full n_z x n_x sweep.
+        csv: PathBuf,
+        /// Output folder.
+        #[arg(short, long)]
+        out: PathBuf,
+        /// Print a JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Can the tip reach this point? The closest reachable point, its distance and tensions.
     Reach {
         /// Scenario file (TOML).
@@ -289,6 +301,11 @@ fn main() -> ExitCode {
             json,
         } => cmd_reach(&mut out, &scenario, &target, tol, json),
         Command::Compare { a, b, tol, json } => cmd_compare(&mut out, &a, &b, tol, json),
+        Command::Surface {
+            csv,
+            out: dir,
+            json,
+        } => cmd_surface(&mut out, &csv, &dir, json),
         Command::Forward {
             scenario,
             out: dir,
@@ -710,7 +727,7 @@ fn cmd_boundary(
     }
     let interrupted = run.summary.interrupted;
     // The outputs first, then the state that says whether they are complete.
-    write_boundary_outputs(dir, &run, model.n_tendons())?;
+    let surface = write_boundary_outputs(dir, &run, model.n_tendons())?;
     save_state(run.points.len(), !interrupted)?;
     let s = &run.summary;
     wln!(out, "scenario      {}", path.display());
@@ -772,11 +789,7 @@ fn cmd_boundary(
         t0.elapsed().as_secs_f64(),
         s.seconds_per_solve
     );
-    wln!(
-        out,
-        "wrote         {}/{{boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg}}",
-        dir.display()
-    );
+    print_surface(out, dir, surface.as_ref());
     if interrupted {
         eprintln!(
             "interrupted: {} of {} planned solves done and saved in {}; continue with\n  softreach boundary {} -o {} --resume",
@@ -1042,7 +1055,7 @@ fn cmd_merge(
         progress.update(d, p, 0)
     })?;
     progress.finish();
-    write_boundary_outputs(dir, &run, model.n_tendons())?;
+    let surface = write_boundary_outputs(dir, &run, model.n_tendons())?;
     let s = &run.summary;
     wln!(out, "merged        {n} shards of {}", path.display());
     wln!(
@@ -1060,11 +1073,7 @@ fn cmd_merge(
         "wall time     {:.2} s (merge and gaps)",
         t0.elapsed().as_secs_f64()
     );
-    wln!(
-        out,
-        "wrote         {}/{{boundary.csv, summary.json, boundary.vtp, boundary.png, boundary.svg}}",
-        dir.display()
-    );
+    print_surface(out, dir, surface.as_ref());
     if s.interrupted {
         eprintln!("interrupted while filling gaps; run merge again");
         return Ok(ExitCode::from(130));
@@ -1208,6 +1217,66 @@ fn cmd_compare(
     } else {
         ExitCode::from(1)
     })
+}
+
+/// The surface's numbers and where the files are.
+fn print_surface(
+    out: &mut String,
+    dir: &Path,
+    surface: Option<&softreach::workspace::surface::SurfaceStats>,
+) {
+    use softreach::workspace::output::{SURFACE_FILES, summary_lines};
+    match surface {
+        Some(st) => {
+            for l in summary_lines(st) {
+                wln!(out, "{l}");
+            }
+        }
+        None => wln!(
+            out,
+            "surface       none (the points are not a full n_z x n_x sweep of n_z >= 4, n_x >= 2)"
+        ),
+    }
+    wln!(
+        out,
+        "wrote         {}/{{boundary.csv, summary.json, {}}}",
+        dir.display(),
+        SURFACE_FILES.join(", ")
+    );
+}
+
+fn cmd_surface(out: &mut String, csv: &Path, dir: &Path, json: bool) -> Result<ExitCode, Error> {
+    use softreach::workspace::boundary::read_boundary;
+    use softreach::workspace::output::{SURFACE_FILES, summary_lines, write_surface_outputs};
+    use softreach::workspace::surface::Surface;
+    let (points, n_u) = read_boundary(csv)?;
+    let surface = Surface::build(&points)?;
+    write_surface_outputs(dir, &points, n_u, Some(&surface))?;
+    let js = json!({ "boundary": csv, "surface": surface.stats });
+    let text = serde_json::to_string_pretty(&js).expect("json");
+    softreach::io::atomic::write_atomic(&dir.join("surface.json"), |w| {
+        w.write_all(text.as_bytes())
+    })?;
+    if json {
+        wln!(out, "{text}");
+    } else {
+        wln!(
+            out,
+            "boundary      {} ({} rows)",
+            csv.display(),
+            points.len()
+        );
+        for l in summary_lines(&surface.stats) {
+            wln!(out, "{l}");
+        }
+        wln!(
+            out,
+            "wrote         {}/{{surface.json, {}}}",
+            dir.display(),
+            SURFACE_FILES.join(", ")
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -310,6 +310,21 @@ pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
     Ok(out)
 }
 
+/// Read a `boundary.csv` written by [`write_csv`] for any number of tendons: the number is
+/// taken from the header's `u1..un` columns. Returns the points and that number.
+pub fn read_boundary(path: &Path) -> Result<(Vec<BoundaryPoint>, usize)> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let header = text.lines().next().unwrap_or("");
+    let n_u = header
+        .split(',')
+        .filter(|c| {
+            let c = c.trim();
+            c.len() > 1 && c.starts_with('u') && c[1..].chars().all(|d| d.is_ascii_digit())
+        })
+        .count();
+    Ok((read_points(path, n_u)?, n_u))
+}
+
 /// Distances between two boundary point sets.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {

@@ -4,7 +4,7 @@
 
 use nalgebra::Vector3;
 use serde::Serialize;
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 /// A convex hull: its triangles (outward, counter-clockwise seen from outside) and measures.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -12,7 +12,8 @@ pub struct Hull {
     /// Triangles as indices into the input points.
     #[serde(skip)]
     pub triangles: Vec<[usize; 3]>,
-    /// Input points that are hull vertices.
+    /// Input points that are corners of the hull's triangles (points on a flat face of the
+    /// hull may be among them).
     pub vertices: usize,
     /// Enclosed volume (m³).
     pub volume: f64,
@@ -21,7 +22,9 @@ pub struct Hull {
 }
 
 /// The convex hull of `points`, or None when they span less than a solid (fewer than 4
-/// points, or all within `1e-9 ×` their extent of a plane). Non-finite points are ignored.
+/// distinct points, or all within `1e-8 ×` their extent of a plane). Non-finite points are
+/// ignored, points within `1e-6 ×` the extent of another count once, and points within
+/// `1e-8 ×` the extent outside the hull count as inside.
 pub fn convex_hull(points: &[Vector3<f64>]) -> Option<Hull> {
     let ids: Vec<usize> = (0..points.len())
         .filter(|&i| points[i].iter().all(|c| c.is_finite()))
@@ -39,7 +42,14 @@ pub fn convex_hull(points: &[Vector3<f64>]) -> Option<Hull> {
     if scale <= 0.0 {
         return None;
     }
-    let eps = 1e-9 * scale;
+    let eps = 1e-8 * scale;
+    // Points closer than 1e-6 × the extent are one point: near-duplicates (rays that end on the
+    // same vertex of a workspace agree to round-off) would make faces of no size whose normals
+    // are noise.
+    let ids = distinct(points, &ids, 1e-6 * scale);
+    if ids.len() < 4 {
+        return None;
+    }
     // A starting tetrahedron from extreme points: the farthest pair, then the farthest point
     // from their line, then from their plane.
     let p = |i: usize| points[i];
@@ -61,36 +71,86 @@ pub fn convex_hull(points: &[Vector3<f64>]) -> Option<Hull> {
     }
     let inside = (p(a) + p(b) + p(c) + p(d)) / 4.0;
     let mut faces: Vec<Face> = Vec::new();
+    // Directed edge -> the face that has it (the neighbour across (u, v) owns (v, u)).
+    let mut owner: HashMap<(usize, usize), usize> = HashMap::new();
+    let add = |faces: &mut Vec<Face>, owner: &mut HashMap<(usize, usize), usize>, f: Face| {
+        for k in 0..3 {
+            owner.insert((f.t[k], f.t[(k + 1) % 3]), faces.len());
+        }
+        faces.push(f);
+    };
     for t in [[a, b, c], [a, b, d], [a, c, d], [b, c, d]] {
-        faces.push(Face::new(points, t, &inside));
+        let f = Face::new(points, t, Some(&inside));
+        add(&mut faces, &mut owner, f);
     }
-    let mut horizon: HashSet<(usize, usize)> = HashSet::new();
-    for &i in &ids {
-        if [a, b, c, d].contains(&i) {
-            continue;
-        }
+    // Farthest points first: they make the hull grow fastest, and most later points fall
+    // inside it at the first test.
+    let mut order: Vec<usize> = ids
+        .iter()
+        .copied()
+        .filter(|i| ![a, b, c, d].contains(i))
+        .collect();
+    order.sort_by(|&i, &j| {
+        (p(j) - inside)
+            .norm()
+            .total_cmp(&(p(i) - inside).norm())
+            .then(i.cmp(&j))
+    });
+    let mut visible: Vec<usize> = Vec::new();
+    let mut seen: HashSet<usize> = HashSet::new();
+    for i in order {
         let q = p(i);
-        if !faces.iter().any(|f| f.alive && f.height(&q) > eps) {
+        // The face the point is highest above, then its connected visible region, so the
+        // region's rim is a single loop even where round-off makes far faces disagree.
+        let Some((start, h)) = faces
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f.alive)
+            .map(|(k, f)| (k, f.height(&q)))
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+        else {
+            break;
+        };
+        if h <= eps {
             continue;
         }
-        horizon.clear();
-        for f in faces.iter_mut().filter(|f| f.alive) {
-            if f.height(&q) > eps {
-                f.alive = false;
-                for k in 0..3 {
-                    let e = (f.t[k], f.t[(k + 1) % 3]);
-                    // An edge shared by two visible faces appears once in each direction.
-                    if !horizon.remove(&(e.1, e.0)) {
-                        horizon.insert(e);
-                    }
+        visible.clear();
+        seen.clear();
+        visible.push(start);
+        seen.insert(start);
+        let mut horizon: Vec<(usize, usize)> = Vec::new();
+        let mut k = 0;
+        while k < visible.len() {
+            let f = faces[visible[k]].t;
+            k += 1;
+            for e in 0..3 {
+                let (u, v) = (f[e], f[(e + 1) % 3]);
+                let nb = owner[&(v, u)];
+                if seen.contains(&nb) {
+                    continue;
+                }
+                if faces[nb].height(&q) > eps {
+                    seen.insert(nb);
+                    visible.push(nb);
+                } else {
+                    horizon.push((u, v));
                 }
             }
         }
-        faces.retain(|f| f.alive);
-        for &(u, v) in &horizon {
-            faces.push(Face::new(points, [u, v, i], &inside));
+        for &fi in &visible {
+            faces[fi].alive = false;
+            let t = faces[fi].t;
+            for e in 0..3 {
+                owner.remove(&(t[e], t[(e + 1) % 3]));
+            }
+        }
+        // Each rim edge keeps the orientation it had in its visible face.
+        for (u, v) in horizon {
+            let f = Face::new(points, [u, v, i], None);
+            add(&mut faces, &mut owner, f);
         }
     }
+    faces.retain(|f| f.alive);
     let triangles: Vec<[usize; 3]> = faces.iter().map(|f| f.t).collect();
     let mut volume = 0.0;
     let mut area = 0.0;
@@ -113,6 +173,34 @@ pub fn convex_hull(points: &[Vector3<f64>]) -> Option<Hull> {
     })
 }
 
+/// `ids` without the points within `tol` of an earlier one (a hash grid of cell `tol`).
+fn distinct(points: &[Vector3<f64>], ids: &[usize], tol: f64) -> Vec<usize> {
+    let cell = |p: &Vector3<f64>| -> [i64; 3] { [0, 1, 2].map(|k| (p[k] / tol).floor() as i64) };
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    let mut out = Vec::with_capacity(ids.len());
+    for &i in ids {
+        let c = cell(&points[i]);
+        let mut near = false;
+        'search: for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        if list.iter().any(|&j| (points[j] - points[i]).norm() < tol) {
+                            near = true;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        if !near {
+            grid.entry(c).or_default().push(i);
+            out.push(i);
+        }
+    }
+    out
+}
+
 fn farthest(ids: &[usize], f: impl Fn(usize) -> f64) -> Option<usize> {
     ids.iter().copied().max_by(|&i, &j| f(i).total_cmp(&f(j)))
 }
@@ -127,11 +215,11 @@ struct Face {
 }
 
 impl Face {
-    /// The face through `t`, ordered so that its normal points away from `inside`.
-    fn new(points: &[Vector3<f64>], mut t: [usize; 3], inside: &Vector3<f64>) -> Face {
+    /// The face through `t`; with `inside`, ordered so that its normal points away from it.
+    fn new(points: &[Vector3<f64>], mut t: [usize; 3], inside: Option<&Vector3<f64>>) -> Face {
         let (a, b, c) = (points[t[0]], points[t[1]], points[t[2]]);
         let mut n = (b - a).cross(&(c - a));
-        if n.dot(&(a - inside)) < 0.0 {
+        if inside.is_some_and(|o| n.dot(&(a - o)) < 0.0) {
             t.swap(1, 2);
             n = -n;
         }
@@ -170,7 +258,46 @@ mod tests {
         let h = convex_hull(&pts).unwrap();
         assert!((h.volume - 1.0).abs() < 1e-12, "{}", h.volume);
         assert!((h.area - 6.0).abs() < 1e-12, "{}", h.area);
-        assert_eq!(h.vertices, 8);
+        assert!(h.vertices >= 8);
+    }
+
+    #[test]
+    fn near_duplicates_do_not_break_the_hull() {
+        // Rays that end on one vertex of a workspace return the same point to round-off: many
+        // copies 1e-13 apart, and clusters on a lens-shaped set.
+        let mut pts = Vec::new();
+        for k in 0..400 {
+            let t = k as f64 * 0.61803;
+            let z = 1.0 - 2.0 * ((k as f64 + 0.5) / 400.0);
+            let r = (1.0 - z * z).sqrt();
+            let p = Vector3::new(r * (7.0 * t).cos(), r * (7.0 * t).sin(), 0.2 * z);
+            for j in 0..4 {
+                pts.push(p + Vector3::repeat(1e-13 * j as f64));
+            }
+            pts.push(Vector3::new(0.3, 0.1, 0.2) + Vector3::repeat(1e-14 * k as f64));
+        }
+        let h = convex_hull(&pts).unwrap();
+        for t in &h.triangles {
+            let n = (pts[t[1]] - pts[t[0]]).cross(&(pts[t[2]] - pts[t[0]]));
+            if n.norm() < 1e-9 {
+                continue;
+            }
+            let n = n.normalize();
+            let out = pts
+                .iter()
+                .map(|q| n.dot(&(q - pts[t[0]])))
+                .fold(0.0, f64::max);
+            assert!(out < 1e-6, "a point {out} outside face {t:?}");
+        }
+        let mut once: Vec<_> = pts.iter().step_by(5).copied().collect();
+        once.push(pts[4]);
+        let h1 = convex_hull(&once).unwrap();
+        assert!(
+            (h.volume - h1.volume).abs() < 1e-9 * h1.volume,
+            "{} {}",
+            h.volume,
+            h1.volume
+        );
     }
 
     #[test]
