@@ -1,5 +1,6 @@
 # softreach: two commands set up a fresh Debian machine and run everything.
-#   make demo   install what is missing, build, solve the paper's 3-tendon trunk
+#   make demo   install what is missing, build, estimate the 3-tendon trunk's workspace
+#               (864 rays, the default solver): pictures, surface, volume
 #   make test   install what is missing, check formatting and lints, run every test
 CARGO ?= cargo
 OUT ?= out
@@ -12,10 +13,16 @@ deps:
 build: deps
 	$(CARGO) build --release
 
+# `cargo run` finds the binary wherever CARGO_TARGET_DIR puts it.
+DEMO = $(OUT)/trunk-3-tendons
 demo: build
 	@mkdir -p $(OUT)
-	./target/release/softreach mesh scenarios/trunk-3-tendons.toml
-	./target/release/softreach solve scenarios/trunk-3-tendons.toml --u 100,0,0 --vtu $(OUT)/trunk-3-tendons.vtu
+	$(CARGO) run --release --quiet -- boundary scenarios/trunk-3-tendons.toml -o $(DEMO)
+	@echo
+	@echo "pictures   $(DEMO)/boundary.png, $(DEMO)/boundary.svg (three views and a 3D view)"
+	@echo "3D viewer  $(DEMO)/boundary.html (open it in a browser; no server or network needed)"
+	@echo "surface    $(DEMO)/boundary.stl, boundary.ply (MeshLab, Blender), boundary.vtp (ParaView)"
+	@echo "volume     printed above; also in $(DEMO)/summary.json under \"surface\""
 
 test: deps
 	$(CARGO) fmt --check

@@ -5,10 +5,12 @@
 #   pkg-config           build.rs asks it for Ipopt's version
 #   g++                  the shim is C++
 #   fonts-dejavu-core    the font for plot labels
+#   chromium             headless browser: tests/viewer.rs opens boundary.html and checks a
+#                        screenshot of its 3D view
 #   libopenblas0-serial  a fast serial BLAS for MUMPS (3.5-6x faster than reference BLAS);
 #                        installing it switches the libblas.so.3 alternative, no rebuild needed
 set -euo pipefail
-pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial fonts-dejavu-core)
+pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial fonts-dejavu-core chromium)
 missing=()
 for p in "${pkgs[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
