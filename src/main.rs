@@ -1445,6 +1445,24 @@ fn cmd_report(
         c.optimization.operations,
         secs(&c.optimization)
     );
+    let cm3 = |v: Option<f64>| v.map_or("-".into(), |v| format!("{:.3} cm³", v * 1e6));
+    if let Some(su) = &r.surface {
+        wln!(
+            out,
+            "volume        boundary surface {} (area {:.3} cm², {} folded triangles); convex hull of the boundary {}, of the cloud {}",
+            cm3(Some(su.volume)),
+            su.area_cm2,
+            su.folded_triangles,
+            cm3(su.hull_volume),
+            cm3(r.cloud_hull_volume)
+        );
+    } else {
+        wln!(
+            out,
+            "volume        no boundary surface (not a full sweep); convex hull of the cloud {}",
+            cm3(r.cloud_hull_volume)
+        );
+    }
     wln!(
         out,
         "wrote         {}/{{report.md, report.json, overlay.png, overlay.svg}}",

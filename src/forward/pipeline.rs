@@ -321,6 +321,12 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
     let enc = enclosure(&bnd_p, &cloud, &rays, sphere, opts.tol)?;
     let distances = boundary_to_cloud(&bnd, &cloud)?;
     let resolution = cloud_nd.and_then(|n| grid_resolution(&cloud_rows, n, n_u));
+    let surface = crate::workspace::boundary::read_boundary(&boundary_file)
+        .and_then(|(points, _)| crate::workspace::surface::Surface::build(&points))
+        .map_err(|e| log::info!("no boundary surface: {e}"))
+        .ok()
+        .map(|s| s.stats);
+    let cloud_hull_volume = crate::workspace::surface::convex_hull(&cloud).map(|h| h.volume);
     let report = Report {
         scenario: scenario.path.clone(),
         boundary_file,
@@ -339,6 +345,8 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
             optimization,
             paper: paper_costs(n_u),
         },
+        surface,
+        cloud_hull_volume,
     };
     write_report(dir, &report, &cloud, &bnd_p)?;
     Ok(ReportRun {

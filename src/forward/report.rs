@@ -267,6 +267,13 @@ pub struct Report {
     pub cloud_resolution: Option<(f64, f64)>,
     /// Tables I–II for this scenario.
     pub costs: CostRow,
+    /// The boundary's surface: volume, area, convex hull of its points, folds (None when the
+    /// boundary is not a full n_z × n_x sweep).
+    #[serde(default)]
+    pub surface: Option<crate::workspace::surface::SurfaceStats>,
+    /// Volume of the convex hull of the converged forward cloud (m³; None when it is flat).
+    #[serde(default)]
+    pub cloud_hull_volume: Option<f64>,
 }
 
 fn fmt_secs(s: Option<f64>, extrapolated: bool) -> String {
@@ -475,6 +482,39 @@ fn markdown(r: &Report) -> String {
             s,
             "- cloud resolution: grid neighbours at most {m:.3e} m apart (mean {a:.3e} m)"
         );
+    }
+    let _ = writeln!(s, "\n## Volume\n");
+    let cm3 =
+        |v: Option<f64>| v.map_or("–".into(), |v| format!("{:.3} cm³ ({v:.4e} m³)", v * 1e6));
+    match &r.surface {
+        Some(su) => {
+            let _ = writeln!(
+                s,
+                "| measure | value |\n|---|---|\n| boundary surface, enclosed volume | {} |\n| boundary surface, area | {:.3} cm² |\n| convex hull of the boundary points | {} |\n| convex hull of the forward cloud | {} |\n| surface volume / boundary hull | {} |\n| folded triangles | {} of {} ({:.1} % of the area) |\n",
+                cm3(Some(su.volume)),
+                su.area_cm2,
+                cm3(su.hull_volume),
+                cm3(r.cloud_hull_volume),
+                su.convexity.map_or("–".into(), |c| format!("{c:.3}")),
+                su.folded_triangles,
+                su.triangles,
+                100.0 * su.folded_area_fraction
+            );
+            let _ = writeln!(
+                s,
+                "The two hulls agree when the boundary finds the cloud's extent; the surface \
+                 volume falls below them as much as the workspace is non-convex (folded \
+                 triangles mark where the surface turns back on itself)."
+            );
+        }
+        None => {
+            let _ = writeln!(
+                s,
+                "No surface (the boundary is not a full n_z × n_x sweep); convex hull of the \
+                 forward cloud: {}.",
+                cm3(r.cloud_hull_volume)
+            );
+        }
     }
     let _ = writeln!(s, "\n## Cost (the paper's Tables I–II)\n");
     s.push_str(&tables_markdown(std::slice::from_ref(&r.costs)));

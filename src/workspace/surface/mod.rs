@@ -44,7 +44,7 @@ pub use hull::{Hull, convex_hull};
 use super::boundary::{BoundaryPoint, PointKind, PointLabel};
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 use std::f64::consts::PI;
 
@@ -66,7 +66,7 @@ pub struct Surface {
 }
 
 /// What the triangulation did, and the numbers.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SurfaceStats {
     /// Rays per great circle of the sweep.
     pub n_z: usize,
