@@ -1237,11 +1237,17 @@ fn print_surface(
             "surface       none (the points are not a full n_z x n_x sweep of n_z >= 4, n_x >= 2)"
         ),
     }
+    // Without a surface there is no .stl or .ply.
+    let files: Vec<&str> = SURFACE_FILES
+        .iter()
+        .copied()
+        .filter(|f| surface.is_some() || !(f.ends_with(".stl") || f.ends_with(".ply")))
+        .collect();
     wln!(
         out,
         "wrote         {}/{{boundary.csv, summary.json, {}}}",
         dir.display(),
-        SURFACE_FILES.join(", ")
+        files.join(", ")
     );
 }
 
