@@ -1455,8 +1455,9 @@ fn cmd_report(
     if let Some(su) = &r.surface {
         wln!(
             out,
-            "volume        boundary surface {} (area {:.3} cm², {} folded triangles); convex hull of the boundary {}, of the cloud {}",
+            "volume        boundary surface {} (curved {}, area {:.3} cm², {} folded triangles); convex hull of the boundary {}, of the cloud {}",
             cm3(Some(su.volume)),
+            cm3(Some(su.curved_volume)),
             su.area_cm2,
             su.folded_triangles,
             cm3(su.hull_volume),

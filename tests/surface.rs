@@ -5,8 +5,9 @@
 //! against a fine triangulation of the same ellipsoid instead); cube V = s³.
 //! Mesh: the ray grid of `workspace::rays::sweep` (72 × 12 unless stated), each boundary point
 //! placed on the shape along (sphere, ellipsoid) or towards (cube) its ray's direction.
-//! Tolerance: the flat-triangle error of that grid, measured and stated per case; 0.5 % at
-//! 144 × 24.
+//! Tolerance: the flat-triangle volume and area, the error of that grid, measured and stated
+//! per case, and 0.5 % at 144 × 24; the curved surface (bent to the outward normals), 0.5 % at
+//! 72 × 12.
 
 use nalgebra::Vector3;
 use softreach::workspace::boundary::{BoundaryPoint, PointKind, PointLabel};
@@ -47,6 +48,23 @@ fn workspace(
         .collect()
 }
 
+/// As [`workspace`], with each target moved onto the shape's outward normal `normal(p − c)` at
+/// its point, as the closest-point solves of a real sweep leave them.
+fn workspace_with_normals(
+    n_z: usize,
+    n_x: usize,
+    shape: impl Fn(Vector3<f64>) -> Vector3<f64>,
+    normal: impl Fn(Vector3<f64>) -> Vector3<f64>,
+) -> Vec<BoundaryPoint> {
+    let mut pts = workspace(n_z, n_x, shape);
+    let c = Vector3::new(0.01, -0.02, 0.15);
+    for p in &mut pts {
+        p.v = p.p + normal(p.p - c).normalize() * 0.5;
+        p.distance = 0.5;
+    }
+    pts
+}
+
 fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b
 }
@@ -73,6 +91,10 @@ fn sphere_volume_and_area() {
     assert!(ea < 0.0 && ea > -0.0070, "{ea}");
     // Hull of points on a sphere: the same polyhedron.
     assert!(rel(st.hull_volume.unwrap(), st.volume).abs() < 1e-9);
+    // The surface bent to the outward normals (here the ray directions): within 0.5 %.
+    let (cv, ca) = (rel(st.curved_volume, exact_v), rel(st.curved_area, exact_a));
+    eprintln!("sphere 72x12 curved: volume {cv:.4e}, area {ca:.4e}");
+    assert!(cv.abs() < 0.005 && ca.abs() < 0.005, "{cv} {ca}");
     // At 144 x 24 the errors are a quarter: within 0.5 %.
     let s = Surface::build(&workspace(144, 24, |d| d * r)).unwrap();
     let (ev, ea) = (rel(s.stats.volume, exact_v), rel(s.stats.area, exact_a));
@@ -107,6 +129,25 @@ fn ellipsoid_volume_and_area() {
     let s = Surface::build(&workspace(144, 24, ell)).unwrap();
     let (ev, ea) = (rel(s.stats.volume, exact_v), rel(s.stats.area, exact_a));
     assert!(ev.abs() < 0.005 && ea.abs() < 0.005, "{ev} {ea}");
+    // With the targets on the outward normals, the curved surface at 72 x 12: within 0.5 %.
+    let normal = |q: Vector3<f64>| Vector3::new(q.x / (a * a), q.y / (b * b), q.z / (c * c));
+    let s = Surface::build(&workspace_with_normals(72, 12, ell, normal)).unwrap();
+    assert_eq!(s.stats.folded_triangles, 0);
+    assert!((s.stats.volume - fine_flat_72(ell)).abs() < 1e-15);
+    let (cv, ca) = (
+        rel(s.stats.curved_volume, exact_v),
+        rel(s.stats.curved_area, exact_a),
+    );
+    eprintln!("ellipsoid 72x12 curved: volume {cv:.4e}, area {ca:.4e}");
+    assert!(cv.abs() < 0.005 && ca.abs() < 0.005, "{cv} {ca}");
+}
+
+/// The flat volume at 72 x 12 (it does not depend on where the targets are).
+fn fine_flat_72(shape: impl Fn(Vector3<f64>) -> Vector3<f64>) -> f64 {
+    Surface::build(&workspace(72, 12, shape))
+        .unwrap()
+        .stats
+        .volume
 }
 
 #[test]

@@ -490,9 +490,10 @@ fn markdown(r: &Report) -> String {
         Some(su) => {
             let _ = writeln!(
                 s,
-                "| measure | value |\n|---|---|\n| boundary surface, enclosed volume | {} |\n| boundary surface, area | {:.3} cm² |\n| convex hull of the boundary points | {} |\n| convex hull of the forward cloud | {} |\n| surface volume / boundary hull | {} |\n| folded triangles | {} of {} ({:.1} % of the area) |\n",
+                "| measure | value |\n|---|---|\n| boundary surface, enclosed volume | {} |\n| boundary surface, area | {:.3} cm² |\n| the surface bent to the outward normals, volume | {} |\n| convex hull of the boundary points | {} |\n| convex hull of the forward cloud | {} |\n| surface volume / boundary hull | {} |\n| folded triangles | {} of {} ({:.1} % of the area) |\n",
                 cm3(Some(su.volume)),
                 su.area_cm2,
+                cm3(Some(su.curved_volume)),
                 cm3(su.hull_volume),
                 cm3(r.cloud_hull_volume),
                 su.convexity.map_or("–".into(), |c| format!("{c:.3}")),

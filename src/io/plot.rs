@@ -145,7 +145,7 @@ where
     let root = root.titled(title, ("sans-serif", 22))?;
     let panels = root.split_evenly((1, if surface.is_some() { 4 } else { 3 }));
     if let (Some(s), Some(panel)) = (surface, panels.get(3)) {
-        draw_oblique(panel, s, mid, half)?;
+        draw_oblique(panel, s, mid)?;
     }
     // (horizontal axis, vertical axis, panel name)
     let views = [(0usize, 1usize, "Oxy"), (1, 2, "Ozy"), (0, 2, "Ozx")];
@@ -195,7 +195,6 @@ fn draw_oblique<DB: DrawingBackend>(
     panel: &DrawingArea<DB, plotters::coord::Shift>,
     s: SurfaceView<'_>,
     mid: Vector3<f64>,
-    half: f64,
 ) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -207,7 +206,17 @@ where
     let up = eye.cross(&right);
     let light = (eye + up * 0.6 - right * 0.4).normalize();
     let mm = 1e3;
-    let r = half * 3f64.sqrt() * mm;
+    // The panel spans what the surface covers on screen (square, centred).
+    let r = s
+        .vertices
+        .iter()
+        .map(|v| {
+            let q = v - mid;
+            q.dot(&right).abs().max(q.dot(&up).abs())
+        })
+        .fold(1e-6, f64::max)
+        * 1.1
+        * mm;
     let mut chart = ChartBuilder::on(panel)
         .caption("3D (azimuth -60°, elevation 25°)", ("sans-serif", 18))
         .margin(10)

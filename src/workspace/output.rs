@@ -280,6 +280,12 @@ pub fn summary_lines(s: &SurfaceStats) -> Vec<String> {
             s.volume, s.volume_cm3
         ),
         format!("area          {:.6e} m² ({:.3} cm²)", s.area, s.area_cm2),
+        format!(
+            "curved        {:.6e} m³ ({:.3} cm³), area {:.3} cm²: the surface bent to the outward normals v - p",
+            s.curved_volume,
+            s.curved_volume_cm3,
+            s.curved_area * 1e4
+        ),
     ];
     if let (Some(h), Some(hc)) = (s.hull_volume, s.hull_volume_cm3) {
         out.push(format!(

@@ -34,8 +34,14 @@
 //!
 //! # Accuracy
 //! Flat triangles through points on a curved surface cut corners: at 72 × 12 (polar steps of
-//! 5°, azimuth steps of 15°) a sphere's inscribed surface has 1.3 % less volume and 0.66 % less
-//! area than the sphere (`tests/surface.rs`); both errors fall with the square of the step.
+//! 5°, azimuth steps of 15°) a sphere's inscribed surface has 1.33 % less volume and 0.66 %
+//! less area than the sphere (`tests/surface.rs`); both errors fall with the square of the
+//! step. The solves also give the workspace's outward normal at every point (`v − p`, the
+//! direction from the closest point to its target), so [`SurfaceStats::curved_volume`] and
+//! `curved_area` measure the surface bent to meet those normals (a cubic PN triangle per
+//! triangle): within 0.1 % on the same sphere and on an ellipsoid. Where the workspace has
+//! edges and corners (tensions at their bounds) or folds, the normals jump and those triangles
+//! stay flat; the flat volume is the surface written to the files, and both are reported.
 
 pub mod hull;
 
@@ -105,6 +111,14 @@ pub struct SurfaceStats {
     pub area: f64,
     /// The same in cm².
     pub area_cm2: f64,
+    /// Enclosed volume of the same surface bent to meet the workspace's outward normals
+    /// `v − p` at its points ([`curved_measures`]): the estimate of the smooth workspace's
+    /// volume, free of the flat triangles' corner cutting (m³).
+    pub curved_volume: f64,
+    /// The same in cm³.
+    pub curved_volume_cm3: f64,
+    /// Area of that curved surface (m²).
+    pub curved_area: f64,
     /// Volume of the convex hull of the surface's vertices (m³), None when they are flat.
     pub hull_volume: Option<f64>,
     /// The same in cm³.
@@ -112,6 +126,12 @@ pub struct SurfaceStats {
     /// `volume / hull_volume`: 1 for a convex workspace, less the more non-convex it is.
     pub convexity: Option<f64>,
 }
+
+/// Flat pieces per edge of each curved patch in [`SurfaceStats::curved_volume`].
+pub const CURVED_LEVEL: usize = 4;
+
+/// cos 30°: a triangle is curved only where its corners' normals are within 30° of its own.
+const SMOOTH_COS: f64 = 0.866_025_403_784_438_6;
 
 /// A grid slot: ring `i` (1..=m) and azimuth `a` (0..2 n_x), or a pole.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -435,6 +455,8 @@ impl Surface {
             }
         }
         let volume = enclosed_volume(&vertices, &triangles);
+        let (curved_volume, curved_area) =
+            curved_measures(&vertices, &outward, &triangles, CURVED_LEVEL);
         let closed = {
             let mut count: HashMap<(usize, usize), i64> = HashMap::new();
             for t in &triangles {
@@ -465,6 +487,9 @@ impl Surface {
             volume_cm3: volume * 1e6,
             area,
             area_cm2: area * 1e4,
+            curved_volume,
+            curved_volume_cm3: curved_volume * 1e6,
+            curved_area,
             hull_volume,
             hull_volume_cm3: hull_volume.map(|v| v * 1e6),
             convexity: hull_volume.filter(|&h| h > 0.0).map(|h| volume / h),
@@ -504,4 +529,83 @@ pub fn enclosed_volume(vertices: &[Vector3<f64>], triangles: &[[usize; 3]]) -> f
             a.dot(&b.cross(&c)) / 6.0
         })
         .sum()
+}
+
+/// Volume and area of the curved surface through the same points that also meets the
+/// workspace's outward unit normals `normals` there (one cubic PN triangle per triangle,
+/// Vlachos et al. 2001: positions and normals at the corners fix a cubic Bézier patch;
+/// neighbouring patches share their curved edges, so the surface stays closed), measured on
+/// `level`² flat pieces per patch. A triangle with a corner normal more than 30° off its own
+/// normal stays flat (the workspace is not smooth there at the grid's scale; a curved edge
+/// next to it then leaves a sliver, a small error of the estimate). Returns `(volume, area)`.
+pub fn curved_measures(
+    vertices: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    triangles: &[[usize; 3]],
+    level: usize,
+) -> (f64, f64) {
+    if vertices.is_empty() {
+        return (0.0, 0.0);
+    }
+    let level = level.max(1);
+    let o = vertices.iter().sum::<Vector3<f64>>() / vertices.len() as f64;
+    let (mut volume, mut area) = (0.0, 0.0);
+    for t in triangles {
+        let p = [vertices[t[0]] - o, vertices[t[1]] - o, vertices[t[2]] - o];
+        let n = [normals[t[0]], normals[t[1]], normals[t[2]]];
+        let face = (p[1] - p[0]).cross(&(p[2] - p[0]));
+        // Where a corner's normal is more than 30° off the face's (an edge or corner of the
+        // workspace, a fold, a degenerate triangle), the surface is not smooth at this scale:
+        // the flat triangle is kept.
+        let smooth = face.norm() > 0.0
+            && n.iter()
+                .all(|m| m.dot(&face) > SMOOTH_COS * face.norm() * m.norm());
+        if !smooth {
+            volume += p[0].dot(&p[1].cross(&p[2])) / 6.0;
+            area += face.norm() / 2.0;
+            continue;
+        }
+        // Edge control point next to corner i towards corner j.
+        let b = |i: usize, j: usize| (2.0 * p[i] + p[j] - n[i] * (p[j] - p[i]).dot(&n[i])) / 3.0;
+        let (b210, b120, b021, b012, b102, b201) =
+            (b(0, 1), b(1, 0), b(1, 2), b(2, 1), b(2, 0), b(0, 2));
+        let e = (b210 + b120 + b021 + b012 + b102 + b201) / 6.0;
+        let b111 = e + (e - (p[0] + p[1] + p[2]) / 3.0) / 2.0;
+        let at = |u: f64, v: f64| {
+            let w = 1.0 - u - v;
+            p[0] * u.powi(3)
+                + p[1] * v.powi(3)
+                + p[2] * w.powi(3)
+                + b210 * (3.0 * u * u * v)
+                + b120 * (3.0 * u * v * v)
+                + b021 * (3.0 * v * v * w)
+                + b012 * (3.0 * v * w * w)
+                + b102 * (3.0 * u * w * w)
+                + b201 * (3.0 * u * u * w)
+                + b111 * (6.0 * u * v * w)
+        };
+        // Row r of the barycentric grid (w = r / level) has level − r + 1 points.
+        let k = level as f64;
+        let mut rows: Vec<Vec<Vector3<f64>>> = Vec::with_capacity(level + 1);
+        for r in 0..=level {
+            rows.push(
+                (0..=level - r)
+                    .map(|c| at((level - r - c) as f64 / k, c as f64 / k))
+                    .collect(),
+            );
+        }
+        let mut piece = |a: Vector3<f64>, b: Vector3<f64>, c: Vector3<f64>| {
+            volume += a.dot(&b.cross(&c)) / 6.0;
+            area += (b - a).cross(&(c - a)).norm() / 2.0;
+        };
+        for r in 0..level {
+            for c in 0..level - r {
+                piece(rows[r][c], rows[r][c + 1], rows[r + 1][c]);
+                if c + 1 < level - r {
+                    piece(rows[r][c + 1], rows[r + 1][c + 1], rows[r + 1][c]);
+                }
+            }
+        }
+    }
+    (volume, area)
 }
