@@ -1,6 +1,13 @@
-//! Convex hull of a point set in 3D (incremental: each point outside the current hull replaces
-//! the faces it sees by a cone over their horizon), for the hull volume of a boundary or of a
-//! forward cloud. O(n · faces) time, which is quick for the ~10³–10⁴ points of a workspace.
+//! Convex hull of a point set in 3D, for the hull volume of a boundary or of a forward cloud.
+//!
+//! Incremental: each point outside the current hull replaces the faces it sees by a cone over
+//! their rim. Whether a point sees a face is decided exactly: the points are first snapped to
+//! a grid of `1e-6 ×` their extent (moving each by at most 5e-7 of the extent, a hull volume
+//! change of that order relative to the hull's), and the orientation determinant is evaluated
+//! in 128-bit integers. Floating-point predicates fail here: a workspace's boundary has many
+//! points on its edges (rays that end where tensions sit at their bounds) and repeated
+//! corners, so long thin faces appear whose rounded normals misjudge far points, and the hull
+//! came out non-convex. O(n · faces) time, quick for the 10³–10⁴ points of a workspace.
 
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -12,8 +19,7 @@ pub struct Hull {
     /// Triangles as indices into the input points.
     #[serde(skip)]
     pub triangles: Vec<[usize; 3]>,
-    /// Input points that are corners of the hull's triangles (points on a flat face of the
-    /// hull may be among them).
+    /// Input points that are corners of the hull's triangles.
     pub vertices: usize,
     /// Enclosed volume (m³).
     pub volume: f64,
@@ -21,119 +27,111 @@ pub struct Hull {
     pub area: f64,
 }
 
+/// Grid steps per extent of the snapping grid.
+const STEPS: f64 = 1e6;
+
 /// The convex hull of `points`, or None when they span less than a solid (fewer than 4
-/// distinct points, or all within `1e-8 ×` their extent of a plane). Non-finite points are
-/// ignored, points within `1e-6 ×` the extent of another count once, and points within
-/// `1e-8 ×` the extent outside the hull count as inside.
+/// distinct points, or all in one plane, after snapping to a grid of `1e-6 ×` their extent).
+/// Non-finite points are ignored; points that snap to the same grid point count once. The
+/// measures are those of the hull's triangles through the input points themselves.
 pub fn convex_hull(points: &[Vector3<f64>]) -> Option<Hull> {
-    let ids: Vec<usize> = (0..points.len())
+    let finite: Vec<usize> = (0..points.len())
         .filter(|&i| points[i].iter().all(|c| c.is_finite()))
         .collect();
-    if ids.len() < 4 {
-        return None;
-    }
     let mut lo = Vector3::repeat(f64::INFINITY);
     let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-    for &i in &ids {
+    for &i in &finite {
         lo = lo.inf(&points[i]);
         hi = hi.sup(&points[i]);
     }
-    let scale = (hi - lo).norm();
-    if scale <= 0.0 {
+    let extent = (hi - lo).max();
+    if finite.len() < 4 || extent <= 0.0 {
         return None;
     }
-    let eps = 1e-8 * scale;
-    // Points closer than 1e-6 × the extent are one point: near-duplicates (rays that end on the
-    // same vertex of a workspace agree to round-off) would make faces of no size whose normals
-    // are noise.
-    let ids = distinct(points, &ids, 1e-6 * scale);
-    if ids.len() < 4 {
-        return None;
+    let step = extent / STEPS;
+    // Snapped coordinates (at most 1e6 per axis, so orientation products fit in i128).
+    let mut seen: HashSet<[i64; 3]> = HashSet::new();
+    let mut ids = Vec::new();
+    let mut grid: Vec<[i64; 3]> = vec![[0; 3]; points.len()];
+    for &i in &finite {
+        let g = [0, 1, 2].map(|k| ((points[i][k] - lo[k]) / step).round() as i64);
+        if seen.insert(g) {
+            grid[i] = g;
+            ids.push(i);
+        }
     }
-    // A starting tetrahedron from extreme points: the farthest pair, then the farthest point
-    // from their line, then from their plane.
-    let p = |i: usize| points[i];
-    let a = *ids
+    let g = |i: usize| grid[i];
+    // A starting tetrahedron: the extreme point in x, the farthest from it, the farthest from
+    // their line, the farthest from their plane (all exact).
+    let a = *ids.iter().min_by_key(|&&i| (g(i)[0], i))?;
+    let b = *ids
         .iter()
-        .min_by(|&&i, &&j| p(i).x.total_cmp(&p(j).x))
-        .expect("points");
-    let b = farthest(&ids, |i| (p(i) - p(a)).norm())?;
-    let ab = (p(b) - p(a)).normalize();
-    let c = farthest(&ids, |i| (p(i) - p(a)).cross(&ab).norm())?;
-    let n = (p(b) - p(a)).cross(&(p(c) - p(a)));
-    if n.norm() <= eps * scale {
+        .max_by_key(|&&i| (norm2(sub(g(i), g(a))), usize::MAX - i))?;
+    let c = *ids.iter().max_by_key(|&&i| {
+        (
+            norm2c(cross(sub(g(b), g(a)), sub(g(i), g(a)))),
+            usize::MAX - i,
+        )
+    })?;
+    if norm2c(cross(sub(g(b), g(a)), sub(g(c), g(a)))) == 0 {
         return None;
     }
-    let n = n.normalize();
-    let d = farthest(&ids, |i| (p(i) - p(a)).dot(&n).abs())?;
-    if (p(d) - p(a)).dot(&n).abs() <= eps {
+    let d = *ids
+        .iter()
+        .max_by_key(|&&i| (orient(g(a), g(b), g(c), g(i)).abs(), usize::MAX - i))?;
+    if orient(g(a), g(b), g(c), g(d)) == 0 {
         return None;
     }
-    let inside = (p(a) + p(b) + p(c) + p(d)) / 4.0;
     let mut faces: Vec<Face> = Vec::new();
     // Directed edge -> the face that has it (the neighbour across (u, v) owns (v, u)).
     let mut owner: HashMap<(usize, usize), usize> = HashMap::new();
-    let add = |faces: &mut Vec<Face>, owner: &mut HashMap<(usize, usize), usize>, f: Face| {
+    let add = |faces: &mut Vec<Face>, owner: &mut HashMap<(usize, usize), usize>, t: [usize; 3]| {
         for k in 0..3 {
-            owner.insert((f.t[k], f.t[(k + 1) % 3]), faces.len());
+            owner.insert((t[k], t[(k + 1) % 3]), faces.len());
         }
-        faces.push(f);
+        faces.push(Face { t, alive: true });
     };
-    for t in [[a, b, c], [a, b, d], [a, c, d], [b, c, d]] {
-        let f = Face::new(points, t, Some(&inside));
-        add(&mut faces, &mut owner, f);
-    }
-    // Farthest points first: they make the hull grow fastest, and most later points fall
-    // inside it at the first test.
-    let mut order: Vec<usize> = ids
-        .iter()
-        .copied()
-        .filter(|i| ![a, b, c, d].contains(i))
-        .collect();
-    order.sort_by(|&i, &j| {
-        (p(j) - inside)
-            .norm()
-            .total_cmp(&(p(i) - inside).norm())
-            .then(i.cmp(&j))
-    });
-    let mut visible: Vec<usize> = Vec::new();
-    let mut seen: HashSet<usize> = HashSet::new();
-    for i in order {
-        let q = p(i);
-        // The face the point is highest above, then its connected visible region, so the
-        // region's rim is a single loop even where round-off makes far faces disagree.
-        let Some((start, h)) = faces
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| f.alive)
-            .map(|(k, f)| (k, f.height(&q)))
-            .max_by(|x, y| x.1.total_cmp(&y.1))
-        else {
-            break;
-        };
-        if h <= eps {
-            continue;
+    for (mut t, opposite) in [
+        ([a, b, c], d),
+        ([a, b, d], c),
+        ([a, c, d], b),
+        ([b, c, d], a),
+    ] {
+        // Outward: the opposite corner is behind the face.
+        if orient(g(t[0]), g(t[1]), g(t[2]), g(opposite)) > 0 {
+            t.swap(1, 2);
         }
+        add(&mut faces, &mut owner, t);
+    }
+    let sees = |t: &[usize; 3], q: usize| orient(g(t[0]), g(t[1]), g(t[2]), g(q)) > 0;
+    let mut visible: Vec<usize> = Vec::new();
+    let mut in_visible: HashSet<usize> = HashSet::new();
+    for &i in ids.iter().filter(|i| ![a, b, c, d].contains(i)) {
+        let Some(start) = faces.iter().position(|f| f.alive && sees(&f.t, i)) else {
+            continue;
+        };
+        // The faces the point sees form one connected patch (exact predicates): walk it from
+        // the first one, collecting the rim.
         visible.clear();
-        seen.clear();
+        in_visible.clear();
         visible.push(start);
-        seen.insert(start);
-        let mut horizon: Vec<(usize, usize)> = Vec::new();
+        in_visible.insert(start);
+        let mut rim: Vec<(usize, usize)> = Vec::new();
         let mut k = 0;
         while k < visible.len() {
-            let f = faces[visible[k]].t;
+            let t = faces[visible[k]].t;
             k += 1;
             for e in 0..3 {
-                let (u, v) = (f[e], f[(e + 1) % 3]);
+                let (u, v) = (t[e], t[(e + 1) % 3]);
                 let nb = owner[&(v, u)];
-                if seen.contains(&nb) {
+                if in_visible.contains(&nb) {
                     continue;
                 }
-                if faces[nb].height(&q) > eps {
-                    seen.insert(nb);
+                if sees(&faces[nb].t, i) {
+                    in_visible.insert(nb);
                     visible.push(nb);
                 } else {
-                    horizon.push((u, v));
+                    rim.push((u, v));
                 }
             }
         }
@@ -145,13 +143,24 @@ pub fn convex_hull(points: &[Vector3<f64>]) -> Option<Hull> {
             }
         }
         // Each rim edge keeps the orientation it had in its visible face.
-        for (u, v) in horizon {
-            let f = Face::new(points, [u, v, i], None);
-            add(&mut faces, &mut owner, f);
+        for (u, v) in rim {
+            add(&mut faces, &mut owner, [u, v, i]);
+        }
+        if faces.len() > 4 * (faces.iter().filter(|f| f.alive).count() + 64) {
+            // Drop the dead faces now and then (the edge map holds indices: rebuild it).
+            faces.retain(|f| f.alive);
+            owner.clear();
+            for (n, f) in faces.iter().enumerate() {
+                for k in 0..3 {
+                    owner.insert((f.t[k], f.t[(k + 1) % 3]), n);
+                }
+            }
         }
     }
     faces.retain(|f| f.alive);
     let triangles: Vec<[usize; 3]> = faces.iter().map(|f| f.t).collect();
+    let p = |i: usize| points[i];
+    let inside = (p(a) + p(b) + p(c) + p(d)) / 4.0;
     let mut volume = 0.0;
     let mut area = 0.0;
     for t in &triangles {
@@ -173,68 +182,39 @@ pub fn convex_hull(points: &[Vector3<f64>]) -> Option<Hull> {
     })
 }
 
-/// `ids` without the points within `tol` of an earlier one (a hash grid of cell `tol`).
-fn distinct(points: &[Vector3<f64>], ids: &[usize], tol: f64) -> Vec<usize> {
-    let cell = |p: &Vector3<f64>| -> [i64; 3] { [0, 1, 2].map(|k| (p[k] / tol).floor() as i64) };
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    let mut out = Vec::with_capacity(ids.len());
-    for &i in ids {
-        let c = cell(&points[i]);
-        let mut near = false;
-        'search: for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
-                        if list.iter().any(|&j| (points[j] - points[i]).norm() < tol) {
-                            near = true;
-                            break 'search;
-                        }
-                    }
-                }
-            }
-        }
-        if !near {
-            grid.entry(c).or_default().push(i);
-            out.push(i);
-        }
-    }
-    out
-}
-
-fn farthest(ids: &[usize], f: impl Fn(usize) -> f64) -> Option<usize> {
-    ids.iter().copied().max_by(|&i, &j| f(i).total_cmp(&f(j)))
-}
-
 struct Face {
     t: [usize; 3],
-    /// Unit outward normal.
-    n: Vector3<f64>,
-    /// Plane offset: n · x = off on the face.
-    off: f64,
     alive: bool,
 }
 
-impl Face {
-    /// The face through `t`; with `inside`, ordered so that its normal points away from it.
-    fn new(points: &[Vector3<f64>], mut t: [usize; 3], inside: Option<&Vector3<f64>>) -> Face {
-        let (a, b, c) = (points[t[0]], points[t[1]], points[t[2]]);
-        let mut n = (b - a).cross(&(c - a));
-        if inside.is_some_and(|o| n.dot(&(a - o)) < 0.0) {
-            t.swap(1, 2);
-            n = -n;
-        }
-        let n = n / n.norm().max(f64::MIN_POSITIVE);
-        Face {
-            t,
-            n,
-            off: n.dot(&a),
-            alive: true,
-        }
-    }
+fn sub(a: [i64; 3], b: [i64; 3]) -> [i64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
 
-    fn height(&self, q: &Vector3<f64>) -> f64 {
-        self.n.dot(q) - self.off
-    }
+fn norm2(a: [i64; 3]) -> i128 {
+    a.iter().map(|&x| x as i128 * x as i128).sum()
+}
+
+fn cross(a: [i64; 3], b: [i64; 3]) -> [i128; 3] {
+    let (a, b) = (a.map(i128::from), b.map(i128::from));
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn norm2c(c: [i128; 3]) -> i128 {
+    // |c| ≤ 2 · (2e6)² ≈ 2^43 per component, so the sum of squares fits.
+    c.iter().map(|&x| x * x).sum()
+}
+
+/// `((b − a) × (c − a)) · (d − a)`, exactly: positive when d is on the side the face (a, b, c)
+/// faces (counter-clockwise seen from there).
+fn orient(a: [i64; 3], b: [i64; 3], c: [i64; 3], d: [i64; 3]) -> i128 {
+    let n = cross(sub(b, a), sub(c, a));
+    let w = sub(d, a).map(i128::from);
+    n[0] * w[0] + n[1] * w[1] + n[2] * w[2]
 }
 
 #[cfg(test)]

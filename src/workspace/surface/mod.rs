@@ -167,13 +167,16 @@ fn slot_dir(n_z: usize, n_x: usize, s: Slot) -> Vector3<f64> {
 }
 
 /// The sweep's `(n_z, n_x)` and each ray row's `(iz, ix)`, recovered from the rays' angles.
-fn grid_of(points: &[BoundaryPoint]) -> Result<(usize, usize, Vec<(usize, usize, usize)>)> {
+/// `(row, iz, ix)` of each ray.
+type RayCells = Vec<(usize, usize, usize)>;
+
+fn grid_of(points: &[BoundaryPoint]) -> Result<(usize, usize, RayCells)> {
     let rays: Vec<&BoundaryPoint> = points.iter().filter(|p| p.kind == PointKind::Ray).collect();
     let mut tx: Vec<f64> = rays.iter().map(|p| p.theta_x).collect();
     tx.sort_by(f64::total_cmp);
     tx.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
     let n_x = tx.len();
-    if n_x == 0 || rays.len() % n_x != 0 {
+    if n_x == 0 || !rays.len().is_multiple_of(n_x) {
         return Err(Error::Usage(format!(
             "surface: {} ray rows over {n_x} great circles is not a full n_z x n_x sweep",
             rays.len()
