@@ -506,6 +506,52 @@ mod tests {
     }
 
     #[test]
+    fn vtp_points_and_polygons() {
+        let dir = test_dir("vtp-polys");
+        let path = dir.join("surface.vtp");
+        let pts = vec![Vector3::zeros(), Vector3::x(), Vector3::y(), Vector3::z()];
+        let tris = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        let folded = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+        write_vtp(
+            &path,
+            &pts,
+            &tris,
+            &[],
+            &[CellField::Scalar("folded", &folded)],
+        )
+        .unwrap();
+        let xml = fs::read_to_string(&path).unwrap();
+        assert!(xml.contains(
+            r#"NumberOfVerts="4" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="4""#
+        ));
+        let polys = &xml[xml.find("<Polys>").unwrap()..];
+        let conn: Vec<usize> = array(polys, r#"Name="connectivity""#)
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
+        assert_eq!(conn, tris.iter().flatten().copied().collect::<Vec<_>>());
+        let offs: Vec<usize> = array(polys, r#"Name="offsets""#)
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
+        assert_eq!(offs, vec![3, 6, 9, 12]);
+        assert_eq!(floats(&xml, r#"Name="folded""#), folded);
+        // One cell value per vertex cell and per polygon.
+        let e = write_vtp(
+            &path,
+            &pts,
+            &tris,
+            &[],
+            &[CellField::Scalar("f", &[0.0; 4])],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("4 values but there are 8 cells"), "{e}");
+        assert!(write_vtp(&path, &pts, &[[0, 1, 7]], &[], &[]).is_err());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn bad_inputs_are_usage_errors_and_write_nothing() {
         let dir = test_dir("bad");
         let path = dir.join("bad.vtu");
