@@ -1,8 +1,11 @@
-//! Workspace estimation: the ray sweep and driver (Algorithm 1) and boundary point sets.
+//! Workspace estimation: the ray sweep and driver (Algorithm 1), boundary point sets, and the
+//! boundary as a closed surface with its volume.
 
 pub mod boundary;
 pub mod certificate;
 pub mod driver;
+pub mod output;
 pub mod rays;
 pub mod run;
 pub mod seeds;
+pub mod surface;
