@@ -119,18 +119,22 @@ fn solve(sc: &Scenario) -> (Vec<f64>, usize) {
     (vec![p.x, p.y, p.z], report.skipped_cells)
 }
 
-#[test]
-fn imported_meshes_match_the_generator() {
-    let raw = generate::beam([0.1, 0.01, 0.01], [10, 2, 2]).unwrap();
-    let dir = temp_dir("import");
-    let generated = Scenario::parse(
+/// The generated 10 × 2 × 2 beam the imported files are compared with.
+fn generated_beam() -> Scenario {
+    Scenario::parse(
         &format!(
             "[mesh]\ngenerator = \"beam\"\nsize = [0.1, 0.01, 0.01]\ncells = [10, 2, 2]\n{BODY}"
         ),
         None,
     )
-    .unwrap();
-    let (p_gen, _) = solve(&generated);
+    .unwrap()
+}
+
+#[test]
+fn imported_meshes_match_the_generator() {
+    let raw = generate::beam([0.1, 0.01, 0.01], [10, 2, 2]).unwrap();
+    let dir = temp_dir("import");
+    let (p_gen, _) = solve(&generated_beam());
 
     write_msh41(&dir.join("beam.msh"), &raw.nodes, &raw.tets, 1000.0);
     let msh_toml = dir.join("beam-msh.toml");
@@ -239,14 +243,7 @@ fn quadratic_files_round_trip_through_a_scenario() {
     let (linear, _) = TetMesh::try_new(raw, 1.0, None).unwrap();
     let quadratic = linear.elevate(|_, _, mid| mid);
     let dir = temp_dir("import-p2");
-    let generated = Scenario::parse(
-        &format!(
-            "[mesh]\ngenerator = \"beam\"\nsize = [0.1, 0.01, 0.01]\ncells = [10, 2, 2]\n{BODY}"
-        ),
-        None,
-    )
-    .unwrap();
-    let (p_gen, _) = solve(&generated);
+    let (p_gen, _) = solve(&generated_beam());
 
     write_msh22_quadratic(&dir.join("beam2.msh"), &quadratic);
     write_vtk_quadratic(&dir.join("beam2.vtk"), &quadratic);
