@@ -217,3 +217,48 @@ fn bad_warm_states_are_errors_not_panics() {
     };
     assert!(ReducedRaySolver::new(&model, bad_settings).is_err());
 }
+
+/// A trial far from the base that the predictor cannot reach goes to the safeguarded solver;
+/// with a seed (anchor) close to it in tension, that solve starts from the seed, finds the same
+/// equilibrium as a solve from rest, and costs fewer factorizations than from the base.
+#[test]
+fn far_trials_start_from_the_closest_anchor() {
+    use softreach::nlp::reduced::Anchor;
+    use std::sync::Arc;
+    let model = scenario_model("trunk-small.toml");
+    let far = [100.0, 100.0, 0.0];
+    let near = [90.0, 100.0, 0.0];
+    let mut s = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
+    let exact = s.solve(&model, &far, Start::Rest).unwrap();
+    let seed = s.solve(&model, &near, Start::Rest).unwrap();
+    let run = |anchors: Vec<Anchor>| {
+        let mut ev = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
+        ev.set_anchors(Arc::new(anchors));
+        assert!(ev.set_base_from_rest(&[0.0, 0.0, 20.0]).unwrap());
+        ev.sensitivities().unwrap();
+        let before = ev.counters;
+        assert!(ev.trial(&far).unwrap(), "no equilibrium at {far:?}");
+        let p = ev.trial_effector().unwrap();
+        (p, before, ev.counters)
+    };
+    let (p_base, b0, c0) = run(Vec::new());
+    let (p_anchor, b1, c1) = run(vec![Anchor {
+        u: near.to_vec(),
+        q: seed.q.clone(),
+    }]);
+    assert_eq!(
+        c0.fallbacks - b0.fallbacks,
+        1,
+        "the predictor reached the far point"
+    );
+    assert_eq!(c0.anchored_fallbacks, 0);
+    assert_eq!(c1.anchored_fallbacks - b1.anchored_fallbacks, 1);
+    let p_exact = model.effector_position(&exact.q);
+    for p in [p_base, p_anchor] {
+        assert!((p - p_exact).norm() < 1e-8, "{p:?} vs {p_exact:?}");
+    }
+    let f0 = c0.fallback_factorizations - b0.fallback_factorizations;
+    let f1 = c1.fallback_factorizations - b1.fallback_factorizations;
+    println!("fallback factorizations: from the base {f0}, from the anchor {f1}");
+    assert!(f1 < f0, "from the anchor {f1}, from the base {f0}");
+}

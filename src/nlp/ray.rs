@@ -765,6 +765,12 @@ pub trait RaySolver {
         let _ = (u, q);
         None
     }
+
+    /// Known equilibria (the sweep's seeds) the solver may start its own equilibrium solves
+    /// from. The default ignores them.
+    fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<crate::nlp::reduced::Anchor>>) {
+        let _ = anchors;
+    }
 }
 
 /// Settings of [`FullSpaceRaySolver`], fixed at construction.

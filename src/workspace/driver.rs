@@ -328,6 +328,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// ray and gap solve that a seed beats is repeated from it, the neighbour pass and the
     /// certificate include them.
     pub fn with_seeds(mut self, seeds: Arc<Seeds>) -> Self {
+        self.solver.use_anchors(seeds.anchors());
         self.seeds = seeds;
         self
     }

@@ -400,10 +400,12 @@ fn solve_chains(
     let next_chain = AtomicUsize::new(0);
     let (tx, rx) = mpsc::channel::<Result<(usize, usize, Solved)>>();
     let mut totals = EvalCounters::default();
+    let anchors = seeds.anchors();
     std::thread::scope(|scope| -> Result<()> {
         let mut handles = Vec::new();
         for _ in 0..threads.min(chains.len()) {
             let tx = tx.clone();
+            let anchors = anchors.clone();
             let next_chain = &next_chain;
             handles.push(scope.spawn(move || -> EvalCounters {
                 let mut solver = match ReducedRaySolver::new(model, settings.clone()) {
@@ -413,6 +415,7 @@ fn solve_chains(
                         return EvalCounters::default();
                     }
                 };
+                solver.use_anchors(anchors);
                 loop {
                     let c = next_chain.fetch_add(1, Ordering::Relaxed);
                     let Some(chain) = chains.get(c) else { break };

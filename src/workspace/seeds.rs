@@ -11,8 +11,10 @@ use crate::error::Result;
 use crate::fem::model::Model;
 use crate::forward::{ForwardSettings, TensionSet, resume_forward};
 use crate::nlp::ray::{RayResult, RaySolver};
+use crate::nlp::reduced::Anchor;
 use crate::statics::NewtonSettings;
 use nalgebra::Vector3;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Points of the seeding walk per forward block at most (the block length depends on the grid
@@ -44,6 +46,22 @@ pub struct Seeds {
     pub failed: usize,
     /// Wall time of the forward run (s).
     pub wall_seconds: f64,
+}
+
+impl Seeds {
+    /// The seeds as known equilibria for a ray solver's own equilibrium solves
+    /// ([`RaySolver::use_anchors`]).
+    pub fn anchors(&self) -> Arc<Vec<Anchor>> {
+        Arc::new(
+            self.points
+                .iter()
+                .map(|s| Anchor {
+                    u: s.u.clone(),
+                    q: s.q.clone(),
+                })
+                .collect(),
+        )
+    }
 }
 
 /// Default grid values per tendon: the largest `n_d ≥ 2` with `n_d^n_u ≤ n_rays / 100`. On a

@@ -16,6 +16,7 @@
 //! safeguarded [`StaticSolver`] (line search, shifted tangents, load stepping) takes over.
 
 use nalgebra::{DMatrix, Vector3};
+use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::fem::hessian::HessianScratch;
@@ -34,6 +35,10 @@ pub struct EvalCounters {
     pub newton_iterations: usize,
     /// Trial points handed to the safeguarded fallback solver.
     pub fallbacks: usize,
+    /// Of them, those that started from an anchor (a seed closer in tension than the base).
+    pub anchored_fallbacks: usize,
+    /// Numeric factorizations inside the fallback solver (part of `factorizations`).
+    pub fallback_factorizations: usize,
     /// Trial points with no equilibrium found.
     pub failures: usize,
     /// Chord iterations (back-solves with the base point's factor, no factorization).
@@ -52,6 +57,16 @@ enum ChordOutcome {
     Worse,
 }
 
+/// A known equilibrium `(u, q)` (a seed of the sweep) that trial points far from the base may
+/// start from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Anchor {
+    /// Tensions (N).
+    pub u: Vec<f64>,
+    /// Displacements of the free dofs (m), in equilibrium at `u`.
+    pub q: Vec<f64>,
+}
+
 /// Equilibria and exact reduced derivatives for one model, with factorization workspaces and
 /// vectors allocated once.
 pub struct ReducedEvaluator<'m> {
@@ -62,6 +77,10 @@ pub struct ReducedEvaluator<'m> {
     chol: SparseCholesky,
     fallback: StaticSolver,
     selection: Vec<(usize, usize, f64)>,
+    // Known equilibria the safeguarded solver may start from, and the tension range per
+    // tendon that measures distances between tensions.
+    anchors: Arc<Vec<Anchor>>,
+    range: Vec<f64>,
     // The base point: an equilibrium (u, q).
     u: Vec<f64>,
     q: Vec<f64>,
@@ -102,6 +121,8 @@ impl EvalCounters {
             factorizations: self.factorizations + o.factorizations,
             newton_iterations: self.newton_iterations + o.newton_iterations,
             fallbacks: self.fallbacks + o.fallbacks,
+            anchored_fallbacks: self.anchored_fallbacks + o.anchored_fallbacks,
+            fallback_factorizations: self.fallback_factorizations + o.fallback_factorizations,
             failures: self.failures + o.failures,
             chord_iterations: self.chord_iterations + o.chord_iterations,
             hessians: self.hessians + o.hessians,
@@ -124,6 +145,19 @@ impl<'m> ReducedEvaluator<'m> {
             chol: SparseCholesky::new(&model.pattern)?,
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
+            anchors: Arc::new(Vec::new()),
+            range: model
+                .tendons
+                .iter()
+                .map(|t| {
+                    let r = t.max_tension - t.min_tension;
+                    if r > 0.0 {
+                        r
+                    } else {
+                        t.max_tension.abs().max(1.0)
+                    }
+                })
+                .collect(),
             u: vec![0.0; nu],
             q: vec![0.0; n],
             have_base: false,
@@ -153,6 +187,23 @@ impl<'m> ReducedEvaluator<'m> {
     /// The model.
     pub fn model(&self) -> &'m Model {
         self.model
+    }
+
+    /// Known equilibria (the sweep's seeds) that a trial far from the base starts its
+    /// safeguarded solve from when one is closer in tension than the base. The same anchors
+    /// in every worker keep the output independent of the thread count.
+    pub fn set_anchors(&mut self, anchors: Arc<Vec<Anchor>>) {
+        self.anchors = anchors;
+    }
+
+    /// Distance between two tension vectors, each tendon measured in its tension range.
+    fn tension_distance(&self, a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .zip(&self.range)
+            .map(|((x, y), r)| ((x - y) / r).powi(2))
+            .sum::<f64>()
+            .sqrt()
     }
 
     /// Whether a base point is set.
@@ -300,11 +351,30 @@ impl<'m> ReducedEvaluator<'m> {
         // on the 864 rays of the 3-tendon trunk: starting it from the predictor instead took
         // 3942 instead of 3547 factorizations (the tangent is often indefinite there).
         self.counters.fallbacks += 1;
-        let start = Start::From {
+        // Start from the known equilibrium closest in tension: after a jump across the
+        // tension box (the optimum moving to another face between neighbouring rays) a seed
+        // is often much closer than the base.
+        let mut start = Start::From {
             q: &self.q,
             u: &self.u,
         };
-        match safeguarded(&mut self.fallback, &mut self.counters, self.model, u, start)? {
+        let mut best = self.tension_distance(u, &self.u);
+        let mut anchored = false;
+        for a in self.anchors.iter() {
+            let d = self.tension_distance(u, &a.u);
+            if d < best {
+                best = d;
+                anchored = true;
+                start = Start::From { q: &a.q, u: &a.u };
+            }
+        }
+        if anchored {
+            self.counters.anchored_fallbacks += 1;
+        }
+        let f0 = self.counters.factorizations;
+        let solved = safeguarded(&mut self.fallback, &mut self.counters, self.model, u, start)?;
+        self.counters.fallback_factorizations += self.counters.factorizations - f0;
+        match solved {
             Some(eq) => {
                 self.q_trial.copy_from_slice(&eq.q);
                 self.trial_residual = eq.residual;

@@ -24,7 +24,7 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-pub use eval::{EvalCounters, ReducedEvaluator};
+pub use eval::{Anchor, EvalCounters, ReducedEvaluator};
 
 use super::Nlp;
 use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus};
@@ -392,6 +392,10 @@ impl<'m> ReducedRaySolver<'m> {
 }
 
 impl RaySolver for ReducedRaySolver<'_> {
+    fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<Anchor>>) {
+        self.ev.set_anchors(anchors);
+    }
+
     type State = ReducedState;
 
     fn state_at(&mut self, u: &[f64]) -> Result<Option<ReducedState>> {
