@@ -663,11 +663,8 @@ fn cmd_boundary(
     resume: bool,
 ) -> Result<ExitCode, Error> {
     use softreach::io::progress::Progress;
-    use softreach::workspace::boundary::{read_points, write_csv};
-    use softreach::workspace::run::{
-        RunOptions, SolverKind, boundary_settings, resume_boundary, run_fingerprint,
-        write_boundary_outputs,
-    };
+    use softreach::workspace::job::BoundaryJob;
+    use softreach::workspace::run::{RunOptions, SolverKind};
     let kind: SolverKind = solver.parse()?;
     let threads = match (kind, threads) {
         (_, Some(0)) => return Err(Error::Usage("--threads must be at least 1".into())),
@@ -689,82 +686,20 @@ fn cmd_boundary(
     let t0 = Instant::now();
     let sc = boundary_scenario(path, n_z, n_x)?;
     let (model, _) = sc.build_model()?;
-    let settings = boundary_settings(&sc, &model).map_err(|e| sc.locate(e))?;
-    log::info!(
-        "{} rays around ({:.4}, {:.4}, {:.4}) m at radius {:.4} m, {} free dofs",
-        settings.n_z * settings.n_x,
-        settings.center.x,
-        settings.center.y,
-        settings.center.z,
-        settings.radius,
-        model.n_free
-    );
-    let fingerprint = run_fingerprint(&sc, &settings, options)?;
-    let state_file = dir.join("resume.json");
-    let previous = if resume {
-        read_resume_state(&state_file, &fingerprint)?;
-        let rows = read_points(&dir.join("boundary.csv"), model.n_tendons())?;
-        log::info!("resuming: {} rows already done", rows.len());
-        rows
-    } else {
-        Vec::new()
-    };
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let n_u = model.n_tendons();
-    let save_state = |rows: usize, complete: bool| {
-        let state = serde_json::json!({
-            "fingerprint": fingerprint,
-            "rows": rows,
-            "complete": complete,
-            "resume": format!("softreach boundary {} -o {} --resume", path.display(), dir.display()),
-        });
-        softreach::io::atomic::write_atomic(&state_file, |w| writeln!(w, "{state:#}"))
-    };
-    let checkpoint = |rows: &[softreach::workspace::boundary::BoundaryPoint]| {
-        write_csv(&dir.join("boundary.csv"), rows, n_u)?;
-        save_state(rows.len(), false)
-    };
-    let mut rows = previous.clone();
-    checkpoint(&rows)?;
     let mut progress = Progress::new("boundary");
-    let mut failed = rows.iter().filter(|p| p.label.as_str() == "failed").count();
-    let mut last_save = Instant::now();
-    let mut save_error = None;
-    let run = resume_boundary(
-        &sc,
-        &model,
-        settings,
-        options,
-        &previous,
-        &STOP,
-        |done, planned, p| {
-            if p.index >= rows.len() {
-                rows.push(p.clone());
-                failed += usize::from(p.label.as_str() == "failed");
-            } else {
-                // A row the neighbour pass improved.
-                failed -= usize::from(rows[p.index].label.as_str() == "failed");
-                failed += usize::from(p.label.as_str() == "failed");
-                rows[p.index] = p.clone();
-            }
-            progress.update(done, planned, failed);
-            // Finished rows reach the disk every few seconds, so even a killed run can resume.
-            if last_save.elapsed().as_secs_f64() >= 5.0 && save_error.is_none() {
-                last_save = Instant::now();
-                if let Err(e) = checkpoint(&rows) {
-                    save_error = Some(e);
-                }
-            }
-        },
-    )?;
+    let outcome = BoundaryJob::new(&sc, &model, options)
+        .out_dir(dir)
+        .resume(resume)
+        .resume_command(format!(
+            "softreach boundary {} -o {} --resume",
+            path.display(),
+            dir.display()
+        ))
+        .run(&STOP, |p| progress.update(p.done, p.planned, p.failed))?;
     progress.finish();
-    if let Some(e) = save_error {
-        return Err(e);
-    }
-    let interrupted = run.summary.interrupted;
-    // The outputs first, then the state that says whether they are complete.
-    let surface = write_boundary_outputs(dir, &run, model.n_tendons())?;
-    save_state(run.points.len(), !interrupted)?;
+    let run = &outcome.run;
+    let interrupted = outcome.interrupted();
+    let surface = outcome.surface_stats().cloned();
     let s = &run.summary;
     wln!(out, "scenario      {}", path.display());
     wln!(out, "free dofs     {}", model.n_free);
@@ -831,7 +766,7 @@ fn cmd_boundary(
         eprintln!(
             "interrupted: {} of {} planned solves done and saved in {}; continue with\n  softreach boundary {} -o {} --resume",
             run.points.len(),
-            s.rays.n_z * s.rays.n_x + s.counters.gaps * s.rays.gap_samples,
+            outcome.planned(),
             dir.display(),
             path.display(),
             dir.display()
@@ -901,17 +836,8 @@ fn boundary_scenario(
     n_x: Option<usize>,
 ) -> Result<Scenario, Error> {
     let mut sc = Scenario::load(path)?;
-    if let Some(n) = n_z {
-        sc.spec.rays.n_z = n;
-    }
-    if let Some(n) = n_x {
-        sc.spec.rays.n_x = n;
-    }
-    if sc.spec.rays.n_z < 2 || sc.spec.rays.n_x < 1 {
-        return Err(Error::Usage(
-            "--n-z must be at least 2 and --n-x at least 1".into(),
-        ));
-    }
+    softreach::workspace::job::set_ray_counts(&mut sc, n_z, n_x)
+        .map_err(|e| Error::Usage(format!("--n-z / --n-x: {e}")))?;
     Ok(sc)
 }
 
@@ -1170,32 +1096,6 @@ fn cmd_merge(
         return Ok(ExitCode::from(4));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Check that `resume.json` describes an unfinished run of the same inputs.
-fn read_resume_state(file: &Path, fingerprint: &str) -> Result<(), Error> {
-    let text = std::fs::read_to_string(file).map_err(|e| {
-        Error::Usage(format!(
-            "cannot resume: {} is missing ({e}); was the run started in this folder?",
-            file.display()
-        ))
-    })?;
-    let v: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| Error::Usage(format!("cannot resume: {}: {e}", file.display())))?;
-    if v["complete"].as_bool() == Some(true) {
-        return Err(Error::Usage(format!(
-            "nothing to resume: the run in {} is complete",
-            file.parent().unwrap_or(Path::new(".")).display()
-        )));
-    }
-    if v["fingerprint"].as_str() != Some(fingerprint) {
-        return Err(Error::Usage(format!(
-            "cannot resume: the scenario, its mesh, the [rays] settings or the solver changed since the run in {} started (fingerprint {} vs {fingerprint}); start a new run in another folder",
-            file.parent().unwrap_or(Path::new(".")).display(),
-            v["fingerprint"].as_str().unwrap_or("?")
-        )));
-    }
-    Ok(())
 }
 
 fn cmd_reach(
@@ -1458,7 +1358,7 @@ fn cmd_forward(
     let fingerprint = softreach::workspace::run::inputs_fingerprint(&sc, &[key.as_bytes()])?;
     let state_file = dir.join("resume.json");
     let previous = if resume {
-        read_resume_state(&state_file, &fingerprint)?;
+        softreach::workspace::job::ResumeState::check(&state_file, &fingerprint)?;
         read_forward_csv(&dir.join("forward.csv"))?
     } else {
         Vec::new()
@@ -1481,13 +1381,17 @@ fn cmd_forward(
     }
     write_forward_outputs(dir, &run)?;
     let s = &run.summary;
-    let state = json!({
-        "fingerprint": fingerprint,
-        "rows": s.points,
-        "complete": !s.interrupted,
-        "resume": format!("softreach forward {} -o {} --resume (with the same options)", path.display(), dir.display()),
-    });
-    softreach::io::atomic::write_atomic(&state_file, |w| writeln!(w, "{state:#}"))?;
+    softreach::workspace::job::ResumeState {
+        fingerprint,
+        rows: s.points,
+        complete: !s.interrupted,
+        resume: format!(
+            "softreach forward {} -o {} --resume (with the same options)",
+            path.display(),
+            dir.display()
+        ),
+    }
+    .write(&state_file)?;
     wln!(out, "scenario      {}", path.display());
     wln!(out, "free dofs     {}", model.n_free);
     wln!(

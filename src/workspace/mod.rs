@@ -4,6 +4,7 @@
 pub mod boundary;
 pub mod certificate;
 pub mod driver;
+pub mod job;
 pub mod output;
 pub mod rays;
 pub mod run;

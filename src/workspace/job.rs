@@ -1,0 +1,412 @@
+//! The life of a boundary run, for the CLI and for library users alike: the ray overrides, the
+//! fingerprint of its inputs, checkpoints of the finished rows every few seconds, the resume
+//! state, progress reports, interruption by a flag, and the output files at the end.
+//!
+//! [`run::resume_boundary`](super::run::resume_boundary) solves; a [`BoundaryJob`] wraps it in
+//! everything a long run needs around it:
+//!
+//! ```no_run
+//! use softreach::scenario::Scenario;
+//! use softreach::workspace::job::{BoundaryJob, set_ray_counts};
+//! use softreach::workspace::run::{RunOptions, SolverKind};
+//! use std::path::Path;
+//! use std::sync::atomic::AtomicBool;
+//!
+//! let mut scenario = Scenario::load(Path::new("scenarios/trunk-small.toml"))?;
+//! set_ray_counts(&mut scenario, Some(24), Some(4))?;
+//! let (model, _) = scenario.build_model()?;
+//! let options = RunOptions { solver: SolverKind::Reduced, threads: 2, ..RunOptions::default() };
+//! let stop = AtomicBool::new(false); // set it (e.g. from a signal handler) to stop early
+//! let outcome = BoundaryJob::new(&scenario, &model, options)
+//!     .out_dir("out/trunk-small")                 // checkpoints, resume.json, the output files
+//!     .run(&stop, |p| eprintln!("{}/{} solves", p.done, p.planned))?;
+//! println!("{} points, interrupted: {}", outcome.run.points.len(), outcome.interrupted());
+//! # Ok::<(), softreach::Error>(())
+//! ```
+//!
+//! With an output folder, the folder holds `boundary.csv` (rewritten atomically at most every
+//! [`BoundaryJob::checkpoint_every`], so even a killed run can resume), `resume.json`
+//! ([`ResumeState`]: the inputs' fingerprint, the rows done, whether the run completed and the
+//! command that continues it) and, at the end, every file of
+//! [`write_boundary_outputs`](super::output::write_boundary_outputs). `resume(true)` continues
+//! the unfinished run in the folder: it is refused when the scenario, its mesh, the `[rays]`
+//! settings or the solver changed, or when that run is complete. Without a folder the run
+//! stays in memory and the surface is built from its points.
+
+use super::boundary::{BoundaryPoint, PointLabel, read_points, write_csv};
+use super::output::write_boundary_outputs;
+use super::run::{BoundaryRun, RunOptions, boundary_settings, resume_boundary, run_fingerprint};
+use super::surface::{Surface, SurfaceStats};
+use crate::error::{Error, Result};
+use crate::fem::model::Model;
+use crate::io::atomic::write_atomic;
+use crate::scenario::Scenario;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+/// How often a run with an output folder writes its finished rows by default.
+pub const CHECKPOINT_EVERY: Duration = Duration::from_secs(5);
+
+/// Override the scenario's `[rays] n_z` (rays per great circle) and `n_x` (great circles);
+/// `None` keeps the file's value. Errors when the result has `n_z < 2` or `n_x < 1`.
+pub fn set_ray_counts(
+    scenario: &mut Scenario,
+    n_z: Option<usize>,
+    n_x: Option<usize>,
+) -> Result<()> {
+    if let Some(n) = n_z {
+        scenario.spec.rays.n_z = n;
+    }
+    if let Some(n) = n_x {
+        scenario.spec.rays.n_x = n;
+    }
+    let rays = &scenario.spec.rays;
+    if rays.n_z < 2 || rays.n_x < 1 {
+        return Err(Error::Usage(format!(
+            "n_z must be at least 2 and n_x at least 1 (got n_z = {}, n_x = {})",
+            rays.n_z, rays.n_x
+        )));
+    }
+    Ok(())
+}
+
+/// `resume.json`: what a later `--resume` (or `resume=True`) checks before continuing a run.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ResumeState {
+    /// Fingerprint of the inputs ([`run_fingerprint`], or
+    /// [`inputs_fingerprint`](super::run::inputs_fingerprint) for forward runs).
+    pub fingerprint: String,
+    /// Rows written so far.
+    pub rows: usize,
+    /// True once the run finished (nothing left to resume).
+    pub complete: bool,
+    /// The command that continues the run, for people reading the file.
+    pub resume: String,
+}
+
+impl ResumeState {
+    /// Write the state to `file` atomically.
+    pub fn write(&self, file: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Usage(e.to_string()))?;
+        write_atomic(file, |w| writeln!(w, "{text}"))
+    }
+
+    /// Check that `file` describes an unfinished run with this `fingerprint`, i.e. that the
+    /// rows in its folder may be continued. The errors say what to do instead.
+    pub fn check(file: &Path, fingerprint: &str) -> Result<ResumeState> {
+        let folder = file.parent().unwrap_or(Path::new("."));
+        let text = std::fs::read_to_string(file).map_err(|e| {
+            Error::Usage(format!(
+                "cannot resume: {} is missing ({e}); was the run started in this folder?",
+                file.display()
+            ))
+        })?;
+        let state: ResumeState = serde_json::from_str(&text)
+            .map_err(|e| Error::Usage(format!("cannot resume: {}: {e}", file.display())))?;
+        if state.complete {
+            return Err(Error::Usage(format!(
+                "nothing to resume: the run in {} is complete",
+                folder.display()
+            )));
+        }
+        if state.fingerprint != fingerprint {
+            return Err(Error::Usage(format!(
+                "cannot resume: the scenario, its mesh, the [rays] settings or the solver changed since the run in {} started (fingerprint {} vs {fingerprint}); start a new run in another folder",
+                folder.display(),
+                state.fingerprint
+            )));
+        }
+        Ok(state)
+    }
+}
+
+/// What the progress callback of [`BoundaryJob::run`] sees after every recorded solve.
+#[derive(Debug, Clone, Copy)]
+pub struct JobProgress<'a> {
+    /// Rows recorded so far (rows put back from an earlier run included).
+    pub done: usize,
+    /// Rows planned: rays plus the gap points known so far (grows when gaps are found).
+    pub planned: usize,
+    /// Rows currently labelled failed.
+    pub failed: usize,
+    /// The row just recorded (a new row, or one the neighbour pass improved).
+    pub point: &'a BoundaryPoint,
+}
+
+/// A finished (or interrupted) [`BoundaryJob`].
+#[derive(Debug, Clone)]
+pub struct BoundaryOutcome {
+    /// The points and the summary.
+    pub run: BoundaryRun,
+    /// The surface over the points, when they form a full sweep (not when interrupted).
+    pub surface: Option<Surface>,
+    /// The inputs' fingerprint ([`run_fingerprint`]).
+    pub fingerprint: String,
+    /// Rows put back from the earlier run when resuming (0 otherwise).
+    pub resumed_rows: usize,
+    /// The output folder, when there is one.
+    pub out_dir: Option<PathBuf>,
+}
+
+impl BoundaryOutcome {
+    /// True when the stop flag ended the run before it finished.
+    pub fn interrupted(&self) -> bool {
+        self.run.summary.interrupted
+    }
+
+    /// The surface's numbers, when there is a surface.
+    pub fn surface_stats(&self) -> Option<&SurfaceStats> {
+        self.surface.as_ref().map(|s| &s.stats)
+    }
+
+    /// Solves the finished run would have: every ray plus the gap points found so far.
+    pub fn planned(&self) -> usize {
+        let s = &self.run.summary;
+        s.rays.n_z * s.rays.n_x + s.counters.gaps * s.rays.gap_samples
+    }
+}
+
+/// A boundary run with its checkpoints, resume state and output files; see the module docs.
+#[derive(Debug, Clone)]
+pub struct BoundaryJob<'a> {
+    scenario: &'a Scenario,
+    model: &'a Model,
+    options: RunOptions,
+    out_dir: Option<PathBuf>,
+    resume: bool,
+    checkpoint_every: Duration,
+    resume_command: Option<String>,
+}
+
+impl<'a> BoundaryJob<'a> {
+    /// A run of `scenario` (its `[rays]` as they are: see [`set_ray_counts`]) on `model`
+    /// (built from it) with `options`, in memory, not resuming.
+    pub fn new(scenario: &'a Scenario, model: &'a Model, options: RunOptions) -> Self {
+        BoundaryJob {
+            scenario,
+            model,
+            options,
+            out_dir: None,
+            resume: false,
+            checkpoint_every: CHECKPOINT_EVERY,
+            resume_command: None,
+        }
+    }
+
+    /// Keep checkpoints, `resume.json` and the output files in `dir` (created if needed).
+    pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// Continue the unfinished run in the output folder instead of starting a new one.
+    pub fn resume(mut self, resume: bool) -> Self {
+        self.resume = resume;
+        self
+    }
+
+    /// Write the finished rows at most this often (default [`CHECKPOINT_EVERY`]).
+    pub fn checkpoint_every(mut self, every: Duration) -> Self {
+        self.checkpoint_every = every;
+        self
+    }
+
+    /// The command `resume.json` names for continuing the run (default: the CLI's).
+    pub fn resume_command(mut self, command: impl Into<String>) -> Self {
+        self.resume_command = Some(command.into());
+        self
+    }
+
+    /// Run: check the inputs (and the resume state), solve until done or until `stop` is set,
+    /// calling `progress` after every recorded solve, then write the outputs. An interrupted
+    /// run is not an error: its finished rows are in the outcome (and on disk, resumable).
+    pub fn run(
+        self,
+        stop: &AtomicBool,
+        mut progress: impl FnMut(&JobProgress<'_>),
+    ) -> Result<BoundaryOutcome> {
+        let (sc, model) = (self.scenario, self.model);
+        if self.options.threads == 0 {
+            return Err(Error::Usage("threads must be at least 1".into()));
+        }
+        let settings = boundary_settings(sc, model).map_err(|e| sc.locate(e))?;
+        log::info!(
+            "{} rays around ({:.4}, {:.4}, {:.4}) m at radius {:.4} m, {} free dofs",
+            settings.n_z * settings.n_x,
+            settings.center.x,
+            settings.center.y,
+            settings.center.z,
+            settings.radius,
+            model.n_free
+        );
+        let fingerprint = run_fingerprint(sc, &settings, self.options)?;
+        let n_u = model.n_tendons();
+        let files = self.out_dir.as_deref().map(|dir| Files {
+            dir,
+            fingerprint: &fingerprint,
+            command: self.resume_command.clone().unwrap_or_else(|| {
+                let scenario = sc
+                    .path
+                    .as_deref()
+                    .map_or("SCENARIO".into(), |p| p.display().to_string());
+                format!(
+                    "softreach boundary {scenario} -o {} --resume (with the same options)",
+                    dir.display()
+                )
+            }),
+            n_u,
+        });
+        let previous = match (&files, self.resume) {
+            (Some(f), true) => {
+                ResumeState::check(&f.state_file(), &fingerprint)?;
+                let rows = read_points(&f.dir.join("boundary.csv"), n_u)?;
+                log::info!("resuming: {} rows already done", rows.len());
+                rows
+            }
+            (None, true) => {
+                return Err(Error::Usage(
+                    "resume needs the output folder of the run to continue".into(),
+                ));
+            }
+            (_, false) => Vec::new(),
+        };
+        if let Some(f) = &files {
+            std::fs::create_dir_all(f.dir).map_err(|e| Error::io(f.dir, e))?;
+        }
+        let mut rows = previous.clone();
+        if let Some(f) = &files {
+            f.checkpoint(&rows)?;
+        }
+        let mut failed = rows.iter().filter(|p| p.label == PointLabel::Failed).count();
+        let mut last_save = Instant::now();
+        let mut save_error = None;
+        let run = resume_boundary(
+            sc,
+            model,
+            settings,
+            self.options,
+            &previous,
+            stop,
+            |done, planned, p| {
+                let is_failed = |p: &BoundaryPoint| usize::from(p.label == PointLabel::Failed);
+                if p.index >= rows.len() {
+                    rows.push(p.clone());
+                } else {
+                    // A row the neighbour pass improved.
+                    failed -= is_failed(&rows[p.index]);
+                    rows[p.index] = p.clone();
+                }
+                failed += is_failed(p);
+                progress(&JobProgress {
+                    done,
+                    planned,
+                    failed,
+                    point: p,
+                });
+                if let Some(f) = &files
+                    && save_error.is_none()
+                    && last_save.elapsed() >= self.checkpoint_every
+                {
+                    last_save = Instant::now();
+                    if let Err(e) = f.checkpoint(&rows) {
+                        save_error = Some(e);
+                    }
+                }
+            },
+        )?;
+        if let Some(e) = save_error {
+            return Err(e);
+        }
+        let surface = match &files {
+            Some(f) => {
+                // The outputs first, then the state that says whether they are complete.
+                write_boundary_outputs(f.dir, &run, n_u)?;
+                f.save_state(run.points.len(), !run.summary.interrupted)?;
+                Surface::build(&run.points).ok()
+            }
+            None => Surface::build(&run.points).ok(),
+        };
+        Ok(BoundaryOutcome {
+            run,
+            surface,
+            fingerprint,
+            resumed_rows: previous.len(),
+            out_dir: self.out_dir,
+        })
+    }
+}
+
+/// The files of a run with an output folder.
+struct Files<'p> {
+    dir: &'p Path,
+    fingerprint: &'p str,
+    command: String,
+    n_u: usize,
+}
+
+impl Files<'_> {
+    fn state_file(&self) -> PathBuf {
+        self.dir.join("resume.json")
+    }
+
+    fn save_state(&self, rows: usize, complete: bool) -> Result<()> {
+        ResumeState {
+            fingerprint: self.fingerprint.to_string(),
+            rows,
+            complete,
+            resume: self.command.clone(),
+        }
+        .write(&self.state_file())
+    }
+
+    fn checkpoint(&self, rows: &[BoundaryPoint]) -> Result<()> {
+        write_csv(&self.dir.join("boundary.csv"), rows, self.n_u)?;
+        self.save_state(rows.len(), false)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ray_counts_are_checked() {
+        let mut sc = Scenario::parse(
+            include_str!("../../scenarios/trunk-small.toml"),
+            Some(Path::new("scenarios/trunk-small.toml")),
+        )
+        .unwrap();
+        set_ray_counts(&mut sc, Some(8), None).unwrap();
+        assert_eq!((sc.spec.rays.n_z, sc.spec.rays.n_x), (8, 12));
+        let e = set_ray_counts(&mut sc, Some(1), Some(2)).unwrap_err();
+        assert!(e.to_string().contains("n_z must be at least 2"), "{e}");
+        let e = set_ray_counts(&mut sc, Some(4), Some(0)).unwrap_err();
+        assert!(e.to_string().contains("got n_z = 4, n_x = 0"), "{e}");
+    }
+
+    #[test]
+    fn resume_state_round_trips_and_refuses() {
+        let dir = std::env::temp_dir().join(format!("softreach-job-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("resume.json");
+        let e = ResumeState::check(&file, "abc").unwrap_err();
+        assert!(e.to_string().contains("is missing"), "{e}");
+        let mut st = ResumeState {
+            fingerprint: "abc".into(),
+            rows: 7,
+            complete: false,
+            resume: "softreach boundary x -o y --resume".into(),
+        };
+        st.write(&file).unwrap();
+        assert_eq!(ResumeState::check(&file, "abc").unwrap(), st);
+        let e = ResumeState::check(&file, "abd").unwrap_err();
+        assert!(e.to_string().contains("changed"), "{e}");
+        st.complete = true;
+        st.write(&file).unwrap();
+        let e = ResumeState::check(&file, "abc").unwrap_err();
+        assert!(e.to_string().contains("nothing to resume"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
