@@ -1,0 +1,351 @@
+//! A loaded scenario and its model: mesh facts, equilibria, boundary, forward and reach runs.
+
+use crate::arrays::{rows, to_python, vec3s, vector};
+use crate::boundary::NativeBoundary;
+use crate::{interruptible, to_py, uninterrupted};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use softreach::fem::model::Model;
+use softreach::forward::{ForwardSettings, TensionSet, resume_forward};
+use softreach::io::progress::Progress;
+use softreach::mesh::MeshReport;
+use softreach::mesh::quality::{quality_stats, radius_ratio};
+use softreach::scenario::Scenario;
+use softreach::statics::{Start, StaticSolver};
+use softreach::workspace::job::{BoundaryJob, set_ray_counts};
+use softreach::workspace::run::{RunOptions, SolverKind};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// A scenario file parsed and validated, with its model built.
+#[pyclass(module = "softreach._native", frozen)]
+pub(crate) struct NativeScenario {
+    scenario: Scenario,
+    model: Model,
+    report: MeshReport,
+}
+
+impl NativeScenario {
+    fn build(py: Python<'_>, scenario: Scenario) -> PyResult<Self> {
+        let (model, report) = uninterrupted(py, |_| scenario.build_model())?;
+        Ok(NativeScenario {
+            scenario,
+            model,
+            report,
+        })
+    }
+
+    /// Check `u` against the tendons: one value per tendon, each within its bounds.
+    fn check_tensions(&self, u: &[f64]) -> PyResult<()> {
+        let tendons = &self.model.tendons;
+        if u.len() != tendons.len() {
+            let names: Vec<&str> = tendons.iter().map(|t| t.name.as_str()).collect();
+            return Err(PyValueError::new_err(format!(
+                "u has {} values but the scenario has {} tendons ({})",
+                u.len(),
+                tendons.len(),
+                names.join(", ")
+            )));
+        }
+        for (k, (t, &uk)) in tendons.iter().zip(u).enumerate() {
+            if !(uk >= t.min_tension && uk <= t.max_tension) {
+                return Err(PyValueError::new_err(format!(
+                    "u[{k}] (tendon {}) is {uk} N, outside its bounds [{}, {}] N",
+                    t.name, t.min_tension, t.max_tension
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[pymethods]
+impl NativeScenario {
+    /// Read, validate and build the scenario file at `path`.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let scenario = uninterrupted(py, |_| Scenario::load(&path))?;
+        Self::build(py, scenario)
+    }
+
+    /// Parse TOML `text`; relative mesh paths are resolved against `base_dir` (default: the
+    /// current directory), and messages name `name` as the file.
+    #[staticmethod]
+    #[pyo3(signature = (text, base_dir=None, name="<string>"))]
+    fn from_toml(
+        py: Python<'_>,
+        text: &str,
+        base_dir: Option<PathBuf>,
+        name: &str,
+    ) -> PyResult<Self> {
+        let path = base_dir.unwrap_or_default().join(name);
+        let scenario = Scenario::parse(text, Some(&path)).map_err(to_py)?;
+        Self::build(py, scenario)
+    }
+
+    /// The file, when loaded from one.
+    #[getter]
+    fn path(&self) -> Option<PathBuf> {
+        self.scenario.path.clone()
+    }
+
+    /// The TOML source.
+    #[getter]
+    fn source(&self) -> &str {
+        self.scenario.source()
+    }
+
+    /// Tendons as (name, min_tension, max_tension) in N.
+    #[getter]
+    fn tendons(&self) -> Vec<(String, f64, f64)> {
+        self.model
+            .tendons
+            .iter()
+            .map(|t| (t.name.clone(), t.min_tension, t.max_tension))
+            .collect()
+    }
+
+    /// Mesh facts as a dict of numbers and numpy arrays.
+    fn mesh<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let model = &self.model;
+        let mesh = &model.mesh;
+        let d = PyDict::new(py);
+        d.set_item("nodes", vec3s(py, &mesh.nodes))?;
+        let order = mesh.order();
+        let tets: Vec<i64> = (0..mesh.n_tets())
+            .flat_map(|e| mesh.element_nodes(e).map(|n| n as i64))
+            .collect();
+        d.set_item("tets", rows(py, tets, order.nodes_per_element()))?;
+        d.set_item("order", order.degree())?;
+        d.set_item("free_dofs", model.n_free)?;
+        let fixed: Vec<bool> = (0..mesh.n_nodes())
+            .map(|n| model.dof_map[3 * n] == softreach::fem::assembly::NONE)
+            .collect();
+        d.set_item("fixed", vector(py, fixed))?;
+        let rr: Vec<f64> = mesh
+            .tets
+            .iter()
+            .map(|t| radius_ratio(&mesh.nodes, t))
+            .collect();
+        d.set_item("radius_ratio", vector(py, rr))?;
+        d.set_item("quality", to_python(py, &quality_stats(mesh))?)?;
+        let volume: f64 = model.elements.iter().map(|el| el.volume()).sum();
+        d.set_item("volume", volume)?;
+        let (lo, hi) = mesh.bounding_box();
+        d.set_item("bounding_box", vec3s(py, &[lo, hi]))?;
+        let pe = model.effector_rest();
+        d.set_item("effector", vector(py, vec![pe.x, pe.y, pe.z]))?;
+        d.set_item("reoriented", self.report.reoriented.clone())?;
+        d.set_item("dropped_nodes", self.report.dropped_nodes)?;
+        d.set_item("skipped_cells", self.report.skipped_cells)?;
+        d.set_item("stiffness_nnz", model.pattern.nnz())?;
+        Ok(d)
+    }
+
+    /// The static equilibrium at tensions `u` (N), from rest.
+    fn solve<'py>(&self, py: Python<'py>, u: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
+        self.check_tensions(&u)?;
+        let model = &self.model;
+        let newton = self.scenario.newton_settings();
+        let (eq, wall) = uninterrupted(py, |_| {
+            let mut solver = StaticSolver::new(model, newton)?;
+            let t0 = Instant::now();
+            let eq = solver.solve(model, &u, Start::Rest)?;
+            Ok((eq, t0.elapsed().as_secs_f64()))
+        })?;
+        let p = model.effector_position(&eq.q);
+        let rest = model.effector_rest();
+        let d = PyDict::new(py);
+        d.set_item("u", vector(py, eq.u.clone()))?;
+        d.set_item("effector", vector(py, vec![p.x, p.y, p.z]))?;
+        let dp = p - rest;
+        d.set_item("effector_displacement", vector(py, vec![dp.x, dp.y, dp.z]))?;
+        d.set_item("displacement", vec3s(py, &model.displacements(&eq.q)))?;
+        d.set_item("positions", vec3s(py, &model.positions(&eq.q)))?;
+        d.set_item("q", vector(py, eq.q.clone()))?;
+        d.set_item("converged", eq.converged)?;
+        d.set_item("iterations", eq.iterations)?;
+        d.set_item("residual", eq.residual)?;
+        d.set_item("load_steps", eq.load_steps)?;
+        d.set_item("factorizations", eq.factorizations)?;
+        d.set_item("wall_seconds", wall)?;
+        let lengths = model.tendon_lengths(&eq.q, &mut Default::default());
+        d.set_item("tendon_lengths", vector(py, lengths))?;
+        Ok(d)
+    }
+
+    /// The boundary sweep (the paper's Algorithm 1); see `softreach.Scenario.boundary`.
+    #[pyo3(signature = (n_z=None, n_x=None, solver="reduced", kkt="structured", threads=None,
+        out_dir=None, resume=false, progress=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn boundary(
+        &self,
+        py: Python<'_>,
+        n_z: Option<usize>,
+        n_x: Option<usize>,
+        solver: &str,
+        kkt: &str,
+        threads: Option<usize>,
+        out_dir: Option<PathBuf>,
+        resume: bool,
+        progress: bool,
+    ) -> PyResult<(NativeBoundary, bool)> {
+        let kind: SolverKind = solver.parse().map_err(to_py)?;
+        let threads = match (kind, threads) {
+            (_, Some(0)) => return Err(PyValueError::new_err("threads must be at least 1")),
+            (SolverKind::Full, Some(n)) if n > 1 => {
+                return Err(PyValueError::new_err(
+                    "threads applies to the reduced solver only: Debian's Ipopt is not \
+                     thread-safe, so the full-space solver runs in one thread",
+                ));
+            }
+            (SolverKind::Full, _) => 1,
+            (SolverKind::Reduced, Some(n)) => n,
+            (SolverKind::Reduced, None) => softreach::cores(),
+        };
+        let options = RunOptions {
+            solver: kind,
+            threads,
+            kkt: kkt.parse().map_err(to_py)?,
+        };
+        let mut sc = self.scenario.clone();
+        set_ray_counts(&mut sc, n_z, n_x).map_err(to_py)?;
+        let model = &self.model;
+        let (outcome, signal) = interruptible(py, |stop| {
+            let mut bar = show(progress).then(|| Progress::with_terminal("boundary", true));
+            let mut job = BoundaryJob::new(&sc, model, options).resume(resume);
+            if let Some(dir) = &out_dir {
+                job = job.out_dir(dir).resume_command(format!(
+                    "scenario.boundary(..., out_dir={:?}, resume=True) with the same settings",
+                    dir.display().to_string()
+                ));
+            }
+            let outcome = job.run(stop, |p| {
+                if let Some(b) = bar.as_mut() {
+                    b.update(p.done, p.planned, p.failed)
+                }
+            })?;
+            if let Some(b) = bar.as_mut() {
+                b.finish();
+            }
+            Ok(outcome)
+        })?;
+        let n_u = model.n_tendons();
+        let interrupted = outcome.interrupted();
+        let native = NativeBoundary::from_outcome(outcome, n_u)?;
+        match signal {
+            // The finished rows are saved (and resumable with `out_dir`); the caller raises
+            // KeyboardInterrupt after keeping them.
+            Some(sig) => {
+                sig.value(py).setattr("partial", Py::new(py, native)?)?;
+                Err(sig)
+            }
+            None => Ok((native, interrupted)),
+        }
+    }
+
+    /// The forward method: equilibria of a tension grid or of random samples.
+    #[pyo3(signature = (nd=None, samples=None, seed=1, threads=None, progress=false))]
+    fn forward<'py>(
+        &self,
+        py: Python<'py>,
+        nd: Option<usize>,
+        samples: Option<usize>,
+        seed: u64,
+        threads: Option<usize>,
+        progress: bool,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let tensions = match (nd, samples) {
+            (Some(_), Some(_)) => {
+                return Err(PyValueError::new_err("give nd or samples, not both"));
+            }
+            (_, Some(count)) => TensionSet::Samples { count, seed },
+            (Some(n_d), None) => TensionSet::Grid { n_d },
+            (None, None) => {
+                return Err(PyValueError::new_err(
+                    "give nd (grid values per tendon) or samples (random tension vectors)",
+                ));
+            }
+        };
+        if threads == Some(0) {
+            return Err(PyValueError::new_err("threads must be at least 1"));
+        }
+        let mut settings = ForwardSettings::new(tensions, self.scenario.newton_settings());
+        settings.threads = threads;
+        settings.validate().map_err(|e| {
+            // The library names the CLI's flags; in Python they are arguments.
+            let msg = e.to_string().replace("--nd", "nd").replace("--samples", "samples");
+            PyValueError::new_err(msg)
+        })?;
+        let (sc, model) = (&self.scenario, &self.model);
+        let (run, signal) = interruptible(py, |stop| {
+            let bar = show(progress)
+                .then(|| std::sync::Mutex::new(Progress::with_terminal("forward", true)));
+            let run = resume_forward(Some(sc), model, &settings, &[], stop, &|done, total| {
+                if let Some(Ok(mut b)) = bar.as_ref().map(|b| b.lock()) {
+                    b.update(done, total, 0);
+                }
+            })?;
+            if let Some(Ok(mut b)) = bar.as_ref().map(|b| b.lock()) {
+                b.finish();
+            }
+            Ok(run)
+        })?;
+        if let Some(sig) = signal {
+            return Err(sig);
+        }
+        let n_u = model.n_tendons();
+        let d = PyDict::new(py);
+        let pts = &run.points;
+        d.set_item("index", vector(py, pts.iter().map(|p| p.index as i64).collect()))?;
+        d.set_item(
+            "tensions",
+            rows(py, pts.iter().flat_map(|p| p.u.clone()).collect(), n_u),
+        )?;
+        d.set_item(
+            "points",
+            vec3s(py, &pts.iter().map(|p| p.p).collect::<Vec<_>>()),
+        )?;
+        d.set_item("converged", vector(py, pts.iter().map(|p| p.converged).collect()))?;
+        d.set_item(
+            "iterations",
+            vector(py, pts.iter().map(|p| p.iterations as i64).collect()),
+        )?;
+        d.set_item("residual", vector(py, pts.iter().map(|p| p.residual).collect()))?;
+        d.set_item("summary", to_python(py, &run.summary)?)?;
+        Ok(d)
+    }
+
+    /// Can the tip reach `target` (m)? The closest reachable point found, its distance and
+    /// tensions.
+    #[pyo3(signature = (target, tol=1e-4))]
+    fn reach<'py>(
+        &self,
+        py: Python<'py>,
+        target: Vec<f64>,
+        tol: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if target.len() != 3 || target.iter().any(|v| !v.is_finite()) {
+            return Err(PyValueError::new_err(
+                "target needs three finite numbers x, y, z (m)",
+            ));
+        }
+        if !(tol > 0.0 && tol.is_finite()) {
+            return Err(PyValueError::new_err("tol must be a positive length in m"));
+        }
+        let v = nalgebra::Vector3::new(target[0], target[1], target[2]);
+        let (model, newton) = (&self.model, self.scenario.newton_settings());
+        let answer = uninterrupted(py, |_| {
+            softreach::workspace::run::reach(model, v, tol, newton)
+        })?;
+        to_python(py, &answer)
+    }
+}
+
+/// Progress is drawn only when asked for and stderr is a terminal: scripts, notebooks' logs
+/// and test runs stay quiet.
+fn show(progress: bool) -> bool {
+    use std::io::IsTerminal;
+    progress && std::io::stderr().is_terminal()
+}
