@@ -168,7 +168,7 @@ class Solution:
     def __repr__(self) -> str:
         e = self.effector
         return (
-            f"Solution(u={list(self.u)}, effector=({e[0]:.6f}, {e[1]:.6f}, {e[2]:.6f}) m, "
+            f"Solution(u={[float(x) for x in self.u]}, effector=({e[0]:.6f}, {e[1]:.6f}, {e[2]:.6f}) m, "
             f"converged={self.converged}, iterations={self.iterations})"
         )
 

@@ -23,20 +23,20 @@ mod boundary;
 mod scenario;
 
 pyo3::create_exception!(
-    _native,
+    softreach,
     ScenarioError,
     pyo3::exceptions::PyValueError,
     "A scenario or mesh file is malformed or a value in it is out of range; the message names \
      the file, line, column and field as the CLI does."
 );
 pyo3::create_exception!(
-    _native,
+    softreach,
     SolverError,
     pyo3::exceptions::PyRuntimeError,
     "A computation failed: no equilibrium, an optimizer or linear-solver failure."
 );
 pyo3::create_exception!(
-    _native,
+    softreach,
     EquilibriumError,
     SolverError,
     "The static equilibrium solver did not converge (`iterations` and `residual` are in the \

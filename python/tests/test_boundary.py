@@ -1,0 +1,174 @@
+"""Boundary runs from Python: arrays, summary, surface and files, equal to the CLI's run on
+trunk-small; read_boundary, compare and to_csv; bad arguments (issue 14).
+
+Inputs: scenarios/trunk-small.toml with small ray grids (12 x 3, 24 x 4). Checks: shapes and
+dtypes; the rows equal the CLI's boundary.csv column for column (same library and settings; the
+CSV holds shortest round-trip floats, so the values are compared exactly) except wall times;
+the CLI's `compare --json` numbers; error types and messages.
+"""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import softreach
+from conftest import TRUNK_SMALL
+
+
+def read_cli_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_arrays_have_the_documented_shapes(small_boundary):
+    b = small_boundary
+    m = len(b)
+    assert m >= 36 and not b.interrupted
+    for name, width in [("points", 3), ("targets", 3), ("tensions", 3)]:
+        a = getattr(b, name)
+        assert a.shape == (m, width) and a.dtype == np.float64, name
+    for name in ("distance", "theta_z", "theta_x", "residual", "wall_seconds"):
+        a = getattr(b, name)
+        assert a.shape == (m,) and a.dtype == np.float64, name
+    for name in ("index", "parent", "iterations"):
+        a = getattr(b, name)
+        assert a.shape == (m,) and a.dtype == np.int64, name
+    for name in ("labels", "status", "kinds", "start"):
+        a = getattr(b, name)
+        assert a.shape == (m,) and a.dtype.kind == "U", name
+    assert set(b.labels) <= {"boundary", "interior", "failed"}
+    assert set(b.kinds) <= {"ray", "gap"} and (b.kinds == "ray").sum() == 36
+    np.testing.assert_array_equal(b.index, np.arange(m))
+    np.testing.assert_allclose(
+        np.linalg.norm(b.points - b.targets, axis=1), b.distance, rtol=1e-12
+    )
+    ok = b.labels == "boundary"
+    assert ((b.tensions[ok] >= -1e-12) & (b.tensions[ok] <= 100 + 1e-9)).all()
+    assert b.n_u == 3 and b.out_dir is None
+
+
+def test_summary_surface_and_volume(small_boundary):
+    b = small_boundary
+    s = b.summary
+    assert s["operations"]["rays"] == 36 and s["operations"]["total"] == len(b)
+    assert s["solver"] == "reduced" and s["threads"] == 2 and s["interrupted"] is False
+    assert s["certificate"]["violations"] == 0
+    surf = b.surface
+    assert surf is not None and surf.stats == s["surface"]
+    assert surf.vertices.shape[1] == 3 and surf.vertices.dtype == np.float64
+    assert surf.triangles.shape[1] == 3 and surf.triangles.dtype == np.int64
+    assert surf.triangles.max() < len(surf.vertices)
+    assert surf.folded.shape == (len(surf.triangles),) and surf.folded.dtype == np.bool_
+    assert surf.stats["closed"] is True
+    np.testing.assert_array_equal(surf.vertices, b.points[surf.rows])
+    # The enclosed volume from the triangles (divergence theorem), as the library computes it.
+    v = surf.vertices[surf.triangles]
+    vol = np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2])).sum() / 6.0
+    assert b.volume == pytest.approx(vol, rel=1e-9) and b.volume > 0
+
+
+def test_boundary_equals_the_cli_on_trunk_small(trunk, cli, tmp_path):
+    cli_dir, py_dir = tmp_path / "cli", tmp_path / "py"
+    r = cli("boundary", TRUNK_SMALL, "-o", cli_dir, "--n-z", 24, "--n-x", 4, "--threads", 2)
+    assert r.returncode == 0, r.stderr
+    b = trunk.boundary(n_z=24, n_x=4, threads=2, out_dir=py_dir, progress=False)
+    rows = read_cli_csv(cli_dir / "boundary.csv")
+    assert len(rows) == len(b)
+    col = lambda k, t=float: np.array([t(x[k]) for x in rows])
+    for k, arr in [("px", b.points[:, 0]), ("py", b.points[:, 1]), ("pz", b.points[:, 2]),
+                   ("vx", b.targets[:, 0]), ("vz", b.targets[:, 2]),
+                   ("u1", b.tensions[:, 0]), ("u3", b.tensions[:, 2]),
+                   ("distance", b.distance), ("residual", b.residual)]:
+        np.testing.assert_array_equal(col(k), arr, err_msg=k)
+    np.testing.assert_array_equal(col("iterations", int), b.iterations)
+    assert [x["label"] for x in rows] == list(b.labels)
+    assert [x["status"] for x in rows] == list(b.status)
+    assert [x["start"] for x in rows] == list(b.start)
+    # The same files as the CLI writes.
+    for name in ("boundary.csv", "summary.json", "resume.json", "boundary.vtp", "boundary.stl"):
+        assert (py_dir / name).exists(), name
+    a, c = json.loads((cli_dir / "summary.json").read_text()), b.summary
+    assert a["operations"] == c["operations"] and a["counters"]["failed"] == 0
+    assert a["surface"]["volume"] == c["surface"]["volume"]
+    state = json.loads((py_dir / "resume.json").read_text())
+    assert state["complete"] is True and state["rows"] == len(b)
+    assert state["fingerprint"] == c["fingerprint"]
+    # compare() gives the numbers `softreach compare` prints.
+    js = json.loads(cli("compare", cli_dir / "boundary.csv", py_dir / "boundary.csv",
+                        "--json").stdout)["comparison"]
+    cmp = softreach.compare(cli_dir / "boundary.csv", b, tol=1e-12)
+    assert cmp.hausdorff == js["hausdorff"] == 0.0 and cmp.within
+    assert cmp.n_a == js["n_a"] and cmp.matched_rows == js["matched_rows"]
+
+
+def test_to_csv_and_read_boundary_round_trip(small_boundary, tmp_path):
+    p = tmp_path / "b.csv"
+    small_boundary.to_csv(p)
+    back = softreach.read_boundary(p)
+    assert len(back) == len(small_boundary) and back.summary is None
+    np.testing.assert_array_equal(back.points, small_boundary.points)
+    np.testing.assert_array_equal(back.tensions, small_boundary.tensions)
+    assert list(back.labels) == list(small_boundary.labels)
+    assert back.volume == small_boundary.volume
+    assert softreach.compare(back, small_boundary, tol=0.0).within
+
+
+def test_read_boundary_keeps_the_summary_beside_it(trunk, tmp_path):
+    b = trunk.boundary(n_z=8, n_x=2, out_dir=tmp_path, progress=False)
+    back = softreach.read_boundary(tmp_path / "boundary.csv")
+    assert back.summary["operations"] == b.summary["operations"]
+
+
+def test_compare_sees_a_moved_point(small_boundary, tmp_path):
+    p = tmp_path / "b.csv"
+    small_boundary.to_csv(p)
+    rows = p.read_text().splitlines()
+    hdr = rows[0].split(",")
+    f = rows[5].split(",")
+    i = hdr.index("px")
+    f[i] = repr(float(f[i]) + 0.003)
+    rows[5] = ",".join(f)
+    p.write_text("\n".join(rows) + "\n")
+    c = softreach.compare(small_boundary, p, tol=1e-3)
+    assert c.hausdorff == pytest.approx(0.003, rel=1e-3) and not c.within
+    assert c.per_row_worst == 4
+    assert softreach.compare(small_boundary, p, tol=0.01).within
+
+
+def test_compare_and_read_boundary_reject_bad_input(tmp_path, small_boundary):
+    with pytest.raises(FileNotFoundError):
+        softreach.read_boundary(tmp_path / "none.csv")
+    (tmp_path / "bad.csv").write_text("index,px,py\n0,1,2\n")
+    with pytest.raises(softreach.ScenarioError, match="bad.csv"):
+        softreach.read_boundary(tmp_path / "bad.csv")
+    with pytest.raises(ValueError, match="tol"):
+        softreach.compare(small_boundary, small_boundary, tol=-1.0)
+    with pytest.raises(ValueError, match="Boundary objects or paths"):
+        softreach._native.compare(small_boundary._native, 3)
+
+
+@pytest.mark.parametrize(
+    "kw, words",
+    [
+        (dict(solver="fast"), 'unknown ray solver "fast"'),
+        (dict(kkt="pardiso"), "pardiso"),
+        (dict(threads=0), "threads must be at least 1"),
+        (dict(solver="full", threads=2), "not thread-safe"),
+        (dict(n_z=1), "n_z must be at least 2"),
+        (dict(n_x=0), "n_x at least 1"),
+        (dict(resume=True), "resume needs the output folder"),
+    ],
+)
+def test_boundary_rejects_bad_arguments(trunk, kw, words):
+    with pytest.raises(ValueError) as e:
+        trunk.boundary(progress=False, **{"n_z": 8, "n_x": 2, **kw})
+    assert words in str(e.value)
+
+
+def test_full_space_solver_agrees_with_the_reduced_one(trunk):
+    full = trunk.boundary(n_z=8, n_x=2, solver="full", progress=False)
+    red = trunk.boundary(n_z=8, n_x=2, solver="reduced", threads=1, progress=False)
+    assert full.summary["solver"] == "full" and full.summary["threads"] == 1
+    assert softreach.compare(full, red, tol=1e-5).within
