@@ -1,11 +1,19 @@
 # softreach: two commands set up a fresh Debian machine and run everything.
 #   make demo   install what is missing, build, estimate the 3-tendon trunk's workspace
 #               (864 rays, the default solver): pictures, surface, volume
-#   make test   install what is missing, check formatting and lints, run every test
+#   make test   install what is missing, check formatting and lints, run every test (Rust and
+#               the Python package's pytest suite)
+#   make python build and install the Python package into a virtual environment under target/
 CARGO ?= cargo
 OUT ?= out
+# The cargo target folder (shared by the CLI's and the Python extension's builds).
+TARGET_DIR := $(or $(CARGO_TARGET_DIR),target)
+# The interpreter the virtual environment is made from (CPython >= 3.9).
+PYTHON ?= python3
+VENV ?= $(TARGET_DIR)/venv
+PY_TOOLS = "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7" "matplotlib>=3.5"
 
-.PHONY: deps build demo test bench doc clean-out
+.PHONY: deps build demo test bench doc clean-out python python-test python-bench
 
 deps:
 	@bash scripts/install-deps.sh
@@ -25,10 +33,32 @@ demo: build
 	@echo "volume     printed above; also in $(DEMO)/summary.json under \"surface\""
 
 test: deps
-	$(CARGO) fmt --check
-	$(CARGO) clippy --release --all-targets -- -D warnings
+	$(CARGO) fmt --all --check
+	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 	$(CARGO) test --release
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps
+	$(MAKE) python-test
+
+# A virtual environment with the build and test tools (from PyPI), made once.
+$(VENV)/.tools:
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q $(PY_TOOLS)
+	@touch $@
+
+# `pip install ./python` into that environment, reusing the cargo target folder: only what
+# changed is rebuilt. (Outside make, a plain `pip install ./python` does the same build.)
+python: deps $(VENV)/.tools
+	$(VENV)/bin/pip install -q --no-build-isolation ./python
+
+# The package's tests compare it with the CLI, so the CLI is built first.
+python-test: python
+	$(CARGO) build --release --bin softreach
+	SOFTREACH_CLI=$(TARGET_DIR)/release/softreach $(VENV)/bin/python -m pytest -q python/tests
+
+# Python's overhead over the CLI on a trunk-small boundary, and the import time.
+python-bench: python
+	$(CARGO) build --release --bin softreach
+	$(VENV)/bin/python python/bench/bench_overhead.py --cli $(TARGET_DIR)/release/softreach
 
 bench: deps
 	$(CARGO) bench --bench statics

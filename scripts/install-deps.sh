@@ -9,8 +9,14 @@
 #                        screenshot of its 3D view
 #   libopenblas0-serial  a fast serial BLAS for MUMPS (3.5-6x faster than reference BLAS);
 #                        installing it switches the libblas.so.3 alternative, no rebuild needed
+#   python3, python3-venv, python3-pip
+#                        the Python package (`pip install ./python`, `make python`): an
+#                        interpreter (>= 3.9), venv and pip; its build tools (maturin) and
+#                        dependencies (numpy; pytest and matplotlib for tests and the example)
+#                        come from PyPI through pip
 set -euo pipefail
-pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial fonts-dejavu-core chromium)
+pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial fonts-dejavu-core chromium
+  python3 python3-venv python3-pip)
 missing=()
 for p in "${pkgs[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

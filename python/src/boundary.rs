@@ -40,18 +40,7 @@ impl NativeBoundary {
     }
 
     fn csv_points(&self) -> Vec<CsvPoint> {
-        self.points
-            .iter()
-            .map(|p| CsvPoint {
-                index: p.index,
-                kind: p.kind.as_str().to_string(),
-                label: p.label.as_str().to_string(),
-                p: p.p,
-                v: Some(p.v),
-                parent: Some(p.parent),
-                usable: p.label.as_str() != "failed",
-            })
-            .collect()
+        softreach::workspace::job::csv_points(&self.points)
     }
 }
 
@@ -162,9 +151,8 @@ impl NativeBoundary {
 /// Read a `boundary.csv` (and the `summary.json` beside it, when there is one).
 #[pyfunction]
 pub(crate) fn read_boundary(py: Python<'_>, path: PathBuf) -> PyResult<NativeBoundary> {
-    let (points, n_u) = crate::uninterrupted(py, |_| {
-        softreach::workspace::boundary::read_boundary(&path)
-    })?;
+    let (points, n_u) =
+        crate::uninterrupted(py, |_| softreach::workspace::boundary::read_boundary(&path))?;
     let surface = Surface::build(&points).ok();
     let summary = path
         .parent()

@@ -275,7 +275,10 @@ impl NativeScenario {
         settings.threads = threads;
         settings.validate().map_err(|e| {
             // The library names the CLI's flags; in Python they are arguments.
-            let msg = e.to_string().replace("--nd", "nd").replace("--samples", "samples");
+            let msg = e
+                .to_string()
+                .replace("--nd", "nd")
+                .replace("--samples", "samples");
             PyValueError::new_err(msg)
         })?;
         let (sc, model) = (&self.scenario, &self.model);
@@ -298,7 +301,10 @@ impl NativeScenario {
         let n_u = model.n_tendons();
         let d = PyDict::new(py);
         let pts = &run.points;
-        d.set_item("index", vector(py, pts.iter().map(|p| p.index as i64).collect()))?;
+        d.set_item(
+            "index",
+            vector(py, pts.iter().map(|p| p.index as i64).collect()),
+        )?;
         d.set_item(
             "tensions",
             rows(py, pts.iter().flat_map(|p| p.u.clone()).collect(), n_u),
@@ -307,12 +313,18 @@ impl NativeScenario {
             "points",
             vec3s(py, &pts.iter().map(|p| p.p).collect::<Vec<_>>()),
         )?;
-        d.set_item("converged", vector(py, pts.iter().map(|p| p.converged).collect()))?;
+        d.set_item(
+            "converged",
+            vector(py, pts.iter().map(|p| p.converged).collect()),
+        )?;
         d.set_item(
             "iterations",
             vector(py, pts.iter().map(|p| p.iterations as i64).collect()),
         )?;
-        d.set_item("residual", vector(py, pts.iter().map(|p| p.residual).collect()))?;
+        d.set_item(
+            "residual",
+            vector(py, pts.iter().map(|p| p.residual).collect()),
+        )?;
         d.set_item("summary", to_python(py, &run.summary)?)?;
         Ok(d)
     }

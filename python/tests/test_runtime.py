@@ -177,3 +177,16 @@ def test_every_public_item_is_documented_and_typed():
                 assert sig.return_annotation is not inspect.Signature.empty, f"{name}.{attr}"
     for fn in (softreach.compare, softreach.read_boundary):
         assert inspect.signature(fn).return_annotation is not inspect.Signature.empty
+
+
+def test_the_example_plots_a_boundary_over_a_cloud(tmp_path):
+    example = pathlib.Path(__file__).resolve().parents[1] / "examples" / "plot_trunk.py"
+    out = tmp_path / "fig.png"
+    r = subprocess.run(
+        [sys.executable, str(example), "--scenario", str(TRUNK_SMALL), "--n-z", "12",
+         "--n-x", "3", "--nd", "3", "--threads", "2", "-o", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    assert f"wrote {out}" in r.stdout and "27 cloud points" in r.stdout
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000

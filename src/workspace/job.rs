@@ -33,7 +33,7 @@
 //! settings or the solver changed, or when that run is complete. Without a folder the run
 //! stays in memory and the surface is built from its points.
 
-use super::boundary::{BoundaryPoint, PointLabel, read_points, write_csv};
+use super::boundary::{BoundaryPoint, CsvPoint, PointLabel, read_points, write_csv};
 use super::output::write_boundary_outputs;
 use super::run::{BoundaryRun, RunOptions, boundary_settings, resume_boundary, run_fingerprint};
 use super::surface::{Surface, SurfaceStats};
@@ -70,6 +70,24 @@ pub fn set_ray_counts(
         )));
     }
     Ok(())
+}
+
+/// Rows as [`compare`](super::boundary::compare) takes them (what
+/// [`read_csv`](super::boundary::read_csv) reads back from their `boundary.csv`), to compare a
+/// run in memory with another run or a file.
+pub fn csv_points(points: &[BoundaryPoint]) -> Vec<CsvPoint> {
+    points
+        .iter()
+        .map(|p| CsvPoint {
+            index: p.index,
+            kind: p.kind.as_str().into(),
+            label: p.label.as_str().into(),
+            p: p.p,
+            v: Some(p.v),
+            parent: Some(p.parent),
+            usable: p.label != PointLabel::Failed,
+        })
+        .collect()
 }
 
 /// `resume.json`: what a later `--resume` (or `resume=True`) checks before continuing a run.
@@ -279,7 +297,10 @@ impl<'a> BoundaryJob<'a> {
         if let Some(f) = &files {
             f.checkpoint(&rows)?;
         }
-        let mut failed = rows.iter().filter(|p| p.label == PointLabel::Failed).count();
+        let mut failed = rows
+            .iter()
+            .filter(|p| p.label == PointLabel::Failed)
+            .count();
         let mut last_save = Instant::now();
         let mut save_error = None;
         let run = resume_boundary(

@@ -1,0 +1,262 @@
+//! `solve` and `mesh`: one equilibrium, and the facts of a scenario's mesh.
+
+use super::load;
+use serde_json::json;
+use softreach::error::Error;
+use softreach::fem::model::Model;
+use softreach::io::vtu::{CellField, PointField, write_vtu};
+use softreach::mesh::Order;
+use softreach::mesh::quality::{quality_stats, radius_ratio};
+use softreach::statics::{Start, StaticSolver};
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+use std::time::Instant;
+
+pub(crate) fn cmd_solve(
+    out: &mut String,
+    path: &Path,
+    u: Option<Vec<f64>>,
+    json: bool,
+    vtu: Option<&Path>,
+) -> Result<ExitCode, Error> {
+    let (sc, model, _) = load(path)?;
+    let nu = model.n_tendons();
+    let u = u.unwrap_or_else(|| vec![0.0; nu]);
+    if u.len() != nu {
+        return Err(Error::Usage(format!(
+            "--u has {} values but the scenario has {nu} tendons ({})",
+            u.len(),
+            model
+                .tendons
+                .iter()
+                .map(|t| t.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    for (k, (t, &uk)) in model.tendons.iter().zip(&u).enumerate() {
+        if !(uk >= t.min_tension && uk <= t.max_tension) {
+            return Err(Error::Usage(format!(
+                "--u value {} for tendon {} ({}) is {uk} N, outside its bounds [{}, {}] N",
+                k + 1,
+                t.name,
+                uk,
+                t.min_tension,
+                t.max_tension
+            )));
+        }
+    }
+    let mut solver = StaticSolver::new(&model, sc.newton_settings())?;
+    let t0 = Instant::now();
+    let res = solver.solve(&model, &u, Start::Rest);
+    let wall = t0.elapsed().as_secs_f64();
+    let eq = match res {
+        Ok(eq) => eq,
+        Err(Error::NotConverged {
+            message,
+            iterations,
+            residual,
+        }) => {
+            if json {
+                let js = json!({
+                    "u": u, "converged": false, "iterations": iterations, "residual": residual,
+                    "wall_seconds": wall, "message": message,
+                });
+                wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
+            }
+            return Err(Error::NotConverged {
+                message,
+                iterations,
+                residual,
+            });
+        }
+        Err(e) => return Err(e),
+    };
+    let p = model.effector_position(&eq.q);
+    let d = p - model.effector_rest();
+    let lengths = model.tendon_lengths(&eq.q, &mut Default::default());
+    if let Some(path) = vtu {
+        write_solution_vtu(path, &model, &eq.q)?;
+    }
+    if json {
+        let js = json!({
+            "scenario": path,
+            "u": u,
+            "effector": [p.x, p.y, p.z],
+            "displacement": [d.x, d.y, d.z],
+            "converged": eq.converged,
+            "iterations": eq.iterations,
+            "load_steps": eq.load_steps,
+            "factorizations": eq.factorizations,
+            "residual": eq.residual,
+            "wall_seconds": wall,
+            "free_dofs": model.n_free,
+            "tendon_lengths": lengths,
+        });
+        wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
+    } else {
+        wln!(out, "scenario     {}", path.display());
+        wln!(out, "free dofs    {}", model.n_free);
+        wln!(out, "tensions     {:?} N", u);
+        wln!(
+            out,
+            "effector     ({:.6e}, {:.6e}, {:.6e}) m",
+            p.x,
+            p.y,
+            p.z
+        );
+        wln!(
+            out,
+            "displacement ({:.6e}, {:.6e}, {:.6e}) m  |d| = {:.6e} m",
+            d.x,
+            d.y,
+            d.z,
+            d.norm()
+        );
+        wln!(
+            out,
+            "converged    {} in {} Newton iterations, {} load step(s), residual {:.2e}",
+            eq.converged,
+            eq.iterations,
+            eq.load_steps,
+            eq.residual
+        );
+        wln!(out, "wall time    {:.3} s", wall);
+        if let Some(path) = vtu {
+            wln!(out, "wrote        {}", path.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Deformed mesh with displacement (m) and von Mises Cauchy stress (Pa) per element.
+pub(crate) fn write_solution_vtu(path: &Path, model: &Model, q: &[f64]) -> Result<(), Error> {
+    let x = model.positions(q);
+    let disp = model.displacements(q);
+    let vm = softreach::fem::model::von_mises_per_element(model, q);
+    write_vtu(
+        path,
+        &x,
+        &model.mesh,
+        &[PointField::Vector("displacement", &disp)],
+        &[CellField::Scalar("von_mises", &vm)],
+    )
+}
+
+pub(crate) fn cmd_mesh(
+    out: &mut String,
+    path: &Path,
+    json: bool,
+    vtu: Option<&Path>,
+) -> Result<ExitCode, Error> {
+    let (_, model, report) = load(path)?;
+    let mesh = &model.mesh;
+    let q = quality_stats(mesh);
+    let (lo, hi) = mesh.bounding_box();
+    let fixed_nodes = mesh.n_nodes() - model.n_free / 3;
+    // Through the elements' quadrature: a quadratic element's volume includes its curved faces.
+    let volume: f64 = model.elements.iter().map(|el| el.volume()).sum();
+    let order = mesh.order();
+    let elements = match order {
+        Order::Linear => "linear (4-node tetrahedra)",
+        Order::Quadratic => "quadratic (10-node tetrahedra)",
+    };
+    if let Some(p) = vtu {
+        let rr: Vec<f64> = mesh
+            .tets
+            .iter()
+            .map(|t| radius_ratio(&mesh.nodes, t))
+            .collect();
+        let fixed: Vec<f64> = (0..mesh.n_nodes())
+            .map(|n| {
+                if model.dof_map[3 * n] == softreach::fem::assembly::NONE {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        write_vtu(
+            p,
+            &mesh.nodes,
+            mesh,
+            &[PointField::Scalar("fixed", &fixed)],
+            &[CellField::Scalar("radius_ratio", &rr)],
+        )?;
+    }
+    let pe = model.effector_rest();
+    if json {
+        let js = json!({
+            "scenario": path,
+            "nodes": mesh.n_nodes(),
+            "tets": mesh.n_tets(),
+            "order": order.degree(),
+            "fixed_nodes": fixed_nodes,
+            "free_dofs": model.n_free,
+            "volume": volume,
+            "bounding_box": [[lo.x, lo.y, lo.z], [hi.x, hi.y, hi.z]],
+            "quality": q,
+            "reoriented": report.reoriented.len(),
+            "dropped_nodes": report.dropped_nodes,
+            "skipped_cells": report.skipped_cells,
+            "tendons": model.n_tendons(),
+            "effector": [pe.x, pe.y, pe.z],
+            "stiffness_nnz": model.pattern.nnz(),
+        });
+        wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
+    } else {
+        wln!(out, "scenario      {}", path.display());
+        wln!(
+            out,
+            "nodes         {} ({} fixed)",
+            mesh.n_nodes(),
+            fixed_nodes
+        );
+        wln!(out, "tetrahedra    {}", mesh.n_tets());
+        wln!(out, "elements      {elements}");
+        wln!(out, "free dofs     {}", model.n_free);
+        wln!(out, "volume        {:.6e} m^3", volume);
+        wln!(
+            out,
+            "bounding box  ({:.4}, {:.4}, {:.4}) .. ({:.4}, {:.4}, {:.4}) m",
+            lo.x,
+            lo.y,
+            lo.z,
+            hi.x,
+            hi.y,
+            hi.z
+        );
+        wln!(
+            out,
+            "quality       radius ratio min {:.3} (element {}), mean {:.3}",
+            q.min,
+            q.worst_element,
+            q.mean
+        );
+        wln!(
+            out,
+            "edges         {:.3e} .. {:.3e} m",
+            q.min_edge,
+            q.max_edge
+        );
+        wln!(out, "tendons       {}", model.n_tendons());
+        wln!(
+            out,
+            "effector      ({:.6}, {:.6}, {:.6}) m",
+            pe.x,
+            pe.y,
+            pe.z
+        );
+        if !report.reoriented.is_empty() || report.dropped_nodes > 0 || report.skipped_cells > 0 {
+            wln!(
+                out,
+                "import        {} elements reoriented, {} unused nodes dropped, {} non-tetrahedral cells skipped",
+                report.reoriented.len(),
+                report.dropped_nodes,
+                report.skipped_cells
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,20 @@
+//! The commands of the `softreach` binary, one file per group: each `cmd_*` takes the parsed
+//! arguments, calls the library, appends its report to the output buffer and returns the exit
+//! code. Argument parsing, logging set-up and error-to-exit-code mapping stay in `main.rs`.
+
+pub(crate) mod boundary;
+pub(crate) mod checks;
+pub(crate) mod forward;
+pub(crate) mod inspect;
+
+use softreach::error::Error;
+use softreach::fem::model::Model;
+use softreach::scenario::Scenario;
+use std::path::Path;
+
+/// Load a scenario and build its model.
+pub(crate) fn load(path: &Path) -> Result<(Scenario, Model, softreach::mesh::MeshReport), Error> {
+    let sc = Scenario::load(path)?;
+    let (model, report) = sc.build_model()?;
+    Ok((sc, model, report))
+}
