@@ -47,8 +47,9 @@ $(VENV)/.tools:
 
 # `pip install ./python` into that environment, reusing the cargo target folder: only what
 # changed is rebuilt. (Outside make, a plain `pip install ./python` does the same build.)
+# (The backend runs the `maturin` program, so the environment's bin/ goes first on PATH.)
 python: deps $(VENV)/.tools
-	$(VENV)/bin/pip install -q --no-build-isolation ./python
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/pip install -q --no-build-isolation ./python
 
 # The package's tests compare it with the CLI, so the CLI is built first.
 python-test: python
