@@ -28,7 +28,7 @@
 //! [`BoundaryJob::checkpoint_every`], so even a killed run can resume), `resume.json`
 //! ([`ResumeState`]: the inputs' fingerprint, the rows done, whether the run completed and the
 //! command that continues it) and, at the end, every file of
-//! [`write_boundary_outputs`](super::output::write_boundary_outputs). `resume(true)` continues
+//! [`write_boundary_outputs`]. `resume(true)` continues
 //! the unfinished run in the folder: it is refused when the scenario, its mesh, the `[rays]`
 //! settings or the solver changed, or when that run is complete. Without a folder the run
 //! stays in memory and the surface is built from its points.
