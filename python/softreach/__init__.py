@@ -66,9 +66,9 @@ def _np():
 
 def structured_kkt_active() -> bool:
     """Whether the full-space solver's KKT systems reach softreach's structured solver in this
-    process. In the Python extension they do not (the symbol Ipopt binds to MUMPS cannot be
-    taken over from a module loaded by ``import``): MUMPS factorizes them, with the same
-    results, more slowly. The default ``reduced`` solver does not use Ipopt at all."""
+    process (the extension exports the MUMPS entry point Ipopt calls, as the CLI does). When
+    False, MUMPS factorizes them all: the same results, about 4x slower. The default
+    ``reduced`` solver does not use Ipopt."""
     return _native.structured_kkt_active()
 
 

@@ -167,8 +167,18 @@ def test_boundary_rejects_bad_arguments(trunk, kw, words):
     assert words in str(e.value)
 
 
-def test_full_space_solver_agrees_with_the_reduced_one(trunk):
+def test_full_space_solver_agrees_with_the_cli_and_the_reduced_one(trunk, cli, tmp_path):
+    # The extension exports the structured KKT solver's entry point, as the CLI does.
+    assert softreach.structured_kkt_active()
     full = trunk.boundary(n_z=8, n_x=2, solver="full", progress=False)
     red = trunk.boundary(n_z=8, n_x=2, solver="reduced", threads=1, progress=False)
-    assert full.summary["solver"] == "full" and full.summary["threads"] == 1
+    s = full.summary
+    assert s["solver"] == "full" and s["threads"] == 1
+    assert s["kkt"]["structured"] > 0 and s["kkt"]["structured"] > 10 * s["kkt"]["fallback"]
     assert softreach.compare(full, red, tol=1e-5).within
+    r = cli("boundary", TRUNK_SMALL, "-o", tmp_path, "--n-z", 8, "--n-x", 2, "--solver", "full")
+    assert r.returncode == 0, r.stderr
+    rows = read_cli_csv(tmp_path / "boundary.csv")
+    np.testing.assert_array_equal([float(x["px"]) for x in rows], full.points[:, 0])
+    np.testing.assert_array_equal([int(x["iterations"]) for x in rows], full.iterations)
+    assert json.loads((tmp_path / "summary.json").read_text())["kkt"] == s["kkt"]
