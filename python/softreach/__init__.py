@@ -64,6 +64,19 @@ def _np():
     return numpy
 
 
+def _count(name: str, value: Optional[int], minimum: int = 0) -> Optional[int]:
+    """``value`` as a non-negative int (None stays None); ValueError otherwise, so that a
+    negative or fractional count never reaches the extension as an OverflowError."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not hasattr(value, "__index__"):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    v = int(value.__index__())
+    if v < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {v}")
+    return v
+
+
 def structured_kkt_active() -> bool:
     """Whether the full-space solver's KKT systems reach softreach's structured solver in this
     process (the extension exports the MUMPS entry point Ipopt calls, as the CLI does). When
@@ -471,9 +484,11 @@ class Scenario:
         Ctrl-C stops the run after the solves in flight; ``KeyboardInterrupt`` is raised with
         the finished rows as ``exc.partial`` (saved in ``out_dir`` when given)."""
         d = None if out_dir is None else os.fspath(out_dir)
+        n_z, n_x = _count("n_z", n_z), _count("n_x", n_x)
+        threads = _count("threads", threads)
         try:
             native, interrupted = self._native.boundary(
-                n_z, n_x, solver, kkt, threads, d, resume, bool(progress)
+                n_z, n_x, str(solver), str(kkt), threads, d, bool(resume), bool(progress)
             )
         except KeyboardInterrupt as e:
             partial = getattr(e, "partial", None)
@@ -493,7 +508,15 @@ class Scenario:
         """The forward method: the equilibria of ``nd`` evenly spaced tensions per tendon
         (both bounds included, ``nd ** n_u`` points) or of ``samples`` uniform random tension
         vectors (from ``seed``), solved in ``threads`` threads (default: all cores)."""
-        return ForwardCloud(self._native.forward(nd, samples, seed, threads, bool(progress)))
+        return ForwardCloud(
+            self._native.forward(
+                _count("nd", nd),
+                _count("samples", samples),
+                _count("seed", seed),
+                _count("threads", threads),
+                bool(progress),
+            )
+        )
 
     def reach(self, target: Sequence[float], tol: float = 1e-4) -> Reach:
         """Can the tip reach ``target`` (m, x, y, z)? The closest reachable point found

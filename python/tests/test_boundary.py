@@ -159,6 +159,9 @@ def test_compare_and_read_boundary_reject_bad_input(tmp_path, small_boundary):
         (dict(n_z=1), "n_z must be at least 2"),
         (dict(n_x=0), "n_x at least 1"),
         (dict(resume=True), "resume needs the output folder"),
+        (dict(n_z=-3), "n_z must be at least 0, got -3"),
+        (dict(n_x=2.5), "n_x must be an integer"),
+        (dict(threads=-1), "threads must be at least 0"),
     ],
 )
 def test_boundary_rejects_bad_arguments(trunk, kw, words):

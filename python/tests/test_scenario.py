@@ -175,6 +175,9 @@ def test_forward_grid_and_samples(trunk):
         (dict(nd=1), "nd must be at least 2"),
         (dict(samples=0), "samples"),
         (dict(nd=3, threads=0), "threads must be at least 1"),
+        (dict(nd=-2), "nd must be at least 0"),
+        (dict(samples=4, seed=-1), "seed must be at least 0"),
+        (dict(nd="3"), "nd must be an integer"),
     ],
 )
 def test_forward_rejects_bad_arguments(trunk, kw, words):
