@@ -5,8 +5,9 @@ figure.
     python python/examples/plot_trunk.py                      # trunk-3-tendons, 72 x 12 rays
     python python/examples/plot_trunk.py --scenario scenarios/trunk-small.toml --n-z 24 --n-x 4
 
-On the default trunk (12078 free DOFs) the 864-ray boundary takes about 5.5 minutes on two
-cores and the default 6^3-point cloud about 1.5 minutes; trunk-small takes seconds.
+On the default trunk (12078 free DOFs) the 864-ray boundary took 318 s on two idle cores (the
+README's "Workspace boundary"); the 6^3-point cloud adds about a minute; trunk-small takes
+seconds.
 """
 
 import argparse

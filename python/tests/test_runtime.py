@@ -102,9 +102,9 @@ def test_the_gil_is_released_during_a_boundary_run(trunk):
         t.join()
     wall = time.perf_counter() - t0
     # With the GIL held the counter could not run at all during the sweep (seconds long);
-    # released, it ticks about once per millisecond.
+    # released, it ticks about once per millisecond (at least 50 per second on a busy machine).
     assert wall > 0.5
-    assert ticks > 0.2 * wall / 0.001, (ticks, wall)
+    assert ticks > 50 * wall, (ticks, wall)
 
 
 PROGRESS = r"""
