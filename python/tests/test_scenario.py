@@ -211,3 +211,15 @@ def test_reach_matches_the_cli(trunk, cli):
 def test_reach_rejects_bad_targets(trunk, target, tol, words):
     with pytest.raises(ValueError, match=words):
         trunk.reach(target, tol=tol)
+
+
+def test_no_equilibrium_raises_equilibrium_error_with_the_cli_message(tmp_path, cli):
+    p = bad_scenario(tmp_path, "[loads]", "[solver]\nmax_iterations = 1\n\n[loads]")
+    sc = softreach.Scenario.load(p)
+    with pytest.raises(softreach.EquilibriumError) as e:
+        sc.solve([100.0, 0.0, 0.0])
+    assert isinstance(e.value, softreach.SolverError) and isinstance(e.value, RuntimeError)
+    r = cli("solve", p, "--u", "100,0,0")
+    assert r.returncode == 3
+    assert r.stderr.strip() == f"error: {e.value}"
+    assert "equilibrium not found" in str(e.value)
