@@ -24,7 +24,17 @@ with ``out_dir``, saved there so that ``resume=True`` continues the run.
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Any, Dict, List, NamedTuple, Optional, Sequence, Union
+from typing import (
+    TYPE_CHECKING,
+    Any,
+    Callable,
+    Dict,
+    List,
+    NamedTuple,
+    Optional,
+    Sequence,
+    Union,
+)
 
 from . import _native
 from ._native import EquilibriumError, ScenarioError, SolverError
@@ -460,7 +470,7 @@ class Scenario:
         threads: Optional[int] = None,
         out_dir: Optional[PathLike] = None,
         resume: bool = False,
-        progress: bool = True,
+        progress: Union[bool, Callable[[int, int, int], Any]] = True,
         kkt: str = "structured",
     ) -> Boundary:
         """The exterior boundary of the tip's workspace (the paper's Algorithm 1).
@@ -478,7 +488,11 @@ class Scenario:
                 stays in memory.
             resume: continue the interrupted run in ``out_dir`` (refused when the scenario,
                 mesh, ``[rays]`` settings or solver changed, or the run is complete).
-            progress: show a progress bar on stderr when it is a terminal (never otherwise).
+            progress: True: a progress bar on stderr when it is a terminal (never otherwise);
+                False: nothing; a callable ``f(done, planned, failed)``: called with the rows
+                done, the rows planned so far (rays plus the gap points found) and the failed
+                rows, at most every 0.1 s and once at the end (e.g. to drive a notebook's
+                progress bar). An exception it raises stops the run and is re-raised.
             kkt: the full-space solver's KKT systems: ``"structured"`` or ``"mumps"``.
 
         Ctrl-C stops the run after the solves in flight; ``KeyboardInterrupt`` is raised with
@@ -486,9 +500,11 @@ class Scenario:
         d = None if out_dir is None else os.fspath(out_dir)
         n_z, n_x = _count("n_z", n_z), _count("n_x", n_x)
         threads = _count("threads", threads)
+        callback = progress if callable(progress) else None
+        bar = bool(progress) and callback is None
         try:
             native, interrupted = self._native.boundary(
-                n_z, n_x, str(solver), str(kkt), threads, d, bool(resume), bool(progress)
+                n_z, n_x, str(solver), str(kkt), threads, d, bool(resume), bar, callback
             )
         except KeyboardInterrupt as e:
             partial = getattr(e, "partial", None)

@@ -1,7 +1,7 @@
 """Type stubs of the compiled extension ``softreach._native`` (use the ``softreach`` package;
 these are its building blocks)."""
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 class ScenarioError(ValueError): ...
 class SolverError(RuntimeError): ...
@@ -30,6 +30,7 @@ class NativeScenario:
         out_dir: Optional[str] = None,
         resume: bool = False,
         progress: bool = False,
+        callback: Optional[Callable[[int, int, int], Any]] = None,
     ) -> Tuple[NativeBoundary, bool]: ...
     def forward(
         self,

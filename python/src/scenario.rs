@@ -177,7 +177,7 @@ impl NativeScenario {
 
     /// The boundary sweep (the paper's Algorithm 1); see `softreach.Scenario.boundary`.
     #[pyo3(signature = (n_z=None, n_x=None, solver="reduced", kkt="structured", threads=None,
-        out_dir=None, resume=false, progress=false))]
+        out_dir=None, resume=false, progress=false, callback=None))]
     #[allow(clippy::too_many_arguments)]
     fn boundary(
         &self,
@@ -190,6 +190,7 @@ impl NativeScenario {
         out_dir: Option<PathBuf>,
         resume: bool,
         progress: bool,
+        callback: Option<Py<PyAny>>,
     ) -> PyResult<(NativeBoundary, bool)> {
         let kind: SolverKind = solver.parse().map_err(to_py)?;
         let threads = match (kind, threads) {
@@ -212,8 +213,24 @@ impl NativeScenario {
         let mut sc = self.scenario.clone();
         set_ray_counts(&mut sc, n_z, n_x).map_err(to_py)?;
         let model = &self.model;
+        // An exception raised by the callback stops the run; it is raised afterwards.
+        let callback_error: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);
         let (outcome, signal) = interruptible(py, |stop| {
             let mut bar = show(progress).then(|| Progress::with_terminal("boundary", true));
+            let mut last_call: Option<Instant> = None;
+            let mut call = |done: usize, planned: usize, failed: usize, force: bool| {
+                let Some(cb) = &callback else { return };
+                if !force && last_call.is_some_and(|t| t.elapsed() < CALLBACK_EVERY) {
+                    return;
+                }
+                last_call = Some(Instant::now());
+                if let Err(e) = Python::attach(|py| cb.call1(py, (done, planned, failed))) {
+                    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+                    if let Ok(mut slot) = callback_error.lock() {
+                        slot.get_or_insert(e);
+                    }
+                }
+            };
             let mut job = BoundaryJob::new(&sc, model, options).resume(resume);
             if let Some(dir) = &out_dir {
                 job = job.out_dir(dir).resume_command(format!(
@@ -221,16 +238,26 @@ impl NativeScenario {
                     dir.display().to_string()
                 ));
             }
+            let mut last = (0, 0, 0);
             let outcome = job.run(stop, |p| {
                 if let Some(b) = bar.as_mut() {
                     b.update(p.done, p.planned, p.failed)
                 }
+                last = (p.done, p.planned, p.failed);
+                call(p.done, p.planned, p.failed, false);
             })?;
             if let Some(b) = bar.as_mut() {
                 b.finish();
             }
+            // The last report always reaches the callback (unless it already failed).
+            if callback_error.lock().is_ok_and(|e| e.is_none()) && last.0 > 0 {
+                call(last.0, last.1, last.2, true);
+            }
             Ok(outcome)
         })?;
+        if let Some(e) = callback_error.into_inner().ok().flatten() {
+            return Err(e);
+        }
         let n_u = model.n_tendons();
         let interrupted = outcome.interrupted();
         let native = NativeBoundary::from_outcome(outcome, n_u)?;
@@ -354,6 +381,9 @@ impl NativeScenario {
         to_python(py, &answer)
     }
 }
+
+/// The progress callback is called at most this often (and once more at the end).
+const CALLBACK_EVERY: std::time::Duration = std::time::Duration::from_millis(100);
 
 /// Progress is drawn only when asked for and stderr is a terminal: scripts, notebooks' logs
 /// and test runs stay quiet.

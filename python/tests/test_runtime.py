@@ -107,6 +107,24 @@ def test_the_gil_is_released_during_a_boundary_run(trunk):
     assert ticks > 50 * wall, (ticks, wall)
 
 
+def test_a_progress_callable_sees_the_run_and_can_stop_it(trunk):
+    calls = []
+    b = trunk.boundary(n_z=12, n_x=3, threads=2, progress=lambda *a: calls.append(a))
+    assert calls and calls[-1] == (len(b), len(b), 0)
+    done = [c[0] for c in calls]
+    assert done == sorted(done) and all(p >= 36 for _, p, _ in calls)
+
+    class Enough(Exception):
+        pass
+
+    def stop(done, planned, failed):
+        if done >= 5:
+            raise Enough(done)
+
+    with pytest.raises(Enough):
+        trunk.boundary(n_z=48, n_x=6, threads=1, progress=stop)
+
+
 PROGRESS = r"""
 import sys, softreach
 sc = softreach.Scenario.load(sys.argv[1])
