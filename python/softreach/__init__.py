@@ -338,7 +338,8 @@ class ForwardCloud:
         index: grid or sample index, int64 (N,); tensions: (N, n_u) (N);
         points: tip positions (m), (N, 3), NaN where ``converged`` is False;
         converged: bool (N,); iterations: int64 (N,); residual: float64 (N,);
-        summary: dict as in the CLI's ``summary.json``.
+        summary: dict as in the CLI's ``summary.json``;
+        interrupted: whether Ctrl-C stopped the run (then only the finished blocks are here).
     """
 
     def __init__(self, d: Dict[str, Any]):
@@ -349,6 +350,7 @@ class ForwardCloud:
         self.iterations: np.ndarray = d["iterations"]
         self.residual: np.ndarray = d["residual"]
         self.summary: Dict[str, Any] = d["summary"]
+        self.interrupted: bool = bool(self.summary.get("interrupted", False))
 
     def __len__(self) -> int:
         return int(self.points.shape[0])
@@ -523,16 +525,25 @@ class Scenario:
     ) -> ForwardCloud:
         """The forward method: the equilibria of ``nd`` evenly spaced tensions per tendon
         (both bounds included, ``nd ** n_u`` points) or of ``samples`` uniform random tension
-        vectors (from ``seed``), solved in ``threads`` threads (default: all cores)."""
-        return ForwardCloud(
-            self._native.forward(
+        vectors (from ``seed``), solved in ``threads`` threads (default: all cores).
+
+        Ctrl-C stops the run after the blocks in flight; ``KeyboardInterrupt`` is raised with
+        the finished blocks' equilibria as ``exc.partial`` (a :class:`ForwardCloud` whose
+        ``interrupted`` is True)."""
+        try:
+            d = self._native.forward(
                 _count("nd", nd),
                 _count("samples", samples),
                 _count("seed", seed),
                 _count("threads", threads),
                 bool(progress),
             )
-        )
+        except KeyboardInterrupt as e:
+            partial = getattr(e, "partial", None)
+            if partial is not None:
+                e.partial = ForwardCloud(partial)
+            raise
+        return ForwardCloud(d)
 
     def reach(self, target: Sequence[float], tol: float = 1e-4) -> Reach:
         """Can the tip reach ``target`` (m, x, y, z)? The closest reachable point found

@@ -322,38 +322,15 @@ impl NativeScenario {
             }
             Ok(run)
         })?;
-        if let Some(sig) = signal {
-            return Err(sig);
+        let d = forward_dict(py, &run, model.n_tendons())?;
+        match signal {
+            // The finished blocks are kept: the caller raises KeyboardInterrupt with them.
+            Some(sig) => {
+                sig.value(py).setattr("partial", d)?;
+                Err(sig)
+            }
+            None => Ok(d),
         }
-        let n_u = model.n_tendons();
-        let d = PyDict::new(py);
-        let pts = &run.points;
-        d.set_item(
-            "index",
-            vector(py, pts.iter().map(|p| p.index as i64).collect()),
-        )?;
-        d.set_item(
-            "tensions",
-            rows(py, pts.iter().flat_map(|p| p.u.clone()).collect(), n_u),
-        )?;
-        d.set_item(
-            "points",
-            vec3s(py, &pts.iter().map(|p| p.p).collect::<Vec<_>>()),
-        )?;
-        d.set_item(
-            "converged",
-            vector(py, pts.iter().map(|p| p.converged).collect()),
-        )?;
-        d.set_item(
-            "iterations",
-            vector(py, pts.iter().map(|p| p.iterations as i64).collect()),
-        )?;
-        d.set_item(
-            "residual",
-            vector(py, pts.iter().map(|p| p.residual).collect()),
-        )?;
-        d.set_item("summary", to_python(py, &run.summary)?)?;
-        Ok(d)
     }
 
     /// Can the tip reach `target` (m)? The closest reachable point found, its distance and
@@ -390,4 +367,40 @@ const CALLBACK_EVERY: std::time::Duration = std::time::Duration::from_millis(100
 fn show(progress: bool) -> bool {
     use std::io::IsTerminal;
     progress && std::io::stderr().is_terminal()
+}
+
+/// A forward run's rows as the dict `softreach.ForwardCloud` wraps.
+fn forward_dict<'py>(
+    py: Python<'py>,
+    run: &softreach::forward::ForwardRun,
+    n_u: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let pts = &run.points;
+    d.set_item(
+        "index",
+        vector(py, pts.iter().map(|p| p.index as i64).collect()),
+    )?;
+    d.set_item(
+        "tensions",
+        rows(py, pts.iter().flat_map(|p| p.u.clone()).collect(), n_u),
+    )?;
+    d.set_item(
+        "points",
+        vec3s(py, &pts.iter().map(|p| p.p).collect::<Vec<_>>()),
+    )?;
+    d.set_item(
+        "converged",
+        vector(py, pts.iter().map(|p| p.converged).collect()),
+    )?;
+    d.set_item(
+        "iterations",
+        vector(py, pts.iter().map(|p| p.iterations as i64).collect()),
+    )?;
+    d.set_item(
+        "residual",
+        vector(py, pts.iter().map(|p| p.residual).collect()),
+    )?;
+    d.set_item("summary", to_python(py, &run.summary)?)?;
+    Ok(d)
 }

@@ -208,3 +208,46 @@ def test_the_example_plots_a_boundary_over_a_cloud(tmp_path):
     assert r.returncode == 0, r.stderr
     assert f"wrote {out}" in r.stdout and "27 cloud points" in r.stdout
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+
+
+
+FORWARD_CHILD = r"""
+import json, os, signal, sys, threading
+import softreach
+sc = softreach.Scenario.load(sys.argv[1])
+threading.Timer(float(sys.argv[2]), lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+try:
+    c = sc.forward(nd=16, threads=1)
+    print(json.dumps({"finished": len(c)}))
+except KeyboardInterrupt as e:
+    p = e.partial
+    print(json.dumps({"interrupted": len(p), "flag": p.interrupted,
+                      "converged": int(p.converged.sum()), "rows": p.tensions.shape[0],
+                      "index": [int(i) for i in p.index], "points": p.points.tolist()}))
+"""
+
+
+def test_ctrl_c_during_forward_keeps_the_finished_blocks(trunk):
+    # The walk is cut into blocks of 500 points; time one block here (nd = 8: 512 points) and
+    # send the signal three blocks into the 16^3 = 4096-point run (9 blocks in one thread), so
+    # some blocks are done and most are not whatever the machine's load.
+    t0 = time.perf_counter()
+    trunk.forward(nd=8, threads=1)
+    block = time.perf_counter() - t0
+    r = subprocess.run(
+        [sys.executable, "-c", FORWARD_CHILD, str(TRUNK_SMALL), f"{3.0 * block:.3f}"],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    assert "interrupted" in res, f"the run finished before the signal: {res}"
+    kept = res["interrupted"]
+    assert 0 < kept < 16 ** 3 and kept % 500 == 0, kept
+    assert res["flag"] is True and res["rows"] == kept and res["converged"] == kept
+    # The kept rows are the grid's own: each block starts from rest, so they equal an
+    # uninterrupted run's rows at the same indices.
+    whole = trunk.forward(nd=16, threads=1)
+    assert not whole.interrupted and len(whole) == 16 ** 3
+    at = {int(i): k for k, i in enumerate(whole.index)}
+    rows = [at[i] for i in res["index"]]
+    np.testing.assert_allclose(np.array(res["points"]), whole.points[rows], atol=1e-12)
