@@ -179,25 +179,30 @@ fn bounds(model: &softreach::fem::model::Model) {
     let p = &model.pattern;
     println!();
     println!("what bounds it, P2 33x2 ({n} free dofs):");
-    let u100 = [100.0, 0.0, 0.0];
+    // The equilibria from rest at rest (gravity only), 30 N and 100 N, each solved once; the
+    // tangent at each is assembled from them.
     let mut solver = StaticSolver::new(model, NewtonSettings::default()).expect("solver");
-    for u in [[30.0, 0.0, 0.0], u100] {
-        let e = solver.solve(model, &u, Start::Rest).expect("solve");
-        println!(
-            "  from rest to u = {u:?} N: {} Newton iterations, {} factorizations",
-            e.iterations, e.factorizations
-        );
-    }
-    let eq = solver.solve(model, &u100, Start::Rest).expect("solve");
     let mut scratch = ModelScratch::default();
     let mut r = vec![0.0; n];
-    let mut k = vec![0.0; p.nnz()];
-    model
-        .assemble_into(&eq.q, &u100, 1.0, &mut r, Some(&mut k), &mut scratch)
-        .unwrap();
+    let mut tangents = Vec::new();
+    for u in [[0.0, 0.0, 0.0], [30.0, 0.0, 0.0], [100.0, 0.0, 0.0]] {
+        let e = solver.solve(model, &u, Start::Rest).expect("solve");
+        if u[0] > 0.0 {
+            println!(
+                "  from rest to u = {u:?} N: {} Newton iterations, {} factorizations",
+                e.iterations, e.factorizations
+            );
+        }
+        let mut k = vec![0.0; p.nnz()];
+        model
+            .assemble_into(&e.q, &u, 1.0, &mut r, Some(&mut k), &mut scratch)
+            .unwrap();
+        tangents.push((u, k));
+    }
+    let k = &tangents[2].1;
     // Fill: AMD (what the solvers use) against geometric nested dissection.
     let sym = SymbolicSparseColMatRef::new_checked(n, n, &p.col_ptr, None, &p.row_idx);
-    let a = SparseColMatRef::new(sym, &k);
+    let a = SparseColMatRef::new(sym, k);
     let mut xyz = vec![[0.0; 3]; n];
     for (slot, &d) in model.dof_map.iter().enumerate() {
         if d != u32::MAX {
@@ -274,13 +279,8 @@ fn bounds(model: &softreach::fem::model::Model) {
     let mut chol = SparseCholesky::new(p).unwrap();
     let mut x: Vec<f64> = Vec::new();
     let mut lambdas = Vec::new();
-    for u in [[0.0, 0.0, 0.0], [30.0, 0.0, 0.0], u100] {
-        let e = solver.solve(model, &u, Start::Rest).expect("solve");
-        let mut kk = vec![0.0; p.nnz()];
-        model
-            .assemble_into(&e.q, &u, 1.0, &mut r, Some(&mut kk), &mut scratch)
-            .unwrap();
-        assert!(chol.factorize(&kk));
+    for (u, kk) in &tangents {
+        assert!(chol.factorize(kk));
         x = (0..n).map(|i| ((i * 7919) % 101) as f64 - 50.0).collect();
         let mut lambda = 0.0;
         for _ in 0..60 {
@@ -291,7 +291,7 @@ fn bounds(model: &softreach::fem::model::Model) {
             lambda = 1.0 / x.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>();
             x = y;
         }
-        lambdas.push((u, lambda));
+        lambdas.push((*u, lambda));
     }
     let nx = x.iter().map(|v| v * v).sum::<f64>().sqrt();
     x.iter_mut().for_each(|v| *v /= nx);
@@ -300,7 +300,7 @@ fn bounds(model: &softreach::fem::model::Model) {
     let median = diag[diag.len() / 2];
     // The mode's mean displacement over the tip's nodes, and its share in the top fifth.
     let length = 0.195;
-    let (mut tip, mut count, mut top, mut total) = ([0.0; 3], 0.0, 0.0, 0.0);
+    let (mut tip, mut top, mut total) = ([0.0; 3], 0.0, 0.0);
     for (node, x0) in model.mesh.nodes.iter().enumerate() {
         let mut d = [0.0; 3];
         for (c, dc) in d.iter_mut().enumerate() {
@@ -318,7 +318,6 @@ fn bounds(model: &softreach::fem::model::Model) {
             for c in 0..3 {
                 tip[c] += d[c];
             }
-            count += 1.0;
         }
     }
     for (u, lambda) in &lambdas {
@@ -327,12 +326,14 @@ fn bounds(model: &softreach::fem::model::Model) {
             lambda / median
         );
     }
+    // The direction of the tip nodes' mean displacement in the mode.
+    let length_tip = tip.iter().map(|v| v * v).sum::<f64>().sqrt();
     println!(
         "  the mode at 100 N: {:.0} % of it in the top fifth of the trunk, tip direction ({:.2}, {:.2}, {:.2}): out of the bending plane",
         100.0 * top / total,
-        tip[0] / count / (tip.iter().map(|v| v * v).sum::<f64>().sqrt() / count),
-        tip[1] / count / (tip.iter().map(|v| v * v).sum::<f64>().sqrt() / count),
-        tip[2] / count / (tip.iter().map(|v| v * v).sum::<f64>().sqrt() / count),
+        tip[0] / length_tip,
+        tip[1] / length_tip,
+        tip[2] / length_tip,
     );
 }
 

@@ -392,11 +392,11 @@ impl<'m> ReducedRaySolver<'m> {
 }
 
 impl RaySolver for ReducedRaySolver<'_> {
+    type State = ReducedState;
+
     fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<Anchor>>) {
         self.ev.set_anchors(anchors);
     }
-
-    type State = ReducedState;
 
     fn state_at(&mut self, u: &[f64]) -> Result<Option<ReducedState>> {
         Ok(self.ev.set_base_from_rest(u)?.then(|| ReducedState {
