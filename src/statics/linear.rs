@@ -1,5 +1,12 @@
 //! Sparse symmetric factorization on faer: the fill-reducing ordering and symbolic analysis are
 //! done once per pattern; each numeric factorization reuses the same buffers.
+//!
+//! The matrix is handed to faer already in the fill-reducing order: the AMD permutation is
+//! computed once, the permuted lower triangle's pattern is built once with a map from every
+//! slot of the caller's pattern to its permuted slot, and each factorization gathers the values
+//! through that map. faer would otherwise permute the whole matrix (sorting it column by column)
+//! at every factorization; on the default trunk (12078 free DOFs) that was about a tenth of a
+//! factorization's time.
 
 use crate::error::{Error, Result};
 use crate::fem::assembly::Pattern;
@@ -15,9 +22,19 @@ use faer::{Conj, MatMut, Par, Side};
 
 /// Sparse Cholesky (LLᵀ) of a symmetric positive definite matrix with a fixed pattern.
 pub struct SparseCholesky {
+    /// Symbolic factor of the permuted matrix (identity ordering: the permutation is ours).
     symbolic: SymbolicCholesky<usize>,
+    /// The permuted lower triangle's pattern.
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
+    /// `slot_map[s]`: the permuted slot of slot `s` of the caller's pattern.
+    slot_map: Vec<usize>,
+    /// Values of the permuted lower triangle (gathered before each factorization).
+    values: Vec<f64>,
+    /// `perm[new] = old`: the fill-reducing order.
+    perm: Vec<usize>,
+    /// Work vector of the permuted right-hand side.
+    work: Vec<f64>,
     l_values: Vec<f64>,
     mem: MemBuffer,
     factorized: bool,
@@ -43,10 +60,62 @@ impl SparseCholesky {
         let n = pattern.n;
         let sym =
             SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
-        let symbolic = factorize_symbolic_cholesky(
+        let amd = factorize_symbolic_cholesky(
             sym,
             Side::Lower,
             SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| Error::LinearSolver(format!("symbolic analysis failed: {e:?}")))?;
+        let (perm, inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
+            Some(p) => {
+                let (fwd, inv) = p.arrays();
+                (fwd.to_vec(), inv.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        drop(amd);
+        // The permuted lower triangle: entry (i, j), i >= j, of the caller's matrix is entry
+        // (max, min) of (inv[i], inv[j]) of the permuted one.
+        let nnz = pattern.row_idx.len();
+        let mut entries: Vec<(usize, usize, usize)> = Vec::with_capacity(nnz);
+        for j in 0..n {
+            for s in pattern.col_ptr[j]..pattern.col_ptr[j + 1] {
+                let (a, b) = (inv[pattern.row_idx[s]], inv[j]);
+                entries.push((a.min(b), a.max(b), s));
+            }
+        }
+        entries.sort_unstable();
+        let mut col_ptr = vec![0usize; n + 1];
+        let mut row_idx = Vec::with_capacity(nnz);
+        let mut slot_map = vec![0usize; nnz];
+        for (k, &(c, r, s)) in entries.iter().enumerate() {
+            col_ptr[c + 1] += 1;
+            row_idx.push(r);
+            slot_map[s] = k;
+        }
+        for c in 0..n {
+            col_ptr[c + 1] += col_ptr[c];
+        }
+        // faer's symbolic analysis without an ordering reads the upper triangle whatever side
+        // it is told (its numeric factorization then takes the lower one): give it the
+        // transpose.
+        let mut upper: Vec<(usize, usize)> = entries.iter().map(|&(c, r, _)| (r, c)).collect();
+        upper.sort_unstable();
+        let mut up_ptr = vec![0usize; n + 1];
+        for &(c, _) in &upper {
+            up_ptr[c + 1] += 1;
+        }
+        for c in 0..n {
+            up_ptr[c + 1] += up_ptr[c];
+        }
+        let up_idx: Vec<usize> = upper.iter().map(|&(_, r)| r).collect();
+        drop(upper);
+        let psym = SymbolicSparseColMatRef::new_checked(n, n, &up_ptr, None, &up_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            psym,
+            Side::Upper,
+            SymmetricOrdering::Identity,
             CholeskySymbolicParams::default(),
         )
         .map_err(|e| Error::LinearSolver(format!("symbolic analysis failed: {e:?}")))?;
@@ -61,8 +130,12 @@ impl SparseCholesky {
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(SparseCholesky {
             symbolic,
-            col_ptr: pattern.col_ptr.clone(),
-            row_idx: pattern.row_idx.clone(),
+            col_ptr,
+            row_idx,
+            slot_map,
+            values: vec![0.0; nnz],
+            perm,
+            work: vec![0.0; n],
             l_values,
             mem,
             factorized: false,
@@ -90,9 +163,17 @@ impl SparseCholesky {
     }
 
     fn numeric(&mut self, values: &[f64], ldlt: bool) -> bool {
+        assert_eq!(
+            values.len(),
+            self.slot_map.len(),
+            "values do not match the analysed pattern"
+        );
+        for (&v, &k) in values.iter().zip(&self.slot_map) {
+            self.values[k] = v;
+        }
         let n = self.col_ptr.len() - 1;
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
-        let a = SparseColMatRef::new(sym, values);
+        let a = SparseColMatRef::new(sym, &self.values);
         self.factorizations += 1;
         let stack = MemStack::new(&mut self.mem);
         let ok = if ldlt {
@@ -135,7 +216,16 @@ impl SparseCholesky {
             ));
         }
         let n = rhs.len();
-        let rhs_mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        if n != self.perm.len() {
+            return Err(Error::LinearSolver(format!(
+                "right-hand side of length {n} for a matrix of dimension {}",
+                self.perm.len()
+            )));
+        }
+        for (w, &old) in self.work.iter_mut().zip(&self.perm) {
+            *w = rhs[old];
+        }
+        let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work, n, 1);
         let stack = MemStack::new(&mut self.mem);
         if self.ldlt {
             LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
@@ -151,6 +241,9 @@ impl SparseCholesky {
                 Par::Seq,
                 stack,
             );
+        }
+        for (&w, &old) in self.work.iter().zip(&self.perm) {
+            rhs[old] = w;
         }
         Ok(())
     }
@@ -185,5 +278,62 @@ mod tests {
         vals[p.slot(2, 2).unwrap()] = -3.0;
         assert!(!chol.factorize(&vals));
         assert!(chol.solve_in_place(&mut b).is_err());
+    }
+
+    /// A 2D grid Laplacian plus a shift: AMD reorders it, so the solve goes through the
+    /// permutation both ways (LLᵀ and LDLᵀ).
+    #[test]
+    fn solves_a_reordered_grid_matrix() {
+        let m = 12;
+        let n = m * m;
+        let id = |i: usize, j: usize| (i * m + j) as u32;
+        let mut groups: Vec<Vec<u32>> = Vec::new();
+        for i in 0..m {
+            for j in 0..m {
+                if i + 1 < m {
+                    groups.push(vec![id(i, j), id(i + 1, j)]);
+                }
+                if j + 1 < m {
+                    groups.push(vec![id(i, j), id(i, j + 1)]);
+                }
+            }
+        }
+        let p = Pattern::from_groups(n, groups.iter().map(|g| g.as_slice()));
+        let mut vals = vec![0.0; p.nnz()];
+        for g in &groups {
+            let (a, b) = (g[0] as usize, g[1] as usize);
+            let w = 1.0 + 0.1 * ((a * 7 + b * 3) % 5) as f64;
+            vals[p.slot(a.max(b), a.min(b)).unwrap()] -= w;
+            vals[p.diag[a]] += w;
+            vals[p.diag[b]] += w;
+        }
+        for d in &p.diag {
+            vals[*d] += 0.01;
+        }
+        let x_true: Vec<f64> = (0..n).map(|i| (0.3 * i as f64).cos()).collect();
+        let mut b = vec![0.0; n];
+        p.sym_mul_add(&vals, &x_true, &mut b);
+        let mut chol = SparseCholesky::new(&p).unwrap();
+        assert!(
+            chol.perm.iter().enumerate().any(|(i, &o)| i != o),
+            "the test wants a non-trivial ordering"
+        );
+        for ldlt in [false, true] {
+            let ok = if ldlt {
+                chol.factorize_ldlt(&vals)
+            } else {
+                chol.factorize(&vals)
+            };
+            assert!(ok);
+            let mut x = b.clone();
+            chol.solve_in_place(&mut x).unwrap();
+            let err = x
+                .iter()
+                .zip(&x_true)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-9, "ldlt {ldlt}: error {err:e}");
+        }
+        assert!(chol.solve_in_place(&mut [0.0; 3]).is_err());
     }
 }
