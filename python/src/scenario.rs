@@ -193,18 +193,7 @@ impl NativeScenario {
         callback: Option<Py<PyAny>>,
     ) -> PyResult<(NativeBoundary, bool)> {
         let kind: SolverKind = solver.parse().map_err(to_py)?;
-        let threads = match (kind, threads) {
-            (_, Some(0)) => return Err(PyValueError::new_err("threads must be at least 1")),
-            (SolverKind::Full, Some(n)) if n > 1 => {
-                return Err(PyValueError::new_err(
-                    "threads applies to the reduced solver only: Debian's Ipopt is not \
-                     thread-safe, so the full-space solver runs in one thread",
-                ));
-            }
-            (SolverKind::Full, _) => 1,
-            (SolverKind::Reduced, Some(n)) => n,
-            (SolverKind::Reduced, None) => softreach::cores(),
-        };
+        let threads = kind.threads(threads, "threads").map_err(to_py)?;
         let options = RunOptions {
             solver: kind,
             threads,

@@ -25,18 +25,7 @@ pub(crate) fn cmd_boundary(
     use softreach::workspace::job::BoundaryJob;
     use softreach::workspace::run::{RunOptions, SolverKind};
     let kind: SolverKind = solver.parse()?;
-    let threads = match (kind, threads) {
-        (_, Some(0)) => return Err(Error::Usage("--threads must be at least 1".into())),
-        (SolverKind::Full, Some(n)) if n > 1 => {
-            return Err(Error::Usage(
-                "--threads applies to the reduced solver only: Debian's Ipopt is not thread-safe"
-                    .into(),
-            ));
-        }
-        (SolverKind::Full, _) => 1,
-        (SolverKind::Reduced, Some(n)) => n,
-        (SolverKind::Reduced, None) => softreach::cores(),
-    };
+    let threads = kind.threads(threads, "--threads")?;
     let options = RunOptions {
         solver: kind,
         threads,

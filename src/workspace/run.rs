@@ -172,6 +172,23 @@ impl SolverKind {
         }
     }
 
+    /// The worker threads a run of this solver uses when the caller asks for `requested`
+    /// (`None`: one per core). The full-space solver runs in one thread (Debian's Ipopt is not
+    /// thread-safe); asking it for more, or anyone for 0, is an error whose message names the
+    /// caller's option `option` (e.g. `"--threads"`).
+    pub fn threads(self, requested: Option<usize>, option: &str) -> Result<usize> {
+        match (self, requested) {
+            (_, Some(0)) => Err(Error::Usage(format!("{option} must be at least 1"))),
+            (SolverKind::Full, Some(n)) if n > 1 => Err(Error::Usage(format!(
+                "{option} applies to the reduced solver only: Debian's Ipopt is not thread-safe, \
+                 so the full-space solver runs in one thread"
+            ))),
+            (SolverKind::Full, _) => Ok(1),
+            (SolverKind::Reduced, Some(n)) => Ok(n),
+            (SolverKind::Reduced, None) => Ok(crate::cores()),
+        }
+    }
+
     fn describe(self) -> &'static str {
         match self {
             SolverKind::Full => "full-space (u, q) Ipopt, exact Hessian",
@@ -1002,4 +1019,29 @@ pub fn merge_shards(
         )));
     }
     resume_boundary(scenario, model, settings, options, &rows, stop, progress)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn threads_rule_names_the_callers_option() {
+        let r = SolverKind::Reduced;
+        let f = SolverKind::Full;
+        assert_eq!(r.threads(Some(3), "--threads").unwrap(), 3);
+        assert_eq!(r.threads(None, "--threads").unwrap(), crate::cores());
+        assert_eq!(f.threads(None, "--threads").unwrap(), 1);
+        assert_eq!(f.threads(Some(1), "--threads").unwrap(), 1);
+        let e = r.threads(Some(0), "threads").unwrap_err().to_string();
+        assert!(e.contains("threads must be at least 1"), "{e}");
+        let e = f.threads(Some(2), "--threads").unwrap_err();
+        assert!(matches!(e, Error::Usage(_)));
+        let e = e.to_string();
+        assert!(
+            e.starts_with("--threads applies to the reduced solver only"),
+            "{e}"
+        );
+        assert!(e.contains("not thread-safe"), "{e}");
+    }
 }
