@@ -262,3 +262,52 @@ fn far_trials_start_from_the_closest_anchor() {
     println!("fallback factorizations: from the base {f0}, from the anchor {f1}");
     assert!(f1 < f0, "from the anchor {f1}, from the base {f0}");
 }
+
+/// A step along an edge of the tension box that Newton cannot take from the first-order
+/// predictor (its tangent there is indefinite) is taken in two halves, each from its own
+/// predictor, without the safeguarded solver, and ends at the same equilibrium as a solve from
+/// rest, with fewer factorizations than the safeguarded solver needs from the same base (10
+/// against 11 here). The case is one measured on the default trunk's first great circle, where
+/// such steps (about 15 N between rays 5° apart, here 41.29 -> 57.45 N on the second tendon)
+/// had sent every one of them to the fallback.
+#[test]
+fn steps_newton_cannot_take_are_taken_in_halves() {
+    let model = scenario_model("trunk-3-tendons.toml");
+    let from = [100.0, 41.29, 0.0];
+    let to = [100.0, 57.45, 0.0];
+    let mut ev = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
+    assert!(ev.set_base_from_rest(&from).unwrap());
+    ev.sensitivities().unwrap();
+    let before = ev.counters;
+    assert!(ev.trial(&to).unwrap(), "no equilibrium at {to:?}");
+    let c = ev.counters;
+    println!("{:?}", c);
+    assert_eq!(
+        c.halves - before.halves,
+        1,
+        "Newton reached the step at once"
+    );
+    assert_eq!(c.halves_won - before.halves_won, 1);
+    assert_eq!(c.fallbacks - before.fallbacks, 0);
+    let p = ev.trial_effector().unwrap();
+    let p_rest = tip(&model, &to);
+    assert!((p - p_rest).norm() < 1e-8, "{p:?} vs {p_rest:?}");
+    // Cheaper than the safeguarded solver from the base, which it replaces.
+    let mut s = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
+    let eq = s
+        .solve(
+            &model,
+            &to,
+            Start::From {
+                q: ev.q(),
+                u: ev.u(),
+            },
+        )
+        .unwrap();
+    let f_halves = c.factorizations - before.factorizations;
+    println!(
+        "halves {f_halves} factorizations, fallback {}",
+        eq.factorizations
+    );
+    assert!(f_halves < eq.factorizations);
+}

@@ -12,8 +12,13 @@
 //!   (the second derivative of the Lagrangian `f + μᵀ r` along `(S, I)`; `r` is linear in u).
 //!
 //! Trial points are solved from the current base point with the first-order predictor
-//! `q_base + S (u − u_base)` and full Newton steps; when those do not converge quickly the
-//! safeguarded [`StaticSolver`] (line search, shifted tangents, load stepping) takes over.
+//! `q_base + S (u − u_base)`, chord steps with the base's factor and full Newton steps. When
+//! Newton does not converge quickly (typically its tangent at the predictor is indefinite: a
+//! 15 N step along an edge of the tension box at full tension on the 3-tendon trunk), the step
+//! is taken in two halves, each from its own predictor (the midpoint's sensitivities from
+//! Newton's last factor there). Only when that fails too, or when a known equilibrium (an
+//! anchor) is closer in tension than the base, does the safeguarded [`StaticSolver`] (line
+//! search, shifted tangents, load stepping) take over.
 
 use nalgebra::{DMatrix, Vector3};
 use std::sync::Arc;
@@ -45,6 +50,10 @@ pub struct EvalCounters {
     pub chord_iterations: usize,
     /// Reduced Hessians evaluated.
     pub hessians: usize,
+    /// Trials tried in two halves before the fallback.
+    pub halves: usize,
+    /// Of them, those that converged.
+    pub halves_won: usize,
 }
 
 /// How the chord iterations of a trial ended.
@@ -126,6 +135,8 @@ impl EvalCounters {
             failures: self.failures + o.failures,
             chord_iterations: self.chord_iterations + o.chord_iterations,
             hessians: self.hessians + o.hessians,
+            halves: self.halves + o.halves,
+            halves_won: self.halves_won + o.halves_won,
         }
     }
 }
@@ -347,27 +358,42 @@ impl<'m> ReducedEvaluator<'m> {
             self.trial_ok = true;
             return Ok(true);
         }
-        // Safeguarded fallback from the base (continuation in u with line search). Measured
-        // on the 864 rays of the 3-tendon trunk: starting it from the predictor instead took
-        // 3942 instead of 3547 factorizations (the tangent is often indefinite there).
-        self.counters.fallbacks += 1;
-        // Start from the known equilibrium closest in tension: after a jump across the
-        // tension box (the optimum moving to another face between neighbouring rays) a seed
-        // is often much closer than the base.
-        let mut start = Start::From {
-            q: &self.q,
-            u: &self.u,
-        };
-        let mut best = self.tension_distance(u, &self.u);
-        let mut anchored = false;
-        for a in self.anchors.iter() {
-            let d = self.tension_distance(u, &a.u);
-            if d < best {
-                best = d;
-                anchored = true;
-                start = Start::From { q: &a.q, u: &a.u };
-            }
+        // The known equilibrium closest in tension: after a jump across the tension box (the
+        // optimum moving to another face between neighbouring rays) a seed is often much
+        // closer than the base.
+        let base_distance = self.tension_distance(u, &self.u);
+        let anchor = self
+            .anchors
+            .iter()
+            .map(|a| self.tension_distance(u, &a.u))
+            .enumerate()
+            .filter(|&(_, d)| d < base_distance)
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(i, _)| i);
+        // Nearer the base than any anchor: the same step in two halves, each from its own
+        // predictor (measured on the first great circle of the 3-tendon trunk: 30 of 32 such
+        // trials converged, 520 factorizations against 608 with the fallback alone).
+        if anchor.is_none() && self.sens && self.halves_trial(u)? {
+            self.trial_ok = true;
+            return Ok(true);
         }
+        self.u_trial.copy_from_slice(u);
+        // Safeguarded fallback (continuation in u with line search) from that anchor or the
+        // base. Measured on the 864 rays of the 3-tendon trunk: starting it from the predictor
+        // instead took 3942 instead of 3547 factorizations (the tangent is often indefinite
+        // there).
+        self.counters.fallbacks += 1;
+        let anchored = anchor.is_some();
+        let start = match anchor {
+            Some(i) => Start::From {
+                q: &self.anchors[i].q,
+                u: &self.anchors[i].u,
+            },
+            None => Start::From {
+                q: &self.q,
+                u: &self.u,
+            },
+        };
         if anchored {
             self.counters.anchored_fallbacks += 1;
         }
@@ -384,6 +410,56 @@ impl<'m> ReducedEvaluator<'m> {
             }
             None => Ok(false),
         }
+    }
+
+    /// The trial in two halves: Newton from the predictor to the midpoint, then (with the
+    /// sensitivities there) from its predictor to `u`. True when both converged.
+    fn halves_trial(&mut self, u: &[f64]) -> Result<bool> {
+        self.counters.halves += 1;
+        let nu = u.len();
+        let u_mid: Vec<f64> = (0..nu).map(|k| 0.5 * (self.u[k] + u[k])).collect();
+        self.u_trial.copy_from_slice(&u_mid);
+        self.q_trial.copy_from_slice(&self.q);
+        for (k, sk) in self.s.iter().enumerate() {
+            let du = u_mid[k] - self.u[k];
+            for (qi, si) in self.q_trial.iter_mut().zip(sk) {
+                *qi += si * du;
+            }
+        }
+        if !self.newton_trial()? {
+            return Ok(false);
+        }
+        // The factor of Newton's last tangent (one step before the midpoint's equilibrium)
+        // gives the midpoint's sensitivities closely enough for a predictor.
+        let model = self.model;
+        let mut q_next = self.q_trial.clone();
+        for k in 0..nu {
+            model.tendon_gradient_into(k, &self.q_trial, &mut self.g, &mut self.scratch);
+            for (d, gi) in self.tmp.iter_mut().zip(&self.g) {
+                *d = -gi;
+            }
+            self.chol.solve_in_place(&mut self.tmp)?;
+            let du = u[k] - u_mid[k];
+            for (qi, si) in q_next.iter_mut().zip(&self.tmp) {
+                *qi += si * du;
+            }
+        }
+        self.u_trial.copy_from_slice(u);
+        self.q_trial.copy_from_slice(&q_next);
+        self.q_pred.copy_from_slice(&q_next);
+        match self.chord_trial()? {
+            ChordOutcome::Converged => {
+                self.counters.halves_won += 1;
+                return Ok(true);
+            }
+            ChordOutcome::Improved => {}
+            ChordOutcome::Worse => self.q_trial.copy_from_slice(&self.q_pred),
+        }
+        let ok = self.newton_trial()?;
+        if ok {
+            self.counters.halves_won += 1;
+        }
+        Ok(ok)
     }
 
     /// Chord iterations with the base point's factor (residual assemblies and back-solves
