@@ -5,7 +5,8 @@
 //!
 //! Run: `cargo bench --bench scaling` (every size; `-- --quick` for P1 1k, 2.5k and P2 4k, 12k;
 //! `--full-only`
-//! for the full-space rows alone, with the structured and the MUMPS KKT solver), or
+//! for the full-space rows alone, with the structured and the MUMPS KKT solver; `--reduced-only`
+//! for the reduced solver's rows and its table against the number of rays), or
 //! `cargo bench --bench scaling -- --tune [--variants a,b,..]` for the Ipopt option table.
 //!
 //! Every configuration runs in its own child process (this binary re-executed with `--child`),
@@ -343,7 +344,7 @@ fn strings(a: &[&str]) -> Vec<String> {
 }
 
 /// The scaling tables.
-fn scaling(quick: bool, full_only: bool) {
+fn scaling(quick: bool, full_only: bool, reduced_only: bool) {
     let sizes: &[(usize, usize, usize)] = if quick { &QUICK } else { &SIZES };
     let mut rows: Vec<(String, String, Outcome)> = Vec::new();
     for &(order, layers, rings) in sizes {
@@ -382,6 +383,9 @@ fn scaling(quick: bool, full_only: bool) {
             ));
         }
         for k in ["structured", "mumps"] {
+            if reduced_only {
+                break;
+            }
             jobs.push((
                 format!("full ({k} KKT), first {fl} rays of 72 × 12"),
                 vec![
@@ -574,6 +578,6 @@ fn main() {
     } else if flag("--tune") {
         tune();
     } else {
-        scaling(flag("--quick"), flag("--full-only"));
+        scaling(flag("--quick"), flag("--full-only"), flag("--reduced-only"));
     }
 }
