@@ -371,8 +371,9 @@ impl<'m> ReducedEvaluator<'m> {
             .min_by(|x, y| x.1.total_cmp(&y.1))
             .map(|(i, _)| i);
         // Nearer the base than any anchor: the same step in two halves, each from its own
-        // predictor (measured on the first great circle of the 3-tendon trunk: 30 of 32 such
-        // trials converged, 520 factorizations against 608 with the fallback alone).
+        // predictor. Measured on the 3-tendon trunk (864 rays + 110 gap points): 209 of 229
+        // such trials converged, 6370 factorizations in all against 6718 with the fallback
+        // alone (on its first great circle, 24 of 24 and 523 against 608).
         if anchor.is_none() && self.sens && self.halves_trial(u)? {
             self.trial_ok = true;
             return Ok(true);
@@ -438,7 +439,11 @@ impl<'m> ReducedEvaluator<'m> {
             for (d, gi) in self.tmp.iter_mut().zip(&self.g) {
                 *d = -gi;
             }
-            self.chol.solve_in_place(&mut self.tmp)?;
+            // (No usable factor: the midpoint converged before Newton factorized anything
+            // after a failed factorization. Leave the step to the fallback.)
+            if self.chol.solve_in_place(&mut self.tmp).is_err() {
+                return Ok(false);
+            }
             let du = u[k] - u_mid[k];
             for (qi, si) in q_next.iter_mut().zip(&self.tmp) {
                 *qi += si * du;
