@@ -311,3 +311,49 @@ fn steps_newton_cannot_take_are_taken_in_halves() {
     );
     assert!(f_halves < eq.factorizations);
 }
+
+/// Walking along an edge of the tension box (as the sweep's rays do), the trial's predictor is
+/// bent by the curvature of the path seen at the previous base point: the next step of the
+/// walk then converges with fewer factorizations than from the straight predictor alone, to
+/// the same equilibrium as a solve from rest.
+#[test]
+fn a_walk_along_an_edge_bends_its_predictor_with_the_paths_curvature() {
+    let model = scenario_model("trunk-3-tendons.toml");
+    let (u0, u1, u2) = (
+        [100.0, 11.63, 0.0],
+        [100.0, 25.91, 0.0],
+        [100.0, 40.19, 0.0],
+    );
+    // With history: u0 -> u1 accepted, then the step to u2.
+    let mut ev = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
+    assert!(ev.set_base_from_rest(&u0).unwrap());
+    ev.sensitivities().unwrap();
+    assert!(ev.trial(&u1).unwrap());
+    ev.accept();
+    ev.sensitivities().unwrap();
+    let before = ev.counters;
+    assert!(ev.trial(&u2).unwrap());
+    let with = ev.counters;
+    let p_with = ev.trial_effector().unwrap();
+    // Without: the base at u1 from rest, the same step.
+    let mut fresh = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
+    assert!(fresh.set_base_from_rest(&u1).unwrap());
+    fresh.sensitivities().unwrap();
+    let b0 = fresh.counters;
+    assert!(fresh.trial(&u2).unwrap());
+    let without = fresh.counters;
+    let f_with = with.factorizations - before.factorizations;
+    let f_without = without.factorizations - b0.factorizations;
+    println!("factorizations: curved predictor {f_with}, straight {f_without}");
+    assert_eq!(with.curved - before.curved, 1, "the predictor was not bent");
+    assert_eq!(without.curved - b0.curved, 0);
+    assert!(f_with < f_without, "{f_with} vs {f_without}");
+    let p_rest = tip(&model, &u2);
+    assert!((p_with - p_rest).norm() < 1e-8, "{p_with:?} vs {p_rest:?}");
+    // A jump off the line is not bent.
+    ev.accept();
+    ev.sensitivities().unwrap();
+    let b = ev.counters;
+    assert!(ev.trial(&[90.0, 40.19, 10.0]).unwrap());
+    assert_eq!(ev.counters.curved - b.curved, 0);
+}

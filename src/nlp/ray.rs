@@ -771,6 +771,12 @@ pub trait RaySolver {
     fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<crate::nlp::reduced::Anchor>>) {
         let _ = anchors;
     }
+
+    /// A new chain of warm-started solves begins: forget what earlier chains left behind
+    /// (the reduced solver's path history), so that a chain's results do not depend on which
+    /// chains the same solver did before (and a threaded sweep on which worker it ran). The
+    /// default does nothing.
+    fn begin_chain(&mut self) {}
 }
 
 /// Settings of [`FullSpaceRaySolver`], fixed at construction.

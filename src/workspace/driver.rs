@@ -777,6 +777,13 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                     self.phase = Phase::Sweep { next: next + 1 };
                     return self.step();
                 }
+                // Where the threaded sweep starts its chains (ray 0, ray 1, every circle's
+                // first ray), so the solver's history is the same in both.
+                if matches!(self.seeding, BlockSeeding::FirstRay)
+                    && (next <= 1 || next % self.settings.n_z == 0)
+                {
+                    self.solver.begin_chain();
+                }
                 let warm = self.warm_row(next).and_then(|i| self.states[i].as_ref());
                 let (res, work) = solve_seeded(
                     self.solver,
@@ -801,6 +808,9 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             }
             Phase::Gaps { gap, sample } => {
                 let v = self.gap_target(gap, sample);
+                if sample == 0 {
+                    self.solver.begin_chain();
+                }
                 let warm = self
                     .gap_warm_row(gap, sample)
                     .and_then(|i| self.states[i].as_ref());

@@ -436,6 +436,7 @@ fn solve_chains(
                 loop {
                     let c = next_chain.fetch_add(1, Ordering::Relaxed);
                     let Some(chain) = chains.get(c) else { break };
+                    solver.begin_chain();
                     let mut warm = chain.initial.clone();
                     for (i, &v) in chain.targets.iter().enumerate() {
                         if stop.load(Ordering::Relaxed) {

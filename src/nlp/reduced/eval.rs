@@ -12,7 +12,9 @@
 //!   (the second derivative of the Lagrangian `f + μᵀ r` along `(S, I)`; `r` is linear in u).
 //!
 //! Trial points are solved from the current base point with the first-order predictor
-//! `q_base + S (u − u_base)`, chord steps with the base's factor and full Newton steps. When
+//! `q_base + S (u − u_base)`, bent by the path's curvature when earlier base points lie on the
+//! same line in tension space (see `curved_predictor`; a sweep walking along an edge of the
+//! tension box), then chord steps with the base's factor and full Newton steps. When
 //! Newton does not converge quickly (typically its tangent at the predictor is indefinite: a
 //! 15 N step along an edge of the tension box at full tension on the 3-tendon trunk), the step
 //! is taken in two halves, each from its own predictor (the midpoint's sensitivities from
@@ -54,7 +56,12 @@ pub struct EvalCounters {
     pub halves: usize,
     /// Of them, those that converged.
     pub halves_won: usize,
+    /// Trials whose predictor was bent by the path's curvature.
+    pub curved: usize,
 }
+
+/// Earlier base points kept for the curved predictor.
+const HISTORY: usize = 8;
 
 /// How the chord iterations of a trial ended.
 enum ChordOutcome {
@@ -89,6 +96,8 @@ pub struct ReducedEvaluator<'m> {
     // Known equilibria the safeguarded solver may start from, and the tension range per
     // tendon that measures distances between tensions.
     anchors: Arc<Vec<Anchor>>,
+    // Earlier base points, most recent last (cleared when the base jumps).
+    history: Vec<Anchor>,
     range: Vec<f64>,
     // The base point: an equilibrium (u, q).
     u: Vec<f64>,
@@ -137,6 +146,7 @@ impl EvalCounters {
             hessians: self.hessians + o.hessians,
             halves: self.halves + o.halves,
             halves_won: self.halves_won + o.halves_won,
+            curved: self.curved + o.curved,
         }
     }
 }
@@ -157,6 +167,7 @@ impl<'m> ReducedEvaluator<'m> {
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
             anchors: Arc::new(Vec::new()),
+            history: Vec::new(),
             range: model
                 .tendons
                 .iter()
@@ -242,8 +253,14 @@ impl<'m> ReducedEvaluator<'m> {
         self.model.effector_position(&self.q)
     }
 
+    /// Forget the earlier base points the curved predictor uses (the base stays).
+    pub fn forget_history(&mut self) {
+        self.history.clear();
+    }
+
     /// Forget the base point.
     pub fn clear(&mut self) {
+        self.history.clear();
         self.have_base = false;
         self.kv_base = false;
         self.factored = false;
@@ -265,6 +282,7 @@ impl<'m> ReducedEvaluator<'m> {
         if self.have_base && self.u == u && self.q == q {
             return Ok(true);
         }
+        self.history.clear();
         self.u.copy_from_slice(u);
         self.q.copy_from_slice(q);
         self.have_base = true;
@@ -340,6 +358,7 @@ impl<'m> ReducedEvaluator<'m> {
                     }
                 }
             }
+            self.curved_predictor(u)?;
         }
         // Chord steps with the base factor first (cheap when the predictor is close), then
         // Newton from wherever they stopped, restarting from the predictor if they diverged.
@@ -411,6 +430,105 @@ impl<'m> ReducedEvaluator<'m> {
             }
             None => Ok(false),
         }
+    }
+
+    /// Bend the first-order predictor in `q_trial` (towards `u` from the base) with the
+    /// curvature of the path of equilibria seen at earlier base points on the same line in
+    /// tension space. With `d = u − u_b`, earlier points at `u_h = u_b + t_h d` and their
+    /// distances from the tangent `e_h = q_h − q_b − S (u_h − u_b)`, the path
+    /// `q(t) = q_b + t S d + c₂ t² + c₃ t³` through one of them (`c₃ = 0`) or two is evaluated
+    /// at `t = 1`; the candidate with the smallest residual, the linear one included, is kept.
+    ///
+    /// Along an edge of the tension box at full tension (the 3-tendon trunk's rays 5° apart
+    /// move about 15 N along it) the large rotation makes the linear predictor's relative
+    /// residual about 0.5 and its tangent indefinite; the curved ones are at 0.005–0.04.
+    fn curved_predictor(&mut self, u: &[f64]) -> Result<()> {
+        let dn = self.tension_distance(u, &self.u);
+        if dn == 0.0 || self.history.is_empty() {
+            return Ok(());
+        }
+        let d: Vec<f64> = u.iter().zip(&self.u).map(|(a, b)| a - b).collect();
+        let dot = |a: &[f64], b: &[f64]| -> f64 {
+            a.iter()
+                .zip(b)
+                .zip(&self.range)
+                .map(|((x, y), r)| x * y / (r * r))
+                .sum()
+        };
+        let dd = dot(&d, &d);
+        // Earlier points on the line, most recent first: (index, t_h).
+        let on_line: Vec<(usize, f64)> = self
+            .history
+            .iter()
+            .enumerate()
+            .rev()
+            .filter_map(|(i, h)| {
+                let e: Vec<f64> = h.u.iter().zip(&self.u).map(|(a, b)| a - b).collect();
+                let en = self.tension_distance(&h.u, &self.u);
+                if !(0.25 * dn..=6.0 * dn).contains(&en) {
+                    return None;
+                }
+                let t = dot(&e, &d) / dd;
+                let off = (en * en - t * t * dn * dn).max(0.0).sqrt();
+                (off <= 0.02 * en).then_some((i, t))
+            })
+            .collect();
+        let Some(&(i1, t1)) = on_line.first() else {
+            return Ok(());
+        };
+        let second = on_line
+            .iter()
+            .find(|&&(_, t)| (t - t1).abs() >= 0.5 * t1.abs())
+            .copied();
+        let Some(r_linear) = self.trial_residual_at(false)? else {
+            return Ok(());
+        };
+        // e_h for the chosen points.
+        let off_tangent = |h: &Anchor, q: &[f64], s: &[Vec<f64>], u: &[f64]| -> Vec<f64> {
+            let mut e: Vec<f64> = h.q.iter().zip(q).map(|(a, b)| a - b).collect();
+            for (k, sk) in s.iter().enumerate() {
+                let du = h.u[k] - u[k];
+                for (ej, sj) in e.iter_mut().zip(sk) {
+                    *ej -= sj * du;
+                }
+            }
+            e
+        };
+        let e1 = off_tangent(&self.history[i1], &self.q, &self.s, &self.u);
+        let mut candidates: Vec<Vec<(f64, &[f64])>> = vec![vec![(1.0 / (t1 * t1), &e1[..])]];
+        let e2;
+        if let Some((i2, t2)) = second {
+            e2 = off_tangent(&self.history[i2], &self.q, &self.s, &self.u);
+            // c₂ + c₃ from c₂ t_j² + c₃ t_j³ = e_j, j = 1, 2.
+            let det = t1 * t1 * t2 * t2 * (t2 - t1);
+            candidates.push(vec![
+                ((t2 * t2 * t2 - t2 * t2) / det, &e1[..]),
+                ((t1 * t1 - t1 * t1 * t1) / det, &e2[..]),
+            ]);
+        }
+        self.q_pred.copy_from_slice(&self.q_trial);
+        let mut best: (f64, Option<Vec<f64>>) = (r_linear, None);
+        for terms in &candidates {
+            self.q_trial.copy_from_slice(&self.q_pred);
+            for &(w, e) in terms {
+                for (qj, ej) in self.q_trial.iter_mut().zip(e) {
+                    *qj += w * ej;
+                }
+            }
+            if let Some(r) = self.trial_residual_at(false)?
+                && r < best.0
+            {
+                best = (r, Some(self.q_trial.clone()));
+            }
+        }
+        match best.1 {
+            Some(q) => {
+                self.q_trial.copy_from_slice(&q);
+                self.counters.curved += 1;
+            }
+            None => self.q_trial.copy_from_slice(&self.q_pred),
+        }
+        Ok(())
     }
 
     /// The trial in two halves: Newton from the predictor to the midpoint, then (with the
@@ -588,6 +706,15 @@ impl<'m> ReducedEvaluator<'m> {
     /// Make the last successful trial the base point.
     pub fn accept(&mut self) {
         assert!(self.trial_ok, "accept() without a successful trial");
+        if self.have_base && self.u != self.u_trial {
+            if self.history.len() == HISTORY {
+                self.history.remove(0);
+            }
+            self.history.push(Anchor {
+                u: self.u.clone(),
+                q: self.q.clone(),
+            });
+        }
         std::mem::swap(&mut self.u, &mut self.u_trial);
         std::mem::swap(&mut self.q, &mut self.q_trial);
         self.base_residual = self.trial_residual;

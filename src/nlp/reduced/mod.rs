@@ -398,6 +398,10 @@ impl RaySolver for ReducedRaySolver<'_> {
         self.ev.set_anchors(anchors);
     }
 
+    fn begin_chain(&mut self) {
+        self.ev.forget_history();
+    }
+
     fn state_at(&mut self, u: &[f64]) -> Result<Option<ReducedState>> {
         Ok(self.ev.set_base_from_rest(u)?.then(|| ReducedState {
             u: self.ev.u().to_vec(),

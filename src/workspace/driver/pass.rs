@@ -149,9 +149,13 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
             }
             let results = match batch.as_mut() {
                 Some(solve) => solve(&jobs)?,
+                // Each re-solve is a chain of its own (as in the threaded pass).
                 None => jobs
                     .iter()
-                    .map(|(v, st)| self.solver.solve_ray(*v, Some(st)))
+                    .map(|(v, st)| {
+                        self.solver.begin_chain();
+                        self.solver.solve_ray(*v, Some(st))
+                    })
                     .collect::<Result<Vec<_>>>()?,
             };
             if results.len() > rows.len() {
