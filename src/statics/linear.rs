@@ -54,19 +54,23 @@ impl std::fmt::Debug for SparseCholesky {
     }
 }
 
+/// faer's symbolic Cholesky analysis of `sym`, its error as ours.
+fn analyse(
+    sym: SymbolicSparseColMatRef<'_, usize>,
+    side: Side,
+    ordering: SymmetricOrdering<'_, usize>,
+) -> Result<SymbolicCholesky<usize>> {
+    factorize_symbolic_cholesky(sym, side, ordering, CholeskySymbolicParams::default())
+        .map_err(|e| Error::LinearSolver(format!("symbolic analysis failed: {e:?}")))
+}
+
 impl SparseCholesky {
     /// Symbolic analysis (AMD ordering) of `pattern`.
     pub fn new(pattern: &Pattern) -> Result<Self> {
         let n = pattern.n;
         let sym =
             SymbolicSparseColMatRef::new_checked(n, n, &pattern.col_ptr, None, &pattern.row_idx);
-        let amd = factorize_symbolic_cholesky(
-            sym,
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| Error::LinearSolver(format!("symbolic analysis failed: {e:?}")))?;
+        let amd = analyse(sym, Side::Lower, SymmetricOrdering::Amd)?;
         let (perm, inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
             Some(p) => {
                 let (fwd, inv) = p.arrays();
@@ -112,13 +116,7 @@ impl SparseCholesky {
         let up_idx: Vec<usize> = upper.iter().map(|&(_, r)| r).collect();
         drop(upper);
         let psym = SymbolicSparseColMatRef::new_checked(n, n, &up_ptr, None, &up_idx);
-        let symbolic = factorize_symbolic_cholesky(
-            psym,
-            Side::Upper,
-            SymmetricOrdering::Identity,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| Error::LinearSolver(format!("symbolic analysis failed: {e:?}")))?;
+        let symbolic = analyse(psym, Side::Upper, SymmetricOrdering::Identity)?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
