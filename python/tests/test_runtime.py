@@ -28,6 +28,9 @@ from conftest import TRUNK_SMALL
 CHILD = r"""
 import json, os, signal, sys, threading
 import softreach
+# Python installs its KeyboardInterrupt handler only when SIGINT is not ignored at start-up
+# (a background job of a non-interactive shell starts with it ignored): install it here.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 sc = softreach.Scenario.load(sys.argv[1])
 threading.Timer(float(sys.argv[3]), lambda: os.kill(os.getpid(), signal.SIGINT)).start()
 try:
@@ -214,6 +217,10 @@ def test_the_example_plots_a_boundary_over_a_cloud(tmp_path):
 FORWARD_CHILD = r"""
 import json, os, signal, sys, threading
 import softreach
+signal.signal(signal.SIGINT, signal.default_int_handler)  # as in CHILD
+# Python installs its KeyboardInterrupt handler only when SIGINT is not ignored at start-up
+# (a background job of a non-interactive shell starts with it ignored): install it here.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 sc = softreach.Scenario.load(sys.argv[1])
 threading.Timer(float(sys.argv[2]), lambda: os.kill(os.getpid(), signal.SIGINT)).start()
 try:
