@@ -108,9 +108,7 @@ pub(crate) fn cmd_boundary(
         t0.elapsed().as_secs_f64(),
         s.seconds_per_solve
     );
-    let certified = print_certificate(out, s);
-    print_surface(out, dir, surface.as_ref());
-    if interrupted {
+    Ok(finish(out, dir, s, surface.as_ref(), interrupted, || {
         eprintln!(
             "interrupted: {} of {} planned solves done and saved in {}; continue with\n  softreach boundary {} -o {} --resume",
             run.points.len(),
@@ -118,13 +116,31 @@ pub(crate) fn cmd_boundary(
             dir.display(),
             path.display(),
             dir.display()
-        );
-        return Ok(ExitCode::from(130));
+        )
+    }))
+}
+
+/// The end of a boundary run's report, shared by `boundary` and `merge`: the certificate and
+/// the surface, then the exit code: 130 when `interrupted` (after `on_interrupt` said how to
+/// go on), 4 when points failed or the certificate finds one beaten, else 0.
+fn finish(
+    out: &mut String,
+    dir: &Path,
+    s: &softreach::workspace::run::BoundarySummary,
+    surface: Option<&softreach::workspace::surface::SurfaceStats>,
+    interrupted: bool,
+    on_interrupt: impl FnOnce(),
+) -> ExitCode {
+    let certified = print_certificate(out, s);
+    print_surface(out, dir, surface);
+    if interrupted {
+        on_interrupt();
+        return ExitCode::from(130);
     }
     if s.counters.failed > 0 || !certified {
-        return Ok(ExitCode::from(4));
+        return ExitCode::from(4);
     }
-    Ok(ExitCode::SUCCESS)
+    ExitCode::SUCCESS
 }
 
 /// Print the seeding, the neighbour passes and the optimality certificate of a boundary run;
@@ -437,16 +453,9 @@ pub(crate) fn cmd_merge(
         "wall time     {:.2} s (merge and gaps)",
         t0.elapsed().as_secs_f64()
     );
-    let certified = print_certificate(out, s);
-    print_surface(out, dir, surface.as_ref());
-    if s.interrupted {
-        eprintln!("interrupted while filling gaps; run merge again");
-        return Ok(ExitCode::from(130));
-    }
-    if s.counters.failed > 0 || !certified {
-        return Ok(ExitCode::from(4));
-    }
-    Ok(ExitCode::SUCCESS)
+    Ok(finish(out, dir, s, surface.as_ref(), s.interrupted, || {
+        eprintln!("interrupted while filling gaps; run merge again")
+    }))
 }
 
 /// The surface's numbers and where the files are.

@@ -62,6 +62,15 @@ pub(crate) fn cmd_reach(
     Ok(ExitCode::SUCCESS)
 }
 
+/// `--tol` of `compare` and `verify`: a finite length >= 0 (m).
+fn check_tol(tol: f64) -> Result<(), Error> {
+    if tol >= 0.0 && tol.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::Usage("--tol must be a length >= 0 in m".into()))
+    }
+}
+
 pub(crate) fn cmd_compare(
     out: &mut String,
     a: &Path,
@@ -70,9 +79,7 @@ pub(crate) fn cmd_compare(
     json: bool,
 ) -> Result<ExitCode, Error> {
     use softreach::workspace::boundary::{compare, read_csv};
-    if !(tol >= 0.0 && tol.is_finite()) {
-        return Err(Error::Usage("--tol must be a length >= 0 in m".into()));
-    }
+    check_tol(tol)?;
     let c = compare(&read_csv(a)?, &read_csv(b)?)?;
     let within = c.hausdorff <= tol;
     if json {
@@ -123,9 +130,7 @@ pub(crate) fn cmd_verify(
     tol: f64,
     json: bool,
 ) -> Result<ExitCode, Error> {
-    if !(tol >= 0.0 && tol.is_finite()) {
-        return Err(Error::Usage("--tol must be a length >= 0 in m".into()));
-    }
+    check_tol(tol)?;
     let c = softreach::workspace::certificate::verify_files(boundary, cloud, tol)?;
     if json {
         let js = json!({ "boundary": boundary, "cloud": cloud, "passed": c.passes(), "check": c });
