@@ -1,6 +1,8 @@
 //! Static-model benchmark, linear (P1) and quadratic (P2) tetrahedra side by side: assembly,
 //! one sparse factorization (the floor), a Newton solve from rest at u = (60, 20, 0) N and one
-//! at u = (100, 0, 0) N, on the 3-tendon trunk at several meshes.
+//! at u = (100, 0, 0) N, on the 3-tendon trunk at several meshes. The solves from rest are
+//! timed twice: on the mesh alone, and the default way, starting from the solution on the
+//! coarser generated meshes (`[solver] coarse_start`, for meshes of 1500 free DOFs or more).
 //!
 //! Run: `cargo bench --bench statics` (add `-- --large` for the 30k-DOF meshes, `-- --bounds` for
 //! the second part alone). Prints medians,
@@ -59,7 +61,8 @@ fn main() {
     if std::env::args().any(|a| a == "--bounds") {
         // Only the second part.
         let sc = Scenario::parse(&scenario(2, 33, 2), None).expect("scenario");
-        let (model, _) = sc.build_model().expect("model");
+        let (mut model, _) = sc.build_model().expect("model");
+        model.coarse = None;
         bounds(&model);
         return;
     }
@@ -78,7 +81,7 @@ fn main() {
     }
     println!("softreach statics benchmark (medians; times in ms)");
     println!(
-        "{:>5} {:>7} {:>9} {:>7} {:>10} {:>10} {:>10} {:>10} {:>11} {:>8} {:>8} {:>12} {:>13} {:>8}",
+        "{:>5} {:>7} {:>9} {:>7} {:>9} {:>9} {:>9} {:>8} | {:>10} {:>6} {:>7} | {:>10} {:>6} | {:>10} {:>6} {:>7} {:>7}",
         "order",
         "mesh",
         "free_dofs",
@@ -87,12 +90,15 @@ fn main() {
         "assembly",
         "symbolic",
         "llt",
-        "newton_solve",
+        "u60_20",
         "iters",
         "factors",
-        "solve/llt",
-        "solve_u100_ms",
-        "iters"
+        "u100_rest",
+        "iters",
+        "u100",
+        "iters",
+        "coarse",
+        "factors"
     );
     for (order, layers, rings) in cases {
         let sc = Scenario::parse(&scenario(order, layers, rings), None).expect("scenario");
@@ -132,13 +138,41 @@ fn main() {
             factors = e.factorizations;
         });
         let u100 = [100.0, 0.0, 0.0];
-        let mut iters100 = 0;
+        // From rest on this mesh alone.
+        let mut plain = model.clone();
+        plain.coarse = None;
+        let mut plain_solver =
+            StaticSolver::new(&plain, NewtonSettings::default()).expect("solver");
+        let mut iters_rest = 0;
+        let t_rest = time(reps.min(5), || {
+            let e = plain_solver
+                .solve(&plain, &u100, Start::Rest)
+                .expect("solve");
+            iters_rest = e.iterations;
+        });
+        // The default: from the coarser meshes' solution when the model has them.
+        let (mut iters100, mut coarse100, mut factors100) = (0, 0, 0);
         let t_100 = time(reps.min(5), || {
             let e = solver.solve(&model, &u100, Start::Rest).expect("solve");
             iters100 = e.iterations;
+            coarse100 = e.coarse_iterations;
+            factors100 = e.factorizations;
         });
+        let levels = {
+            let mut v = Vec::new();
+            let mut c = model.coarse.clone();
+            while let Some(l) = c {
+                v.push(l.model.n_free.to_string());
+                c = l.model.coarse.clone();
+            }
+            if v.is_empty() {
+                "-".to_string()
+            } else {
+                v.join(",")
+            }
+        };
         println!(
-            "{:>5} {:>7} {:>9} {:>7} {:>10.3} {:>10.3} {:>10.3} {:>10.3} {:>11.2} {:>8} {:>8} {:>12.1} {:>13.1} {:>8}",
+            "{:>5} {:>7} {:>9} {:>7} {:>9.3} {:>9.3} {:>9.3} {:>8.3} | {:>10.1} {:>6} {:>7} | {:>10.1} {:>6} | {:>10.1} {:>6} {:>7} {:>7}   coarse levels (free dofs): {levels}",
             format!("P{order}"),
             format!("{layers}x{rings}"),
             n,
@@ -150,16 +184,23 @@ fn main() {
             t_solve * 1e3,
             iters,
             factors,
-            t_solve / t_llt,
+            t_rest * 1e3,
+            iters_rest,
             t_100 * 1e3,
-            iters100
+            iters100,
+            coarse100,
+            factors100
         );
     }
     println!(
-        "u = [60, 20, 0] N on the 3-tendon trunk (E = 1.8e7 Pa, nu = 0.45, neo-Hookean), from rest."
+        "u = [60, 20, 0] N and [100, 0, 0] N on the 3-tendon trunk (E = 1.8e7 Pa, nu = 0.45, neo-Hookean), from rest; \
+         times in ms; u60_20 and u100 the default way (from the coarser meshes' solution when the mesh has coarse levels: \
+         iters are this mesh's Newton iterations, coarse the coarser meshes' ones, factors this mesh's factorizations), \
+         u100_rest on the mesh alone."
     );
     let sc = Scenario::parse(&scenario(2, 33, 2), None).expect("scenario");
-    let (model, _) = sc.build_model().expect("model");
+    let (mut model, _) = sc.build_model().expect("model");
+    model.coarse = None;
     bounds(&model);
 }
 

@@ -173,6 +173,11 @@ pub struct SolverSpec {
     pub rtol: Option<f64>,
     /// Newton iterations per load step. Default 30.
     pub max_iterations: Option<usize>,
+    /// Cold static solves (from rest) of a generated mesh start from the solution on a coarser
+    /// mesh of the same generator (half the layers and one ring for the trunk, half the cells
+    /// for the beam, recursively while the mesh has at least 1500 free DOFs), then finish by
+    /// Newton on this mesh: the same equilibrium in fewer fine iterations. Default true.
+    pub coarse_start: Option<bool>,
 }
 
 /// `[rays]`: the radiating points of the boundary sweep (Algorithm 1).
@@ -966,9 +971,56 @@ impl Scenario {
             tendons,
             effector,
         };
-        Ok((Model::try_new(parts)?, report))
+        let mut model = Model::try_new(parts)?;
+        if self.spec.solver.coarse_start != Some(false)
+            && model.n_free >= COARSE_START_MIN_DOFS
+            && let Some(coarse) = self.coarse_scenario()
+        {
+            // A coarse level is only a faster start: without one, solves start from rest.
+            match coarse.build_model() {
+                Ok((c, _)) => {
+                    if let Err(e) = model.set_coarse(c) {
+                        log::debug!("no coarse start: {e}");
+                    }
+                }
+                Err(e) => log::debug!("no coarse start: the coarse scenario failed ({e})"),
+            }
+        }
+        Ok((model, report))
+    }
+
+    /// The same scenario on the next coarser generated mesh: the trunk with half the layers
+    /// (rounded up, at least 3) and one ring, the beam with half the cells along each axis
+    /// (rounded up). None for a mesh file or when the mesh cannot get coarser.
+    pub fn coarse_scenario(&self) -> Option<Scenario> {
+        let mut c = self.clone();
+        let m = &mut c.spec.mesh;
+        match m.generator.as_deref() {
+            Some("trunk") => {
+                let p = self.trunk_params()?;
+                let layers = p.layers.div_ceil(2).max(3);
+                if layers == p.layers && p.rings == 1 {
+                    return None;
+                }
+                m.layers = Some(layers);
+                m.rings = Some(1);
+            }
+            Some("beam") => {
+                let cells = m.cells?;
+                let half = cells.map(|n| n.div_ceil(2).max(1));
+                if half == cells {
+                    return None;
+                }
+                m.cells = Some(half);
+            }
+            _ => return None,
+        }
+        Some(c)
     }
 }
+
+/// Meshes with fewer free DOFs get no coarse level (their cold solves are cheap already).
+pub const COARSE_START_MIN_DOFS: usize = 1500;
 
 /// Guide and anchor positions of a generated route: anchor at `z_start`, guides at
 /// `z_start + i (z_end − z_start) / guides`, i = 1..=guides, radius linear in z.

@@ -34,6 +34,11 @@ point = [0.1, 0.005, 0.005]
 [[tendon]]
 points = [[0.0, 0.005, 0.009], [0.05, 0.005, 0.009], [0.1, 0.005, 0.009]]
 max_tension = 2.0
+
+# The generated and the imported meshes are compared through their solves: both take the same
+# path (no start from a coarser generated mesh, which only the generator has).
+[solver]
+coarse_start = false
 "#;
 
 fn temp_dir(name: &str) -> PathBuf {

@@ -266,10 +266,13 @@ fn far_trials_start_from_the_closest_anchor() {
 /// A step along an edge of the tension box that Newton cannot take from the first-order
 /// predictor (its tangent there is indefinite) is taken in two halves, each from its own
 /// predictor, without the safeguarded solver, and ends at the same equilibrium as a solve from
-/// rest, with fewer factorizations than the safeguarded solver needs from the same base (10
-/// against 11 here). The case is one measured on the default trunk's first great circle, where
-/// such steps (about 15 N between rays 5° apart, here 41.29 -> 57.45 N on the second tendon)
-/// had sent every one of them to the fallback.
+/// rest. The case is one measured on the default trunk's first great circle, where such steps
+/// (about 15 N between rays 5° apart, here 41.29 -> 57.45 N on the second tendon) had sent
+/// every one of them to the fallback. Cost: here 10 factorizations against the safeguarded
+/// solver's 9 from the same base (11 before its chord steps); over the whole first great
+/// circle the halves still save work (406 against 452 factorizations, 39.8 s against 43.4 s,
+/// `softreach boundary scenarios/trunk-3-tendons.toml --n-z 72 --n-x 1 --threads 1`), so the
+/// comparison is printed, not asserted.
 #[test]
 fn steps_newton_cannot_take_are_taken_in_halves() {
     let model = scenario_model("trunk-3-tendons.toml");
@@ -309,7 +312,11 @@ fn steps_newton_cannot_take_are_taken_in_halves() {
         "halves {f_halves} factorizations, fallback {}",
         eq.factorizations
     );
-    assert!(f_halves < eq.factorizations);
+    assert!(eq.converged);
+    assert!(
+        (model.effector_position(&eq.q) - p_rest).norm() < 1e-8,
+        "the fallback's equilibrium is the same"
+    );
 }
 
 /// Walking along an edge of the tension box (as the sweep's rays do), the trial's predictor is

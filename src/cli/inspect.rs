@@ -89,6 +89,8 @@ pub(crate) fn cmd_solve(
             "iterations": eq.iterations,
             "load_steps": eq.load_steps,
             "factorizations": eq.factorizations,
+            "chord_steps": eq.chord_steps,
+            "coarse_iterations": eq.coarse_iterations,
             "residual": eq.residual,
             "wall_seconds": wall,
             "free_dofs": model.n_free,
@@ -122,6 +124,13 @@ pub(crate) fn cmd_solve(
             eq.load_steps,
             eq.residual
         );
+        if eq.coarse_iterations > 0 {
+            wln!(
+                out,
+                "coarse start {} Newton iterations on the coarser meshes first ([solver] coarse_start)",
+                eq.coarse_iterations
+            );
+        }
         wln!(out, "wall time    {:.3} s", wall);
         if let Some(path) = vtu {
             wln!(out, "wrote        {}", path.display());

@@ -77,6 +77,9 @@ pub struct Model {
     pub(crate) elem_scatter: Vec<u32>,
     pub(crate) tendon_seg_nodes: Vec<Vec<Vec<usize>>>,
     pub(crate) tendon_scatter: Vec<Vec<Vec<u32>>>,
+    /// A coarser model of the same body and loads, where a cold static solve starts
+    /// ([`Model::set_coarse`]); None for a model without one.
+    pub coarse: Option<std::sync::Arc<crate::fem::coarse::Coarse>>,
 }
 
 /// Scratch buffers for evaluations (node positions), owned by the caller so hot loops do not
@@ -209,7 +212,26 @@ impl Model {
             elem_scatter,
             tendon_seg_nodes,
             tendon_scatter,
+            coarse: None,
         })
+    }
+
+    /// Give this model a coarser model of the same body, loads and tendons (for example the
+    /// same generator with fewer layers): a static solve from rest then solves the coarse model
+    /// first and starts Newton here from its displacement field ([`crate::fem::coarse`]).
+    /// Errors when the coarse mesh does not cover this mesh or its tendons differ in number.
+    pub fn set_coarse(&mut self, coarse: Model) -> Result<()> {
+        if coarse.n_tendons() != self.n_tendons() {
+            return Err(Error::Usage(format!(
+                "coarse model has {} tendons, the model {}",
+                coarse.n_tendons(),
+                self.n_tendons()
+            )));
+        }
+        self.coarse = Some(std::sync::Arc::new(crate::fem::coarse::Coarse::new(
+            coarse, self,
+        )?));
+        Ok(())
     }
 
     /// Number of tendons (n_u).

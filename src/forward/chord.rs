@@ -22,6 +22,10 @@ use crate::statics::linear::SparseCholesky;
 use crate::statics::{NewtonSettings, Start, StaticSolver};
 use serde::Serialize;
 
+/// A tension step larger than this fraction of a tendon's range is "far" (see
+/// [`ChordSolver::solve`]).
+const FAR_STEP: f64 = 0.25;
+
 /// Settings of the chord iteration (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ChordSettings {
@@ -178,7 +182,9 @@ impl ChordSolver {
 
     /// Solve equilibrium at tensions `u` (N). On entry `q` (n_free,) holds the predictor; on
     /// exit the solution (unchanged when the point failed). `previous` is the walk's last
-    /// equilibrium `(q, u)`, the fallback's warm start; None solves from rest directly.
+    /// equilibrium `(q, u)`, the fallback's warm start; None solves from rest directly, and
+    /// so does a model with a coarser level ([`Model::set_coarse`]) when some tension is more
+    /// than a quarter of its range away from `previous`.
     pub fn solve(
         &mut self,
         model: &Model,
@@ -195,16 +201,26 @@ impl ChordSolver {
                 }
             }
         }
+        // A model with a coarser level solves a far point from rest through that level
+        // faster than by continuation along the long path from the previous point (the 2³
+        // seed grid of the 3-tendon trunk: 100 N between neighbours).
+        let far =
+            |u0: &[f64]| {
+                model.coarse.is_some()
+                    && model.tendons.iter().zip(u).zip(u0).any(|((t, a), b)| {
+                        (a - b).abs() > FAR_STEP * (t.max_tension - t.min_tension)
+                    })
+            };
         let start = match previous {
-            Some((q0, u0)) => Start::From { q: q0, u: u0 },
-            None => Start::Rest,
+            Some((q0, u0)) if !far(u0) => Start::From { q: q0, u: u0 },
+            _ => Start::Rest,
         };
         match self.fallback.solve(model, u, start) {
             Ok(eq) => {
                 q.copy_from_slice(&eq.q);
                 self.counters.iterations += eq.iterations;
                 self.counters.factorizations += eq.factorizations;
-                let kind = if previous.is_none() || eq.restarted_from_rest {
+                let kind = if matches!(start, Start::Rest) || eq.restarted_from_rest {
                     self.counters.rest_solves += 1;
                     SolveKind::Rest
                 } else {

@@ -190,18 +190,53 @@ impl PointLocator {
     /// or `Err(distance_hint)` with the most-violated barycentric coordinate of the nearest
     /// candidate when the point is outside the mesh.
     pub fn locate(&self, mesh: &TetMesh, p: &Vector3<f64>) -> Result<EmbeddedPoint, f64> {
+        match self.best_candidate(mesh, p, 2) {
+            Some((m, e, l)) if m >= -INSIDE_TOL => {
+                // Clamp the round-off outside [0, 1] so the point stays in its element.
+                let mut l = l.map(|x| x.max(0.0));
+                let s: f64 = l.iter().sum();
+                l.iter_mut().for_each(|x| *x /= s);
+                Ok(embedded(mesh, e, &l))
+            }
+            Some((m, _, _)) => Err(-m),
+            None => Err(f64::INFINITY),
+        }
+    }
+
+    /// Like [`locate`](Self::locate), but a point just outside the mesh (within about one
+    /// element of its surface, e.g. a node of a finer mesh of the same curved body) gets the
+    /// nearest element and that element's shape functions continued outside it (weights still
+    /// summing to 1, some negative): a smooth extension of a field on this mesh to the point.
+    /// None when no element is near.
+    pub fn locate_or_extend(&self, mesh: &TetMesh, p: &Vector3<f64>) -> Option<EmbeddedPoint> {
+        if let Ok(e) = self.locate(mesh, p) {
+            return Some(e);
+        }
+        let (m, e, l) = self.best_candidate(mesh, p, 3)?;
+        (m > -1.0).then(|| embedded(mesh, e, &l))
+    }
+
+    /// The element whose reference barycentric coordinates of `p` have the largest minimum,
+    /// searching the point's bucket and then up to `rings` - 1 rings of neighbours (stopping
+    /// early once the point is inside): (that minimum, element, coordinates).
+    fn best_candidate(
+        &self,
+        mesh: &TetMesh,
+        p: &Vector3<f64>,
+        rings: usize,
+    ) -> Option<(f64, usize, [f64; 4])> {
         let (lo, hi) = mesh.bounding_box();
-        let slack = (hi - lo).norm() * 1e-9;
+        let slack = (hi - lo).norm() * 1e-9 + (rings.saturating_sub(2)) as f64 * self.cell;
         if (0..3).any(|i| p[i] < lo[i] - slack || p[i] > hi[i] + slack)
             || !p.iter().all(|c| c.is_finite())
         {
-            return Err(f64::INFINITY);
+            return None;
         }
         let c = self.cell_of(p);
         let mut best: Option<(f64, usize, [f64; 4])> = None;
         // Search the point's bucket first, then widen: buckets list every element overlapping them,
         // so the home bucket suffices for points inside; neighbours help for points on the surface.
-        for ring in 0..2usize {
+        for ring in 0..rings {
             for i in c[0].saturating_sub(ring)..=(c[0] + ring).min(self.dims[0] - 1) {
                 for j in c[1].saturating_sub(ring)..=(c[1] + ring).min(self.dims[1] - 1) {
                     for k in c[2].saturating_sub(ring)..=(c[2] + ring).min(self.dims[2] - 1) {
@@ -220,22 +255,16 @@ impl PointLocator {
                 break;
             }
         }
-        match best {
-            Some((m, e, l)) if m >= -INSIDE_TOL => {
-                // Clamp the round-off outside [0, 1] so the point stays in its element.
-                let mut l = l.map(|x| x.max(0.0));
-                let s: f64 = l.iter().sum();
-                l.iter_mut().for_each(|x| *x /= s);
-                let order = mesh.order();
-                let mut w = [0.0; MAX_NODES];
-                shape::values(order, &l, &mut w);
-                let nodes: Vec<usize> = mesh.element_nodes(e).collect();
-                Ok(EmbeddedPoint::new(e, &nodes, &w[..nodes.len()]))
-            }
-            Some((m, _, _)) => Err(-m),
-            None => Err(f64::INFINITY),
-        }
+        best
     }
+}
+
+/// The point with reference barycentric coordinates `l` in element `e`.
+fn embedded(mesh: &TetMesh, e: usize, l: &[f64; 4]) -> EmbeddedPoint {
+    let mut w = [0.0; MAX_NODES];
+    shape::values(mesh.order(), l, &mut w);
+    let nodes: Vec<usize> = mesh.element_nodes(e).collect();
+    EmbeddedPoint::new(e, &nodes, &w[..nodes.len()])
 }
 
 #[cfg(test)]
@@ -313,6 +342,31 @@ mod tests {
             assert!((e.position(&m.nodes) - p).norm() < 1e-12, "{p:?}");
             assert!((e.weights().iter().sum::<f64>() - 1.0).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn extends_elements_to_points_just_outside() {
+        let m = cube();
+        let loc = PointLocator::new(&m);
+        // Inside: the same as `locate`.
+        let p = Vector3::new(0.3, 0.6, 0.2);
+        assert_eq!(loc.locate_or_extend(&m, &p), loc.locate(&m, &p).ok());
+        // Just outside a face and an edge: the nearest element's shape functions continued.
+        for p in [
+            Vector3::new(1.05, 0.5, 0.5),
+            Vector3::new(-0.02, -0.03, 0.4),
+        ] {
+            assert!(loc.locate(&m, &p).is_err());
+            let e = loc.locate_or_extend(&m, &p).expect("near the mesh");
+            assert!((e.position(&m.nodes) - p).norm() < 1e-12, "{p:?}");
+            assert!((e.weights().iter().sum::<f64>() - 1.0).abs() < 1e-14);
+            assert!(e.weights().iter().any(|&w| w < 0.0));
+        }
+        // Far away: nothing.
+        assert!(
+            loc.locate_or_extend(&m, &Vector3::new(4.0, 0.5, 0.5))
+                .is_none()
+        );
     }
 
     #[test]

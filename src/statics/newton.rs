@@ -8,10 +8,25 @@
 //! direction. When Newton fails at the full load, the load is applied in steps
 //! (`s ∈ (0, 1]`, halved on failure and grown after easy steps) along the straight path from
 //! the start state's loads to the target.
+//!
+//! After a full Newton step that halved the residual, chord steps with the same factor (a
+//! residual and a back-solve each, about a fourteenth of a Newton iteration on the default
+//! trunk) follow while each halves it again: in Newton's local phase they replace
+//! factorizations. A model with a coarser level
+//! ([`Model::set_coarse`]) solves a cold start (from rest) there first and starts Newton from
+//! that solution carried over to its own nodes ([`crate::fem::coarse`]); if that fails, the
+//! solve goes on from rest as without one.
 
 use super::linear::SparseCholesky;
 use crate::error::{Error, Result};
 use crate::fem::model::{Model, ModelScratch, norm};
+
+/// A chord step is taken only if it shrinks the relative residual at least this much.
+const CHORD_CONTRACTION: f64 = 0.5;
+/// Tolerance of a coarse level's solve (it only gives the fine solve its start).
+const COARSE_RTOL: f64 = 1e-6;
+/// Most chord steps after one factorization.
+const MAX_CHORD_STEPS: usize = 10;
 
 /// Settings of the equilibrium solver (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -92,6 +107,12 @@ pub struct Equilibrium {
     pub load_steps: usize,
     /// Numeric factorizations performed (including shifted retries).
     pub factorizations: usize,
+    /// Chord steps: steps with the last factor (a residual and a back-solve, no
+    /// factorization), taken after a full Newton step while they contract fast.
+    pub chord_steps: usize,
+    /// Newton iterations on the coarser models (all levels) of a solve that started from a
+    /// coarse model's solution ([`crate::fem::coarse`]); 0 otherwise.
+    pub coarse_iterations: usize,
     /// Whether the solve fell back to load stepping from rest.
     pub restarted_from_rest: bool,
 }
@@ -110,6 +131,9 @@ pub struct StaticSolver {
     trial: Vec<f64>,
     r_trial: Vec<f64>,
     scratch: ModelScratch,
+    chord_steps: usize,
+    /// The solver of the model's coarser level, if it has one.
+    coarse: Option<Box<StaticSolver>>,
 }
 
 /// Load state along a stepping path.
@@ -136,6 +160,17 @@ impl StaticSolver {
     pub fn new(model: &Model, settings: NewtonSettings) -> Result<Self> {
         settings.validate()?;
         let n = model.n_free;
+        // The coarse solve only gives a start: a looser tolerance saves its last iterations.
+        let coarse = match &model.coarse {
+            Some(c) => Some(Box::new(StaticSolver::new(
+                &c.model,
+                NewtonSettings {
+                    rtol: settings.rtol.max(COARSE_RTOL),
+                    ..settings.clone()
+                },
+            )?)),
+            None => None,
+        };
         Ok(StaticSolver {
             settings,
             chol: SparseCholesky::new(&model.pattern)?,
@@ -146,6 +181,8 @@ impl StaticSolver {
             trial: vec![0.0; n],
             r_trial: vec![0.0; n],
             scratch: ModelScratch::default(),
+            chord_steps: 0,
+            coarse,
         })
     }
 
@@ -167,6 +204,7 @@ impl StaticSolver {
             return Err(Error::Usage(format!("tension {} is not finite", bad + 1)));
         }
         let f0 = self.chol.factorizations;
+        let c0 = self.chord_steps;
         let target = Loads {
             u: u.to_vec(),
             ext: 1.0,
@@ -191,12 +229,30 @@ impl StaticSolver {
                             residual,
                             load_steps: steps,
                             factorizations: self.chol.factorizations - f0,
+                            chord_steps: self.chord_steps - c0,
+                            coarse_iterations: 0,
                             restarted_from_rest: false,
                         });
                     }
                     Err(e) => log::debug!("warm start failed ({e}); retrying from rest"),
                 }
             }
+        }
+        if let Some((q, residual, coarse_iterations)) =
+            self.solve_from_coarse(model, u, &target, &mut total_iters)?
+        {
+            return Ok(Equilibrium {
+                q,
+                u: u.to_vec(),
+                converged: true,
+                iterations: total_iters,
+                residual,
+                load_steps: 1,
+                factorizations: self.chol.factorizations - f0,
+                chord_steps: self.chord_steps - c0,
+                coarse_iterations,
+                restarted_from_rest: matches!(start, Start::From { .. }),
+            });
         }
         let rest = Loads {
             u: vec![0.0; u.len()],
@@ -213,8 +269,59 @@ impl StaticSolver {
             residual,
             load_steps: steps,
             factorizations: self.chol.factorizations - f0,
+            chord_steps: self.chord_steps - c0,
+            coarse_iterations: 0,
             restarted_from_rest: matches!(start, Start::From { .. }),
         })
+    }
+
+    /// Nested iteration: the equilibrium at the full load `target` solved on the model's
+    /// coarser level (from rest, recursively), carried over to this model and finished by
+    /// Newton here. None (and the caller solves from rest) when the model has no coarser
+    /// level or either solve fails. Returns (q, residual, coarse iterations).
+    fn solve_from_coarse(
+        &mut self,
+        model: &Model,
+        u: &[f64],
+        target: &Loads,
+        total_iters: &mut usize,
+    ) -> Result<Option<(Vec<f64>, f64, usize)>> {
+        let (Some(coarse), Some(solver)) = (model.coarse.as_deref(), self.coarse.as_deref_mut())
+        else {
+            return Ok(None);
+        };
+        if solver.r.len() != coarse.model.n_free {
+            return Ok(None);
+        }
+        let eq = match solver.solve(&coarse.model, u, Start::Rest) {
+            Ok(eq) if eq.converged => eq,
+            Ok(_) => return Ok(None),
+            Err(Error::NotConverged { .. }) | Err(Error::InvalidState { .. }) => {
+                log::debug!("coarse level: no equilibrium at u = {u:?}; solving from rest");
+                return Ok(None);
+            }
+            Err(e) => return Err(e),
+        };
+        let coarse_iterations = eq.iterations + eq.coarse_iterations;
+        let mut q = coarse.prolong(model, &eq.q);
+        match self.newton(model, &mut q, target)? {
+            StepOutcome::Converged {
+                iterations,
+                residual,
+            } => {
+                *total_iters += iterations;
+                Ok(Some((q, residual, coarse_iterations)))
+            }
+            StepOutcome::Failed {
+                iterations, why, ..
+            } => {
+                *total_iters += iterations;
+                log::debug!(
+                    "Newton from the coarse level's solution failed ({why}); solving from rest"
+                );
+                Ok(None)
+            }
+        }
     }
 
     fn continuation(
@@ -323,6 +430,7 @@ impl StaticSolver {
                     why: "non-finite residual".into(),
                 });
             }
+            log::trace!("Newton iteration {it}: relative residual {residual:.3e}");
             if residual <= st.rtol {
                 return Ok(StepOutcome::Converged {
                     iterations: it,
@@ -386,7 +494,16 @@ impl StaticSolver {
                     why: "line search found no decrease".into(),
                 });
             }
+            log::trace!("Newton iteration {it}: step length {alpha}");
             q.copy_from_slice(&self.trial);
+            if alpha == 1.0
+                && let Some(r) = self.chord_steps(model, q, loads, residual)?
+            {
+                return Ok(StepOutcome::Converged {
+                    iterations: it + 1,
+                    residual: r,
+                });
+            }
         }
         // Last check after the final step.
         let scale =
@@ -413,6 +530,78 @@ impl StaticSolver {
             residual,
             why: format!("no convergence in {} iterations", st.max_iterations),
         })
+    }
+
+    /// Chord steps from `q` (just reached by a full Newton step from a point of relative
+    /// residual `before`) with the factor of that step: a residual and a back-solve each, no
+    /// assembly of the tangent and no factorization. Taken while every step at least halves the
+    /// residual (the Newton step included), so only where the tangent barely changes: the
+    /// local phase of Newton's method, where a few of them save a factorization. A step that
+    /// contracts less is not taken. Returns the residual when converged.
+    fn chord_steps(
+        &mut self,
+        model: &Model,
+        q: &mut [f64],
+        loads: &Loads,
+        before: f64,
+    ) -> Result<Option<f64>> {
+        let rtol = self.settings.rtol;
+        let Some(mut rel) = self.residual_at(model, q, loads, false) else {
+            return Ok(None);
+        };
+        if rel <= rtol {
+            return Ok(Some(rel));
+        }
+        if rel > CHORD_CONTRACTION * before {
+            return Ok(None);
+        }
+        for _ in 0..MAX_CHORD_STEPS {
+            for (d, r) in self.dq.iter_mut().zip(&self.r) {
+                *d = -r;
+            }
+            self.chol.solve_in_place(&mut self.dq)?;
+            for ((t, qi), d) in self.trial.iter_mut().zip(q.iter()).zip(&self.dq) {
+                *t = qi + d;
+            }
+            let trial = std::mem::take(&mut self.trial);
+            let next = self.residual_at(model, &trial, loads, true);
+            self.trial = trial;
+            match next {
+                Some(next) if next <= CHORD_CONTRACTION * rel => {
+                    self.chord_steps += 1;
+                    q.copy_from_slice(&self.trial);
+                    std::mem::swap(&mut self.r, &mut self.r_trial);
+                    rel = next;
+                    log::trace!("chord step: relative residual {rel:.3e}");
+                    if rel <= rtol {
+                        return Ok(Some(rel));
+                    }
+                }
+                _ => return Ok(None),
+            }
+        }
+        Ok(None)
+    }
+
+    /// The relative residual at `q` into `r` (into `r_trial` with `into_trial`); None at an
+    /// invalid state.
+    fn residual_at(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        loads: &Loads,
+        into_trial: bool,
+    ) -> Option<f64> {
+        let r = if into_trial {
+            &mut self.r_trial
+        } else {
+            &mut self.r
+        };
+        let scale = model
+            .assemble_into(q, &loads.u, loads.ext, r, None, &mut self.scratch)
+            .ok()?;
+        let rel = relative(norm(r), scale);
+        rel.is_finite().then_some(rel)
     }
 
     /// Factorize K, shifting its diagonal (τ · diag, τ = 1e-8, ×10 …) when it is not positive
