@@ -7,16 +7,19 @@
 //! anchor. For a segment with unit vector `t = (y_{p+1} − y_p)/ℓ`,
 //! `∂ℓ/∂y_{p+1} = t = −∂ℓ/∂y_p` and `∂²ℓ/∂y² = ±(I − t tᵀ)/ℓ` (blocks `[[M, −M], [−M, M]]`).
 
-use crate::mesh::locate::EmbeddedPoint;
+use crate::mesh::locate::{EmbeddedPoint, SpreadPoint};
 use nalgebra::{Matrix3, Vector3};
 
 /// One point of a tendon's polyline.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum TendonPoint {
     /// Fixed in space (m).
     Anchor(Vector3<f64>),
     /// Moves with the element it is embedded in.
     Guide(EmbeddedPoint),
+    /// Moves as the mean of several material points on a small patch (a guide whose force is
+    /// spread over the patch instead of acting at one point); may span several elements.
+    Spread(SpreadPoint),
 }
 
 impl TendonPoint {
@@ -25,16 +28,18 @@ impl TendonPoint {
         match self {
             TendonPoint::Anchor(p) => *p,
             TendonPoint::Guide(e) => e.position(x),
+            TendonPoint::Spread(s) => s.position(x),
         }
     }
 
     /// `(node, weight)` pairs through which this point moves (empty for an anchor).
     pub fn node_weights(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
-        let guide = match self {
-            TendonPoint::Anchor(_) => None,
-            TendonPoint::Guide(e) => Some(e),
+        let (nodes, weights): (&[usize], &[f64]) = match self {
+            TendonPoint::Anchor(_) => (&[], &[]),
+            TendonPoint::Guide(e) => (e.nodes(), e.weights()),
+            TendonPoint::Spread(s) => (s.nodes(), s.weights()),
         };
-        guide.into_iter().flat_map(|e| e.node_weights())
+        nodes.iter().copied().zip(weights.iter().copied())
     }
 }
 
@@ -486,9 +491,203 @@ mod third_order_tests {
         let g1: Vector3<f64> = t.points[1].node_weights().map(|(n, wt)| dir[n] * wt).sum();
         assert!((w - g1).norm() < 1e-15);
         let mut degenerate = t.clone();
-        degenerate.points[2] = degenerate.points[1];
+        degenerate.points[2] = degenerate.points[1].clone();
         let mut calls = 0;
         degenerate.for_each_segment_hessian_derivative(1, &x, &dir, |_, _, _| calls += 1);
         assert_eq!(calls, 0);
+    }
+}
+
+#[cfg(test)]
+mod spread_tests {
+    //! Spread guides (a guide moving as the mean of several embedded points): the same central
+    //! differences as above (step 1e-6, tolerance 1e-8 on the gradient, 1e-6 relative on the
+    //! Hessian and its derivative) on a tendon whose spread guides overlap each other and a point
+    //! guide in several nodes, so merged and repeated nodes must accumulate.
+    use super::*;
+
+    fn ep(tet: usize, nodes: [usize; 4], weights: [f64; 4]) -> EmbeddedPoint {
+        EmbeddedPoint::new(tet, &nodes, &weights)
+    }
+
+    fn tendon() -> Tendon {
+        let s1 = SpreadPoint::new(
+            &[
+                ep(0, [0, 1, 2, 3], [0.1, 0.2, 0.3, 0.4]),
+                ep(1, [2, 3, 4, 5], [0.25, 0.25, 0.4, 0.1]),
+                ep(2, [3, 4, 6, 7], [0.5, 0.1, 0.2, 0.2]),
+            ],
+            &[0.5, 0.3, 0.2],
+        );
+        let s2 = SpreadPoint::new(
+            &[
+                ep(2, [3, 4, 6, 7], [0.1, 0.1, 0.1, 0.7]),
+                ep(3, [6, 7, 8, 9], [0.3, 0.3, 0.2, 0.2]),
+            ],
+            &[1.0, 3.0],
+        );
+        Tendon {
+            name: "t".into(),
+            points: vec![
+                TendonPoint::Anchor(Vector3::new(-0.5, 0.1, -1.0)),
+                TendonPoint::Spread(s1),
+                TendonPoint::Guide(ep(1, [2, 3, 4, 5], [0.0, 0.1, 0.1, 0.8])),
+                TendonPoint::Spread(s2),
+            ],
+            min_tension: 0.0,
+            max_tension: 1.0,
+        }
+    }
+
+    fn nodes() -> Vec<Vector3<f64>> {
+        (0..10)
+            .map(|i| {
+                let f = i as f64;
+                Vector3::new(f.sin() + 0.3 * f, (1.7 * f).cos(), 0.5 * f + 0.1 * f * f)
+            })
+            .collect()
+    }
+
+    fn direction() -> Vec<Vector3<f64>> {
+        (0..10)
+            .map(|i| {
+                let f = i as f64;
+                Vector3::new((0.7 * f).cos(), 0.4 - 0.2 * f, (1.3 * f + 0.5).sin())
+            })
+            .collect()
+    }
+
+    fn grad(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
+        let mut g = vec![0.0; 3 * x.len()];
+        t.for_each_gradient(x, |n, v| {
+            for i in 0..3 {
+                g[3 * n + i] += v[i];
+            }
+        });
+        g
+    }
+
+    fn dense(n: usize, each: impl FnOnce(&mut dyn FnMut(usize, usize, Matrix3<f64>))) -> Vec<f64> {
+        let mut h = vec![0.0; n * n];
+        each(&mut |a, b, m| {
+            for i in 0..3 {
+                for j in 0..3 {
+                    h[(3 * a + i) * n + 3 * b + j] += m[(i, j)];
+                }
+            }
+        });
+        h
+    }
+
+    fn moved(x: &[Vector3<f64>], dof: usize, h: f64) -> Vec<Vector3<f64>> {
+        let mut y = x.to_vec();
+        y[dof / 3][dof % 3] += h;
+        y
+    }
+
+    #[test]
+    fn spread_point_merges_nodes_and_is_the_weighted_mean() {
+        let x = nodes();
+        let t = tendon();
+        let TendonPoint::Spread(s) = &t.points[1] else {
+            unreachable!()
+        };
+        assert_eq!(s.nodes(), &[0, 1, 2, 3, 4, 5, 6, 7]);
+        assert!((s.weights().iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        let parts = [
+            ep(0, [0, 1, 2, 3], [0.1, 0.2, 0.3, 0.4]).position(&x),
+            ep(1, [2, 3, 4, 5], [0.25, 0.25, 0.4, 0.1]).position(&x),
+            ep(2, [3, 4, 6, 7], [0.5, 0.1, 0.2, 0.2]).position(&x),
+        ];
+        let mean = parts[0] * 0.5 + parts[1] * 0.3 + parts[2] * 0.2;
+        assert!((s.position(&x) - mean).norm() < 1e-14);
+        // A spread point of one embedded point is that point.
+        let one = ep(1, [2, 3, 4, 5], [0.25, 0.25, 0.4, 0.1]);
+        let s1 = SpreadPoint::new(&[one], &[2.0]);
+        assert!((s1.position(&x) - one.position(&x)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let (x, t) = (nodes(), tendon());
+        let g = grad(&t, &x);
+        let h = 1e-6;
+        let mut largest: f64 = 0.0;
+        for dof in 0..3 * x.len() {
+            let fd = (t.length(&moved(&x, dof, h)) - t.length(&moved(&x, dof, -h))) / (2.0 * h);
+            largest = largest.max(g[dof].abs());
+            assert!(
+                (fd - g[dof]).abs() < 1e-8,
+                "dof {dof}: fd {fd} exact {}",
+                g[dof]
+            );
+        }
+        assert!(largest > 0.1, "largest {largest}");
+    }
+
+    #[test]
+    fn hessian_matches_finite_differences_and_pattern_covers_it() {
+        let (x, t) = (nodes(), tendon());
+        let n = 3 * x.len();
+        let hess = dense(n, |f| t.for_each_hessian(&x, f));
+        let h = 1e-6;
+        for dof in 0..n {
+            let (gp, gm) = (grad(&t, &moved(&x, dof, h)), grad(&t, &moved(&x, dof, -h)));
+            for r in 0..n {
+                let fd = (gp[r] - gm[r]) / (2.0 * h);
+                let ex = hess[r * n + dof];
+                assert!(
+                    (fd - ex).abs() < 1e-6 * (1.0 + ex.abs()),
+                    "({r},{dof}): fd {fd} exact {ex}"
+                );
+                assert!((ex - hess[dof * n + r]).abs() < 1e-12);
+            }
+        }
+        // Every Hessian pair of a segment lies in that segment's coupled node set.
+        let sets = t.coupled_node_sets();
+        for (seg, set) in sets.iter().enumerate() {
+            t.for_each_segment_hessian(seg, &x, |a, b, _| {
+                assert!(set.binary_search(&a).is_ok() && set.binary_search(&b).is_ok());
+            });
+        }
+        assert_eq!(sets[1], vec![0, 1, 2, 3, 4, 5, 6, 7]);
+        assert_eq!(sets[2], vec![2, 3, 4, 5, 6, 7, 8, 9]);
+        assert_eq!(t.nodes(), (0..10).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn third_order_terms_match_finite_differences() {
+        let (x, dir, t) = (nodes(), direction(), tendon());
+        let n = 3 * x.len();
+        let along = |eps: f64| -> Vec<Vector3<f64>> {
+            x.iter().zip(&dir).map(|(p, d)| p + d * eps).collect()
+        };
+        let exact = dense(n, |f| t.for_each_hessian_derivative(&x, &dir, f));
+        let h = 1e-6;
+        let hp = dense(n, |f| t.for_each_hessian(&along(h), f));
+        let hm = dense(n, |f| t.for_each_hessian(&along(-h), f));
+        for r in 0..n * n {
+            let fd = (hp[r] - hm[r]) / (2.0 * h);
+            assert!(
+                (fd - exact[r]).abs() < 1e-6 * exact[r].abs().max(1.0),
+                "{r}: fd {fd} exact {}",
+                exact[r]
+            );
+        }
+        let mut hv = vec![0.0; n];
+        t.for_each_hessian_vector(&x, &dir, |a, v| {
+            for i in 0..3 {
+                hv[3 * a + i] += v[i];
+            }
+        });
+        let (gp, gm) = (grad(&t, &along(h)), grad(&t, &along(-h)));
+        for r in 0..n {
+            let fd = (gp[r] - gm[r]) / (2.0 * h);
+            assert!(
+                (fd - hv[r]).abs() < 1e-6 * hv[r].abs().max(1.0),
+                "{r}: fd {fd} exact {}",
+                hv[r]
+            );
+        }
     }
 }

@@ -60,6 +60,61 @@ impl EmbeddedPoint {
     }
 }
 
+/// A point moving as a weighted mean of several embedded points: `y(q) = Σ_j c_j x(p_j) =
+/// Σ_a w_a x_a(q)` with `w_a = Σ_j c_j N_a(ξ_j)`, still linear in q. Used for tendon guides
+/// spread over a contact patch, so the tendon's force on a guide is a load distributed over
+/// the patch instead of a point load. Nodes are sorted and unique (duplicates merged).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpreadPoint {
+    nodes: Vec<usize>,
+    weights: Vec<f64>,
+}
+
+impl SpreadPoint {
+    /// The mean of `points` weighted by `c` (same length, non-empty; normalized to sum 1).
+    pub fn new(points: &[EmbeddedPoint], c: &[f64]) -> Self {
+        assert!(!points.is_empty() && points.len() == c.len());
+        let total: f64 = c.iter().sum();
+        let mut pairs: Vec<(usize, f64)> = points
+            .iter()
+            .zip(c)
+            .flat_map(|(p, &cj)| p.node_weights().map(move |(n, w)| (n, w * cj / total)))
+            .collect();
+        pairs.sort_by_key(|&(n, _)| n);
+        let mut nodes: Vec<usize> = Vec::new();
+        let mut weights: Vec<f64> = Vec::new();
+        for (n, w) in pairs {
+            if nodes.last() == Some(&n) {
+                *weights.last_mut().expect("same length") += w;
+            } else {
+                nodes.push(n);
+                weights.push(w);
+            }
+        }
+        SpreadPoint { nodes, weights }
+    }
+
+    /// Node indices (sorted, unique).
+    pub fn nodes(&self) -> &[usize] {
+        &self.nodes
+    }
+
+    /// Weights, one per node, summing to 1.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+
+    /// `(node, weight)` pairs.
+    pub fn node_weights(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.nodes.iter().copied().zip(self.weights.iter().copied())
+    }
+
+    /// Position from node positions `x` (m).
+    pub fn position(&self, x: &[Vector3<f64>]) -> Vector3<f64> {
+        self.node_weights().map(|(n, w)| x[n] * w).sum()
+    }
+}
+
 /// Reference coordinates of `p` in the (possibly curved) quadratic element `t`, by Newton's
 /// method from `xi` (the straight-sided guess). None if it does not converge.
 fn inverse_map(
