@@ -9,7 +9,7 @@ use crate::error::{Error, Location, Result};
 use crate::fem::material::{Material, MaterialModel};
 use crate::fem::model::{Model, ModelParts, PointLoad};
 use crate::mesh::generate::{self, TrunkParams};
-use crate::mesh::locate::PointLocator;
+use crate::mesh::locate::{PointLocator, SpreadPoint};
 use crate::mesh::{MeshReport, Order, RawMesh, TetMesh};
 use nalgebra::Vector3;
 use serde::Deserialize;
@@ -141,10 +141,62 @@ pub struct RouteSpec {
     /// Number of guide points, evenly spaced in z over (z_start, z_end]. Default 20.
     #[serde(default = "default_guides")]
     pub guides: usize,
+    /// Radius of each guide's contact patch (m), ≥ 0. Default 0: every guide is one material
+    /// point, so the tendon's force on it is a point load. With `a > 0` a guide moves as the
+    /// area-weighted mean of [`PATCH_SAMPLES`] material points filling a disc of radius `a`
+    /// around it (see [`patch_offsets`]), so its force is spread over the disc; every patch
+    /// point must lie in the mesh.
+    #[serde(default)]
+    pub guide_radius: f64,
+    /// Orientation of the patch disc: `"tangent"` (default; the plane of the axis and the
+    /// circumferential direction, normal to the radial direction, so the disc stays at about
+    /// the tendon's distance from the axis) or `"section"` (the cross-section plane, normal to
+    /// the axis; it reaches `a` closer to the surface).
+    #[serde(default)]
+    pub guide_patch: GuidePatch,
 }
 
 fn default_guides() -> usize {
     20
+}
+
+/// Plane of a guide's contact patch, [`RouteSpec::guide_patch`].
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum GuidePatch {
+    /// Normal to the radial direction: spanned by the circumferential direction and +z.
+    #[default]
+    Tangent,
+    /// Normal to the axis: spanned by the radial and circumferential directions.
+    Section,
+}
+
+/// Rings of the patch disc's sampling (midpoint rule in the radius).
+pub const PATCH_RINGS: usize = 4;
+/// Material points per patch: ring `k` (1-based) has `8 k` points, 80 in all.
+pub const PATCH_SAMPLES: usize = 4 * PATCH_RINGS * (PATCH_RINGS + 1);
+
+/// Offsets (m) and weights of the sample points of a guide's patch disc of radius `a` in the
+/// plane spanned by the unit vectors `e1`, `e2`: ring `k = 1..=PATCH_RINGS` at radius
+/// `(k − ½) a / PATCH_RINGS` with `8 k` equally spaced points, each weighted by its share of
+/// the ring's annulus area, `(2k − 1) / (PATCH_RINGS² · 8k)` (the weights sum to 1). The
+/// weighted mean of the offsets is zero, so the guide's rest position is the disc centre.
+pub fn patch_offsets(a: f64, e1: Vector3<f64>, e2: Vector3<f64>) -> Vec<(Vector3<f64>, f64)> {
+    let nr = PATCH_RINGS as f64;
+    let mut out = Vec::with_capacity(PATCH_SAMPLES);
+    for k in 1..=PATCH_RINGS {
+        let m = 8 * k;
+        let rho = (k as f64 - 0.5) * a / nr;
+        let c = (2.0 * k as f64 - 1.0) / (nr * nr * m as f64);
+        // Stagger alternate rings by half a step.
+        let phase = if k % 2 == 0 { 0.5 } else { 0.0 };
+        for j in 0..m {
+            let phi = std::f64::consts::TAU * (j as f64 + phase) / m as f64;
+            let (s, co) = phi.sin_cos();
+            out.push(((e1 * co + e2 * s) * rho, c));
+        }
+    }
+    out
 }
 
 /// `[[tendon]]`.
@@ -739,6 +791,12 @@ impl Scenario {
                             return Err(self.error_at(&rk(k), "must be finite"));
                         }
                     }
+                    if !(r.guide_radius.is_finite() && r.guide_radius >= 0.0) {
+                        return Err(self.error_at(
+                            &rk("guide_radius"),
+                            format!("must be finite and >= 0, got {}", r.guide_radius),
+                        ));
+                    }
                     if r.base_radius < 0.0 || r.tip_radius < 0.0 {
                         return Err(self.error_at(&rk("base_radius"), "radii must be >= 0"));
                     }
@@ -932,9 +990,41 @@ impl Scenario {
                 vec![Name("tendon"), Index(i), Name("route")]
             };
             let mut points = vec![TendonPoint::Anchor(Vector3::from(pts[0]))];
+            let patch = t.route.as_ref().filter(|r| r.guide_radius > 0.0).map(|r| {
+                let (s, c) = r.angle_deg.to_radians().sin_cos();
+                let radial = Vector3::new(c, s, 0.0);
+                let circumferential = Vector3::new(-s, c, 0.0);
+                let (e1, e2) = match r.guide_patch {
+                    GuidePatch::Tangent => (circumferential, Vector3::z()),
+                    GuidePatch::Section => (radial, circumferential),
+                };
+                patch_offsets(r.guide_radius, e1, e2)
+            });
             for (g, p) in pts.iter().enumerate().skip(1) {
                 let e = locate(*p, &key, &format!("guide point {g}"))?;
-                points.push(TendonPoint::Guide(e));
+                let Some(offsets) = &patch else {
+                    points.push(TendonPoint::Guide(e));
+                    continue;
+                };
+                let centre = Vector3::from(*p);
+                let mut at = Vec::with_capacity(offsets.len());
+                let mut c = Vec::with_capacity(offsets.len());
+                for (d, w) in offsets {
+                    let q = centre + d;
+                    let patch_key = [
+                        Name("tendon"),
+                        Index(i),
+                        Name("route"),
+                        Name("guide_radius"),
+                    ];
+                    at.push(locate(
+                        [q.x, q.y, q.z],
+                        &patch_key,
+                        &format!("patch point of guide {g}"),
+                    )?);
+                    c.push(*w);
+                }
+                points.push(TendonPoint::Spread(SpreadPoint::new(&at, &c)));
             }
             let rest: Vec<Vector3<f64>> = points.iter().map(|p| p.position(&mesh.nodes)).collect();
             let total: f64 = rest.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
