@@ -6,8 +6,9 @@
 //! (30, 0, 0) and (100, 0, 0) N (Newton from rest, as `benches/convergence.rs`), then the
 //! Richardson extrapolation over 22/44/88 layers plus the 44 × 3 − 44 × 2 cross-section term,
 //! each mesh's error and the coarsest mesh within 1 % at 30 and 100 N. `--cost` instead
-//! prints, per radius, the tangent pattern's nonzeros and the median time of one Cholesky
-//! factorization at rest on a few meshes.
+//! prints, per radius, the tangent pattern's nonzeros, the median time of one Cholesky
+//! factorization at rest (of 7) and of one Newton solve from rest at 100 N (of 3) on a few
+//! meshes.
 //!
 //! Run: `cargo bench --bench guide_patch -- --radii 0,0.001,0.002 [--patch tangent|section]
 //! [--meshes 11x2,22x2] [--cost]` (radii in m).
@@ -78,21 +79,35 @@ fn main() {
         println!("== guide patch radius {:.2} mm ({patch:?})", a * 1e3);
         if cost {
             println!(
-                "{:<8} {:>9} {:>10} {:>11} {:>13}",
-                "mesh", "free_dofs", "nnz", "nodes/guide", "factor_ms"
+                "{:<8} {:>9} {:>10} {:>11} {:>10} {:>11}",
+                "mesh", "free_dofs", "nnz", "nodes/guide", "factor_ms", "solve100_s"
             );
             for &(l, r) in &meshes {
                 let (model, _) = scenario(l, r, a, patch).build_model().expect("model");
                 // Warm-up, then the median of 7.
                 common::factorization_seconds(&model, 1);
                 let t = common::factorization_seconds(&model, 7);
+                // Newton from rest at u = (100, 0, 0) N: median of 3.
+                let mut solver =
+                    StaticSolver::new(&model, NewtonSettings::default()).expect("solver");
+                let solves: Vec<f64> = (0..3)
+                    .map(|_| {
+                        let t0 = Instant::now();
+                        let eq = solver
+                            .solve(&model, &[100.0, 0.0, 0.0], Start::Rest)
+                            .expect("equilibrium");
+                        assert!(eq.converged);
+                        t0.elapsed().as_secs_f64()
+                    })
+                    .collect();
                 println!(
-                    "{:<8} {:>9} {:>10} {:>11.1} {:>13.2}",
+                    "{:<8} {:>9} {:>10} {:>11.1} {:>10.2} {:>11.2}",
                     format!("{l}x{r}"),
                     model.n_free,
                     model.pattern.nnz(),
                     nodes_per_guide(&model),
-                    t * 1e3
+                    t * 1e3,
+                    common::median(&solves)
                 );
                 out.flush().ok();
             }

@@ -613,14 +613,10 @@ mod spread_tests {
         let g = grad(&t, &x);
         let h = 1e-6;
         let mut largest: f64 = 0.0;
-        for dof in 0..3 * x.len() {
+        for (dof, &ex) in g.iter().enumerate() {
             let fd = (t.length(&moved(&x, dof, h)) - t.length(&moved(&x, dof, -h))) / (2.0 * h);
-            largest = largest.max(g[dof].abs());
-            assert!(
-                (fd - g[dof]).abs() < 1e-8,
-                "dof {dof}: fd {fd} exact {}",
-                g[dof]
-            );
+            largest = largest.max(ex.abs());
+            assert!((fd - ex).abs() < 1e-8, "dof {dof}: fd {fd} exact {ex}");
         }
         assert!(largest > 0.1, "largest {largest}");
     }
