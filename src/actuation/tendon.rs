@@ -354,6 +354,28 @@ impl Tendon {
     }
 }
 
+/// `n` node positions in general position (no symmetry), for the derivative tests.
+#[cfg(test)]
+fn sample_nodes(n: usize) -> Vec<Vector3<f64>> {
+    (0..n)
+        .map(|i| {
+            let f = i as f64;
+            Vector3::new(f.sin() + 0.3 * f, (1.7 * f).cos(), 0.5 * f + 0.1 * f * f)
+        })
+        .collect()
+}
+
+/// A direction field on `n` nodes, for the derivative tests.
+#[cfg(test)]
+fn sample_direction(n: usize) -> Vec<Vector3<f64>> {
+    (0..n)
+        .map(|i| {
+            let f = i as f64;
+            Vector3::new((0.7 * f).cos(), 0.4 - 0.2 * f, (1.3 * f + 0.5).sin())
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod third_order_tests {
     //! Reference: central differences of the Hessian (from `for_each_hessian`) along a
@@ -381,21 +403,11 @@ mod third_order_tests {
     }
 
     fn nodes() -> Vec<Vector3<f64>> {
-        (0..6)
-            .map(|i| {
-                let f = i as f64;
-                Vector3::new(f.sin() + 0.3 * f, (1.7 * f).cos(), 0.5 * f + 0.1 * f * f)
-            })
-            .collect()
+        sample_nodes(6)
     }
 
     fn direction() -> Vec<Vector3<f64>> {
-        (0..6)
-            .map(|i| {
-                let f = i as f64;
-                Vector3::new((0.7 * f).cos(), 0.4 - 0.2 * f, (1.3 * f + 0.5).sin())
-            })
-            .collect()
+        sample_direction(6)
     }
 
     fn dense_hessian(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
@@ -540,21 +552,11 @@ mod spread_tests {
     }
 
     fn nodes() -> Vec<Vector3<f64>> {
-        (0..10)
-            .map(|i| {
-                let f = i as f64;
-                Vector3::new(f.sin() + 0.3 * f, (1.7 * f).cos(), 0.5 * f + 0.1 * f * f)
-            })
-            .collect()
+        sample_nodes(10)
     }
 
     fn direction() -> Vec<Vector3<f64>> {
-        (0..10)
-            .map(|i| {
-                let f = i as f64;
-                Vector3::new((0.7 * f).cos(), 0.4 - 0.2 * f, (1.3 * f + 0.5).sin())
-            })
-            .collect()
+        sample_direction(10)
     }
 
     fn grad(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
