@@ -148,3 +148,34 @@ fn generated_meshes_above_1500_dofs_get_coarse_levels_and_files_do_not() {
     let (bm, _) = beam.build_model().unwrap();
     assert!(bm.coarse.is_some(), "{} free DOFs", bm.n_free);
 }
+
+/// A trial equilibrium far in tension from the base (and from every anchor) that the
+/// predictor cannot reach is solved from rest through the coarse levels instead of by
+/// continuation along the long path, and gives the same equilibrium.
+#[test]
+fn far_fallbacks_of_the_reduced_solver_start_from_rest_through_the_coarse_levels() {
+    use softreach::nlp::reduced::ReducedEvaluator;
+    let sc = trunk(12, 2, true);
+    let (model, _) = sc.build_model().unwrap();
+    let far = [100.0, 100.0, 0.0];
+    let exact = StaticSolver::new(&model, sc.newton_settings())
+        .unwrap()
+        .solve(&model, &far, Start::Rest)
+        .unwrap();
+    let mut ev = ReducedEvaluator::new(&model, sc.newton_settings()).unwrap();
+    assert!(ev.set_base_from_rest(&[0.0, 0.0, 20.0]).unwrap());
+    ev.sensitivities().unwrap();
+    let before = ev.counters;
+    assert!(ev.trial(&far).unwrap(), "no equilibrium at {far:?}");
+    let c = ev.counters;
+    assert_eq!(
+        c.fallbacks - before.fallbacks,
+        1,
+        "the predictor reached it"
+    );
+    assert_eq!(c.rest_fallbacks - before.rest_fallbacks, 1);
+    assert_eq!(c.failures, before.failures);
+    let p = ev.trial_effector().unwrap();
+    let p_exact = model.effector_position(&exact.q);
+    assert!((p - p_exact).norm() < 1e-8, "{p:?} vs {p_exact:?}");
+}

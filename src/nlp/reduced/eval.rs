@@ -48,6 +48,9 @@ pub struct EvalCounters {
     pub fallback_factorizations: usize,
     /// Trial points with no equilibrium found.
     pub failures: usize,
+    /// Fallback solves started from rest through the model's coarse levels (trials farther
+    /// than 0.15 of the tension range from the base and every anchor; part of `fallbacks`).
+    pub rest_fallbacks: usize,
     /// Chord iterations (back-solves with the base point's factor, no factorization).
     pub chord_iterations: usize,
     /// Reduced Hessians evaluated.
@@ -62,6 +65,9 @@ pub struct EvalCounters {
 
 /// Earlier base points kept for the curved predictor.
 const HISTORY: usize = 8;
+/// Tension distance (in tension-range units) beyond which a fallback solve starts from rest
+/// through the model's coarse levels (see [`ReducedEvaluator::trial`]).
+const FAR_FALLBACK: f64 = 0.15;
 
 /// How the chord iterations of a trial ended.
 enum ChordOutcome {
@@ -141,6 +147,7 @@ impl EvalCounters {
             fallbacks: self.fallbacks + o.fallbacks,
             anchored_fallbacks: self.anchored_fallbacks + o.anchored_fallbacks,
             fallback_factorizations: self.fallback_factorizations + o.fallback_factorizations,
+            rest_fallbacks: self.rest_fallbacks + o.rest_fallbacks,
             failures: self.failures + o.failures,
             chord_iterations: self.chord_iterations + o.chord_iterations,
             hessians: self.hessians + o.hessians,
@@ -414,11 +421,38 @@ impl<'m> ReducedEvaluator<'m> {
                 u: &self.u,
             },
         };
+        // A trial far in tension from both the base and every anchor is solved from rest
+        // through the model's coarse levels rather than by continuation along the long path
+        // (then from the anchor or base if that fails). Measured on the 3-tendon trunk's
+        // 864 rays + 110 gap points: with the distance threshold 0.15 (tension-range units),
+        // 23 of 69 fallbacks went from rest, 323 fallback factorizations against 556, 236.4 s
+        // against 259.3 s; threshold 0.3: 13, 393, 252.0 s; every fallback from rest: one point
+        // failed.
+        let nearest = anchor.map_or(base_distance, |i| {
+            self.tension_distance(u, &self.anchors[i].u)
+        });
+        let far = self.model.coarse.is_some() && nearest > FAR_FALLBACK;
         if anchored {
             self.counters.anchored_fallbacks += 1;
         }
         let f0 = self.counters.factorizations;
-        let solved = safeguarded(&mut self.fallback, &mut self.counters, self.model, u, start)?;
+        let mut solved = None;
+        if far {
+            self.counters.rest_fallbacks += 1;
+            let failures = self.counters.failures;
+            solved = safeguarded(
+                &mut self.fallback,
+                &mut self.counters,
+                self.model,
+                u,
+                Start::Rest,
+            )?;
+            // Not a failure of the trial yet: the continuation follows.
+            self.counters.failures = failures;
+        }
+        if solved.is_none() {
+            solved = safeguarded(&mut self.fallback, &mut self.counters, self.model, u, start)?;
+        }
         self.counters.fallback_factorizations += self.counters.factorizations - f0;
         match solved {
             Some(eq) => {
