@@ -1,5 +1,6 @@
 //! Solve the paper's 3-tendon trunk at a few tensions from Rust, warm-starting each solve from the
-//! previous one, and write the last configuration for ParaView.
+//! previous one, then once cold at full tension (which starts on the coarser generated meshes
+//! the scenario attached to the model), and write the last configuration for ParaView.
 //!
 //! Run: `cargo run --release --example solve_trunk [-- scenarios/trunk-3-tendons.toml]`
 
@@ -41,6 +42,24 @@ fn main() -> Result<(), softreach::Error> {
         );
         prev = Some((eq.q, u));
     }
+    // A cold solve: on a generated mesh it first solves the coarser levels (`[solver]
+    // coarse_start`), then finishes on this mesh.
+    let mut levels = Vec::new();
+    let mut level = model.coarse.as_deref();
+    while let Some(c) = level {
+        levels.push(c.model.n_free);
+        level = c.model.coarse.as_deref();
+    }
+    let u_full = prev.as_ref().expect("solved").1.clone();
+    let t0 = std::time::Instant::now();
+    let cold = solver.solve(&model, &u_full, Start::Rest)?;
+    println!(
+        "cold at u = {u_full:?} N: {} Newton iterations here after {} on the coarse levels \
+         (free dofs {levels:?}), {:.2} s",
+        cold.iterations,
+        cold.coarse_iterations,
+        t0.elapsed().as_secs_f64()
+    );
     let (q, _) = prev.expect("solved");
     std::fs::create_dir_all("out").map_err(|e| softreach::Error::io("out", e))?;
     let out = PathBuf::from("out/solve_trunk.vtu");
