@@ -357,14 +357,7 @@ impl<'m> ReducedEvaluator<'m> {
         self.u_trial.copy_from_slice(u);
         self.q_trial.copy_from_slice(&self.q);
         if self.sens {
-            for (k, sk) in self.s.iter().enumerate() {
-                let du = u[k] - self.u[k];
-                if du != 0.0 {
-                    for (qi, si) in self.q_trial.iter_mut().zip(sk) {
-                        *qi += si * du;
-                    }
-                }
-            }
+            step_along(&mut self.q_trial, &self.s, &self.u, u);
             self.curved_predictor(u)?;
         }
         // Chord steps with the base factor first (cheap when the predictor is close), then
@@ -388,14 +381,14 @@ impl<'m> ReducedEvaluator<'m> {
         // optimum moving to another face between neighbouring rays) a seed is often much
         // closer than the base.
         let base_distance = self.tension_distance(u, &self.u);
-        let anchor = self
+        let closest = self
             .anchors
             .iter()
             .map(|a| self.tension_distance(u, &a.u))
             .enumerate()
             .filter(|&(_, d)| d < base_distance)
-            .min_by(|x, y| x.1.total_cmp(&y.1))
-            .map(|(i, _)| i);
+            .min_by(|x, y| x.1.total_cmp(&y.1));
+        let anchor = closest.map(|(i, _)| i);
         // Nearer the base than any anchor: the same step in two halves, each from its own
         // predictor. Measured on the 3-tendon trunk (864 rays + 110 gap points): 209 of 229
         // such trials converged, 6370 factorizations in all against 6718 with the fallback
@@ -428,9 +421,7 @@ impl<'m> ReducedEvaluator<'m> {
         // 23 of 69 fallbacks went from rest, 323 fallback factorizations against 556, 236.4 s
         // against 259.3 s; threshold 0.3: 13, 393, 252.0 s; every fallback from rest: one point
         // failed.
-        let nearest = anchor.map_or(base_distance, |i| {
-            self.tension_distance(u, &self.anchors[i].u)
-        });
+        let nearest = closest.map_or(base_distance, |(_, d)| d);
         let far = self.model.coarse.is_some() && nearest > FAR_FALLBACK;
         if anchored {
             self.counters.anchored_fallbacks += 1;
@@ -520,12 +511,7 @@ impl<'m> ReducedEvaluator<'m> {
         // e_h for the chosen points.
         let off_tangent = |h: &Anchor, q: &[f64], s: &[Vec<f64>], u: &[f64]| -> Vec<f64> {
             let mut e: Vec<f64> = h.q.iter().zip(q).map(|(a, b)| a - b).collect();
-            for (k, sk) in s.iter().enumerate() {
-                let du = h.u[k] - u[k];
-                for (ej, sj) in e.iter_mut().zip(sk) {
-                    *ej -= sj * du;
-                }
-            }
+            step_along(&mut e, s, &h.u, u);
             e
         };
         let e1 = off_tangent(&self.history[i1], &self.q, &self.s, &self.u);
@@ -573,12 +559,7 @@ impl<'m> ReducedEvaluator<'m> {
         let u_mid: Vec<f64> = (0..nu).map(|k| 0.5 * (self.u[k] + u[k])).collect();
         self.u_trial.copy_from_slice(&u_mid);
         self.q_trial.copy_from_slice(&self.q);
-        for (k, sk) in self.s.iter().enumerate() {
-            let du = u_mid[k] - self.u[k];
-            for (qi, si) in self.q_trial.iter_mut().zip(sk) {
-                *qi += si * du;
-            }
-        }
+        step_along(&mut self.q_trial, &self.s, &self.u, &u_mid);
         if !self.newton_trial()? {
             return Ok(false);
         }
@@ -904,6 +885,19 @@ fn safeguarded(
             Ok(None)
         }
         Err(e) => Err(e),
+    }
+}
+
+/// `q += S (to − from)`: the first-order step along the sensitivities `S` (one vector per
+/// tendon) from tensions `from` to `to`.
+fn step_along(q: &mut [f64], s: &[Vec<f64>], from: &[f64], to: &[f64]) {
+    for (k, sk) in s.iter().enumerate() {
+        let du = to[k] - from[k];
+        if du != 0.0 {
+            for (qi, si) in q.iter_mut().zip(sk) {
+                *qi += si * du;
+            }
+        }
     }
 }
 
