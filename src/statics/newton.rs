@@ -546,7 +546,8 @@ impl StaticSolver {
         before: f64,
     ) -> Result<Option<f64>> {
         let rtol = self.settings.rtol;
-        let Some(mut rel) = self.residual_at(model, q, loads, false) else {
+        let Some(mut rel) = relative_residual_into(model, q, loads, &mut self.r, &mut self.scratch)
+        else {
             return Ok(None);
         };
         if rel <= rtol {
@@ -563,9 +564,13 @@ impl StaticSolver {
             for ((t, qi), d) in self.trial.iter_mut().zip(q.iter()).zip(&self.dq) {
                 *t = qi + d;
             }
-            let trial = std::mem::take(&mut self.trial);
-            let next = self.residual_at(model, &trial, loads, true);
-            self.trial = trial;
+            let next = relative_residual_into(
+                model,
+                &self.trial,
+                loads,
+                &mut self.r_trial,
+                &mut self.scratch,
+            );
             match next {
                 Some(next) if next <= CHORD_CONTRACTION * rel => {
                     self.chord_steps += 1;
@@ -581,27 +586,6 @@ impl StaticSolver {
             }
         }
         Ok(None)
-    }
-
-    /// The relative residual at `q` into `r` (into `r_trial` with `into_trial`); None at an
-    /// invalid state.
-    fn residual_at(
-        &mut self,
-        model: &Model,
-        q: &[f64],
-        loads: &Loads,
-        into_trial: bool,
-    ) -> Option<f64> {
-        let r = if into_trial {
-            &mut self.r_trial
-        } else {
-            &mut self.r
-        };
-        let scale = model
-            .assemble_into(q, &loads.u, loads.ext, r, None, &mut self.scratch)
-            .ok()?;
-        let rel = relative(norm(r), scale);
-        rel.is_finite().then_some(rel)
     }
 
     /// Factorize K, shifting its diagonal (τ · diag, τ = 1e-8, ×10 …) when it is not positive
@@ -636,6 +620,21 @@ impl StaticSolver {
         let scale = model.assemble_into(q, u, 1.0, &mut self.r, None, &mut self.scratch)?;
         Ok(relative(norm(&self.r), scale))
     }
+}
+
+/// The relative residual at `q` under `loads`, the residual into `r`; None at an invalid state.
+fn relative_residual_into(
+    model: &Model,
+    q: &[f64],
+    loads: &Loads,
+    r: &mut [f64],
+    scratch: &mut ModelScratch,
+) -> Option<f64> {
+    let scale = model
+        .assemble_into(q, &loads.u, loads.ext, r, None, scratch)
+        .ok()?;
+    let rel = relative(norm(r), scale);
+    rel.is_finite().then_some(rel)
 }
 
 fn relative(rnorm: f64, scale: f64) -> f64 {
