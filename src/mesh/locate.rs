@@ -246,13 +246,7 @@ impl PointLocator {
     /// candidate when the point is outside the mesh.
     pub fn locate(&self, mesh: &TetMesh, p: &Vector3<f64>) -> Result<EmbeddedPoint, f64> {
         match self.best_candidate(mesh, p, 2) {
-            Some((m, e, l)) if m >= -INSIDE_TOL => {
-                // Clamp the round-off outside [0, 1] so the point stays in its element.
-                let mut l = l.map(|x| x.max(0.0));
-                let s: f64 = l.iter().sum();
-                l.iter_mut().for_each(|x| *x /= s);
-                Ok(embedded(mesh, e, &l))
-            }
+            Some((m, e, l)) if m >= -INSIDE_TOL => Ok(inside(mesh, e, l)),
             Some((m, _, _)) => Err(-m),
             None => Err(f64::INFINITY),
         }
@@ -264,11 +258,13 @@ impl PointLocator {
     /// summing to 1, some negative): a smooth extension of a field on this mesh to the point.
     /// None when no element is near.
     pub fn locate_or_extend(&self, mesh: &TetMesh, p: &Vector3<f64>) -> Option<EmbeddedPoint> {
-        if let Ok(e) = self.locate(mesh, p) {
-            return Some(e);
-        }
+        // One search, a ring wider than `locate`'s (the search stops early for points inside).
         let (m, e, l) = self.best_candidate(mesh, p, 3)?;
-        (m > -1.0).then(|| embedded(mesh, e, &l))
+        if m >= -INSIDE_TOL {
+            Some(inside(mesh, e, l))
+        } else {
+            (m > -1.0).then(|| embedded(mesh, e, &l))
+        }
     }
 
     /// The element whose reference barycentric coordinates of `p` have the largest minimum,
@@ -312,6 +308,15 @@ impl PointLocator {
         }
         best
     }
+}
+
+/// The point with reference barycentric coordinates `l` in element `e`, which holds it up to
+/// round-off: the coordinates are clamped to [0, 1] so the point stays in its element.
+fn inside(mesh: &TetMesh, e: usize, l: [f64; 4]) -> EmbeddedPoint {
+    let mut l = l.map(|x| x.max(0.0));
+    let s: f64 = l.iter().sum();
+    l.iter_mut().for_each(|x| *x /= s);
+    embedded(mesh, e, &l)
 }
 
 /// The point with reference barycentric coordinates `l` in element `e`.
