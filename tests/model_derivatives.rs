@@ -31,6 +31,10 @@ use softreach::mesh::generate;
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
+#[path = "common/fd.rs"]
+mod fd;
+use fd::{diff_norm, residual};
+
 const MODELS: [(&str, MaterialModel); 3] = [
     ("linear", MaterialModel::Linear),
     ("stvk", MaterialModel::Stvk),
@@ -114,22 +118,6 @@ fn dense_tangent(model: &Model, k: &[f64]) -> Vec<f64> {
         }
     }
     m
-}
-
-fn residual(model: &Model, q: &[f64], u: &[f64]) -> Vec<f64> {
-    let mut r = vec![0.0; model.n_free];
-    model
-        .assemble_into(q, u, 1.0, &mut r, None, &mut ModelScratch::default())
-        .unwrap();
-    r
-}
-
-fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }
 
 #[test]

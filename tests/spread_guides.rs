@@ -16,6 +16,10 @@ use softreach::fem::model::{Model, ModelScratch, norm};
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
+#[path = "common/fd.rs"]
+mod fd;
+use fd::{diff_norm, residual};
+
 const TOL: f64 = 1e-7;
 
 fn text(extra: &str) -> String {
@@ -50,22 +54,6 @@ fn model(extra: &str) -> Model {
         .build_model()
         .unwrap()
         .0
-}
-
-fn residual(model: &Model, q: &[f64], u: &[f64]) -> Vec<f64> {
-    let mut r = vec![0.0; model.n_free];
-    model
-        .assemble_into(q, u, 1.0, &mut r, None, &mut ModelScratch::default())
-        .unwrap();
-    r
-}
-
-fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).powi(2))
-        .sum::<f64>()
-        .sqrt()
 }
 
 #[test]

@@ -402,14 +402,6 @@ mod third_order_tests {
         }
     }
 
-    fn nodes() -> Vec<Vector3<f64>> {
-        sample_nodes(6)
-    }
-
-    fn direction() -> Vec<Vector3<f64>> {
-        sample_direction(6)
-    }
-
     fn dense_hessian(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
         let n = 3 * x.len();
         let mut h = vec![0.0; n * n];
@@ -429,7 +421,7 @@ mod third_order_tests {
 
     #[test]
     fn hessian_derivative_matches_finite_differences_and_is_symmetric() {
-        let (x, dir, t) = (nodes(), direction(), tendon());
+        let (x, dir, t) = (sample_nodes(6), sample_direction(6), tendon());
         let n = 3 * x.len();
         let mut exact = vec![0.0; n * n];
         t.for_each_hessian_derivative(&x, &dir, |a, b, m| {
@@ -461,7 +453,7 @@ mod third_order_tests {
 
     #[test]
     fn hessian_vector_product_matches_gradient_differences() {
-        let (x, dir, t) = (nodes(), direction(), tendon());
+        let (x, dir, t) = (sample_nodes(6), sample_direction(6), tendon());
         let n = 3 * x.len();
         let grad = |x: &[Vector3<f64>]| {
             let mut g = vec![0.0; n];
@@ -497,7 +489,7 @@ mod third_order_tests {
 
     #[test]
     fn anchors_do_not_move_and_zero_length_segments_are_skipped() {
-        let (x, dir, t) = (nodes(), direction(), tendon());
+        let (x, dir, t) = (sample_nodes(6), sample_direction(6), tendon());
         // Segment 0 starts at the anchor: w is the first guide's motion only.
         let w = t.segment_direction(0, &dir);
         let g1: Vector3<f64> = t.points[1].node_weights().map(|(n, wt)| dir[n] * wt).sum();
@@ -551,14 +543,6 @@ mod spread_tests {
         }
     }
 
-    fn nodes() -> Vec<Vector3<f64>> {
-        sample_nodes(10)
-    }
-
-    fn direction() -> Vec<Vector3<f64>> {
-        sample_direction(10)
-    }
-
     fn grad(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
         let mut g = vec![0.0; 3 * x.len()];
         t.for_each_gradient(x, |n, v| {
@@ -589,7 +573,7 @@ mod spread_tests {
 
     #[test]
     fn spread_point_merges_nodes_and_is_the_weighted_mean() {
-        let x = nodes();
+        let x = sample_nodes(10);
         let t = tendon();
         let TendonPoint::Spread(s) = &t.points[1] else {
             unreachable!()
@@ -611,7 +595,7 @@ mod spread_tests {
 
     #[test]
     fn gradient_matches_finite_differences() {
-        let (x, t) = (nodes(), tendon());
+        let (x, t) = (sample_nodes(10), tendon());
         let g = grad(&t, &x);
         let h = 1e-6;
         let mut largest: f64 = 0.0;
@@ -625,7 +609,7 @@ mod spread_tests {
 
     #[test]
     fn hessian_matches_finite_differences_and_pattern_covers_it() {
-        let (x, t) = (nodes(), tendon());
+        let (x, t) = (sample_nodes(10), tendon());
         let n = 3 * x.len();
         let hess = dense(n, |f| t.for_each_hessian(&x, f));
         let h = 1e-6;
@@ -655,7 +639,7 @@ mod spread_tests {
 
     #[test]
     fn third_order_terms_match_finite_differences() {
-        let (x, dir, t) = (nodes(), direction(), tendon());
+        let (x, dir, t) = (sample_nodes(10), sample_direction(10), tendon());
         let n = 3 * x.len();
         let along = |eps: f64| -> Vec<Vector3<f64>> {
             x.iter().zip(&dir).map(|(p, d)| p + d * eps).collect()
