@@ -103,6 +103,58 @@ fn gap_filling_with(kind: SolverKind) {
     );
 }
 
+/// With four great circles several circles jump across the same chord of the arc (from the
+/// unloaded tip to the fully bent one): those gaps are the same segment, so their points are
+/// copies of the first one's, with the same targets and solutions, and are not solved again.
+#[test]
+fn repeated_gaps_are_copied_not_solved() {
+    let mut sc = Scenario::parse(ARC, None).unwrap();
+    sc.spec.rays.n_x = 4;
+    let (model, _) = sc.build_model().unwrap();
+    for kind in [SolverKind::Full, SolverKind::Reduced] {
+        let settings = boundary_settings(&sc, &model).unwrap();
+        let run = run_boundary_with(
+            &sc,
+            &model,
+            settings,
+            kind,
+            &AtomicBool::new(false),
+            |_, _, _| {},
+        )
+        .unwrap();
+        let s = &run.summary;
+        println!("{}: {:?}", kind.as_str(), s.counters);
+        assert_eq!(s.counters.failed, 0, "{:?}", s.status_counts);
+        assert!(s.counters.gap_copies > 0, "{:?}", s.counters);
+        assert_eq!(
+            s.counters.gap_solves + s.counters.gap_copies,
+            5 * s.counters.gaps
+        );
+        assert_eq!(s.operations.gap_copies, s.counters.gap_copies);
+        assert_eq!(
+            s.operations.total,
+            s.operations.rays + s.operations.gap_solves
+        );
+        let gap_rows: Vec<_> = run
+            .points
+            .iter()
+            .filter(|p| p.kind == PointKind::Gap)
+            .collect();
+        let copies: Vec<_> = gap_rows.iter().filter(|p| p.start == "copy").collect();
+        assert_eq!(copies.len(), s.counters.gap_copies);
+        for c in copies {
+            assert_eq!((c.iterations, c.wall_seconds), (0, 0.0));
+            let solved = gap_rows
+                .iter()
+                .find(|p| p.start != "copy" && p.v == c.v)
+                .unwrap_or_else(|| panic!("row {}: no solved gap point has its target", c.index));
+            assert_eq!((c.p, &c.u, c.label), (solved.p, &solved.u, solved.label));
+            assert_eq!(c.status, solved.status);
+        }
+        assert!(s.certificate.passes(), "{:?}", s.certificate);
+    }
+}
+
 #[test]
 fn reach_answers_yes_for_a_reached_point_and_no_for_a_far_one() {
     let sc = Scenario::load(Path::new("scenarios/beam-small.toml")).unwrap();

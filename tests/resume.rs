@@ -120,6 +120,11 @@ fn resumed_reduced_runs_match_uninterrupted_ones() {
         ..RunOptions::default()
     };
     check(&arc, options, 36, 1e-7);
+    // Four circles: gaps that repeat another are copied once the gaps before them are filled.
+    let mut arc4 = arc.clone();
+    arc4.spec.rays.n_x = 4;
+    check(&arc4, options, 66, 1e-7);
+    check(&arc4, options, 71, 1e-7);
     // Without seeds the neighbour pass has work after the sweep: interrupted before it, and
     // interrupted in the gap filling that follows it.
     sc.spec.rays.seed_nd = Some(0);
@@ -250,4 +255,54 @@ fn cli_interrupt_and_resume() {
     assert_eq!(again.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&again.stderr).contains("complete"));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The rows of a finished run, copied gap points included, are put back as they are.
+#[test]
+fn resuming_a_finished_run_with_copied_gap_points_keeps_every_row() {
+    let mut sc = Scenario::parse(ARC, None).unwrap();
+    sc.spec.rays.n_x = 4;
+    let options = RunOptions {
+        solver: SolverKind::Reduced,
+        threads: 2,
+        ..RunOptions::default()
+    };
+    let full = run(&sc, options, &[], usize::MAX);
+    assert!(full.summary.counters.gap_copies > 0);
+    let dir = std::env::temp_dir().join(format!("softreach-resume-copies-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("boundary.csv");
+    let (model, _) = sc.build_model().unwrap();
+    write_csv(&csv, &full.points, model.n_tendons()).unwrap();
+    let back = read_points(&csv, model.n_tendons()).unwrap();
+    let resumed = run(&sc, options, &back, usize::MAX);
+    assert_eq!(resumed.points.len(), full.points.len());
+    for (a, b) in resumed.points.iter().zip(&full.points) {
+        assert_eq!(
+            (a.index, a.kind, a.label, &a.start),
+            (b.index, b.kind, b.label, &b.start)
+        );
+        assert_eq!((a.v, a.p, &a.u), (b.v, b.p, &b.u), "row {}", a.index);
+    }
+    // A copied row whose target is not its gap's is refused.
+    let mut doctored = back.clone();
+    let row = doctored.iter().position(|p| p.start == "copy").unwrap();
+    doctored[row].v.x += 1e-3;
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(&sc, &model).unwrap();
+    let err = resume_boundary(
+        &sc,
+        &model,
+        settings,
+        options,
+        &doctored,
+        &AtomicBool::new(false),
+        |_, _, _| {},
+    )
+    .expect_err("a doctored copied row must be refused");
+    assert!(
+        err.to_string().contains("targets another gap point"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(dir).ok();
 }

@@ -53,11 +53,12 @@ pub(crate) fn cmd_boundary(
     wln!(out, "free dofs     {}", model.n_free);
     wln!(
         out,
-        "solves        {} rays + {} gap points ({} gaps, r = {:.3e} m)",
+        "solves        {} rays + {} gap points ({} gaps, r = {:.3e} m){}",
         s.operations.rays,
         s.operations.gap_solves,
         s.counters.gaps,
-        s.gap_threshold.unwrap_or(f64::NAN)
+        s.gap_threshold.unwrap_or(f64::NAN),
+        copies_note(s)
     );
     wln!(
         out,
@@ -440,10 +441,11 @@ pub(crate) fn cmd_merge(
     wln!(out, "merged        {n} shards of {}", path.display());
     wln!(
         out,
-        "solves        {} rays + {} gap points ({} gaps); {} boundary, {} interior, {} failed",
+        "solves        {} rays + {} gap points ({} gaps{}); {} boundary, {} interior, {} failed",
         s.operations.rays,
         s.operations.gap_solves,
         s.counters.gaps,
+        copies_note(s),
         s.counters.boundary,
         s.counters.interior,
         s.counters.failed
@@ -527,4 +529,18 @@ pub(crate) fn cmd_surface(
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// ", N more copied from M gaps that repeat another" when gaps repeated (else empty).
+fn copies_note(s: &softreach::workspace::run::BoundarySummary) -> String {
+    if s.operations.gap_copies == 0 {
+        return String::new();
+    }
+    let gaps = s.operations.gap_copies / s.rays.gap_samples.max(1);
+    format!(
+        "; {} more copied from {gaps} gap{} that repeat{} another",
+        s.operations.gap_copies,
+        if gaps == 1 { "" } else { "s" },
+        if gaps == 1 { "s" } else { "" }
+    )
 }

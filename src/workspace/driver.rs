@@ -2,7 +2,10 @@
 //! each solve warm-started from the last good one; then find gaps (consecutive boundary points
 //! farther apart than r, the sign of a non-convex boundary) and fill each with `n_s` points on
 //! the segment between them, solved as eq. 4. A gap point whose target turns out reachable
-//! (distance ≈ 0) lies inside the workspace and is labelled `interior`, not boundary.
+//! (distance ≈ 0) lies inside the workspace and is labelled `interior`, not boundary. A gap
+//! that repeats an earlier one (the same two ends, met again by another great circle) gets
+//! copies of that gap's points ([`Gap::repeat_of`]), recorded as soon as the gap it repeats is
+//! filled.
 //!
 //! Gap filling runs after the sweep rather than interleaved with it: the solves are the same
 //! (each gap point warm-starts from the ray that opens its gap), and the threshold r can then
@@ -141,6 +144,8 @@ pub struct Counters {
     pub rays_done: usize,
     /// Gap solves done.
     pub gap_solves: usize,
+    /// Gap points copied from a repeated gap ([`Gap::repeat_of`]) instead of solved.
+    pub gap_copies: usize,
     /// Gaps detected.
     pub gaps: usize,
     /// Points labelled boundary / interior / failed.
@@ -206,6 +211,14 @@ pub struct Gap {
     pub b: usize,
     /// Their distance (m).
     pub length: f64,
+    /// `Some(i)`: the same segment as the earlier gap `i`, its two ends within half the
+    /// certificate tolerance of gap i's (in either order). Rays that end on a vertex of the
+    /// workspace return the same point, so one jump is often met again by other great
+    /// circles. Its points are copies of gap i's (same targets, same solutions), not solved
+    /// again.
+    pub repeat_of: Option<usize>,
+    /// The repeated gap runs the other way (this gap's `a` is gap i's `b`).
+    pub reversed: bool,
 }
 
 /// Status of the placeholder rows a shard keeps for other shards' rays.
@@ -548,11 +561,75 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
 
     /// Target of sample `sample` of gap `gap`: evenly spaced on the segment between the gap's
     /// two boundary points.
+    /// A repeated gap's targets are those of the gap it repeats.
     pub fn gap_target(&self, gap: usize, sample: usize) -> Vector3<f64> {
         let g = self.gaps[gap];
+        if let Some((i, k)) = self.repeated_sample(gap, sample) {
+            return self.gap_target(i, k);
+        }
         let (pa, pb) = (self.points[g.a].p, self.points[g.b].p);
         let f = (sample + 1) as f64 / (self.settings.gap_samples + 1) as f64;
         pa + (pb - pa) * f
+    }
+
+    /// For a repeated gap, the gap and sample it copies.
+    fn repeated_sample(&self, gap: usize, sample: usize) -> Option<(usize, usize)> {
+        let g = self.gaps[gap];
+        let n_s = self.settings.gap_samples;
+        g.repeat_of
+            .map(|i| (i, if g.reversed { n_s - 1 - sample } else { sample }))
+    }
+
+    /// Row of sample `sample` of gap `gap` (rays first, then each gap's samples in order).
+    fn gap_row(&self, gap: usize, sample: usize) -> usize {
+        self.rays.len() + gap * self.settings.gap_samples + sample
+    }
+
+    /// The gaps whose points are solved (not copies of another gap's), in order.
+    pub fn solved_gaps(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.gaps.len()).filter(|&g| self.gaps[g].repeat_of.is_none())
+    }
+
+    /// While the next gap repeats an earlier one, record copies of that gap's points.
+    fn copy_repeated_gaps(&mut self) {
+        while let Phase::Gaps { gap, sample: 0 } = self.phase {
+            if self.gaps[gap].repeat_of.is_none() {
+                return;
+            }
+            let g = self.gaps[gap];
+            let parent = self.points[g.b].parent;
+            let (tz, tx) = (self.points[g.b].theta_z, self.points[g.b].theta_x);
+            for k in 0..self.settings.gap_samples {
+                let (i, j) = self.repeated_sample(gap, k).expect("a repeated gap");
+                let src = self.gap_row(i, j);
+                let row = self.points.len();
+                let mut p = self.points[src].clone();
+                p.index = row;
+                p.parent = parent;
+                p.theta_z = tz;
+                p.theta_x = tx;
+                p.iterations = 0;
+                p.wall_seconds = 0.0;
+                p.start = "copy".into();
+                *self.label_count(p.label) += 1;
+                self.points.push(p);
+                self.states.push(self.states[src].clone());
+                self.counters.gap_copies += 1;
+            }
+            self.phase = self.after_gap(gap);
+        }
+    }
+
+    /// The phase after the last sample of gap `gap`.
+    fn after_gap(&self, gap: usize) -> Phase {
+        if gap + 1 < self.gaps.len() {
+            Phase::Gaps {
+                gap: gap + 1,
+                sample: 0,
+            }
+        } else {
+            self.after_gaps()
+        }
     }
 
     /// The warm state for a gap sample: the previous sample of the same gap if it did not
@@ -607,14 +684,10 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 gap,
                 sample: sample + 1,
             }
-        } else if gap + 1 < self.gaps.len() {
-            Phase::Gaps {
-                gap: gap + 1,
-                sample: 0,
-            }
         } else {
-            self.after_gaps()
+            self.after_gap(gap)
         };
+        self.copy_repeated_gaps();
         Ok(row)
     }
 
@@ -624,6 +697,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// [`rebuild_warm_states`](Self::rebuild_warm_states).
     pub fn restore(&mut self, p: &BoundaryPoint) -> Result<()> {
         let bad = |what: String| Err(Error::Usage(format!("cannot resume: {what}")));
+        // A repeated gap's copies were recorded with the gap they repeat: check them.
+        if p.kind == PointKind::Gap
+            && let Some(q) = self.points.get(p.index)
+            && q.kind == PointKind::Gap
+            && q.start == "copy"
+        {
+            if (q.v - p.v).norm() > self.settings.certificate_tol {
+                return bad(format!("row {} targets another gap point", p.index));
+            }
+            return Ok(());
+        }
         if p.index != self.points.len() {
             return bad(format!(
                 "row {} is out of order (expected {})",
@@ -859,13 +943,32 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         if self.settings.gap_samples == 0 {
             return;
         }
+        // Ends closer than this are the same point: a copied gap point is then also within
+        // the certificate tolerance of the answer for the gap's own target.
+        let same = 0.5 * self.settings.certificate_tol;
         for w in good.windows(2) {
-            let d = (self.points[w[1]].p - self.points[w[0]].p).norm();
+            let (pa, pb) = (self.points[w[0]].p, self.points[w[1]].p);
+            let d = (pb - pa).norm();
             if d > r && r > 0.0 {
+                let repeat = self.gaps.iter().enumerate().find_map(|(i, g)| {
+                    if g.repeat_of.is_some() {
+                        return None;
+                    }
+                    let (qa, qb) = (self.points[g.a].p, self.points[g.b].p);
+                    if (pa - qa).norm() <= same && (pb - qb).norm() <= same {
+                        Some((i, false))
+                    } else if (pa - qb).norm() <= same && (pb - qa).norm() <= same {
+                        Some((i, true))
+                    } else {
+                        None
+                    }
+                });
                 self.gaps.push(Gap {
                     a: w[0],
                     b: w[1],
                     length: d,
+                    repeat_of: repeat.map(|r| r.0),
+                    reversed: repeat.is_some_and(|r| r.1),
                 });
             }
         }

@@ -127,6 +127,9 @@ pub struct Operations {
     pub rays: usize,
     /// Gap-filling solves.
     pub gap_solves: usize,
+    /// Gap points copied from a repeated gap, not solved (see
+    /// [`Gap::repeat_of`](super::driver::Gap::repeat_of)).
+    pub gap_copies: usize,
     /// Total optimizer solves.
     pub total: usize,
 }
@@ -587,7 +590,9 @@ fn parallel_run(
     } = driver.phase
     {
         let n_s = driver.settings.gap_samples;
-        let chains: Vec<Chain> = (g0..driver.gaps.len())
+        let chains: Vec<Chain> = driver
+            .solved_gaps()
+            .filter(|&g| g >= g0)
             .map(|g| {
                 let k0 = if g == g0 { s0 } else { 0 };
                 Chain {
@@ -712,6 +717,7 @@ fn finish<S: RaySolver>(
         operations: Operations {
             rays: driver.counters.rays_done,
             gap_solves: driver.counters.gap_solves,
+            gap_copies: driver.counters.gap_copies,
             total: driver.counters.rays_done + driver.counters.gap_solves,
         },
         status_counts,
