@@ -263,18 +263,15 @@ fn far_trials_start_from_the_closest_anchor() {
     assert!(f1 < f0, "from the anchor {f1}, from the base {f0}");
 }
 
-/// A step along an edge of the tension box that Newton cannot take from the first-order
-/// predictor (its tangent there is indefinite) is taken in two halves, each from its own
-/// predictor, without the safeguarded solver, and ends at the same equilibrium as a solve from
-/// rest. The case is one measured on the default trunk's first great circle, where such steps
-/// (about 15 N between rays 5° apart, here 41.29 -> 57.45 N on the second tendon) had sent
-/// every one of them to the fallback. Cost: here 10 factorizations against the safeguarded
-/// solver's 9 from the same base (11 before its chord steps); over the whole first great
-/// circle the halves still save work (406 against 452 factorizations, 39.8 s against 43.4 s,
-/// `softreach boundary scenarios/trunk-3-tendons.toml --n-z 72 --n-x 1 --threads 1`), so the
-/// comparison is printed, not asserted.
+/// A step along an edge of the tension box that plain Newton cannot take from the first-order
+/// predictor (its tangent there is indefinite; measured on the default trunk's first great
+/// circle, where such steps, about 15 N between rays 5° apart, here 41.29 -> 57.45 N on the
+/// second tendon, had sent every one of them to the safeguarded fallback). The trial's Newton
+/// mixes chord iterations after each factorization, which takes the step at once: no halves,
+/// no fallback, the same equilibrium as a solve from rest, and fewer factorizations than the
+/// safeguarded solver from the same base (both printed; 2 against 6 when written).
 #[test]
-fn steps_newton_cannot_take_are_taken_in_halves() {
+fn a_step_plain_newton_cannot_take_needs_no_fallback() {
     let model = scenario_model("trunk-3-tendons.toml");
     let from = [100.0, 41.29, 0.0];
     let to = [100.0, 57.45, 0.0];
@@ -285,17 +282,15 @@ fn steps_newton_cannot_take_are_taken_in_halves() {
     assert!(ev.trial(&to).unwrap(), "no equilibrium at {to:?}");
     let c = ev.counters;
     println!("{:?}", c);
+    assert_eq!(c.halves - before.halves, 0, "the step went in halves");
     assert_eq!(
-        c.halves - before.halves,
-        1,
-        "Newton reached the step at once"
+        c.fallbacks - before.fallbacks,
+        0,
+        "the step went to the fallback"
     );
-    assert_eq!(c.halves_won - before.halves_won, 1);
-    assert_eq!(c.fallbacks - before.fallbacks, 0);
     let p = ev.trial_effector().unwrap();
     let p_rest = tip(&model, &to);
     assert!((p - p_rest).norm() < 1e-8, "{p:?} vs {p_rest:?}");
-    // Cheaper than the safeguarded solver from the base, which it replaces.
     let mut s = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
     let eq = s
         .solve(
@@ -307,15 +302,20 @@ fn steps_newton_cannot_take_are_taken_in_halves() {
             },
         )
         .unwrap();
-    let f_halves = c.factorizations - before.factorizations;
+    let f_trial = c.factorizations - before.factorizations;
     println!(
-        "halves {f_halves} factorizations, fallback {}",
+        "trial {f_trial} factorizations, safeguarded solver {}",
         eq.factorizations
     );
     assert!(eq.converged);
     assert!(
         (model.effector_position(&eq.q) - p_rest).norm() < 1e-8,
         "the fallback's equilibrium is the same"
+    );
+    assert!(
+        f_trial < eq.factorizations,
+        "{f_trial} vs {}",
+        eq.factorizations
     );
 }
 

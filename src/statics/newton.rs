@@ -17,6 +17,7 @@
 //! that solution carried over to its own nodes ([`crate::fem::coarse`]); if that fails, the
 //! solve goes on from rest as without one.
 
+use super::anderson::Anderson;
 use super::linear::SparseCholesky;
 use crate::error::{Error, Result};
 use crate::fem::model::{Model, ModelScratch, norm};
@@ -26,7 +27,9 @@ const CHORD_CONTRACTION: f64 = 0.5;
 /// Tolerance of a coarse level's solve (it only gives the fine solve its start).
 const COARSE_RTOL: f64 = 1e-6;
 /// Most chord steps after one factorization.
-const MAX_CHORD_STEPS: usize = 10;
+const MAX_CHORD_STEPS: usize = 20;
+/// Differences kept by the Anderson mixing of the chord steps.
+const ANDERSON_DEPTH: usize = 6;
 
 /// Settings of the equilibrium solver (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -132,6 +135,7 @@ pub struct StaticSolver {
     r_trial: Vec<f64>,
     scratch: ModelScratch,
     chord_steps: usize,
+    mix: Anderson,
     /// The solver of the model's coarser level, if it has one.
     coarse: Option<Box<StaticSolver>>,
 }
@@ -182,6 +186,7 @@ impl StaticSolver {
             r_trial: vec![0.0; n],
             scratch: ModelScratch::default(),
             chord_steps: 0,
+            mix: Anderson::new(n, ANDERSON_DEPTH),
             coarse,
         })
     }
@@ -533,11 +538,12 @@ impl StaticSolver {
     }
 
     /// Chord steps from `q` (just reached by a full Newton step from a point of relative
-    /// residual `before`) with the factor of that step: a residual and a back-solve each, no
-    /// assembly of the tangent and no factorization. Taken while every step at least halves the
-    /// residual (the Newton step included), so only where the tangent barely changes: the
-    /// local phase of Newton's method, where a few of them save a factorization. A step that
-    /// contracts less is not taken. Returns the residual when converged.
+    /// residual `before`) with the factor of that step, accelerated by Anderson mixing
+    /// ([`Anderson`]): a residual and a back-solve each, no assembly of the tangent and no
+    /// factorization. Taken only in the local phase of Newton's method (the Newton step at
+    /// least halved the residual), at most 20, and three in a row without a new smallest
+    /// residual end them; `q` is left at the iterate of the smallest residual. Returns the
+    /// residual when converged.
     fn chord_steps(
         &mut self,
         model: &Model,
@@ -546,7 +552,7 @@ impl StaticSolver {
         before: f64,
     ) -> Result<Option<f64>> {
         let rtol = self.settings.rtol;
-        let Some(mut rel) = relative_residual_into(model, q, loads, &mut self.r, &mut self.scratch)
+        let Some(rel) = relative_residual_into(model, q, loads, &mut self.r, &mut self.scratch)
         else {
             return Ok(None);
         };
@@ -556,33 +562,35 @@ impl StaticSolver {
         if rel > CHORD_CONTRACTION * before {
             return Ok(None);
         }
+        self.mix.reset();
+        self.trial.copy_from_slice(q);
+        let mut best = rel;
+        let mut since_best = 0;
         for _ in 0..MAX_CHORD_STEPS {
             for (d, r) in self.dq.iter_mut().zip(&self.r) {
                 *d = -r;
             }
             self.chol.solve_in_place(&mut self.dq)?;
-            for ((t, qi), d) in self.trial.iter_mut().zip(q.iter()).zip(&self.dq) {
-                *t = qi + d;
-            }
-            let next = relative_residual_into(
-                model,
-                &self.trial,
-                loads,
-                &mut self.r_trial,
-                &mut self.scratch,
-            );
-            match next {
-                Some(next) if next <= CHORD_CONTRACTION * rel => {
-                    self.chord_steps += 1;
-                    q.copy_from_slice(&self.trial);
-                    std::mem::swap(&mut self.r, &mut self.r_trial);
-                    rel = next;
-                    log::trace!("chord step: relative residual {rel:.3e}");
-                    if rel <= rtol {
-                        return Ok(Some(rel));
-                    }
+            self.mix.step(&mut self.trial, &self.dq);
+            self.chord_steps += 1;
+            let Some(next) =
+                relative_residual_into(model, &self.trial, loads, &mut self.r, &mut self.scratch)
+            else {
+                break;
+            };
+            log::trace!("chord step: relative residual {next:.3e}");
+            if next < best {
+                best = next;
+                q.copy_from_slice(&self.trial);
+                since_best = 0;
+                if next <= rtol {
+                    return Ok(Some(next));
                 }
-                _ => return Ok(None),
+            } else {
+                since_best += 1;
+                if since_best == 3 {
+                    break;
+                }
             }
         }
         Ok(None)

@@ -28,6 +28,7 @@ use std::sync::Arc;
 use crate::error::{Error, Result};
 use crate::fem::hessian::HessianScratch;
 use crate::fem::model::{Model, ModelScratch, norm};
+use crate::statics::anderson::Anderson;
 use crate::statics::linear::SparseCholesky;
 use crate::statics::{Equilibrium, NewtonSettings, Start, StaticSolver};
 
@@ -63,6 +64,14 @@ pub struct EvalCounters {
     pub curved: usize,
 }
 
+/// Anderson mixing of the trials' chord iterations: differences kept, and iterations at most.
+/// Measured on the 3-tendon trunk's first great circle (one thread): depth 6 and 20
+/// iterations, 274 factorizations and 33.3 s against 394 and 41.1 s with plain chord steps;
+/// depth 4 / 15 and 8 / 30 within 2 % of that. With the mixing also after each trial Newton
+/// step: 181 factorizations, 28.7 s.
+const ANDERSON_DEPTH: usize = 6;
+const ANDERSON_ITERATIONS: usize = 20;
+
 /// Earlier base points kept for the curved predictor.
 const HISTORY: usize = 8;
 /// Tension distance (in tension-range units) beyond which a fallback solve starts from rest
@@ -97,6 +106,7 @@ pub struct ReducedEvaluator<'m> {
     max_newton: usize,
     max_chord: usize,
     chol: SparseCholesky,
+    mix: Anderson,
     fallback: StaticSolver,
     selection: Vec<(usize, usize, f64)>,
     // Known equilibria the safeguarded solver may start from, and the tension range per
@@ -120,6 +130,7 @@ pub struct ReducedEvaluator<'m> {
     u_trial: Vec<f64>,
     q_trial: Vec<f64>,
     q_pred: Vec<f64>,
+    q_best: Vec<f64>,
     trial_ok: bool,
     trial_kv: bool,
     trial_residual: f64,
@@ -170,6 +181,7 @@ impl<'m> ReducedEvaluator<'m> {
             rtol: newton.rtol,
             max_newton: 6,
             max_chord: 10,
+            mix: Anderson::new(model.n_free, ANDERSON_DEPTH),
             chol: SparseCholesky::new(&model.pattern)?,
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
@@ -197,6 +209,7 @@ impl<'m> ReducedEvaluator<'m> {
             u_trial: vec![0.0; nu],
             q_trial: vec![0.0; n],
             q_pred: vec![0.0; n],
+            q_best: vec![0.0; n],
             trial_ok: false,
             trial_kv: false,
             trial_residual: f64::NAN,
@@ -364,7 +377,7 @@ impl<'m> ReducedEvaluator<'m> {
         // Newton from wherever they stopped, restarting from the predictor if they diverged.
         if self.factored {
             self.q_pred.copy_from_slice(&self.q_trial);
-            match self.chord_trial()? {
+            match self.mixed_chord_trial()? {
                 ChordOutcome::Converged => {
                     self.trial_ok = true;
                     return Ok(true);
@@ -636,6 +649,56 @@ impl<'m> ReducedEvaluator<'m> {
         Ok(outcome)
     }
 
+    /// Chord iterations with the factor in `chol`, accelerated by Anderson mixing
+    /// ([`Anderson`]): a residual and a back-solve each, while they make progress (at most
+    /// 20, and 3 in a row without a new smallest residual end them). Not converged, `q_trial`
+    /// is left at the iterate of the smallest residual when it beat the start (`Improved`).
+    fn mixed_chord_trial(&mut self) -> Result<ChordOutcome> {
+        self.mix.reset();
+        let (mut first, mut best, mut prev) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let mut have_best = false;
+        let mut since_best = 0;
+        for _ in 0..ANDERSON_ITERATIONS {
+            let Some(rel) = self.trial_residual_at(false)? else {
+                break;
+            };
+            // As in `chord_trial`: a thousand times below the tolerance, or at the tolerance
+            // where round-off stops the contraction.
+            if rel <= 1e-3 * self.rtol || (rel <= self.rtol && rel > 0.25 * prev) {
+                self.trial_residual = rel;
+                self.trial_kv = false;
+                return Ok(ChordOutcome::Converged);
+            }
+            prev = rel;
+            if first.is_infinite() {
+                first = rel;
+            }
+            if rel < best {
+                best = rel;
+                self.q_best.copy_from_slice(&self.q_trial);
+                have_best = true;
+                since_best = 0;
+            } else {
+                since_best += 1;
+                if since_best == 3 {
+                    break;
+                }
+            }
+            for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
+                *d = -ri;
+            }
+            self.chol.solve_in_place(&mut self.tmp)?;
+            self.mix.step(&mut self.q_trial, &self.tmp);
+            self.counters.chord_iterations += 1;
+        }
+        if have_best && best < first {
+            self.q_trial.copy_from_slice(&self.q_best);
+            Ok(ChordOutcome::Improved)
+        } else {
+            Ok(ChordOutcome::Worse)
+        }
+    }
+
     /// The residual at the trial point into `r` (with `tangent`, K into `kv` too): its
     /// relative norm, or None at an invalid point (inverted elements, non-finite values).
     fn trial_residual_at(&mut self, tangent: bool) -> Result<Option<f64>> {
@@ -677,7 +740,8 @@ impl<'m> ReducedEvaluator<'m> {
         Ok(())
     }
 
-    /// Plain Newton from `q_trial`; true when converged (then `kv` holds K(q_trial)).
+    /// Newton from `q_trial`, each factorization followed by mixed chord iterations with it
+    /// ([`mixed_chord_trial`](Self::mixed_chord_trial)); true when converged.
     fn newton_trial(&mut self) -> Result<bool> {
         let mut prev = f64::INFINITY;
         // `kv` is about to be overwritten with trial tangents.
@@ -708,6 +772,14 @@ impl<'m> ReducedEvaluator<'m> {
             }
             self.counters.newton_iterations += 1;
             self.correct_trial()?;
+            // The fresh factor drives mixed chord iterations from here; Newton goes on from
+            // their best iterate, or from here when they made no progress.
+            self.q_pred.copy_from_slice(&self.q_trial);
+            match self.mixed_chord_trial()? {
+                ChordOutcome::Converged => return Ok(true),
+                ChordOutcome::Improved => {}
+                ChordOutcome::Worse => self.q_trial.copy_from_slice(&self.q_pred),
+            }
         }
         Ok(false)
     }
