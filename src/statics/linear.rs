@@ -11,6 +11,9 @@
 use crate::error::{Error, Result};
 use crate::fem::assembly::Pattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+
+/// Right-hand sides solved together by [`SparseCholesky::solve_columns`].
+const BLOCK: usize = 8;
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -36,6 +39,11 @@ pub struct SparseCholesky {
     /// Work vector of the permuted right-hand side.
     work: Vec<f64>,
     l_values: Vec<f64>,
+    /// The factor rounded to single precision, for [`SparseCholesky::approximate_solve`]
+    /// (made when first asked for after a factorization).
+    l_single: Vec<f32>,
+    work_single: Vec<f32>,
+    single: bool,
     mem: MemBuffer,
     factorized: bool,
     /// The factor is LDLᵀ ([`SparseCholesky::factorize_ldlt`]), not LLᵀ.
@@ -120,7 +128,8 @@ impl SparseCholesky {
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+            symbolic.solve_in_place_scratch::<f64>(BLOCK, Par::Seq),
+            symbolic.solve_in_place_scratch::<f32>(1, Par::Seq),
         ]);
         let mem = MemBuffer::try_new(req).map_err(|_| {
             Error::LinearSolver("out of memory for the factorization workspace".into())
@@ -133,8 +142,11 @@ impl SparseCholesky {
             slot_map,
             values: vec![0.0; nnz],
             perm,
-            work: vec![0.0; n],
+            work: vec![0.0; n * BLOCK],
             l_values,
+            l_single: Vec::new(),
+            work_single: vec![0.0; n],
+            single: false,
             mem,
             factorized: false,
             ldlt: false,
@@ -202,46 +214,113 @@ impl SparseCholesky {
         };
         self.factorized = ok;
         self.ldlt = ldlt;
+        self.single = false;
         ok
     }
 
-    /// Solve A x = b in place (`rhs` holds b on entry, x on exit). Requires a successful
-    /// [`factorize`](Self::factorize).
-    pub fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<()> {
+    /// Solve A x ≈ b in place with the factor rounded to single precision: about half the
+    /// memory traffic of [`solve_in_place`](Self::solve_in_place), which a back-solve is bound
+    /// by, at a relative error of about 1e-7 times the condition number. For preconditioning
+    /// (chord iterations, whose residual is evaluated exactly), never for a derivative.
+    pub fn approximate_solve(&mut self, rhs: &mut [f64]) -> Result<()> {
         if !self.factorized {
             return Err(Error::LinearSolver(
                 "solve requested without a valid factorization".into(),
             ));
         }
-        let n = rhs.len();
-        if n != self.perm.len() {
+        let n = self.perm.len();
+        if rhs.len() != n {
             return Err(Error::LinearSolver(format!(
-                "right-hand side of length {n} for a matrix of dimension {}",
-                self.perm.len()
+                "right-hand side of length {} for a matrix of dimension {n}",
+                rhs.len()
             )));
         }
-        for (w, &old) in self.work.iter_mut().zip(&self.perm) {
-            *w = rhs[old];
+        if !self.single {
+            self.l_single.clear();
+            self.l_single
+                .extend(self.l_values.iter().map(|&v| v as f32));
+            self.single = true;
         }
-        let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work, n, 1);
+        for (w, &old) in self.work_single.iter_mut().zip(&self.perm) {
+            *w = rhs[old] as f32;
+        }
+        let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work_single, n, 1);
         let stack = MemStack::new(&mut self.mem);
         if self.ldlt {
-            LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+            LdltRef::new(&self.symbolic, &self.l_single).solve_in_place_with_conj(
                 Conj::No,
                 rhs_mat,
                 Par::Seq,
                 stack,
             );
         } else {
-            LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+            LltRef::new(&self.symbolic, &self.l_single).solve_in_place_with_conj(
                 Conj::No,
                 rhs_mat,
                 Par::Seq,
                 stack,
             );
         }
-        for (&w, &old) in self.work.iter().zip(&self.perm) {
-            rhs[old] = w;
+        for (&w, &old) in self.work_single.iter().zip(&self.perm) {
+            rhs[old] = w as f64;
+        }
+        Ok(())
+    }
+
+    /// Solve A x = b in place (`rhs` holds b on entry, x on exit). Requires a successful
+    /// [`factorize`](Self::factorize).
+    pub fn solve_in_place(&mut self, rhs: &mut [f64]) -> Result<()> {
+        self.solve_columns(&mut [rhs])
+    }
+
+    /// Solve A X = B for several right-hand sides at once, each column in place: the factor
+    /// is read once per block of up to 8 columns instead of once per column (a back-solve is
+    /// bound by reading the factor: on the default trunk four columns take about the time of
+    /// two single solves).
+    pub fn solve_columns(&mut self, columns: &mut [&mut [f64]]) -> Result<()> {
+        if !self.factorized {
+            return Err(Error::LinearSolver(
+                "solve requested without a valid factorization".into(),
+            ));
+        }
+        let n = self.perm.len();
+        if let Some(c) = columns.iter().find(|c| c.len() != n) {
+            return Err(Error::LinearSolver(format!(
+                "right-hand side of length {} for a matrix of dimension {n}",
+                c.len()
+            )));
+        }
+        for block in columns.chunks_mut(BLOCK) {
+            let k = block.len();
+            for (j, col) in block.iter().enumerate() {
+                let w = &mut self.work[j * n..(j + 1) * n];
+                for (wi, &old) in w.iter_mut().zip(&self.perm) {
+                    *wi = col[old];
+                }
+            }
+            let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work[..n * k], n, k);
+            let stack = MemStack::new(&mut self.mem);
+            if self.ldlt {
+                LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs_mat,
+                    Par::Seq,
+                    stack,
+                );
+            } else {
+                LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+                    Conj::No,
+                    rhs_mat,
+                    Par::Seq,
+                    stack,
+                );
+            }
+            for (j, col) in block.iter_mut().enumerate() {
+                let w = &self.work[j * n..(j + 1) * n];
+                for (&wi, &old) in w.iter().zip(&self.perm) {
+                    col[old] = wi;
+                }
+            }
         }
         Ok(())
     }
@@ -331,7 +410,31 @@ mod tests {
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0, f64::max);
             assert!(err < 1e-9, "ldlt {ldlt}: error {err:e}");
+            // Several right-hand sides at once (more than one block): each column as if
+            // solved alone.
+            let xs: Vec<Vec<f64>> = (0..BLOCK + 3)
+                .map(|j| (0..n).map(|i| (0.1 * (i * (j + 1)) as f64).sin()).collect())
+                .collect();
+            let mut cols: Vec<Vec<f64>> = xs
+                .iter()
+                .map(|x| {
+                    let mut b = vec![0.0; n];
+                    p.sym_mul_add(&vals, x, &mut b);
+                    b
+                })
+                .collect();
+            let mut refs: Vec<&mut [f64]> = cols.iter_mut().map(|c| &mut c[..]).collect();
+            chol.solve_columns(&mut refs).unwrap();
+            for (j, (c, x)) in cols.iter().zip(&xs).enumerate() {
+                let err = c
+                    .iter()
+                    .zip(x)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                assert!(err < 1e-9, "ldlt {ldlt}, column {j}: error {err:e}");
+            }
         }
         assert!(chol.solve_in_place(&mut [0.0; 3]).is_err());
+        assert!(chol.solve_columns(&mut [&mut [0.0; 3][..]]).is_err());
     }
 }

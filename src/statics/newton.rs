@@ -22,8 +22,12 @@ use super::linear::SparseCholesky;
 use crate::error::{Error, Result};
 use crate::fem::model::{Model, ModelScratch, norm};
 
-/// A chord step is taken only if it shrinks the relative residual at least this much.
-const CHORD_CONTRACTION: f64 = 0.5;
+/// Chord steps follow a full Newton step only if that step shrank the relative residual at
+/// least this much (Newton's local phase). Measured on the default trunk's cold solve at
+/// u = (100, 0, 0) N (after the coarse start): 0.5 let mixed chord steps start one step too
+/// early, 13 of them wasted, 3 fine factorizations and 0.40 s; 0.25 and 0.1: 2 and 0.30 s;
+/// 0.03: 2 and 0.32 s.
+const CHORD_CONTRACTION: f64 = 0.1;
 /// Tolerance of a coarse level's solve (it only gives the fine solve its start).
 const COARSE_RTOL: f64 = 1e-6;
 /// Most chord steps after one factorization.
@@ -540,8 +544,8 @@ impl StaticSolver {
     /// Chord steps from `q` (just reached by a full Newton step from a point of relative
     /// residual `before`) with the factor of that step, accelerated by Anderson mixing
     /// ([`Anderson`]): a residual and a back-solve each, no assembly of the tangent and no
-    /// factorization. Taken only in the local phase of Newton's method (the Newton step at
-    /// least halved the residual), at most 20, and three in a row without a new smallest
+    /// factorization. Taken only in the local phase of Newton's method (the Newton step cut
+    /// the residual at least tenfold), at most 20, and three in a row without a new smallest
     /// residual end them; `q` is left at the iterate of the smallest residual. Returns the
     /// residual when converged.
     fn chord_steps(
@@ -570,7 +574,7 @@ impl StaticSolver {
             for (d, r) in self.dq.iter_mut().zip(&self.r) {
                 *d = -r;
             }
-            self.chol.solve_in_place(&mut self.dq)?;
+            self.chol.approximate_solve(&mut self.dq)?;
             self.mix.step(&mut self.trial, &self.dq);
             self.chord_steps += 1;
             let Some(next) =

@@ -687,7 +687,7 @@ impl<'m> ReducedEvaluator<'m> {
             for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
                 *d = -ri;
             }
-            self.chol.solve_in_place(&mut self.tmp)?;
+            self.chol.approximate_solve(&mut self.tmp)?;
             self.mix.step(&mut self.q_trial, &self.tmp);
             self.counters.chord_iterations += 1;
         }
@@ -839,19 +839,20 @@ impl<'m> ReducedEvaluator<'m> {
         Ok(())
     }
 
-    /// Sensitivities `dq/du_k` at the base point (n_u back-solves, computed once per base).
+    /// Sensitivities `dq/du_k` at the base point (one back-solve with n_u right-hand sides,
+    /// computed once per base).
     pub fn sensitivities(&mut self) -> Result<&[Vec<f64>]> {
         if !self.sens {
             self.ensure_factored()?;
             for k in 0..self.model.n_tendons() {
                 self.model
                     .tendon_gradient_into(k, &self.q, &mut self.g, &mut self.scratch);
-                let sk = &mut self.s[k];
-                for (si, gi) in sk.iter_mut().zip(&self.g) {
+                for (si, gi) in self.s[k].iter_mut().zip(&self.g) {
                     *si = -gi;
                 }
-                self.chol.solve_in_place(sk)?;
             }
+            let mut columns: Vec<&mut [f64]> = self.s.iter_mut().map(|c| &mut c[..]).collect();
+            self.chol.solve_columns(&mut columns)?;
             self.sens = true;
         }
         Ok(&self.s)
