@@ -651,34 +651,35 @@ impl<'m> ReducedEvaluator<'m> {
 
     /// Chord iterations with the factor in `chol`, accelerated by Anderson mixing
     /// ([`Anderson`]): a residual and a back-solve each, while they make progress (at most
-    /// 20, and 3 in a row without a new smallest residual end them). Not converged, `q_trial`
-    /// is left at the iterate of the smallest residual when it beat the start (`Improved`).
+    /// 20, and 3 in a row without a new smallest residual end them). Converged a thousand
+    /// times below the tolerance, or within it where progress stops (round-off); else
+    /// `q_trial` is left at the iterate of the smallest residual when it beat the start
+    /// (`Improved`).
     fn mixed_chord_trial(&mut self) -> Result<ChordOutcome> {
         self.mix.reset();
-        let (mut first, mut best, mut prev) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
-        let mut have_best = false;
+        let (mut first, mut best) = (f64::INFINITY, f64::INFINITY);
         let mut since_best = 0;
         for _ in 0..ANDERSON_ITERATIONS {
             let Some(rel) = self.trial_residual_at(false)? else {
                 break;
             };
-            // As in `chord_trial`: a thousand times below the tolerance, or at the tolerance
-            // where round-off stops the contraction.
-            if rel <= 1e-3 * self.rtol || (rel <= self.rtol && rel > 0.25 * prev) {
+            // Converged a thousand times below the tolerance, as in `chord_trial`; within the
+            // tolerance only where progress stops (after the loop).
+            if rel <= 1e-3 * self.rtol {
                 self.trial_residual = rel;
                 self.trial_kv = false;
                 return Ok(ChordOutcome::Converged);
             }
-            prev = rel;
             if first.is_infinite() {
                 first = rel;
             }
             if rel < best {
                 best = rel;
                 self.q_best.copy_from_slice(&self.q_trial);
-                have_best = true;
                 since_best = 0;
             } else {
+                // Mixed iterates do not fall monotonically: only three in a row without a new
+                // smallest residual mean no more progress.
                 since_best += 1;
                 if since_best == 3 {
                     break;
@@ -691,8 +692,14 @@ impl<'m> ReducedEvaluator<'m> {
             self.mix.step(&mut self.q_trial, &self.tmp);
             self.counters.chord_iterations += 1;
         }
-        if have_best && best < first {
+        if best < first || best <= self.rtol {
             self.q_trial.copy_from_slice(&self.q_best);
+        }
+        if best <= self.rtol {
+            self.trial_residual = best;
+            self.trial_kv = false;
+            Ok(ChordOutcome::Converged)
+        } else if best < first {
             Ok(ChordOutcome::Improved)
         } else {
             Ok(ChordOutcome::Worse)
