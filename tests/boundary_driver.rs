@@ -11,11 +11,13 @@
 //!   only on purpose: `SOFTREACH_REGENERATE=1 cargo test --release --test boundary_driver`.
 
 use nalgebra::Vector3;
+use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use softreach::workspace::boundary::{PointKind, PointLabel, compare, read_csv};
 use softreach::workspace::run::{
-    RunOptions, SolverKind, boundary_settings, reach, run_boundary_with, write_boundary_outputs,
+    BoundaryRun, RunOptions, SolverKind, boundary_settings, reach, run_boundary_with,
+    write_boundary_outputs,
 };
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -36,13 +38,12 @@ fn gap_filling_finds_the_arc_between_distant_boundary_points() {
     }
 }
 
-fn gap_filling_with(kind: SolverKind) {
-    let sc = Scenario::parse(ARC, None).unwrap();
-    let (model, _) = sc.build_model().unwrap();
-    let settings = boundary_settings(&sc, &model).unwrap();
+/// A whole boundary run of `sc` with `kind`, its counters printed.
+fn run_with(sc: &Scenario, model: &Model, kind: SolverKind) -> BoundaryRun {
+    let settings = boundary_settings(sc, model).unwrap();
     let run = run_boundary_with(
-        &sc,
-        &model,
+        sc,
+        model,
         settings,
         kind,
         &AtomicBool::new(false),
@@ -50,6 +51,13 @@ fn gap_filling_with(kind: SolverKind) {
     )
     .unwrap();
     println!("{}: {:?}", kind.as_str(), run.summary.counters);
+    run
+}
+
+fn gap_filling_with(kind: SolverKind) {
+    let sc = Scenario::parse(ARC, None).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    let run = run_with(&sc, &model, kind);
     let s = &run.summary;
     assert_eq!(s.counters.failed, 0, "{:?}", s.status_counts);
     assert!(
@@ -112,18 +120,8 @@ fn repeated_gaps_are_copied_not_solved() {
     sc.spec.rays.n_x = 4;
     let (model, _) = sc.build_model().unwrap();
     for kind in [SolverKind::Full, SolverKind::Reduced] {
-        let settings = boundary_settings(&sc, &model).unwrap();
-        let run = run_boundary_with(
-            &sc,
-            &model,
-            settings,
-            kind,
-            &AtomicBool::new(false),
-            |_, _, _| {},
-        )
-        .unwrap();
+        let run = run_with(&sc, &model, kind);
         let s = &run.summary;
-        println!("{}: {:?}", kind.as_str(), s.counters);
         assert_eq!(s.counters.failed, 0, "{:?}", s.status_counts);
         assert!(s.counters.gap_copies > 0, "{:?}", s.counters);
         assert_eq!(

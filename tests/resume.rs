@@ -38,6 +38,22 @@ fn run(
     .unwrap()
 }
 
+/// The error of resuming `sc` from `previous`, which must be refused.
+fn refused(sc: &Scenario, options: RunOptions, previous: &[BoundaryPoint]) -> softreach::Error {
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(sc, &model).unwrap();
+    resume_boundary(
+        sc,
+        &model,
+        settings,
+        options,
+        previous,
+        &AtomicBool::new(false),
+        |_, _, _| {},
+    )
+    .expect_err("the resume must be refused")
+}
+
 fn check(sc: &Scenario, options: RunOptions, stop_after: usize, tol: f64) {
     let (model, _) = sc.build_model().unwrap();
     let full = {
@@ -147,18 +163,7 @@ fn resuming_rows_of_another_sweep_is_refused() {
     sc.spec.rays.n_x = 3;
     let first = run(&sc, SolverKind::Reduced.into(), &[], 5);
     sc.spec.rays.n_z = 16;
-    let (model, _) = sc.build_model().unwrap();
-    let settings = boundary_settings(&sc, &model).unwrap();
-    let err = resume_boundary(
-        &sc,
-        &model,
-        settings,
-        SolverKind::Reduced,
-        &first.points,
-        &AtomicBool::new(false),
-        |_, _, _| {},
-    )
-    .unwrap_err();
+    let err = refused(&sc, SolverKind::Reduced.into(), &first.points);
     assert!(err.to_string().contains("cannot resume"), "{err}");
 }
 
@@ -288,18 +293,7 @@ fn resuming_a_finished_run_with_copied_gap_points_keeps_every_row() {
     let mut doctored = back.clone();
     let row = doctored.iter().position(|p| p.start == "copy").unwrap();
     doctored[row].v.x += 1e-3;
-    let (model, _) = sc.build_model().unwrap();
-    let settings = boundary_settings(&sc, &model).unwrap();
-    let err = resume_boundary(
-        &sc,
-        &model,
-        settings,
-        options,
-        &doctored,
-        &AtomicBool::new(false),
-        |_, _, _| {},
-    )
-    .expect_err("a doctored copied row must be refused");
+    let err = refused(&sc, options, &doctored);
     assert!(
         err.to_string().contains("targets another gap point"),
         "{err}"

@@ -246,21 +246,7 @@ impl SparseCholesky {
         }
         let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work_single, n, 1);
         let stack = MemStack::new(&mut self.mem);
-        if self.ldlt {
-            LdltRef::new(&self.symbolic, &self.l_single).solve_in_place_with_conj(
-                Conj::No,
-                rhs_mat,
-                Par::Seq,
-                stack,
-            );
-        } else {
-            LltRef::new(&self.symbolic, &self.l_single).solve_in_place_with_conj(
-                Conj::No,
-                rhs_mat,
-                Par::Seq,
-                stack,
-            );
-        }
+        solve_factor(&self.symbolic, &self.l_single, self.ldlt, rhs_mat, stack);
         for (&w, &old) in self.work_single.iter().zip(&self.perm) {
             rhs[old] = w as f64;
         }
@@ -300,21 +286,7 @@ impl SparseCholesky {
             }
             let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work[..n * k], n, k);
             let stack = MemStack::new(&mut self.mem);
-            if self.ldlt {
-                LdltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
-                    Conj::No,
-                    rhs_mat,
-                    Par::Seq,
-                    stack,
-                );
-            } else {
-                LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
-                    Conj::No,
-                    rhs_mat,
-                    Par::Seq,
-                    stack,
-                );
-            }
+            solve_factor(&self.symbolic, &self.l_values, self.ldlt, rhs_mat, stack);
             for (j, col) in block.iter_mut().enumerate() {
                 let w = &self.work[j * n..(j + 1) * n];
                 for (&wi, &old) in w.iter().zip(&self.perm) {
@@ -323,6 +295,22 @@ impl SparseCholesky {
             }
         }
         Ok(())
+    }
+}
+
+/// Solve with the numeric factor `values` (LDLᵀ or LLᵀ) of `symbolic`, in place, in the
+/// factor's precision.
+fn solve_factor<T: faer::traits::ComplexField>(
+    symbolic: &SymbolicCholesky<usize>,
+    values: &[T],
+    ldlt: bool,
+    rhs: MatMut<'_, T>,
+    stack: &mut MemStack,
+) {
+    if ldlt {
+        LdltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
+    } else {
+        LltRef::new(symbolic, values).solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
     }
 }
 
