@@ -96,6 +96,29 @@ impl Pattern {
         map
     }
 
+    /// Scatter map of a symmetric group matrix stored as its packed lower triangle (row `p`,
+    /// columns `0..=p`, at `p (p + 1) / 2 + q`): the slot of each local pair, or NONE when
+    /// either dof is fixed. A local pair whose global pair lies in the upper triangle goes to
+    /// its mirror's slot, so each global pair receives each symmetric contribution once. The
+    /// dofs of the group must be distinct (an element's).
+    pub fn scatter_map_lower(&self, group: &[u32]) -> Vec<u32> {
+        let k = group.len();
+        let mut map = Vec::with_capacity(k * (k + 1) / 2);
+        for p in 0..k {
+            for q in 0..=p {
+                let (a, b) = (group[p], group[q]);
+                debug_assert!(p == q || a == NONE || a != b, "repeated dof in a group");
+                map.push(if a == NONE || b == NONE {
+                    NONE
+                } else {
+                    self.slot(a as usize, b as usize)
+                        .expect("pattern built from the same groups") as u32
+                });
+            }
+        }
+        map
+    }
+
     /// y += A x for the symmetric matrix whose lower triangle is `values`.
     pub fn sym_mul_add(&self, values: &[f64], x: &[f64], y: &mut [f64]) {
         for j in 0..self.n {

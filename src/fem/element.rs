@@ -191,7 +191,15 @@ impl Elements {
 }
 
 /// Element matrix storage: `(3 n) × (3 n)` row-major, local dof order `3 a + i`.
-pub type ElementBuffer = [f64; MAX_DOFS * MAX_DOFS];
+pub type ElementBuffer = [f64; PACKED_DOFS];
+
+/// Values in the packed lower triangle of an `n × n` symmetric matrix.
+pub const fn packed(n: usize) -> usize {
+    n * (n + 1) / 2
+}
+
+/// Values in the packed lower triangle of the largest element matrix.
+pub const PACKED_DOFS: usize = packed(MAX_DOFS);
 
 impl<'a> Element<'a> {
     /// Rest volume (m³).
@@ -261,15 +269,18 @@ impl<'a> Element<'a> {
     }
 
     /// Adds `w_g Σ_kl T[(i,k),(j,l)] ∇N_a[k] ∇N_b[l]` for a 9×9 fourth-order tensor `T`
-    /// (layout `3 i + k`) into `out` (`n_dofs × n_dofs`, row-major). With `T = A` this is the
-    /// stiffness of point `g`; with `T = dA[H]` the directional derivative of the stiffness.
+    /// (layout `3 i + k`) with major symmetry (`T[(r, c)] = T[(c, r)]`, as every tangent of a
+    /// hyperelastic material and its directional derivative have) into `out`, the packed lower
+    /// triangle of the symmetric `n_dofs × n_dofs` matrix (row `p = 3 a + i`, columns
+    /// `0..=p`, at `p (p + 1) / 2 + q`). With `T = A` this is the stiffness of point `g`; with
+    /// `T = dA[H]` the directional derivative of the stiffness. Only the lower triangle is
+    /// computed: the upper one is its mirror.
     #[allow(non_snake_case)]
     pub fn accumulate_matrix(&self, g: usize, T: &SMatrix<f64, 9, 9>, out: &mut [f64]) {
         let grads = self.grads(g);
-        let nd = self.n_dofs();
         let w = self.weights[g];
         // Two stages: W[(3i+k), (3b+j)] = Σ_l T[(3i+k), (3j+l)] g_b[l], then
-        // K[(3a+i), (3b+j)] += w Σ_k g_a[k] W[(3i+k), (3b+j)].
+        // K[(3a+i), (3b+j)] += w Σ_k g_a[k] W[(3i+k), (3b+j)] for 3b+j ≤ 3a+i.
         let mut W = [[0.0f64; MAX_DOFS]; 9];
         for (r, wr) in W.iter_mut().enumerate() {
             for (b, gb) in grads.iter().enumerate() {
@@ -283,8 +294,10 @@ impl<'a> Element<'a> {
         for (a, grad) in grads.iter().enumerate() {
             let ga = grad * w;
             for i in 0..3 {
+                let p = 3 * a + i;
                 let (w0, w1, w2) = (&W[3 * i], &W[3 * i + 1], &W[3 * i + 2]);
-                let row = &mut out[(3 * a + i) * nd..(3 * a + i + 1) * nd];
+                let start = packed(p);
+                let row = &mut out[start..start + p + 1];
                 for (col, o) in row.iter_mut().enumerate() {
                     *o += ga[0] * w0[col] + ga[1] * w1[col] + ga[2] * w2[col];
                 }

@@ -25,7 +25,7 @@
 //! [`Element::accumulate_matrix`]: super::element::Element::accumulate_matrix
 
 use super::assembly::NONE;
-use super::element::{ElementBuffer, MAX_DOFS};
+use super::element::{ElementBuffer, PACKED_DOFS, packed};
 use super::material::MaterialModel;
 use super::model::{Model, ModelScratch};
 use crate::error::{Error, Result};
@@ -40,6 +40,8 @@ pub struct HessianScratch {
     pub model: ModelScratch,
     /// λ per node (zero on fixed nodes), one vector per node.
     pub dir: Vec<Vector3<f64>>,
+    /// The directions of [`Model::residual_hessian_form`] per node.
+    pub dirs: Vec<Vec<Vector3<f64>>>,
 }
 
 impl Model {
@@ -64,9 +66,9 @@ impl Model {
         // The linear model's tangent is constant: nothing to add (but inversion still counts).
         let constant_tangent = self.material.model == MaterialModel::Linear;
         let nd = self.element_dofs();
-        let mut block: ElementBuffer = [0.0; MAX_DOFS * MAX_DOFS];
+        let mut block: ElementBuffer = [0.0; PACKED_DOFS];
         'elements: for (e, el) in self.elements.iter().enumerate() {
-            let block = &mut block[..nd * nd];
+            let block = &mut block[..packed(nd)];
             let mut any = false;
             for g in 0..el.weights.len() {
                 let F = el.deformation_gradient(g, &s.model.d);
@@ -108,6 +110,108 @@ impl Model {
             }
         }
         Ok(())
+    }
+
+    /// The form `M[a][b] = d_aᵀ ∇²_qq (λᵀ r)(q; u) d_b` of the same matrix as
+    /// [`residual_hessian_into`](Self::residual_hessian_into) on a few directions `d_a`
+    /// ((n_free,) each), without assembling it: per quadrature point
+    /// `w_g vec(H_a)ᵀ dA[G(λ)] vec(H_b)` with `H_a = Σ_n d_{a,n} ⊗ ∇N_n`, plus the tendons'
+    /// `u_k d_aᵀ ∇³L_k[λ] d_b`. The reduced Hessian needs only this (three sensitivities on
+    /// the 3-tendon trunk), and it skips the element matrices and their scatter.
+    ///
+    /// Returns the symmetric `n_d × n_d` matrix (row-major). Errors with
+    /// [`Error::InvalidState`] naming the inverted elements (det F ≤ 0).
+    #[allow(non_snake_case)]
+    pub fn residual_hessian_form(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        lambda: &[f64],
+        directions: &[&[f64]],
+        s: &mut HessianScratch,
+    ) -> Result<Vec<f64>> {
+        let nd = directions.len();
+        self.update(q, &mut s.model);
+        self.displacements_into(lambda, &mut s.dir);
+        s.dirs.resize_with(nd, Vec::new);
+        for (field, d) in s.dirs.iter_mut().zip(directions) {
+            self.displacements_into(d, field);
+        }
+        let mut out = vec![0.0; nd * nd];
+        let mut bad = Vec::new();
+        let constant_tangent = self.material.model == MaterialModel::Linear;
+        let mut h = vec![[0.0f64; 9]; nd];
+        let mut th = vec![[0.0f64; 9]; nd];
+        'elements: for (e, el) in self.elements.iter().enumerate() {
+            for g in 0..el.weights.len() {
+                let F = el.deformation_gradient(g, &s.model.d);
+                if constant_tangent {
+                    if !(F.determinant() > 0.0) {
+                        bad.push(e);
+                        continue 'elements;
+                    }
+                    continue;
+                }
+                let G = el.displacement_gradient(g, &s.dir);
+                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
+                    bad.push(e);
+                    continue 'elements;
+                };
+                if G == Matrix3::zeros() {
+                    continue;
+                }
+                let w = el.weights[g];
+                for (ha, field) in h.iter_mut().zip(&s.dirs) {
+                    let H = el.displacement_gradient(g, field);
+                    for (r, v) in ha.iter_mut().enumerate() {
+                        *v = H[(r / 3, r % 3)];
+                    }
+                }
+                // T vec(H_b), then the dots with vec(H_a).
+                for (tb, hb) in th.iter_mut().zip(&h) {
+                    for (r, v) in tb.iter_mut().enumerate() {
+                        *v = (0..9).map(|c| dA[(r, c)] * hb[c]).sum();
+                    }
+                }
+                for a in 0..nd {
+                    for b in 0..=a {
+                        let v: f64 = h[a].iter().zip(&th[b]).map(|(x, y)| x * y).sum();
+                        out[a * nd + b] += w * v;
+                    }
+                }
+            }
+        }
+        if !bad.is_empty() {
+            return Err(Error::InvalidState {
+                message: "inverted element (det F <= 0)".into(),
+                element_ids: bad,
+            });
+        }
+        for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
+            if uk == 0.0 {
+                continue;
+            }
+            let t = &self.tendons[k];
+            for seg in 0..t.points.len().saturating_sub(1) {
+                t.for_each_segment_hessian_derivative(seg, &s.model.x, &s.dir, |na, nb, m| {
+                    for a in 0..nd {
+                        let xa = s.dirs[a][na];
+                        if xa == Vector3::zeros() {
+                            continue;
+                        }
+                        for b in 0..=a {
+                            out[a * nd + b] += uk * xa.dot(&(m * s.dirs[b][nb]));
+                        }
+                    }
+                });
+            }
+        }
+        for a in 0..nd {
+            for b in 0..a {
+                out[b * nd + a] = out[a * nd + b];
+            }
+        }
+        Ok(out)
     }
 
     /// Adds `scale · ∇³L_k[dir]` (the derivative of tendon `k`'s length Hessian along the node
@@ -286,6 +390,50 @@ max_tension = 2.0
                 assert!(rel < 1e-6, "{material}: rel {rel:e}");
             }
         }
+    }
+
+    #[test]
+    fn hessian_form_matches_the_assembled_hessian_on_its_directions() {
+        // The form on three directions against dᵀ H d with H assembled (itself checked
+        // against differences above): the same sums in another order, so round-off apart.
+        for material in ["stvk", "neo-hookean", "linear"] {
+            let m = model(material);
+            let n = m.n_free;
+            let (q, lambda, u) = (smooth(n, 1e-3, 0.0), smooth(n, 1.0, 3.0), [0.7, 1.3]);
+            let dirs = [smooth(n, 1.0, 1.0), smooth(n, 0.3, 7.0), smooth(n, 2.0, 11.0)];
+            let refs: Vec<&[f64]> = dirs.iter().map(|d| &d[..]).collect();
+            let mut s = HessianScratch::default();
+            let form = m
+                .residual_hessian_form(&q, &u, &lambda, &refs, &mut s)
+                .unwrap();
+            let mut hv = vec![0.0; m.pattern.nnz()];
+            m.residual_hessian_into(&q, &u, &lambda, &mut hv, &mut s)
+                .unwrap();
+            let mut scale = 0.0f64;
+            let mut worst = 0.0f64;
+            for b in 0..3 {
+                let mut y = vec![0.0; n];
+                m.pattern.sym_mul_add(&hv, &dirs[b], &mut y);
+                for a in 0..3 {
+                    let ex: f64 = dirs[a].iter().zip(&y).map(|(x, z)| x * z).sum();
+                    scale = scale.max(ex.abs());
+                    worst = worst.max((form[a * 3 + b] - ex).abs());
+                }
+            }
+            assert!(scale > 0.0, "{material}: the form is zero");
+            assert!(worst <= 1e-11 * scale, "{material}: {worst:e} of {scale:e}");
+        }
+        // Inverted elements are reported as by the assembly.
+        let m = model("neo-hookean");
+        let q: Vec<f64> = smooth(m.n_free, 0.5, 0.0);
+        let d = vec![1.0; m.n_free];
+        let e = m
+            .residual_hessian_form(&q, &[0.0, 0.0], &d, &[&d], &mut HessianScratch::default())
+            .unwrap_err();
+        assert!(
+            matches!(e, Error::InvalidState { ref element_ids, .. } if !element_ids.is_empty()),
+            "{e}"
+        );
     }
 
     #[test]

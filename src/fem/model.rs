@@ -10,7 +10,7 @@
 //! `K(q; u) = ∂f_int/∂q + Σ_k u_k ∇²L_k(q)` (symmetric: every load here is conservative).
 
 use super::assembly::{NONE, Pattern};
-use super::element::{ElementBuffer, Elements, MAX_DOFS};
+use super::element::{ElementBuffer, Elements, MAX_DOFS, PACKED_DOFS, packed};
 use super::material::Material;
 use crate::actuation::Tendon;
 use crate::error::{Error, Result};
@@ -188,9 +188,9 @@ impl Model {
             .chunks(nd)
             .chain(tendon_groups.iter().flatten().map(|g| g.as_slice()));
         let pattern = Pattern::from_groups(n_free, groups);
-        let mut elem_scatter = Vec::with_capacity(elements.len() * nd * nd);
+        let mut elem_scatter = Vec::with_capacity(elements.len() * packed(nd));
         for d in elem_dofs.chunks(nd) {
-            elem_scatter.extend(pattern.scatter_map(d));
+            elem_scatter.extend(pattern.scatter_map_lower(d));
         }
         let tendon_scatter = tendon_groups
             .iter()
@@ -298,14 +298,18 @@ impl Model {
         &self.elem_dofs[e * nd..(e + 1) * nd]
     }
 
-    /// Scatter map of element `e`: slot of local entry `(p, q)` at `p n_dofs + q`.
+    /// Scatter map of element `e`: slot of local entry `(p, q)`, `q ≤ p`, at
+    /// `p (p + 1) / 2 + q` (the packed lower triangle).
     pub(crate) fn elem_scatter(&self, e: usize) -> &[u32] {
-        let nd = self.element_dofs();
-        &self.elem_scatter[e * nd * nd..(e + 1) * nd * nd]
+        let m = packed(self.element_dofs());
+        &self.elem_scatter[e * m..(e + 1) * m]
     }
 
-    /// Adds the `n_dofs × n_dofs` element matrix `ke` of element `e` into `kv` (lower
-    /// triangle values in [`Model::pattern`] order).
+    /// Adds the symmetric element matrix of element `e`, its packed lower triangle `ke` (as
+    /// [`Element::accumulate_matrix`] writes it), into `kv` (lower triangle values in
+    /// [`Model::pattern`] order).
+    ///
+    /// [`Element::accumulate_matrix`]: super::element::Element::accumulate_matrix
     pub(crate) fn scatter_element_matrix(&self, e: usize, ke: &[f64], kv: &mut [f64]) {
         for (&slot, &v) in self.elem_scatter(e).iter().zip(ke) {
             if slot != NONE {
@@ -378,11 +382,11 @@ impl Model {
         let mut bad = Vec::new();
         let nd = self.element_dofs();
         let mut fe = [0.0; MAX_DOFS];
-        let mut ke: ElementBuffer = [0.0; MAX_DOFS * MAX_DOFS];
+        let mut ke: ElementBuffer = [0.0; PACKED_DOFS];
         'elements: for (e, el) in self.elements.iter().enumerate() {
             let fe = &mut fe[..nd];
             fe.iter_mut().for_each(|v| *v = 0.0);
-            let ke = &mut ke[..nd * nd];
+            let ke = &mut ke[..packed(nd)];
             if k_values.is_some() {
                 ke.iter_mut().for_each(|v| *v = 0.0);
             }

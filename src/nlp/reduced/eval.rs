@@ -140,7 +140,6 @@ pub struct ReducedEvaluator<'m> {
     kv: Vec<f64>,
     g: Vec<f64>,
     mu: Vec<f64>,
-    hv: Vec<f64>,
     tmp: Vec<f64>,
     scratch: ModelScratch,
     hscratch: HessianScratch,
@@ -218,7 +217,6 @@ impl<'m> ReducedEvaluator<'m> {
             kv: vec![0.0; model.pattern.nnz()],
             g: vec![0.0; n],
             mu: vec![0.0; n],
-            hv: vec![0.0; model.pattern.nnz()],
             tmp: vec![0.0; n],
             scratch: ModelScratch::default(),
             hscratch: HessianScratch::default(),
@@ -898,22 +896,19 @@ impl<'m> ReducedEvaluator<'m> {
         self.chol.solve_in_place(&mut self.mu)?;
         self.counters.hessians += 1;
         let model = self.model;
-        model.residual_hessian_into(
+        // Sᵀ R[μ] S as a form on the sensitivities (R is never assembled).
+        let directions: Vec<&[f64]> = self.s.iter().map(|c| &c[..]).collect();
+        let form = model.residual_hessian_form(
             &self.q,
             &self.u,
             &self.mu,
-            &mut self.hv,
+            &directions,
             &mut self.hscratch,
         )?;
         let mut h = j.transpose() * &j;
-        for b in 0..nu {
-            // R[μ] S_b.
-            self.tmp.iter_mut().for_each(|x| *x = 0.0);
-            model
-                .pattern
-                .sym_mul_add(&self.hv, &self.s[b], &mut self.tmp);
-            for a in 0..nu {
-                h[(a, b)] += dot(&self.s[a], &self.tmp);
+        for a in 0..nu {
+            for b in 0..nu {
+                h[(a, b)] += form[a * nu + b];
             }
         }
         for k in 0..nu {
