@@ -733,10 +733,17 @@ fn a_cpu_time_limit_stops_the_solve() {
         max_cpu_time: Some(1e-9),
         ..Default::default()
     };
-    let sol = IpoptSolver::new(&options)
-        .unwrap()
-        .solve(&mut Hs071::default())
-        .unwrap();
+    // Ipopt reads the process's CPU time, whose clock may tick coarsely: HS071 alone can
+    // finish inside one tick, so each objective evaluation here burns 5 ms of CPU first.
+    let mut nlp = tweak(|h: &mut Hs071, x: &[f64]| {
+        let t0 = std::time::Instant::now();
+        let mut spin = 0u64;
+        while t0.elapsed() < std::time::Duration::from_millis(5) {
+            spin = std::hint::black_box(spin.wrapping_add(1));
+        }
+        h.objective(x)
+    });
+    let sol = IpoptSolver::new(&options).unwrap().solve(&mut nlp).unwrap();
     assert_eq!(sol.status, IpoptStatus::MaximumCpuTimeExceeded);
     assert!(sol.status.is_limit());
 }
