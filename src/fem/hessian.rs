@@ -25,7 +25,7 @@
 //! [`Element::accumulate_matrix`]: super::element::Element::accumulate_matrix
 
 use super::assembly::NONE;
-use super::element::{ElementBuffer, PACKED_DOFS, packed};
+use super::element::{ElementBuffer, MAX_DOFS, PACKED_DOFS, packed};
 use super::material::MaterialModel;
 use super::model::{Model, ModelScratch};
 use crate::error::{Error, Result};
@@ -214,6 +214,93 @@ impl Model {
         Ok(out)
     }
 
+    /// `out = ∇²_qq r(q; u)[d, d]` (overwritten; (n_free,), newtons per unit of d squared): the second
+    /// directional derivative of the equilibrium residual along `d` ((n_free,)), that is
+    /// `d²/dε² r(q + ε d; u)` at ε = 0. Per quadrature point the stress `dA[G] vec(G)` with
+    /// `G = Σ_n d_n ⊗ ∇N_n`, spread like the internal force, plus the tendons'
+    /// `u_k ∇³L_k[d, d]`. The second-order term of the equilibrium path `q(u)`
+    /// (`q'' = −K⁻¹ (r_qq[S δ, S δ] + 2 Σ_k δ_k ∇²L_k S δ)` along a tension step δ) needs it.
+    ///
+    /// Errors with [`Error::InvalidState`] naming the inverted elements (det F ≤ 0).
+    #[allow(non_snake_case)]
+    pub fn residual_second_derivative_into(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        d: &[f64],
+        out: &mut [f64],
+        s: &mut HessianScratch,
+    ) -> Result<()> {
+        self.update(q, &mut s.model);
+        self.displacements_into(d, &mut s.dir);
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let mut bad = Vec::new();
+        let constant_tangent = self.material.model == MaterialModel::Linear;
+        let nd = self.element_dofs();
+        let mut fe = [0.0; MAX_DOFS];
+        'elements: for (e, el) in self.elements.iter().enumerate() {
+            let fe = &mut fe[..nd];
+            fe.iter_mut().for_each(|v| *v = 0.0);
+            let mut any = false;
+            for g in 0..el.weights.len() {
+                let F = el.deformation_gradient(g, &s.model.d);
+                if constant_tangent {
+                    if !(F.determinant() > 0.0) {
+                        bad.push(e);
+                        continue 'elements;
+                    }
+                    continue;
+                }
+                let G = el.displacement_gradient(g, &s.dir);
+                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
+                    bad.push(e);
+                    continue 'elements;
+                };
+                if G == Matrix3::zeros() {
+                    continue;
+                }
+                let P2 = Matrix3::from_fn(|i, k| {
+                    let r = 3 * i + k;
+                    (0..9).map(|c| dA[(r, c)] * G[(c / 3, c % 3)]).sum()
+                });
+                el.accumulate_forces(g, &P2, fe);
+                any = true;
+            }
+            if any {
+                for (&dof, &f) in self.elem_dofs(e).iter().zip(fe.iter()) {
+                    if dof != NONE {
+                        out[dof as usize] += f;
+                    }
+                }
+            }
+        }
+        if !bad.is_empty() {
+            return Err(Error::InvalidState {
+                message: "inverted element (det F <= 0)".into(),
+                element_ids: bad,
+            });
+        }
+        let dof_map = &self.dof_map;
+        for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
+            if uk == 0.0 {
+                continue;
+            }
+            let t = &self.tendons[k];
+            for seg in 0..t.points.len().saturating_sub(1) {
+                t.for_each_segment_hessian_derivative(seg, &s.model.x, &s.dir, |na, nb, m| {
+                    let v = uk * (m * s.dir[nb]);
+                    for i in 0..3 {
+                        let dof = dof_map[3 * na + i];
+                        if dof != NONE {
+                            out[dof as usize] += v[i];
+                        }
+                    }
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Adds `scale · ∇³L_k[dir]` (the derivative of tendon `k`'s length Hessian along the node
     /// field `dir`) into `hv` (lower triangle, [`Model::pattern`] order). `x`: node positions.
     pub fn accumulate_tendon_hessian_derivative(
@@ -400,7 +487,11 @@ max_tension = 2.0
             let m = model(material);
             let n = m.n_free;
             let (q, lambda, u) = (smooth(n, 1e-3, 0.0), smooth(n, 1.0, 3.0), [0.7, 1.3]);
-            let dirs = [smooth(n, 1.0, 1.0), smooth(n, 0.3, 7.0), smooth(n, 2.0, 11.0)];
+            let dirs = [
+                smooth(n, 1.0, 1.0),
+                smooth(n, 0.3, 7.0),
+                smooth(n, 2.0, 11.0),
+            ];
             let refs: Vec<&[f64]> = dirs.iter().map(|d| &d[..]).collect();
             let mut s = HessianScratch::default();
             let form = m
@@ -434,6 +525,39 @@ max_tension = 2.0
             matches!(e, Error::InvalidState { ref element_ids, .. } if !element_ids.is_empty()),
             "{e}"
         );
+    }
+
+    #[test]
+    fn residual_second_derivative_matches_differences_of_the_tangent() {
+        // d/dε K(q + ε d) d at ε = 0 by central differences of the assembled tangent.
+        for material in ["stvk", "neo-hookean", "linear"] {
+            let m = model(material);
+            let n = m.n_free;
+            let (q, d, u) = (smooth(n, 1e-3, 0.0), smooth(n, 1e-3, 5.0), [0.7, 1.3]);
+            let mut exact = vec![0.0; n];
+            m.residual_second_derivative_into(
+                &q,
+                &u,
+                &d,
+                &mut exact,
+                &mut HessianScratch::default(),
+            )
+            .unwrap();
+            let h = 1e-4;
+            let kd = |sign: f64| {
+                let qp: Vec<f64> = q.iter().zip(&d).map(|(a, b)| a + sign * h * b).collect();
+                let k = tangent(&m, &qp, &u);
+                let mut y = vec![0.0; n];
+                m.pattern.sym_mul_add(&k, &d, &mut y);
+                y
+            };
+            let (yp, ym) = (kd(1.0), kd(-1.0));
+            let diff: Vec<f64> = (0..n)
+                .map(|i| (yp[i] - ym[i]) / (2.0 * h) - exact[i])
+                .collect();
+            let rel = norm(&diff) / norm(&exact);
+            assert!(norm(&exact) > 0.0 && rel < 1e-6, "{material}: rel {rel:e}");
+        }
     }
 
     #[test]
