@@ -319,10 +319,12 @@ fn a_step_plain_newton_cannot_take_needs_no_fallback() {
     );
 }
 
-/// Walking along an edge of the tension box (as the sweep's rays do), the trial's predictor is
-/// bent by the curvature of the path seen at the previous base point: the next step of the
-/// walk then converges with fewer factorizations than from the straight predictor alone, to
-/// the same equilibrium as a solve from rest.
+/// Walking along an edge of the tension box (as the sweep's rays do). Without the second-order
+/// predictor, the trial's predictor is bent by the curvature of the path seen at the previous
+/// base point: the next step of the walk then converges with fewer factorizations than from the
+/// straight predictor alone. With it (the default), the second-order Taylor predictor is taken
+/// and does at least as well as the bent one. Every way reaches the equilibrium a solve from
+/// rest finds.
 #[test]
 fn a_walk_along_an_edge_bends_its_predictor_with_the_paths_curvature() {
     let model = scenario_model("trunk-3-tendons.toml");
@@ -331,32 +333,54 @@ fn a_walk_along_an_edge_bends_its_predictor_with_the_paths_curvature() {
         [100.0, 25.91, 0.0],
         [100.0, 40.19, 0.0],
     );
-    // With history: u0 -> u1 accepted, then the step to u2.
-    let mut ev = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
-    assert!(ev.set_base_from_rest(&u0).unwrap());
-    ev.sensitivities().unwrap();
-    assert!(ev.trial(&u1).unwrap());
-    ev.accept();
-    ev.sensitivities().unwrap();
-    let before = ev.counters;
-    assert!(ev.trial(&u2).unwrap());
-    let with = ev.counters;
-    let p_with = ev.trial_effector().unwrap();
-    // Without: the base at u1 from rest, the same step.
+    let p_rest = tip(&model, &u2);
+    // With history: u0 -> u1 accepted, then the step to u2 (factorizations, counters).
+    let walk = |second_order: bool| {
+        let mut ev = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
+        ev.set_second_order(second_order);
+        assert!(ev.set_base_from_rest(&u0).unwrap());
+        ev.sensitivities().unwrap();
+        assert!(ev.trial(&u1).unwrap());
+        ev.accept();
+        ev.sensitivities().unwrap();
+        let before = ev.counters;
+        assert!(ev.trial(&u2).unwrap());
+        let p = ev.trial_effector().unwrap();
+        assert!((p - p_rest).norm() < 1e-8, "{p:?} vs {p_rest:?}");
+        let c = ev.counters;
+        (
+            c.factorizations - before.factorizations,
+            c.curved - before.curved,
+            c.quadratic - before.quadratic,
+            ev,
+        )
+    };
+    let (f_curved, curved, quadratic, _) = walk(false);
+    assert_eq!((curved, quadratic), (1, 0), "the predictor was not bent");
+    let (f_taylor, curved, quadratic, mut ev) = walk(true);
+    assert_eq!(
+        (curved, quadratic),
+        (0, 1),
+        "the Taylor predictor was not taken"
+    );
+    // Without history, first-order only: the base at u1 from rest, the same step.
     let mut fresh = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
+    fresh.set_second_order(false);
     assert!(fresh.set_base_from_rest(&u1).unwrap());
     fresh.sensitivities().unwrap();
     let b0 = fresh.counters;
     assert!(fresh.trial(&u2).unwrap());
     let without = fresh.counters;
-    let f_with = with.factorizations - before.factorizations;
-    let f_without = without.factorizations - b0.factorizations;
-    println!("factorizations: curved predictor {f_with}, straight {f_without}");
-    assert_eq!(with.curved - before.curved, 1, "the predictor was not bent");
+    let p_without = fresh.trial_effector().unwrap();
+    assert!((p_without - p_rest).norm() < 1e-8);
     assert_eq!(without.curved - b0.curved, 0);
-    assert!(f_with < f_without, "{f_with} vs {f_without}");
-    let p_rest = tip(&model, &u2);
-    assert!((p_with - p_rest).norm() < 1e-8, "{p_with:?} vs {p_rest:?}");
+    assert_eq!(without.quadratic - b0.quadratic, 0);
+    let f_straight = without.factorizations - b0.factorizations;
+    println!(
+        "factorizations: straight {f_straight}, curved predictor {f_curved}, Taylor predictor {f_taylor}"
+    );
+    assert!(f_curved < f_straight, "{f_curved} vs {f_straight}");
+    assert!(f_taylor <= f_curved, "{f_taylor} vs {f_curved}");
     // A jump off the line is not bent.
     ev.accept();
     ev.sensitivities().unwrap();

@@ -25,11 +25,11 @@
 //! [`Element::accumulate_matrix`]: super::element::Element::accumulate_matrix
 
 use super::assembly::NONE;
-use super::element::{ElementBuffer, MAX_DOFS, PACKED_DOFS, packed};
+use super::element::{Element, ElementBuffer, MAX_DOFS, PACKED_DOFS, packed};
 use super::material::MaterialModel;
 use super::model::{Model, ModelScratch};
 use crate::error::{Error, Result};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 
 /// Scratch for the second-order evaluations: node positions and displacements at `q`, and
 /// the multipliers as node vectors. Owned by the caller so repeated evaluations do not
@@ -62,48 +62,24 @@ impl Model {
         self.update(q, &mut s.model);
         self.displacements_into(lambda, &mut s.dir);
         hv.iter_mut().for_each(|v| *v = 0.0);
-        let mut bad = Vec::new();
-        // The linear model's tangent is constant: nothing to add (but inversion still counts).
-        let constant_tangent = self.material.model == MaterialModel::Linear;
         let nd = self.element_dofs();
         let mut block: ElementBuffer = [0.0; PACKED_DOFS];
-        'elements: for (e, el) in self.elements.iter().enumerate() {
-            let block = &mut block[..packed(nd)];
-            let mut any = false;
-            for g in 0..el.weights.len() {
-                let F = el.deformation_gradient(g, &s.model.d);
-                if constant_tangent {
-                    if !(F.determinant() > 0.0) {
-                        bad.push(e);
-                        continue 'elements;
-                    }
-                    continue;
-                }
-                // G = Σ_a λ_a ⊗ ∇N_a, the same difference form as the displacement gradient.
-                let G = el.displacement_gradient(g, &s.dir);
-                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
-                    bad.push(e);
-                    continue 'elements;
-                };
-                if G == Matrix3::zeros() {
-                    continue;
-                }
+        let mut any = false;
+        self.for_each_tangent_derivative(&s.model.d, &s.dir, |e, el, point| match point {
+            Some((g, _, dA)) => {
                 if !any {
-                    block.iter_mut().for_each(|v| *v = 0.0);
+                    block[..packed(nd)].iter_mut().for_each(|v| *v = 0.0);
                     any = true;
                 }
-                el.accumulate_matrix(g, &dA, block);
+                el.accumulate_matrix(g, dA, &mut block[..packed(nd)]);
             }
-            if any {
-                self.scatter_element_matrix(e, block, hv);
+            None => {
+                if any {
+                    self.scatter_element_matrix(e, &block[..packed(nd)], hv);
+                }
+                any = false;
             }
-        }
-        if !bad.is_empty() {
-            return Err(Error::InvalidState {
-                message: "inverted element (det F <= 0)".into(),
-                element_ids: bad,
-            });
-        }
+        })?;
         for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
             if uk != 0.0 {
                 self.accumulate_tendon_hessian_derivative(k, &s.model.x, &s.dir, uk, hv);
@@ -138,55 +114,33 @@ impl Model {
             self.displacements_into(d, field);
         }
         let mut out = vec![0.0; nd * nd];
-        let mut bad = Vec::new();
-        let constant_tangent = self.material.model == MaterialModel::Linear;
         let mut h = vec![[0.0f64; 9]; nd];
         let mut th = vec![[0.0f64; 9]; nd];
-        'elements: for (e, el) in self.elements.iter().enumerate() {
-            for g in 0..el.weights.len() {
-                let F = el.deformation_gradient(g, &s.model.d);
-                if constant_tangent {
-                    if !(F.determinant() > 0.0) {
-                        bad.push(e);
-                        continue 'elements;
-                    }
-                    continue;
-                }
-                let G = el.displacement_gradient(g, &s.dir);
-                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
-                    bad.push(e);
-                    continue 'elements;
-                };
-                if G == Matrix3::zeros() {
-                    continue;
-                }
-                let w = el.weights[g];
-                for (ha, field) in h.iter_mut().zip(&s.dirs) {
-                    let H = el.displacement_gradient(g, field);
-                    for (r, v) in ha.iter_mut().enumerate() {
-                        *v = H[(r / 3, r % 3)];
-                    }
-                }
-                // T vec(H_b), then the dots with vec(H_a).
-                for (tb, hb) in th.iter_mut().zip(&h) {
-                    for (r, v) in tb.iter_mut().enumerate() {
-                        *v = (0..9).map(|c| dA[(r, c)] * hb[c]).sum();
-                    }
-                }
-                for a in 0..nd {
-                    for b in 0..=a {
-                        let v: f64 = h[a].iter().zip(&th[b]).map(|(x, y)| x * y).sum();
-                        out[a * nd + b] += w * v;
-                    }
+        let dirs = &s.dirs;
+        self.for_each_tangent_derivative(&s.model.d, &s.dir, |_, el, point| {
+            let Some((g, _, dA)) = point else {
+                return;
+            };
+            let w = el.weights[g];
+            for (ha, field) in h.iter_mut().zip(dirs) {
+                let H = el.displacement_gradient(g, field);
+                for (r, v) in ha.iter_mut().enumerate() {
+                    *v = H[(r / 3, r % 3)];
                 }
             }
-        }
-        if !bad.is_empty() {
-            return Err(Error::InvalidState {
-                message: "inverted element (det F <= 0)".into(),
-                element_ids: bad,
-            });
-        }
+            // T vec(H_b), then the dots with vec(H_a).
+            for (tb, hb) in th.iter_mut().zip(&h) {
+                for (r, v) in tb.iter_mut().enumerate() {
+                    *v = (0..9).map(|c| dA[(r, c)] * hb[c]).sum();
+                }
+            }
+            for a in 0..nd {
+                for b in 0..=a {
+                    let v: f64 = h[a].iter().zip(&th[b]).map(|(x, y)| x * y).sum();
+                    out[a * nd + b] += w * v;
+                }
+            }
+        })?;
         for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
             if uk == 0.0 {
                 continue;
@@ -234,52 +188,32 @@ impl Model {
         self.update(q, &mut s.model);
         self.displacements_into(d, &mut s.dir);
         out.iter_mut().for_each(|v| *v = 0.0);
-        let mut bad = Vec::new();
-        let constant_tangent = self.material.model == MaterialModel::Linear;
         let nd = self.element_dofs();
         let mut fe = [0.0; MAX_DOFS];
-        'elements: for (e, el) in self.elements.iter().enumerate() {
-            let fe = &mut fe[..nd];
-            fe.iter_mut().for_each(|v| *v = 0.0);
-            let mut any = false;
-            for g in 0..el.weights.len() {
-                let F = el.deformation_gradient(g, &s.model.d);
-                if constant_tangent {
-                    if !(F.determinant() > 0.0) {
-                        bad.push(e);
-                        continue 'elements;
-                    }
-                    continue;
-                }
-                let G = el.displacement_gradient(g, &s.dir);
-                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
-                    bad.push(e);
-                    continue 'elements;
-                };
-                if G == Matrix3::zeros() {
-                    continue;
+        let mut any = false;
+        self.for_each_tangent_derivative(&s.model.d, &s.dir, |e, el, point| match point {
+            Some((g, G, dA)) => {
+                if !any {
+                    fe[..nd].iter_mut().for_each(|v| *v = 0.0);
+                    any = true;
                 }
                 let P2 = Matrix3::from_fn(|i, k| {
                     let r = 3 * i + k;
                     (0..9).map(|c| dA[(r, c)] * G[(c / 3, c % 3)]).sum()
                 });
-                el.accumulate_forces(g, &P2, fe);
-                any = true;
+                el.accumulate_forces(g, &P2, &mut fe[..nd]);
             }
-            if any {
-                for (&dof, &f) in self.elem_dofs(e).iter().zip(fe.iter()) {
-                    if dof != NONE {
-                        out[dof as usize] += f;
+            None => {
+                if any {
+                    for (&dof, &f) in self.elem_dofs(e).iter().zip(&fe[..nd]) {
+                        if dof != NONE {
+                            out[dof as usize] += f;
+                        }
                     }
                 }
+                any = false;
             }
-        }
-        if !bad.is_empty() {
-            return Err(Error::InvalidState {
-                message: "inverted element (det F <= 0)".into(),
-                element_ids: bad,
-            });
-        }
+        })?;
         let dof_map = &self.dof_map;
         for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
             if uk == 0.0 {
@@ -299,6 +233,54 @@ impl Model {
             }
         }
         Ok(())
+    }
+
+    /// The loop the second-order terms share: at every quadrature point of every element where
+    /// the direction field `dir` (per node) has a non-zero gradient `G = Σ_n dir_n ⊗ ∇N_n`,
+    /// `visit(e, el, Some((g, G, dA)))` with `dA = dA(F)[G]` the directional derivative of the
+    /// material tangent at the displacements `d`; then `visit(e, el, None)` once the element's
+    /// points are done. The linear material's tangent is constant: nothing is visited, but
+    /// inversion still counts. Errors with [`Error::InvalidState`] naming the inverted elements
+    /// (det F ≤ 0).
+    #[allow(non_snake_case)]
+    fn for_each_tangent_derivative(
+        &self,
+        d: &[Vector3<f64>],
+        dir: &[Vector3<f64>],
+        mut visit: impl FnMut(usize, &Element<'_>, Option<(usize, &Matrix3<f64>, &SMatrix<f64, 9, 9>)>),
+    ) -> Result<()> {
+        let mut bad = Vec::new();
+        let constant_tangent = self.material.model == MaterialModel::Linear;
+        'elements: for (e, el) in self.elements.iter().enumerate() {
+            for g in 0..el.weights.len() {
+                let F = el.deformation_gradient(g, d);
+                if constant_tangent {
+                    if !(F.determinant() > 0.0) {
+                        bad.push(e);
+                        continue 'elements;
+                    }
+                    continue;
+                }
+                // G = Σ_a dir_a ⊗ ∇N_a, the same difference form as the displacement gradient.
+                let G = el.displacement_gradient(g, dir);
+                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
+                    bad.push(e);
+                    continue 'elements;
+                };
+                if G != Matrix3::zeros() {
+                    visit(e, &el, Some((g, &G, &dA)));
+                }
+            }
+            visit(e, &el, None);
+        }
+        if bad.is_empty() {
+            Ok(())
+        } else {
+            Err(Error::InvalidState {
+                message: "inverted element (det F <= 0)".into(),
+                element_ids: bad,
+            })
+        }
     }
 
     /// Adds `scale · ∇³L_k[dir]` (the derivative of tendon `k`'s length Hessian along the node

@@ -134,6 +134,8 @@ pub struct ReducedEvaluator<'m> {
     factored: bool,
     // `s` holds dq/du at the base.
     sens: bool,
+    // Whether trials may start from the second-order Taylor predictor.
+    second_order: bool,
     s: Vec<Vec<f64>>,
     // The last trial.
     u_trial: Vec<f64>,
@@ -214,6 +216,7 @@ impl<'m> ReducedEvaluator<'m> {
             kv_base: false,
             factored: false,
             sens: false,
+            second_order: true,
             s: vec![vec![0.0; n]; nu],
             u_trial: vec![0.0; nu],
             q_trial: vec![0.0; n],
@@ -254,6 +257,12 @@ impl<'m> ReducedEvaluator<'m> {
             .map(|((x, y), r)| ((x - y) / r).powi(2))
             .sum::<f64>()
             .sqrt()
+    }
+
+    /// Whether trial points may start from the second-order Taylor predictor (default true).
+    /// Off leaves the first-order and curved predictors, as before it existed: for comparison.
+    pub fn set_second_order(&mut self, on: bool) {
+        self.second_order = on;
     }
 
     /// Whether a base point is set.
@@ -497,11 +506,12 @@ impl<'m> ReducedEvaluator<'m> {
     /// [`second_order_term`]: Self::second_order_term
     fn curved_predictor(&mut self, u: &[f64]) -> Result<()> {
         let dn = self.tension_distance(u, &self.u);
-        if dn == 0.0 || (self.history.is_empty() && !self.factored) {
+        let taylor = self.factored && self.second_order;
+        if dn == 0.0 || (self.history.is_empty() && !taylor) {
             return Ok(());
         }
         // The Taylor term ½ q''[d, d] at the base, from its factor (see `second_order_term`).
-        let quadratic = if self.factored {
+        let quadratic = if taylor {
             self.second_order_term(u)?
         } else {
             None
