@@ -11,47 +11,39 @@ use std::sync::atomic::{AtomicBool, Ordering};
 mod common;
 use common::ARC;
 
+/// Resume `sc` from `previous` (nothing: a fresh run), as the CLI's `--resume` does.
+fn resume(
+    sc: &Scenario,
+    options: RunOptions,
+    previous: &[BoundaryPoint],
+    stop: &AtomicBool,
+    progress: impl FnMut(usize, usize, &BoundaryPoint),
+) -> softreach::Result<BoundaryRun> {
+    let (model, _) = sc.build_model().unwrap();
+    let settings = boundary_settings(sc, &model).unwrap();
+    resume_boundary(sc, &model, settings, options, previous, stop, progress)
+}
+
+/// Resume `sc` from `previous`, interrupted once `stop_after` points are done.
 fn run(
     sc: &Scenario,
     options: RunOptions,
     previous: &[BoundaryPoint],
     stop_after: usize,
 ) -> BoundaryRun {
-    let (model, _) = sc.build_model().unwrap();
-    let settings = boundary_settings(sc, &model).unwrap();
     let stop = AtomicBool::new(false);
-    let mut seen = 0;
-    resume_boundary(
-        sc,
-        &model,
-        settings,
-        options,
-        previous,
-        &stop,
-        |done, _, _| {
-            seen += 1;
-            if done >= stop_after {
-                stop.store(true, Ordering::Relaxed);
-            }
-        },
-    )
+    resume(sc, options, previous, &stop, |done, _, _| {
+        if done >= stop_after {
+            stop.store(true, Ordering::Relaxed);
+        }
+    })
     .unwrap()
 }
 
 /// The error of resuming `sc` from `previous`, which must be refused.
 fn refused(sc: &Scenario, options: RunOptions, previous: &[BoundaryPoint]) -> softreach::Error {
-    let (model, _) = sc.build_model().unwrap();
-    let settings = boundary_settings(sc, &model).unwrap();
-    resume_boundary(
-        sc,
-        &model,
-        settings,
-        options,
-        previous,
-        &AtomicBool::new(false),
-        |_, _, _| {},
-    )
-    .expect_err("the resume must be refused")
+    resume(sc, options, previous, &AtomicBool::new(false), |_, _, _| {})
+        .expect_err("the resume must be refused")
 }
 
 fn check(sc: &Scenario, options: RunOptions, stop_after: usize, tol: f64) {
