@@ -20,6 +20,15 @@
 
 use nalgebra::{DMatrix, DVector};
 
+/// Differences kept by the chord iterations' mixing, in the static solver and in the reduced
+/// evaluator's trials (measured on the 3-tendon trunk: depth 4 and 8 within 2 % of 6; see
+/// `nlp::reduced::eval`).
+pub const DEPTH: usize = 6;
+
+/// Mixed iterates do not fall monotonically: only this many iterations in a row without a new
+/// smallest residual mean that the mixing makes no more progress.
+pub const STALL: usize = 3;
+
 /// Anderson mixing state: the last `depth` differences of iterates and corrections.
 #[derive(Debug, Clone)]
 pub struct Anderson {

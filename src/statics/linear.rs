@@ -11,9 +11,6 @@
 use crate::error::{Error, Result};
 use crate::fem::assembly::Pattern;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-
-/// Right-hand sides solved together by [`SparseCholesky::solve_columns`].
-const BLOCK: usize = 8;
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
@@ -22,6 +19,9 @@ use faer::sparse::linalg::cholesky::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
+
+/// Right-hand sides solved together by [`SparseCholesky::solve_columns`].
+const BLOCK: usize = 8;
 
 /// Sparse Cholesky (LLᵀ) of a symmetric positive definite matrix with a fixed pattern.
 pub struct SparseCholesky {

@@ -17,7 +17,7 @@
 //! that solution carried over to its own nodes ([`crate::fem::coarse`]); if that fails, the
 //! solve goes on from rest as without one.
 
-use super::anderson::Anderson;
+use super::anderson::{self, Anderson};
 use super::linear::SparseCholesky;
 use crate::error::{Error, Result};
 use crate::fem::model::{Model, ModelScratch, norm};
@@ -32,8 +32,6 @@ const CHORD_CONTRACTION: f64 = 0.1;
 const COARSE_RTOL: f64 = 1e-6;
 /// Most chord steps after one factorization.
 const MAX_CHORD_STEPS: usize = 20;
-/// Differences kept by the Anderson mixing of the chord steps.
-const ANDERSON_DEPTH: usize = 6;
 
 /// Settings of the equilibrium solver (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -190,7 +188,7 @@ impl StaticSolver {
             r_trial: vec![0.0; n],
             scratch: ModelScratch::default(),
             chord_steps: 0,
-            mix: Anderson::new(n, ANDERSON_DEPTH),
+            mix: Anderson::new(n, anderson::DEPTH),
             coarse,
         })
     }
@@ -592,7 +590,7 @@ impl StaticSolver {
                 }
             } else {
                 since_best += 1;
-                if since_best == 3 {
+                if since_best == anderson::STALL {
                     break;
                 }
             }

@@ -563,10 +563,10 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// two boundary points.
     /// A repeated gap's targets are those of the gap it repeats.
     pub fn gap_target(&self, gap: usize, sample: usize) -> Vector3<f64> {
-        let g = self.gaps[gap];
         if let Some((i, k)) = self.repeated_sample(gap, sample) {
             return self.gap_target(i, k);
         }
+        let g = self.gaps[gap];
         let (pa, pb) = (self.points[g.a].p, self.points[g.b].p);
         let f = (sample + 1) as f64 / (self.settings.gap_samples + 1) as f64;
         pa + (pb - pa) * f

@@ -30,7 +30,7 @@ use std::sync::Arc;
 use crate::error::{Error, Result};
 use crate::fem::hessian::HessianScratch;
 use crate::fem::model::{Model, ModelScratch, norm};
-use crate::statics::anderson::Anderson;
+use crate::statics::anderson::{self, Anderson};
 use crate::statics::linear::SparseCholesky;
 use crate::statics::{Equilibrium, NewtonSettings, Start, StaticSolver};
 
@@ -69,12 +69,11 @@ pub struct EvalCounters {
     pub quadratic: usize,
 }
 
-/// Anderson mixing of the trials' chord iterations: differences kept, and iterations at most.
-/// Measured on the 3-tendon trunk's first great circle (one thread): depth 6 and 20
-/// iterations, 274 factorizations and 33.3 s against 394 and 41.1 s with plain chord steps;
-/// depth 4 / 15 and 8 / 30 within 2 % of that. With the mixing also after each trial Newton
-/// step: 181 factorizations, 28.7 s.
-const ANDERSON_DEPTH: usize = 6;
+/// Anderson mixing of the trials' chord iterations ([`anderson::DEPTH`] differences kept):
+/// iterations at most. Measured on the 3-tendon trunk's first great circle (one thread):
+/// depth 6 and 20 iterations, 274 factorizations and 33.3 s against 394 and 41.1 s with plain
+/// chord steps; depth 4 / 15 and 8 / 30 within 2 % of that. With the mixing also after each
+/// trial Newton step: 181 factorizations, 28.7 s.
 const ANDERSON_ITERATIONS: usize = 20;
 
 /// Earlier base points kept for the curved predictor.
@@ -192,7 +191,7 @@ impl<'m> ReducedEvaluator<'m> {
             rtol: newton.rtol,
             max_newton: 6,
             max_chord: 10,
-            mix: Anderson::new(model.n_free, ANDERSON_DEPTH),
+            mix: Anderson::new(model.n_free, anderson::DEPTH),
             chol: SparseCholesky::new(&model.pattern)?,
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
@@ -769,10 +768,9 @@ impl<'m> ReducedEvaluator<'m> {
                 self.q_best.copy_from_slice(&self.q_trial);
                 since_best = 0;
             } else {
-                // Mixed iterates do not fall monotonically: only three in a row without a new
-                // smallest residual mean no more progress.
+                // Mixed iterates do not fall monotonically (see `anderson::STALL`).
                 since_best += 1;
-                if since_best == 3 {
+                if since_best == anderson::STALL {
                     break;
                 }
             }
