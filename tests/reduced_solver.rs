@@ -183,6 +183,58 @@ fn reduced_and_full_space_optima_agree() {
     println!("projected Newton: {c:?}");
 }
 
+/// The position test (`xtol`) ends a ray where one more Newton step would move the point by
+/// less than xtol: along a ring of warm-started rays it saves iterations, and every point stays
+/// within a few xtol of the one the gradient test alone reaches (the distance to the target,
+/// stationary there, to far less).
+#[test]
+fn the_position_test_saves_the_last_step_and_not_the_accuracy() {
+    let model = scenario_model("trunk-small.toml");
+    let center = Vector3::new(0.0, 0.0, 0.12);
+    let xtol = ReducedSettings::default().xtol;
+    assert!(xtol > 0.0);
+    let mut with = ReducedRaySolver::new(&model, ReducedSettings::default()).unwrap();
+    let mut without = ReducedRaySolver::new(
+        &model,
+        ReducedSettings {
+            xtol: 0.0,
+            ..ReducedSettings::default()
+        },
+    )
+    .unwrap();
+    let (mut warm_a, mut warm_b): (Option<ReducedState>, Option<ReducedState>) = (None, None);
+    let (mut its_a, mut its_b) = (0, 0);
+    let mut worst: f64 = 0.0;
+    for i in 0..24 {
+        let v = target(15.0 * i as f64, 20.0, center, 0.4);
+        let a = with.solve_ray(v, warm_a.as_ref()).unwrap();
+        let b = without.solve_ray(v, warm_b.as_ref()).unwrap();
+        assert_solved(&a, &model, "with the position test");
+        assert_solved(&b, &model, "gradient test alone");
+        let dp = (a.p_e - b.p_e).norm();
+        worst = worst.max(dp);
+        assert!(dp <= 10.0 * xtol, "ray {i}: points {dp:e} m apart");
+        assert!(
+            (a.distance - b.distance).abs() <= 1e-9,
+            "ray {i}: distances {} and {}",
+            a.distance,
+            b.distance
+        );
+        its_a += a.iterations;
+        its_b += b.iterations;
+        warm_a = a.state;
+        warm_b = b.state;
+    }
+    println!("iterations {its_a} with the position test, {its_b} without; points within {worst:e} m");
+    assert!(its_a < its_b, "{its_a} iterations with the test, {its_b} without");
+    assert!(
+        with.counters().factorizations < without.counters().factorizations,
+        "{:?} against {:?}",
+        with.counters(),
+        without.counters()
+    );
+}
+
 #[test]
 fn bad_warm_states_are_errors_not_panics() {
     let model = scenario_model("beam-small.toml");
@@ -216,6 +268,14 @@ fn bad_warm_states_are_errors_not_panics() {
         ..ReducedSettings::default()
     };
     assert!(ReducedRaySolver::new(&model, bad_settings).is_err());
+    for xtol in [-1e-7, f64::NAN, f64::INFINITY] {
+        let bad = ReducedSettings {
+            xtol,
+            ..ReducedSettings::default()
+        };
+        let e = ReducedRaySolver::new(&model, bad).err().expect("bad xtol refused");
+        assert!(e.to_string().contains("xtol"), "{e}");
+    }
 }
 
 /// A trial far from the base that the predictor cannot reach goes to the safeguarded solver;

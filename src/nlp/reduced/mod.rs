@@ -57,6 +57,14 @@ pub struct ReducedSettings {
     pub gtol: f64,
     /// A stalled search still counts as acceptable below this projected gradient. Default 1e-5.
     pub acceptable_gtol: f64,
+    /// Converged, too, when the next projected Newton step would move the effector by at most
+    /// `xtol` (m), with the projected gradient within `acceptable_gtol` and the free block of
+    /// the Hessian positive definite (a true Newton step, so its length is the remaining error
+    /// to first order). Default 1e-7 m. It saves the last step's equilibrium and factorization
+    /// where the gradient test alone would take one more step to move the point by less than
+    /// that: on the 3-tendon trunk's first great circle 18 of 72 rays, which moved by at most
+    /// 4.3e-8 m. 0 turns the test off.
+    pub xtol: f64,
     /// Ipopt options for [`ReducedMethod::Ipopt`]. Default [`IpoptOptions::default`].
     pub ipopt: IpoptOptions,
     /// Retry from the cold start when a warm solve does not end acceptably. Default true.
@@ -71,6 +79,7 @@ impl Default for ReducedSettings {
             max_iterations: 100,
             gtol: 1e-8,
             acceptable_gtol: 1e-5,
+            xtol: 1e-7,
             ipopt: IpoptOptions::default(),
             retry_cold: true,
         }
@@ -109,6 +118,12 @@ impl<'m> ReducedRaySolver<'m> {
             return Err(Error::Usage(
                 "reduced solver: need 0 < gtol <= acceptable_gtol".into(),
             ));
+        }
+        if !(settings.xtol >= 0.0 && settings.xtol.is_finite()) {
+            return Err(Error::Usage(format!(
+                "reduced solver: xtol must be a finite length >= 0 m, got {}",
+                settings.xtol
+            )));
         }
         let ubar: Vec<f64> = model
             .tendons
@@ -244,11 +259,15 @@ impl<'m> ReducedRaySolver<'m> {
             let hmax = h.iter().fold(0.0f64, |m, x| m.max(x.abs()));
             let floor = 1e-8 * hmax.max(f64::MIN_POSITIVE);
             let mut d = DVector::zeros(n);
+            // Whether d is a true Newton step on the free tensions (no eigenvalue flipped or
+            // floored).
+            let mut newton_step = true;
             if !free.is_empty() {
                 let m = free.len();
                 let hff = DMatrix::from_fn(m, m, |a, b| h[(free[a], free[b])]);
                 let gf = DVector::from_fn(m, |a, _| g[free[a]]);
                 let eig = hff.symmetric_eigen();
+                newton_step = eig.eigenvalues.iter().all(|&lam| lam > floor);
                 let mut coef = eig.eigenvectors.transpose() * gf;
                 for (c, lam) in coef.iter_mut().zip(eig.eigenvalues.iter()) {
                     *c /= lam.abs().max(floor);
@@ -268,6 +287,23 @@ impl<'m> ReducedRaySolver<'m> {
             // them there (their step length must not shorten the free step).
             for k in (0..n).filter(|&k| active[k]) {
                 d[k] = -g[k].signum() * span;
+            }
+            // Converged in position: the step would move the effector by at most xtol.
+            if newton_step && pg <= self.settings.acceptable_gtol && self.settings.xtol > 0.0 {
+                let du: Vec<f64> = (0..n)
+                    .map(|k| (clamp(k, t[k] + d[k]) - t[k]) * self.ubar[k])
+                    .collect();
+                let j = self.ev.effector_jacobian()?;
+                let moved = (0..3)
+                    .map(|i| (0..n).map(|k| j[(i, k)] * du[k]).sum::<f64>().powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                if moved <= self.settings.xtol {
+                    log::trace!(
+                        "projected Newton {it}: converged in position (pg {pg:.3e}, step {moved:.3e} m)"
+                    );
+                    return Ok((IpoptStatus::SolveSucceeded, it));
+                }
             }
             let phi0 = self.phi(self.ev.effector(), v);
             log::trace!(
