@@ -80,6 +80,10 @@ pub struct Model {
     /// A coarser model of the same body and loads, where a cold static solve starts
     /// ([`Model::set_coarse`]); None for a model without one.
     pub coarse: Option<std::sync::Arc<crate::fem::coarse::Coarse>>,
+    /// The ordering and symbolic analysis of `pattern`, made at the first
+    /// [`Model::cholesky`] and shared by every solver of this model after it.
+    pub(crate) cholesky_analysis:
+        std::sync::OnceLock<std::sync::Arc<crate::statics::linear::CholeskyAnalysis>>,
 }
 
 /// Scratch buffers for evaluations (node positions), owned by the caller so hot loops do not
@@ -213,7 +217,26 @@ impl Model {
             tendon_seg_nodes,
             tendon_scatter,
             coarse: None,
+            cholesky_analysis: std::sync::OnceLock::new(),
         })
+    }
+
+    /// A sparse Cholesky workspace for the tangent K (its pattern, [`Model::pattern`]). The
+    /// ordering and symbolic analysis are done at the first call and shared by all later ones
+    /// (every solver, thread and purpose of a run); each call allocates its own numeric factor.
+    /// Do not change `pattern` after the first call.
+    pub fn cholesky(&self) -> Result<crate::statics::linear::SparseCholesky> {
+        use crate::statics::linear::{CholeskyAnalysis, SparseCholesky};
+        let analysis = match self.cholesky_analysis.get() {
+            Some(a) => a.clone(),
+            None => {
+                let a = std::sync::Arc::new(CholeskyAnalysis::new(&self.pattern)?);
+                // Two threads may both analyse; the first to finish is kept.
+                let _ = self.cholesky_analysis.set(a.clone());
+                self.cholesky_analysis.get().cloned().unwrap_or(a)
+            }
+        };
+        SparseCholesky::with_analysis(analysis)
     }
 
     /// Give this model a coarser model of the same body, loads and tendons (for example the

@@ -169,7 +169,7 @@ impl ChordSolver {
             fallback: StaticSolver::new(model, newton.clone())?,
             newton,
             settings,
-            chol: SparseCholesky::new(&model.pattern)?,
+            chol: model.cholesky()?,
             have_factor: false,
             k: vec![0.0; model.pattern.nnz()],
             r: vec![0.0; n],

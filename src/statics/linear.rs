@@ -23,8 +23,12 @@ use faer::{Conj, MatMut, Par, Side};
 /// Right-hand sides solved together by [`SparseCholesky::solve_columns`].
 const BLOCK: usize = 8;
 
-/// Sparse Cholesky (LLᵀ) of a symmetric positive definite matrix with a fixed pattern.
-pub struct SparseCholesky {
+/// The ordering and symbolic analysis of one pattern, shared by every [`SparseCholesky`] made
+/// from it ([`SparseCholesky::with_analysis`]; a model keeps one for its tangent,
+/// [`Model::cholesky`](crate::fem::model::Model::cholesky)). On the default trunk it takes
+/// about 60–90 ms, more than a numeric factorization, and a run makes a solver per thread and
+/// per purpose.
+pub struct CholeskyAnalysis {
     /// Symbolic factor of the permuted matrix (identity ordering: the permutation is ours).
     symbolic: SymbolicCholesky<usize>,
     /// The permuted lower triangle's pattern.
@@ -32,10 +36,25 @@ pub struct SparseCholesky {
     row_idx: Vec<usize>,
     /// `slot_map[s]`: the permuted slot of slot `s` of the caller's pattern.
     slot_map: Vec<usize>,
-    /// Values of the permuted lower triangle (gathered before each factorization).
-    values: Vec<f64>,
     /// `perm[new] = old`: the fill-reducing order.
     perm: Vec<usize>,
+}
+
+impl std::fmt::Debug for CholeskyAnalysis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CholeskyAnalysis")
+            .field("n", &self.perm.len())
+            .field("factor_nnz", &self.symbolic.len_val())
+            .finish()
+    }
+}
+
+/// Sparse Cholesky (LLᵀ) of a symmetric positive definite matrix with a fixed pattern.
+pub struct SparseCholesky {
+    /// Ordering and symbolic analysis (shared).
+    analysis: std::sync::Arc<CholeskyAnalysis>,
+    /// Values of the permuted lower triangle (gathered before each factorization).
+    values: Vec<f64>,
     /// Work vector of the permuted right-hand side.
     work: Vec<f64>,
     l_values: Vec<f64>,
@@ -55,7 +74,7 @@ pub struct SparseCholesky {
 impl std::fmt::Debug for SparseCholesky {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SparseCholesky")
-            .field("n", &(self.col_ptr.len() - 1))
+            .field("n", &self.analysis.perm.len())
             .field("factor_nnz", &self.l_values.len())
             .field("factorizations", &self.factorizations)
             .finish()
@@ -72,8 +91,8 @@ fn analyse(
         .map_err(|e| Error::LinearSolver(format!("symbolic analysis failed: {e:?}")))
 }
 
-impl SparseCholesky {
-    /// Symbolic analysis (AMD ordering) of `pattern`.
+impl CholeskyAnalysis {
+    /// AMD ordering and symbolic analysis of `pattern`.
     pub fn new(pattern: &Pattern) -> Result<Self> {
         let n = pattern.n;
         let sym =
@@ -125,6 +144,37 @@ impl SparseCholesky {
         drop(upper);
         let psym = SymbolicSparseColMatRef::new_checked(n, n, &up_ptr, None, &up_idx);
         let symbolic = analyse(psym, Side::Upper, SymmetricOrdering::Identity)?;
+        Ok(CholeskyAnalysis {
+            symbolic,
+            col_ptr,
+            row_idx,
+            slot_map,
+            perm,
+        })
+    }
+
+    /// Dimension of the matrix.
+    pub fn dim(&self) -> usize {
+        self.perm.len()
+    }
+
+    /// Number of stored values of the factor L.
+    pub fn factor_nnz(&self) -> usize {
+        self.symbolic.len_val()
+    }
+}
+
+impl SparseCholesky {
+    /// Symbolic analysis (AMD ordering) of `pattern`, for this factorization alone.
+    pub fn new(pattern: &Pattern) -> Result<Self> {
+        Self::with_analysis(std::sync::Arc::new(CholeskyAnalysis::new(pattern)?))
+    }
+
+    /// A factorization workspace on an existing analysis (no symbolic work).
+    pub fn with_analysis(analysis: std::sync::Arc<CholeskyAnalysis>) -> Result<Self> {
+        let symbolic = &analysis.symbolic;
+        let n = analysis.perm.len();
+        let nnz = analysis.slot_map.len();
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
@@ -136,12 +186,8 @@ impl SparseCholesky {
         })?;
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(SparseCholesky {
-            symbolic,
-            col_ptr,
-            row_idx,
-            slot_map,
+            analysis,
             values: vec![0.0; nnz],
-            perm,
             work: vec![0.0; n * BLOCK],
             l_values,
             l_single: Vec::new(),
@@ -157,6 +203,12 @@ impl SparseCholesky {
     /// Number of stored values of the factor L.
     pub fn factor_nnz(&self) -> usize {
         self.l_values.len()
+    }
+
+    /// The ordering and symbolic analysis this workspace factorizes with (to make more
+    /// workspaces on it with [`SparseCholesky::with_analysis`]).
+    pub fn analysis(&self) -> &std::sync::Arc<CholeskyAnalysis> {
+        &self.analysis
     }
 
     /// Numeric factorization of the matrix whose lower triangle is `values` (in the pattern's
@@ -175,19 +227,26 @@ impl SparseCholesky {
     fn numeric(&mut self, values: &[f64], ldlt: bool) -> bool {
         assert_eq!(
             values.len(),
-            self.slot_map.len(),
+            self.analysis.slot_map.len(),
             "values do not match the analysed pattern"
         );
-        for (&v, &k) in values.iter().zip(&self.slot_map) {
+        for (&v, &k) in values.iter().zip(&self.analysis.slot_map) {
             self.values[k] = v;
         }
-        let n = self.col_ptr.len() - 1;
-        let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
+        let n = self.analysis.perm.len();
+        let sym = SymbolicSparseColMatRef::new_checked(
+            n,
+            n,
+            &self.analysis.col_ptr,
+            None,
+            &self.analysis.row_idx,
+        );
         let a = SparseColMatRef::new(sym, &self.values);
         self.factorizations += 1;
         let stack = MemStack::new(&mut self.mem);
         let ok = if ldlt {
-            self.symbolic
+            self.analysis
+                .symbolic
                 .factorize_numeric_ldlt(
                     &mut self.l_values,
                     a,
@@ -200,7 +259,8 @@ impl SparseCholesky {
                 .is_ok()
                 && self.l_values.iter().all(|v| v.is_finite())
         } else {
-            self.symbolic
+            self.analysis
+                .symbolic
                 .factorize_numeric_llt(
                     &mut self.l_values,
                     a,
@@ -228,7 +288,7 @@ impl SparseCholesky {
                 "solve requested without a valid factorization".into(),
             ));
         }
-        let n = self.perm.len();
+        let n = self.analysis.perm.len();
         if rhs.len() != n {
             return Err(Error::LinearSolver(format!(
                 "right-hand side of length {} for a matrix of dimension {n}",
@@ -241,13 +301,19 @@ impl SparseCholesky {
                 .extend(self.l_values.iter().map(|&v| v as f32));
             self.single = true;
         }
-        for (w, &old) in self.work_single.iter_mut().zip(&self.perm) {
+        for (w, &old) in self.work_single.iter_mut().zip(&self.analysis.perm) {
             *w = rhs[old] as f32;
         }
         let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work_single, n, 1);
         let stack = MemStack::new(&mut self.mem);
-        solve_factor(&self.symbolic, &self.l_single, self.ldlt, rhs_mat, stack);
-        for (&w, &old) in self.work_single.iter().zip(&self.perm) {
+        solve_factor(
+            &self.analysis.symbolic,
+            &self.l_single,
+            self.ldlt,
+            rhs_mat,
+            stack,
+        );
+        for (&w, &old) in self.work_single.iter().zip(&self.analysis.perm) {
             rhs[old] = w as f64;
         }
         Ok(())
@@ -269,7 +335,7 @@ impl SparseCholesky {
                 "solve requested without a valid factorization".into(),
             ));
         }
-        let n = self.perm.len();
+        let n = self.analysis.perm.len();
         if let Some(c) = columns.iter().find(|c| c.len() != n) {
             return Err(Error::LinearSolver(format!(
                 "right-hand side of length {} for a matrix of dimension {n}",
@@ -280,16 +346,22 @@ impl SparseCholesky {
             let k = block.len();
             for (j, col) in block.iter().enumerate() {
                 let w = &mut self.work[j * n..(j + 1) * n];
-                for (wi, &old) in w.iter_mut().zip(&self.perm) {
+                for (wi, &old) in w.iter_mut().zip(&self.analysis.perm) {
                     *wi = col[old];
                 }
             }
             let rhs_mat = MatMut::from_column_major_slice_mut(&mut self.work[..n * k], n, k);
             let stack = MemStack::new(&mut self.mem);
-            solve_factor(&self.symbolic, &self.l_values, self.ldlt, rhs_mat, stack);
+            solve_factor(
+                &self.analysis.symbolic,
+                &self.l_values,
+                self.ldlt,
+                rhs_mat,
+                stack,
+            );
             for (j, col) in block.iter_mut().enumerate() {
                 let w = &self.work[j * n..(j + 1) * n];
-                for (&wi, &old) in w.iter().zip(&self.perm) {
+                for (&wi, &old) in w.iter().zip(&self.analysis.perm) {
                     col[old] = wi;
                 }
             }
@@ -380,7 +452,7 @@ mod tests {
         p.sym_mul_add(&vals, &x_true, &mut b);
         let mut chol = SparseCholesky::new(&p).unwrap();
         assert!(
-            chol.perm.iter().enumerate().any(|(i, &o)| i != o),
+            chol.analysis.perm.iter().enumerate().any(|(i, &o)| i != o),
             "the test wants a non-trivial ordering"
         );
         for ldlt in [false, true] {
@@ -424,5 +496,56 @@ mod tests {
         }
         assert!(chol.solve_in_place(&mut [0.0; 3]).is_err());
         assert!(chol.solve_columns(&mut [&mut [0.0; 3][..]]).is_err());
+    }
+
+    /// Every workspace from `Model::cholesky` shares the model's one analysis, keeps its own
+    /// numeric factor, and solves exactly as a workspace with an analysis of its own.
+    #[test]
+    fn a_models_workspaces_share_one_analysis() {
+        use crate::fem::model::ModelScratch;
+        use std::sync::Arc;
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/beam-small.toml");
+        let (model, _) = crate::scenario::Scenario::load(&path)
+            .unwrap()
+            .build_model()
+            .unwrap();
+        let mut a = model.cholesky().unwrap();
+        let mut b = model.cholesky().unwrap();
+        let mut own = SparseCholesky::new(&model.pattern).unwrap();
+        assert!(Arc::ptr_eq(a.analysis(), b.analysis()));
+        assert!(!Arc::ptr_eq(a.analysis(), own.analysis()));
+        let n = model.n_free;
+        let mut r = vec![0.0; n];
+        let mut k = vec![0.0; model.pattern.nnz()];
+        let q = vec![0.0; n];
+        let u = vec![0.0; model.n_tendons()];
+        model
+            .assemble_into(
+                &q,
+                &u,
+                1.0,
+                &mut r,
+                Some(&mut k),
+                &mut ModelScratch::default(),
+            )
+            .unwrap();
+        assert!(a.factorize(&k) && own.factorize(&k));
+        // The factor is not shared: b has none yet.
+        assert!(b.solve_in_place(&mut vec![1.0; n]).is_err());
+        let rhs: Vec<f64> = (0..n).map(|i| (0.37 * i as f64).cos()).collect();
+        let (mut xa, mut xo) = (rhs.clone(), rhs.clone());
+        a.solve_in_place(&mut xa).unwrap();
+        own.solve_in_place(&mut xo).unwrap();
+        assert_eq!(xa, xo);
+        let mut check = vec![0.0; n];
+        model.pattern.sym_mul_add(&k, &xa, &mut check);
+        let err = check
+            .iter()
+            .zip(&rhs)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        let scale = rhs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(err <= 1e-8 * scale, "residual {err:e}");
     }
 }

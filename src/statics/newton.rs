@@ -179,7 +179,7 @@ impl StaticSolver {
         };
         Ok(StaticSolver {
             settings,
-            chol: SparseCholesky::new(&model.pattern)?,
+            chol: model.cholesky()?,
             r: vec![0.0; n],
             k: vec![0.0; model.pattern.nnz()],
             kshift: vec![0.0; model.pattern.nnz()],

@@ -192,7 +192,7 @@ impl<'m> ReducedEvaluator<'m> {
             max_newton: 6,
             max_chord: 10,
             mix: Anderson::new(model.n_free, anderson::DEPTH),
-            chol: SparseCholesky::new(&model.pattern)?,
+            chol: model.cholesky()?,
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
             anchors: Arc::new(Vec::new()),
