@@ -268,6 +268,10 @@ pub struct RaysSpec {
     /// improves. Default true.
     #[serde(default = "default_neighbour_pass")]
     pub neighbour_pass: bool,
+    /// The reduced solver ends a ray when its next Newton step would move the tip by at most
+    /// this (m), besides its gradient test ([`ReducedSettings::xtol`](crate::nlp::reduced::ReducedSettings::xtol)).
+    /// Default 1e-7; 0 leaves the gradient test alone.
+    pub point_tol: Option<f64>,
 }
 
 fn default_neighbour_pass() -> bool {
@@ -296,6 +300,7 @@ impl Default for RaysSpec {
             interior_tol: None,
             seed_nd: None,
             neighbour_pass: default_neighbour_pass(),
+            point_tol: None,
         }
     }
 }
@@ -703,6 +708,12 @@ impl Scenario {
                     format!("must be a positive length in m, got {v}"),
                 ));
             }
+        }
+        if let Some(v) = r.point_tol.filter(|v| !(v.is_finite() && *v >= 0.0)) {
+            return Err(self.error_at(
+                &[Name("rays"), Name("point_tol")],
+                format!("must be a length >= 0 m (0 turns the test off), got {v}"),
+            ));
         }
         if r.n_z < 2 {
             return Err(self.error_at(

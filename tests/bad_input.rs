@@ -820,6 +820,11 @@ fn zero_or_too_many_rays() {
         let e = error(&text);
         check_scenario(&e, &text, line, "rays.seed_nd", &parts);
     }
+    for line in ["point_tol = -1e-7", "point_tol = nan", "point_tol = inf"] {
+        let text = add("rays", line);
+        let e = error(&text);
+        check_scenario(&e, &text, line, "rays.point_tol", &["a length >= 0 m"]);
+    }
 }
 
 #[test]

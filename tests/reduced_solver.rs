@@ -225,8 +225,13 @@ fn the_position_test_saves_the_last_step_and_not_the_accuracy() {
         warm_a = a.state;
         warm_b = b.state;
     }
-    println!("iterations {its_a} with the position test, {its_b} without; points within {worst:e} m");
-    assert!(its_a < its_b, "{its_a} iterations with the test, {its_b} without");
+    println!(
+        "iterations {its_a} with the position test, {its_b} without; points within {worst:e} m"
+    );
+    assert!(
+        its_a < its_b,
+        "{its_a} iterations with the test, {its_b} without"
+    );
     assert!(
         with.counters().factorizations < without.counters().factorizations,
         "{:?} against {:?}",
@@ -273,7 +278,9 @@ fn bad_warm_states_are_errors_not_panics() {
             xtol,
             ..ReducedSettings::default()
         };
-        let e = ReducedRaySolver::new(&model, bad).err().expect("bad xtol refused");
+        let e = ReducedRaySolver::new(&model, bad)
+            .err()
+            .expect("bad xtol refused");
         assert!(e.to_string().contains("xtol"), "{e}");
     }
 }

@@ -985,11 +985,14 @@ fn shard_sweep<S: RaySolver>(
     Ok(run)
 }
 
-/// The reduced solver's settings for a scenario (its `[solver]` equilibrium tolerance).
+/// The reduced solver's settings for a scenario (its `[solver]` equilibrium tolerance and
+/// `[rays] point_tol`).
 fn reduced_settings(scenario: &Scenario) -> ReducedSettings {
+    let defaults = ReducedSettings::default();
     ReducedSettings {
         newton: scenario.newton_settings(),
-        ..ReducedSettings::default()
+        xtol: scenario.spec.rays.point_tol.unwrap_or(defaults.xtol),
+        ..defaults
     }
 }
 
