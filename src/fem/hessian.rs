@@ -64,20 +64,11 @@ impl Model {
         hv.iter_mut().for_each(|v| *v = 0.0);
         let nd = self.element_dofs();
         let mut block: ElementBuffer = [0.0; PACKED_DOFS];
-        let mut any = false;
         self.for_each_tangent_derivative(&s.model.d, &s.dir, |e, el, point| match point {
-            Some((g, _, dA)) => {
-                if !any {
-                    block[..packed(nd)].iter_mut().for_each(|v| *v = 0.0);
-                    any = true;
-                }
-                el.accumulate_matrix(g, dA, &mut block[..packed(nd)]);
-            }
+            Some((g, _, dA)) => el.accumulate_matrix(g, dA, &mut block[..packed(nd)]),
             None => {
-                if any {
-                    self.scatter_element_matrix(e, &block[..packed(nd)], hv);
-                }
-                any = false;
+                self.scatter_element_matrix(e, &block[..packed(nd)], hv);
+                block[..packed(nd)].iter_mut().for_each(|v| *v = 0.0);
             }
         })?;
         for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
@@ -190,13 +181,8 @@ impl Model {
         out.iter_mut().for_each(|v| *v = 0.0);
         let nd = self.element_dofs();
         let mut fe = [0.0; MAX_DOFS];
-        let mut any = false;
         self.for_each_tangent_derivative(&s.model.d, &s.dir, |e, el, point| match point {
             Some((g, G, dA)) => {
-                if !any {
-                    fe[..nd].iter_mut().for_each(|v| *v = 0.0);
-                    any = true;
-                }
                 let P2 = Matrix3::from_fn(|i, k| {
                     let r = 3 * i + k;
                     (0..9).map(|c| dA[(r, c)] * G[(c / 3, c % 3)]).sum()
@@ -204,14 +190,12 @@ impl Model {
                 el.accumulate_forces(g, &P2, &mut fe[..nd]);
             }
             None => {
-                if any {
-                    for (&dof, &f) in self.elem_dofs(e).iter().zip(&fe[..nd]) {
-                        if dof != NONE {
-                            out[dof as usize] += f;
-                        }
+                for (&dof, &f) in self.elem_dofs(e).iter().zip(&fe[..nd]) {
+                    if dof != NONE {
+                        out[dof as usize] += f;
                     }
                 }
-                any = false;
+                fe[..nd].iter_mut().for_each(|v| *v = 0.0);
             }
         })?;
         let dof_map = &self.dof_map;
@@ -239,7 +223,8 @@ impl Model {
     /// the direction field `dir` (per node) has a non-zero gradient `G = Σ_n dir_n ⊗ ∇N_n`,
     /// `visit(e, el, Some((g, G, dA)))` with `dA = dA(F)[G]` the directional derivative of the
     /// material tangent at the displacements `d`; then `visit(e, el, None)` once the element's
-    /// points are done. The linear material's tangent is constant: nothing is visited, but
+    /// points are done, if any of them was visited (callers flush and clear their element
+    /// buffer there, so an element the direction does not reach costs nothing). The linear material's tangent is constant: nothing is visited, but
     /// inversion still counts. Errors with [`Error::InvalidState`] naming the inverted elements
     /// (det F ≤ 0).
     #[allow(non_snake_case)]
@@ -252,6 +237,7 @@ impl Model {
         let mut bad = Vec::new();
         let constant_tangent = self.material.model == MaterialModel::Linear;
         'elements: for (e, el) in self.elements.iter().enumerate() {
+            let mut visited = false;
             for g in 0..el.weights.len() {
                 let F = el.deformation_gradient(g, d);
                 if constant_tangent {
@@ -269,9 +255,12 @@ impl Model {
                 };
                 if G != Matrix3::zeros() {
                     visit(e, &el, Some((g, &G, &dA)));
+                    visited = true;
                 }
             }
-            visit(e, &el, None);
+            if visited {
+                visit(e, &el, None);
+            }
         }
         if bad.is_empty() {
             Ok(())
