@@ -24,6 +24,12 @@ use std::f64::consts::PI;
 /// Node numbering: section by section from `z = 0`, the centre first and then ring by ring, so
 /// node 0 is the base centre and [`TrunkParams::tip_node`] the tip centre.
 ///
+/// The mesh is mirror-symmetric about the plane `y = 0`, exactly (node coordinates bit for bit,
+/// elements onto elements): the disk is triangulated on its upper half and mirrored, and the
+/// prisms are split by an order of the nodes that mirror pairs share (see [`trunk`]). A robot
+/// that is symmetric about that plane (the 3-tendon trunk with a tendon at 0°) then has an
+/// exactly symmetric model: tensions mirrored give tip positions mirrored.
+///
 /// The outer boundary of each section is the inscribed regular `6 rings`-gon, so the mesh
 /// volume is `sin(x)/x` times the frustum volume with `x = π / (3 rings)`: a relative deficit
 /// of about `π² / (54 rings²)` (4.5 % at `rings = 2`, 2.0 % at `rings = 3`).
@@ -49,14 +55,14 @@ impl Default for TrunkParams {
     /// mesh (`[mesh] order = 2`) 4087 nodes, of which the 61 at `z = 0` are fixed: **12078 free
     /// DOFs**. It is the quadratic trunk with the fewest DOFs whose tip displacement along x at
     /// u = (30, 0, 0) and (100, 0, 0) N on the 3-tendon trunk is within 1 % of the
-    /// mesh-converged value (Richardson extrapolation over 22/44/88 and 33/66/132 layers, plus
-    /// the 2 → 3 ring correction): 31.51 mm against about 31.65 mm (−0.45 %) and 84.41 mm against
-    /// about 85.15 mm (−0.87 %). 22 layers miss at 100 N (84.14 mm, −1.2 %); `rings = 1` misses
-    /// at every layer count (31.14 mm at 30 N with 44 layers). The figures and the search are in
+    /// mesh-converged value (Richardson extrapolation over 22/44/88 layers, plus the 2 → 3 ring
+    /// correction): 31.51 mm against about 31.68 mm (−0.55 %) and 84.40 mm against about
+    /// 85.15 mm (−0.89 %). 22 layers miss at 100 N (84.12 mm, −1.2 %); `rings = 1` misses at
+    /// every layer count (31.16 mm at 30 N with 44 layers). The figures and the search are in
     /// `cargo bench --bench convergence` and the README. With `order = 1` the same parameters
     /// give linear tetrahedra (1881 free DOFs), which lock: about 40 % too stiff.
     ///
-    /// Shape (corner tetrahedra): radius ratio min 0.643, mean 0.736; in-plane edge about
+    /// Shape (corner tetrahedra): radius ratio min 0.643, mean 0.735; in-plane edge about
     /// `r(z) / 2`, layers about 1.4 times as tall as that.
     fn default() -> Self {
         Self {
@@ -184,9 +190,19 @@ fn positive(name: &str, v: f64) -> Result<(), String> {
 }
 
 /// The unit disk with `rings` concentric rings: ring `k` has `6k` nodes at radius `k / rings`,
-/// at angles `2π m / (6k)`, after the centre node. Triangles are counter-clockwise.
-fn unit_disk(rings: usize) -> (Vec<[f64; 2]>, Vec<[usize; 3]>) {
+/// at angles `2π m / (6k)`, after the centre node. Triangles are counter-clockwise. Also, per
+/// node, its key `(ring, min(m, 6k − m))`, which a node shares only with its mirror image
+/// about `y = 0`.
+///
+/// The triangulation is mirror-symmetric about `y = 0`: each annulus is stitched on its upper
+/// half (angles 0 to π, both rings' nodes at 0 and π included, so no edge crosses the axis) and
+/// the triangles are mirrored; the lower half's node coordinates are the upper half's with `y`
+/// negated, so the symmetry is exact in floating point.
+fn unit_disk(rings: usize) -> Disk {
     let mut pts = vec![[0.0, 0.0]];
+    let mut keys = vec![(0, 0)];
+    // mirror[i]: the node at i's mirror image.
+    let mut mirror = vec![0];
     let mut tris = Vec::with_capacity(6 * rings * rings);
     let mut inner: Vec<usize> = vec![0];
     for k in 1..=rings {
@@ -194,12 +210,31 @@ fn unit_disk(rings: usize) -> (Vec<[f64; 2]>, Vec<[usize; 3]>) {
         let r = k as f64 / rings as f64;
         let start = pts.len();
         for m in 0..n {
-            let a = 2.0 * PI * m as f64 / n as f64;
-            pts.push([r * a.cos(), r * a.sin()]);
+            let p = if m == 0 {
+                [r, 0.0]
+            } else if 2 * m == n {
+                [-r, 0.0]
+            } else if 2 * m < n {
+                let a = 2.0 * PI * m as f64 / n as f64;
+                [r * a.cos(), r * a.sin()]
+            } else {
+                let q = pts[start + n - m];
+                [q[0], -q[1]]
+            };
+            pts.push(p);
+            keys.push((k, m.min(n - m)));
+            mirror.push(start + (n - m) % n);
         }
-        let outer: Vec<usize> = (start..start + n).collect();
-        stitch_rings(&pts, &inner, &outer, &mut tris);
-        inner = outer;
+        // The upper halves of both rings, from angle 0 to π (the centre alone for k = 1).
+        let inner_half: Vec<usize> = inner[..=inner.len() / 2].to_vec();
+        let outer_half: Vec<usize> = (start..=start + n / 2).collect();
+        let first = tris.len();
+        stitch_chains(&pts, &inner_half, &outer_half, &mut tris);
+        for t in first..tris.len() {
+            let mirrored = tris[t].map(|v| mirror[v]);
+            tris.push(mirrored);
+        }
+        inner = (start..start + n).collect();
     }
     for t in &mut tris {
         let [a, b, c] = t.map(|i| pts[i]);
@@ -207,39 +242,46 @@ fn unit_disk(rings: usize) -> (Vec<[f64; 2]>, Vec<[usize; 3]>) {
             t.swap(1, 2);
         }
     }
-    (pts, tris)
+    Disk {
+        points: pts,
+        triangles: tris,
+        keys,
+    }
 }
 
-/// Triangulate the annulus between two closed rings (both ordered by angle, both starting at
-/// angle 0) by walking around them and always adding the shorter of the two possible new
-/// edges. A single-node inner ring (the centre) gives a fan.
-fn stitch_rings(pts: &[[f64; 2]], inner: &[usize], outer: &[usize], tris: &mut Vec<[usize; 3]>) {
+/// A triangulated unit disk ([`unit_disk`]).
+struct Disk {
+    points: Vec<[f64; 2]>,
+    /// Counter-clockwise triangles.
+    triangles: Vec<[usize; 3]>,
+    /// Per node `(ring, min(m, 6 ring − m))`: the prism split's node order.
+    keys: Vec<(usize, usize)>,
+}
+
+/// Triangulate the strip between two chains of nodes (both ordered by angle, from a common
+/// start angle to a common end angle) by walking along them and always adding the shorter of
+/// the two possible new edges. A one-node inner chain (the centre) gives a fan.
+fn stitch_chains(pts: &[[f64; 2]], inner: &[usize], outer: &[usize], tris: &mut Vec<[usize; 3]>) {
     let dist2 = |a: usize, b: usize| {
         let (p, q) = (pts[a], pts[b]);
         (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)
     };
-    let (ni, no) = (inner.len(), outer.len());
-    // The centre is not a ring: never step along it.
-    let i_end = if ni == 1 { 0 } else { ni };
+    let (li, lo) = (inner.len(), outer.len());
     let (mut i, mut j) = (0, 0);
-    while i < i_end || j < no {
-        let advance_inner = if j == no {
+    while i + 1 < li || j + 1 < lo {
+        let advance_inner = if j + 1 == lo {
             true
-        } else if i == i_end {
+        } else if i + 1 == li {
             false
         } else {
-            // Ties (symmetric positions) go to the outer ring so the result is deterministic.
-            let d_inner = dist2(inner[(i + 1) % ni], outer[j]);
-            let d_outer = dist2(inner[i], outer[(j + 1) % no]);
-            d_inner < d_outer * (1.0 - 1e-9)
+            // Ties (symmetric positions) go to the outer chain so the result is deterministic.
+            dist2(inner[i + 1], outer[j]) < dist2(inner[i], outer[j + 1]) * (1.0 - 1e-9)
         };
-        let a = inner[i % ni];
-        let b = outer[j % no];
         if advance_inner {
-            tris.push([a, b, inner[(i + 1) % ni]]);
+            tris.push([inner[i], outer[j], inner[i + 1]]);
             i += 1;
         } else {
-            tris.push([a, b, outer[(j + 1) % no]]);
+            tris.push([inner[i], outer[j], outer[j + 1]]);
             j += 1;
         }
     }
@@ -262,15 +304,21 @@ fn push_oriented(nodes: &[[f64; 3]], tets: &mut Vec<[usize; 4]>, mut t: [usize; 
 
 /// Generate the trunk mesh described by `p` (see [`TrunkParams`]).
 ///
-/// Each prism `(a, b, c) × (a', b', c')` with local indices `a < b < c` is split as
-/// `[a b c c'] [a b c' b'] [a b' c' a']`: every quad face is cut by the diagonal through its
-/// lowest-numbered node, a rule that depends only on the face, so neighbouring prisms agree.
+/// Each prism `(a, b, c) × (a', b', c')` with `a < b < c` in the disk's node order (by ring,
+/// then by the angle's distance from 0, which a node shares only with its mirror image, never
+/// with a neighbour) is split as `[a b c c'] [a b c' b'] [a b' c' a']`: every quad face is cut
+/// by the diagonal through its lowest node in that order, a rule that depends only on the face,
+/// so neighbouring prisms agree, and that maps onto itself under the mirror `y → −y`.
 ///
 /// Errors: a non-positive or non-finite length or radius, `layers` or `rings` of 0, or a mesh
 /// that would exceed 50 million nodes; the message names the parameter.
 pub fn trunk(p: &TrunkParams) -> Result<RawMesh, String> {
     p.validate()?;
-    let (disk, tris) = unit_disk(p.rings);
+    let Disk {
+        points: disk,
+        triangles: tris,
+        keys,
+    } = unit_disk(p.rings);
     let nps = disk.len();
     debug_assert_eq!(nps, p.nodes_per_section());
     let mut nodes = Vec::with_capacity(p.n_nodes());
@@ -283,7 +331,7 @@ pub fn trunk(p: &TrunkParams) -> Result<RawMesh, String> {
         let (lo, hi) = (layer * nps, (layer + 1) * nps);
         for tri in &tris {
             let mut s = *tri;
-            s.sort_unstable();
+            s.sort_unstable_by_key(|&j| keys[j]);
             let [a, b, c] = s.map(|j| lo + j);
             let [a1, b1, c1] = s.map(|j| hi + j);
             push_oriented(&nodes, &mut tets, [a, b, c, c1]);
@@ -426,7 +474,11 @@ mod tests {
     #[test]
     fn unit_disk_tiles_the_polygon() {
         for rings in 1..=6 {
-            let (pts, tris) = unit_disk(rings);
+            let Disk {
+                points: pts,
+                triangles: tris,
+                ..
+            } = unit_disk(rings);
             assert_eq!(pts.len(), 1 + 3 * rings * (rings + 1));
             assert_eq!(tris.len(), 6 * rings * rings);
             let mut area = 0.0;
@@ -442,6 +494,50 @@ mod tests {
                 (area - exact).abs() < 1e-13,
                 "rings {rings}: {area} vs {exact}"
             );
+        }
+    }
+
+    #[test]
+    fn trunk_is_exactly_mirror_symmetric() {
+        for (layers, rings) in [(2, 1), (3, 2), (2, 3), (1, 5)] {
+            let p = TrunkParams {
+                layers,
+                rings,
+                ..TrunkParams::default()
+            };
+            let raw = trunk(&p).unwrap();
+            // Every node's mirror image (y negated) is a node, bit for bit.
+            let key = |x: &[f64; 3]| x.map(|c| (c + 0.0).to_bits());
+            let index: HashMap<[u64; 3], usize> = raw
+                .nodes
+                .iter()
+                .enumerate()
+                .map(|(i, x)| (key(x), i))
+                .collect();
+            assert_eq!(index.len(), raw.nodes.len());
+            let mirror: Vec<usize> = raw
+                .nodes
+                .iter()
+                .map(|x| {
+                    *index
+                        .get(&key(&[x[0], -x[1], x[2]]))
+                        .unwrap_or_else(|| panic!("{layers} x {rings}: no mirror of node {x:?}"))
+                })
+                .collect();
+            // Every tetrahedron's mirror image is a tetrahedron.
+            let sorted = |t: [usize; 4]| {
+                let mut t = t;
+                t.sort_unstable();
+                t
+            };
+            let tets: std::collections::HashSet<[usize; 4]> =
+                raw.tets.iter().map(|&t| sorted(t)).collect();
+            for t in &raw.tets {
+                assert!(
+                    tets.contains(&sorted(t.map(|i| mirror[i]))),
+                    "{layers} x {rings}: tetrahedron {t:?} has no mirror image"
+                );
+            }
         }
     }
 
