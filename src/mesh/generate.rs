@@ -210,9 +210,8 @@ fn unit_disk(rings: usize) -> Disk {
         let r = k as f64 / rings as f64;
         let start = pts.len();
         for m in 0..n {
-            let p = if m == 0 {
-                [r, 0.0]
-            } else if 2 * m == n {
+            // sin π is not 0 in floating point: the node at π is placed on the axis.
+            let p = if 2 * m == n {
                 [-r, 0.0]
             } else if 2 * m < n {
                 let a = 2.0 * PI * m as f64 / n as f64;
@@ -225,16 +224,20 @@ fn unit_disk(rings: usize) -> Disk {
             keys.push((k, m.min(n - m)));
             mirror.push(start + (n - m) % n);
         }
+        let outer: Vec<usize> = (start..start + n).collect();
         // The upper halves of both rings, from angle 0 to π (the centre alone for k = 1).
-        let inner_half: Vec<usize> = inner[..=inner.len() / 2].to_vec();
-        let outer_half: Vec<usize> = (start..=start + n / 2).collect();
         let first = tris.len();
-        stitch_chains(&pts, &inner_half, &outer_half, &mut tris);
+        stitch_chains(
+            &pts,
+            &inner[..=inner.len() / 2],
+            &outer[..=n / 2],
+            &mut tris,
+        );
         for t in first..tris.len() {
             let mirrored = tris[t].map(|v| mirror[v]);
             tris.push(mirrored);
         }
-        inner = (start..start + n).collect();
+        inner = outer;
     }
     for t in &mut tris {
         let [a, b, c] = t.map(|i| pts[i]);
