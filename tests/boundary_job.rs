@@ -2,7 +2,8 @@
 //! checkpoints, `resume.json`, resume refusals, progress reports and the stop flag.
 //!
 //! Inputs: `scenarios/trunk-small.toml` with 12 x 3 rays (reduced solver, 2 threads); a run
-//! stopped from its progress callback after 10 solves, resumed from its folder, against an
+//! stopped from its progress callback after 10 solves (the callback sleeping at the second so
+//! that the workers have run ahead), resumed from its folder, against an
 //! uninterrupted run in memory. Checks: the files and their row counts, the state's fields,
 //! the refusals' messages, progress counts; resumed rows within 1e-6 m of the uninterrupted
 //! run (the continued chains start from rebuilt states: the solvers' tolerance).
@@ -43,6 +44,11 @@ fn stopped_job_resumes_from_its_folder_to_the_uninterrupted_rows() {
         .run(&stop, |p| {
             seen.push((p.done, p.planned, p.failed));
             assert_eq!(p.failed, 0);
+            if p.done == 2 {
+                // A slow caller: the workers run ahead and solve every ray meanwhile. The
+                // stop below must still end the rows at 10.
+                std::thread::sleep(Duration::from_secs(3));
+            }
             if p.done >= 10 {
                 stop.store(true, Ordering::SeqCst);
             }
@@ -50,7 +56,7 @@ fn stopped_job_resumes_from_its_folder_to_the_uninterrupted_rows() {
         .unwrap();
     assert!(first.interrupted() && first.surface.is_none());
     let kept = first.run.points.len();
-    assert!((10..36).contains(&kept), "{kept}");
+    assert_eq!(kept, 10);
     assert_eq!(seen.len(), kept);
     assert!(seen.iter().all(|&(_, planned, _)| planned >= 36));
     assert!(seen.windows(2).all(|w| w[1].0 == w[0].0 + 1));

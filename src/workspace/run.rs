@@ -402,8 +402,8 @@ type Solved = (RayResult<ReducedState>, SeedWork);
 
 /// Solve `chains` in `threads` workers (chains handed out in order, each solved by one worker
 /// with its own solver; every target by [`solve_seeded`] with `seeds`, tolerance `tol`) and
-/// pass every result to `sink(chain, index, result)` in order: all of chain 0, then chain 1,
-/// …. Returns the workers' counters.
+/// pass every result to `sink(chain, index, result)` in order (all of chain 0, then chain 1,
+/// …) until `stop` is set: from then on nothing more is passed. Returns the workers' counters.
 #[allow(clippy::too_many_arguments)]
 fn solve_chains(
     model: &Model,
@@ -478,7 +478,12 @@ fn solve_chains(
             match msg {
                 Ok((c, i, res)) => {
                     pending.insert((c, i), res);
-                    while let Some(res) = pending.remove(&next) {
+                    // Once stopped (by the sink's caller or an error) nothing more is
+                    // recorded, even results already solved: a stop set from a progress
+                    // callback ends the rows right there, however far the workers ran ahead.
+                    while !stop.load(Ordering::Relaxed)
+                        && let Some(res) = pending.remove(&next)
+                    {
                         if failure.is_none()
                             && let Err(e) = sink(next.0, next.1, res)
                         {
