@@ -195,8 +195,13 @@ fn sweep(sc: &Scenario, model: &Model, options: RunOptions, floor: f64) -> Bound
         )
     };
     println!(
-        "wall time         {:.1} s for {} solves ({} rays + {} gap points)",
-        s.wall_seconds, s.operations.total, s.operations.rays, s.operations.gap_solves
+        "wall time         {:.1} s for {} solves ({} rays + {} gap points; {} rays and {} gap points copied)",
+        s.wall_seconds,
+        s.operations.total,
+        s.operations.rays,
+        s.operations.gap_solves,
+        s.operations.ray_copies,
+        s.operations.gap_copies
     );
     println!(
         "labels            {} boundary, {} interior, {} failed",

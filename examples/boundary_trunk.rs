@@ -59,8 +59,9 @@ fn main() -> Result<(), softreach::Error> {
         write_boundary_outputs(&dir, &run, model.n_tendons())?;
         let s = &run.summary;
         println!(
-            "{name}: {} solves, {} boundary, {} failed, {:.2} s -> {}",
+            "{name}: {} solves ({} rays copied from mirror images), {} boundary, {} failed, {:.2} s -> {}",
             s.operations.total,
+            s.operations.ray_copies,
             s.counters.boundary,
             s.counters.failed,
             s.wall_seconds,

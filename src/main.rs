@@ -94,6 +94,10 @@ enum Command {
         /// any N. Meant for the full-space solver (Ipopt is not thread-safe).
         #[arg(long, value_name = "N", conflicts_with = "resume")]
         jobs: Option<usize>,
+        /// Solve every ray, even those whose solution is the mirror image of an earlier
+        /// ray's (sets [rays] mirror = false; shards always solve every ray).
+        #[arg(long)]
+        no_mirror: bool,
     },
     /// Merge the folders of a sharded boundary sweep (`boundary --shard I/N`) and fill the gaps.
     Merge {
@@ -291,6 +295,7 @@ fn main() -> ExitCode {
             resume,
             shard,
             jobs,
+            no_mirror,
         } => {
             let solver = (solver.as_str(), kkt.as_str());
             match (shard, jobs) {
@@ -299,7 +304,8 @@ fn main() -> ExitCode {
                     cmd_jobs(&mut out, &scenario, &dir, n_z, n_x, solver, j, threads)
                 }
                 (None, None) => {
-                    cmd_boundary(&mut out, &scenario, &dir, n_z, n_x, solver, threads, resume)
+                    let opts = (threads, resume, !no_mirror);
+                    cmd_boundary(&mut out, &scenario, &dir, n_z, n_x, solver, opts)
                 }
             }
         }

@@ -272,9 +272,21 @@ pub struct RaysSpec {
     /// this (m), besides its gradient test ([`ReducedSettings::xtol`](crate::nlp::reduced::ReducedSettings::xtol)).
     /// Default 1e-7; 0 leaves the gradient test alone.
     pub point_tol: Option<f64>,
+    /// When the model is its own mirror image about x = 0 or y = 0 (the generated trunks are,
+    /// about y = 0, with tendons swapped; see [`crate::fem::symmetry`]) and the sphere's centre
+    /// lies on that plane, a ray whose target is the mirror image of an earlier ray's gets
+    /// that ray's solution mirrored instead of a solve of its own (and so does a gap that
+    /// mirrors an earlier gap). The neighbour pass and the certificate treat the copies as
+    /// any other point. Default true; false solves every ray.
+    #[serde(default = "default_mirror")]
+    pub mirror: bool,
 }
 
 fn default_neighbour_pass() -> bool {
+    true
+}
+
+fn default_mirror() -> bool {
     true
 }
 
@@ -301,6 +313,7 @@ impl Default for RaysSpec {
             seed_nd: None,
             neighbour_pass: default_neighbour_pass(),
             point_tol: None,
+            mirror: default_mirror(),
         }
     }
 }

@@ -226,7 +226,14 @@ fn forward_and_optimization_agree_on_trunk_small() {
     let c = &r.costs;
     assert_eq!(c.forward.operations, 1e6);
     assert!(c.forward.extrapolated && c.forward.measured_operations == 500);
-    assert!(c.optimization.extrapolated && c.optimization.measured_operations >= 36);
+    // The solves of the 36-ray sweep (the mirror copies among its rays are not solves),
+    // scaled to the paper's 864 rays.
+    let o = &c.optimization;
+    assert!(o.extrapolated && o.measured_operations >= 12, "{o:?}");
+    assert!(
+        (o.operations / o.measured_operations as f64 - 24.0).abs() < 1e-12,
+        "{o:?}"
+    );
     for f in [
         "report.md",
         "report.json",

@@ -238,11 +238,12 @@ fn cli_interrupt_and_resume() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["interrupted"], false);
-    assert_eq!(summary["operations"]["rays"], 72);
-    let total = summary["operations"]["total"].as_u64().unwrap() as usize;
+    let ops = |k: &str| summary["operations"][k].as_u64().unwrap() as usize;
+    // Solved rays and mirror copies make the sweep; the rows are every solve and copy.
+    assert_eq!(ops("rays") + ops("ray_copies"), 72);
     assert_eq!(
         rows.lines().count(),
-        1 + total,
+        1 + ops("total") + ops("ray_copies") + ops("gap_copies"),
         "header + every ray and gap point"
     );
     let again = Command::new(exe)

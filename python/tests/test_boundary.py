@@ -52,7 +52,10 @@ def test_arrays_have_the_documented_shapes(small_boundary):
 def test_summary_surface_and_volume(small_boundary):
     b = small_boundary
     s = b.summary
-    assert s["operations"]["rays"] == 36 and s["operations"]["total"] == len(b)
+    ops = s["operations"]
+    # Solved rays and mirror copies make the sweep; the rows are every solve and copy.
+    assert ops["rays"] + ops["ray_copies"] == 36 and ops["ray_copies"] > 0
+    assert ops["total"] + ops["ray_copies"] + ops["gap_copies"] == len(b)
     assert s["solver"] == "reduced" and s["threads"] == 2 and s["interrupted"] is False
     assert s["certificate"]["violations"] == 0
     surf = b.surface

@@ -18,8 +18,7 @@ pub(crate) fn cmd_boundary(
     n_z: Option<usize>,
     n_x: Option<usize>,
     (solver, kkt): (&str, &str),
-    threads: Option<usize>,
-    resume: bool,
+    (threads, resume, mirror): (Option<usize>, bool, bool),
 ) -> Result<ExitCode, Error> {
     use softreach::io::progress::Progress;
     use softreach::workspace::job::BoundaryJob;
@@ -32,7 +31,8 @@ pub(crate) fn cmd_boundary(
         kkt: kkt.parse()?,
     };
     let t0 = Instant::now();
-    let sc = boundary_scenario(path, n_z, n_x)?;
+    let mut sc = boundary_scenario(path, n_z, n_x)?;
+    sc.spec.rays.mirror &= mirror;
     let (model, _) = sc.build_model()?;
     let mut progress = Progress::new("boundary");
     let outcome = BoundaryJob::new(&sc, &model, options)
@@ -531,16 +531,28 @@ pub(crate) fn cmd_surface(
     Ok(ExitCode::SUCCESS)
 }
 
-/// ", N more copied from M gaps that repeat another" when gaps repeated (else empty).
+/// "; N rays copied from their mirror images; M gap points copied from K gaps that repeat or
+/// mirror another", the parts that apply (else empty).
 fn copies_note(s: &softreach::workspace::run::BoundarySummary) -> String {
-    if s.operations.gap_copies == 0 {
-        return String::new();
+    let mut out = String::new();
+    let rays = s.operations.ray_copies;
+    if rays > 0 {
+        out += &format!(
+            "; {rays} more ray{} copied from {} mirror image{}",
+            if rays == 1 { "" } else { "s" },
+            if rays == 1 { "its" } else { "their" },
+            if rays == 1 { "" } else { "s" }
+        );
     }
-    let gaps = s.operations.gap_copies / s.rays.gap_samples.max(1);
-    format!(
-        "; {} more copied from {gaps} gap{} that repeat{} another",
-        s.operations.gap_copies,
-        if gaps == 1 { "" } else { "s" },
-        if gaps == 1 { "s" } else { "" }
-    )
+    if s.operations.gap_copies > 0 {
+        let gaps = s.operations.gap_copies / s.rays.gap_samples.max(1);
+        out += &format!(
+            "; {} more gap points copied from {gaps} gap{} that repeat{} or mirror{} another",
+            s.operations.gap_copies,
+            if gaps == 1 { "" } else { "s" },
+            if gaps == 1 { "s" } else { "" },
+            if gaps == 1 { "s" } else { "" }
+        );
+    }
+    out
 }

@@ -6,3 +6,4 @@ pub mod element;
 pub mod hessian;
 pub mod material;
 pub mod model;
+pub mod symmetry;

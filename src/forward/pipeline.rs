@@ -266,17 +266,31 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
                 .pointer("/operations/rays")
                 .and_then(Value::as_u64)
                 .unwrap_or(0) as usize;
+            // Rays copied from their mirror images are part of the sweep but not solved.
+            let copies = v
+                .pointer("/operations/ray_copies")
+                .and_then(Value::as_u64)
+                .unwrap_or(0) as usize;
+            let sweep = rays + copies;
             let wall = f64_at(v, &["wall_seconds"]);
-            let ops = if rays == PAPER_RAYS || rays == 0 {
+            let ops = if sweep == PAPER_RAYS || sweep == 0 {
                 total as f64
             } else {
-                total as f64 * PAPER_RAYS as f64 / rays as f64
+                total as f64 * PAPER_RAYS as f64 / sweep as f64
             };
-            let note = if rays == PAPER_RAYS {
-                format!("measured: {rays} rays + {} gap solves", total - rays)
+            let copied = if copies > 0 {
+                format!(" ({copies} more copied from their mirror images)")
+            } else {
+                String::new()
+            };
+            let note = if sweep == PAPER_RAYS {
+                format!(
+                    "measured: {rays} rays{copied} + {} gap solves",
+                    total.saturating_sub(rays)
+                )
             } else {
                 format!(
-                    "{rays} rays + {} gap solves measured, operations and time scaled by {PAPER_RAYS} / {rays}",
+                    "{rays} rays{copied} + {} gap solves measured, operations and time scaled by {PAPER_RAYS} / {sweep}",
                     total.saturating_sub(rays)
                 )
             };

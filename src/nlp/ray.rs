@@ -777,6 +777,18 @@ pub trait RaySolver {
     /// chains the same solver did before (and a threaded sweep on which worker it ran). The
     /// default does nothing.
     fn begin_chain(&mut self) {}
+
+    /// The mirror image of a warm state under a symmetry of the model (for a ray whose
+    /// solution is copied from its mirror-image ray). None (the default) when the solver
+    /// cannot map its states; the copy then gets its state rebuilt when one is needed.
+    fn mirror_state(
+        &self,
+        state: &Self::State,
+        sym: &crate::fem::symmetry::Symmetry,
+    ) -> Option<Self::State> {
+        let _ = (state, sym);
+        None
+    }
 }
 
 /// Settings of [`FullSpaceRaySolver`], fixed at construction.

@@ -25,6 +25,7 @@ use super::rays::{Ray, sweep};
 use super::seeds::{SeedWork, Seeds, acceptable, solve_seeded};
 use crate::error::{Error, Result};
 use crate::fem::model::Model;
+use crate::fem::symmetry::Symmetry;
 use crate::nlp::ipopt::IpoptStatus;
 use crate::nlp::ray::{RayResult, RaySolver, RayStart};
 use crate::statics::{Start, StaticSolver};
@@ -60,6 +61,9 @@ pub struct BoundarySettings {
     /// Tolerance of the optimality certificate and of the re-solve triggers (m): a point or
     /// seed must be closer to a target than its solution by more than this. Default 1e-6.
     pub certificate_tol: f64,
+    /// Copy the solutions of mirror-image rays and gaps (see
+    /// [`crate::scenario::RaysSpec::mirror`]) when the model has a mirror symmetry.
+    pub mirror: bool,
 }
 
 /// Fill in the defaults of `[rays]` for `model` and check that the sphere lies outside the
@@ -134,6 +138,7 @@ pub fn resolve_settings(
         }),
         neighbour_pass: spec.neighbour_pass,
         certificate_tol: 1e-6,
+        mirror: spec.mirror,
     })
 }
 
@@ -146,6 +151,8 @@ pub struct Counters {
     pub gap_solves: usize,
     /// Gap points copied from a repeated gap ([`Gap::repeat_of`]) instead of solved.
     pub gap_copies: usize,
+    /// Rays whose solution is the mirror image of an earlier ray's (not solved).
+    pub ray_copies: usize,
     /// Gaps detected.
     pub gaps: usize,
     /// Points labelled boundary / interior / failed.
@@ -219,6 +226,10 @@ pub struct Gap {
     pub repeat_of: Option<usize>,
     /// The repeated gap runs the other way (this gap's `a` is gap i's `b`).
     pub reversed: bool,
+    /// With `repeat_of`: `Some(s)` when this gap is the mirror image of gap i under the
+    /// model's symmetry `s` ([`BoundaryDriver::symmetries`]) rather than the same segment: its
+    /// points are gap i's, mirrored.
+    pub mirror: Option<usize>,
 }
 
 /// Status of the placeholder rows a shard keeps for other shards' rays.
@@ -263,6 +274,13 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     seeding: BlockSeeding,
     shard: Option<(usize, usize)>,
     polish: Option<(&'s Model, StaticSolver)>,
+    symmetries: Vec<Symmetry>,
+    /// Per sweep ray: the earlier ray whose mirror image it is and the symmetry, when its
+    /// solution is copied (see [`with_symmetries`](Self::with_symmetries)).
+    ray_mirror: Vec<Option<(usize, usize)>>,
+    /// Per row: the row it is a mirrored copy of and the symmetry, while it still is one (a
+    /// copy the neighbour pass improves on its own is a copy no longer).
+    copy_of: Vec<Option<(usize, usize)>>,
 }
 
 impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
@@ -286,7 +304,71 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             seeding: BlockSeeding::Chain,
             shard: None,
             polish: None,
+            symmetries: Vec::new(),
+            ray_mirror: Vec::new(),
+            copy_of: Vec::new(),
         }
+    }
+
+    /// Copy mirror-image solutions: with `symmetries` of the model
+    /// ([`crate::fem::symmetry::symmetries`]), a ray whose target is, to 1e-9 of the radius,
+    /// the mirror image of an earlier ray's target gets that ray's solution mirrored instead
+    /// of a solve (a failed one is copied as failed, for the neighbour pass to retry), and a gap whose ends are the mirror images of
+    /// an earlier gap's gets that gap's points mirrored. Does nothing when
+    /// `settings.mirror` is false, for a shard, or when the sphere's centre is off the
+    /// planes (no target is then another's image). Call before the first solve.
+    pub fn with_symmetries(mut self, symmetries: Vec<Symmetry>) -> Self {
+        if !self.settings.mirror || self.shard.is_some() || !self.points.is_empty() {
+            return self;
+        }
+        let tol = 1e-9 * self.settings.radius;
+        let n = self.rays.len();
+        let mut mirror = vec![None; n];
+        for (i, ray) in self.rays.iter().enumerate() {
+            for (k, sym) in symmetries.iter().enumerate() {
+                let image = sym.point(&ray.v);
+                // The rays are few (at most MAX_RAYS): a linear search is fine.
+                if let Some(j) = (0..i).find(|&j| (self.rays[j].v - image).norm() <= tol)
+                    && mirror[i].is_none_or(|(j0, _)| j < j0)
+                {
+                    mirror[i] = Some((j, k));
+                }
+            }
+        }
+        // A copy's source must be solved, not a copy itself (possible only with two
+        // symmetries, whose composition is not used): such a ray is solved.
+        for i in 0..n {
+            if mirror[i].is_some_and(|(j, _)| mirror[j].is_some()) {
+                mirror[i] = None;
+            }
+        }
+        let copies = mirror.iter().filter(|m| m.is_some()).count();
+        if copies > 0 {
+            for s in &symmetries {
+                log::info!("model symmetry: {}", s.describe());
+            }
+            log::info!(
+                "{copies} of {n} rays are mirror images of earlier rays: their solutions are copied"
+            );
+        }
+        self.ray_mirror = mirror;
+        self.symmetries = symmetries;
+        self
+    }
+
+    /// The model's symmetries in use ([`with_symmetries`](Self::with_symmetries)).
+    pub fn symmetries(&self) -> &[Symmetry] {
+        &self.symmetries
+    }
+
+    /// For sweep ray `i` whose solution is copied: the ray it mirrors and the symmetry.
+    pub fn ray_mirror(&self, i: usize) -> Option<(usize, usize)> {
+        self.ray_mirror.get(i).copied().flatten()
+    }
+
+    /// For row `row`, while it is a mirrored copy: the row it copies and the symmetry.
+    pub fn copy_of(&self, row: usize) -> Option<(usize, usize)> {
+        self.copy_of.get(row).copied().flatten()
     }
 
     /// Polish every optimizer solution whose equilibrium residual exceeds a tenth of
@@ -455,10 +537,11 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 if next == 0 {
                     return None;
                 }
+                // Copies are skipped: a threaded sweep's chains hold the solved rays only.
                 let start = next - next % self.settings.n_z;
                 (start.max(1)..next)
                     .rev()
-                    .find(|&i| usable(i))
+                    .find(|&i| usable(i) && self.ray_mirror(i).is_none())
                     .or(Some(0).filter(|&i| usable(i)))
             }
         }
@@ -503,6 +586,97 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         }
         self.phase = Phase::Sweep { next: next + 1 };
         Ok(row)
+    }
+
+    /// Record sweep ray `next` (the next one) as the mirror image of the ray it mirrors
+    /// ([`ray_mirror`](Self::ray_mirror)), which is recorded: its tip, tensions and warm state
+    /// mirrored, its own target and distance, start `mirror`, no iterations. Returns the row.
+    pub fn record_ray_copy(&mut self, next: usize) -> Result<usize> {
+        let Some((src, k)) = self.ray_mirror(next) else {
+            return Err(Error::Usage(format!("ray {next} is not a mirror image")));
+        };
+        if self.phase != (Phase::Sweep { next }) {
+            return Err(Error::Usage(format!(
+                "record_ray_copy({next}) out of order: the driver is at {:?}",
+                self.phase
+            )));
+        }
+        let ray = self.rays[next];
+        let row = self.push_mirrored(src, k, ray.v);
+        let p = &mut self.points[row];
+        (p.kind, p.parent, p.theta_z, p.theta_x) = (PointKind::Ray, next, ray.theta_z, ray.theta_x);
+        self.counters.ray_copies += 1;
+        self.phase = Phase::Sweep { next: next + 1 };
+        Ok(row)
+    }
+
+    /// Record every ray from the next one on that is a mirror copy, up to the next ray to
+    /// solve (for callers that solve the others elsewhere). Returns their rows.
+    pub fn record_ray_copies(&mut self) -> Result<Vec<usize>> {
+        let mut rows = Vec::new();
+        while let Phase::Sweep { next } = self.phase
+            && self.ray_mirror(next).is_some()
+        {
+            rows.push(self.record_ray_copy(next)?);
+        }
+        Ok(rows)
+    }
+
+    /// Push a new row, the mirror image under symmetry `k` of row `src`, for target `v`
+    /// (kind, parent and angles as `src`'s until the caller sets them).
+    fn push_mirrored(&mut self, src: usize, k: usize, v: Vector3<f64>) -> usize {
+        let row = self.points.len();
+        let sym = &self.symmetries[k];
+        let mut p = self.points[src].clone();
+        p.index = row;
+        p.v = v;
+        p.p = sym.point(&p.p);
+        p.u = sym.u(&p.u);
+        p.distance = (p.p - v).norm();
+        p.iterations = 0;
+        p.wall_seconds = 0.0;
+        p.start = "mirror".into();
+        let state = self.states[src]
+            .as_ref()
+            .and_then(|st| self.solver.mirror_state(st, sym));
+        *self.label_count(p.label) += 1;
+        self.points.push(p);
+        self.states.push(state);
+        self.copy_of.push(Some((src, k)));
+        row
+    }
+
+    /// After row `src` changed (the neighbour pass), make its mirrored copies its mirror
+    /// image again.
+    fn refresh_copies(&mut self, src: usize) {
+        for row in 0..self.points.len() {
+            let Some((s, k)) = self.copy_of(row) else {
+                continue;
+            };
+            if s != src {
+                continue;
+            }
+            let sym = &self.symmetries[k];
+            let (label, pp, u) = {
+                let q = &self.points[src];
+                (q.label, sym.point(&q.p), sym.u(&q.u))
+            };
+            let state = self.states[src]
+                .as_ref()
+                .and_then(|st| self.solver.mirror_state(st, sym));
+            *self.label_count(self.points[row].label) -= 1;
+            *self.label_count(label) += 1;
+            let (status, residual) = (self.points[src].status.clone(), self.points[src].residual);
+            let p = &mut self.points[row];
+            p.label = label;
+            p.p = pp;
+            p.u = u;
+            p.distance = (pp - p.v).norm();
+            p.status = status;
+            p.residual = residual;
+            self.states[row] = state;
+            self.updated.push(row);
+        }
     }
 
     fn note_seed_work(&mut self, row: usize, work: SeedWork) {
@@ -561,10 +735,15 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
 
     /// Target of sample `sample` of gap `gap`: evenly spaced on the segment between the gap's
     /// two boundary points.
-    /// A repeated gap's targets are those of the gap it repeats.
+    /// A repeated gap's targets are those of the gap it repeats (mirrored, for a mirror
+    /// image).
     pub fn gap_target(&self, gap: usize, sample: usize) -> Vector3<f64> {
         if let Some((i, k)) = self.repeated_sample(gap, sample) {
-            return self.gap_target(i, k);
+            let v = self.gap_target(i, k);
+            return match self.gaps[gap].mirror {
+                Some(s) => self.symmetries[s].point(&v),
+                None => v,
+            };
         }
         let g = self.gaps[gap];
         let (pa, pb) = (self.points[g.a].p, self.points[g.b].p);
@@ -602,6 +781,14 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             for k in 0..self.settings.gap_samples {
                 let (i, j) = self.repeated_sample(gap, k).expect("a repeated gap");
                 let src = self.gap_row(i, j);
+                if let Some(s) = g.mirror {
+                    let v = self.gap_target(gap, k);
+                    let row = self.push_mirrored(src, s, v);
+                    let p = &mut self.points[row];
+                    (p.parent, p.theta_z, p.theta_x) = (parent, tz, tx);
+                    self.counters.gap_copies += 1;
+                    continue;
+                }
                 let row = self.points.len();
                 let mut p = self.points[src].clone();
                 p.index = row;
@@ -614,6 +801,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 *self.label_count(p.label) += 1;
                 self.points.push(p);
                 self.states.push(self.states[src].clone());
+                self.copy_of.push(None);
                 self.counters.gap_copies += 1;
             }
             self.phase = self.after_gap(gap);
@@ -701,7 +889,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         if p.kind == PointKind::Gap
             && let Some(q) = self.points.get(p.index)
             && q.kind == PointKind::Gap
-            && q.start == "copy"
+            && (q.start == "copy" || q.start == "mirror")
         {
             if (q.v - p.v).norm() > self.settings.certificate_tol {
                 return bad(format!("row {} targets another gap point", p.index));
@@ -721,6 +909,31 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             if self.phase == (Phase::Pass { after_gaps: false }) {
                 self.finish_pass();
             }
+        }
+        if p.start == "mirror" {
+            // A ray copied from its mirror image: copy it again from the row put back.
+            let row = match self.phase {
+                Phase::Sweep { next }
+                    if p.kind == PointKind::Ray && self.ray_mirror(next).is_some() =>
+                {
+                    self.record_ray_copy(next)?
+                }
+                phase => {
+                    return bad(format!(
+                        "row {} is a mirror copy, which does not fit the run at {phase:?} (different settings?)",
+                        p.index
+                    ));
+                }
+            };
+            let q = &self.points[row];
+            if q.label != p.label || (q.p - p.p).norm() > self.settings.certificate_tol {
+                return bad(format!(
+                    "row {} is a mirror copy of row {} but differs from it",
+                    p.index,
+                    self.copy_of(row).map_or(0, |c| c.0)
+                ));
+            }
+            return Ok(());
         }
         let status = IpoptStatus::from_name(&p.status)
             .ok_or_else(|| Error::Usage(format!("cannot resume: unknown status `{}`", p.status)))?;
@@ -858,13 +1071,18 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                         start: "none".into(),
                     });
                     self.states.push(None);
+                    self.copy_of.push(None);
                     self.phase = Phase::Sweep { next: next + 1 };
                     return self.step();
                 }
+                if self.ray_mirror(next).is_some() {
+                    return self.record_ray_copy(next).map(Some);
+                }
                 // Where the threaded sweep starts its chains (ray 0, ray 1, every circle's
-                // first ray), so the solver's history is the same in both.
+                // first solved ray), so the solver's history is the same in both.
+                let circle = next - next % self.settings.n_z;
                 if matches!(self.seeding, BlockSeeding::FirstRay)
-                    && (next <= 1 || next % self.settings.n_z == 0)
+                    && (circle.max(1)..next).all(|i| self.ray_mirror(i).is_some())
                 {
                     self.solver.begin_chain();
                 }
@@ -950,18 +1168,27 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             let (pa, pb) = (self.points[w[0]].p, self.points[w[1]].p);
             let d = (pb - pa).norm();
             if d > r && r > 0.0 {
+                // The same segment as an earlier solved gap, or its mirror image.
+                let images = std::iter::once(None).chain((0..self.symmetries.len()).map(Some));
+                let maps: Vec<Option<usize>> = images.collect();
                 let repeat = self.gaps.iter().enumerate().find_map(|(i, g)| {
                     if g.repeat_of.is_some() {
                         return None;
                     }
-                    let (qa, qb) = (self.points[g.a].p, self.points[g.b].p);
-                    if (pa - qa).norm() <= same && (pb - qb).norm() <= same {
-                        Some((i, false))
-                    } else if (pa - qb).norm() <= same && (pb - qa).norm() <= same {
-                        Some((i, true))
-                    } else {
-                        None
-                    }
+                    maps.iter().find_map(|&m| {
+                        let map = |p: Vector3<f64>| match m {
+                            Some(s) => self.symmetries[s].point(&p),
+                            None => p,
+                        };
+                        let (qa, qb) = (map(self.points[g.a].p), map(self.points[g.b].p));
+                        if (pa - qa).norm() <= same && (pb - qb).norm() <= same {
+                            Some((i, false, m))
+                        } else if (pa - qb).norm() <= same && (pb - qa).norm() <= same {
+                            Some((i, true, m))
+                        } else {
+                            None
+                        }
+                    })
                 });
                 self.gaps.push(Gap {
                     a: w[0],
@@ -969,6 +1196,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                     length: d,
                     repeat_of: repeat.map(|r| r.0),
                     reversed: repeat.is_some_and(|r| r.1),
+                    mirror: repeat.and_then(|r| r.2),
                 });
             }
         }
@@ -1056,6 +1284,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         } else {
             res.state
         });
+        self.copy_of.push(None);
         row
     }
 }

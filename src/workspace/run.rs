@@ -125,9 +125,12 @@ pub struct MeshSize {
 pub struct Operations {
     /// Ray solves.
     pub rays: usize,
+    /// Rays whose solution is the mirror image of an earlier ray's, not solved (see
+    /// [`BoundaryDriver::with_symmetries`](super::driver::BoundaryDriver::with_symmetries)).
+    pub ray_copies: usize,
     /// Gap-filling solves.
     pub gap_solves: usize,
-    /// Gap points copied from a repeated gap, not solved (see
+    /// Gap points copied from a gap that repeats or mirrors another, not solved (see
     /// [`Gap::repeat_of`](super::driver::Gap::repeat_of)).
     pub gap_copies: usize,
     /// Total optimizer solves.
@@ -335,13 +338,19 @@ pub fn resume_boundary(
         scenario.newton_settings(),
         seed_threads,
     )?);
+    let symmetries = if settings.mirror {
+        crate::fem::symmetry::symmetries(model)
+    } else {
+        Vec::new()
+    };
     match kind {
         SolverKind::Full => {
             let kkt_before = kkt::counters();
             let mut solver = FullSpaceRaySolver::new(model, options.full_space_settings())?;
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?
-                .with_seeds(seeds);
+                .with_seeds(seeds)
+                .with_symmetries(symmetries);
             driver.restore_all(previous)?;
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
             let mut run = finish(&driver, scenario, model, &options, t0);
@@ -354,7 +363,8 @@ pub fn resume_boundary(
             let mut driver = BoundaryDriver::new(&mut solver, settings)
                 .with_polish(model, scenario.newton_settings())?
                 .with_block_seeding()
-                .with_seeds(seeds);
+                .with_seeds(seeds)
+                .with_symmetries(symmetries);
             driver.restore_all(previous)?;
             let mut extra = EvalCounters::default();
             if options.threads > 1 && driver.rays.len() > 1 {
@@ -547,21 +557,46 @@ fn parallel_run(
     {
         // One chain per great circle from `first` on; the first (maybe partial) circle starts
         // from the warm state the driver would use, the others from ray 0's solution.
+        // Mirror copies are not solved: the driver records them in order.
         let seed = driver.state(0).cloned();
-        let chains: Vec<Chain> = (0..n.div_ceil(n_z))
+        let (chains, ids): (Vec<Chain>, Vec<Vec<usize>>) = (0..n.div_ceil(n_z))
             .map(|b| ((b * n_z).max(first).max(1), ((b + 1) * n_z).min(n)))
-            .filter(|(a, b)| a < b)
-            .map(|(a, b)| Chain {
-                targets: driver.rays[a..b].iter().map(|r| r.v).collect(),
-                initial: if a == first {
-                    driver.warm_for_ray(a).cloned()
-                } else {
-                    seed.clone()
-                },
-                reset: None,
+            .map(|(a, b)| {
+                let ids: Vec<usize> = (a..b).filter(|&i| driver.ray_mirror(i).is_none()).collect();
+                (a, ids)
             })
-            .collect();
-        let mut next_ray = first;
+            .filter(|(_, ids)| !ids.is_empty())
+            .map(|(a, ids)| {
+                let chain = Chain {
+                    targets: ids.iter().map(|&i| driver.rays[i].v).collect(),
+                    initial: if a == first {
+                        driver.warm_for_ray(ids[0]).cloned()
+                    } else {
+                        seed.clone()
+                    },
+                    reset: None,
+                };
+                (chain, ids)
+            })
+            .unzip();
+        // Record the copies due before the next solved ray; false when stopped meanwhile.
+        let copies = |driver: &mut BoundaryDriver<'_, ReducedRaySolver<'_>>,
+                      progress: &mut dyn FnMut(usize, usize, &BoundaryPoint),
+                      halt: &AtomicBool|
+         -> Result<bool> {
+            while let Phase::Sweep { next } = driver.phase
+                && driver.ray_mirror(next).is_some()
+            {
+                if halt.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Ok(false);
+                }
+                let row = driver.record_ray_copy(next)?;
+                let p = driver.points[row].clone();
+                progress(driver.points.len(), driver.planned(), &p);
+                watch(halt);
+            }
+            Ok(!halt.load(std::sync::atomic::Ordering::Relaxed))
+        };
         work = solve_chains(
             model,
             settings,
@@ -570,16 +605,21 @@ fn parallel_run(
             &seeds,
             &chains,
             &halt,
-            |_, _, (res, seed_work)| {
-                let row = driver.record_ray_seeded(next_ray, res, seed_work)?;
-                next_ray += 1;
+            |c, i, (res, seed_work)| {
+                if !copies(driver, progress, &halt)? {
+                    return Ok(());
+                }
+                let row = driver.record_ray_seeded(ids[c][i], res, seed_work)?;
                 let p = driver.points[row].clone();
                 progress(driver.points.len(), driver.planned(), &p);
                 watch(&halt);
                 Ok(())
             },
         )?;
-        if next_ray < n {
+        if !halt.load(std::sync::atomic::Ordering::Relaxed) {
+            copies(driver, progress, &halt)?;
+        }
+        if driver.phase != (Phase::Sweep { next: n }) {
             return Ok(work); // stopped early
         }
     }
@@ -721,6 +761,7 @@ fn finish<S: RaySolver>(
         gap_threshold: driver.gap_threshold,
         operations: Operations {
             rays: driver.counters.rays_done,
+            ray_copies: driver.counters.ray_copies,
             gap_solves: driver.counters.gap_solves,
             gap_copies: driver.counters.gap_copies,
             total: driver.counters.rays_done + driver.counters.gap_solves,

@@ -430,6 +430,17 @@ impl<'m> ReducedRaySolver<'m> {
 impl RaySolver for ReducedRaySolver<'_> {
     type State = ReducedState;
 
+    fn mirror_state(
+        &self,
+        state: &ReducedState,
+        sym: &crate::fem::symmetry::Symmetry,
+    ) -> Option<ReducedState> {
+        Some(ReducedState {
+            u: sym.u(&state.u),
+            q: sym.q(&state.q),
+        })
+    }
+
     fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<Anchor>>) {
         self.ev.set_anchors(anchors);
     }

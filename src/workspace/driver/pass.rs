@@ -231,6 +231,9 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
         self.states[row] = res.state;
         self.counters.neighbour_wins += 1;
         self.updated.push(row);
+        // A copy improved on its own is a copy no longer; the copies of this row follow it.
+        self.copy_of[row] = None;
+        self.refresh_copies(row);
     }
 
     /// The optimality certificate: every solved row (not failed) against every solution
