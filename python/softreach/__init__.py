@@ -474,6 +474,7 @@ class Scenario:
         resume: bool = False,
         progress: Union[bool, Callable[[int, int, int], Any]] = True,
         kkt: str = "structured",
+        mirror: bool = True,
     ) -> Boundary:
         """The exterior boundary of the tip's workspace (the paper's Algorithm 1).
 
@@ -496,6 +497,10 @@ class Scenario:
                 rows, at most every 0.1 s and once at the end (e.g. to drive a notebook's
                 progress bar). An exception it raises stops the run and is re-raised.
             kkt: the full-space solver's KKT systems: ``"structured"`` or ``"mumps"``.
+            mirror: on a mirror-symmetric model (the generated trunks), copy the solutions
+                of rays and gaps that are mirror images of earlier ones instead of solving
+                them (``start == "mirror"``); False solves every ray, as does ``[rays]
+                mirror = false`` in the scenario.
 
         Ctrl-C stops the run after the solves in flight; ``KeyboardInterrupt`` is raised with
         the finished rows as ``exc.partial`` (saved in ``out_dir`` when given)."""
@@ -506,7 +511,8 @@ class Scenario:
         bar = bool(progress) and callback is None
         try:
             native, interrupted = self._native.boundary(
-                n_z, n_x, str(solver), str(kkt), threads, d, bool(resume), bar, callback
+                n_z, n_x, str(solver), str(kkt), threads, d, bool(resume), bar, callback,
+                bool(mirror),
             )
         except KeyboardInterrupt as e:
             partial = getattr(e, "partial", None)

@@ -177,7 +177,7 @@ impl NativeScenario {
 
     /// The boundary sweep (the paper's Algorithm 1); see `softreach.Scenario.boundary`.
     #[pyo3(signature = (n_z=None, n_x=None, solver="reduced", kkt="structured", threads=None,
-        out_dir=None, resume=false, progress=false, callback=None))]
+        out_dir=None, resume=false, progress=false, callback=None, mirror=true))]
     #[allow(clippy::too_many_arguments)]
     fn boundary(
         &self,
@@ -191,6 +191,7 @@ impl NativeScenario {
         resume: bool,
         progress: bool,
         callback: Option<Py<PyAny>>,
+        mirror: bool,
     ) -> PyResult<(NativeBoundary, bool)> {
         let kind: SolverKind = solver.parse().map_err(to_py)?;
         let threads = kind.threads(threads, "threads").map_err(to_py)?;
@@ -201,6 +202,7 @@ impl NativeScenario {
         };
         let mut sc = self.scenario.clone();
         set_ray_counts(&mut sc, n_z, n_x).map_err(to_py)?;
+        sc.spec.rays.mirror &= mirror;
         let model = &self.model;
         // An exception raised by the callback stops the run; it is raised afterwards.
         let callback_error: std::sync::Mutex<Option<PyErr>> = std::sync::Mutex::new(None);

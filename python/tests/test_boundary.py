@@ -188,3 +188,17 @@ def test_full_space_solver_agrees_with_the_cli_and_the_reduced_one(trunk, cli, t
     np.testing.assert_array_equal([float(x["px"]) for x in rows], full.points[:, 0])
     np.testing.assert_array_equal([int(x["iterations"]) for x in rows], full.iterations)
     assert json.loads((tmp_path / "summary.json").read_text())["kkt"] == s["kkt"]
+
+
+def test_mirror_copies_match_a_run_that_solves_every_ray(small_boundary, trunk):
+    # trunk-small is its own mirror image about y = 0 (tendons 2 and 3 swapped): rays whose
+    # targets mirror earlier ones are copied. Solving every ray must give the same rows.
+    b = small_boundary
+    copied = b.start == "mirror"
+    assert copied.sum() == b.summary["operations"]["ray_copies"] > 0
+    assert (b.iterations[copied] == 0).all()
+    every = trunk.boundary(n_z=12, n_x=3, threads=2, progress=False, mirror=False)
+    assert (every.start != "mirror").all()
+    assert every.summary["operations"]["ray_copies"] == 0
+    assert len(every) == len(b) and (every.labels == b.labels).all()
+    assert np.abs(every.points - b.points).max() < 1e-6
