@@ -240,7 +240,7 @@ pub struct RaysSpec {
     /// the middle of the tension box, a point inside the workspace.
     pub center: Option<[f64; 3]>,
     /// Radius of the sphere (m); every radiating point must lie outside the reachable set.
-    /// Default: 1.5 times the distance from the centre to the farthest node of the mesh.
+    /// Default: twice the diagonal of the mesh's bounding box.
     pub radius: Option<f64>,
     /// Rays per great circle (θ_z steps over 2π). Default 72 (the paper).
     #[serde(default = "default_n_z")]
