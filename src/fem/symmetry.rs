@@ -61,11 +61,7 @@ impl Symmetry {
 
     /// The mirror image of a point.
     pub fn point(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        Vector3::new(
-            self.signs[0] * p.x,
-            self.signs[1] * p.y,
-            self.signs[2] * p.z,
-        )
+        p.component_mul(&Vector3::from(self.signs))
     }
 
     /// The mirror image `M q` of free-dof displacements (or forces).
@@ -98,11 +94,7 @@ pub fn symmetries(model: &Model) -> Vec<Symmetry> {
 fn mirror(model: &Model, axis: usize) -> Option<Symmetry> {
     let mut signs = [1.0; 3];
     signs[axis] = -1.0;
-    let flip = |p: &Vector3<f64>| {
-        let mut m = *p;
-        m[axis] = -m[axis];
-        m
-    };
+    let flip = |p: &Vector3<f64>| p.component_mul(&Vector3::from(signs));
     let tol = GEOMETRY_TOL * model.size();
     let nodes = &model.mesh.nodes;
     let grid = PointGrid::new(nodes, 1e3 * tol);
@@ -110,27 +102,21 @@ fn mirror(model: &Model, axis: usize) -> Option<Symmetry> {
         .iter()
         .map(|p| grid.find(&flip(p), tol))
         .collect::<Option<_>>()?;
-    // Elements map onto elements (as node sets).
-    let key = |nodes: &mut Vec<usize>| {
-        nodes.sort_unstable();
-        nodes.clone()
-    };
+    // Elements map onto elements (as sorted node sets: corners and mid-edge nodes).
     let mesh = &model.mesh;
-    let element_nodes = |e: usize| -> Vec<usize> {
-        let mut v: Vec<usize> = mesh.tets[e].to_vec();
-        if let Some(m) = mesh.edge_nodes.get(e) {
-            v.extend_from_slice(m);
-        }
+    let node_set = |e: usize, map: &dyn Fn(usize) -> usize| -> Vec<usize> {
+        let corners = mesh.tets[e].iter();
+        let mut v: Vec<usize> = corners
+            .chain(mesh.edge_nodes.get(e).into_iter().flatten())
+            .map(|&n| map(n))
+            .collect();
+        v.sort_unstable();
         v
     };
-    let elements: std::collections::HashSet<Vec<usize>> = (0..mesh.tets.len())
-        .map(|e| key(&mut element_nodes(e)))
-        .collect();
-    for e in 0..mesh.tets.len() {
-        let mut mapped: Vec<usize> = element_nodes(e).iter().map(|&n| node_map[n]).collect();
-        if !elements.contains(&key(&mut mapped)) {
-            return None;
-        }
+    let elements: std::collections::HashSet<Vec<usize>> =
+        (0..mesh.tets.len()).map(|e| node_set(e, &|n| n)).collect();
+    if !(0..mesh.tets.len()).all(|e| elements.contains(&node_set(e, &|n| node_map[n]))) {
+        return None;
     }
     // Free dofs: node n's component i goes to node m(n)'s component i, negated on the axis.
     let mut dof_target = vec![0u32; model.n_free];

@@ -610,35 +610,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         Ok(row)
     }
 
-    /// Record every ray from the next one on that is a mirror copy, up to the next ray to
-    /// solve (for callers that solve the others elsewhere). Returns their rows.
-    pub fn record_ray_copies(&mut self) -> Result<Vec<usize>> {
-        let mut rows = Vec::new();
-        while let Phase::Sweep { next } = self.phase
-            && self.ray_mirror(next).is_some()
-        {
-            rows.push(self.record_ray_copy(next)?);
-        }
-        Ok(rows)
-    }
-
     /// Push a new row, the mirror image under symmetry `k` of row `src`, for target `v`
     /// (kind, parent and angles as `src`'s until the caller sets them).
     fn push_mirrored(&mut self, src: usize, k: usize, v: Vector3<f64>) -> usize {
         let row = self.points.len();
-        let sym = &self.symmetries[k];
         let mut p = self.points[src].clone();
         p.index = row;
         p.v = v;
-        p.p = sym.point(&p.p);
-        p.u = sym.u(&p.u);
-        p.distance = (p.p - v).norm();
         p.iterations = 0;
         p.wall_seconds = 0.0;
         p.start = "mirror".into();
-        let state = self.states[src]
-            .as_ref()
-            .and_then(|st| self.solver.mirror_state(st, sym));
+        let state = self.mirror_into(src, k, &mut p);
         *self.label_count(p.label) += 1;
         self.points.push(p);
         self.states.push(state);
@@ -646,34 +628,34 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         row
     }
 
+    /// Make `p` (a row for its own target `p.v`) the mirror image under symmetry `k` of row
+    /// `src`: its label, tip, tensions, distance, status and residual. Returns the mirrored
+    /// warm state.
+    fn mirror_into(&self, src: usize, k: usize, p: &mut BoundaryPoint) -> Option<S::State> {
+        let (sym, q) = (&self.symmetries[k], &self.points[src]);
+        p.label = q.label;
+        p.p = sym.point(&q.p);
+        p.u = sym.u(&q.u);
+        p.distance = (p.p - p.v).norm();
+        p.status.clone_from(&q.status);
+        p.residual = q.residual;
+        self.states[src]
+            .as_ref()
+            .and_then(|st| self.solver.mirror_state(st, sym))
+    }
+
     /// After row `src` changed (the neighbour pass), make its mirrored copies its mirror
     /// image again.
     fn refresh_copies(&mut self, src: usize) {
         for row in 0..self.points.len() {
-            let Some((s, k)) = self.copy_of(row) else {
+            let Some((s, k)) = self.copy_of(row).filter(|&(s, _)| s == src) else {
                 continue;
             };
-            if s != src {
-                continue;
-            }
-            let sym = &self.symmetries[k];
-            let (label, pp, u) = {
-                let q = &self.points[src];
-                (q.label, sym.point(&q.p), sym.u(&q.u))
-            };
-            let state = self.states[src]
-                .as_ref()
-                .and_then(|st| self.solver.mirror_state(st, sym));
+            let mut p = self.points[row].clone();
+            let state = self.mirror_into(s, k, &mut p);
             *self.label_count(self.points[row].label) -= 1;
-            *self.label_count(label) += 1;
-            let (status, residual) = (self.points[src].status.clone(), self.points[src].residual);
-            let p = &mut self.points[row];
-            p.label = label;
-            p.p = pp;
-            p.u = u;
-            p.distance = (pp - p.v).norm();
-            p.status = status;
-            p.residual = residual;
+            *self.label_count(p.label) += 1;
+            self.points[row] = p;
             self.states[row] = state;
             self.updated.push(row);
         }
@@ -1164,13 +1146,15 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         // Ends closer than this are the same point: a copied gap point is then also within
         // the certificate tolerance of the answer for the gap's own target.
         let same = 0.5 * self.settings.certificate_tol;
+        // An earlier gap's ends as they are (None) or mirrored by each symmetry.
+        let maps: Vec<Option<usize>> = std::iter::once(None)
+            .chain((0..self.symmetries.len()).map(Some))
+            .collect();
         for w in good.windows(2) {
             let (pa, pb) = (self.points[w[0]].p, self.points[w[1]].p);
             let d = (pb - pa).norm();
             if d > r && r > 0.0 {
                 // The same segment as an earlier solved gap, or its mirror image.
-                let images = std::iter::once(None).chain((0..self.symmetries.len()).map(Some));
-                let maps: Vec<Option<usize>> = images.collect();
                 let repeat = self.gaps.iter().enumerate().find_map(|(i, g)| {
                     if g.repeat_of.is_some() {
                         return None;

@@ -616,9 +616,7 @@ fn parallel_run(
                 Ok(())
             },
         )?;
-        if !halt.load(std::sync::atomic::Ordering::Relaxed) {
-            copies(driver, progress, &halt)?;
-        }
+        copies(driver, progress, &halt)?;
         if driver.phase != (Phase::Sweep { next: n }) {
             return Ok(work); // stopped early
         }
