@@ -215,6 +215,24 @@ pub struct TendonSpec {
     pub min_tension: f64,
     /// Upper tension bound (N), ≥ `min_tension`. Required.
     pub max_tension: f64,
+    /// Guide points outside the mesh: `"error"` (default) refuses them; `"extend"` carries a
+    /// guide that lies just outside (within about one element of the surface, as the cable
+    /// points of SOFA's Trunk tutorial do where its disks taper) with the nearest element's
+    /// shape functions continued outside it, as SOFA's barycentric mapping does. Each extended
+    /// guide is logged with its distance outside.
+    #[serde(default)]
+    pub outside: OutsideGuides,
+}
+
+/// `[[tendon]] outside`: what to do with guide points outside the mesh.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum OutsideGuides {
+    /// Refuse them, naming the point.
+    #[default]
+    Error,
+    /// Carry them with the nearest element's shape functions continued outside it.
+    Extend,
 }
 
 /// `[solver]`: equilibrium solver settings (all optional).
@@ -223,13 +241,32 @@ pub struct TendonSpec {
 pub struct SolverSpec {
     /// Relative residual tolerance. Default 1e-9.
     pub rtol: Option<f64>,
-    /// Newton iterations per load step. Default 30.
+    /// Newton iterations per load step. Default 100.
     pub max_iterations: Option<usize>,
     /// Cold static solves (from rest) of a generated mesh start from the solution on a coarser
     /// mesh of the same generator (half the layers and one ring for the trunk, half the cells
     /// for the beam, recursively while the mesh has at least 1500 free DOFs), then finish by
     /// Newton on this mesh: the same equilibrium in fewer fine iterations. Default true.
     pub coarse_start: Option<bool>,
+    /// The Newton step's tangent: `"hybrid"` (default: the exact tangent where it is positive
+    /// definite, the projected one where it is not), `"projected"` (projected Newton, the
+    /// exact tangent only after a full step) or `"shifted"` (the exact tangent with a diagonal
+    /// shift when indefinite: the solver before projected Newton, kept for comparison). The
+    /// first two keep every line-search trial inside the valid states. See
+    /// [`crate::statics::TangentMode`].
+    pub tangent: Option<TangentSpec>,
+}
+
+/// `[solver] tangent`.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum TangentSpec {
+    /// [`crate::statics::TangentMode::Projected`].
+    Projected,
+    /// [`crate::statics::TangentMode::Shifted`].
+    Shifted,
+    /// [`crate::statics::TangentMode::Hybrid`].
+    Hybrid,
 }
 
 /// `[rays]`: the radiating points of the boundary sweep (Algorithm 1).
@@ -934,6 +971,13 @@ impl Scenario {
         if let Some(m) = self.spec.solver.max_iterations {
             s.max_iterations = m;
         }
+        if let Some(t) = self.spec.solver.tangent {
+            s.tangent = match t {
+                TangentSpec::Projected => crate::statics::TangentMode::Projected,
+                TangentSpec::Shifted => crate::statics::TangentMode::Shifted,
+                TangentSpec::Hybrid => crate::statics::TangentMode::Hybrid,
+            };
+        }
         s
     }
 
@@ -1030,7 +1074,26 @@ impl Scenario {
                 patch_offsets(r.guide_radius, e1, e2)
             });
             for (g, p) in pts.iter().enumerate().skip(1) {
-                let e = locate(*p, &key, &format!("guide point {g}"))?;
+                let e = match locate(*p, &key, &format!("guide point {g}")) {
+                    Ok(e) => e,
+                    Err(err) if t.outside == OutsideGuides::Extend => {
+                        let v = Vector3::from(*p);
+                        let Some(e) = locator.locate_or_extend(&mesh, &v) else {
+                            return Err(err);
+                        };
+                        log::info!(
+                            "tendon {}: guide point {g} ({:.6}, {:.6}, {:.6}) m lies outside \
+                             the mesh; carried by element {} extended",
+                            i + 1,
+                            p[0],
+                            p[1],
+                            p[2],
+                            e.tet
+                        );
+                        e
+                    }
+                    Err(err) => return Err(err),
+                };
                 let Some(offsets) = &patch else {
                     points.push(TendonPoint::Guide(e));
                     continue;

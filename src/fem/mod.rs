@@ -1,9 +1,11 @@
-//! Finite-element mechanics on linear tetrahedra.
+//! Finite-element mechanics on tetrahedra: linear (4-node) and quadratic (10-node) elements
+//! behind one element abstraction, hyperelastic materials, and the assembled static model.
 
 pub mod assembly;
 pub mod coarse;
 pub mod element;
 pub mod hessian;
+pub mod inversion;
 pub mod material;
 pub mod model;
 pub mod symmetry;

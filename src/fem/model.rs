@@ -86,6 +86,16 @@ pub struct Model {
         std::sync::OnceLock<std::sync::Arc<crate::statics::linear::CholeskyAnalysis>>,
 }
 
+/// What an assembly found besides the values it wrote.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Assembled {
+    /// Force scale of the relative residual (N), as [`Model::assemble_into`] returns it.
+    pub scale: f64,
+    /// Quadrature points whose material tangent was projected (0 when the projected tangent
+    /// equals the exact one).
+    pub projected_points: usize,
+}
+
 /// Scratch buffers for evaluations (node positions), owned by the caller so hot loops do not
 /// allocate.
 #[derive(Debug, Clone, Default)]
@@ -97,6 +107,8 @@ pub struct ModelScratch {
     pub d: Vec<Vector3<f64>>,
     /// Free-dof scratch vector (kept zeroed between uses).
     pub g: Vec<f64>,
+    /// Node displacements of a step direction ([`Model::max_step_before_inversion`]).
+    pub dd: Vec<Vector3<f64>>,
 }
 
 impl Model {
@@ -387,41 +399,104 @@ impl Model {
     /// multiplies the dead loads.
     ///
     /// Errors with [`Error::InvalidState`] naming the inverted elements.
-    #[allow(non_snake_case)]
     pub fn assemble_into(
         &self,
         q: &[f64],
         u: &[f64],
         ext_scale: f64,
         r: &mut [f64],
-        mut k_values: Option<&mut [f64]>,
+        k_values: Option<&mut [f64]>,
         s: &mut ModelScratch,
     ) -> Result<f64> {
+        self.assemble_general(q, u, ext_scale, r, k_values, None, s)
+            .map(|a| a.scale)
+    }
+
+    /// As [`Model::assemble_into`], and the *projected* tangent into `k_projected`: every
+    /// quadrature point's material tangent replaced by its nearest positive semidefinite
+    /// matrix ([`crate::fem::material::project_psd`]), the tendons' terms exact. With
+    /// `u ≥ 0` the projected tangent is positive semidefinite at every state, so a Newton
+    /// step on it is a descent direction of the energy. `k_exact`, when given, receives the
+    /// exact tangent in the same pass (the two differ only at the projected points).
+    #[allow(clippy::too_many_arguments)]
+    pub fn assemble_projected_into(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        ext_scale: f64,
+        r: &mut [f64],
+        k_exact: Option<&mut [f64]>,
+        k_projected: &mut [f64],
+        s: &mut ModelScratch,
+    ) -> Result<Assembled> {
+        self.assemble_general(q, u, ext_scale, r, k_exact, Some(k_projected), s)
+    }
+
+    #[allow(non_snake_case, clippy::too_many_arguments)]
+    fn assemble_general(
+        &self,
+        q: &[f64],
+        u: &[f64],
+        ext_scale: f64,
+        r: &mut [f64],
+        mut k_values: Option<&mut [f64]>,
+        mut k_proj: Option<&mut [f64]>,
+        s: &mut ModelScratch,
+    ) -> Result<Assembled> {
         self.update(q, s);
         r.iter_mut().for_each(|v| *v = 0.0);
-        if let Some(k) = k_values.as_deref_mut() {
+        for k in [k_values.as_deref_mut(), k_proj.as_deref_mut()]
+            .into_iter()
+            .flatten()
+        {
             k.iter_mut().for_each(|v| *v = 0.0);
         }
+        let tangent = k_values.is_some() || k_proj.is_some();
         let mut bad = Vec::new();
+        let mut projected_points = 0;
         let nd = self.element_dofs();
         let mut fe = [0.0; MAX_DOFS];
         let mut ke: ElementBuffer = [0.0; PACKED_DOFS];
+        let mut kp: ElementBuffer = [0.0; PACKED_DOFS];
         'elements: for (e, el) in self.elements.iter().enumerate() {
             let fe = &mut fe[..nd];
             fe.iter_mut().for_each(|v| *v = 0.0);
             let ke = &mut ke[..packed(nd)];
-            if k_values.is_some() {
+            if tangent {
                 ke.iter_mut().for_each(|v| *v = 0.0);
             }
+            // The projected element matrix is the exact one plus Σ (A_proj − A) terms of its
+            // projected points; it is formed only for elements that have such points.
+            let mut element_projected = false;
             for g in 0..el.weights.len() {
                 let H = el.displacement_gradient(g, &s.d);
-                if k_values.is_some() {
+                if tangent {
                     let Some((_, P, A)) = self.material.evaluate_grad(&H) else {
                         bad.push(e);
                         continue 'elements;
                     };
                     el.accumulate_forces(g, &P, fe);
-                    el.accumulate_matrix(g, &A, ke);
+                    let proj = if k_proj.is_some() {
+                        super::material::project_psd(&A)
+                    } else {
+                        None
+                    };
+                    match proj {
+                        Some(Ap) if k_values.is_some() => {
+                            if !element_projected {
+                                kp[..packed(nd)].iter_mut().for_each(|v| *v = 0.0);
+                                element_projected = true;
+                            }
+                            projected_points += 1;
+                            el.accumulate_matrix(g, &A, ke);
+                            el.accumulate_matrix(g, &(Ap - A), &mut kp[..packed(nd)]);
+                        }
+                        Some(Ap) => {
+                            projected_points += 1;
+                            el.accumulate_matrix(g, &Ap, ke);
+                        }
+                        None => el.accumulate_matrix(g, &A, ke),
+                    }
                 } else {
                     let Some(P) = self.material.first_piola_grad(&H) else {
                         bad.push(e);
@@ -430,8 +505,16 @@ impl Model {
                     el.accumulate_forces(g, &P, fe);
                 }
             }
-            if let Some(kv) = k_values.as_deref_mut() {
-                self.scatter_element_matrix(e, ke, kv);
+            match (k_values.as_deref_mut(), k_proj.as_deref_mut()) {
+                (Some(kv), Some(kpv)) => {
+                    self.scatter_element_matrix(e, ke, kv);
+                    self.scatter_element_matrix(e, ke, kpv);
+                    if element_projected {
+                        self.scatter_element_matrix(e, &kp[..packed(nd)], kpv);
+                    }
+                }
+                (Some(kv), None) | (None, Some(kv)) => self.scatter_element_matrix(e, ke, kv),
+                (None, None) => {}
             }
             for (&d, &f) in self.elem_dofs(e).iter().zip(fe.iter()) {
                 if d != NONE {
@@ -458,14 +541,22 @@ impl Model {
             if u_ref > 0.0 {
                 tendon_scale += u_ref * self.tendon_gradient_norm(k, &s.x, &mut s.g);
             }
-            if let (Some(kv), true) = (k_values.as_deref_mut(), uk != 0.0) {
-                self.accumulate_tendon_hessian(k, &s.x, uk, kv);
+            if uk != 0.0 {
+                for kv in [k_values.as_deref_mut(), k_proj.as_deref_mut()]
+                    .into_iter()
+                    .flatten()
+                {
+                    self.accumulate_tendon_hessian(k, &s.x, uk, kv);
+                }
             }
         }
         for (ri, fi) in r.iter_mut().zip(&self.f_ext) {
             *ri -= ext_scale * fi;
         }
-        Ok(fint_norm + ext_scale.abs() * norm(&self.f_ext) + tendon_scale)
+        Ok(Assembled {
+            scale: fint_norm + ext_scale.abs() * norm(&self.f_ext) + tendon_scale,
+            projected_points,
+        })
     }
 
     /// ‖∇L_k‖ over the free dofs, using `g` (resized to n_free, left zeroed) as scratch.

@@ -5,4 +5,4 @@ pub mod anderson;
 pub mod linear;
 pub mod newton;
 
-pub use newton::{Equilibrium, NewtonSettings, Start, StaticSolver};
+pub use newton::{Equilibrium, NewtonSettings, Start, StaticSolver, TangentMode};

@@ -20,7 +20,7 @@
 use super::anderson::{self, Anderson};
 use super::linear::SparseCholesky;
 use crate::error::{Error, Result};
-use crate::fem::model::{Model, ModelScratch, norm};
+use crate::fem::model::{Assembled, Model, ModelScratch, norm};
 
 /// Chord steps follow a full Newton step only if that step shrank the relative residual at
 /// least this much (Newton's local phase). Measured on the default trunk's cold solve at
@@ -30,6 +30,8 @@ use crate::fem::model::{Model, ModelScratch, norm};
 const CHORD_CONTRACTION: f64 = 0.1;
 /// Tolerance of a coarse level's solve (it only gives the fine solve its start).
 const COARSE_RTOL: f64 = 1e-6;
+/// Relative size of energy differences that count as round-off in the line search.
+const ROUND_OFF: f64 = 1e-11;
 /// Most chord steps after one factorization.
 const MAX_CHORD_STEPS: usize = 20;
 
@@ -38,7 +40,9 @@ const MAX_CHORD_STEPS: usize = 20;
 pub struct NewtonSettings {
     /// Converged when `‖r‖ ≤ rtol · (‖f_int‖ + ‖f_ext‖ + Σ u_k ‖∇L_k‖)`. Default 1e-9.
     pub rtol: f64,
-    /// Newton iterations allowed per load step. Default 30.
+    /// Newton iterations allowed per load step. Default 100: a soft robot that bends far
+    /// under its own weight needs about 50 from rest (SOFA's Trunk at 450 kPa: 43–49), and a
+    /// smaller limit sends it into load stepping, which costs several times more.
     pub max_iterations: usize,
     /// Smallest load-step fraction before giving up. Default 1/1024.
     pub min_load_step: f64,
@@ -46,16 +50,47 @@ pub struct NewtonSettings {
     pub max_load_steps: usize,
     /// Smallest line-search step before the iteration counts as failed. Default 1e-8.
     pub min_line_step: f64,
+    /// Which tangent the Newton step is solved with. Default [`TangentMode::Hybrid`].
+    pub tangent: TangentMode,
+}
+
+/// The tangent of the Newton step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TangentMode {
+    /// Projected Newton: every quadrature point's material tangent projected onto the
+    /// positive semidefinite matrices ([`crate::fem::material::project_psd`]), so the step is
+    /// a descent direction at every state; the exact tangent once a full step was taken
+    /// (where it is positive definite), for quadratic convergence. Each line search starts
+    /// below the step at which the first element would invert
+    /// ([`Model::max_step_before_inversion`]).
+    Projected,
+    /// The exact tangent whenever it is positive definite (quadratic convergence, no
+    /// projection work), the projected one where it is not, instead of a diagonal shift; the
+    /// same line search as `Projected`. The default: as fast as `Shifted` where the tangent
+    /// stays positive definite, and a descent step without trial shifts where it does not.
+    #[default]
+    Hybrid,
+    /// The exact tangent, its diagonal shifted until it factorizes when it is indefinite
+    /// (the solver before projected Newton; kept for comparison).
+    Shifted,
+}
+
+/// Which assembled tangent to factorize.
+#[derive(Debug, Clone, Copy)]
+enum Which {
+    Exact,
+    Projected,
 }
 
 impl Default for NewtonSettings {
     fn default() -> Self {
         NewtonSettings {
             rtol: 1e-9,
-            max_iterations: 30,
+            max_iterations: 100,
             min_load_step: 1.0 / 1024.0,
             max_load_steps: 200,
             min_line_step: 1e-8,
+            tangent: TangentMode::default(),
         }
     }
 }
@@ -115,6 +150,13 @@ pub struct Equilibrium {
     /// Chord steps: steps with the last factor (a residual and a back-solve, no
     /// factorization), taken after a full Newton step while they contract fast.
     pub chord_steps: usize,
+    /// Newton steps solved with the projected tangent ([`TangentMode::Projected`]) because
+    /// the exact one was indefinite or the iteration was not yet in its local phase (steps
+    /// where no point needed projection are not counted).
+    pub projected_steps: usize,
+    /// Newton steps whose line search started short of the full step because an element
+    /// would have inverted before it.
+    pub inversion_limited_steps: usize,
     /// Newton iterations on the coarser models (all levels) of a solve that started from a
     /// coarse model's solution ([`crate::fem::coarse`]); 0 otherwise.
     pub coarse_iterations: usize,
@@ -132,11 +174,14 @@ pub struct StaticSolver {
     r: Vec<f64>,
     k: Vec<f64>,
     kshift: Vec<f64>,
+    kproj: Vec<f64>,
     dq: Vec<f64>,
     trial: Vec<f64>,
     r_trial: Vec<f64>,
     scratch: ModelScratch,
     chord_steps: usize,
+    projected_steps: usize,
+    inversion_limited: usize,
     mix: Anderson,
     /// The solver of the model's coarser level, if it has one.
     coarse: Option<Box<StaticSolver>>,
@@ -183,11 +228,14 @@ impl StaticSolver {
             r: vec![0.0; n],
             k: vec![0.0; model.pattern.nnz()],
             kshift: vec![0.0; model.pattern.nnz()],
+            kproj: vec![0.0; model.pattern.nnz()],
             dq: vec![0.0; n],
             trial: vec![0.0; n],
             r_trial: vec![0.0; n],
             scratch: ModelScratch::default(),
             chord_steps: 0,
+            projected_steps: 0,
+            inversion_limited: 0,
             mix: Anderson::new(n, anderson::DEPTH),
             coarse,
         })
@@ -212,6 +260,7 @@ impl StaticSolver {
         }
         let f0 = self.chol.factorizations;
         let c0 = self.chord_steps;
+        let (p0, i0) = (self.projected_steps, self.inversion_limited);
         let target = Loads {
             u: u.to_vec(),
             ext: 1.0,
@@ -237,6 +286,8 @@ impl StaticSolver {
                             load_steps: steps,
                             factorizations: self.chol.factorizations - f0,
                             chord_steps: self.chord_steps - c0,
+                            projected_steps: self.projected_steps - p0,
+                            inversion_limited_steps: self.inversion_limited - i0,
                             coarse_iterations: 0,
                             restarted_from_rest: false,
                         });
@@ -257,6 +308,8 @@ impl StaticSolver {
                 load_steps: 1,
                 factorizations: self.chol.factorizations - f0,
                 chord_steps: self.chord_steps - c0,
+                projected_steps: self.projected_steps - p0,
+                inversion_limited_steps: self.inversion_limited - i0,
                 coarse_iterations,
                 restarted_from_rest: matches!(start, Start::From { .. }),
             });
@@ -277,6 +330,8 @@ impl StaticSolver {
             load_steps: steps,
             factorizations: self.chol.factorizations - f0,
             chord_steps: self.chord_steps - c0,
+            projected_steps: self.projected_steps - p0,
+            inversion_limited_steps: self.inversion_limited - i0,
             coarse_iterations: 0,
             restarted_from_rest: matches!(start, Start::From { .. }),
         })
@@ -409,17 +464,40 @@ impl StaticSolver {
 
     fn newton(&mut self, model: &Model, q: &mut [f64], loads: &Loads) -> Result<StepOutcome> {
         let st = self.settings.clone();
+        // Whether the projection is used at all (see [`TangentMode`]).
+        let projected = st.tangent != TangentMode::Shifted;
         let mut residual = f64::NAN;
+        // Projected mode: the exact tangent is tried first once a full step was taken (the
+        // local phase), the projected one otherwise and whenever the exact one is indefinite.
+        let mut local = false;
         for it in 0..st.max_iterations {
-            let scale = match model.assemble_into(
-                q,
-                &loads.u,
-                loads.ext,
-                &mut self.r,
-                Some(&mut self.k),
-                &mut self.scratch,
-            ) {
-                Ok(s) => s,
+            let assembled = if st.tangent == TangentMode::Projected {
+                model.assemble_projected_into(
+                    q,
+                    &loads.u,
+                    loads.ext,
+                    &mut self.r,
+                    local.then_some(&mut self.k[..]),
+                    &mut self.kproj,
+                    &mut self.scratch,
+                )
+            } else {
+                model
+                    .assemble_into(
+                        q,
+                        &loads.u,
+                        loads.ext,
+                        &mut self.r,
+                        Some(&mut self.k),
+                        &mut self.scratch,
+                    )
+                    .map(|scale| Assembled {
+                        scale,
+                        projected_points: 0,
+                    })
+            };
+            let assembled = match assembled {
+                Ok(a) => a,
                 Err(e) => {
                     return Ok(StepOutcome::Failed {
                         iterations: it,
@@ -429,7 +507,7 @@ impl StaticSolver {
                 }
             };
             let rnorm = norm(&self.r);
-            residual = relative(rnorm, scale);
+            residual = relative(rnorm, assembled.scale);
             if !residual.is_finite() {
                 return Ok(StepOutcome::Failed {
                     iterations: it,
@@ -437,14 +515,56 @@ impl StaticSolver {
                     why: "non-finite residual".into(),
                 });
             }
-            log::trace!("Newton iteration {it}: relative residual {residual:.3e}");
+            log::trace!(
+                "Newton iteration {it}: relative residual {residual:.3e}, {} projected points",
+                assembled.projected_points
+            );
             if residual <= st.rtol {
                 return Ok(StepOutcome::Converged {
                     iterations: it,
                     residual,
                 });
             }
-            if !self.factorize_shifted(model) {
+            let factorized = match st.tangent {
+                TangentMode::Shifted => self.factorize_shifted_values(model, Which::Exact),
+                TangentMode::Hybrid => {
+                    self.chol.factorize(&self.k) || {
+                        // Indefinite: the projected tangent (a second assembly) instead of a
+                        // shift.
+                        if let Err(e) = model.assemble_projected_into(
+                            q,
+                            &loads.u,
+                            loads.ext,
+                            &mut self.r,
+                            None,
+                            &mut self.kproj,
+                            &mut self.scratch,
+                        ) {
+                            return Ok(StepOutcome::Failed {
+                                iterations: it,
+                                residual,
+                                why: e.to_string(),
+                            });
+                        }
+                        self.projected_steps += 1;
+                        self.factorize_shifted_values(model, Which::Projected)
+                    }
+                }
+                TangentMode::Projected => {
+                    if local && assembled.projected_points == 0 {
+                        // The projected tangent is the exact one.
+                        self.factorize_shifted_values(model, Which::Projected)
+                    } else if local && self.chol.factorize(&self.k) {
+                        true
+                    } else {
+                        if assembled.projected_points > 0 {
+                            self.projected_steps += 1;
+                        }
+                        self.factorize_shifted_values(model, Which::Projected)
+                    }
+                }
+            };
+            if !factorized {
                 return Ok(StepOutcome::Failed {
                     iterations: it,
                     residual,
@@ -463,7 +583,23 @@ impl StaticSolver {
                     why: "invalid state".into(),
                 });
             };
-            let mut alpha = 1.0;
+            // Start the line search inside the valid states: at 0.9 of the step at which the
+            // first quadrature point would invert (the energy is infinite there).
+            let mut alpha = if projected {
+                let a = model.max_step_before_inversion(q, &self.dq, 1.0, &mut self.scratch);
+                log::trace!(
+                    "Newton iteration {it}: energy {e0:.6e}, slope {slope:.3e}, step to inversion {a:.3e}, |dq|max {:.3e}",
+                    self.dq.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+                );
+                if a < 1.0 {
+                    self.inversion_limited += 1;
+                    0.9 * a
+                } else {
+                    1.0
+                }
+            } else {
+                1.0
+            };
             let mut accepted = false;
             while alpha >= st.min_line_step {
                 for ((t, qi), d) in self.trial.iter_mut().zip(q.iter()).zip(&self.dq) {
@@ -475,17 +611,22 @@ impl StaticSolver {
                     // loads, near convergence) a sufficient decrease of the residual norm also
                     // accepts the step.
                     let armijo = e1 <= e0 + 1e-4 * alpha * slope;
+                    // Only there: far from equilibrium a residual decrease that raises the
+                    // energy can cycle (seen on the soft trunk).
+                    // (The shifted solver keeps its old rule, for comparison.)
+                    let in_round_off = !projected || e1 - e0 <= ROUND_OFF * e0.abs().max(e1.abs());
                     let ok = armijo
-                        || (model
-                            .assemble_into(
-                                &self.trial,
-                                &loads.u,
-                                loads.ext,
-                                &mut self.r_trial,
-                                None,
-                                &mut self.scratch,
-                            )
-                            .is_ok()
+                        || (in_round_off
+                            && model
+                                .assemble_into(
+                                    &self.trial,
+                                    &loads.u,
+                                    loads.ext,
+                                    &mut self.r_trial,
+                                    None,
+                                    &mut self.scratch,
+                                )
+                                .is_ok()
                             && norm(&self.r_trial) < (1.0 - 1e-4 * alpha) * rnorm);
                     if ok {
                         accepted = true;
@@ -503,6 +644,7 @@ impl StaticSolver {
             }
             log::trace!("Newton iteration {it}: step length {alpha}");
             q.copy_from_slice(&self.trial);
+            local = alpha == 1.0;
             if alpha == 1.0
                 && let Some(r) = self.chord_steps(model, q, loads, residual)?
             {
@@ -598,23 +740,28 @@ impl StaticSolver {
         Ok(None)
     }
 
-    /// Factorize K, shifting its diagonal (τ · diag, τ = 1e-8, ×10 …) when it is not positive
-    /// definite.
-    fn factorize_shifted(&mut self, model: &Model) -> bool {
-        if self.chol.factorize(&self.k) {
+    /// Factorize the exact (`self.k`) or the projected (`self.kproj`) tangent, shifting its
+    /// diagonal (τ · diag, τ = 1e-8, ×10 …) when it is not positive definite. The projected
+    /// tangent is positive semidefinite, so it needs a shift only where it is singular.
+    fn factorize_shifted_values(&mut self, model: &Model, which: Which) -> bool {
+        let k = match which {
+            Which::Exact => &self.k,
+            Which::Projected => &self.kproj,
+        };
+        if self.chol.factorize(k) {
             return true;
         }
         let diag = &model.pattern.diag;
         let dmax = diag
             .iter()
-            .map(|&s| self.k[s].abs())
+            .map(|&s| k[s].abs())
             .fold(0.0, f64::max)
             .max(f64::MIN_POSITIVE);
         let mut tau = 1e-8;
         while tau <= 1e4 {
-            self.kshift.copy_from_slice(&self.k);
+            self.kshift.copy_from_slice(k);
             for &s in diag {
-                self.kshift[s] += tau * self.k[s].abs().max(1e-6 * dmax);
+                self.kshift[s] += tau * k[s].abs().max(1e-6 * dmax);
             }
             if self.chol.factorize(&self.kshift) {
                 log::debug!("indefinite tangent: factorized with diagonal shift {tau:.1e}");

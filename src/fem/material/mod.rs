@@ -45,7 +45,10 @@
 
 mod linear;
 mod neo_hookean;
+mod projection;
 mod stvk;
+
+pub use projection::project_psd;
 
 use nalgebra::{Matrix3, SMatrix};
 use serde::{Deserialize, Serialize};

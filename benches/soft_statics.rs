@@ -1,0 +1,150 @@
+//! Soft-robot statics benchmark: every vertex of the tension box solved from rest, on SOFA's
+//! Trunk at SOFA's own material (`scenarios/sofa-trunk-soft.toml`: 450 kPa, 42 g, gravity
+//! along −y, four long cables) and on the paper's trunk (`scenarios/trunk-3-tendons.toml`),
+//! each with the solver before this benchmark existed (the shifted Newton, 30 iterations per
+//! load step) beside today's default (the hybrid tangent, 100), in the same run.
+//!
+//! Run: `cargo bench --bench soft_statics` (add `-- --bound 0.25` to scale the soft trunk's
+//! tension box, `-- --only soft` or `-- --only paper` for one robot, `-- --new-only` to skip
+//! today's baseline). Prints, per vertex and solver: converged or why not, Newton iterations,
+//! numeric factorizations, load steps, projected steps and wall time; then the worst and
+//! median over the vertices. Wall times are of one cold solve each (a fresh solver per
+//! vertex, its symbolic analysis included), on one thread.
+
+use softreach::scenario::Scenario;
+use softreach::statics::{NewtonSettings, Start, StaticSolver, TangentMode};
+use std::path::Path;
+use std::time::Instant;
+
+struct Row {
+    ok: bool,
+    iterations: usize,
+    factorizations: usize,
+    seconds: f64,
+}
+
+fn solvers() -> Vec<(&'static str, NewtonSettings)> {
+    let today = NewtonSettings::default();
+    let before = NewtonSettings {
+        tangent: TangentMode::Shifted,
+        max_iterations: 30,
+        ..today.clone()
+    };
+    vec![
+        ("shifted-30 (before)", before),
+        ("hybrid-100 (default)", today),
+    ]
+}
+
+fn vertices(bounds: &[f64]) -> Vec<Vec<f64>> {
+    let n = bounds.len();
+    (0..1usize << n)
+        .map(|m| {
+            (0..n)
+                .map(|k| if m >> k & 1 == 1 { bounds[k] } else { 0.0 })
+                .collect()
+        })
+        .collect()
+}
+
+fn run(name: &str, path: &str, bound: Option<f64>, new_only: bool) {
+    let sc = Scenario::load(Path::new(path)).expect("scenario");
+    let (model, _) = sc.build_model().expect("model");
+    let bounds: Vec<f64> = model
+        .tendons
+        .iter()
+        .map(|t| bound.unwrap_or(t.max_tension))
+        .collect();
+    println!(
+        "\n## {name}: {path}, {} free DOFs, tension box [0, {:?}] N, {} vertices",
+        model.n_free,
+        bounds,
+        1usize << bounds.len()
+    );
+    println!(
+        "| solver | u (N) | converged | iterations | factorizations | load steps | projected | s |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (label, settings) in solvers() {
+        if new_only && label.contains("before") {
+            continue;
+        }
+        let mut rows = Vec::new();
+        for u in vertices(&bounds) {
+            let t = Instant::now();
+            let mut solver = StaticSolver::new(&model, settings.clone()).expect("solver");
+            let res = solver.solve(&model, &u, Start::Rest);
+            let seconds = t.elapsed().as_secs_f64();
+            let factorizations = solver.factorizations();
+            let (ok, iterations, detail) = match &res {
+                Ok(eq) => (
+                    true,
+                    eq.iterations,
+                    format!("| {} | {} ", eq.load_steps, eq.projected_steps),
+                ),
+                Err(softreach::Error::NotConverged {
+                    iterations,
+                    message,
+                    ..
+                }) => (false, *iterations, format!("| {message} | ")),
+                Err(e) => (false, 0, format!("| {e} | ")),
+            };
+            println!(
+                "| {label} | {u:?} | {ok} | {iterations} | {factorizations} {detail}| {seconds:.2} |"
+            );
+            rows.push(Row {
+                ok,
+                iterations,
+                factorizations,
+                seconds,
+            });
+        }
+        let solved = rows.iter().filter(|r| r.ok).count();
+        let mut f: Vec<usize> = rows.iter().map(|r| r.factorizations).collect();
+        let mut s: Vec<f64> = rows.iter().map(|r| r.seconds).collect();
+        let mut it: Vec<usize> = rows.iter().map(|r| r.iterations).collect();
+        f.sort();
+        it.sort();
+        s.sort_by(f64::total_cmp);
+        println!(
+            "summary {name} {label}: {solved}/{} solved; factorizations median {} max {}; \
+             iterations median {} max {}; seconds median {:.2} max {:.2}",
+            rows.len(),
+            f[f.len() / 2],
+            f[f.len() - 1],
+            it[it.len() / 2],
+            it[it.len() - 1],
+            s[s.len() / 2],
+            s[s.len() - 1]
+        );
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let value = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let bound = value("--bound").map(|b| b.parse::<f64>().expect("--bound takes newtons"));
+    let only = value("--only");
+    let new_only = args.iter().any(|a| a == "--new-only");
+    if only.as_deref() != Some("paper") {
+        run(
+            "soft SOFA trunk",
+            "scenarios/sofa-trunk-soft.toml",
+            bound,
+            new_only,
+        );
+    }
+    if only.as_deref() != Some("soft") {
+        run(
+            "paper trunk",
+            "scenarios/trunk-3-tendons.toml",
+            None,
+            new_only,
+        );
+    }
+}
