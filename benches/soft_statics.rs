@@ -6,7 +6,7 @@
 //!
 //! Run: `cargo bench --bench soft_statics` (add `-- --bound 0.25` to scale the soft trunk's
 //! tension box, `-- --only soft` or `-- --only paper` for one robot, `-- --new-only` to skip
-//! today's baseline). Prints, per vertex and solver: converged or why not, Newton iterations,
+//! today's baseline, `-- --first N` for the first N vertices only). Prints, per vertex and solver: converged or why not, Newton iterations,
 //! numeric factorizations, load steps, projected steps and wall time; then the worst and
 //! median over the vertices. Wall times are of one cold solve each (a fresh solver per
 //! vertex, its symbolic analysis included), on one thread.
@@ -47,7 +47,7 @@ fn vertices(bounds: &[f64]) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn run(name: &str, path: &str, bound: Option<f64>, new_only: bool) {
+fn run(name: &str, path: &str, bound: Option<f64>, new_only: bool, first: usize) {
     let sc = Scenario::load(Path::new(path)).expect("scenario");
     let (model, _) = sc.build_model().expect("model");
     let bounds: Vec<f64> = model
@@ -70,7 +70,7 @@ fn run(name: &str, path: &str, bound: Option<f64>, new_only: bool) {
             continue;
         }
         let mut rows = Vec::new();
-        for u in vertices(&bounds) {
+        for u in vertices(&bounds).into_iter().take(first) {
             let t = Instant::now();
             let mut solver = StaticSolver::new(&model, settings.clone()).expect("solver");
             let res = solver.solve(&model, &u, Start::Rest);
@@ -131,12 +131,14 @@ fn main() {
     let bound = value("--bound").map(|b| b.parse::<f64>().expect("--bound takes newtons"));
     let only = value("--only");
     let new_only = args.iter().any(|a| a == "--new-only");
+    let first = value("--first").map_or(usize::MAX, |n| n.parse().expect("--first takes a count"));
     if only.as_deref() != Some("paper") {
         run(
             "soft SOFA trunk",
             "scenarios/sofa-trunk-soft.toml",
             bound,
             new_only,
+            first,
         );
     }
     if only.as_deref() != Some("soft") {
@@ -145,6 +147,7 @@ fn main() {
             "scenarios/trunk-3-tendons.toml",
             None,
             new_only,
+            first,
         );
     }
 }

@@ -39,3 +39,27 @@ fn every_shipped_scenario_builds_and_solves_at_zero_tension() {
     }
     assert!(names.contains(&"sofa-trunk.toml".to_string()), "{names:?}");
 }
+
+/// SOFA's Trunk tutorial places cable points where its disks taper, just outside the mesh:
+/// `[[tendon]] outside = "extend"` carries them as SOFA's mapping does; without it the
+/// scenario is refused, naming the tendon, the point and the mesh's extent.
+#[test]
+fn guides_outside_the_mesh_are_refused_unless_extended() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/sofa-trunk-soft.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(text.matches("outside = \"extend\"").count(), 4);
+    let sc = Scenario::parse(&text, Some(&path)).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    assert_eq!(model.n_tendons(), 4);
+    let refused = text.replace("outside = \"extend\"\n", "");
+    let err = Scenario::parse(&refused, Some(&path))
+        .and_then(|sc| sc.build_model().map(|_| ()))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("tendon[0].points")
+            && err.contains("guide point 3")
+            && err.contains("outside the mesh"),
+        "{err}"
+    );
+}
