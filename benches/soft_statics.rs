@@ -1,8 +1,8 @@
 //! Soft-robot statics benchmark: every vertex of the tension box solved from rest, on SOFA's
 //! Trunk at SOFA's own material (`scenarios/sofa-trunk-soft.toml`: 450 kPa, 42 g, gravity
 //! along −y, four long cables) and on the paper's trunk (`scenarios/trunk-3-tendons.toml`),
-//! each with the solver before this benchmark existed (the shifted Newton, 30 iterations per
-//! load step) beside today's default (the hybrid tangent, 100), in the same run.
+//! each with the default solver (the shifted Newton, 30 iterations per load step) beside the
+//! hybrid tangent with 100 iterations (what `sofa-trunk-soft.toml` sets), in the same run.
 //!
 //! Run: `cargo bench --bench soft_statics` (add `-- --bound 0.25` to scale the soft trunk's
 //! tension box, `-- --only soft` or `-- --only paper` for one robot, `-- --new-only` to skip

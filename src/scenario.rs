@@ -241,17 +241,17 @@ pub enum OutsideGuides {
 pub struct SolverSpec {
     /// Relative residual tolerance. Default 1e-9.
     pub rtol: Option<f64>,
-    /// Newton iterations per load step. Default 100.
+    /// Newton iterations per load step. Default 30.
     pub max_iterations: Option<usize>,
     /// Cold static solves (from rest) of a generated mesh start from the solution on a coarser
     /// mesh of the same generator (half the layers and one ring for the trunk, half the cells
     /// for the beam, recursively while the mesh has at least 1500 free DOFs), then finish by
     /// Newton on this mesh: the same equilibrium in fewer fine iterations. Default true.
     pub coarse_start: Option<bool>,
-    /// The Newton step's tangent: `"hybrid"` (default: the exact tangent where it is positive
-    /// definite, the projected one where it is not), `"projected"` (projected Newton, the
-    /// exact tangent only after a full step) or `"shifted"` (the exact tangent with a diagonal
-    /// shift when indefinite: the solver before projected Newton, kept for comparison). The
+    /// The Newton step's tangent: `"shifted"` (default: the exact tangent with a diagonal
+    /// shift when indefinite), `"hybrid"` (the exact tangent where it is positive definite,
+    /// the projected one where it is not) or `"projected"` (projected Newton, the exact
+    /// tangent only after a full step). The
     /// first two keep every line-search trial inside the valid states. See
     /// [`crate::statics::TangentMode`].
     pub tangent: Option<TangentSpec>,

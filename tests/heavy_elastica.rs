@@ -158,7 +158,12 @@ fn check(young: f64, min_sag: f64) {
     let k = RHO * G * H * H / (young * i);
     let (xe, ze) = elastica_tip(k);
     assert!(-ze > min_sag * L, "a large sag: {ze}");
-    let mut solver = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
+    let hybrid = NewtonSettings {
+        tangent: TangentMode::Hybrid,
+        max_iterations: 100,
+        ..NewtonSettings::default()
+    };
+    let mut solver = StaticSolver::new(&model, hybrid).unwrap();
     let eq = solver
         .solve(&model, &[0.0], Start::Rest)
         .expect("equilibrium");
@@ -174,13 +179,9 @@ fn check(young: f64, min_sag: f64) {
     assert!((xf - xe).abs() < 0.015 * L, "x: {xf} vs {xe}");
     assert!((zf - ze).abs() < 0.015 * L, "z: {zf} vs {ze}");
 
-    // The solver before the hybrid tangent (shifted Newton, 30 iterations per load step)
-    // reaches the same equilibrium.
-    let before = NewtonSettings {
-        tangent: TangentMode::Shifted,
-        max_iterations: 30,
-        ..NewtonSettings::default()
-    };
+    // The default solver (shifted Newton, 30 iterations per load step) reaches the same
+    // equilibrium.
+    let before = NewtonSettings::default();
     let mut old = StaticSolver::new(&model, before).unwrap();
     let eq_old = old.solve(&model, &[0.0], Start::Rest).expect("equilibrium");
     eprintln!(

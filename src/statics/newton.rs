@@ -40,9 +40,10 @@ const MAX_CHORD_STEPS: usize = 20;
 pub struct NewtonSettings {
     /// Converged when `‖r‖ ≤ rtol · (‖f_int‖ + ‖f_ext‖ + Σ u_k ‖∇L_k‖)`. Default 1e-9.
     pub rtol: f64,
-    /// Newton iterations allowed per load step. Default 100: a soft robot that bends far
-    /// under its own weight needs about 50 from rest (SOFA's Trunk at 450 kPa: 43–49), and a
-    /// smaller limit sends it into load stepping, which costs several times more.
+    /// Newton iterations allowed per load step. Default 30. A soft robot that bends far under
+    /// its own weight needs about 50 from rest (SOFA's Trunk at 450 kPa: 43–49; its scenario
+    /// sets 100), and a smaller limit sends it into load stepping, which costs several times
+    /// more.
     pub max_iterations: usize,
     /// Smallest load-step fraction before giving up. Default 1/1024.
     pub min_load_step: f64,
@@ -50,7 +51,8 @@ pub struct NewtonSettings {
     pub max_load_steps: usize,
     /// Smallest line-search step before the iteration counts as failed. Default 1e-8.
     pub min_line_step: f64,
-    /// Which tangent the Newton step is solved with. Default [`TangentMode::Hybrid`].
+    /// Which tangent the Newton step is solved with. Default [`TangentMode::Shifted`] (until
+    /// the hybrid tangent has been measured on the paper trunk's whole sweep).
     pub tangent: TangentMode,
 }
 
@@ -68,10 +70,10 @@ pub enum TangentMode {
     /// projection work), the projected one where it is not, instead of a diagonal shift; the
     /// same line search as `Projected`. The default: as fast as `Shifted` where the tangent
     /// stays positive definite, and a descent step without trial shifts where it does not.
-    #[default]
     Hybrid,
     /// The exact tangent, its diagonal shifted until it factorizes when it is indefinite
-    /// (the solver before projected Newton; kept for comparison).
+    /// (the solver before projected Newton; the default for now).
+    #[default]
     Shifted,
 }
 
@@ -86,7 +88,7 @@ impl Default for NewtonSettings {
     fn default() -> Self {
         NewtonSettings {
             rtol: 1e-9,
-            max_iterations: 100,
+            max_iterations: 30,
             min_load_step: 1.0 / 1024.0,
             max_load_steps: 200,
             min_line_step: 1e-8,
