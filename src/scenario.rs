@@ -219,7 +219,7 @@ pub struct TendonSpec {
     /// guide that lies just outside (within about one element of the surface, as the cable
     /// points of SOFA's Trunk tutorial do where its disks taper) with the nearest element's
     /// shape functions continued outside it, as SOFA's barycentric mapping does. Each extended
-    /// guide is logged with its distance outside.
+    /// guide is logged (at info level) with the element that carries it.
     #[serde(default)]
     pub outside: OutsideGuides,
 }
@@ -254,19 +254,7 @@ pub struct SolverSpec {
     /// tangent only after a full step). The
     /// first two keep every line-search trial inside the valid states. See
     /// [`crate::statics::TangentMode`].
-    pub tangent: Option<TangentSpec>,
-}
-
-/// `[solver] tangent`.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum TangentSpec {
-    /// [`crate::statics::TangentMode::Projected`].
-    Projected,
-    /// [`crate::statics::TangentMode::Shifted`].
-    Shifted,
-    /// [`crate::statics::TangentMode::Hybrid`].
-    Hybrid,
+    pub tangent: Option<crate::statics::TangentMode>,
 }
 
 /// `[rays]`: the radiating points of the boundary sweep (Algorithm 1).
@@ -972,11 +960,7 @@ impl Scenario {
             s.max_iterations = m;
         }
         if let Some(t) = self.spec.solver.tangent {
-            s.tangent = match t {
-                TangentSpec::Projected => crate::statics::TangentMode::Projected,
-                TangentSpec::Shifted => crate::statics::TangentMode::Shifted,
-                TangentSpec::Hybrid => crate::statics::TangentMode::Hybrid,
-            };
+            s.tangent = t;
         }
         s
     }

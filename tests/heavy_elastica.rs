@@ -1,13 +1,13 @@
-//! A heavy cantilever sagging far under its own weight, against the heavy elastica; and the
-//! default static solver reaching it from rest in one load step.
+//! A heavy cantilever sagging far under its own weight, against the heavy elastica; the hybrid
+//! tangent with 100 iterations (what `sofa-trunk-soft.toml` sets) reaches it from rest in one
+//! load step, and the default solver reaches the same equilibrium.
 //!
 //! Reference: the inextensible Euler–Bernoulli elastica under its own distributed weight
-//! (Frisch-Fay, *Flexible Bars*, 1962, ch. 3; Wang, "Large deflections of an inclined
-//! cantilever with an end load", 1981, treats the same ODE). With `θ(s)` the slope below the
+//! (Frisch-Fay, *Flexible Bars*, 1962). With `θ(s)` the slope below the
 //! horizontal at arc length `s`, weight `w = ρ g A` per length and bending stiffness `EI`, the
 //! bending moment `M(s) = ∫_s^L w (x(σ) − x(s)) dσ` gives
 //! `EI θ'' = −w (L − s) cos θ`, `θ(0) = 0` (clamped), `θ'(L) = 0` (free end).
-//! It is integrated here by RK4 (4000 steps) and shooting on `θ'(0)` (bisection), written for
+//! It is integrated here by RK4 (4000 steps) and shooting on `θ'(0)` (a scan and bisection), written for
 //! this test; nothing of the finite-element code is used. The tip is `x(L) = ∫ cos θ`,
 //! `z(L) = −∫ sin θ`.
 //!
@@ -18,7 +18,7 @@
 //! A second case, five times softer (`w L³ / EI = 47.1`), hangs nearly vertical.
 //! Tolerance: the tip (the centre of the x = L face, the effector) within 1.5 % of L of the
 //! elastica's, in x and z. Measured: 0.07 % and 0.21 % of L; 0.20 % and 0.72 % for the
-//! softer beam.
+//! softer beam; the mesh convergence of both is in docs/benchmarks.md.
 
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver, TangentMode};
@@ -64,7 +64,7 @@ fn elastica_tip(k: f64) -> (f64, f64) {
     // θ'(L) as a function of θ'(0) can have several roots under heavy loads (the others
     // curl past the vertical, θ > π/2, and are not the hanging cantilever). Scan θ'(0) over
     // (0, 1.01 k L² / 2] (the moment at the clamp of the straight beam bounds it), bisect each
-    // sign change, and keep the root whose slope stays within [0, π/2].
+    // sign change from the top down, and keep the first root whose slope stays within π/2.
     let top = k * L * L / 2.0 * 1.01;
     let steps = 400;
     let mut found = None;
@@ -91,9 +91,7 @@ fn elastica_tip(k: f64) -> (f64, f64) {
             break;
         }
     }
-    let kappa0 = found.expect("a hanging solution");
-    let (lo, hi) = (kappa0, kappa0);
-    let y = integrate(0.5 * (lo + hi));
+    let y = integrate(found.expect("a hanging solution"));
     (y[2], y[3])
 }
 

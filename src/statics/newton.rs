@@ -56,8 +56,10 @@ pub struct NewtonSettings {
     pub tangent: TangentMode,
 }
 
-/// The tangent of the Newton step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// The tangent of the Newton step. In a scenario: `[solver] tangent = "shifted"`,
+/// `"hybrid"` or `"projected"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum TangentMode {
     /// Projected Newton: every quadrature point's material tangent projected onto the
     /// positive semidefinite matrices ([`crate::fem::material::project_psd`]), so the step is
@@ -68,8 +70,8 @@ pub enum TangentMode {
     Projected,
     /// The exact tangent whenever it is positive definite (quadratic convergence, no
     /// projection work), the projected one where it is not, instead of a diagonal shift; the
-    /// same line search as `Projected`. The default: as fast as `Shifted` where the tangent
-    /// stays positive definite, and a descent step without trial shifts where it does not.
+    /// same line search as `Projected`: as fast as `Shifted` where the tangent stays positive
+    /// definite, and a descent step without trial shifts where it does not.
     Hybrid,
     /// The exact tangent, its diagonal shifted until it factorizes when it is indefinite
     /// (the solver before projected Newton; the default for now).
@@ -152,9 +154,9 @@ pub struct Equilibrium {
     /// Chord steps: steps with the last factor (a residual and a back-solve, no
     /// factorization), taken after a full Newton step while they contract fast.
     pub chord_steps: usize,
-    /// Newton steps solved with the projected tangent ([`TangentMode::Projected`]) because
-    /// the exact one was indefinite or the iteration was not yet in its local phase (steps
-    /// where no point needed projection are not counted).
+    /// Newton steps solved with the projected tangent ([`TangentMode::Hybrid`] and
+    /// [`TangentMode::Projected`]) because the exact one was indefinite or the iteration was
+    /// not yet in its local phase (steps where no point needed projection are not counted).
     pub projected_steps: usize,
     /// Newton steps whose line search started short of the full step because an element
     /// would have inverted before it.
