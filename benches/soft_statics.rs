@@ -2,12 +2,15 @@
 //! Trunk at SOFA's own material (`scenarios/sofa-trunk-soft.toml`: 450 kPa, 42 g, gravity
 //! along −y, four long cables) and on the paper's trunk (`scenarios/trunk-3-tendons.toml`),
 //! each with the default solver (the shifted Newton, 30 iterations per load step) beside the
-//! hybrid tangent with 100 iterations (what `sofa-trunk-soft.toml` sets), in the same run.
+//! hybrid tangent with 100 iterations (what `sofa-trunk-soft.toml` sets), both on the fine
+//! mesh alone, and the hybrid tangent again from the model's coarse start (the solve on the
+//! coarse level carried over), in the same run.
 //!
 //! Run: `cargo bench --bench soft_statics` (add `-- --bound 0.25` to scale the soft trunk's
-//! tension box, `-- --only soft` or `-- --only paper` for one robot, `-- --new-only` to skip
-//! today's baseline, `-- --first N` for the first N vertices only). Prints, per vertex and solver: converged or why not, Newton iterations,
-//! numeric factorizations, load steps, projected steps and wall time; then the worst and
+//! tension box, `-- --only soft` or `-- --only paper` for one robot, `-- --new-only` for the
+//! last solver only, `-- --first N` for the first N vertices only). Prints, per vertex and solver: converged or why not, Newton iterations,
+//! numeric factorizations (on the fine mesh), load steps, projected steps, Newton iterations on
+//! the coarse levels and wall time; then the worst and
 //! median over the vertices. Wall times are of one cold solve each (a fresh solver per
 //! vertex, its symbolic analysis included), on one thread.
 
@@ -23,16 +26,28 @@ struct Row {
     seconds: f64,
 }
 
-fn solvers() -> Vec<(&'static str, NewtonSettings)> {
-    let today = NewtonSettings::default();
-    let before = NewtonSettings {
+/// The solvers compared: (label, settings, keep the model's coarse start). The paper trunk's
+/// coarse level is its generator's coarser mesh; a mesh file's (the soft trunk) is its own
+/// mesh at order 1. "--new-only" runs the last row only.
+fn solvers() -> Vec<(&'static str, NewtonSettings, bool)> {
+    let shifted = NewtonSettings {
         tangent: TangentMode::Shifted,
         max_iterations: 30,
-        ..today.clone()
+        ..NewtonSettings::default()
+    };
+    let hybrid = NewtonSettings {
+        tangent: TangentMode::Hybrid,
+        max_iterations: 100,
+        ..NewtonSettings::default()
     };
     vec![
-        ("shifted-30 (before)", before),
-        ("hybrid-100 (default)", today),
+        (
+            "shifted-30, fine mesh only (before)",
+            shifted.clone(),
+            false,
+        ),
+        ("hybrid-100, fine mesh only", hybrid.clone(), false),
+        ("hybrid-100, coarse start", hybrid, true),
     ]
 }
 
@@ -62,25 +77,38 @@ fn run(name: &str, path: &str, bound: Option<f64>, new_only: bool, first: usize)
         1usize << bounds.len()
     );
     println!(
-        "| solver | u (N) | converged | iterations | factorizations | load steps | projected | s |"
+        "| solver | u (N) | converged | iterations | factorizations | load steps | projected | \
+         coarse iterations | s |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    for (label, settings) in solvers() {
-        if new_only && label.contains("before") {
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let all = solvers();
+    let n_solvers = all.len();
+    let mut bare = model.clone();
+    bare.coarse = None;
+    for (i, (label, settings, coarse)) in all.into_iter().enumerate() {
+        if new_only && i + 1 < n_solvers {
             continue;
         }
+        if coarse && model.coarse.is_none() {
+            println!("| {label} | (the model has no coarse level) |");
+            continue;
+        }
+        let model = if coarse { &model } else { &bare };
         let mut rows = Vec::new();
         for u in vertices(&bounds).into_iter().take(first) {
             let t = Instant::now();
-            let mut solver = StaticSolver::new(&model, settings.clone()).expect("solver");
-            let res = solver.solve(&model, &u, Start::Rest);
+            let mut solver = StaticSolver::new(model, settings.clone()).expect("solver");
+            let res = solver.solve(model, &u, Start::Rest);
             let seconds = t.elapsed().as_secs_f64();
             let factorizations = solver.factorizations();
             let (ok, iterations, detail) = match &res {
                 Ok(eq) => (
                     true,
                     eq.iterations,
-                    format!("| {} | {} ", eq.load_steps, eq.projected_steps),
+                    format!(
+                        "| {} | {} | {} ",
+                        eq.load_steps, eq.projected_steps, eq.coarse_iterations
+                    ),
                 ),
                 Err(softreach::Error::NotConverged {
                     iterations,

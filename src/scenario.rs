@@ -1174,6 +1174,12 @@ impl Scenario {
                 }
                 m.cells = Some(half);
             }
+            None if m.file.is_some() && self.order() == Order::Quadratic => {
+                // The file's own mesh at order 1: its displacements are P2 fields too (exactly
+                // where the quadratic elements are straight-sided), so Newton on the quadratic
+                // model starts where the linear one ended.
+                m.order = Some(1);
+            }
             _ => return None,
         }
         Some(c)

@@ -131,9 +131,13 @@ fn generated_meshes_above_1500_dofs_get_coarse_levels_and_files_do_not() {
     assert!(small.coarse.is_none());
     let (off, _) = trunk(33, 2, false).build_model().unwrap();
     assert!(off.coarse.is_none());
-    // A mesh file has no coarser mesh.
+    // A quadratic model of a mesh file starts from the same file at order 1, which has no
+    // coarser level.
     let sofa = Scenario::load(Path::new("scenarios/sofa-trunk.toml")).unwrap();
-    assert!(sofa.coarse_scenario().is_none());
+    let linear = sofa.coarse_scenario().expect("an order-1 level");
+    assert_eq!(linear.spec.mesh.order, Some(1));
+    assert_eq!(linear.spec.mesh.file, sofa.spec.mesh.file);
+    assert!(linear.coarse_scenario().is_none());
     // The beam halves its cells.
     let beam = Scenario::parse(
         "[mesh]\ngenerator = \"beam\"\nsize = [0.2, 0.02, 0.02]\ncells = [40, 4, 4]\n\
@@ -178,4 +182,41 @@ fn far_fallbacks_of_the_reduced_solver_start_from_rest_through_the_coarse_levels
     let p = ev.trial_effector().unwrap();
     let p_exact = model.effector_position(&exact.q);
     assert!((p - p_exact).norm() < 1e-8, "{p:?} vs {p_exact:?}");
+}
+
+/// The soft SOFA trunk (a mesh file, quadratic): hanging under its own weight from rest, with
+/// and without the start from its own mesh at order 1. The same equilibrium, and the order-1
+/// start leaves fewer quadratic iterations.
+#[test]
+fn a_mesh_file_starts_from_its_own_linear_mesh_at_the_same_equilibrium() {
+    let sc = Scenario::load(Path::new("scenarios/sofa-trunk-soft.toml")).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    let coarse = model.coarse.as_ref().expect("an order-1 level");
+    assert_eq!(coarse.model.mesh.order(), softreach::mesh::Order::Linear);
+    assert_eq!(coarse.model.mesh.tets, model.mesh.tets);
+    let mut bare = model.clone();
+    bare.coarse = None;
+    let u = vec![0.0; model.n_tendons()];
+    let eq_rest = StaticSolver::new(&bare, sc.newton_settings())
+        .unwrap()
+        .solve(&bare, &u, Start::Rest)
+        .unwrap();
+    let eq_coarse = StaticSolver::new(&model, sc.newton_settings())
+        .unwrap()
+        .solve(&model, &u, Start::Rest)
+        .unwrap();
+    assert!(eq_rest.coarse_iterations == 0 && eq_coarse.coarse_iterations > 0);
+    assert_eq!((eq_rest.load_steps, eq_coarse.load_steps), (1, 1));
+    let (p1, p2) = (
+        bare.effector_position(&eq_rest.q),
+        model.effector_position(&eq_coarse.q),
+    );
+    // The hanging tip moves about 0.2 m; both solves stop at a relative residual of 1e-9.
+    assert!((p1 - p2).norm() < 1e-6, "{p1:?} vs {p2:?}");
+    assert!(
+        eq_coarse.iterations < eq_rest.iterations,
+        "{} quadratic iterations from the linear start, {} from rest",
+        eq_coarse.iterations,
+        eq_rest.iterations
+    );
 }

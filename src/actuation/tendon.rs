@@ -69,6 +69,25 @@ impl Tendon {
             .sum()
     }
 
+    /// The segment that has shortened most, relative to its length at `rest`: (segment index
+    /// `s`, joining points `s` and `s + 1`; its length at `x`; its length at `rest`). None for
+    /// a tendon without segments.
+    pub fn shortest_segment(
+        &self,
+        rest: &[Vector3<f64>],
+        x: &[Vector3<f64>],
+    ) -> Option<(usize, f64, f64)> {
+        self.points
+            .windows(2)
+            .enumerate()
+            .map(|(i, s)| {
+                let now = (s[1].position(x) - s[0].position(x)).norm();
+                let at_rest = (s[1].position(rest) - s[0].position(rest)).norm();
+                (i, now, at_rest)
+            })
+            .min_by(|a, b| (a.1 / a.2).total_cmp(&(b.1 / b.2)))
+    }
+
     /// Calls `f(node, ∂L/∂x_node)` for every node contribution (a node can appear several times).
     pub fn for_each_gradient(&self, x: &[Vector3<f64>], mut f: impl FnMut(usize, Vector3<f64>)) {
         for s in self.points.windows(2) {
@@ -196,6 +215,38 @@ mod tests {
             }
         });
         g
+    }
+
+    #[test]
+    fn shortest_segment_is_the_one_shortened_most_relative_to_rest() {
+        let rest = nodes();
+        let t = sample(&rest);
+        let lengths = |x: &[Vector3<f64>]| -> Vec<f64> {
+            t.points
+                .windows(2)
+                .map(|s| (s[1].position(x) - s[0].position(x)).norm())
+                .collect()
+        };
+        let l0 = lengths(&rest);
+        // At rest every ratio is 1: the first segment wins the tie.
+        let (s, now, r) = t.shortest_segment(&rest, &rest).unwrap();
+        assert_eq!(s, 0);
+        assert!((now - l0[0]).abs() < 1e-15 && (r - l0[0]).abs() < 1e-15);
+        // Node 3 moved onto node 4: the segment whose ends weigh those nodes most shrinks
+        // most; the answer is the brute-force minimum of the length ratios.
+        let mut x = rest.clone();
+        x[3] = rest[4];
+        let l1 = lengths(&x);
+        let (ratio_min, i_min) = l1
+            .iter()
+            .zip(&l0)
+            .enumerate()
+            .map(|(i, (a, b))| (a / b, i))
+            .fold((f64::MAX, 0), |m, v| if v.0 < m.0 { v } else { m });
+        let (s, now, r) = t.shortest_segment(&rest, &x).unwrap();
+        assert_eq!(s, i_min);
+        assert!((now / r - ratio_min).abs() < 1e-14);
+        assert!(ratio_min < 1.0);
     }
 
     #[test]

@@ -208,6 +208,13 @@ enum StepOutcome {
         residual: f64,
         why: String,
     },
+    /// A tendon segment collapsed ([`collapsed_segment`]): no smaller load step or other
+    /// start helps, and the solve ends with this error.
+    Collapsed {
+        iterations: usize,
+        residual: f64,
+        why: String,
+    },
 }
 
 impl StaticSolver {
@@ -378,6 +385,18 @@ impl StaticSolver {
                 *total_iters += iterations;
                 Ok(Some((q, residual, coarse_iterations)))
             }
+            StepOutcome::Collapsed {
+                iterations,
+                residual,
+                why,
+            } => {
+                *total_iters += iterations;
+                Err(Error::NotConverged {
+                    message: why,
+                    iterations: *total_iters + coarse_iterations,
+                    residual,
+                })
+            }
             StepOutcome::Failed {
                 iterations, why, ..
             } => {
@@ -440,6 +459,18 @@ impl StaticSolver {
                     if iterations <= 5 {
                         ds = (ds * 2.0).min(1.0);
                     }
+                }
+                StepOutcome::Collapsed {
+                    iterations,
+                    residual,
+                    why,
+                } => {
+                    *total_iters += iterations;
+                    return Err(Error::NotConverged {
+                        message: format!("{why} (at load fraction {s_try:.4})"),
+                        iterations: *total_iters,
+                        residual,
+                    });
                 }
                 StepOutcome::Failed {
                     iterations,
@@ -640,10 +671,17 @@ impl StaticSolver {
                 alpha *= 0.5;
             }
             if !accepted {
-                return Ok(StepOutcome::Failed {
-                    iterations: it + 1,
-                    residual,
-                    why: "line search found no decrease".into(),
+                return Ok(match collapsed_segment(model, q) {
+                    Some(why) => StepOutcome::Collapsed {
+                        iterations: it + 1,
+                        residual,
+                        why,
+                    },
+                    None => StepOutcome::Failed {
+                        iterations: it + 1,
+                        residual,
+                        why: "line search found no decrease".into(),
+                    },
                 });
             }
             log::trace!("Newton iteration {it}: step length {alpha}");
@@ -676,6 +714,13 @@ impl StaticSolver {
             return Ok(StepOutcome::Converged {
                 iterations: st.max_iterations,
                 residual,
+            });
+        }
+        if let Some(why) = collapsed_segment(model, q) {
+            return Ok(StepOutcome::Collapsed {
+                iterations: st.max_iterations,
+                residual,
+                why,
             });
         }
         Ok(StepOutcome::Failed {
@@ -784,6 +829,34 @@ impl StaticSolver {
 }
 
 /// The relative residual at `q` under `loads`, the residual into `r`; None at an invalid state.
+/// A tendon segment shorter than this fraction of its rest length has collapsed
+/// ([`collapsed_segment`]).
+pub const COLLAPSED_SEGMENT_FRACTION: f64 = 1e-3;
+
+/// Where Newton's method stalls, a tendon segment that has shrunk to (nearly) nothing is the
+/// reason: the tendon's length |x_b − x_a| has a kink at zero, so the minimum of the energy
+/// sits on the kink, where the residual jumps with the direction of the vanished segment and
+/// no smooth equilibrium exists. Physically, the two parts of the robot that the segment
+/// joins have met (self-contact), which this model does not resist. That is no failure of
+/// the globalization, and load stepping cannot mend it: an error that names the tendon and
+/// the segment, instead of a search through ever smaller load steps.
+fn collapsed_segment(model: &Model, q: &[f64]) -> Option<String> {
+    let x = model.positions(q);
+    model.tendons.iter().find_map(|t| {
+        let (s, now, rest) = t.shortest_segment(&model.mesh.nodes, &x)?;
+        (now <= COLLAPSED_SEGMENT_FRACTION * rest).then(|| {
+            format!(
+                "tendon {}: its segment between points {s} and {} (0-based) shrank to {now:.1e} m \
+                 ({rest:.1e} m at rest), so the parts of the robot it joins meet (self-contact, \
+                 which the model does not resist) and no smooth equilibrium exists; lower the \
+                 tendon's tension",
+                t.name,
+                s + 1
+            )
+        })
+    })
+}
+
 fn relative_residual_into(
     model: &Model,
     q: &[f64],
