@@ -76,6 +76,11 @@ pub(crate) fn cmd_solve(
     let p = model.effector_position(&eq.q);
     let d = p - model.effector_rest();
     let lengths = model.tendon_lengths(&eq.q, &mut Default::default());
+    let surface = softreach::mesh::contact::BoundarySurface::new(&model.mesh);
+    let contact = model.self_contact(&surface, &eq.q);
+    if contact.any() {
+        log::warn!("{}", contact_warning(&contact));
+    }
     if let Some(path) = vtu {
         write_solution_vtu(path, &model, &eq.q)?;
     }
@@ -95,6 +100,9 @@ pub(crate) fn cmd_solve(
             "wall_seconds": wall,
             "free_dofs": model.n_free,
             "tendon_lengths": lengths,
+            "self_contact": contact.any(),
+            "self_intersecting_triangle_pairs": contact.intersecting_pairs,
+            "effector_inside_body": contact.point_inside,
         });
         wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
     } else {
@@ -131,6 +139,15 @@ pub(crate) fn cmd_solve(
                 eq.coarse_iterations
             );
         }
+        wln!(
+            out,
+            "self-contact {}",
+            if contact.any() {
+                contact_warning(&contact)
+            } else {
+                "none (the deformed surface does not cross itself)".to_string()
+            }
+        );
         wln!(out, "wall time    {:.3} s", wall);
         if let Some(path) = vtu {
             wln!(out, "wrote        {}", path.display());
@@ -268,4 +285,26 @@ pub(crate) fn cmd_mesh(
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// What a solve's self-contact check found, in words.
+fn contact_warning(c: &softreach::mesh::contact::SelfContact) -> String {
+    let mut parts = Vec::new();
+    if c.intersecting_pairs > 0 {
+        let faces = c
+            .first_pair
+            .map(|(a, b)| format!(", first between boundary faces {a} and {b}"))
+            .unwrap_or_default();
+        parts.push(format!(
+            "the deformed surface passes through itself ({} triangle pairs cross{faces})",
+            c.intersecting_pairs
+        ));
+    }
+    if c.point_inside {
+        parts.push("the effector lies inside another part of the body".to_string());
+    }
+    format!(
+        "{}: the equilibrium is unphysical (the model has no contact forces)",
+        parts.join("; ")
+    )
 }

@@ -638,6 +638,19 @@ impl Model {
         self.effector.position(&self.mesh.nodes)
     }
 
+    /// Whether the body at displacements `q` passes through itself or its effector has
+    /// entered it ([`crate::mesh::contact`]). `surface` is this model's
+    /// [`BoundarySurface::new(&model.mesh)`](crate::mesh::contact::BoundarySurface::new),
+    /// built once and reused.
+    pub fn self_contact(
+        &self,
+        surface: &crate::mesh::contact::BoundarySurface,
+        q: &[f64],
+    ) -> crate::mesh::contact::SelfContact {
+        let x = self.positions(q);
+        surface.check(&x, Some((self.effector_position(q), self.effector.tet)))
+    }
+
     /// The selection matrix C of p_E = p_E^(0) + C q as triplets (component, free dof, weight).
     pub fn effector_selection(&self) -> Vec<(usize, usize, f64)> {
         let mut out = Vec::new();

@@ -10,6 +10,7 @@
 //! mid-edge nodes with them) and drops unused nodes. [`TetMesh::elevate`] turns a linear mesh
 //! into a quadratic one with shared mid-edge nodes.
 
+pub mod contact;
 pub mod generate;
 pub mod gmsh;
 pub mod locate;
