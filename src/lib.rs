@@ -1,11 +1,13 @@
 //! # softreach — reachable workspace of tendon-driven soft robots
 //!
-//! A soft robot is modelled by static finite elements on linear tetrahedra. Its unknowns are the
+//! A soft robot is modelled by static finite elements on tetrahedra: quadratic (10-node) ones by
+//! default, linear (4-node) ones with `[mesh] order = 1` ([`fem::element`]). Its unknowns are the
 //! displacements `q ∈ R^{n_free}` (m) of the free nodes; its tendons pull with tensions
 //! `u ∈ R^{n_u}` (N) bounded by `[min_tension, max_tension]`. Equilibrium is the stationarity of
 //! the total potential energy
 //!
-//! `Π(q; u) = Σ_e V_e W(F_e(q)) + Σ_k u_k L_k(q) − f_extᵀ q`,
+//! `Π(q; u) = Σ_e ∫_e W(F(q)) dV + Σ_k u_k L_k(q) − f_extᵀ q` (each element's integral by
+//! its quadrature rule),
 //!
 //! i.e. `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q) − f_ext = 0` (the paper's `K_N(q) = Hᵀ(q) u + F`),
 //! where `W` is the strain-energy density ([`fem::material`]), `L_k` the length of tendon `k`

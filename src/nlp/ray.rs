@@ -29,8 +29,8 @@
 //! instead of 18 iterations on one fine-trunk ray and 18 instead of 11 on one trunk-small ray
 //! (the other four within ±20 %). Before the objective weight and the `theta_max_fact` cap,
 //! SI units stopped 13 nm farther with active tensions 2e-5 N inside their bounds on
-//! trunk-small (`notes/measured-facts.md` reports 15 µm for an earlier formulation; not
-//! reproduced here).
+//! trunk-small (an earlier formulation, measured before this code, was reported to stop 15 µm
+//! farther; not reproduced here).
 //!
 //! # Starting points
 //! Cold start ([`ColdStart`], no multipliers): by default the rest configuration `q = 0` with
