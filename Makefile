@@ -66,3 +66,12 @@ bench: deps
 
 clean-out:
 	rm -rf $(OUT)
+
+# The README's picture (docs/img/): the demo's three views and 3D view, made again by
+# `make demo` and shrunk to at most 1000 pixels wide by scripts/readme-image.py (standard
+# library only).
+README_IMG = docs/img/trunk-3-tendons-boundary.png
+.PHONY: readme-image
+readme-image: demo
+	@mkdir -p $(dir $(README_IMG))
+	$(PYTHON) scripts/readme-image.py $(DEMO)/boundary.png $(README_IMG)
