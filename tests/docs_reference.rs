@@ -20,7 +20,9 @@ use std::process::Command;
 const PROBE: &str = "zzz_probe";
 
 fn read_doc(name: &str) -> String {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("docs").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("docs")
+        .join(name);
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -141,16 +143,28 @@ fn differences(
     doc: &BTreeMap<String, BTreeSet<String>>,
 ) -> Vec<String> {
     let mut bad = Vec::new();
-    let label = |t: &str| if t.is_empty() { "the top level".to_string() } else { format!("[{t}]") };
+    let label = |t: &str| {
+        if t.is_empty() {
+            "the top level".to_string()
+        } else {
+            format!("[{t}]")
+        }
+    };
     for (t, keys) in parser {
         match doc.get(t) {
             None => bad.push(format!("table {} is accepted but not documented", label(t))),
             Some(d) => {
                 for k in keys.difference(d) {
-                    bad.push(format!("{}: `{k}` is accepted but not documented", label(t)));
+                    bad.push(format!(
+                        "{}: `{k}` is accepted but not documented",
+                        label(t)
+                    ));
                 }
                 for k in d.difference(keys) {
-                    bad.push(format!("{}: `{k}` is documented but not accepted", label(t)));
+                    bad.push(format!(
+                        "{}: `{k}` is documented but not accepted",
+                        label(t)
+                    ));
                 }
             }
         }
@@ -166,12 +180,19 @@ fn scenario_reference_documents_exactly_the_keys_the_parser_accepts() {
     let parser = parser_tables();
     // The walk must find the nested tables, or it would check nothing below the top level.
     for t in ["", "mesh", "tendon", "tendon.route", "loads.point", "rays"] {
-        assert!(parser.contains_key(t), "the walk missed table `{t}`: {parser:?}");
+        assert!(
+            parser.contains_key(t),
+            "the walk missed table `{t}`: {parser:?}"
+        );
     }
     assert!(parser["mesh"].contains("generator") && parser["fixed"].contains("box"));
     let doc = documented_tables(&read_doc("scenarios.md"));
     let bad = differences(&parser, &doc);
-    assert!(bad.is_empty(), "docs/scenarios.md and src/scenario.rs disagree:\n{}", bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "docs/scenarios.md and src/scenario.rs disagree:\n{}",
+        bad.join("\n")
+    );
 }
 
 #[test]
@@ -183,8 +204,14 @@ fn scenario_check_reports_a_missing_and_an_extra_key() {
     doc.get_mut("mesh").unwrap().insert("colour".into());
     let bad = differences(&parser, &doc);
     assert_eq!(bad.len(), 2, "{bad:?}");
-    assert!(bad.iter().any(|b| b.contains("`mirror` is accepted but not documented")));
-    assert!(bad.iter().any(|b| b.contains("`colour` is documented but not accepted")));
+    assert!(
+        bad.iter()
+            .any(|b| b.contains("`mirror` is accepted but not documented"))
+    );
+    assert!(
+        bad.iter()
+            .any(|b| b.contains("`colour` is documented but not accepted"))
+    );
 }
 
 fn help(args: &[&str]) -> String {
@@ -281,7 +308,13 @@ fn cli_reference_documents_exactly_the_commands_and_flags_of_the_parser() {
     assert!(tree["boundary"].contains("--n-z") && tree["boundary"].contains("--out"));
     let doc = documented_cli(&read_doc("cli.md"));
     let mut bad = Vec::new();
-    let name = |c: &str| if c.is_empty() { "softreach".into() } else { format!("softreach {c}") };
+    let name = |c: &str| {
+        if c.is_empty() {
+            "softreach".into()
+        } else {
+            format!("softreach {c}")
+        }
+    };
     for (c, flags) in &tree {
         match doc.get(c) {
             None => bad.push(format!("`{}` exists but is not documented", name(c))),
@@ -290,7 +323,10 @@ fn cli_reference_documents_exactly_the_commands_and_flags_of_the_parser() {
                     bad.push(format!("`{} {f}` exists but is not documented", name(c)));
                 }
                 for f in d.difference(flags) {
-                    bad.push(format!("`{} {f}` is documented but does not exist", name(c)));
+                    bad.push(format!(
+                        "`{} {f}` is documented but does not exist",
+                        name(c)
+                    ));
                 }
             }
         }
@@ -298,5 +334,9 @@ fn cli_reference_documents_exactly_the_commands_and_flags_of_the_parser() {
     for c in doc.keys().filter(|c| !tree.contains_key(*c)) {
         bad.push(format!("`{}` is documented but does not exist", name(c)));
     }
-    assert!(bad.is_empty(), "docs/cli.md and the clap parser disagree:\n{}", bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "docs/cli.md and the clap parser disagree:\n{}",
+        bad.join("\n")
+    );
 }
