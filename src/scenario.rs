@@ -243,10 +243,12 @@ pub struct SolverSpec {
     pub rtol: Option<f64>,
     /// Newton iterations per load step. Default 30.
     pub max_iterations: Option<usize>,
-    /// Cold static solves (from rest) of a generated mesh start from the solution on a coarser
-    /// mesh of the same generator (half the layers and one ring for the trunk, half the cells
-    /// for the beam, recursively while the mesh has at least 1500 free DOFs), then finish by
-    /// Newton on this mesh: the same equilibrium in fewer fine iterations. Default true.
+    /// Cold static solves (from rest) start from the solution on a coarser model of the same
+    /// body: for a generated mesh, the same generator's coarser mesh (half the layers and one
+    /// ring for the trunk, half the cells for the beam, recursively while the mesh has at
+    /// least 1500 free DOFs); for a quadratic model of a mesh file, the same file at order 1.
+    /// Newton then finishes on this mesh: the same equilibrium in fewer fine iterations.
+    /// Default true.
     pub coarse_start: Option<bool>,
     /// The Newton step's tangent: `"shifted"` (default: the exact tangent with a diagonal
     /// shift when indefinite), `"hybrid"` (the exact tangent where it is positive definite,

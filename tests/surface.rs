@@ -32,6 +32,7 @@ fn point(index: usize, ray: &softreach::workspace::rays::Ray, p: Vector3<f64>) -
         residual: 0.0,
         wall_seconds: 0.0,
         start: "warm".into(),
+        self_contact: false,
     }
 }
 

@@ -32,6 +32,7 @@ fn sphere_workspace() -> Vec<BoundaryPoint> {
                 residual: 0.0,
                 wall_seconds: 0.0,
                 start: "warm".into(),
+                self_contact: r.index % 3 == 0,
             }
         })
         .collect()

@@ -246,6 +246,7 @@ class Boundary:
         status: the optimizer's status per row, str array (m,).
         kinds: ``"ray"`` or ``"gap"``; index, parent (int64); theta_z, theta_x (rad);
         distance (m), iterations, residual, wall_seconds (s), start (str): the other columns.
+        self_contact: True where the deformed body passes through itself, bool (m,).
         summary: ``summary.json``'s content (dict), None for a file read without one.
         surface: the closed :class:`Surface` when the rows are a full sweep, else None.
         interrupted: True when Ctrl-C stopped the run (the rows are its finished part).
@@ -265,6 +266,7 @@ class Boundary:
             cols = self._native.columns()
             for k in ("kind", "label", "status", "start"):
                 cols[k] = np.array(cols[k], dtype=str)
+            cols["self_contact"] = np.array(cols["self_contact"], dtype=bool)
             self._columns = cols
         return self._columns[name]
 
@@ -283,6 +285,10 @@ class Boundary:
     residual = property(lambda self: self._col("residual"), doc="Equilibrium residual.")
     wall_seconds = property(lambda self: self._col("wall_seconds"), doc="Solve time (s).")
     start = property(lambda self: self._col("start"), doc="Which start won, str (m,).")
+    self_contact = property(
+        lambda self: self._col("self_contact"),
+        doc="True where the body passes through itself (unphysical), bool (m,).",
+    )
 
     @property
     def summary(self) -> Optional[Dict[str, Any]]:

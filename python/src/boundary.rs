@@ -88,6 +88,10 @@ impl NativeBoundary {
             "start",
             p.iter().map(|x| x.start.as_str()).collect::<Vec<_>>(),
         )?;
+        d.set_item(
+            "self_contact",
+            p.iter().map(|x| x.self_contact).collect::<Vec<_>>(),
+        )?;
         Ok(d)
     }
 

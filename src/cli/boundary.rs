@@ -67,6 +67,18 @@ pub(crate) fn cmd_boundary(
         s.counters.interior,
         s.counters.failed
     );
+    if s.self_contact > 0 {
+        wln!(
+            out,
+            "self-contact  {} rows: the body passes through itself there (no contact forces in \
+             the model; the boundary.csv column self_contact marks them)",
+            s.self_contact
+        );
+        log::warn!(
+            "{} boundary rows are unphysical: the deformed body passes through itself",
+            s.self_contact
+        );
+    }
     wln!(
         out,
         "solver        {} ({}), {} thread(s)",

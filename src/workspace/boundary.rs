@@ -84,7 +84,17 @@ pub struct BoundaryPoint {
     pub wall_seconds: f64,
     /// `warm` or `cold`: which start produced the result.
     pub start: String,
+    /// The body passes through itself at this point's equilibrium, or the effector has
+    /// entered it ([`crate::mesh::contact`]): the model has no contact forces, so the point is
+    /// unphysical. False for failed rows, and for rows of a driver that was given no model
+    /// ([`BoundaryDriver::with_polish`](crate::workspace::driver::BoundaryDriver::with_polish)
+    /// gives it one).
+    pub self_contact: bool,
 }
+
+/// The last column of [`csv_header`]; files written before it existed lack it, and
+/// [`read_points`] reads them as free of self-contact.
+pub const SELF_CONTACT_COLUMN: &str = "self_contact";
 
 /// CSV header for `n_u` tensions.
 pub fn csv_header(n_u: usize) -> String {
@@ -92,7 +102,8 @@ pub fn csv_header(n_u: usize) -> String {
     for k in 1..=n_u {
         h.push_str(&format!(",u{k}"));
     }
-    h.push_str(",distance,status,iterations,residual,wall_seconds,start");
+    h.push_str(",distance,status,iterations,residual,wall_seconds,start,");
+    h.push_str(SELF_CONTACT_COLUMN);
     h
 }
 
@@ -118,13 +129,14 @@ impl BoundaryPoint {
             s.push_str(&format!(",{u:e}"));
         }
         s.push_str(&format!(
-            ",{:e},{},{},{:e},{:e},{}",
+            ",{:e},{},{},{:e},{:e},{},{}",
             self.distance,
             self.status,
             self.iterations,
             self.residual,
             self.wall_seconds,
-            self.start
+            self.start,
+            u8::from(self.self_contact)
         ));
         s
     }
@@ -275,8 +287,14 @@ pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
         message: msg,
     };
     let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.trim() == csv_header(n_u) => {}
+    let header = csv_header(n_u);
+    let legacy = header
+        .strip_suffix(SELF_CONTACT_COLUMN)
+        .and_then(|h| h.strip_suffix(','))
+        .expect("the header ends with the self-contact column");
+    let with_contact = match lines.next() {
+        Some((_, h)) if h.trim() == header => true,
+        Some((_, h)) if h.trim() == legacy => false,
         Some((_, h)) => {
             return Err(bad(
                 1,
@@ -288,14 +306,14 @@ pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
             ));
         }
         None => return Err(bad(1, "empty file".into())),
-    }
+    };
     let mut out = Vec::new();
     for (n, line) in lines {
         if line.trim().is_empty() {
             continue;
         }
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        let want = 12 + n_u + 6;
+        let want = 12 + n_u + 6 + usize::from(with_contact);
         if f.len() != want {
             return Err(bad(
                 n + 1,
@@ -342,6 +360,21 @@ pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
             residual: num(o + 3)?,
             wall_seconds: num(o + 4)?,
             start: f[o + 5].to_string(),
+            self_contact: match (with_contact, f.get(o + 6).copied()) {
+                (false, _) => false,
+                (true, Some("0")) => false,
+                (true, Some("1")) => true,
+                (true, v) => {
+                    return Err(bad(
+                        n + 1,
+                        format!(
+                            "field {}: self_contact `{}` is not 0 or 1",
+                            o + 7,
+                            v.unwrap_or("")
+                        ),
+                    ));
+                }
+            },
         });
     }
     Ok(out)
@@ -478,9 +511,26 @@ mod tests {
             residual: 1e-9,
             wall_seconds: 0.5,
             start: "warm".into(),
+            self_contact: true,
         };
         let f = dir.join("b.csv");
         write_csv(&f, std::slice::from_ref(&p), 2).unwrap();
+        // Every column back, the self-contact flag included.
+        assert_eq!(read_points(&f, 2).unwrap(), vec![p.clone()]);
+        // A file from before the self-contact column reads as free of self-contact.
+        let text = std::fs::read_to_string(&f).unwrap();
+        let old: String = text
+            .lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_string() + "\n")
+            .collect();
+        let g = dir.join("old.csv");
+        std::fs::write(&g, &old).unwrap();
+        let back = read_points(&g, 2).unwrap();
+        assert!(!back[0].self_contact && back[0].start == "warm");
+        // A flag that is neither 0 nor 1 is refused, naming the line.
+        std::fs::write(&g, text.replace(",warm,1", ",warm,yes")).unwrap();
+        let e = read_points(&g, 2).unwrap_err().to_string();
+        assert!(e.contains(":2") && e.contains("self_contact `yes`"), "{e}");
         let back = read_csv(&f).unwrap();
         let mut want = pt(0, [0.1, 0.2, 0.3]);
         want.v = Some(Vector3::new(1.0, 2.0, 3.0));

@@ -274,6 +274,9 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     seeding: BlockSeeding,
     shard: Option<(usize, usize)>,
     polish: Option<(&'s Model, StaticSolver)>,
+    /// The model's boundary surface, for the self-contact check of every solution (with the
+    /// model, from [`with_polish`](Self::with_polish)).
+    contact: Option<crate::mesh::contact::BoundarySurface>,
     symmetries: Vec<Symmetry>,
     /// Per sweep ray: the earlier ray whose mirror image it is and the symmetry, when its
     /// solution is copied (see [`with_symmetries`](Self::with_symmetries)).
@@ -304,6 +307,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             seeding: BlockSeeding::Chain,
             shard: None,
             polish: None,
+            contact: None,
             symmetries: Vec::new(),
             ray_mirror: Vec::new(),
             copy_of: Vec::new(),
@@ -381,7 +385,21 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         newton: crate::statics::NewtonSettings,
     ) -> Result<Self> {
         self.polish = Some((model, StaticSolver::new(model, newton)?));
+        self.contact = Some(crate::mesh::contact::BoundarySurface::new(&model.mesh));
         Ok(self)
+    }
+
+    /// The self-contact check of a solution (false without a model, for a failed solve, or
+    /// when the solution carries no displacements).
+    pub(crate) fn self_contact_of(&self, res: &RayResult<S::State>, label: PointLabel) -> bool {
+        match (&self.polish, &self.contact) {
+            (Some((model, _)), Some(surface))
+                if label != PointLabel::Failed && res.q.len() == model.n_free =>
+            {
+                model.self_contact(surface, &res.q).any()
+            }
+            _ => false,
+        }
     }
 
     fn polished(&mut self, mut res: RayResult<S::State>) -> RayResult<S::State> {
@@ -639,6 +657,8 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         p.distance = (p.p - p.v).norm();
         p.status.clone_from(&q.status);
         p.residual = q.residual;
+        // The mirror image of a body that passes through itself passes through itself.
+        p.self_contact = q.self_contact;
         self.states[src]
             .as_ref()
             .and_then(|st| self.solver.mirror_state(st, sym))
@@ -1051,6 +1071,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                         residual: f64::NAN,
                         wall_seconds: 0.0,
                         start: "none".into(),
+                        self_contact: false,
                     });
                     self.states.push(None);
                     self.copy_of.push(None);
@@ -1246,6 +1267,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         if label != PointLabel::Failed && kind == PointKind::Ray {
             self.last_good = Some(row);
         }
+        let self_contact = self.self_contact_of(&res, label);
         self.points.push(BoundaryPoint {
             index: row,
             kind,
@@ -1262,6 +1284,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             residual: res.residual,
             wall_seconds: res.wall_time.as_secs_f64(),
             start: start.to_string(),
+            self_contact,
         });
         self.states.push(if label == PointLabel::Failed {
             None

@@ -103,6 +103,7 @@ pub fn write_surface_outputs(
     });
     let kind = column(&|p| f64::from(u8::from(p.kind == PointKind::Gap)));
     let iters = column(&|p| p.iterations as f64);
+    let contact = column(&|p| f64::from(u8::from(p.self_contact)));
     let us: Vec<Vec<f64>> = (0..n_u).map(|k| column(&|p| p.u[k])).collect();
     let names: Vec<String> = (1..=n_u).map(|k| format!("u{k}")).collect();
     let mut fields = vec![
@@ -110,6 +111,7 @@ pub fn write_surface_outputs(
         PointField::Scalar("label", &label),
         PointField::Scalar("gap", &kind),
         PointField::Scalar("iterations", &iters),
+        PointField::Scalar("self_contact", &contact),
     ];
     for k in 0..n_u {
         fields.push(PointField::Scalar(&names[k], &us[k]));
@@ -176,6 +178,11 @@ pub fn write_surface_outputs(
             name: "kind".into(),
             values: kind.clone(),
             categories: Some(vec!["ray".into(), "gap".into()]),
+        },
+        Column {
+            name: "self-contact".into(),
+            values: contact.clone(),
+            categories: Some(vec!["free".into(), "self-contact".into()]),
         },
         Column {
             name: "iterations".into(),

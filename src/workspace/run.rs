@@ -49,6 +49,10 @@ pub struct BoundarySummary {
     pub operations: Operations,
     /// Points per optimizer status.
     pub status_counts: BTreeMap<String, usize>,
+    /// Rows (boundary or interior) whose equilibrium passes through itself or has the
+    /// effector inside the body: unphysical, since the model has no contact forces (the
+    /// `self_contact` column of `boundary.csv`).
+    pub self_contact: usize,
     /// Counters (labels, warm/cold starts, iterations).
     pub counters: Counters,
     /// Mean optimizer iterations per solve (Ipopt's, or projected Newton's).
@@ -765,6 +769,7 @@ fn finish<S: RaySolver>(
             total: driver.counters.rays_done + driver.counters.gap_solves,
         },
         status_counts,
+        self_contact: points.iter().filter(|p| p.self_contact).count(),
         counters: driver.counters.clone(),
         mean_iterations: driver.counters.ipopt_iterations as f64 / n,
         factorizations: None,

@@ -220,7 +220,9 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
         let label = self.label_of(&res);
         *self.label_count(self.points[row].label) -= 1;
         *self.label_count(label) += 1;
+        let self_contact = self.self_contact_of(&res, label);
         let p = &mut self.points[row];
+        p.self_contact = self_contact;
         p.label = label;
         p.p = res.p_e;
         p.u = res.u;
