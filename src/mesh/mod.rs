@@ -1,5 +1,5 @@
 //! Tetrahedral meshes, linear (4-node) or quadratic (10-node): the container, built-in
-//! generators, file readers, validation and elevation to second order.
+//! generators, file readers, validation, elevation to second order and uniform refinement.
 //!
 //! A [`TetMesh`] holds node coordinates (m), the corners of every tetrahedron with positive
 //! orientation (`det[x1-x0, x2-x0, x3-x0] > 0`) and, for a quadratic mesh, the six mid-edge
@@ -8,12 +8,14 @@
 //! [`TetMesh::try_new`], which rejects out-of-range indices, repeated nodes and zero-volume
 //! elements (naming the element ids), reorients negatively oriented elements (permuting their
 //! mid-edge nodes with them) and drops unused nodes. [`TetMesh::elevate`] turns a linear mesh
-//! into a quadratic one with shared mid-edge nodes.
+//! into a quadratic one with shared mid-edge nodes; [`refine::refine`] splits every element
+//! into eight (uniform refinement, for mesh-convergence studies).
 
 pub mod generate;
 pub mod gmsh;
 pub mod locate;
 pub mod quality;
+pub mod refine;
 pub mod shape;
 pub mod vtk;
 
