@@ -10,7 +10,7 @@ use crate::fem::material::{Material, MaterialModel};
 use crate::fem::model::{Model, ModelParts, PointLoad};
 use crate::mesh::generate::{self, TrunkParams};
 use crate::mesh::locate::{PointLocator, SpreadPoint};
-use crate::mesh::{MeshReport, Order, RawMesh, TetMesh};
+use crate::mesh::{MeshReport, Order, RawMesh, TetMesh, refine};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -29,6 +29,8 @@ pub const MAX_RAYS: usize = 1_000_000;
 pub const MAX_SEEDS: usize = 100_000;
 /// Most gap-filling points per gap, `gap_samples`.
 pub const MAX_GAP_SAMPLES: usize = 10_000;
+/// Most levels of `[mesh] refine` (each multiplies the elements by 8).
+pub const MAX_REFINE: usize = crate::mesh::refine::MAX_LEVELS;
 
 /// `[mesh]`: a built-in generator or a file.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
@@ -60,6 +62,14 @@ pub struct MeshSpec {
     /// onto the true conical surface); a linear mesh file is elevated (mid-edge nodes at the
     /// edge midpoints); a quadratic file with `order = 1` keeps only its corners.
     pub order: Option<usize>,
+    /// Levels of uniform refinement, 0..=3 (default 0): each level splits every tetrahedron into
+    /// 8 by its edge midpoints (`crate::mesh::refine`), so the mesh has `8^refine` times the
+    /// elements of the file or generator. Applied to the linear mesh before elevation to `order`
+    /// 2; a generated trunk's new nodes on the lateral surface go onto the true cone, a file's
+    /// stay at the edge midpoints. A quadratic file is refined with its own geometry (its
+    /// mid-edge nodes become corners, curved edges stay curved) and then, with `order = 1`,
+    /// keeps its corners. For a convergence study: the same scenario at `refine = 0, 1, 2`.
+    pub refine: Option<i64>,
 }
 
 /// `[material]`.
@@ -498,10 +508,40 @@ impl Scenario {
         }
     }
 
-    /// Tetrahedra the `[mesh]` generator would produce (None for a mesh file, `usize::MAX`
-    /// when the count overflows). Known before anything is generated; see
+    /// Tetrahedra the `[mesh]` generator would produce, after `refine` (None for a mesh file,
+    /// `usize::MAX` when the count overflows). Known before anything is generated; see
     /// [`MAX_GENERATED_TETS`].
     pub fn generated_tets(&self) -> Option<usize> {
+        let factor = 8usize.pow(self.refine() as u32);
+        self.unrefined_generated_tets()
+            .map(|n| n.saturating_mul(factor))
+    }
+
+    /// Levels of uniform refinement from `[mesh] refine` (default 0).
+    pub fn refine(&self) -> usize {
+        self.spec
+            .mesh
+            .refine
+            .map_or(0, |r| r.clamp(0, MAX_REFINE as i64) as usize)
+    }
+
+    /// The error for a mesh of `n` tetrahedra that `refine` would take past
+    /// [`MAX_GENERATED_TETS`].
+    fn refine_too_large(&self, n: usize) -> Error {
+        let levels = self.refine();
+        let refined = n
+            .checked_mul(8usize.pow(levels as u32))
+            .map_or("too many".to_string(), |v| v.to_string());
+        self.error_at(
+            &[Key::Name("mesh"), Key::Name("refine")],
+            format!(
+                "{levels} levels of refinement would turn {n} tetrahedra into {refined}, more \
+                 than the limit of {MAX_GENERATED_TETS}; use fewer levels"
+            ),
+        )
+    }
+
+    fn unrefined_generated_tets(&self) -> Option<usize> {
         let m = &self.spec.mesh;
         match m.generator.as_deref()? {
             "trunk" => {
@@ -582,6 +622,15 @@ impl Scenario {
                 ),
             ));
         }
+        if let Some(r) = mesh.refine.filter(|r| !(0..=MAX_REFINE as i64).contains(r)) {
+            return Err(self.error_at(
+                &[Name("mesh"), Name("refine")],
+                format!(
+                    "levels of refinement must be an integer 0..={MAX_REFINE} (each level \
+                     multiplies the elements by 8), got {r}"
+                ),
+            ));
+        }
         match (&mesh.generator, &mesh.file) {
             (Some(_), Some(_)) => {
                 return Err(self.error_at(
@@ -635,7 +684,12 @@ impl Scenario {
                         "generator \"beam\" needs `size = [Lx, Ly, Lz]` and `cells = [nx, ny, nz]`",
                     ));
                 }
-                let n = self.generated_tets().unwrap_or_default();
+                let n = self.unrefined_generated_tets().unwrap_or_default();
+                if n <= MAX_GENERATED_TETS
+                    && self.generated_tets().unwrap_or_default() > MAX_GENERATED_TETS
+                {
+                    return Err(self.refine_too_large(n));
+                }
                 if n > MAX_GENERATED_TETS {
                     let (key, what) = if g == "beam" {
                         ("cells", "6 nx ny nz")
@@ -913,6 +967,9 @@ impl Scenario {
             }
             let raw = read_mesh_file(&path)?;
             let (mesh, report) = TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path))?;
+            // A quadratic file is refined with its mid-edge nodes (they become corners), so
+            // `order = 1` afterwards keeps the file's geometry at the new corners.
+            let mesh = self.refined(mesh, Some(&path), |_, _, mid| mid)?;
             let mesh = match self.order() {
                 Order::Linear => mesh.linear(),
                 Order::Quadratic => mesh.elevate(|_, _, mid| mid),
@@ -927,12 +984,63 @@ impl Scenario {
             _ => unreachable!("validated"),
         };
         let (mesh, report) = TetMesh::try_new(raw, 1.0, None)?;
-        let mesh = match (self.order(), self.trunk_params()) {
-            (Order::Linear, _) => mesh,
-            (Order::Quadratic, Some(p)) => mesh.elevate(|a, b, mid| p.surface_place(a, b, mid)),
-            (Order::Quadratic, None) => mesh.elevate(|_, _, mid| mid),
+        // New nodes (of refinement, then of elevation) on the trunk's lateral surface go onto
+        // the true cone; every other one stays at its edge's midpoint.
+        let trunk = self.trunk_params();
+        let place = |a: &Vector3<f64>, b: &Vector3<f64>, mid: Vector3<f64>| match &trunk {
+            Some(p) => p.surface_place(a, b, mid),
+            None => mid,
+        };
+        let mesh = self.refined(mesh, None, place)?;
+        let mesh = match self.order() {
+            Order::Linear => mesh,
+            Order::Quadratic => mesh.elevate(place),
         };
         Ok((mesh, report))
+    }
+
+    /// `mesh` after the `[mesh] refine` levels, new nodes of a linear mesh placed by `place`.
+    /// Errors at `mesh.refine` when the result would exceed [`MAX_GENERATED_TETS`]; refinement
+    /// errors (a child of zero or negative volume) name the file and the level.
+    fn refined(
+        &self,
+        mut mesh: TetMesh,
+        file: Option<&Path>,
+        place: impl Fn(&Vector3<f64>, &Vector3<f64>, Vector3<f64>) -> Vector3<f64>,
+    ) -> Result<TetMesh> {
+        let levels = self.refine();
+        if levels == 0 {
+            return Ok(mesh);
+        }
+        let n = mesh.n_tets();
+        if n.checked_mul(8usize.pow(levels as u32))
+            .is_none_or(|v| v > MAX_GENERATED_TETS)
+        {
+            return Err(self.refine_too_large(n));
+        }
+        for level in 1..=levels {
+            mesh = refine::refine_with(&mesh, &place).map_err(|e| match e {
+                Error::Mesh {
+                    message,
+                    element_ids,
+                    ..
+                } => Error::Mesh {
+                    file: file.map(Path::to_path_buf),
+                    message: if level == 1 {
+                        format!("[mesh] refine, level 1 of {levels}: {message}")
+                    } else {
+                        format!(
+                            "[mesh] refine, level {level} of {levels} (element ids after level \
+                             {}: element 8 e + k is child k of element e): {message}",
+                            level - 1
+                        )
+                    },
+                    element_ids,
+                },
+                other => other,
+            })?;
+        }
+        Ok(mesh)
     }
 
     /// The element order from `[mesh] order` (default quadratic).
@@ -1150,12 +1258,18 @@ impl Scenario {
         Ok((model, report))
     }
 
-    /// The same scenario on the next coarser generated mesh: the trunk with half the layers
-    /// (rounded up, at least 3) and one ring, the beam with half the cells along each axis
-    /// (rounded up). None for a mesh file or when the mesh cannot get coarser.
+    /// The same scenario on the next coarser mesh: with `[mesh] refine = N > 0` the same
+    /// scenario at `refine = N − 1` (its nodes are a subset of this mesh's); otherwise the
+    /// trunk with half the layers (rounded up, at least 3) and one ring, the beam with half the
+    /// cells along each axis (rounded up). None for an unrefined mesh file or when the mesh
+    /// cannot get coarser.
     pub fn coarse_scenario(&self) -> Option<Scenario> {
         let mut c = self.clone();
         let m = &mut c.spec.mesh;
+        if let Some(levels) = m.refine.filter(|&r| r > 0) {
+            m.refine = Some(levels - 1);
+            return Some(c);
+        }
         match m.generator.as_deref() {
             Some("trunk") => {
                 let p = self.trunk_params()?;

@@ -375,6 +375,87 @@ fn other_validated_keys_name_the_field() {
     }
 }
 
+#[test]
+fn mesh_refine_out_of_range_names_the_field() {
+    for (line, parts) in [
+        ("refine = 4", vec!["mesh.refine", "0..=3", "got 4", "by 8"]),
+        ("refine = -1", vec!["mesh.refine", "0..=3", "got -1"]),
+    ] {
+        let text = with("mesh", "cells", &format!("cells = [4, 1, 1]\n{line}"));
+        let msg = error(&text);
+        check(&msg, &text, line, &parts);
+    }
+    // More tetrahedra than the generator limit after refining: named at `refine`, before
+    // anything is generated (6 · 100 · 100 · 10 = 600000 tets, 64 times that at 2 levels).
+    let text = with("mesh", "cells", "cells = [100, 100, 10]\nrefine = 2");
+    let msg = error(&text);
+    check(
+        &msg,
+        &text,
+        "refine = 2",
+        &[
+            "mesh.refine",
+            "600000 tetrahedra",
+            "38400000",
+            "1000000",
+            "fewer levels",
+        ],
+    );
+    // Not an integer: a type error at the value.
+    let text = with("mesh", "cells", "cells = [4, 1, 1]\nrefine = 1.5");
+    let msg = error(&text);
+    check(&msg, &text, "1.5", &["1.5"]);
+}
+
+/// A quadratic file whose element is too curved to refine: its mid-edge node of (0,1) lies
+/// beyond the opposite edge, so a child would turn inside out. The error names the file, the
+/// key and the element, and comes before any solve.
+#[test]
+fn refining_a_strongly_curved_quadratic_file_is_an_error() {
+    let dir = temp_dir("curved");
+    let mut nodes = vec![
+        (1, [0.0, 0.0, 0.0]),
+        (2, [1.0, 0.0, 0.0]),
+        (3, [0.0, 1.0, 0.0]),
+        (4, [0.0, 0.0, 1.0]),
+    ];
+    // Gmsh's 10-node order: (0,1) (1,2) (2,0) (0,3) (2,3) (1,3).
+    for (k, [i, j]) in [[0, 1], [1, 2], [2, 0], [0, 3], [2, 3], [1, 3]]
+        .iter()
+        .enumerate()
+    {
+        let (a, b) = (nodes[*i].1, nodes[*j].1);
+        let mid = [0, 1, 2].map(|d| 0.5 * (a[d] + b[d]));
+        nodes.push((5 + k, if k == 0 { [0.5, 2.0, 2.0] } else { mid }));
+    }
+    std::fs::write(
+        dir.join("curved.msh"),
+        msh22(&nodes, &[(1, 11, (1..=10).collect())]),
+    )
+    .unwrap();
+    let path = file_scenario(&dir, "curved.msh");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("[mesh]\n", "[mesh]\nrefine = 1\n");
+    std::fs::write(&path, text).unwrap();
+    let msg = load_error(&path);
+    for part in [
+        "curved.msh",
+        "refine",
+        "level 1 of 1",
+        "negative volume",
+        "element ids: 0",
+    ] {
+        assert!(msg.contains(part), "expected `{part}` in: {msg}");
+    }
+    // Without `refine` the same file is accepted up to the model (no fixed node check here).
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("refine = 1\n", "");
+    std::fs::write(&path, text).unwrap();
+    assert!(Scenario::load(&path).unwrap().build_mesh().is_ok());
+}
+
 /// A fresh directory for this test's files.
 fn temp_dir(name: &str) -> PathBuf {
     scenario_text::temp_dir("scenario-errors", name)

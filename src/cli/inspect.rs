@@ -159,8 +159,9 @@ pub(crate) fn cmd_mesh(
     json: bool,
     vtu: Option<&Path>,
 ) -> Result<ExitCode, Error> {
-    let (_, model, report) = load(path)?;
+    let (sc, model, report) = load(path)?;
     let mesh = &model.mesh;
+    let refine = sc.refine();
     let q = quality_stats(mesh);
     let (lo, hi) = mesh.bounding_box();
     let fixed_nodes = mesh.n_nodes() - model.n_free / 3;
@@ -201,6 +202,7 @@ pub(crate) fn cmd_mesh(
             "nodes": mesh.n_nodes(),
             "tets": mesh.n_tets(),
             "order": order.degree(),
+            "refine": refine,
             "fixed_nodes": fixed_nodes,
             "free_dofs": model.n_free,
             "volume": volume,
@@ -222,7 +224,16 @@ pub(crate) fn cmd_mesh(
             mesh.n_nodes(),
             fixed_nodes
         );
-        wln!(out, "tetrahedra    {}", mesh.n_tets());
+        if refine > 0 {
+            wln!(
+                out,
+                "tetrahedra    {} ([mesh] refine = {refine}: {} per element of the input)",
+                mesh.n_tets(),
+                8usize.pow(refine as u32)
+            );
+        } else {
+            wln!(out, "tetrahedra    {}", mesh.n_tets());
+        }
         wln!(out, "elements      {elements}");
         wln!(out, "free dofs     {}", model.n_free);
         wln!(out, "volume        {:.6e} m^3", volume);
