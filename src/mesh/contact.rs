@@ -10,8 +10,8 @@
 //! - [`BoundarySurface::check`] intersects every pair of those triangles that share no node,
 //!   at deformed node positions. Triangles that share a node touch at rest by construction
 //!   and are skipped; every other pair is disjoint at rest, so any intersection is the
-//!   surface passing through itself. Pairs are found with a bounding-volume hierarchy (boxes
-//!   split at the median of their longest axis), so a check is O(n log n) in the triangles.
+//!   surface passing through itself. Candidate pairs come from a bounding-volume hierarchy
+//!   (boxes split at the median centre of their widest axis) traversed against itself.
 //! - The same check tells whether a given point (the effector) lies inside the deformed body
 //!   away from where it started: inside a deformed tetrahedron (its corners) that shares no
 //!   node with the effector's own element.
@@ -119,28 +119,19 @@ impl BoundarySurface {
             .collect();
         let tree = Bvh::new(&boxes);
         let mut found = SelfContact::default();
-        let mut candidates = Vec::new();
-        for (i, t) in self.triangles.iter().enumerate() {
-            candidates.clear();
-            tree.query(&boxes[i], &mut candidates);
-            for &j in &candidates {
-                if j <= i {
-                    continue;
-                }
-                let s = &self.triangles[j];
-                if t.iter().any(|a| s.contains(a)) {
-                    continue;
-                }
-                let a = [x[t[0]], x[t[1]], x[t[2]]];
-                let b = [x[s[0]], x[s[1]], x[s[2]]];
-                if triangles_intersect(&a, &b) {
-                    found.intersecting_pairs += 1;
-                    found
-                        .first_pair
-                        .get_or_insert((self.face_of[i], self.face_of[j]));
-                }
+        tree.self_pairs(&boxes, |i, j| {
+            let (t, s) = (&self.triangles[i], &self.triangles[j]);
+            if t.iter().any(|a| s.contains(a)) {
+                return;
             }
-        }
+            let a = [x[t[0]], x[t[1]], x[t[2]]];
+            let b = [x[s[0]], x[s[1]], x[s[2]]];
+            if triangles_intersect(&a, &b) {
+                found.intersecting_pairs += 1;
+                let (fi, fj) = (self.face_of[i], self.face_of[j]);
+                found.first_pair.get_or_insert((fi.min(fj), fi.max(fj)));
+            }
+        });
         if let Some((p, own)) = point {
             let own_nodes = self.tets.get(own).copied();
             found.point_inside = self.tets.iter().enumerate().any(|(e, t)| {
@@ -201,6 +192,8 @@ struct BvhNode {
     a: usize,
     b: usize,
     leaf: bool,
+    /// Boxes under this node.
+    size: usize,
 }
 
 const LEAF_SIZE: usize = 4;
@@ -212,64 +205,119 @@ impl Bvh {
             order: (0..boxes.len()).collect(),
         };
         if !boxes.is_empty() {
-            bvh.build(boxes, 0, boxes.len());
+            let centres: Vec<[f64; 3]> = boxes
+                .iter()
+                .map(|b| [b.lo.x + b.hi.x, b.lo.y + b.hi.y, b.lo.z + b.hi.z])
+                .collect();
+            bvh.build(boxes, &centres, 0, boxes.len());
         }
         bvh
     }
 
-    fn build(&mut self, boxes: &[Aabb], start: usize, end: usize) -> usize {
-        let bounds = self.order[start + 1..end]
-            .iter()
-            .fold(boxes[self.order[start]], |b, &i| b.merge(&boxes[i]));
+    fn build(&mut self, boxes: &[Aabb], centres: &[[f64; 3]], start: usize, end: usize) -> usize {
         let id = self.nodes.len();
-        self.nodes.push(BvhNode {
-            bounds,
-            a: start,
-            b: end,
-            leaf: true,
-        });
         if end - start <= LEAF_SIZE {
+            let bounds = self.order[start + 1..end]
+                .iter()
+                .fold(boxes[self.order[start]], |b, &i| b.merge(&boxes[i]));
+            self.nodes.push(BvhNode {
+                bounds,
+                a: start,
+                b: end,
+                leaf: true,
+                size: end - start,
+            });
             return id;
         }
-        let ext = bounds.hi - bounds.lo;
-        let axis = if ext.x >= ext.y && ext.x >= ext.z {
-            0
-        } else if ext.y >= ext.z {
-            1
-        } else {
-            2
-        };
+        // Split at the median centre along the axis where the centres spread most.
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for &i in &self.order[start..end] {
+            for k in 0..3 {
+                lo[k] = lo[k].min(centres[i][k]);
+                hi[k] = hi[k].max(centres[i][k]);
+            }
+        }
+        let axis = (0..3)
+            .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
+            .expect("three axes");
         let mid = (start + end) / 2;
-        let centre = |i: usize| boxes[i].lo[axis] + boxes[i].hi[axis];
-        self.order[start..end]
-            .select_nth_unstable_by(mid - start, |&i, &j| centre(i).total_cmp(&centre(j)));
-        let a = self.build(boxes, start, mid);
-        let b = self.build(boxes, mid, end);
-        self.nodes[id] = BvhNode {
-            bounds,
-            a,
-            b,
+        self.order[start..end].select_nth_unstable_by(mid - start, |&i, &j| {
+            centres[i][axis].total_cmp(&centres[j][axis])
+        });
+        self.nodes.push(BvhNode {
+            bounds: boxes[self.order[start]],
+            a: 0,
+            b: 0,
             leaf: false,
-        };
+            size: end - start,
+        });
+        let a = self.build(boxes, centres, start, mid);
+        let b = self.build(boxes, centres, mid, end);
+        let bounds = self.nodes[a].bounds.merge(&self.nodes[b].bounds);
+        let node = &mut self.nodes[id];
+        node.bounds = bounds;
+        node.a = a;
+        node.b = b;
         id
     }
 
-    /// Push the indices of every box that overlaps `q`.
-    fn query(&self, q: &Aabb, out: &mut Vec<usize>) {
+    /// Calls `f(i, j)` once for every pair of distinct boxes that overlap (a traversal of the
+    /// tree against itself: a node with itself, then its two children against each other).
+    fn self_pairs(&self, boxes: &[Aabb], mut f: impl FnMut(usize, usize)) {
         if self.nodes.is_empty() {
             return;
         }
-        let mut stack = vec![0usize];
-        while let Some(n) = stack.pop() {
-            let node = &self.nodes[n];
-            if !node.bounds.overlaps(q) {
+        let mut stack = vec![(0usize, 0usize)];
+        while let Some((a, b)) = stack.pop() {
+            let (na, nb) = (&self.nodes[a], &self.nodes[b]);
+            if a == b {
+                if na.leaf {
+                    let ids = &self.order[na.a..na.b];
+                    for (k, &i) in ids.iter().enumerate() {
+                        for &j in &ids[k + 1..] {
+                            if boxes[i].overlaps(&boxes[j]) {
+                                f(i, j);
+                            }
+                        }
+                    }
+                } else {
+                    stack.push((na.a, na.a));
+                    stack.push((na.b, na.b));
+                    stack.push((na.a, na.b));
+                }
                 continue;
             }
-            if node.leaf {
-                out.extend_from_slice(&self.order[node.a..node.b]);
-            } else {
-                stack.push(node.a);
-                stack.push(node.b);
+            if !na.bounds.overlaps(&nb.bounds) {
+                continue;
+            }
+            match (na.leaf, nb.leaf) {
+                (true, true) => {
+                    for &i in &self.order[na.a..na.b] {
+                        for &j in &self.order[nb.a..nb.b] {
+                            if boxes[i].overlaps(&boxes[j]) {
+                                f(i, j);
+                            }
+                        }
+                    }
+                }
+                // Split the inner node (the larger one when both are).
+                (false, true) => {
+                    stack.push((na.a, b));
+                    stack.push((na.b, b));
+                }
+                (true, false) => {
+                    stack.push((a, nb.a));
+                    stack.push((a, nb.b));
+                }
+                (false, false) => {
+                    if na.size >= nb.size {
+                        stack.push((na.a, b));
+                        stack.push((na.b, b));
+                    } else {
+                        stack.push((a, nb.a));
+                        stack.push((a, nb.b));
+                    }
+                }
             }
         }
     }
@@ -427,6 +475,52 @@ mod tests {
                     .check(&mesh.nodes, Some((v(2.0, 0.5, 0.5), 6)))
                     .point_inside
             );
+        }
+    }
+
+    /// A strip 100 x 10 x 4 mm bent in its middle through a half turn of mid-surface radius R:
+    /// its returning leg lies above the first with a gap of 2R − h. At R = 3 mm (gap 2 mm) the
+    /// check finds nothing; at R = 1.5 mm (the legs overlap by 1 mm) it finds the surfaces
+    /// crossing and the free end's top-surface point inside the first leg.
+    #[test]
+    fn a_strip_folded_onto_itself_is_flagged_and_a_clear_fold_is_not() {
+        let (l, w, h) = (0.1, 0.01, 0.004);
+        let raw = crate::mesh::generate::beam([l, w, h], [40, 2, 2]).unwrap();
+        let (lin, _) = TetMesh::try_new(raw, 1.0, None).unwrap();
+        for mesh in [lin.clone(), lin.elevate(|_, _, m| m)] {
+            let surf = BoundarySurface::new(&mesh);
+            let fold = |r: f64| -> Vec<Vector3<f64>> {
+                let a = (l - std::f64::consts::PI * r) / 2.0;
+                mesh.nodes
+                    .iter()
+                    .map(|p| {
+                        let s = p.z - h / 2.0;
+                        let arc = p.x - a;
+                        if arc <= 0.0 {
+                            *p
+                        } else if arc <= std::f64::consts::PI * r {
+                            let t = arc / r;
+                            v(a + (r - s) * t.sin(), p.y, h / 2.0 + r - (r - s) * t.cos())
+                        } else {
+                            let back = arc - std::f64::consts::PI * r;
+                            v(a - back, p.y, h / 2.0 + 2.0 * r - s)
+                        }
+                    })
+                    .collect()
+            };
+            let tip = mesh
+                .nodes
+                .iter()
+                .position(|p| (p - v(l, w / 2.0, h)).norm() < 1e-12)
+                .expect("a node at the free end's top");
+            let own = mesh.tets.iter().position(|t| t.contains(&tip)).unwrap();
+            let clear = fold(0.003);
+            let c = surf.check(&clear, Some((clear[tip], own)));
+            assert!(!c.any(), "clear fold flagged: {c:?}");
+            let through = fold(0.0015);
+            let c = surf.check(&through, Some((through[tip], own)));
+            assert!(c.intersecting_pairs > 0, "{c:?}");
+            assert!(c.point_inside, "{c:?}");
         }
     }
 }
