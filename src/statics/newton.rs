@@ -830,8 +830,10 @@ impl StaticSolver {
 
 /// The relative residual at `q` under `loads`, the residual into `r`; None at an invalid state.
 /// A tendon segment shorter than this fraction of its rest length has collapsed
-/// ([`collapsed_segment`]).
-pub const COLLAPSED_SEGMENT_FRACTION: f64 = 1e-3;
+/// ([`collapsed_segment`]). The collapses seen on the soft SOFA trunk stall at 1e-10 or less;
+/// a solver passing through a transient state on its way to a smooth equilibrium was seen at
+/// 1e-3 (the shifted tangent at 0.1 N on c270), so the threshold sits well between.
+pub const COLLAPSED_SEGMENT_FRACTION: f64 = 1e-6;
 
 /// Where Newton's method stalls, a tendon segment that has shrunk to (nearly) nothing is the
 /// reason: the tendon's length |x_b − x_a| has a kink at zero, so the minimum of the energy
