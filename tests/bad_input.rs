@@ -3,8 +3,9 @@
 //! or value, the mesh file's line, or the element/point) and the offending key or value, and the
 //! CLI exits with code 2 without writing an output file.
 //!
-//! Reference: the contract in `src/scenario.rs`, `src/mesh/` and README ("Exit codes", "Errors
-//! name the file, line and column, and the key"); STYLE.md habit 7.
+//! Reference: the contract in `src/scenario.rs` and `src/mesh/` (unknown keys are errors; every
+//! error names the file, the line and column, and the key) and the exit codes in `src/main.rs`
+//! (2: bad input).
 //! Inputs: a valid base scenario (beam generator 0.1 × 0.01 × 0.01 m, cells 4 × 1 × 1, one
 //! tendon, one point load) with one line replaced or added per case, parsed as `x.toml`; mesh
 //! files are written into a fresh directory under the system temp dir (hand-made Gmsh 2.2 and
