@@ -1,8 +1,33 @@
 //! Progress reporting for long runs on stderr: a redrawn bar when stderr is a terminal,
 //! plain log lines (every 10 % or 30 s) when it is not (a file, a pipe, a batch job's log).
+//!
+//! The ETA is the elapsed time per finished point times the points left, shown only once it
+//! rests on something ([`eta`]): at least [`ETA_MIN_FRACTION`] of the points done and
+//! [`ETA_MIN_ELAPSED`] passed. Before that a report says `ETA -`: the first points of a sweep
+//! (cold seeds) are far slower than the rest, and one point in a few seconds extrapolated over
+//! a whole sweep said "ETA 1h43m" for a run of about a minute.
 
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
+
+/// The share of the points that must be done before an ETA is shown.
+pub const ETA_MIN_FRACTION: f64 = 0.05;
+/// The time that must have passed before an ETA is shown.
+pub const ETA_MIN_ELAPSED: Duration = Duration::from_secs(10);
+
+/// Seconds left at the mean rate so far, or `None` while that would mean little: before
+/// [`ETA_MIN_FRACTION`] of `planned` is done or [`ETA_MIN_ELAPSED`] has passed, and once
+/// everything is done.
+pub fn eta(elapsed: Duration, done: usize, planned: usize) -> Option<f64> {
+    if done == 0 || done >= planned || elapsed < ETA_MIN_ELAPSED {
+        return None;
+    }
+    if (done as f64) < ETA_MIN_FRACTION * planned as f64 {
+        return None;
+    }
+    let el = elapsed.as_secs_f64();
+    Some(el / done as f64 * (planned - done) as f64)
+}
 
 /// A progress reporter; call [`update`](Self::update) after every finished point.
 #[derive(Debug)]
@@ -35,22 +60,18 @@ impl Progress {
 
     /// The text of one report: points done of planned, failures, elapsed time and ETA.
     pub fn line(&self, done: usize, planned: usize, failed: usize) -> String {
-        let el = self.t0.elapsed().as_secs_f64();
+        let elapsed = self.t0.elapsed();
         let frac = if planned > 0 {
             (done as f64 / planned as f64).min(1.0)
         } else {
             0.0
         };
-        let eta = if done > 0 && done < planned {
-            format!("ETA {}", human(el / done as f64 * (planned - done) as f64))
-        } else {
-            "ETA -".to_string()
-        };
+        let eta = eta(elapsed, done, planned).map_or("-".to_string(), human);
         format!(
-            "{}: {done}/{planned} ({:.0} %), {failed} failed, {} elapsed, {eta}",
+            "{}: {done}/{planned} ({:.0} %), {failed} failed, {} elapsed, ETA {eta}",
             self.label,
             100.0 * frac,
-            human(el)
+            human(elapsed.as_secs_f64())
         )
     }
 
@@ -133,7 +154,30 @@ mod tests {
         assert!(l.starts_with("boundary: 5/20 (25 %), 1 failed, "), "{l}");
         assert!(l.contains("ETA"), "{l}");
         assert!(p.line(20, 20, 0).ends_with("ETA -"));
+        // Just started: no ETA yet.
+        assert!(l.ends_with("ETA -"), "{l}");
         assert_eq!(human(75.0), "1m15s");
         assert_eq!(human(3725.0), "1h02m");
+    }
+
+    #[test]
+    fn eta_waits_for_a_share_of_the_points_and_ten_seconds() {
+        let s = Duration::from_secs;
+        // One point of 864 after 7 s would extrapolate to 1h40m: not shown.
+        assert_eq!(eta(s(7), 1, 864), None);
+        // Past 10 s but below 5 % of the points: not shown.
+        assert_eq!(eta(s(30), 43, 864), None);
+        // 5 % done but before 10 s: not shown.
+        assert_eq!(eta(s(9), 50, 1000), None);
+        // Both met: the mean rate so far times the points left.
+        let near = |got: Option<f64>, want: f64| got.is_some_and(|g| (g - want).abs() < 1e-9);
+        assert!(near(eta(s(10), 50, 1000), 190.0));
+        assert!(near(eta(s(60), 432, 864), 60.0));
+        // Nothing planned, nothing done, or everything done: none.
+        assert_eq!(eta(s(60), 0, 0), None);
+        assert_eq!(eta(s(60), 0, 864), None);
+        assert_eq!(eta(s(60), 864, 864), None);
+        let p = Progress::with_terminal("boundary", false);
+        assert!(p.line(1, 864, 0).ends_with("ETA -"));
     }
 }
