@@ -1,8 +1,16 @@
 # softreach: two commands set up a fresh Debian machine and run everything.
 #   make demo   install what is missing, build, estimate the 3-tendon trunk's workspace
 #               (864 rays, the default solver): pictures, surface, volume
-#   make test   install what is missing, check formatting and lints, run every test (Rust and
-#               the Python package's pytest suite)
+#   make test   install what is missing, check formatting, lints and rustdoc, and run the fast
+#               tests: the library's unit tests, the test programs (tests/inputs,
+#               tests/mechanics, tests/workspace, tests/kkt.rs) but for the tests marked long,
+#               the doc tests and the Python package's pytest suite
+#   make test-long  the tests marked `#[ignore = "long: ..."]` (`grep -rn '"long:' tests`),
+#               on make test's build: the full-space solver on the 12078-dof default trunk, the
+#               structured KKT solver against MUMPS, the 72 x 12 trunk-small certificate and
+#               both solvers' certified boundaries, forward clouds against boundaries and
+#               resumed forward runs, resumed sweeps, repeated gaps, mirror copies with the
+#               full-space solver, shards and --jobs. .ci/run runs make test, then make test-long
 #   make python build and install the Python package into a virtual environment under target/
 CARGO ?= cargo
 OUT ?= out
@@ -13,7 +21,7 @@ PYTHON ?= python3
 VENV ?= $(TARGET_DIR)/venv
 PY_TOOLS = "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7" "matplotlib>=3.5"
 
-.PHONY: deps build demo test bench doc clean-out python python-test python-bench
+.PHONY: deps build demo test test-long bench doc clean-out python python-test python-bench
 
 deps:
 	@bash scripts/install-deps.sh
@@ -36,8 +44,13 @@ test: deps
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 	$(CARGO) test --release
-	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --release --no-deps
 	$(MAKE) python-test
+
+# The long tier: every ignored test but two that are not checks to run on their own (the
+# Ipopt bridge's child-process helper and the ray-timing report).
+test-long: deps
+	$(CARGO) test --release -- --ignored --skip option_file_child --skip report_ray_timings
 
 # A virtual environment with the build and test tools (from PyPI), made once.
 $(VENV)/.tools:

@@ -1,5 +1,5 @@
 //! The fuzzed entry points, shared by the cargo-fuzz targets (`fuzz_targets/*.rs`) and the
-//! corpus replay test (`tests/fuzz_corpus.rs`), so that both run exactly the same code.
+//! corpus replay test (`tests/inputs/fuzz_corpus.rs`), so that both run exactly the same code.
 //!
 //! Each takes arbitrary bytes and must return without panicking, hanging or allocating without
 //! bound; errors are expected and formatted (the formatting locates keys in the input).

@@ -5,7 +5,7 @@
 #   pkg-config           build.rs asks it for Ipopt's version
 #   g++                  the shim is C++
 #   fonts-dejavu-core    the font for plot labels
-#   chromium             headless browser: tests/viewer.rs opens boundary.html and checks a
+#   chromium             headless browser: tests/inputs/viewer.rs opens boundary.html and checks a
 #                        screenshot of its 3D view
 #   libopenblas0-serial  a fast serial BLAS for MUMPS (3.5-6x faster than reference BLAS);
 #                        installing it switches the libblas.so.3 alternative, no rebuild needed

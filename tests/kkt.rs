@@ -2,7 +2,10 @@
 //! MUMPS on the same ray problems: same optima, same iterations, with Ipopt's row scaling too,
 //! and MUMPS still factorizes what the structured solver hands back.
 //!
-//! One test function: the hook's counters are process-wide, so the checks run in sequence.
+//! One test function in a test program of its own: the hook's counters and its hand-back switch
+//! are process-wide, so the checks run in sequence and no other test may solve in the same
+//! process meanwhile (the other test programs, `tests/workspace` above all, solve ray problems
+//! in parallel threads).
 
 use nalgebra::Vector3;
 use softreach::fem::model::Model;
@@ -49,6 +52,7 @@ fn settings(kkt: KktSolver) -> FullSpaceSettings {
 }
 
 #[test]
+#[ignore = "long: five warm-chained rings of 12 full-space rays on trunk-small"]
 fn structured_kkt_reproduces_mumps_and_hands_back_what_it_cannot_do() {
     let _ = env_logger::builder().is_test(true).try_init();
     assert!(

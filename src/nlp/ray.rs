@@ -23,7 +23,7 @@
 //! is unscaled unless it says otherwise; [`RayState`] holds Ipopt's scaled iterate and
 //! multipliers.
 //!
-//! Evidence (`report_ray_timings` in `tests/ray_nlp.rs`, 3 rays each on trunk-small and the
+//! Evidence (`report_ray_timings` in `tests/workspace/ray_nlp.rs`, 3 rays each on trunk-small and the
 //! 2508-dof trunk, default settings): posed in metres and newtons ([`RayScaling::si`]) Ipopt
 //! still converges, 0.3–0.7 nm farther from the target, tensions within 3e-6 N, but took 54
 //! instead of 18 iterations on one fine-trunk ray and 18 instead of 11 on one trunk-small ray
@@ -138,7 +138,7 @@ impl RayScaling {
 ///
 /// Measured with the default [`FullSpaceSettings`] (cold solves; trunk rays: 36 targets 0.3 m
 /// from (0, 0, 0.1), azimuths 0–330° in 30° steps at elevations −45°, 0° and 45°; beam-small:
-/// the 5 far targets of `tests/ray_nlp.rs`), total Ipopt iterations, no failures anywhere:
+/// the 5 far targets of `tests/workspace/ray_nlp.rs`), total Ipopt iterations, no failures anywhere:
 ///
 /// | start | beam-small (5) | trunk-small (36) | trunk-3-tendons, 2508 dofs (36) |
 /// |---|---|---|---|

@@ -1,4 +1,9 @@
-//! Fixtures shared by the boundary tests.
+//! Helpers shared by the test programs (`tests/inputs`, `tests/mechanics`, `tests/workspace`):
+//! the arc scenario of the boundary tests, the finite-difference helpers (`fd`) and the
+//! scenario-text helpers (`scenario_text`).
+
+pub mod fd;
+pub mod scenario_text;
 
 /// A beam bent by one tendon along its top: its tip sweeps an arc, so consecutive boundary
 /// points jump across the arc's chord and the gap filling has work to do.

@@ -3,7 +3,7 @@
 
 Run from the repository root: python3 tests/corpus/make_corpus.py. Files found by the fuzzers
 (named crash-*, oom-*, timeout-* or slow-*) are added to the same folders by hand and are not
-touched here. tests/fuzz_corpus.rs replays every file of tests/corpus/{scenario,gmsh,vtk}/.
+touched here. tests/inputs/fuzz_corpus.rs replays every file of tests/corpus/{scenario,gmsh,vtk}/.
 """
 
 import os

@@ -35,7 +35,7 @@
 //! # Accuracy
 //! Flat triangles through points on a curved surface cut corners: at 72 × 12 (polar steps of
 //! 5°, azimuth steps of 15°) a sphere's inscribed surface has 1.33 % less volume and 0.66 %
-//! less area than the sphere (`tests/surface.rs`); both errors fall with the square of the
+//! less area than the sphere (`tests/inputs/surface.rs`); both errors fall with the square of the
 //! step. The solves also give the workspace's outward normal at every point (`v − p`, the
 //! direction from the closest point to its target), so [`SurfaceStats::curved_volume`] and
 //! `curved_area` measure the surface bent to meet those normals (a cubic PN triangle per

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-mod common;
+use crate::common;
 use common::ARC;
 
 fn exe() -> &'static str {
@@ -35,6 +35,7 @@ fn rows(dir: &Path) -> Vec<String> {
 }
 
 #[test]
+#[ignore = "long: arc sweeps through the CLI with --jobs and --shard, with both ray solvers"]
 fn jobs_and_shards_give_the_same_boundary_for_any_count() {
     let base = std::env::temp_dir().join(format!("softreach-shards-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);

@@ -19,8 +19,7 @@ use softreach::workspace::run::boundary_settings;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-#[path = "common/scenario_text.rs"]
-mod scenario_text;
+use crate::common::scenario_text;
 use scenario_text::{position, replace_key};
 
 const BASE: &str = r#"description = "bad-input fixture"

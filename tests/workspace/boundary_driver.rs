@@ -8,7 +8,8 @@
 //! - `reach`: a point reached by a known tension is reachable; a far point is not.
 //! - Regression: the boundary of `scenarios/trunk-small.toml` on a 12 × 3 sweep equals the
 //!   committed `tests/reference/trunk-small-boundary.csv` within 1e-5 m (Hausdorff). Regenerate it
-//!   only on purpose: `SOFTREACH_REGENERATE=1 cargo test --release --test boundary_driver`.
+//!   only on purpose:
+//!   `SOFTREACH_REGENERATE=1 cargo test --release --test workspace boundary_driver::`.
 
 use nalgebra::Vector3;
 use softreach::fem::model::Model;
@@ -22,7 +23,7 @@ use softreach::workspace::run::{
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
-mod common;
+use crate::common;
 use common::ARC;
 
 fn temp_dir(name: &str) -> PathBuf {
@@ -115,6 +116,7 @@ fn gap_filling_with(kind: SolverKind) {
 /// unloaded tip to the fully bent one): those gaps are the same segment, so their points are
 /// copies of the first one's, with the same targets and solutions, and are not solved again.
 #[test]
+#[ignore = "long: arc sweeps with gap filling on four great circles, with both ray solvers"]
 fn repeated_gaps_are_copied_not_solved() {
     let mut sc = Scenario::parse(ARC, None).unwrap();
     sc.spec.rays.n_x = 4;

@@ -815,7 +815,7 @@ fn stray_ipopt_opt_in_working_directory_is_ignored() {
         .args([
             "--ignored",
             "--exact",
-            "option_file_child",
+            "ipopt_bridge::option_file_child",
             "--nocapture",
             "--test-threads=1",
         ])

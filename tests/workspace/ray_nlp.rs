@@ -7,7 +7,8 @@
 //! farther from v than the best grid point.
 //!
 //! Meshes and parameters:
-//! - derivative checks: beam 0.08 × 0.02 × 0.02 m, 4 × 1 × 1 cells (48 free dofs), clamped at
+//! - derivative checks: beam 0.08 × 0.02 × 0.02 m, 4 × 1 × 1 cells of quadratic tetrahedra (216
+//!   free dofs; 2 × 1 × 1 cells, 108 free dofs, for Ipopt's own checker), clamped at
 //!   x = 0, E = 1e5 Pa, ν = 0.3, ρ = 1000 kg/m³, gravity, two tendons with u ∈ [0, 2] N and
 //!   [0.1, 2] N; evaluated at u = (0.6, 1.3) N, q = equilibrium + a smooth 0.5 mm field,
 //!   λ̂ a smooth O(30) field (scaled units), σ = 1, target 0.23 m away.
@@ -34,6 +35,11 @@ use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::path::Path;
 
 fn small_beam(material: &str, tendons: bool) -> Model {
+    beam(material, tendons, 4)
+}
+
+/// The derivative-check beam of the header with `nx` cells along its length.
+fn beam(material: &str, tendons: bool, nx: usize) -> Model {
     let tendons = if tendons {
         r#"
 [[tendon]]
@@ -52,7 +58,7 @@ max_tension = 2.0
 [mesh]
 generator = "beam"
 size = [0.08, 0.02, 0.02]
-cells = [4, 1, 1]
+cells = [{nx}, 1, 1]
 [material]
 model = "{material}"
 young = 1.0e5
@@ -169,7 +175,11 @@ fn exact_jacobian_and_hessian_agree_with_finite_differences() {
 
 #[test]
 fn ipopt_derivative_checker_finds_no_errors() {
-    let model = small_beam("neo-hookean", true);
+    // Two cells, not four: Ipopt 3.11's second-order checker takes time far beyond linear in
+    // the number of variables (minutes at 4 x 1 x 1), and two cells still carry every term
+    // (both tendons cross an element boundary).
+    let model = beam("neo-hookean", true, 2);
+    println!("{} free dofs", model.n_free);
     let mut nlp = RayNlp::new(&model, RayScaling::for_model(&model)).unwrap();
     let (x, _) = check_point(&model, &mut nlp);
     let n = x.len();
@@ -375,6 +385,7 @@ fn warm_start_from_the_neighbour_ray_takes_fewer_iterations_than_cold() {
 }
 
 #[test]
+#[ignore = "long: the full-space solver on the 12078-dof default trunk, cold and warm"]
 fn converges_cold_and_warm_on_the_default_trunk() {
     let model = scenario_model("trunk-3-tendons.toml");
     assert_eq!(model.n_free, 12078);
@@ -393,7 +404,8 @@ fn converges_cold_and_warm_on_the_default_trunk() {
 }
 
 /// Per-ray iterations and times, cold and warm, and the SI-units comparison quoted in the
-/// report: `cargo test --release --test ray_nlp -- --ignored --nocapture`.
+/// report:
+/// `cargo test --release --test workspace -- --ignored --nocapture ray_nlp::report_ray_timings`.
 #[test]
 #[ignore]
 fn report_ray_timings() {

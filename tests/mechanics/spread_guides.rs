@@ -16,8 +16,7 @@ use softreach::fem::model::{Model, ModelScratch, norm};
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
-#[path = "common/fd.rs"]
-mod fd;
+use crate::common::fd;
 use fd::{diff_norm, residual};
 
 const TOL: f64 = 1e-7;

@@ -196,6 +196,7 @@ fn enclosure_check_detects_a_point_outside() {
 
 /// The only test here that runs Ipopt (not re-entrant: one solve at a time per process).
 #[test]
+#[ignore = "long: a trunk-small forward cloud against boundaries of both ray solvers"]
 fn forward_and_optimization_agree_on_trunk_small() {
     let (sc, _) = small();
     let dir = temp_dir("report");
@@ -302,6 +303,7 @@ fn cli_forward_writes_outputs_and_rejects_bad_input() {
 }
 
 #[test]
+#[ignore = "long: an 11^3 trunk-small forward grid, whole and interrupted then resumed"]
 fn interrupted_run_resumes_to_the_same_points() {
     use std::sync::atomic::{AtomicBool, Ordering};
     let (sc, model) = small();

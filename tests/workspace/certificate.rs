@@ -94,6 +94,7 @@ fn against(points: &[BoundaryPoint], cloud: &[nalgebra::Vector3<f64>]) -> Closes
 }
 
 #[test]
+#[ignore = "long: two 72 x 12 trunk-small sweeps and an 11^3 forward cloud"]
 fn seeds_and_the_neighbour_pass_fix_the_fold_that_warm_starts_miss() {
     let old = trunk_small(72, 12, true);
     let cloud = cloud(&old, 11);
@@ -139,6 +140,7 @@ fn seeds_and_the_neighbour_pass_fix_the_fold_that_warm_starts_miss() {
 }
 
 #[test]
+#[ignore = "long: a 24 x 4 trunk-small sweep with each ray solver"]
 fn both_solvers_give_the_same_certified_boundary() {
     let sc = trunk_small(24, 4, false);
     let reduced = run(&sc, SolverKind::Reduced, 1);

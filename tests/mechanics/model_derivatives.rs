@@ -31,8 +31,7 @@ use softreach::mesh::generate;
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
-#[path = "common/fd.rs"]
-mod fd;
+use crate::common::fd;
 use fd::{diff_norm, residual};
 
 const MODELS: [(&str, MaterialModel); 3] = [

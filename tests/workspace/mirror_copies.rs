@@ -113,6 +113,7 @@ fn mirrored_rays_are_copied_and_match_the_solved_ones() {
 }
 
 #[test]
+#[ignore = "long: trunk sweeps with the full-space solver, with and without mirror copies"]
 fn full_space_solver_copies_too() {
     let on = run(8, 3, SolverKind::Full, |_| {});
     let off = run(8, 3, SolverKind::Full, |sc| sc.spec.rays.mirror = false);

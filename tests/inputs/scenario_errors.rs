@@ -16,8 +16,7 @@
 use softreach::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
-#[path = "common/scenario_text.rs"]
-mod scenario_text;
+use crate::common::scenario_text;
 use scenario_text::{position, replace_key};
 
 const BASE: &str = r#"description = "error-path fixture"

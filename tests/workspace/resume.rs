@@ -8,7 +8,7 @@ use softreach::workspace::run::{
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-mod common;
+use crate::common;
 use common::ARC;
 
 /// Resume `sc` from `previous` (nothing: a fresh run), as the CLI's `--resume` does.
@@ -106,6 +106,7 @@ fn check(sc: &Scenario, options: RunOptions, stop_after: usize, tol: f64) {
 }
 
 #[test]
+#[ignore = "long: interrupted and resumed reduced sweeps beside uninterrupted ones"]
 fn resumed_reduced_runs_match_uninterrupted_ones() {
     let mut sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
     sc.spec.rays.n_z = 12;
@@ -143,6 +144,7 @@ fn resumed_reduced_runs_match_uninterrupted_ones() {
 }
 
 #[test]
+#[ignore = "long: an interrupted and resumed full-space sweep beside an uninterrupted one"]
 fn resumed_full_space_run_matches_an_uninterrupted_one() {
     let arc = Scenario::parse(ARC, None).unwrap();
     check(&arc, SolverKind::Full.into(), 20, 1e-6);

@@ -1,0 +1,20 @@
+//! Scenario files, meshes and other inputs, the command line and the output files
+//! (surface, viewer).
+//!
+//! The integration tests are three test programs (`tests/inputs`, `tests/mechanics`,
+//! `tests/workspace`), each a module per topic with the helpers of `tests/common`, plus
+//! `tests/kkt.rs` on its own (its hook state is process-wide): one link against Ipopt each
+//! instead of one per topic. Tests marked `#[ignore = "long: ..."]` are the long tier
+//! (`make test-long`).
+
+#[path = "../common/mod.rs"]
+#[allow(dead_code)]
+mod common;
+
+mod bad_input;
+mod fuzz_corpus;
+mod imported_mesh;
+mod scenario_errors;
+mod scenarios;
+mod surface;
+mod viewer;

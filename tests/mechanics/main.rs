@@ -1,0 +1,22 @@
+//! The static model against outside references: beam theory, the elasticae, the patch test,
+//! the tendon arc, finite differences and symmetry.
+//!
+//! The integration tests are three test programs (`tests/inputs`, `tests/mechanics`,
+//! `tests/workspace`), each a module per topic with the helpers of `tests/common`, plus
+//! `tests/kkt.rs` on its own (its hook state is process-wide): one link against Ipopt each
+//! instead of one per topic. Tests marked `#[ignore = "long: ..."]` are the long tier
+//! (`make test-long`).
+
+#[path = "../common/mod.rs"]
+#[allow(dead_code)]
+mod common;
+
+mod cantilever_beam_theory;
+mod coarse_start;
+mod heavy_elastica;
+mod mattiasson_large_deflection;
+mod mirror_symmetry;
+mod model_derivatives;
+mod patch_test;
+mod spread_guides;
+mod tendon_arc;
