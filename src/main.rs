@@ -28,10 +28,20 @@ use cli::checks::{cmd_compare, cmd_reach, cmd_verify};
 use cli::forward::{cmd_fig11, cmd_forward, cmd_report};
 use cli::inspect::{cmd_mesh, cmd_solve};
 
+/// What `softreach --version` prints after the name: this package's version and the Ipopt
+/// version it was built against (from `pkg-config --modversion ipopt` in build.rs; Ipopt 3.11
+/// has no run-time version call, see vendor-notes.md).
+const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (Ipopt ",
+    env!("SOFTREACH_IPOPT_VERSION"),
+    ")"
+);
+
 #[derive(Parser)]
 #[command(
     name = "softreach",
-    version,
+    version = VERSION,
     about = "Reachable workspace of tendon-driven soft robots (static FEM)"
 )]
 struct Cli {

@@ -12,6 +12,7 @@
 mod common;
 
 mod bad_input;
+mod cli_version;
 mod fuzz_corpus;
 mod imported_mesh;
 mod scenario_errors;
