@@ -1,6 +1,6 @@
 //! Every way a scenario can be rejected, and what the message says.
 //!
-//! Reference: the contract in `src/scenario.rs` and STYLE.md habit 7: unknown keys are errors, and
+//! Reference: the contract in `src/scenario.rs`: unknown keys are errors, and
 //! every error names the file, the line and column and the key (`material.poisson`), or for mesh
 //! files the file (and line, for text formats) and the offending element ids.
 //! Inputs: a valid base scenario (beam generator, box 0.1 × 0.01 × 0.01 m, cells 4 × 1 × 1, one
@@ -16,8 +16,7 @@
 use softreach::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
-#[path = "common/scenario_text.rs"]
-mod scenario_text;
+use crate::common::scenario_text;
 use scenario_text::{position, replace_key};
 
 const BASE: &str = r#"description = "error-path fixture"
