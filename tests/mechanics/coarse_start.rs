@@ -1,11 +1,12 @@
-//! Cold static solves that start on a coarser generated mesh (nested iteration).
+//! Cold static solves that start on a coarser mesh of the same body (nested iteration).
 //!
 //! - The coarse start changes the path, not the answer: the equilibrium equals the one solved
 //!   from rest on the fine mesh alone, with fewer fine Newton iterations.
 //! - The map from coarse to fine displacements reproduces a linear field exactly at every fine
 //!   node, those just outside the coarse mesh (on the curved surface) included.
 //! - Which scenarios get coarse levels: generated meshes above 1500 free DOFs, unless
-//!   `[solver] coarse_start = false`; never a mesh file.
+//!   `[solver] coarse_start = false`; a quadratic model of a mesh file starts from the same
+//!   file at order 1.
 
 use softreach::fem::assembly::NONE;
 use softreach::scenario::Scenario;

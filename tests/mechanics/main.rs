@@ -15,6 +15,7 @@ mod cantilever_beam_theory;
 mod coarse_start;
 mod heavy_elastica;
 mod mattiasson_large_deflection;
+mod mesh_refine;
 mod mirror_symmetry;
 mod model_derivatives;
 mod patch_test;

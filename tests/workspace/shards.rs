@@ -103,7 +103,7 @@ fn jobs_and_shards_give_the_same_boundary_for_any_count() {
         // The shards' seed re-solves are in their rows; the merge's pass in its counters.
         let won = reference
             .iter()
-            .filter(|r| r.ends_with(",seed") || r.ends_with(",neighbour"))
+            .filter(|r| r.contains(",seed,") || r.contains(",neighbour,"))
             .count();
         assert!(won > 0, "seeds or the pass must have improved a point");
         for o in &outputs[1..] {

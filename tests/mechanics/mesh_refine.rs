@@ -7,7 +7,7 @@
 //! Meshes: the beam generator (cells 3 × 2 × 2, its interior nodes moved pseudo-randomly so no
 //! two elements are alike), SOFA's trunk (`scenarios/meshes/trunk.vtk`, read from the
 //! repository) and the generated trunk of `scenarios/trunk-small.toml`.
-//! Mechanics: the P1 cantilever of `tests/cantilever_beam_theory.rs` (L × h × h = 1 × 0.1 ×
+//! Mechanics: the P1 cantilever of `tests/mechanics/cantilever_beam_theory.rs` (L × h × h = 1 × 0.1 ×
 //! 0.1 m, ν = 0, tip shear 1 N) on 10 × 1 × 1 cells refined 0, 1, 2 times against Timoshenko
 //! beam theory. A refined mesh is not the generator's finer mesh (the octahedra are split
 //! differently from the hexes), so its deflection is compared with the generator's at the same
@@ -357,7 +357,7 @@ coarse_start = false
 /// quarter of beam theory's and must grow towards it with every level of refinement: the
 /// error falls strictly, stays positive (a locking mesh is stiff), and falls by at least a
 /// third per level. The generator's own meshes at the same element size (20 × 2 × 2 and
-/// 40 × 4 × 4) give ratios 0.5496 and 0.8243 (`tests/cantilever_beam_theory.rs`, loaded as a
+/// 40 × 4 × 4) give ratios 0.5496 and 0.8243 (`tests/mechanics/cantilever_beam_theory.rs`, loaded as a
 /// uniform traction rather than at four corners); the refined meshes must be within 0.01 of
 /// them. Measured: 0.2438, 0.5498, 0.8250 (errors 0.756, 0.450, 0.175; factors 0.60, 0.39).
 #[test]
