@@ -1,7 +1,7 @@
 //! The safe Ipopt bridge (`softreach::nlp::ipopt`) against Ipopt 3.11.9 through ipopt-sys 0.6.
 //!
 //! Reference: Hock–Schittkowski problem 71 as in Ipopt's tutorial and ipopt-sys's own raw test
-//! (`ipopt-sys-0.6.0/src/lib.rs`, `hs071_test`): x* = (1, 4.743, 3.82115, 1.379408),
+//! (the hs071 test of the ipopt-sys crate, version 0.6.0): x* = (1, 4.743, 3.82115, 1.379408),
 //! f* = 17.014017; the warm re-solve with the first constraint shifted by 0.2 has
 //! x* = (1, 4.749269, 3.817510, 1.367870), f* = 16.90362. Tolerance 1e-6 relative, as there.
 
