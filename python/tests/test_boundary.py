@@ -40,6 +40,9 @@ def test_arrays_have_the_documented_shapes(small_boundary):
         assert a.shape == (m,) and a.dtype.kind == "U", name
     assert set(b.labels) <= {"boundary", "interior", "failed"}
     assert set(b.kinds) <= {"ray", "gap"} and (b.kinds == "ray").sum() == 36
+    # The stiff trunk never folds onto itself, and the summary counts the flagged rows.
+    assert b.self_contact.shape == (m,) and b.self_contact.dtype == np.bool_
+    assert not b.self_contact.any() and b.summary["self_contact"] == 0
     np.testing.assert_array_equal(b.index, np.arange(m))
     np.testing.assert_allclose(
         np.linalg.norm(b.points - b.targets, axis=1), b.distance, rtol=1e-12
