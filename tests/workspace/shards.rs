@@ -24,11 +24,15 @@ fn run(args: &[&str]) -> (i32, String) {
 /// The rows without the wall-time column.
 fn rows(dir: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(dir.join("boundary.csv")).unwrap();
+    let wall = text
+        .lines()
+        .next()
+        .and_then(|h| h.split(',').position(|c| c == "wall_seconds"))
+        .expect("a wall_seconds column");
     text.lines()
         .map(|l| {
             let mut f: Vec<&str> = l.split(',').collect();
-            let n = f.len();
-            f.remove(n - 2); // wall_seconds
+            f.remove(wall);
             f.join(",")
         })
         .collect()
