@@ -49,7 +49,7 @@ pub struct MeshSpec {
     pub base_radius: Option<f64>,
     /// trunk: radius at z = length (m). Default 0.005.
     pub tip_radius: Option<f64>,
-    /// trunk: element layers along z. Default 44.
+    /// trunk: element layers along z. Default 33.
     pub layers: Option<usize>,
     /// trunk: node rings per cross-section. Default 2.
     pub rings: Option<usize>,
