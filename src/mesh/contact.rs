@@ -138,8 +138,7 @@ impl BoundarySurface {
                 if e == own || own_nodes.is_some_and(|o| t.iter().any(|n| o.contains(n))) {
                     return false;
                 }
-                let c = [x[t[0]], x[t[1]], x[t[2]], x[t[3]]];
-                Aabb::of(&c).contains(&p) && inside_tet(&c, &p)
+                Aabb::of(&t.map(|n| x[n])).contains(&p) && inside_tet(x, t, &p)
             });
         }
         found
@@ -323,13 +322,12 @@ impl Bvh {
     }
 }
 
-/// Whether `p` lies inside the tetrahedron with corners `c` (boundary included).
-fn inside_tet(c: &[Vector3<f64>; 4], p: &Vector3<f64>) -> bool {
-    let m = nalgebra::Matrix3::from_columns(&[c[1] - c[0], c[2] - c[0], c[3] - c[0]]);
-    let Some(inv) = m.try_inverse() else {
+/// Whether `p` lies inside the tetrahedron `t` (corner indices into `x`), boundary included.
+fn inside_tet(x: &[Vector3<f64>], t: &[usize; 4], p: &Vector3<f64>) -> bool {
+    let Some(inv) = crate::mesh::edge_matrix(x, t).try_inverse() else {
         return false;
     };
-    let l = inv * (p - c[0]);
+    let l = inv * (p - x[t[0]]);
     let l0 = 1.0 - l.x - l.y - l.z;
     l.x >= 0.0 && l.y >= 0.0 && l.z >= 0.0 && l0 >= 0.0
 }

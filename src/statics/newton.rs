@@ -831,9 +831,10 @@ impl StaticSolver {
 /// The relative residual at `q` under `loads`, the residual into `r`; None at an invalid state.
 /// A tendon segment shorter than this fraction of its rest length has collapsed: where Newton's
 /// method stalls with one, the solve ends with an error naming the tendon and the segment
-/// (the tendon's length has a kink there, so no smooth equilibrium exists). The collapses seen on the soft SOFA trunk stall at 1e-10 or less;
-/// a solver passing through a transient state on its way to a smooth equilibrium was seen at
-/// 1e-3 (the shifted tangent at 0.1 N on c270), so the threshold sits well between.
+/// (the tendon's length has a kink there, so no smooth equilibrium exists). The collapses seen
+/// on the soft SOFA trunk stall at 1e-10 or less; a solver passing through a transient state on
+/// its way to a smooth equilibrium was seen at 1e-3 (the shifted tangent at 0.1 N on c270), so
+/// the threshold sits well between.
 pub const COLLAPSED_SEGMENT_FRACTION: f64 = 1e-6;
 
 /// Where Newton's method stalls, a tendon segment that has shrunk to (nearly) nothing is the

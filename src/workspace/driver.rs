@@ -273,10 +273,13 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     last_good: Option<usize>,
     seeding: BlockSeeding,
     shard: Option<(usize, usize)>,
-    polish: Option<(&'s Model, StaticSolver)>,
-    /// The model's boundary surface, for the self-contact check of every solution (with the
-    /// model, from [`with_polish`](Self::with_polish)).
-    contact: Option<crate::mesh::contact::BoundarySurface>,
+    /// The model, its static solver for polishing, and its boundary surface for the
+    /// self-contact check of every solution (from [`with_polish`](Self::with_polish)).
+    polish: Option<(
+        &'s Model,
+        StaticSolver,
+        crate::mesh::contact::BoundarySurface,
+    )>,
     symmetries: Vec<Symmetry>,
     /// Per sweep ray: the earlier ray whose mirror image it is and the symmetry, when its
     /// solution is copied (see [`with_symmetries`](Self::with_symmetries)).
@@ -307,7 +310,6 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             seeding: BlockSeeding::Chain,
             shard: None,
             polish: None,
-            contact: None,
             symmetries: Vec::new(),
             ray_mirror: Vec::new(),
             copy_of: Vec::new(),
@@ -378,22 +380,26 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// Polish every optimizer solution whose equilibrium residual exceeds a tenth of
     /// `max_residual` with a few Newton iterations at its tensions (the optimizer's tolerance is
     /// on the scaled problem; Newton at fixed u brings the residual to round-off for the price of
-    /// one or two factorizations). The effector position and distance are recomputed.
+    /// one or two factorizations). The effector position and distance are recomputed. The
+    /// model also serves the self-contact check of every row ([`BoundaryPoint::self_contact`]).
     pub fn with_polish(
         mut self,
         model: &'s Model,
         newton: crate::statics::NewtonSettings,
     ) -> Result<Self> {
-        self.polish = Some((model, StaticSolver::new(model, newton)?));
-        self.contact = Some(crate::mesh::contact::BoundarySurface::new(&model.mesh));
+        self.polish = Some((
+            model,
+            StaticSolver::new(model, newton)?,
+            crate::mesh::contact::BoundarySurface::new(&model.mesh),
+        ));
         Ok(self)
     }
 
     /// The self-contact check of a solution (false without a model, for a failed solve, or
     /// when the solution carries no displacements).
     pub(crate) fn self_contact_of(&self, res: &RayResult<S::State>, label: PointLabel) -> bool {
-        match (&self.polish, &self.contact) {
-            (Some((model, _)), Some(surface))
+        match &self.polish {
+            Some((model, _, surface))
                 if label != PointLabel::Failed && res.q.len() == model.n_free =>
             {
                 model.self_contact(surface, &res.q).any()
@@ -404,7 +410,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
 
     fn polished(&mut self, mut res: RayResult<S::State>) -> RayResult<S::State> {
         let limit = 0.1 * self.settings.max_residual;
-        if let Some((model, newton)) = self.polish.as_mut()
+        if let Some((model, newton, _)) = self.polish.as_mut()
             && res.status.is_acceptable()
             && res.residual.is_finite()
             && res.residual > limit
