@@ -119,6 +119,11 @@ pub enum Error {
     /// Bad command-line input.
     #[error("{0}")]
     Usage(String),
+
+    /// The caller asked the computation to stop (Ctrl-C, `KeyboardInterrupt`, a job's stop
+    /// flag; see [`crate::stop`]) before it finished.
+    #[error("stopped on request")]
+    Interrupted,
 }
 
 fn field_prefix(field: &str) -> String {

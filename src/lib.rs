@@ -51,6 +51,7 @@ pub mod mesh;
 pub mod nlp;
 pub mod scenario;
 pub mod statics;
+pub mod stop;
 pub mod workspace;
 
 pub use error::{Error, Result};

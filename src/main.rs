@@ -263,8 +263,9 @@ enum Command {
     },
 }
 
-/// Set by the first Ctrl-C / SIGTERM: long runs finish the point in flight, save their
-/// finished work and stop. A second signal exits at once.
+/// Set by the first Ctrl-C / SIGTERM: long runs abandon the solves in flight (their Newton and
+/// Ipopt iterations watch it, see `softreach::stop`), save their finished work and stop. A
+/// second signal exits at once.
 pub(crate) static STOP: AtomicBool = AtomicBool::new(false);
 
 fn main() -> ExitCode {
@@ -277,12 +278,13 @@ fn main() -> ExitCode {
             std::process::exit(130);
         }
         eprintln!(
-            "\ninterrupt: finishing the solves in flight and saving the finished work (press Ctrl-C again to exit at once)"
+            "\ninterrupt: stopping and saving the finished work (press Ctrl-C again to exit at once)"
         );
     });
     let cli = Cli::parse();
     let mut out = String::new();
-    let result = match cli.command {
+    // Every solve below watches the interrupt flag (see `softreach::stop`).
+    let result = softreach::stop::watching(&STOP, || match cli.command {
         Command::Solve {
             scenario,
             u,
@@ -388,7 +390,7 @@ fn main() -> ExitCode {
                 "report needs a scenario file (or --combine REPORT.json...)".into(),
             )),
         },
-    };
+    });
     emit(&out);
     match result {
         Ok(code) => code,
@@ -407,6 +409,7 @@ fn exit_code(e: &Error) -> u8 {
         | Error::Usage(_)
         | Error::Io { .. } => 2,
         Error::NotConverged { .. } => 3,
+        Error::Interrupted => 130,
         _ => 1,
     }
 }

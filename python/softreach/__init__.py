@@ -16,7 +16,7 @@ names the file, line, column and field, as the CLI prints it; other bad argument
 ``ValueError``; missing files ``FileNotFoundError``; failed computations :class:`SolverError`
 (a ``RuntimeError``; :class:`EquilibriumError` when no equilibrium was found).
 
-Long calls release the GIL. Ctrl-C stops a boundary run after the solves in flight: its
+Long calls release the GIL. Ctrl-C stops a boundary run within a fraction of a second: its
 finished rows are kept on the ``KeyboardInterrupt`` (``exc.partial``, a :class:`Boundary`) and,
 with ``out_dir``, saved there so that ``resume=True`` continues the run.
 """
@@ -508,8 +508,9 @@ class Scenario:
                 them (``start == "mirror"``); False solves every ray, as does ``[rays]
                 mirror = false`` in the scenario.
 
-        Ctrl-C stops the run after the solves in flight; ``KeyboardInterrupt`` is raised with
-        the finished rows as ``exc.partial`` (saved in ``out_dir`` when given)."""
+        Ctrl-C stops the run at once (the solves in flight are abandoned);
+        ``KeyboardInterrupt`` is raised with the finished rows as ``exc.partial`` (saved in
+        ``out_dir`` when given)."""
         d = None if out_dir is None else os.fspath(out_dir)
         n_z, n_x = _count("n_z", n_z), _count("n_x", n_x)
         threads = _count("threads", threads)

@@ -58,6 +58,7 @@ pub(crate) fn to_py(e: softreach::Error) -> PyErr {
             _ => pyo3::exceptions::PyOSError::new_err(msg),
         },
         E::NotConverged { .. } => EquilibriumError::new_err(msg),
+        E::Interrupted => pyo3::exceptions::PyKeyboardInterrupt::new_err(msg),
         _ => SolverError::new_err(msg),
     }
 }
@@ -83,7 +84,10 @@ pub(crate) fn interruptible<R: Send>(
                 // The main thread's size: the library was written for it.
                 .stack_size(8 << 20)
                 .spawn_scoped(scope, move || {
-                    let r = std::panic::catch_unwind(AssertUnwindSafe(|| work(stop)));
+                    // Watched, so that a Ctrl-C also ends a single long solve between iterations.
+                    let r = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                        softreach::stop::watching(stop, || work(stop))
+                    }));
                     let _ = tx.send(());
                     r
                 })

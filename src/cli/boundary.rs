@@ -115,12 +115,16 @@ pub(crate) fn cmd_boundary(
             k.solves
         );
     }
-    wln!(
-        out,
-        "wall time     {:.2} s ({:.3} s per solve)",
-        t0.elapsed().as_secs_f64(),
-        s.seconds_per_solve
-    );
+    if s.operations.total > 0 {
+        wln!(
+            out,
+            "wall time     {:.2} s ({:.3} s per solve)",
+            t0.elapsed().as_secs_f64(),
+            s.seconds_per_solve
+        );
+    } else {
+        wln!(out, "wall time     {:.2} s", t0.elapsed().as_secs_f64());
+    }
     Ok(finish(out, dir, s, surface.as_ref(), interrupted, || {
         eprintln!(
             "interrupted: {} of {} planned solves done and saved in {}; continue with\n  softreach boundary {} -o {} --resume",
@@ -163,17 +167,21 @@ pub(crate) fn print_certificate(
     s: &softreach::workspace::run::BoundarySummary,
 ) -> bool {
     let c = &s.counters;
-    wln!(
-        out,
-        "seeds         {} equilibria ({}^{} grid) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
-        s.seeding.seeds,
-        s.seeding.n_d,
-        s.mesh.tendons,
-        s.seeding.seconds,
-        c.seed_resolves,
-        c.seed_wins,
-        c.seed_resolve_seconds
-    );
+    if s.interrupted && s.seeding.n_d == 0 && s.seeding.seeds == 0 && s.operations.total == 0 {
+        wln!(out, "seeds         none (stopped before they were solved)");
+    } else {
+        wln!(
+            out,
+            "seeds         {} equilibria ({}^{} grid) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
+            s.seeding.seeds,
+            s.seeding.n_d,
+            s.mesh.tendons,
+            s.seeding.seconds,
+            c.seed_resolves,
+            c.seed_wins,
+            c.seed_resolve_seconds
+        );
+    }
     let rounds: Vec<String> = s
         .pass_rounds
         .iter()
@@ -490,11 +498,11 @@ pub(crate) fn print_surface(
             "surface       none (the points are not a full n_z x n_x sweep of n_z >= 4, n_x >= 2)"
         ),
     }
-    // Without a surface there is no .stl or .ply.
+    // Without a surface there is no .stl or .ply, and without points no plot.
     let files: Vec<&str> = SURFACE_FILES
         .iter()
         .copied()
-        .filter(|f| surface.is_some() || !(f.ends_with(".stl") || f.ends_with(".ply")))
+        .filter(|f| dir.join(f).exists())
         .collect();
     wln!(
         out,

@@ -234,7 +234,10 @@ impl ChordSolver {
                 }
             }
             Err(e) => {
-                log::warn!("no equilibrium at u = {u:?}: {e}");
+                // Interrupted: the caller abandons the point (it watches the same flag).
+                if !matches!(e, crate::Error::Interrupted) {
+                    log::warn!("no equilibrium at u = {u:?}: {e}");
+                }
                 self.counters.failures += 1;
                 let (iterations, residual) = match e {
                     crate::Error::NotConverged {
@@ -329,7 +332,7 @@ impl ChordSolver {
                     residual: rel,
                 });
             }
-            if iters >= self.settings.max_iterations {
+            if iters >= self.settings.max_iterations || crate::stop::requested() {
                 return Err(iters);
             }
             let Some(eta0) = eta else {

@@ -416,6 +416,9 @@ fn predict(hist: &VecDeque<(Vec<f64>, Vec<f64>)>, u: &[f64], order: usize, q: &m
 }
 
 /// Logs progress every 5 % of the points.
+/// How often the thread that waits for the blocks looks at the stop flag.
+const STOP_POLL: std::time::Duration = std::time::Duration::from_millis(50);
+
 /// A solved block's points, work and (with [`ForwardSettings::keep_states`]) equilibria, or
 /// None when it was abandoned (stop requested).
 type BlockResult = Option<(Vec<ForwardPoint>, SolveCounters, Vec<Option<Vec<f64>>>)>;
@@ -450,13 +453,26 @@ fn run_block(
     progress: &Progress<'_>,
     stop: &std::sync::atomic::AtomicBool,
 ) -> Result<BlockResult> {
+    crate::stop::watching(stop, || {
+        run_block_watched(model, settings, plan, block, progress)
+    })
+}
+
+/// [`run_block`] with its stop flag watched: a point solved while it is set is not an answer.
+fn run_block_watched(
+    model: &Model,
+    settings: &ForwardSettings,
+    plan: &Plan,
+    block: std::ops::Range<usize>,
+    progress: &Progress<'_>,
+) -> Result<BlockResult> {
     let mut solver = ChordSolver::new(model, settings.newton.clone(), settings.chord.clone())?;
     let mut hist: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::with_capacity(4);
     let mut q = vec![0.0; model.n_free];
     let mut out = Vec::with_capacity(block.len());
     let mut states = Vec::new();
     for w in block {
-        if stop.load(Ordering::Relaxed) {
+        if crate::stop::requested() {
             return Ok(None); // abandoned: a resumed run solves the whole block again
         }
         let idx = plan.walk[w];
@@ -468,6 +484,9 @@ fn run_block(
         }
         let prev = hist.front().map(|(u0, q0)| (q0.as_slice(), u0.as_slice()));
         let o = solver.solve(model, u, &mut q, prev);
+        if crate::stop::requested() {
+            return Ok(None); // the solve may have been cut short
+        }
         let converged = o.kind != SolveKind::Failed;
         if settings.keep_states {
             states.push(converged.then(|| q.clone()));
@@ -572,15 +591,42 @@ pub fn resume_forward(
         t0,
         on_point,
     };
-    let results: Vec<Result<BlockResult>> = pool.install(|| {
-        blocks
-            .par_iter()
-            .zip(&kept)
-            .map(|(b, k)| match k {
-                Some(points) => Ok(Some((points.clone(), SolveCounters::default(), Vec::new()))),
-                None => run_block(model, settings, &plan, b.clone(), &progress, stop),
-            })
-            .collect()
+    // The workers watch `halt`, which this thread sets within one poll of `stop` or of a
+    // flag it watches itself (see `crate::stop`), so a caller's Ctrl-C reaches the pool.
+    let halt = std::sync::atomic::AtomicBool::new(false);
+    let solve_all = || -> Vec<Result<BlockResult>> {
+        pool.install(|| {
+            blocks
+                .par_iter()
+                .zip(&kept)
+                .map(|(b, k)| match k {
+                    Some(points) => {
+                        Ok(Some((points.clone(), SolveCounters::default(), Vec::new())))
+                    }
+                    None => run_block(model, settings, &plan, b.clone(), &progress, &halt),
+                })
+                .collect()
+        })
+    };
+    let results: Vec<Result<BlockResult>> = std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::channel::<()>();
+        let worker = scope.spawn(move || {
+            let r = solve_all();
+            let _ = tx.send(());
+            r
+        });
+        loop {
+            if stop.load(Ordering::Relaxed) || crate::stop::requested() {
+                halt.store(true, Ordering::Relaxed);
+            }
+            match rx.recv_timeout(STOP_POLL) {
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+                _ => break,
+            }
+        }
+        worker
+            .join()
+            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
     });
     let mut rows: Vec<(ForwardPoint, Option<Vec<f64>>)> = Vec::with_capacity(walk.len());
     let mut counters = SolveCounters::default();

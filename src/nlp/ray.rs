@@ -744,7 +744,9 @@ pub trait RaySolver {
     /// What a solved ray hands to the next one as a warm start.
     type State: Clone;
     /// Solves the ray towards target `v` (m), warm-started from `warm` when given. `Err` only
-    /// when the solver could not run; the optimizer's verdict is in [`RayResult::status`].
+    /// when the solver could not run, or [`Error::Interrupted`] when
+    /// a watched stop flag was set meanwhile ([`crate::stop`]); the optimizer's verdict is in
+    /// [`RayResult::status`].
     fn solve_ray(
         &mut self,
         v: Vector3<f64>,
@@ -1002,6 +1004,8 @@ impl RaySolver for FullSpaceRaySolver<'_> {
     fn solve_ray(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {
         let t0 = Instant::now();
         let res = self.solve_with_retry(v, warm)?;
+        // A solve cut short by a stop request is not an answer (see `crate::stop`).
+        crate::stop::check()?;
         log::debug!(
             "ray towards {v:?}: {} after {} iterations ({:?}), distance {:.6e} m, residual {:.2e}, \
              {:.3} s",

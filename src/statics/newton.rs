@@ -303,6 +303,7 @@ impl StaticSolver {
                             restarted_from_rest: false,
                         });
                     }
+                    Err(Error::Interrupted) => return Err(Error::Interrupted),
                     Err(e) => log::debug!("warm start failed ({e}); retrying from rest"),
                 }
             }
@@ -506,6 +507,7 @@ impl StaticSolver {
         // local phase), the projected one otherwise and whenever the exact one is indefinite.
         let mut local = false;
         for it in 0..st.max_iterations {
+            crate::stop::check()?;
             let assembled = if st.tangent == TangentMode::Projected {
                 model.assemble_projected_into(
                     q,

@@ -408,7 +408,8 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         }
     }
 
-    fn polished(&mut self, mut res: RayResult<S::State>) -> RayResult<S::State> {
+    /// `res` polished; `Err` only when a stop request cut the polishing short.
+    fn polished(&mut self, mut res: RayResult<S::State>) -> Result<RayResult<S::State>> {
         let limit = 0.1 * self.settings.max_residual;
         if let Some((model, newton, _)) = self.polish.as_mut()
             && res.status.is_acceptable()
@@ -437,10 +438,11 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 Ok(_) => log::warn!(
                     "polishing moved to another equilibrium; keeping the optimizer's point"
                 ),
+                Err(Error::Interrupted) => return Err(Error::Interrupted),
                 Err(e) => log::warn!("polishing the optimizer's equilibrium failed: {e}"),
             }
         }
-        res
+        Ok(res)
     }
 
     /// Use `seeds` (equilibria of the seeding grid, [`super::seeds::compute_seeds`]): every
@@ -479,7 +481,14 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 self.phase = Phase::Interrupted;
                 return Ok(());
             }
-            let step = self.step()?;
+            // The solves watch `stop` (see `crate::stop`): one cut short records nothing.
+            let step = match crate::stop::watching(stop, || self.step()) {
+                Err(Error::Interrupted) => {
+                    self.phase = Phase::Interrupted;
+                    return Ok(());
+                }
+                r => r?,
+            };
             for i in self.take_updated() {
                 let p = self.points[i].clone();
                 progress(self, &p);
@@ -598,7 +607,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             )));
         }
         let ray = self.rays[next];
-        let res = self.polished(res);
+        let res = self.polished(res)?;
         let row = self.record(res, PointKind::Ray, next, ray.theta_z, ray.theta_x);
         self.note_seed_work(row, work);
         self.counters.rays_done += 1;
@@ -869,7 +878,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         }
         let g = self.gaps[gap];
         let n_s = self.settings.gap_samples;
-        let res = self.polished(res);
+        let res = self.polished(res)?;
         let parent = self.points[g.b].parent;
         let (tz, tx) = (self.points[g.b].theta_z, self.points[g.b].theta_x);
         let row = self.record(res, PointKind::Gap, parent, tz, tx);

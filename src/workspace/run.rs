@@ -323,9 +323,35 @@ pub fn resume_boundary(
     options: impl Into<RunOptions>,
     previous: &[BoundaryPoint],
     stop: &AtomicBool,
-    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
+    progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     let options = options.into();
+    // Every solve below watches `stop` (see `crate::stop`), in this thread and the workers.
+    crate::stop::watching(stop, || {
+        resume_watched(scenario, model, settings, options, previous, stop, progress)
+    })
+}
+
+/// `Ok` for `Ok` and for [`Error::Interrupted`]: the run goes on to its end, which the stop
+/// flag makes immediate, and reports the rows it finished.
+fn unless_stopped<T>(r: Result<T>) -> Result<Option<T>> {
+    match r {
+        Ok(t) => Ok(Some(t)),
+        Err(Error::Interrupted) => Ok(None),
+        Err(e) => Err(e),
+    }
+}
+
+/// [`resume_boundary`] with its stop flag watched.
+fn resume_watched(
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    options: RunOptions,
+    previous: &[BoundaryPoint],
+    stop: &AtomicBool,
+    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
+) -> Result<BoundaryRun> {
     if options.threads == 0 {
         return Err(Error::Usage("threads must be at least 1".into()));
     }
@@ -336,12 +362,17 @@ pub fn resume_boundary(
         SolverKind::Full => crate::cores(),
         SolverKind::Reduced => options.threads,
     };
-    let seeds = Arc::new(compute_seeds(
-        model,
-        settings.seed_nd,
-        scenario.newton_settings(),
-        seed_threads,
-    )?);
+    // Stopped while seeding: no seeds, and the driver below stops before its first solve.
+    let seeds = Arc::new(
+        unless_stopped(compute_seeds(
+            model,
+            settings.seed_nd,
+            scenario.newton_settings(),
+            seed_threads,
+            stop,
+        ))?
+        .unwrap_or_default(),
+    );
     let symmetries = if settings.mirror {
         crate::fem::symmetry::symmetries(model)
     } else {
@@ -355,7 +386,7 @@ pub fn resume_boundary(
                 .with_polish(model, scenario.newton_settings())?
                 .with_seeds(seeds)
                 .with_symmetries(symmetries);
-            driver.restore_all(previous)?;
+            unless_stopped(driver.restore_all(previous))?;
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
             let mut run = finish(&driver, scenario, model, &options, t0);
             run.summary.kkt = Some(kkt::counters().since(&kkt_before));
@@ -369,24 +400,26 @@ pub fn resume_boundary(
                 .with_block_seeding()
                 .with_seeds(seeds)
                 .with_symmetries(symmetries);
-            driver.restore_all(previous)?;
+            unless_stopped(driver.restore_all(previous))?;
             let mut extra = EvalCounters::default();
             if options.threads > 1 && driver.rays.len() > 1 {
                 // Ray 0 seeds every circle: solve it here, the rest in the workers.
                 if driver.points.is_empty()
-                    && let Some(row) = driver.step()?
+                    && !stop.load(std::sync::atomic::Ordering::Relaxed)
+                    && let Some(Some(row)) = unless_stopped(driver.step())?
                 {
                     let p = driver.points[row].clone();
                     progress(driver.points.len(), driver.planned(), &p);
                 }
-                extra = parallel_run(
+                extra = unless_stopped(parallel_run(
                     &mut driver,
                     model,
                     &reduced,
                     options.threads,
                     stop,
                     &mut progress,
-                )?;
+                ))?
+                .unwrap_or_default();
             }
             driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
             let mut run = finish(&driver, scenario, model, &options, t0);
@@ -410,6 +443,9 @@ struct Chain {
     /// With `Some`, a failed solve makes the next one start from this state.
     reset: Option<Option<ReducedState>>,
 }
+
+/// How often the thread that records a threaded sweep's results looks at the stop flag.
+const STOP_POLL: std::time::Duration = std::time::Duration::from_millis(50);
 
 /// One solved target of a chain, with the work of its seed re-solves.
 type Solved = (RayResult<ReducedState>, SeedWork);
@@ -441,54 +477,81 @@ fn solve_chains(
             let tx = tx.clone();
             let anchors = anchors.clone();
             let next_chain = &next_chain;
+            // Each worker watches `stop` inside its solves (see `crate::stop`).
             handles.push(scope.spawn(move || -> EvalCounters {
-                let mut solver = match ReducedRaySolver::new(model, settings.clone()) {
-                    Ok(s) => s,
-                    Err(e) => {
-                        let _ = tx.send(Err(e));
-                        return EvalCounters::default();
-                    }
-                };
-                solver.use_anchors(anchors);
-                loop {
-                    let c = next_chain.fetch_add(1, Ordering::Relaxed);
-                    let Some(chain) = chains.get(c) else { break };
-                    solver.begin_chain();
-                    let mut warm = chain.initial.clone();
-                    for (i, &v) in chain.targets.iter().enumerate() {
-                        if stop.load(Ordering::Relaxed) {
-                            return solver.counters();
+                crate::stop::watching(stop, || {
+                    let mut solver = match ReducedRaySolver::new(model, settings.clone()) {
+                        Ok(s) => s,
+                        Err(e) => {
+                            let _ = tx.send(Err(e));
+                            return EvalCounters::default();
                         }
-                        match solve_seeded(&mut solver, v, warm.as_ref(), seeds, tol, max_residual)
-                        {
-                            Ok(res) => {
-                                // The driver's rule: chain from solves that did not fail.
-                                let good = super::seeds::acceptable(&res.0, max_residual)
-                                    && res.0.state.is_some();
-                                if good {
-                                    warm = res.0.state.clone();
-                                } else if let Some(reset) = &chain.reset {
-                                    warm = reset.clone();
+                    };
+                    solver.use_anchors(anchors);
+                    loop {
+                        let c = next_chain.fetch_add(1, Ordering::Relaxed);
+                        let Some(chain) = chains.get(c) else { break };
+                        solver.begin_chain();
+                        let mut warm = chain.initial.clone();
+                        for (i, &v) in chain.targets.iter().enumerate() {
+                            if stop.load(Ordering::Relaxed) {
+                                return solver.counters();
+                            }
+                            match solve_seeded(
+                                &mut solver,
+                                v,
+                                warm.as_ref(),
+                                seeds,
+                                tol,
+                                max_residual,
+                            ) {
+                                Ok(res) => {
+                                    // The driver's rule: chain from solves that did not fail.
+                                    let good = super::seeds::acceptable(&res.0, max_residual)
+                                        && res.0.state.is_some();
+                                    if good {
+                                        warm = res.0.state.clone();
+                                    } else if let Some(reset) = &chain.reset {
+                                        warm = reset.clone();
+                                    }
+                                    if tx.send(Ok((c, i, res))).is_err() {
+                                        return solver.counters();
+                                    }
                                 }
-                                if tx.send(Ok((c, i, res))).is_err() {
+                                // Stopped: this target is not sent, so nothing after it in
+                                // row order is recorded either.
+                                Err(Error::Interrupted) => return solver.counters(),
+                                Err(e) => {
+                                    let _ = tx.send(Err(e));
                                     return solver.counters();
                                 }
                             }
-                            Err(e) => {
-                                let _ = tx.send(Err(e));
-                                return solver.counters();
-                            }
                         }
                     }
-                }
-                solver.counters()
+                    solver.counters()
+                })
             }));
         }
         drop(tx);
         let mut pending = BTreeMap::new();
         let mut next = (0usize, 0usize);
         let mut failure = None;
-        for msg in rx {
+        loop {
+            // The caller's stop flag, watched on this thread, reaches the workers through
+            // `stop` within one poll.
+            let msg = match rx.recv_timeout(STOP_POLL) {
+                Ok(msg) => msg,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if crate::stop::requested() {
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                    continue;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            };
+            if crate::stop::requested() {
+                stop.store(true, Ordering::Relaxed);
+            }
             match msg {
                 Ok((c, i, res)) => {
                     pending.insert((c, i), res);
@@ -1013,12 +1076,16 @@ fn shard_sweep<S: RaySolver>(
     t0: Instant,
 ) -> Result<BoundaryRun> {
     // Every shard solves the same seeds (they do not depend on the thread count).
-    let seeds = compute_seeds(
-        model,
-        settings.seed_nd,
-        scenario.newton_settings(),
-        options.threads,
-    )?;
+    let seeds = crate::stop::watching(stop, || {
+        unless_stopped(compute_seeds(
+            model,
+            settings.seed_nd,
+            scenario.newton_settings(),
+            options.threads,
+            stop,
+        ))
+    })?
+    .unwrap_or_default();
     let mut driver = BoundaryDriver::new(solver, settings)
         .with_polish(model, scenario.newton_settings())?
         .with_shard(index, count)?

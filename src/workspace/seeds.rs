@@ -83,11 +83,14 @@ pub fn default_seed_nd(n_u: usize, n_rays: usize) -> usize {
 
 /// Solve the equilibria of the `n_d^n_u` grid over the tension box (vertices included) by the
 /// forward method in `threads` threads, keeping their states. `n_d = 0` gives no seeds.
+/// [`Error::Interrupted`](crate::Error::Interrupted) when `stop` is set before they are all
+/// solved.
 pub fn compute_seeds(
     model: &Model,
     n_d: usize,
     newton: NewtonSettings,
     threads: usize,
+    stop: &std::sync::atomic::AtomicBool,
 ) -> Result<Seeds> {
     if n_d == 0 || model.n_tendons() == 0 {
         return Ok(Seeds::default());
@@ -105,8 +108,10 @@ pub fn compute_seeds(
     };
     settings.threads = Some(threads.max(1));
     settings.keep_states = true;
-    let never = std::sync::atomic::AtomicBool::new(false);
-    let run = resume_forward(None, model, &settings, &[], &never, &|_, _| {})?;
+    let run = resume_forward(None, model, &settings, &[], stop, &|_, _| {})?;
+    if run.summary.interrupted {
+        return Err(crate::Error::Interrupted);
+    }
     let mut seeds = Seeds {
         n_d,
         ..Seeds::default()

@@ -21,3 +21,4 @@ mod ray_nlp;
 mod reduced_solver;
 mod resume;
 mod shards;
+mod stop;

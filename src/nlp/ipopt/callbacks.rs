@@ -665,6 +665,9 @@ unsafe extern "C" fn intermediate_cb(
     if state.broken() {
         return 0; // asks Ipopt to stop: the error is reported after the solve
     }
+    if crate::stop::requested() {
+        return 0; // the caller's stop flag (see `crate::stop`): User_Requested_Stop
+    }
     state.reached_iterations = true;
     state.iterations = usize::try_from(iter_count).unwrap_or(0);
     let info = IterInfo {

@@ -378,6 +378,7 @@ impl<'m> ReducedEvaluator<'m> {
     /// Returns false when no equilibrium was found (the trial is then rejected).
     pub fn trial(&mut self, u: &[f64]) -> Result<bool> {
         self.check_u(u)?;
+        crate::stop::check()?;
         if !self.have_base {
             return Err(Error::Usage("reduced evaluator: no base point".into()));
         }
@@ -843,6 +844,7 @@ impl<'m> ReducedEvaluator<'m> {
         // `kv` is about to be overwritten with trial tangents.
         self.kv_base = false;
         for it in 0..=self.max_newton {
+            crate::stop::check()?;
             let Some(rel) = self.trial_residual_at(true)? else {
                 log::trace!("Newton from the predictor: invalid point at iteration {it}");
                 return Ok(false);

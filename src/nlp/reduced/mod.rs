@@ -214,6 +214,7 @@ impl<'m> ReducedRaySolver<'m> {
         let n = self.ubar.len();
         let mut it = 0;
         loop {
+            crate::stop::check()?;
             // The gradient first (sensitivities only); the Hessian (an assembly of third
             // derivatives) only when a step is needed.
             let g = match self.scaled_gradient(v) {
@@ -493,6 +494,8 @@ impl RaySolver for ReducedRaySolver<'_> {
             }
             None => self.cold(v, RayStart::Cold)?,
         };
+        // A solve cut short by a stop request is not an answer (see `crate::stop`).
+        crate::stop::check()?;
         res.wall_time = t0.elapsed();
         let c = self.ev.counters;
         log::debug!(

@@ -169,7 +169,7 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
             let stopped = results.len() < rows.len();
             let mut improved = 0;
             for (i, res) in rows.iter().copied().zip(results) {
-                let res = self.polished(res);
+                let res = self.polished(res)?;
                 self.counters.neighbour_resolves += 1;
                 self.counters.ipopt_iterations += res.total_iterations;
                 let p = &mut self.points[i];
