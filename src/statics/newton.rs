@@ -32,6 +32,17 @@ const CHORD_CONTRACTION: f64 = 0.1;
 const COARSE_RTOL: f64 = 1e-6;
 /// Relative size of energy differences that count as round-off in the line search.
 const ROUND_OFF: f64 = 1e-11;
+/// The round-off floor of the residual. A Newton step whose largest component is below
+/// `FLOOR_STEP` times the body's size no longer moves a node by more than a few units in the
+/// last place of its position, so the residual cannot fall any further in double precision.
+/// There the solve is converged if its relative residual is at most `FLOOR_RESIDUAL`, and it
+/// reports that residual. Measured on a slender quadratic cantilever (L/h = 100, 120 × 2 × 2
+/// cells, P L²/EI = 10, `tests/mechanics/mattiasson_large_deflection.rs`): Newton stalls at a
+/// relative residual of 3.3e-9 (the default tolerance is 1e-9) with steps of 1e-14 m on a 1 m
+/// body; without this rule the solve fails after 1200 futile iterations of load stepping.
+const FLOOR_STEP: f64 = 1e3 * f64::EPSILON;
+/// See [`FLOOR_STEP`].
+const FLOOR_RESIDUAL: f64 = 1e-6;
 /// Most chord steps after one factorization.
 const MAX_CHORD_STEPS: usize = 20;
 
@@ -506,6 +517,7 @@ impl StaticSolver {
         // Projected mode: the exact tangent is tried first once a full step was taken (the
         // local phase), the projected one otherwise and whenever the exact one is indefinite.
         let mut local = false;
+        let floor_step = FLOOR_STEP * model.size();
         for it in 0..st.max_iterations {
             crate::stop::check()?;
             let assembled = if st.tangent == TangentMode::Projected {
@@ -612,6 +624,18 @@ impl StaticSolver {
                 *d = -r;
             }
             self.chol.solve_in_place(&mut self.dq)?;
+            let dq_max = self.dq.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if dq_max <= floor_step && residual <= FLOOR_RESIDUAL {
+                log::debug!(
+                    "Newton iteration {it}: at the round-off floor (step {dq_max:.1e} m, relative \
+                     residual {residual:.2e} above the tolerance {:.1e}): converged",
+                    st.rtol
+                );
+                return Ok(StepOutcome::Converged {
+                    iterations: it,
+                    residual,
+                });
+            }
             let slope: f64 = self.dq.iter().zip(&self.r).map(|(d, r)| d * r).sum();
             let Some(e0) = model.energy(q, &loads.u, loads.ext, &mut self.scratch) else {
                 return Ok(StepOutcome::Failed {
@@ -625,8 +649,7 @@ impl StaticSolver {
             let mut alpha = if projected {
                 let a = model.max_step_before_inversion(q, &self.dq, 1.0, &mut self.scratch);
                 log::trace!(
-                    "Newton iteration {it}: energy {e0:.6e}, slope {slope:.3e}, step to inversion {a:.3e}, |dq|max {:.3e}",
-                    self.dq.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+                    "Newton iteration {it}: energy {e0:.6e}, slope {slope:.3e}, step to inversion {a:.3e}, |dq|max {dq_max:.3e}"
                 );
                 if a < 1.0 {
                     self.inversion_limited += 1;
