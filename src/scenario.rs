@@ -267,6 +267,26 @@ pub struct SolverSpec {
     /// first two keep every line-search trial inside the valid states. See
     /// [`crate::statics::TangentMode`].
     pub tangent: Option<crate::statics::TangentMode>,
+    /// What a boundary run does with equilibria in which the body passes through itself
+    /// (the model has no contact forces): `"flag"` (default) keeps them and marks them,
+    /// `"exclude"` leaves them out of the workspace. See [`SelfContactMode`].
+    pub self_contact: Option<SelfContactMode>,
+}
+
+/// `[solver] self_contact`: what becomes of an equilibrium whose deformed body passes through
+/// itself, or whose tip has entered the body ([`crate::mesh::contact`]). The model has no
+/// contact forces, so such an equilibrium is unphysical.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SelfContactMode {
+    /// Keep it in the workspace and mark it (`self_contact` = 1 in `boundary.csv`).
+    #[default]
+    Flag,
+    /// Leave it out of the workspace: a boundary row whose solution self-intersects is
+    /// labelled `excluded` (kept for diagnosis, but neither a boundary point, nor a competitor
+    /// in the certificate, nor a start for other rows, nor part of the surface); seeds that
+    /// self-intersect are dropped, and the forward method marks such points `excluded`.
+    Exclude,
 }
 
 /// `[rays]`: the radiating points of the boundary sweep (Algorithm 1).
@@ -1058,6 +1078,11 @@ impl Scenario {
     pub fn material(&self) -> Material {
         let m = &self.spec.material;
         Material::try_new(m.model, m.young, m.poisson, m.density).expect("validated at parse")
+    }
+
+    /// `[solver] self_contact` (default [`SelfContactMode::Flag`]).
+    pub fn self_contact_mode(&self) -> SelfContactMode {
+        self.spec.solver.self_contact.unwrap_or_default()
     }
 
     /// Newton settings from `[solver]`.

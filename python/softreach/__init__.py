@@ -242,7 +242,8 @@ class Boundary:
         points: closest reachable points p (m), float64 (m, 3).
         targets: the radiating points v each row aimed at (m), (m, 3).
         tensions: tensions u reaching ``points`` (N), (m, n_u).
-        labels: ``"boundary"``, ``"interior"`` or ``"failed"``, numpy str array (m,).
+        labels: ``"boundary"``, ``"interior"``, ``"failed"`` or ``"excluded"`` (self-contact, with
+            ``[solver] self_contact = "exclude"``), numpy str array (m,).
         status: the optimizer's status per row, str array (m,).
         kinds: ``"ray"`` or ``"gap"``; index, parent (int64); theta_z, theta_x (rad);
         distance (m), iterations, residual, wall_seconds (s), start (str): the other columns.
@@ -344,6 +345,8 @@ class ForwardCloud:
         index: grid or sample index, int64 (N,); tensions: (N, n_u) (N);
         points: tip positions (m), (N, 3), NaN where ``converged`` is False;
         converged: bool (N,); iterations: int64 (N,); residual: float64 (N,);
+        excluded: bool (N,), True where the equilibrium passes through the body itself and the
+        scenario leaves such points out (``[solver] self_contact = "exclude"``);
         summary: dict as in the CLI's ``summary.json``;
         interrupted: whether Ctrl-C stopped the run (then only the finished blocks are here).
     """
@@ -355,6 +358,7 @@ class ForwardCloud:
         self.converged: np.ndarray = d["converged"]
         self.iterations: np.ndarray = d["iterations"]
         self.residual: np.ndarray = d["residual"]
+        self.excluded: np.ndarray = d["excluded"]
         self.summary: Dict[str, Any] = d["summary"]
         self.interrupted: bool = bool(self.summary.get("interrupted", False))
 

@@ -289,7 +289,7 @@ impl NativeScenario {
         if threads == Some(0) {
             return Err(PyValueError::new_err("threads must be at least 1"));
         }
-        let mut settings = ForwardSettings::new(tensions, self.scenario.newton_settings());
+        let mut settings = ForwardSettings::for_scenario(tensions, &self.scenario);
         settings.threads = threads;
         settings.validate().map_err(|e| {
             // The library names the CLI's flags; in Python they are arguments.
@@ -391,6 +391,10 @@ fn forward_dict<'py>(
     d.set_item(
         "residual",
         vector(py, pts.iter().map(|p| p.residual).collect()),
+    )?;
+    d.set_item(
+        "excluded",
+        vector(py, pts.iter().map(|p| p.excluded).collect()),
     )?;
     d.set_item("summary", to_python(py, &run.summary)?)?;
     Ok(d)

@@ -60,14 +60,22 @@ pub(crate) fn cmd_boundary(
         s.gap_threshold.unwrap_or(f64::NAN),
         copies_note(s)
     );
+    let excluded = if s.counters.excluded > 0 {
+        format!(
+            ", {} excluded (the body passes through itself; [solver] self_contact = \"exclude\")",
+            s.counters.excluded
+        )
+    } else {
+        String::new()
+    };
     wln!(
         out,
-        "labels        {} boundary, {} interior, {} failed",
+        "labels        {} boundary, {} interior, {} failed{excluded}",
         s.counters.boundary,
         s.counters.interior,
         s.counters.failed
     );
-    if s.self_contact > 0 {
+    if s.self_contact > 0 && s.counters.excluded < s.self_contact {
         wln!(
             out,
             "self-contact  {} rows: the body passes through itself there (no contact forces in \
@@ -172,10 +180,15 @@ pub(crate) fn print_certificate(
     } else {
         wln!(
             out,
-            "seeds         {} equilibria ({}^{} grid) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
+            "seeds         {} equilibria ({}^{} grid{}) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
             s.seeding.seeds,
             s.seeding.n_d,
             s.mesh.tendons,
+            if s.seeding.excluded > 0 {
+                format!(", {} excluded for self-contact", s.seeding.excluded)
+            } else {
+                String::new()
+            },
             s.seeding.seconds,
             c.seed_resolves,
             c.seed_wins,

@@ -27,7 +27,7 @@ pub(crate) fn cmd_forward(
         Some(count) => TensionSet::Samples { count, seed },
         None => TensionSet::Grid { n_d: nd },
     };
-    let mut settings = ForwardSettings::new(tensions, sc.newton_settings());
+    let mut settings = ForwardSettings::for_scenario(tensions, &sc);
     settings.threads = threads;
     // Everything but the thread count determines the rows.
     let key = format!(
@@ -75,10 +75,18 @@ pub(crate) fn cmd_forward(
     wln!(out, "free dofs     {}", model.n_free);
     wln!(
         out,
-        "points        {} ({} converged, {} failed)",
+        "points        {} ({} converged, {} failed){}",
         s.points,
         s.converged,
-        s.failures
+        s.failures,
+        if s.settings.exclude_self_contact {
+            format!(
+                "; {} excluded: the body passes through itself ([solver] self_contact = \"exclude\")",
+                s.excluded
+            )
+        } else {
+            String::new()
+        }
     );
     wln!(
         out,

@@ -86,6 +86,10 @@ pub struct ForwardSettings {
     /// of the ray solvers from the cloud; costs n_free floats per point). Default false.
     #[serde(skip)]
     pub keep_states: bool,
+    /// Check every equilibrium for self-contact and mark those in which the body passes
+    /// through itself [`ForwardPoint::excluded`] (`[solver] self_contact = "exclude"`). Default
+    /// false: no check (it costs about as much as a chord solve on a small mesh).
+    pub exclude_self_contact: bool,
 }
 
 fn serialize_newton<S: serde::Serializer>(
@@ -103,6 +107,15 @@ fn serialize_newton<S: serde::Serializer>(
 }
 
 impl ForwardSettings {
+    /// Defaults for `tensions` with `scenario`'s Newton settings and its `[solver]
+    /// self_contact` choice.
+    pub fn for_scenario(tensions: TensionSet, scenario: &Scenario) -> Self {
+        let mut s = ForwardSettings::new(tensions, scenario.newton_settings());
+        s.exclude_self_contact =
+            scenario.self_contact_mode() == crate::scenario::SelfContactMode::Exclude;
+        s
+    }
+
     /// Defaults for `tensions` with the scenario's Newton settings.
     pub fn new(tensions: TensionSet, newton: NewtonSettings) -> Self {
         ForwardSettings {
@@ -114,6 +127,7 @@ impl ForwardSettings {
             chord: ChordSettings::default(),
             newton,
             keep_states: false,
+            exclude_self_contact: false,
         }
     }
 
@@ -322,6 +336,10 @@ pub struct ForwardPoint {
     pub residual: f64,
     /// How it was solved.
     pub solver: SolveKind,
+    /// The equilibrium passes through the body itself and the run leaves such points out of
+    /// the workspace ([`ForwardSettings::exclude_self_contact`]). Always false without that
+    /// setting.
+    pub excluded: bool,
 }
 
 /// What `forward` reports in `summary.json`.
@@ -346,6 +364,9 @@ pub struct ForwardSummary {
     pub converged: usize,
     /// Points without one.
     pub failures: usize,
+    /// Converged points left out of the workspace for self-contact
+    /// ([`ForwardSettings::exclude_self_contact`]).
+    pub excluded: usize,
     /// Indices of the failed points (the first 1000).
     pub failed_indices: Vec<usize>,
     /// Points per solver kind (chord, newton, rest, failed).
@@ -471,6 +492,9 @@ fn run_block_watched(
     let mut q = vec![0.0; model.n_free];
     let mut out = Vec::with_capacity(block.len());
     let mut states = Vec::new();
+    let surface = settings
+        .exclude_self_contact
+        .then(|| crate::mesh::contact::BoundarySurface::new(&model.mesh));
     for w in block {
         if crate::stop::requested() {
             return Ok(None); // abandoned: a resumed run solves the whole block again
@@ -506,6 +530,10 @@ fn run_block_watched(
         } else {
             Vector3::repeat(f64::NAN)
         };
+        let excluded = converged
+            && surface
+                .as_ref()
+                .is_some_and(|s| model.self_contact(s, &q).any());
         out.push(ForwardPoint {
             index: idx,
             u: u.to_vec(),
@@ -514,6 +542,7 @@ fn run_block_watched(
             iterations: o.iterations,
             residual: o.residual,
             solver: o.kind,
+            excluded,
         });
         progress.tick();
     }
@@ -668,6 +697,7 @@ pub fn resume_forward(
         points: n,
         converged: n - failed.len(),
         failures: failed.len(),
+        excluded: points.iter().filter(|p| p.excluded).count(),
         failed_indices: failed.iter().take(1000).copied().collect(),
         solved_by,
         counters,
@@ -698,7 +728,7 @@ pub fn csv_header(n_u: usize) -> String {
     for k in 1..=n_u {
         h.push_str(&format!(",u{k}"));
     }
-    h.push_str(",px,py,pz,converged,iterations,residual,solver");
+    h.push_str(",px,py,pz,converged,iterations,residual,solver,excluded");
     h
 }
 
@@ -710,14 +740,15 @@ impl ForwardPoint {
             s.push_str(&format!(",{u:e}"));
         }
         s.push_str(&format!(
-            ",{:e},{:e},{:e},{},{},{:e},{}",
+            ",{:e},{:e},{:e},{},{},{:e},{},{}",
             self.p.x,
             self.p.y,
             self.p.z,
             self.converged,
             self.iterations,
             self.residual,
-            self.solver.as_str()
+            self.solver.as_str(),
+            u8::from(self.excluded)
         ));
         s
     }
@@ -735,7 +766,12 @@ pub fn write_forward_outputs(dir: &Path, run: &ForwardRun) -> Result<()> {
         }
         Ok(())
     })?;
-    let ok: Vec<&ForwardPoint> = run.points.iter().filter(|p| p.converged).collect();
+    // The workspace points: converged and not excluded.
+    let ok: Vec<&ForwardPoint> = run
+        .points
+        .iter()
+        .filter(|p| p.converged && !p.excluded)
+        .collect();
     let pts: Vec<Vector3<f64>> = ok.iter().map(|p| p.p).collect();
     let us: Vec<Vec<f64>> = (0..n_u)
         .map(|k| ok.iter().map(|p| p.u[k]).collect())
@@ -785,6 +821,8 @@ pub fn read_forward_csv(path: &Path) -> Result<Vec<ForwardPoint>> {
         .collect::<Result<_>>()?;
     let u_cols: Vec<usize> = (1..).map_while(|k| find(&format!("u{k}"))).collect();
     let i_solver = find("solver");
+    // Written since the self-contact option; older files have no such column.
+    let i_excluded = find("excluded");
     let mut out = Vec::new();
     for (n, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -830,6 +868,11 @@ pub fn read_forward_csv(path: &Path) -> Result<Vec<ForwardPoint>> {
                 .map_err(|_| field_err(idx[5], "a count"))?,
             residual: num(idx[6])?,
             solver,
+            excluded: match i_excluded.map(|i| f[i]) {
+                None | Some("0") | Some("false") => false,
+                Some("1") | Some("true") => true,
+                Some(_) => return Err(field_err(i_excluded.unwrap_or(0), "0 or 1")),
+            },
         });
     }
     if out.is_empty() {

@@ -179,8 +179,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
             let f = dir.join("forward").join("forward.csv");
             if !f.is_file() {
                 let n_d = opts.n_d.unwrap_or_else(|| default_nd(n_u));
-                let mut s =
-                    ForwardSettings::new(TensionSet::Grid { n_d }, scenario.newton_settings());
+                let mut s = ForwardSettings::for_scenario(TensionSet::Grid { n_d }, scenario);
                 s.threads = opts.threads;
                 let run = run_forward(Some(scenario), &model, &s)?;
                 write_forward_outputs(&dir.join("forward"), &run)?;

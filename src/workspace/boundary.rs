@@ -28,6 +28,10 @@ pub enum PointLabel {
     Interior,
     /// The optimizer failed; the row keeps its last iterate for diagnosis.
     Failed,
+    /// The solution passes through the robot's own body, and the scenario leaves such
+    /// equilibria out of the workspace (`[solver] self_contact = "exclude"`): the row keeps
+    /// it for diagnosis, but it is no boundary point.
+    Excluded,
 }
 
 impl PointKind {
@@ -47,6 +51,7 @@ impl PointLabel {
             PointLabel::Boundary => "boundary",
             PointLabel::Interior => "interior",
             PointLabel::Failed => "failed",
+            PointLabel::Excluded => "excluded",
         }
     }
 }
@@ -205,6 +210,8 @@ pub fn read_csv(path: &Path) -> Result<Vec<CsvPoint>> {
         _ => None,
     };
     let (i_parent, i_converged) = (find("parent"), find("converged"));
+    // A forward cloud's points left out of the workspace (`[solver] self_contact = "exclude"`).
+    let i_excluded = find("excluded");
     let mut out = Vec::new();
     for (n, line) in lines {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -241,8 +248,10 @@ pub fn read_csv(path: &Path) -> Result<Vec<CsvPoint>> {
         };
         let label = i_label.map_or("boundary", |i| f[i]).to_string();
         let converged = i_converged.is_none_or(|i| f[i] == "true");
-        // A failed point may have no finite position: it is kept, not a solution.
-        let usable = converged && label != "failed";
+        let excluded = i_excluded.is_some_and(|i| matches!(f[i], "true" | "1"));
+        // A failed point may have no finite position: it is kept, not a solution; an excluded
+        // one is not a workspace point.
+        let usable = converged && !excluded && label != "failed" && label != "excluded";
         let p = if usable {
             Vector3::new(num(ix)?, num(iy)?, num(iz)?)
         } else {
@@ -341,6 +350,7 @@ pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
             "boundary" => PointLabel::Boundary,
             "interior" => PointLabel::Interior,
             "failed" => PointLabel::Failed,
+            "excluded" => PointLabel::Excluded,
             l => return Err(bad(n + 1, format!("unknown label `{l}`"))),
         };
         let o = 12 + n_u;

@@ -64,6 +64,10 @@ pub struct BoundarySettings {
     /// Copy the solutions of mirror-image rays and gaps (see
     /// [`crate::scenario::RaysSpec::mirror`]) when the model has a mirror symmetry.
     pub mirror: bool,
+    /// Leave self-intersecting solutions out of the workspace (label
+    /// [`PointLabel::Excluded`]); `[solver] self_contact = "exclude"`
+    /// ([`crate::scenario::SelfContactMode`]). Default false: they are only flagged.
+    pub exclude_self_contact: bool,
 }
 
 /// Fill in the defaults of `[rays]` for `model` and check that the sphere lies outside the
@@ -139,6 +143,7 @@ pub fn resolve_settings(
         neighbour_pass: spec.neighbour_pass,
         certificate_tol: 1e-6,
         mirror: spec.mirror,
+        exclude_self_contact: false,
     })
 }
 
@@ -161,6 +166,9 @@ pub struct Counters {
     pub interior: usize,
     /// Failed solves.
     pub failed: usize,
+    /// Solutions left out of the workspace because the body passes through itself there
+    /// ([`BoundarySettings::exclude_self_contact`]).
+    pub excluded: usize,
     /// Ipopt iterations over all solves (including failed warm attempts).
     pub ipopt_iterations: usize,
     /// Solves that succeeded from a warm start.
@@ -1250,6 +1258,19 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             PointLabel::Boundary => &mut self.counters.boundary,
             PointLabel::Interior => &mut self.counters.interior,
             PointLabel::Failed => &mut self.counters.failed,
+            PointLabel::Excluded => &mut self.counters.excluded,
+        }
+    }
+
+    /// The label and the self-contact flag of a solution: [`label_of`](Self::label_of), and
+    /// [`PointLabel::Excluded`] for a self-intersecting one when the settings exclude those.
+    pub(crate) fn label_and_contact(&self, res: &RayResult<S::State>) -> (PointLabel, bool) {
+        let label = self.label_of(res);
+        let contact = self.self_contact_of(res, label);
+        if contact && self.settings.exclude_self_contact {
+            (PointLabel::Excluded, true)
+        } else {
+            (label, contact)
         }
     }
 
@@ -1261,7 +1282,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         theta_z: f64,
         theta_x: f64,
     ) -> usize {
-        let label = self.label_of(&res);
+        let (label, self_contact) = self.label_and_contact(&res);
         *self.label_count(label) += 1;
         self.counters.ipopt_iterations += res.total_iterations;
         let start = match res.start {
@@ -1282,7 +1303,6 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         if label != PointLabel::Failed && kind == PointKind::Ray {
             self.last_good = Some(row);
         }
-        let self_contact = self.self_contact_of(&res, label);
         self.points.push(BoundaryPoint {
             index: row,
             kind,

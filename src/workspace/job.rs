@@ -85,7 +85,7 @@ pub fn csv_points(points: &[BoundaryPoint]) -> Vec<CsvPoint> {
             p: p.p,
             v: Some(p.v),
             parent: Some(p.parent),
-            usable: p.label != PointLabel::Failed,
+            usable: !matches!(p.label, PointLabel::Failed | PointLabel::Excluded),
         })
         .collect()
 }

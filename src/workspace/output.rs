@@ -100,6 +100,7 @@ pub fn write_surface_outputs(
         PointLabel::Boundary => 0.0,
         PointLabel::Interior => 1.0,
         PointLabel::Failed => 2.0,
+        PointLabel::Excluded => 3.0,
     });
     let kind = column(&|p| f64::from(u8::from(p.kind == PointKind::Gap)));
     let iters = column(&|p| p.iterations as f64);
@@ -172,7 +173,12 @@ pub fn write_surface_outputs(
         Column {
             name: "label".into(),
             values: label.clone(),
-            categories: Some(vec!["boundary".into(), "interior".into(), "failed".into()]),
+            categories: Some(vec![
+                "boundary".into(),
+                "interior".into(),
+                "failed".into(),
+                "excluded".into(),
+            ]),
         },
         Column {
             name: "kind".into(),
@@ -226,10 +232,11 @@ pub fn write_surface_outputs(
     let by = |l: PointLabel| -> Vec<Vector3<f64>> {
         kept.iter().filter(|p| p.label == l).map(|p| p.p).collect()
     };
-    let (b, i, f) = (
+    let (b, i, f, x) = (
         by(PointLabel::Boundary),
         by(PointLabel::Interior),
         by(PointLabel::Failed),
+        by(PointLabel::Excluded),
     );
     let mut layers = vec![Layer {
         name: "boundary",
@@ -251,6 +258,14 @@ pub fn write_surface_outputs(
             points: &f,
             color: (220, 30, 30),
             size: 3,
+        });
+    }
+    if !x.is_empty() {
+        layers.push(Layer {
+            name: "excluded (self-contact)",
+            points: &x,
+            color: (150, 150, 150),
+            size: 2,
         });
     }
     let view = surface.map(|s| SurfaceView {

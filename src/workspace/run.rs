@@ -96,6 +96,9 @@ pub struct SeedingSummary {
     pub seeds: usize,
     /// Grid points without equilibrium.
     pub failed: usize,
+    /// Grid points left out because their equilibrium self-intersects (`[solver]
+    /// self_contact = "exclude"`).
+    pub excluded: usize,
     /// Wall time of the forward run (s).
     pub seconds: f64,
 }
@@ -106,6 +109,7 @@ impl From<&Seeds> for SeedingSummary {
             n_d: s.n_d,
             seeds: s.points.len(),
             failed: s.failed,
+            excluded: s.excluded,
             seconds: s.wall_seconds,
         }
     }
@@ -370,6 +374,7 @@ fn resume_watched(
             scenario.newton_settings(),
             seed_threads,
             stop,
+            settings.exclude_self_contact,
         ))?
         .unwrap_or_default(),
     );
@@ -852,7 +857,10 @@ fn finish<S: RaySolver>(
 
 /// Resolve `[rays]` for a scenario (see [`resolve_settings`]).
 pub fn boundary_settings(scenario: &Scenario, model: &Model) -> Result<BoundarySettings> {
-    resolve_settings(model, &scenario.spec.rays, scenario.newton_settings())
+    let mut s = resolve_settings(model, &scenario.spec.rays, scenario.newton_settings())?;
+    s.exclude_self_contact =
+        scenario.self_contact_mode() == crate::scenario::SelfContactMode::Exclude;
+    Ok(s)
 }
 
 /// The answer to "can the tip reach this point?".
@@ -1083,6 +1091,7 @@ fn shard_sweep<S: RaySolver>(
             scenario.newton_settings(),
             options.threads,
             stop,
+            settings.exclude_self_contact,
         ))
     })?
     .unwrap_or_default();

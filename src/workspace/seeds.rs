@@ -44,6 +44,9 @@ pub struct Seeds {
     pub points: Vec<Seed>,
     /// Grid points without equilibrium (left out).
     pub failed: usize,
+    /// Grid points whose equilibrium passes through the body itself, left out because the
+    /// run excludes those (`[solver] self_contact = "exclude"`).
+    pub excluded: usize,
     /// Wall time of the forward run (s).
     pub wall_seconds: f64,
 }
@@ -84,13 +87,15 @@ pub fn default_seed_nd(n_u: usize, n_rays: usize) -> usize {
 /// Solve the equilibria of the `n_d^n_u` grid over the tension box (vertices included) by the
 /// forward method in `threads` threads, keeping their states. `n_d = 0` gives no seeds.
 /// [`Error::Interrupted`](crate::Error::Interrupted) when `stop` is set before they are all
-/// solved.
+/// solved. With `exclude_self_contact`, equilibria in which the body passes through itself
+/// are left out (counted in [`Seeds::excluded`]).
 pub fn compute_seeds(
     model: &Model,
     n_d: usize,
     newton: NewtonSettings,
     threads: usize,
     stop: &std::sync::atomic::AtomicBool,
+    exclude_self_contact: bool,
 ) -> Result<Seeds> {
     if n_d == 0 || model.n_tendons() == 0 {
         return Ok(Seeds::default());
@@ -108,6 +113,7 @@ pub fn compute_seeds(
     };
     settings.threads = Some(threads.max(1));
     settings.keep_states = true;
+    settings.exclude_self_contact = exclude_self_contact;
     let run = resume_forward(None, model, &settings, &[], stop, &|_, _| {})?;
     if run.summary.interrupted {
         return Err(crate::Error::Interrupted);
@@ -118,17 +124,20 @@ pub fn compute_seeds(
     };
     for (p, q) in run.points.into_iter().zip(run.states) {
         match q {
+            Some(_) if p.excluded => seeds.excluded += 1,
             Some(q) if p.converged => seeds.points.push(Seed { u: p.u, q, p: p.p }),
             _ => seeds.failed += 1,
         }
     }
     seeds.wall_seconds = t0.elapsed().as_secs_f64();
     log::info!(
-        "seeds: {} equilibria of the {n_d}^{} tension grid in {:.2} s ({} without equilibrium)",
+        "seeds: {} equilibria of the {n_d}^{} tension grid in {:.2} s ({} without equilibrium, {} \
+         excluded for self-contact)",
         seeds.points.len(),
         model.n_tendons(),
         seeds.wall_seconds,
-        seeds.failed
+        seeds.failed,
+        seeds.excluded
     );
     Ok(seeds)
 }

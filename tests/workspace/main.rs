@@ -20,5 +20,6 @@ mod mirror_copies;
 mod ray_nlp;
 mod reduced_solver;
 mod resume;
+mod self_contact;
 mod shards;
 mod stop;

@@ -46,11 +46,13 @@ enum Source {
 pub type BatchSolve<'a, T> = dyn FnMut(&[(Vector3<f64>, T)]) -> Result<Vec<RayResult<T>>> + 'a;
 
 impl<S: RaySolver> BoundaryDriver<'_, S> {
-    /// Whether row `j` holds a solution other rows may start from (not failed, not another
-    /// shard's placeholder).
+    /// Whether row `j` holds a workspace point other rows may start from and are checked
+    /// against (not failed, not excluded, not another shard's placeholder).
     fn is_found(&self, j: usize) -> bool {
         let p = &self.points[j];
-        p.label != PointLabel::Failed && p.status != SKIPPED && p.p.iter().all(|c| c.is_finite())
+        !matches!(p.label, PointLabel::Failed | PointLabel::Excluded)
+            && p.status != SKIPPED
+            && p.p.iter().all(|c| c.is_finite())
     }
 
     /// The rows the neighbour pass solves again now, each with its start: every row (failed
@@ -67,7 +69,8 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
             if p.status == SKIPPED {
                 continue;
             }
-            let own = if p.label == PointLabel::Failed {
+            // A failed or excluded row has no workspace point of its own yet.
+            let own = if matches!(p.label, PointLabel::Failed | PointLabel::Excluded) {
                 f64::INFINITY
             } else {
                 p.distance
@@ -175,12 +178,16 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
                 let p = &mut self.points[i];
                 p.iterations += res.total_iterations;
                 p.wall_seconds += res.wall_time.as_secs_f64();
-                let own = if p.label == PointLabel::Failed {
+                let own = if matches!(p.label, PointLabel::Failed | PointLabel::Excluded) {
                     f64::INFINITY
                 } else {
                     p.distance
                 };
-                if acceptable(&res, self.settings.max_residual) && res.distance < own {
+                // A solution left out of the workspace improves nothing.
+                if acceptable(&res, self.settings.max_residual)
+                    && res.distance < own
+                    && self.label_and_contact(&res).0 != PointLabel::Excluded
+                {
                     self.replace(i, res);
                     improved += 1;
                 }
@@ -217,10 +224,9 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
 
     /// Put a better solution of the neighbour pass into row `row`.
     fn replace(&mut self, row: usize, res: RayResult<S::State>) {
-        let label = self.label_of(&res);
+        let (label, self_contact) = self.label_and_contact(&res);
         *self.label_count(self.points[row].label) -= 1;
         *self.label_count(label) += 1;
-        let self_contact = self.self_contact_of(&res, label);
         let p = &mut self.points[row];
         p.self_contact = self_contact;
         p.label = label;
