@@ -1,42 +1,22 @@
-//! Self-contact and stopping from Rust: a beam that one cable curls until its tip enters its
-//! own root. Each equilibrium is checked for self-contact (`Model::self_contact`); then the
+//! Self-contact and stopping from Rust: `scenarios/beam-curl.toml`, a beam that one cable curls
+//! until its tip enters its own root. Each equilibrium is checked for self-contact (`Model::self_contact`); then the
 //! boundary is swept twice, with `[solver] self_contact = "flag"` and `"exclude"`, and a solve
 //! is stopped from another thread while it runs (`softreach::stop`).
 //!
 //! Run: `cargo run --release --example self_contact`
 
 use softreach::mesh::contact::BoundarySurface;
-use softreach::scenario::Scenario;
+use softreach::scenario::{Scenario, SelfContactMode};
 use softreach::statics::{Start, StaticSolver};
 use softreach::workspace::boundary::PointLabel;
 use softreach::workspace::run::{SolverKind, boundary_settings, run_boundary_with};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-const BEAM: &str = r#"
-[mesh]
-generator = "beam"
-size = [0.1, 0.01, 0.01]
-cells = [10, 1, 1]
-[material]
-young = 1.0e6
-poisson = 0.3
-[effector]
-point = [0.1, 0.005, 0.005]
-[[tendon]]
-points = [[0.0, 0.005, 0.009], [0.025, 0.005, 0.009], [0.05, 0.005, 0.009], [0.075, 0.005, 0.009], [0.1, 0.005, 0.009]]
-max_tension = 8.0
-[rays]
-center = [0.05, 0.005, 0.03]
-radius = 0.5
-n_z = 16
-n_x = 2
-[solver]
-tangent = "hybrid"
-max_iterations = 100
-"#;
-
 fn main() -> Result<(), softreach::Error> {
-    let flag = Scenario::parse(&format!("{BEAM}self_contact = \"flag\"\n"), None)?;
+    let path = std::path::Path::new("scenarios/beam-curl.toml");
+    let flag = Scenario::load(path)?; // self_contact = "flag"
+    let mut exclude = flag.clone();
+    exclude.spec.solver.self_contact = Some(SelfContactMode::Exclude);
     let (model, _) = flag.build_model()?;
     let surface = BoundarySurface::new(&model.mesh);
     let mut solver = StaticSolver::new(&model, flag.newton_settings())?;
@@ -51,13 +31,7 @@ fn main() -> Result<(), softreach::Error> {
         );
     }
 
-    for (name, sc) in [
-        ("flag", flag.clone()),
-        (
-            "exclude",
-            Scenario::parse(&format!("{BEAM}self_contact = \"exclude\"\n"), None)?,
-        ),
-    ] {
+    for (name, sc) in [("flag", flag.clone()), ("exclude", exclude)] {
         let settings = boundary_settings(&sc, &model)?;
         let run = run_boundary_with(
             &sc,
@@ -92,7 +66,10 @@ fn main() -> Result<(), softreach::Error> {
     });
     match r {
         Err(softreach::Error::Interrupted) => println!("the cold solve at 8 N was stopped"),
-        Ok(eq) => println!("the cold solve finished first ({} iterations)", eq.iterations),
+        Ok(eq) => println!(
+            "the cold solve finished first ({} iterations)",
+            eq.iterations
+        ),
         Err(e) => return Err(e),
     }
     Ok(())

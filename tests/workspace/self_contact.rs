@@ -1,5 +1,6 @@
-//! `[solver] self_contact = "flag" | "exclude"` on a beam that a tendon curls until its tip
-//! enters its own root (at the upper bound, 8 N, the tip lies inside the body).
+//! `[solver] self_contact = "flag" | "exclude"` on `scenarios/beam-curl.toml`, a beam that a
+//! tendon curls until its tip enters its own root (at the upper bound, 8 N, the tip lies inside
+//! the body).
 //!
 //! - "flag": the self-intersecting solutions are boundary rows marked `self_contact`.
 //! - "exclude": every self-intersecting solution is labelled `excluded` (no boundary row
@@ -16,31 +17,14 @@ use softreach::workspace::certificate::cloud_from_csv;
 use softreach::workspace::run::{BoundaryRun, SolverKind, boundary_settings, run_boundary_with};
 use std::sync::atomic::AtomicBool;
 
-const CURL: &str = r#"
-[mesh]
-generator = "beam"
-size = [0.1, 0.01, 0.01]
-cells = [10, 1, 1]
-[material]
-young = 1.0e6
-poisson = 0.3
-[effector]
-point = [0.1, 0.005, 0.005]
-[[tendon]]
-points = [[0.0, 0.005, 0.009], [0.025, 0.005, 0.009], [0.05, 0.005, 0.009], [0.075, 0.005, 0.009], [0.1, 0.005, 0.009]]
-max_tension = 8.0
-[rays]
-center = [0.05, 0.005, 0.03]
-radius = 0.5
-n_z = 16
-n_x = 2
-[solver]
-tangent = "hybrid"
-max_iterations = 100
-"#;
-
+/// `scenarios/beam-curl.toml` with `[solver] self_contact = mode`.
 fn scenario(mode: &str) -> Scenario {
-    Scenario::parse(&format!("{CURL}self_contact = \"{mode}\"\n"), None).unwrap()
+    let path = std::path::Path::new("scenarios/beam-curl.toml");
+    let text = std::fs::read_to_string(path).unwrap().replace(
+        "self_contact = \"flag\"",
+        &format!("self_contact = \"{mode}\""),
+    );
+    Scenario::parse(&text, Some(path)).unwrap()
 }
 
 fn boundary(sc: &Scenario) -> BoundaryRun {
@@ -150,7 +134,10 @@ fn the_forward_method_marks_the_excluded_equilibria() {
 
 #[test]
 fn an_unknown_mode_is_refused_with_its_location() {
-    let err = Scenario::parse(&format!("{CURL}self_contact = \"ignore\"\n"), None).unwrap_err();
+    let text = std::fs::read_to_string("scenarios/beam-curl.toml")
+        .unwrap()
+        .replace("self_contact = \"flag\"", "self_contact = \"ignore\"");
+    let err = Scenario::parse(&text, None).unwrap_err();
     let msg = err.to_string();
     assert!(
         msg.contains("self_contact") || msg.contains("ignore"),
