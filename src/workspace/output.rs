@@ -238,36 +238,23 @@ pub fn write_surface_outputs(
         by(PointLabel::Failed),
         by(PointLabel::Excluded),
     );
-    let mut layers = vec![Layer {
-        name: "boundary",
-        points: &b,
-        color: (30, 160, 60),
-        size: 2,
-    }];
-    if !i.is_empty() {
-        layers.push(Layer {
-            name: "interior (gap)",
-            points: &i,
-            color: (240, 150, 20),
-            size: 2,
-        });
-    }
-    if !f.is_empty() {
-        layers.push(Layer {
-            name: "failed",
-            points: &f,
-            color: (220, 30, 30),
-            size: 3,
-        });
-    }
-    if !x.is_empty() {
-        layers.push(Layer {
-            name: "excluded (self-contact)",
-            points: &x,
-            color: (150, 150, 150),
-            size: 2,
-        });
-    }
+    // The boundary points always; the other labels when there are any.
+    let layers: Vec<Layer<'_>> = [
+        ("boundary", &b, (30, 160, 60), 2),
+        ("interior (gap)", &i, (240, 150, 20), 2),
+        ("failed", &f, (220, 30, 30), 3),
+        ("excluded (self-contact)", &x, (150, 150, 150), 2),
+    ]
+    .into_iter()
+    .enumerate()
+    .filter(|(k, (_, points, _, _))| *k == 0 || !points.is_empty())
+    .map(|(_, (name, points, color, size))| Layer {
+        name,
+        points,
+        color,
+        size,
+    })
+    .collect();
     let view = surface.map(|s| SurfaceView {
         vertices: &s.vertices,
         triangles: &s.triangles,
