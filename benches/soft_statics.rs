@@ -1,13 +1,16 @@
 //! Soft-robot statics benchmark: every vertex of the tension box solved from rest, on SOFA's
 //! Trunk at SOFA's own material (`scenarios/sofa-trunk-soft.toml`: 450 kPa, 42 g, gravity
-//! along −y, four long cables) and on the paper's trunk (`scenarios/trunk-3-tendons.toml`),
+//! along −y, four long cables), on the same robot hanging along its axis
+//! (`scenarios/sofa-trunk-soft-hanging.toml`) and on the paper's trunk
+//! (`scenarios/trunk-3-tendons.toml`),
 //! each with the default solver (the shifted Newton, 30 iterations per load step) beside the
 //! hybrid tangent with 100 iterations (what `sofa-trunk-soft.toml` sets), both on the fine
 //! mesh alone, and the hybrid tangent again from the model's coarse start (the solve on the
 //! coarse level carried over), in the same run.
 //!
 //! Run: `cargo bench --bench soft_statics` (add `-- --bound 0.25` to scale the soft trunk's
-//! tension box, `-- --only soft` or `-- --only paper` for one robot, `-- --new-only` for the
+//! tension box, `-- --only soft`, `-- --only hanging` or `-- --only paper` for one robot,
+//! `-- --new-only` for the
 //! last solver only, `-- --first N` for the first N vertices only). Prints, per vertex and solver: converged or why not, Newton iterations,
 //! numeric factorizations (on the fine mesh), load steps, projected steps, Newton iterations on
 //! the coarse levels and wall time; then the worst and
@@ -160,7 +163,8 @@ fn main() {
     let only = value("--only");
     let new_only = args.iter().any(|a| a == "--new-only");
     let first = value("--first").map_or(usize::MAX, |n| n.parse().expect("--first takes a count"));
-    if only.as_deref() != Some("paper") {
+    let wanted = |name: &str| only.as_deref().is_none_or(|o| o == name);
+    if wanted("soft") {
         run(
             "soft SOFA trunk",
             "scenarios/sofa-trunk-soft.toml",
@@ -169,7 +173,16 @@ fn main() {
             first,
         );
     }
-    if only.as_deref() != Some("soft") {
+    if wanted("hanging") {
+        run(
+            "soft SOFA trunk hanging along its axis",
+            "scenarios/sofa-trunk-soft-hanging.toml",
+            bound,
+            new_only,
+            first,
+        );
+    }
+    if wanted("paper") {
         run(
             "paper trunk",
             "scenarios/trunk-3-tendons.toml",
