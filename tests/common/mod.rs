@@ -1,7 +1,8 @@
 //! Helpers shared by the test programs (`tests/inputs`, `tests/mechanics`, `tests/workspace`):
-//! the arc scenario of the boundary tests, the finite-difference helpers (`fd`) and the
-//! scenario-text helpers (`scenario_text`).
+//! the arc scenario of the boundary tests, the mechanics tests' cantilever (`beam`), the
+//! finite-difference helpers (`fd`) and the scenario-text helpers (`scenario_text`).
 
+pub mod beam;
 pub mod fd;
 pub mod scenario_text;
 

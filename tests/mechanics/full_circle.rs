@@ -26,6 +26,7 @@
 //! body is clear; rolled 0.5 rad past it the tip has passed through the root, and the check
 //! flags it.
 
+use crate::common::beam::{Beam, weight};
 use nalgebra::Vector2;
 use softreach::fem::model::Model;
 use softreach::mesh::contact::BoundarySurface;
@@ -50,51 +51,29 @@ const TOL_KAPPA: f64 = 0.01;
 const TOL_TIP: f64 = 0.01;
 
 fn model() -> Model {
-    let [nx, ny, nz] = CELLS;
+    let beam = Beam {
+        order: 2,
+        l: L,
+        h: H,
+        cells: CELLS,
+        material: "neo-hookean",
+        young: E,
+        poisson: 0.0,
+    };
     let (y, z) = (H / 2.0, H / 2.0 + D);
-    let _ = nx;
     let points: Vec<String> = (0..=GUIDES)
         .map(|i| format!("[{}, {y}, {z}]", L * i as f64 / GUIDES as f64))
         .collect();
     let text = format!(
-        r#"
-[mesh]
-generator = "beam"
-order = 2
-size = [{L}, {H}, {H}]
-cells = [{nx}, {ny}, {nz}]
-
-[material]
-model = "neo-hookean"
-young = {E}
-poisson = 0.0
-
-[fixed]
-box = [[0.0, 0.0, 0.0], [0.0, {H}, {H}]]
-
-[effector]
-point = [{L}, {c}, {c}]
-
-[[tendon]]
-points = [{p}]
-max_tension = 100.0
-"#,
-        c = H / 2.0,
-        p = points.join(", ")
+        "{}\n[[tendon]]\npoints = [{}]\nmax_tension = 100.0\n",
+        beam.text(),
+        points.join(", ")
     );
     Scenario::parse(&text, None)
         .unwrap()
         .build_model()
         .unwrap()
         .0
-}
-
-fn weight(j: usize, n: usize) -> f64 {
-    if j == 0 || j == n {
-        0.5 / n as f64
-    } else {
-        1.0 / n as f64
-    }
 }
 
 /// Section centroids (x, z) at x_i = i L / nx from the corner nodes.

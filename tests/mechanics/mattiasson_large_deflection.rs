@@ -34,6 +34,7 @@
 //! The shortening, second order in the deflection, carries about twice the mesh's 0.8 % bending
 //! stiffness excess (0.9906 at 80 × 2 × 2 gave −1.54 %, outside the tolerance).
 
+use crate::common::beam::Beam;
 use softreach::fem::assembly::NONE;
 use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
@@ -54,51 +55,26 @@ const MATTIASSON: [(f64, f64, f64); 3] = [
     (5.0, 0.71379, 0.38763),
 ];
 
-fn weight(j: usize, n: usize) -> f64 {
-    if j == 0 || j == n {
-        0.5 / n as f64
-    } else {
-        1.0 / n as f64
-    }
-}
-
-fn model(material: &str, p: f64) -> Model {
+fn model(material: &'static str, p: f64) -> Model {
     model_on(1, MESH, 0.0, material, p)
 }
 
-fn model_on(order: usize, cells: [usize; 3], nu: f64, material: &str, p: f64) -> Model {
-    let [nx, ny, nz] = cells;
-    let mut s = format!(
-        r#"
-[mesh]
-generator = "beam"
-order = {order}
-size = [{L}, {H}, {H}]
-cells = [{nx}, {ny}, {nz}]
-
-[material]
-model = "{material}"
-young = {E}
-poisson = {nu}
-
-[fixed]
-box = [[0.0, 0.0, 0.0], [0.0, {H}, {H}]]
-
-[effector]
-point = [{L}, {c}, {c}]
-"#,
-        c = H / 2.0
-    );
-    for j in 0..=ny {
-        for k in 0..=nz {
-            let (y, z) = (H * j as f64 / ny as f64, H * k as f64 / nz as f64);
-            let f = -p * weight(j, ny) * weight(k, nz);
-            s.push_str(&format!(
-                "[[loads.point]]\nat = [{L}, {y}, {z}]\nforce = [0.0, 0.0, {f:e}]\n"
-            ));
-        }
-    }
-    Scenario::parse(&s, None).unwrap().build_model().unwrap().0
+fn model_on(order: usize, cells: [usize; 3], nu: f64, material: &'static str, p: f64) -> Model {
+    let beam = Beam {
+        order,
+        l: L,
+        h: H,
+        cells,
+        material,
+        young: E,
+        poisson: nu,
+    };
+    let text = beam.text() + &beam.tip_load(p);
+    Scenario::parse(&text, None)
+        .unwrap()
+        .build_model()
+        .unwrap()
+        .0
 }
 
 /// Load-weighted mean displacement of the loaded face: (u_x, u_z) (m).
@@ -149,7 +125,7 @@ fn elastica_with_quadratic_elements_and_the_cross_section_ei() {
 /// Solve at PL²/EI = 1, 2, 5 (continuing each from the previous load) for StVK and
 /// neo-Hookean on the models `build(material, P)` gives, and check v/L and (L − x)/L against
 /// Mattiasson within `tol` (relative).
-fn follow_elastica(label: &str, ei: f64, tol: f64, build: impl Fn(&str, f64) -> Model) {
+fn follow_elastica(label: &str, ei: f64, tol: f64, build: impl Fn(&'static str, f64) -> Model) {
     for material in ["stvk", "neo-hookean"] {
         let mut prev: Option<Vec<f64>> = None;
         for (k, v_ref, s_ref) in MATTIASSON {
@@ -257,34 +233,16 @@ fn elastica_past_pl2_over_ei_10_from_rest() {
     }
     let ei = E * H10.powi(4) / 12.0;
     let p = 10.0 * ei / (L * L);
-    let [nx, ny, nz] = [120usize, 2, 2];
-    let mut text = format!(
-        r#"
-[mesh]
-generator = "beam"
-order = 2
-size = [{L}, {H10}, {H10}]
-cells = [{nx}, {ny}, {nz}]
-[material]
-model = "neo-hookean"
-young = {E}
-poisson = 0.0
-[fixed]
-box = [[0.0, 0.0, 0.0], [0.0, {H10}, {H10}]]
-[effector]
-point = [{L}, {c}, {c}]
-"#,
-        c = H10 / 2.0
-    );
-    for j in 0..=ny {
-        for k in 0..=nz {
-            let (y, z) = (H10 * j as f64 / ny as f64, H10 * k as f64 / nz as f64);
-            let f = -p * weight(j, ny) * weight(k, nz);
-            text.push_str(&format!(
-                "[[loads.point]]\nat = [{L}, {y}, {z}]\nforce = [0.0, 0.0, {f:e}]\n"
-            ));
-        }
-    }
+    let beam = Beam {
+        order: 2,
+        l: L,
+        h: H10,
+        cells: [120, 2, 2],
+        material: "neo-hookean",
+        young: E,
+        poisson: 0.0,
+    };
+    let text = beam.text() + &beam.tip_load(p);
     let m = Scenario::parse(&text, None)
         .unwrap()
         .build_model()

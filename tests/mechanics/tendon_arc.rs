@@ -42,6 +42,7 @@
 //! κL = 1.5:  1.0093; 1.0084; 6.5e-3 (neo-Hookean's compression softening, as above)
 //! Tolerance: 1 % on the curvatures (TOL_KAPPA_P2), TOL_TIP_P2 on the tip.
 
+use crate::common::beam::{Beam, weight};
 use nalgebra::{Matrix3, Vector2, Vector3};
 use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
@@ -81,38 +82,16 @@ const TOL_ROTATION: f64 = 0.01;
 /// Tip position against the arc's, over L (measured at most 2.1e-3).
 const TOL_TIP: f64 = 5e-3;
 
-fn weight(j: usize, n: usize) -> f64 {
-    if j == 0 || j == n {
-        0.5 / n as f64
-    } else {
-        1.0 / n as f64
+fn beam(m: Mesh, material: &'static str) -> Beam {
+    Beam {
+        order: m.order,
+        l: L,
+        h: H,
+        cells: m.cells,
+        material,
+        young: E,
+        poisson: 0.0,
     }
-}
-
-fn header(m: Mesh, material: &str) -> String {
-    let [nx, ny, nz] = m.cells;
-    let order = m.order;
-    format!(
-        r#"
-[mesh]
-generator = "beam"
-order = {order}
-size = [{L}, {H}, {H}]
-cells = [{nx}, {ny}, {nz}]
-
-[material]
-model = "{material}"
-young = {E}
-poisson = 0.0
-
-[fixed]
-box = [[0.0, 0.0, 0.0], [0.0, {H}, {H}]]
-
-[effector]
-point = [{L}, {c}, {c}]
-"#,
-        c = H / 2.0
-    )
 }
 
 fn build(text: &str) -> Model {
@@ -125,18 +104,9 @@ fn build(text: &str) -> Model {
 
 /// EI_eff (N m²) from a tip shear load P on the same mesh, linear material.
 fn effective_ei(m: Mesh) -> f64 {
-    let [_, ny, nz] = m.cells;
     let p = 1.0;
-    let mut s = header(m, "linear");
-    for j in 0..=ny {
-        for k in 0..=nz {
-            let (y, z) = (H * j as f64 / ny as f64, H * k as f64 / nz as f64);
-            let f = -p * weight(j, ny) * weight(k, nz);
-            s.push_str(&format!(
-                "[[loads.point]]\nat = [{L}, {y}, {z}]\nforce = [0.0, 0.0, {f:e}]\n"
-            ));
-        }
-    }
+    let b = beam(m, "linear");
+    let s = b.text() + &b.tip_load(p);
     let model = build(&s);
     let mut solver = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
     let eq = solver.solve(&model, &[], Start::Rest).unwrap();
@@ -150,7 +120,7 @@ fn effective_ei(m: Mesh) -> f64 {
     p * L.powi(3) / (3.0 * delta)
 }
 
-fn tendon_model(m: Mesh, material: &str) -> Model {
+fn tendon_model(m: Mesh, material: &'static str) -> Model {
     let nx = m.cells[0];
     let (y, z) = (H / 2.0, H / 2.0 + D);
     let points: Vec<String> = (0..=nx)
@@ -158,7 +128,7 @@ fn tendon_model(m: Mesh, material: &str) -> Model {
         .collect();
     let s = format!(
         "{}\n[[tendon]]\npoints = [{}]\nmax_tension = 100.0\n",
-        header(m, material),
+        beam(m, material).text(),
         points.join(", ")
     );
     build(&s)
@@ -264,7 +234,7 @@ fn arc_tip(kappa: f64, s: f64) -> Vector2<f64> {
     )
 }
 
-fn solve_case(m: Mesh, material: &str, kappa_l: f64, ei: f64) -> (Arc, f64, f64) {
+fn solve_case(m: Mesh, material: &'static str, kappa_l: f64, ei: f64) -> (Arc, f64, f64) {
     let model = tendon_model(m, material);
     let kappa = kappa_l / L;
     let t = kappa * ei / D;
