@@ -223,3 +223,26 @@ def test_no_equilibrium_raises_equilibrium_error_with_the_cli_message(tmp_path, 
     assert r.returncode == 3
     assert r.stderr.strip() == f"error: {e.value}"
     assert "equilibrium not found" in str(e.value)
+
+
+def test_forward_marks_excluded_self_contact_points(cli, tmp_path):
+    # The curled beam: at its upper bound the tip lies inside the body.
+    text = (ROOT / "scenarios" / "beam-curl.toml").read_text()
+    exclude = text.replace('self_contact = "flag"', 'self_contact = "exclude"')
+    f = softreach.Scenario.from_toml(exclude, base_dir=ROOT / "scenarios").forward(nd=9)
+    assert f.excluded.dtype == np.bool_ and f.excluded.shape == (9,)
+    assert f.converged.all() and 0 < f.excluded.sum() < 9
+    assert f.excluded[np.argmax(f.tensions[:, 0])], "the 8 N point is inside the body"
+    assert f.summary["excluded"] == int(f.excluded.sum())
+    # The CLI writes the same marks into forward.csv.
+    path = tmp_path / "curl.toml"
+    path.write_text(exclude)
+    r = cli("forward", str(path), "-o", str(tmp_path / "fwd"), "--nd", "9")
+    assert r.returncode == 0, r.stderr
+    rows = (tmp_path / "fwd" / "forward.csv").read_text().splitlines()
+    assert rows[0].endswith(",excluded")
+    marks = [row.split(",")[-1] == "1" for row in rows[1:]]
+    assert marks == list(f.excluded)
+    # Flagging only: nothing is checked, so nothing is marked.
+    plain = softreach.Scenario.from_toml(text, base_dir=ROOT / "scenarios").forward(nd=9)
+    assert not plain.excluded.any()
