@@ -387,7 +387,8 @@ pub fn signed_volume6(pts: &[Vector3<f64>], t: &[usize; 4]) -> f64 {
     edge_matrix(pts, t).determinant()
 }
 
-fn longest_edge(pts: &[Vector3<f64>], t: &[usize; 4]) -> f64 {
+/// The longest edge of element `t` (m).
+pub(crate) fn longest_edge(pts: &[Vector3<f64>], t: &[usize; 4]) -> f64 {
     let mut h: f64 = 0.0;
     for a in 0..4 {
         for b in a + 1..4 {

@@ -29,7 +29,7 @@
 //! the first element only; the two quadratic maps agree on the face (they are fixed by its six
 //! nodes).
 
-use super::{DEGENERATE_VOLUME_TOL, EDGES, Order, TetMesh, signed_volume6};
+use super::{DEGENERATE_VOLUME_TOL, EDGES, Order, TetMesh, longest_edge, signed_volume6};
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use std::collections::HashMap;
@@ -290,16 +290,6 @@ pub fn refine_levels(
         m = refine_with(&m, &place)?;
     }
     Ok(m)
-}
-
-fn longest_edge(pts: &[Vector3<f64>], t: &[usize; 4]) -> f64 {
-    let mut h: f64 = 0.0;
-    for a in 0..4 {
-        for b in a + 1..4 {
-            h = h.max((pts[t[a]] - pts[t[b]]).norm());
-        }
-    }
-    h
 }
 
 #[cfg(test)]
