@@ -183,13 +183,13 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
                 } else {
                     p.distance
                 };
-                // A solution left out of the workspace improves nothing.
-                if acceptable(&res, self.settings.max_residual)
-                    && res.distance < own
-                    && self.label_and_contact(&res).0 != PointLabel::Excluded
-                {
-                    self.replace(i, res);
-                    improved += 1;
+                if acceptable(&res, self.settings.max_residual) && res.distance < own {
+                    let labelled = self.label_and_contact(&res);
+                    // A solution left out of the workspace improves nothing.
+                    if labelled.0 != PointLabel::Excluded {
+                        self.replace(i, res, labelled);
+                        improved += 1;
+                    }
                 }
             }
             let r = PassRound {
@@ -222,9 +222,14 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
         Ok(())
     }
 
-    /// Put a better solution of the neighbour pass into row `row`.
-    fn replace(&mut self, row: usize, res: RayResult<S::State>) {
-        let (label, self_contact) = self.label_and_contact(&res);
+    /// Put a better solution of the neighbour pass into row `row`, with its label and
+    /// self-contact flag ([`label_and_contact`](Self::label_and_contact)).
+    fn replace(
+        &mut self,
+        row: usize,
+        res: RayResult<S::State>,
+        (label, self_contact): (PointLabel, bool),
+    ) {
         *self.label_count(self.points[row].label) -= 1;
         *self.label_count(label) += 1;
         let p = &mut self.points[row];
