@@ -16,7 +16,7 @@ use softreach::statics::{Start, StaticSolver};
 use softreach::workspace::boundary::{BoundaryPoint, PointLabel};
 use softreach::workspace::driver::{BoundaryDriver, Phase};
 use softreach::workspace::run::{
-    BoundaryRun, RunOptions, SolverKind, boundary_settings, resume_boundary, run_boundary_with,
+    BoundaryRun, RunOptions, SolverKind, boundary_settings, resume_boundary,
 };
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -186,19 +186,7 @@ fn a_threaded_sweep_stopped_mid_solve_keeps_finished_rows_and_resumes() {
         ..RunOptions::default()
     };
     let t0 = Instant::now();
-    let full = {
-        let (model, _) = sc.build_model().unwrap();
-        let settings = boundary_settings(&sc, &model).unwrap();
-        run_boundary_with(
-            &sc,
-            &model,
-            settings,
-            options,
-            &AtomicBool::new(false),
-            |_, _, _| {},
-        )
-        .unwrap()
-    };
+    let full = timed(&sc, options, &[], None);
     let whole = t0.elapsed();
     // Stopped at a third, two thirds and nine tenths of the run's length: in the seeding, the
     // sweep or the passes, wherever this machine is by then; the resumed run must not care.
