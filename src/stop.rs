@@ -26,6 +26,10 @@ use crate::{Error, Result};
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+/// How often a thread that waits for worker threads (the threaded sweep's recording thread,
+/// the forward method's waiting thread) looks at the flags it watches and passes a stop on.
+pub(crate) const POLL: std::time::Duration = std::time::Duration::from_millis(50);
+
 thread_local! {
     /// The flags this thread watches, innermost last. Each pointer is valid while the
     /// [`watching`] call that pushed it runs (it pops it before returning, also on panic).

@@ -437,9 +437,6 @@ fn predict(hist: &VecDeque<(Vec<f64>, Vec<f64>)>, u: &[f64], order: usize, q: &m
 }
 
 /// Logs progress every 5 % of the points.
-/// How often the thread that waits for the blocks looks at the stop flag.
-const STOP_POLL: std::time::Duration = std::time::Duration::from_millis(50);
-
 /// A solved block's points, work and (with [`ForwardSettings::keep_states`]) equilibria, or
 /// None when it was abandoned (stop requested).
 type BlockResult = Option<(Vec<ForwardPoint>, SolveCounters, Vec<Option<Vec<f64>>>)>;
@@ -466,21 +463,9 @@ impl Progress<'_> {
     }
 }
 
+/// Solve one block of the walk. Run with the run's stop flag watched ([`crate::stop`]): a
+/// point solved while it is set is not an answer, and the block is abandoned.
 fn run_block(
-    model: &Model,
-    settings: &ForwardSettings,
-    plan: &Plan,
-    block: std::ops::Range<usize>,
-    progress: &Progress<'_>,
-    stop: &std::sync::atomic::AtomicBool,
-) -> Result<BlockResult> {
-    crate::stop::watching(stop, || {
-        run_block_watched(model, settings, plan, block, progress)
-    })
-}
-
-/// [`run_block`] with its stop flag watched: a point solved while it is set is not an answer.
-fn run_block_watched(
     model: &Model,
     settings: &ForwardSettings,
     plan: &Plan,
@@ -632,7 +617,9 @@ pub fn resume_forward(
                     Some(points) => {
                         Ok(Some((points.clone(), SolveCounters::default(), Vec::new())))
                     }
-                    None => run_block(model, settings, &plan, b.clone(), &progress, &halt),
+                    None => crate::stop::watching(&halt, || {
+                        run_block(model, settings, &plan, b.clone(), &progress)
+                    }),
                 })
                 .collect()
         })
@@ -648,7 +635,7 @@ pub fn resume_forward(
             if stop.load(Ordering::Relaxed) || crate::stop::requested() {
                 halt.store(true, Ordering::Relaxed);
             }
-            match rx.recv_timeout(STOP_POLL) {
+            match rx.recv_timeout(crate::stop::POLL) {
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
                 _ => break,
             }

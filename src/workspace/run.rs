@@ -410,7 +410,6 @@ fn resume_watched(
             if options.threads > 1 && driver.rays.len() > 1 {
                 // Ray 0 seeds every circle: solve it here, the rest in the workers.
                 if driver.points.is_empty()
-                    && !stop.load(std::sync::atomic::Ordering::Relaxed)
                     && let Some(Some(row)) = unless_stopped(driver.step())?
                 {
                     let p = driver.points[row].clone();
@@ -448,9 +447,6 @@ struct Chain {
     /// With `Some`, a failed solve makes the next one start from this state.
     reset: Option<Option<ReducedState>>,
 }
-
-/// How often the thread that records a threaded sweep's results looks at the stop flag.
-const STOP_POLL: std::time::Duration = std::time::Duration::from_millis(50);
 
 /// One solved target of a chain, with the work of its seed re-solves.
 type Solved = (RayResult<ReducedState>, SeedWork);
@@ -544,7 +540,7 @@ fn solve_chains(
         loop {
             // The caller's stop flag, watched on this thread, reaches the workers through
             // `stop` within one poll.
-            let msg = match rx.recv_timeout(STOP_POLL) {
+            let msg = match rx.recv_timeout(crate::stop::POLL) {
                 Ok(msg) => msg,
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     if crate::stop::requested() {
