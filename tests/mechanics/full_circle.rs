@@ -17,8 +17,8 @@
 //! Measured (θ = 2π − 0.5, 2π, 2π + 0.5; printed by the test): local κ / (T d / EI) at L/4,
 //! L/2, 3L/4 = 1.0024, 1.0025, 1.0027 (uniform to 1e-4); turning between the end chords /
 //! θ (1 − 1/n) = 1.0027, 1.0029, 1.0031; |tip − arc| / L = 2.8e-3 (not mesh-converged:
-//! the tip gap at 2π moves from 2.8 to 4.2 mm at 100 × 2 × 2; docs/benchmarks.md); one load step, 10–14 Newton
-//! iterations (hybrid tangent). Tolerances: the `TOL_*` constants, 3–4 times these.
+//! the tip gap at 2π moves from 2.8 to 4.2 mm at 100 × 2 × 2; docs/benchmarks.md); one load
+//! step, 10–14 Newton iterations (hybrid tangent). Tolerances: the `TOL_*` constants, 3–4 times these.
 //! The deformed centreline is the section centroids (trapezoidal weights over each x = const
 //! node grid); its total turning angle is the sum of the angles between successive chords,
 //! which unwraps the rotation past π.
