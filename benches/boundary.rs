@@ -16,8 +16,8 @@
 //! point of both runs against it (the per-ray test of `softreach verify`); `--seed-nd N`
 //! overrides the seed grid.
 
-use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::workspace::certificate::{Promise, closest_point_check};
 use softreach::workspace::run::{
     BoundaryRun, RunOptions, SolverKind, boundary_settings, run_boundary_with,

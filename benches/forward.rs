@@ -85,7 +85,7 @@ fn main() {
 }
 
 /// Median times of the pieces a chord iteration and a tangent refresh are made of.
-fn components(model: &softreach::fem::model::Model) {
+fn components(model: &softreach::statics::Model) {
     use softreach::statics::linear::SparseCholesky;
     let n = model.n_free;
     let u: Vec<f64> = model.tendons.iter().map(|t| 0.5 * t.max_tension).collect();

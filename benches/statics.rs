@@ -207,7 +207,7 @@ fn main() {
 /// What bounds a static solve on the default mesh: Newton's iteration count from rest, the
 /// factor's fill (AMD against a geometric nested dissection), and the conditioning of the
 /// tangent (its smallest eigenvalue, by inverse iteration, and where its mode lives).
-fn bounds(model: &softreach::fem::model::Model) {
+fn bounds(model: &softreach::statics::Model) {
     use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
     use faer::linalg::cholesky::llt::factor::LltRegularization;
     use faer::perm::PermRef;

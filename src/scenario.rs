@@ -7,10 +7,11 @@
 use crate::actuation::{Tendon, TendonPoint};
 use crate::error::{Error, Location, Result};
 use crate::fem::material::{Material, MaterialModel};
-use crate::fem::model::{Model, ModelParts, PointLoad};
+use crate::fem::model::{ModelParts, PointLoad};
 use crate::mesh::generate::{self, TrunkParams};
 use crate::mesh::locate::{PointLocator, SpreadPoint};
 use crate::mesh::{MeshReport, Order, RawMesh, TetMesh, refine};
+use crate::statics::Model;
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};

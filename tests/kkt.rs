@@ -8,11 +8,11 @@
 //! in parallel threads).
 
 use nalgebra::Vector3;
-use softreach::fem::model::Model;
 use softreach::nlp::ipopt::RawOption;
 use softreach::nlp::ipopt::kkt::{self, KktCounters, KktSolver};
 use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayResult, RaySolver};
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use std::path::Path;
 
 fn scenario_model(name: &str) -> Model {

@@ -1,6 +1,6 @@
 //! Helpers shared by the bench binaries.
 
-use softreach::fem::model::Model;
+use softreach::statics::Model;
 use std::time::Instant;
 
 /// The value after `name` on the command line.

@@ -3,10 +3,10 @@
 use super::load;
 use serde_json::json;
 use softreach::error::Error;
-use softreach::fem::model::Model;
 use softreach::io::vtu::{CellField, PointField, write_vtu};
 use softreach::mesh::Order;
 use softreach::mesh::quality::{quality_stats, radius_ratio};
+use softreach::statics::Model;
 use softreach::statics::{Start, StaticSolver};
 use std::fmt::Write as _;
 use std::path::Path;

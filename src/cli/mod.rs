@@ -8,8 +8,8 @@ pub(crate) mod forward;
 pub(crate) mod inspect;
 
 use softreach::error::Error;
-use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use std::path::Path;
 
 /// Load a scenario and build its model.

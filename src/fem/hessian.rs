@@ -18,7 +18,7 @@
 //! derivative of `W` is fully symmetric, so which slot `G` fills does not matter. The tendon
 //! terms are in [`crate::actuation::tendon`]'s third-order section.
 //!
-//! The q-block has the sparsity of the tangent, so values go into [`Model::pattern`] order
+//! The q-block has the sparsity of the tangent, so values go into [`FeModel::pattern`] order
 //! through the same scatter maps as the stiffness.
 //!
 //! [`Material::tangent_derivative`]: super::material::Material::tangent_derivative
@@ -27,7 +27,7 @@
 use super::assembly::NONE;
 use super::element::{Element, ElementBuffer, MAX_DOFS, PACKED_DOFS, packed};
 use super::material::MaterialModel;
-use super::model::{Model, ModelScratch};
+use super::model::{FeModel, ModelScratch};
 use crate::error::{Error, Result};
 use nalgebra::{Matrix3, SMatrix, Vector3};
 
@@ -40,12 +40,12 @@ pub struct HessianScratch {
     pub model: ModelScratch,
     /// λ per node (zero on fixed nodes), one vector per node.
     pub dir: Vec<Vector3<f64>>,
-    /// The directions of [`Model::residual_hessian_form`] per node.
+    /// The directions of [`FeModel::residual_hessian_form`] per node.
     pub dirs: Vec<Vec<Vector3<f64>>>,
 }
 
-impl Model {
-    /// `hv = ∇²_qq (λᵀ r)(q; u)` (overwritten; lower triangle in [`Model::pattern`] order):
+impl FeModel {
+    /// `hv = ∇²_qq (λᵀ r)(q; u)` (overwritten; lower triangle in [`FeModel::pattern`] order):
     /// the internal-force term for every element plus `u_k ∇³L_k[λ]` for every tendon.
     ///
     /// `q`, `lambda`: (n_free,); `u`: (n_u,) (N). Units of `hv`: `[λ]·N/m²`.
@@ -273,7 +273,7 @@ impl Model {
     }
 
     /// Adds `scale · ∇³L_k[dir]` (the derivative of tendon `k`'s length Hessian along the node
-    /// field `dir`) into `hv` (lower triangle, [`Model::pattern`] order). `x`: node positions.
+    /// field `dir`) into `hv` (lower triangle, [`FeModel::pattern`] order). `x`: node positions.
     pub fn accumulate_tendon_hessian_derivative(
         &self,
         k: usize,
@@ -358,7 +358,7 @@ mod tests {
     use crate::fem::model::norm;
     use crate::scenario::Scenario;
 
-    fn model(material: &str) -> Model {
+    fn model(material: &str) -> FeModel {
         let text = format!(
             r#"
 [mesh]
@@ -385,6 +385,8 @@ max_tension = 2.0
             .build_model()
             .unwrap()
             .0
+            .fe()
+            .clone()
     }
 
     fn smooth(n: usize, amp: f64, phase: f64) -> Vec<f64> {
@@ -396,7 +398,7 @@ max_tension = 2.0
             .collect()
     }
 
-    fn tangent(m: &Model, q: &[f64], u: &[f64]) -> Vec<f64> {
+    fn tangent(m: &FeModel, q: &[f64], u: &[f64]) -> Vec<f64> {
         let mut r = vec![0.0; m.n_free];
         let mut k = vec![0.0; m.pattern.nnz()];
         m.assemble_into(

@@ -7,7 +7,7 @@
 //! step length at which the energy becomes infinite: a line search that starts below it never
 //! meets an inverted state at its first trial, and never wastes trials on them.
 
-use super::model::{Model, ModelScratch};
+use super::model::{FeModel, ModelScratch};
 use nalgebra::Matrix3;
 
 /// Cofactor matrix `cof(M)` (`cof(M) = det(M) M⁻ᵀ` when M is invertible).
@@ -82,7 +82,7 @@ pub fn first_root(c: [f64; 4], limit: f64) -> Option<f64> {
     None
 }
 
-impl Model {
+impl FeModel {
     /// The largest `α ∈ (0, limit]` such that `det F > 0` at every quadrature point along
     /// `q + t d` for all `t < α` (`limit` when no element inverts before it). `q` must be a
     /// valid state; `d` is a direction in free dofs (n_free,). Uses `s.d` and `s.dd`.

@@ -1,8 +1,7 @@
 //! Finite-element mechanics on tetrahedra: linear (4-node) and quadratic (10-node) elements
-//! behind one element abstraction, hyperelastic materials, and the assembled static model.
+//! behind one element abstraction, hyperelastic materials, and the assembled finite-element model.
 
 pub mod assembly;
-pub mod coarse;
 pub mod element;
 pub mod hessian;
 pub mod inversion;

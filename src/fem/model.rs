@@ -1,5 +1,8 @@
-//! The static model: mesh + material + supports + loads + tendons + effector, with the
-//! free-dof map, the stiffness pattern and the scatter maps built once.
+//! The finite-element model: mesh + material + supports + loads + tendons + effector, with
+//! the free-dof map, the stiffness pattern and the scatter maps built once. It evaluates the
+//! energy, the residual, the tangent and their derivatives; it knows nothing of how equilibria
+//! are solved. The static model that solvers take, [`crate::statics::Model`], wraps it with its
+//! factorization analysis and coarser levels.
 //!
 //! Unknowns: `q ∈ R^{n_free}`, the displacements (m) of the free dofs (node-major,
 //! `3 node + component`, fixed nodes removed). Tensions `u ∈ R^{n_u}` (N).
@@ -28,7 +31,7 @@ pub struct PointLoad {
     pub force: Vector3<f64>,
 }
 
-/// Everything needed to build a [`Model`]; points are already located in the mesh.
+/// Everything needed to build a [`FeModel`]; points are already located in the mesh.
 #[derive(Debug, Clone)]
 pub struct ModelParts {
     /// The mesh (m).
@@ -47,9 +50,9 @@ pub struct ModelParts {
     pub effector: EmbeddedPoint,
 }
 
-/// The assembled static model.
+/// The assembled finite-element model.
 #[derive(Debug, Clone)]
-pub struct Model {
+pub struct FeModel {
     /// The mesh at rest (m).
     pub mesh: TetMesh,
     /// The material.
@@ -77,19 +80,12 @@ pub struct Model {
     pub(crate) elem_scatter: Vec<u32>,
     pub(crate) tendon_seg_nodes: Vec<Vec<Vec<usize>>>,
     pub(crate) tendon_scatter: Vec<Vec<Vec<u32>>>,
-    /// A coarser model of the same body and loads, where a cold static solve starts
-    /// ([`Model::set_coarse`]); None for a model without one.
-    pub coarse: Option<std::sync::Arc<crate::fem::coarse::Coarse>>,
-    /// The ordering and symbolic analysis of `pattern`, made at the first
-    /// [`Model::cholesky`] and shared by every solver of this model after it.
-    pub(crate) cholesky_analysis:
-        std::sync::OnceLock<std::sync::Arc<crate::statics::linear::CholeskyAnalysis>>,
 }
 
 /// What an assembly found besides the values it wrote.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Assembled {
-    /// Force scale of the relative residual (N), as [`Model::assemble_into`] returns it.
+    /// Force scale of the relative residual (N), as [`FeModel::assemble_into`] returns it.
     pub scale: f64,
     /// Quadrature points whose material tangent was projected (0 when the projected tangent
     /// equals the exact one).
@@ -107,15 +103,15 @@ pub struct ModelScratch {
     pub d: Vec<Vector3<f64>>,
     /// Free-dof scratch vector (kept zeroed between uses).
     pub g: Vec<f64>,
-    /// Node displacements of a step direction ([`Model::max_step_before_inversion`]).
+    /// Node displacements of a step direction ([`FeModel::max_step_before_inversion`]).
     pub dd: Vec<Vector3<f64>>,
 }
 
-impl Model {
+impl FeModel {
     /// Build the model: dof map, loads, pattern and scatter maps.
     ///
     /// Errors when no node is fixed (the problem would have rigid-body modes) or every node is.
-    pub fn try_new(parts: ModelParts) -> Result<Model> {
+    pub fn try_new(parts: ModelParts) -> Result<FeModel> {
         let mesh = parts.mesh;
         let nn = mesh.n_nodes();
         if parts.fixed.len() != nn {
@@ -212,7 +208,7 @@ impl Model {
             .iter()
             .map(|segs| segs.iter().map(|g| pattern.scatter_map(g)).collect())
             .collect();
-        Ok(Model {
+        Ok(FeModel {
             mesh,
             material: parts.material,
             elements,
@@ -228,45 +224,7 @@ impl Model {
             elem_scatter,
             tendon_seg_nodes,
             tendon_scatter,
-            coarse: None,
-            cholesky_analysis: std::sync::OnceLock::new(),
         })
-    }
-
-    /// A sparse Cholesky workspace for the tangent K (its pattern, [`Model::pattern`]). The
-    /// ordering and symbolic analysis are done at the first call and shared by all later ones
-    /// (every solver, thread and purpose of a run); each call allocates its own numeric factor.
-    /// Do not change `pattern` after the first call.
-    pub fn cholesky(&self) -> Result<crate::statics::linear::SparseCholesky> {
-        use crate::statics::linear::{CholeskyAnalysis, SparseCholesky};
-        let analysis = match self.cholesky_analysis.get() {
-            Some(a) => a.clone(),
-            None => {
-                let a = std::sync::Arc::new(CholeskyAnalysis::new(&self.pattern)?);
-                // Two threads may both analyse; the first to finish is kept.
-                let _ = self.cholesky_analysis.set(a.clone());
-                self.cholesky_analysis.get().cloned().unwrap_or(a)
-            }
-        };
-        SparseCholesky::with_analysis(analysis)
-    }
-
-    /// Give this model a coarser model of the same body, loads and tendons (for example the
-    /// same generator with fewer layers): a static solve from rest then solves the coarse model
-    /// first and starts Newton here from its displacement field ([`crate::fem::coarse`]).
-    /// Errors when the coarse mesh does not cover this mesh or its tendons differ in number.
-    pub fn set_coarse(&mut self, coarse: Model) -> Result<()> {
-        if coarse.n_tendons() != self.n_tendons() {
-            return Err(Error::Usage(format!(
-                "coarse model has {} tendons, the model {}",
-                coarse.n_tendons(),
-                self.n_tendons()
-            )));
-        }
-        self.coarse = Some(std::sync::Arc::new(crate::fem::coarse::Coarse::new(
-            coarse, self,
-        )?));
-        Ok(())
     }
 
     /// Number of tendons (n_u).
@@ -342,7 +300,7 @@ impl Model {
 
     /// Adds the symmetric element matrix of element `e`, its packed lower triangle `ke` (as
     /// [`Element::accumulate_matrix`] writes it), into `kv` (lower triangle values in
-    /// [`Model::pattern`] order).
+    /// [`FeModel::pattern`] order).
     ///
     /// [`Element::accumulate_matrix`]: super::element::Element::accumulate_matrix
     pub(crate) fn scatter_element_matrix(&self, e: usize, ke: &[f64], kv: &mut [f64]) {
@@ -412,7 +370,7 @@ impl Model {
             .map(|a| a.scale)
     }
 
-    /// As [`Model::assemble_into`], and the *projected* tangent into `k_projected`: every
+    /// As [`FeModel::assemble_into`], and the *projected* tangent into `k_projected`: every
     /// quadrature point's material tangent replaced by its nearest positive semidefinite
     /// matrix ([`crate::fem::material::project_psd`]), the tendons' terms exact. With
     /// `u ≥ 0` the projected tangent is positive semidefinite at every state, so a Newton
@@ -689,7 +647,7 @@ pub fn norm(v: &[f64]) -> f64 {
 /// Von Mises equivalent of the Cauchy stress `σ = P Fᵀ / J` per element (Pa), the
 /// volume-weighted mean over its quadrature points; 0 for an invalid element.
 #[allow(non_snake_case)]
-pub fn von_mises_per_element(model: &Model, q: &[f64]) -> Vec<f64> {
+pub fn von_mises_per_element(model: &FeModel, q: &[f64]) -> Vec<f64> {
     let d = model.displacements(q);
     model
         .elements

@@ -15,7 +15,7 @@
 
 use super::assembly::NONE;
 use super::model::ModelScratch;
-use crate::fem::model::Model;
+use crate::fem::model::FeModel;
 use nalgebra::Vector3;
 use std::collections::HashMap;
 
@@ -86,12 +86,12 @@ impl Symmetry {
 /// The mirror symmetries of `model` about x = 0 and about y = 0 (0, 1 or 2 of them). Each
 /// passed the functional check of the module docs. (With both, their composition, a half-turn
 /// about z, is a symmetry too; it is not listed: a ray that only it maps onto another is solved.)
-pub fn symmetries(model: &Model) -> Vec<Symmetry> {
+pub fn symmetries(model: &FeModel) -> Vec<Symmetry> {
     (0..2).filter_map(|axis| mirror(model, axis)).collect()
 }
 
 /// The mirror about the plane `x_axis = 0`, if the model has it.
-fn mirror(model: &Model, axis: usize) -> Option<Symmetry> {
+fn mirror(model: &FeModel, axis: usize) -> Option<Symmetry> {
     let mut signs = [1.0; 3];
     signs[axis] = -1.0;
     let flip = |p: &Vector3<f64>| p.component_mul(&Vector3::from(signs));
@@ -169,7 +169,7 @@ fn mirror(model: &Model, axis: usize) -> Option<Symmetry> {
 }
 
 /// The functional check of the module docs.
-fn check(model: &Model, sym: &Symmetry) -> bool {
+fn check(model: &FeModel, sym: &Symmetry) -> bool {
     let n = model.n_free;
     // Deterministic pseudo-random values in [-1, 1].
     let mut state = 0x2545_f491_4f6c_dd1d_u64;
@@ -274,9 +274,9 @@ mod tests {
     use crate::scenario::Scenario;
     use std::path::Path;
 
-    fn model(file: &str) -> Model {
+    fn model(file: &str) -> FeModel {
         let sc = Scenario::load(Path::new(file)).unwrap();
-        sc.build_model().unwrap().0
+        sc.build_model().unwrap().0.fe().clone()
     }
 
     #[test]

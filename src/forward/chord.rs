@@ -17,7 +17,8 @@
 //! the walk's previous equilibrium, which itself falls back to load stepping from rest.
 
 use crate::error::Result;
-use crate::fem::model::{Model, ModelScratch, norm};
+use crate::fem::model::{ModelScratch, norm};
+use crate::statics::Model;
 use crate::statics::linear::SparseCholesky;
 use crate::statics::{NewtonSettings, Start, StaticSolver};
 use serde::Serialize;

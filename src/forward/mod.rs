@@ -24,10 +24,10 @@ pub mod pipeline;
 pub mod report;
 
 use crate::error::{Error, Result};
-use crate::fem::model::Model;
 use crate::io::atomic::write_atomic;
 use crate::io::vtu::{PointField, write_vtp_points};
 use crate::scenario::Scenario;
+use crate::statics::Model;
 use crate::statics::NewtonSettings;
 use crate::workspace::run::{MeshSize, mesh_size};
 use chord::{ChordSettings, ChordSolver, SolveCounters, SolveKind};

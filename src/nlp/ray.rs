@@ -48,7 +48,8 @@ use super::ipopt::kkt::{self, KktSolver};
 use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus, MuStrategy, RawOption, Solution};
 use crate::fem::assembly::NONE;
 use crate::fem::hessian::HessianScratch;
-use crate::fem::model::{Model, norm};
+use crate::fem::model::norm;
+use crate::statics::Model;
 use crate::statics::{NewtonSettings, Start, StaticSolver};
 use crate::{Error, Result};
 

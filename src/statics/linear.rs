@@ -25,7 +25,7 @@ const BLOCK: usize = 8;
 
 /// The ordering and symbolic analysis of one pattern, shared by every [`SparseCholesky`] made
 /// from it ([`SparseCholesky::with_analysis`]; a model keeps one for its tangent,
-/// [`Model::cholesky`](crate::fem::model::Model::cholesky)). On the default trunk it takes
+/// [`Model::cholesky`](crate::statics::Model::cholesky)). On the default trunk it takes
 /// about 60–90 ms, more than a numeric factorization, and a run makes a solver per thread and
 /// per purpose.
 pub struct CholeskyAnalysis {

@@ -1,8 +1,12 @@
-//! Static equilibrium: Newton's method on the total potential energy, on faer's sparse
-//! Cholesky.
+//! Static equilibrium: the static model ([`Model`]: a finite-element model with its shared
+//! factorization analysis and coarser levels) and Newton's method on the total potential
+//! energy, on faer's sparse Cholesky.
 
 pub mod anderson;
+pub mod coarse;
 pub mod linear;
+pub mod model;
 pub mod newton;
 
+pub use model::Model;
 pub use newton::{Equilibrium, NewtonSettings, Start, StaticSolver, TangentMode};

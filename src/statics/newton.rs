@@ -14,13 +14,14 @@
 //! trunk) follow while each halves it again: in Newton's local phase they replace
 //! factorizations. A model with a coarser level
 //! ([`Model::set_coarse`]) solves a cold start (from rest) there first and starts Newton from
-//! that solution carried over to its own nodes ([`crate::fem::coarse`]); if that fails, the
+//! that solution carried over to its own nodes ([`crate::statics::coarse`]); if that fails, the
 //! solve goes on from rest as without one.
 
 use super::anderson::{self, Anderson};
 use super::linear::SparseCholesky;
+use super::model::Model;
 use crate::error::{Error, Result};
-use crate::fem::model::{Assembled, Model, ModelScratch, norm};
+use crate::fem::model::{Assembled, ModelScratch, norm};
 
 /// Chord steps follow a full Newton step only if that step shrank the relative residual at
 /// least this much (Newton's local phase). Measured on the default trunk's cold solve at
@@ -173,7 +174,7 @@ pub struct Equilibrium {
     /// would have inverted before it.
     pub inversion_limited_steps: usize,
     /// Newton iterations on the coarser models (all levels) of a solve that started from a
-    /// coarse model's solution ([`crate::fem::coarse`]); 0 otherwise.
+    /// coarse model's solution ([`crate::statics::coarse`]); 0 otherwise.
     pub coarse_iterations: usize,
     /// Whether the solve fell back to load stepping from rest.
     pub restarted_from_rest: bool,

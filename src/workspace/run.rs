@@ -9,12 +9,12 @@ use super::driver::{
 pub use super::output::write_boundary_outputs;
 use super::seeds::{SeedWork, Seeds, compute_seeds, solve_seeded};
 use crate::error::{Error, Result};
-use crate::fem::model::Model;
 use crate::nlp::ipopt::kkt::{self, KktCounters, KktSolver};
 use crate::nlp::ray::RayResult;
 use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver};
 use crate::nlp::reduced::{EvalCounters, ReducedRaySolver, ReducedSettings, ReducedState};
 use crate::scenario::Scenario;
+use crate::statics::Model;
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
 use serde::Serialize;

@@ -8,10 +8,10 @@
 //! again from the seed and the better result kept ([`solve_seeded`]).
 
 use crate::error::Result;
-use crate::fem::model::Model;
 use crate::forward::{ForwardSettings, TensionSet, resume_forward};
 use crate::nlp::ray::{RayResult, RaySolver};
 use crate::nlp::reduced::Anchor;
+use crate::statics::Model;
 use crate::statics::NewtonSettings;
 use nalgebra::Vector3;
 use std::sync::Arc;

@@ -1,6 +1,7 @@
 //! Helpers of the finite-difference checks of the model (`model_derivatives`, `spread_guides`).
 
-use softreach::fem::model::{Model, ModelScratch};
+use softreach::fem::model::ModelScratch;
+use softreach::statics::Model;
 
 /// The residual r(q; u) under the full dead load.
 pub fn residual(model: &Model, q: &[f64], u: &[f64]) -> Vec<f64> {

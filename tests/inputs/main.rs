@@ -16,6 +16,7 @@ mod cli_version;
 mod docs_reference;
 mod fuzz_corpus;
 mod imported_mesh;
+mod layers;
 mod scenario_errors;
 mod scenarios;
 mod surface;

@@ -29,9 +29,9 @@
 
 use crate::common::beam::{Beam, weight};
 use nalgebra::Vector2;
-use softreach::fem::model::Model;
 use softreach::mesh::contact::BoundarySurface;
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver, TangentMode};
 use std::f64::consts::PI;
 

@@ -36,8 +36,8 @@
 
 use crate::common::beam::Beam;
 use softreach::fem::assembly::NONE;
-use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::time::Instant;
 

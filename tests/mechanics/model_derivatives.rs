@@ -25,10 +25,11 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 use softreach::fem::assembly::NONE;
 use softreach::fem::element::Elements;
 use softreach::fem::material::{Material, MaterialModel};
-use softreach::fem::model::{Model, ModelScratch, norm};
+use softreach::fem::model::{ModelScratch, norm};
 use softreach::mesh::TetMesh;
 use softreach::mesh::generate;
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
 use crate::common::fd;

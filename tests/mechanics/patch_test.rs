@@ -31,10 +31,11 @@
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use softreach::fem::assembly::NONE;
 use softreach::fem::material::{Material, MaterialModel};
-use softreach::fem::model::{Model, ModelParts, ModelScratch};
+use softreach::fem::model::{ModelParts, ModelScratch};
 use softreach::mesh::generate;
 use softreach::mesh::locate::PointLocator;
 use softreach::mesh::{EDGES, Order, RawMesh, TetMesh};
+use softreach::statics::Model;
 use std::collections::HashMap;
 
 const SIZE: [f64; 3] = [1.0, 0.8, 0.8];

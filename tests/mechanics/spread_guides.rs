@@ -12,8 +12,9 @@
 //! 8.5e-10 (whole), 4.4e-9 (tendon part), 1.6e-13 (u); nothing outside the pattern.
 
 use softreach::actuation::TendonPoint;
-use softreach::fem::model::{Model, ModelScratch, norm};
+use softreach::fem::model::{ModelScratch, norm};
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
 use crate::common::fd;

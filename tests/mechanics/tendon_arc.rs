@@ -44,8 +44,8 @@
 
 use crate::common::beam::{Beam, weight};
 use nalgebra::{Matrix3, Vector2, Vector3};
-use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
 const L: f64 = 1.0;

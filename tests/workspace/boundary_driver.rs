@@ -12,8 +12,8 @@
 //!   `SOFTREACH_REGENERATE=1 cargo test --release --test workspace boundary_driver::`.
 
 use nalgebra::Vector3;
-use softreach::fem::model::Model;
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use softreach::workspace::boundary::{PointKind, PointLabel, compare, read_csv};
 use softreach::workspace::run::{

@@ -33,7 +33,7 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-fn small() -> (Scenario, softreach::fem::model::Model) {
+fn small() -> (Scenario, softreach::statics::Model) {
     let sc = Scenario::load(Path::new("scenarios/trunk-small.toml")).unwrap();
     let (model, _) = sc.build_model().unwrap();
     (sc, model)

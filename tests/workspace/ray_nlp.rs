@@ -24,13 +24,13 @@
 //! 1e-9 m of (or below) the best grid point.
 
 use nalgebra::Vector3;
-use softreach::fem::model::Model;
 use softreach::nlp::ipopt::{DerivativeTest, IpoptOptions, RawOption, derivative_test_report};
 use softreach::nlp::ray::{
     FullSpaceRaySolver, FullSpaceSettings, RayNlp, RayResult, RayScaling, RaySolver, RayStart,
 };
 use softreach::nlp::{Nlp, check_derivatives};
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::path::Path;
 

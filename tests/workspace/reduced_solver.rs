@@ -3,12 +3,12 @@
 //! and its behaviour on bad input.
 
 use nalgebra::Vector3;
-use softreach::fem::model::Model;
 use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayResult, RaySolver};
 use softreach::nlp::reduced::{
     ReducedEvaluator, ReducedMethod, ReducedRaySolver, ReducedSettings, ReducedState,
 };
 use softreach::scenario::Scenario;
+use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::path::Path;
 

@@ -29,7 +29,8 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::fem::hessian::HessianScratch;
-use crate::fem::model::{Model, ModelScratch, norm};
+use crate::fem::model::{ModelScratch, norm};
+use crate::statics::Model;
 use crate::statics::anderson::{self, Anderson};
 use crate::statics::linear::SparseCholesky;
 use crate::statics::{Equilibrium, NewtonSettings, Start, StaticSolver};

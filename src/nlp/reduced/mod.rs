@@ -30,7 +30,7 @@ use super::Nlp;
 use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus};
 use super::ray::{RayResult, RaySolver, RayStart};
 use crate::error::{Error, Result};
-use crate::fem::model::Model;
+use crate::statics::Model;
 use crate::statics::NewtonSettings;
 
 /// How the small problem in u is solved.

@@ -12,27 +12,26 @@
 
 use crate::error::{Error, Result};
 use crate::fem::assembly::NONE;
-use crate::fem::model::Model;
+use crate::fem::model::FeModel;
 use crate::mesh::locate::PointLocator;
 use nalgebra::Vector3;
 
-/// A coarser model and the map of its displacements onto a finer model's free dofs.
+/// The map of a coarser model's displacements onto a finer model's free dofs (the level that
+/// holds both is [`crate::statics::model::Level`]).
 #[derive(Debug, Clone)]
-pub struct Coarse {
-    /// The coarser model (itself possibly with a coarser level).
-    pub model: Model,
+pub struct Prolongation {
     /// Per fine node, its range in `from` (coarse node, weight).
     starts: Vec<usize>,
     from: Vec<(u32, f64)>,
 }
 
-impl Coarse {
+impl Prolongation {
     /// Map `coarse` onto `fine`: every fine node is located in the coarse mesh at rest (a node
     /// just outside it, on a curved surface the coarse elements approximate less closely, takes
     /// the nearest coarse element's shape functions continued outside). Errors when a free fine
     /// node is farther than about one element from the coarse mesh (the meshes are not of the
     /// same body).
-    pub fn new(coarse: Model, fine: &Model) -> Result<Coarse> {
+    pub fn new(coarse: &FeModel, fine: &FeModel) -> Result<Prolongation> {
         let locator = PointLocator::new(&coarse.mesh);
         let mut starts = Vec::with_capacity(fine.mesh.n_nodes() + 1);
         let mut from = Vec::new();
@@ -51,16 +50,13 @@ impl Coarse {
             }
             starts.push(from.len());
         }
-        Ok(Coarse {
-            model: coarse,
-            starts,
-            from,
-        })
+        Ok(Prolongation { starts, from })
     }
 
-    /// The fine displacements (free dofs of `fine`) interpolated from the coarse ones `qc`.
-    pub fn prolong(&self, fine: &Model, qc: &[f64]) -> Vec<f64> {
-        let cm = &self.model;
+    /// The fine displacements (free dofs of `fine`) interpolated from the coarse ones `qc`
+    /// (free dofs of `coarse`), for the two models the map was made for.
+    pub fn prolong(&self, coarse: &FeModel, fine: &FeModel, qc: &[f64]) -> Vec<f64> {
+        let cm = coarse;
         let coarse_d = |n: usize| {
             Vector3::from_fn(|i, _| match cm.dof_map[3 * n + i] {
                 NONE => 0.0,

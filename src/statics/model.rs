@@ -1,0 +1,123 @@
+//! The static model that every solver takes: a finite-element model ([`FeModel`]) with what
+//! solving it shares across solvers, threads and solves.
+//!
+//! - The ordering and symbolic analysis of the tangent's pattern ([`Model::cholesky`]): made
+//!   once, at the first solver of the model, and shared by all later ones.
+//! - Its coarser levels ([`Model::set_coarse`]): a coarser model of the same body, loads and
+//!   tendons, where a cold solve starts ([`crate::statics::coarse`]).
+//!
+//! The finite-element model below knows nothing of either: it evaluates energies, residuals
+//! and tangents. A `Model` dereferences to its [`FeModel`], so `model.n_free`,
+//! `model.assemble_into(..)` and every other evaluation read as before.
+
+use super::coarse::Prolongation;
+use super::linear::{CholeskyAnalysis, SparseCholesky};
+use crate::error::{Error, Result};
+use crate::fem::model::{FeModel, ModelParts};
+use std::sync::{Arc, OnceLock};
+
+/// A finite-element model ready to be solved: the model, its shared factorization analysis and
+/// its coarser levels.
+#[derive(Debug, Clone)]
+pub struct Model {
+    fe: FeModel,
+    /// A coarser model of the same body and loads, where a cold static solve starts
+    /// ([`Model::set_coarse`]); None for a model without one.
+    pub coarse: Option<Arc<Level>>,
+    /// The ordering and symbolic analysis of the tangent's pattern, made at the first
+    /// [`Model::cholesky`] and shared by every solver of this model after it.
+    analysis: OnceLock<Arc<CholeskyAnalysis>>,
+}
+
+/// A coarser level of a [`Model`]: the coarser model and the map of its displacements onto
+/// the finer model's nodes.
+#[derive(Debug, Clone)]
+pub struct Level {
+    /// The coarser model (itself possibly with a coarser level).
+    pub model: Model,
+    /// Its displacements carried over to the finer model.
+    pub map: Prolongation,
+}
+
+impl Level {
+    /// The finer model's displacements (free dofs of `fine`, the model this level belongs
+    /// to) interpolated from this level's `qc`.
+    pub fn prolong(&self, fine: &FeModel, qc: &[f64]) -> Vec<f64> {
+        self.map.prolong(&self.model, fine, qc)
+    }
+}
+
+impl std::ops::Deref for Model {
+    type Target = FeModel;
+
+    fn deref(&self) -> &FeModel {
+        &self.fe
+    }
+}
+
+impl From<FeModel> for Model {
+    fn from(fe: FeModel) -> Model {
+        Model {
+            fe,
+            coarse: None,
+            analysis: OnceLock::new(),
+        }
+    }
+}
+
+impl Model {
+    /// Build the finite-element model ([`FeModel::try_new`]), without coarser levels.
+    pub fn try_new(parts: ModelParts) -> Result<Model> {
+        FeModel::try_new(parts).map(Model::from)
+    }
+
+    /// The finite-element model.
+    pub fn fe(&self) -> &FeModel {
+        &self.fe
+    }
+
+    /// A sparse Cholesky workspace for the tangent K (its pattern, [`FeModel::pattern`]). The
+    /// ordering and symbolic analysis are done at the first call and shared by all later ones
+    /// (every solver, thread and purpose of a run); each call allocates its own numeric factor.
+    pub fn cholesky(&self) -> Result<SparseCholesky> {
+        let analysis = match self.analysis.get() {
+            Some(a) => a.clone(),
+            None => {
+                let a = Arc::new(CholeskyAnalysis::new(&self.fe.pattern)?);
+                // Two threads may both analyse; the first to finish is kept.
+                let _ = self.analysis.set(a.clone());
+                self.analysis.get().cloned().unwrap_or(a)
+            }
+        };
+        SparseCholesky::with_analysis(analysis)
+    }
+
+    /// Give this model a coarser model of the same body, loads and tendons (for example the
+    /// same generator with fewer layers, or the same mesh file at order 1): a static solve
+    /// from rest then solves the coarse model first and starts Newton here from its
+    /// displacement field ([`crate::statics::coarse`]). Errors when the coarse mesh does not
+    /// cover this mesh or its tendons differ in number.
+    pub fn set_coarse(&mut self, coarse: Model) -> Result<()> {
+        if coarse.n_tendons() != self.n_tendons() {
+            return Err(Error::Usage(format!(
+                "coarse model has {} tendons, the model {}",
+                coarse.n_tendons(),
+                self.n_tendons()
+            )));
+        }
+        let map = Prolongation::new(&coarse, &self.fe)?;
+        self.coarse = Some(Arc::new(Level { model: coarse, map }));
+        Ok(())
+    }
+
+    /// The number of levels below this one (0 without a coarser model).
+    pub fn coarse_levels(&self) -> usize {
+        let mut n = 0;
+        let mut level = self.coarse.as_deref();
+        while let Some(c) = level {
+            n += 1;
+            level = c.model.coarse.as_deref();
+        }
+        n
+    }
+}
