@@ -3,7 +3,7 @@
 //!
 //! Run: `cargo bench --bench forward` (the full grid on all cores), or
 //! `cargo bench --bench forward -- [--scenario FILE] [--nd N] [--limit POINTS] [--threads T]
-//! [--order 0|1|2] [--block B] [--contraction RHO] [--out DIR]` (`--out` also writes the
+//! [--order 0|1|2] [--block B] [--refreshes R] [--out DIR]` (`--out` also writes the
 //! forward outputs there). Prints wall time, per-point cost and the work counters.
 
 use softreach::forward::{ForwardSettings, TensionSet, run_forward, write_forward_outputs};
@@ -46,8 +46,8 @@ fn main() {
     if let Some(b) = parsed("--block") {
         settings.block_len = b;
     }
-    if let Some(c) = parsed("--contraction") {
-        settings.chord.max_contraction = c;
+    if let Some(r) = parsed("--refreshes") {
+        settings.chord.max_refreshes = r;
     }
     println!(
         "{}: {} free dofs, {} tendons, n_d = {n_d}, setup {setup:.2} s",

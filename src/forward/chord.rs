@@ -1,25 +1,21 @@
-//! One equilibrium per grid point, cheaply: chord (modified Newton) iterations that reuse one
-//! tangent factorization across neighbouring grid points, with the full [`StaticSolver`] as the
-//! fallback.
+//! One equilibrium per grid point, cheaply: the walk reuses the last point's tangent factor
+//! across neighbouring grid points, with the full [`StaticSolver`] as the fallback.
 //!
-//! At a point `u` the iteration is `q ← q − K_f⁻¹ r(q; u)`, where `K_f` is the tangent
-//! factorized at some earlier iterate (usually of an earlier grid point). It contracts linearly
-//! with rate `ρ ≈ ‖I − K_f⁻¹ K(q; u)‖`, small while the grid points are close to the one where
-//! `K_f` was formed. Each iteration costs one residual-only assembly and one pair of triangular
-//! solves; a tangent assembly plus a factorization costs about fifteen of those on the default
-//! trunk, so the tangent is refreshed only when the measured contraction
-//! `‖r_{k+1}‖ / ‖r_k‖` exceeds [`ChordSettings::max_contraction`] or a step increases the
-//! residual. The stopping test is the plain Newton solver's (relative residual ≤
-//! [`NewtonSettings::rtol`]), so a chord solution is as accurate as a Newton one.
+//! At a point `u`, from the walk's predictor, the local corrector of the static solver
+//! ([`Corrector`]) takes chord steps `q ← q − K_f⁻¹ r(q; u)` with the factor `K_f` of an
+//! earlier point (Anderson-mixed, a residual and a back-solve each), then, while they do not
+//! converge, Newton steps without a line search, each followed by chord steps with its fresh
+//! factor ([`Corrector::newton`]), at most [`ChordSettings::max_refreshes`] of them. The
+//! stopping test is the static solver's (relative residual ≤ [`NewtonSettings::rtol`]), so a
+//! chord solution is as accurate as a Newton one.
 //!
-//! When the chord iteration fails (no decrease with a fresh tangent, an inverted element, an
-//! indefinite tangent, too many iterations), the point is solved by [`StaticSolver::solve`] from
-//! the walk's previous equilibrium, which itself falls back to load stepping from rest.
+//! When that fails (Newton stalls, an inverted element, no tangent factorizes), the point is
+//! solved by [`StaticSolver::solve`] from the walk's previous equilibrium, which itself falls
+//! back to load stepping from rest.
 
 use crate::error::Result;
-use crate::fem::model::{ModelScratch, norm};
 use crate::statics::Model;
-use crate::statics::linear::SparseCholesky;
+use crate::statics::corrector::{ChordRule, Corrector, CorrectorCounters, Progress};
 use crate::statics::{NewtonSettings, Start, StaticSolver};
 use serde::Serialize;
 
@@ -27,49 +23,23 @@ use serde::Serialize;
 /// [`ChordSolver::solve`]).
 const FAR_STEP: f64 = 0.25;
 
-/// Settings of the chord iteration (documented defaults in [`Default`]).
+/// Settings of the walk's corrector (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ChordSettings {
-    /// Keep the factor whatever the cost estimate while one iteration reduces the residual
-    /// (in the `K_f⁻¹` norm) at least by this factor. Default 0.25.
-    pub max_contraction: f64,
-    /// Cost of a tangent refresh (assembly + factorization) in chord iterations (residual +
-    /// triangular solves): with a poorer contraction θ the factor is refreshed when the
-    /// iterations still needed, `ln(rel / rtol) / ln(1/θ)`, exceed it. A fixed number (not a
-    /// timing) so that the work, and so the output, is reproducible. Default 10 (measured on
-    /// the default trunk: assembly 5.7 ms + Cholesky 2.8 ms vs residual 0.41 ms + solve
-    /// 0.3 ms, about 12).
-    pub refresh_cost: f64,
-    /// Chord iterations allowed per point before falling back to Newton. Default 25.
-    pub max_iterations: usize,
-    /// Tangent refreshes allowed per point before falling back to Newton. Default 4.
+    /// Newton steps (tangent refreshes) allowed per point after the chord steps with the last
+    /// point's factor, before falling back to the static solver. Default 4.
     pub max_refreshes: usize,
 }
 
 impl Default for ChordSettings {
     fn default() -> Self {
-        ChordSettings {
-            max_contraction: 0.25,
-            refresh_cost: 10.0,
-            max_iterations: 25,
-            max_refreshes: 4,
-        }
+        ChordSettings { max_refreshes: 4 }
     }
 }
 
 impl ChordSettings {
-    /// Check the settings.
+    /// Check the settings (every value is valid today).
     pub fn validate(&self) -> Result<()> {
-        if !(self.max_contraction > 0.0 && self.max_contraction < 1.0) {
-            return Err(crate::Error::Usage(
-                "chord settings: max_contraction must be in (0, 1)".into(),
-            ));
-        }
-        if self.max_iterations == 0 {
-            return Err(crate::Error::Usage(
-                "chord settings: max_iterations must be at least 1".into(),
-            ));
-        }
         Ok(())
     }
 }
@@ -144,45 +114,34 @@ pub struct PointOutcome {
     pub residual: f64,
 }
 
-/// Per-thread solver: a chord factorization, buffers and the fallback Newton solver.
+/// Per-thread solver: the local corrector (its factor carried from point to point) and the
+/// fallback static solver.
 #[derive(Debug)]
 pub struct ChordSolver {
     newton: NewtonSettings,
     settings: ChordSettings,
-    chol: SparseCholesky,
-    have_factor: bool,
-    k: Vec<f64>,
-    r: Vec<f64>,
-    dq: Vec<f64>,
-    trial: Vec<f64>,
-    scratch: ModelScratch,
+    corr: Corrector,
     fallback: StaticSolver,
     /// Work done so far.
     pub counters: SolveCounters,
 }
 
 impl ChordSolver {
-    /// Prepare a solver for `model` (two symbolic analyses: the chord's and the fallback's).
+    /// Prepare a solver for `model` (two numeric factors, the corrector's and the fallback's;
+    /// one symbolic analysis, the model's).
     pub fn new(model: &Model, newton: NewtonSettings, settings: ChordSettings) -> Result<Self> {
         settings.validate()?;
-        let n = model.n_free;
         Ok(ChordSolver {
             fallback: StaticSolver::new(model, newton.clone())?,
+            corr: Corrector::new(model)?,
             newton,
             settings,
-            chol: model.cholesky()?,
-            have_factor: false,
-            k: vec![0.0; model.pattern.nnz()],
-            r: vec![0.0; n],
-            dq: vec![0.0; n],
-            trial: vec![0.0; n],
-            scratch: ModelScratch::default(),
             counters: SolveCounters::default(),
         })
     }
 
     /// Solve equilibrium at tensions `u` (N). On entry `q` (n_free,) holds the predictor; on
-    /// exit the solution (unchanged when the point failed). `previous` is the walk's last
+    /// exit the solution (some iterate when the point failed). `previous` is the walk's last
     /// equilibrium `(q, u)`, the fallback's warm start; None solves from rest directly, and
     /// so does a model with a coarser level ([`Model::set_coarse`]) when some tension is more
     /// than a quarter of its range away from `previous`.
@@ -194,7 +153,7 @@ impl ChordSolver {
         previous: Option<(&[f64], &[f64])>,
     ) -> PointOutcome {
         if previous.is_some() {
-            match self.chord(model, u, q) {
+            match self.walk(model, u, q) {
                 Ok(out) => return out,
                 Err(iters) => {
                     self.counters.iterations += iters;
@@ -258,133 +217,52 @@ impl ChordSolver {
         }
     }
 
-    /// Residual at `q` into `self.r`, optionally with the tangent into `self.k`: (‖r‖, relative).
-    fn evaluate(
-        &mut self,
-        model: &Model,
-        q: &[f64],
-        u: &[f64],
-        tangent: bool,
-    ) -> Option<(f64, f64)> {
-        let k = if tangent {
-            self.counters.tangent_assemblies += 1;
-            Some(self.k.as_mut_slice())
-        } else {
-            self.counters.residual_assemblies += 1;
-            None
-        };
-        let scale = model
-            .assemble_into(q, u, 1.0, &mut self.r, k, &mut self.scratch)
-            .ok()?;
-        let rn = norm(&self.r);
-        let rel = if rn == 0.0 {
-            0.0
-        } else {
-            rn / scale.max(f64::MIN_POSITIVE)
-        };
-        rel.is_finite().then_some((rn, rel))
-    }
-
-    /// Tangent at `q` (residual refreshed too) and its factorization. False when the tangent
-    /// is not positive definite or the state is invalid.
-    fn refresh(&mut self, model: &Model, q: &[f64], u: &[f64]) -> Option<(f64, f64)> {
-        let res = self.evaluate(model, q, u, true)?;
-        self.counters.factorizations += 1;
-        self.have_factor = self.chol.factorize(&self.k);
-        self.have_factor.then_some(res)
-    }
-
-    /// `dq = −K_f⁻¹ r` from `self.r` into `self.dq`; returns `η = sqrt(rᵀ K_f⁻¹ r)`, the
-    /// residual in the norm in which the chord iteration contracts monotonically (its
-    /// iteration matrix `I − K K_f⁻¹` is self-adjoint there), or None without a factor.
-    fn step(&mut self) -> Option<f64> {
-        for (d, r) in self.dq.iter_mut().zip(&self.r) {
-            *d = -r;
-        }
-        self.chol.solve_in_place(&mut self.dq).ok()?;
-        let rr: f64 = self.dq.iter().zip(&self.r).map(|(d, r)| -d * r).sum();
-        (rr.is_finite()).then(|| rr.max(0.0).sqrt())
-    }
-
-    /// The chord iteration. Ok: converged (q updated). Err(iterations): give up; q is left at
-    /// some iterate, which the caller does not use.
-    fn chord(
+    /// The corrector from the predictor in `q`: chord steps with the factor at hand, then
+    /// Newton steps. Ok: converged (q updated). Err(linear solves): give up.
+    fn walk(
         &mut self,
         model: &Model,
         u: &[f64],
         q: &mut [f64],
     ) -> std::result::Result<PointOutcome, usize> {
         let rtol = self.newton.rtol;
-        let rho = self.settings.max_contraction;
-        let mut iters = 0usize;
-        let mut refreshes = 0usize;
-        let Some((_, mut rel)) = self.evaluate(model, q, u, false) else {
-            return Err(0);
+        let rule = ChordRule::at(rtol);
+        let c0 = self.corr.counters;
+        let mut solved = match self.corr.chord(model, q, u, 1.0, None, rule) {
+            Ok(Progress::Converged(r)) => Some(r),
+            Ok(_) => None,
+            Err(_) => return Err(self.count(c0)),
         };
-        // Whether the factor was formed at the current iterate (then a failed step is final).
-        let mut fresh = false;
-        let mut eta = if self.have_factor { self.step() } else { None };
-        loop {
-            if rel <= rtol {
-                self.counters.iterations += iters;
-                return Ok(PointOutcome {
-                    kind: SolveKind::Chord,
-                    iterations: iters,
-                    residual: rel,
-                });
-            }
-            if iters >= self.settings.max_iterations || crate::stop::requested() {
-                return Err(iters);
-            }
-            let Some(eta0) = eta else {
-                // No usable factor at this iterate: form the tangent here.
-                if fresh || refreshes >= self.settings.max_refreshes {
-                    return Err(iters);
-                }
-                refreshes += 1;
-                let Some((_, r1)) = self.refresh(model, q, u) else {
-                    return Err(iters);
-                };
-                rel = r1;
-                fresh = true;
-                eta = self.step();
-                continue;
+        if solved.is_none() {
+            solved = match self
+                .corr
+                .newton(model, q, u, rtol, self.settings.max_refreshes, rule)
+            {
+                Ok(c) => c.map(|c| c.residual),
+                Err(_) => None,
             };
-            for ((t, qi), d) in self.trial.iter_mut().zip(q.iter()).zip(&self.dq) {
-                *t = qi + d;
-            }
-            iters += 1;
-            let trial = std::mem::take(&mut self.trial);
-            let next = self.evaluate(model, &trial, u, false);
-            self.trial = trial;
-            let Some((_, rel1)) = next else {
-                // Invalid state (an inverted element): retry from q with a fresh tangent.
-                eta = None;
-                continue;
-            };
-            if rel1 <= rtol {
-                q.copy_from_slice(&self.trial);
-                rel = rel1;
-                continue;
-            }
-            let eta1 = self.step();
-            if let Some(e1) = eta1.filter(|&e1| e1 < eta0) {
-                q.copy_from_slice(&self.trial);
-                rel = rel1;
-                fresh = false;
-                eta = Some(e1);
-                // Keep the factor while the iterations still needed at the measured
-                // contraction θ cost less than a refresh; else refresh it at q.
-                let theta = e1 / eta0;
-                let needed = (rel1 / rtol).ln() / (1.0 / theta).ln();
-                if theta > rho && needed > self.settings.refresh_cost {
-                    eta = None;
-                }
-            } else {
-                // No decrease: reject the step and refresh at q (self.r and self.dq hold the
-                // rejected trial's values; the refresh recomputes them at q).
-                eta = None;
-            }
         }
+        let iterations = self.count(c0);
+        match solved {
+            Some(residual) => {
+                self.counters.iterations += iterations;
+                Ok(PointOutcome {
+                    kind: SolveKind::Chord,
+                    iterations,
+                    residual,
+                })
+            }
+            None => Err(iterations),
+        }
+    }
+
+    /// The corrector's work since `c0` added to the counters (its linear solves, the chord
+    /// and Newton steps, are returned and left to the caller).
+    fn count(&mut self, c0: CorrectorCounters) -> usize {
+        let c = self.corr.counters;
+        self.counters.factorizations += c.factorizations - c0.factorizations;
+        self.counters.residual_assemblies += c.residuals - c0.residuals;
+        self.counters.tangent_assemblies += c.tangents - c0.tangents;
+        (c.chord_steps - c0.chord_steps) + (c.newton_steps - c0.newton_steps)
     }
 }

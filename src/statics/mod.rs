@@ -4,6 +4,7 @@
 
 pub mod anderson;
 pub mod coarse;
+pub mod corrector;
 pub mod linear;
 pub mod model;
 pub mod newton;

@@ -17,8 +17,7 @@
 //! that solution carried over to its own nodes ([`crate::statics::coarse`]); if that fails, the
 //! solve goes on from rest as without one.
 
-use super::anderson::{self, Anderson};
-use super::linear::SparseCholesky;
+use super::corrector::{ChordRule, Corrector, Progress, relative};
 use super::model::Model;
 use crate::error::{Error, Result};
 use crate::fem::model::{Assembled, ModelScratch, norm};
@@ -44,8 +43,6 @@ const ROUND_OFF: f64 = 1e-11;
 const FLOOR_STEP: f64 = 1e3 * f64::EPSILON;
 /// See [`FLOOR_STEP`].
 const FLOOR_RESIDUAL: f64 = 1e-6;
-/// Most chord steps after one factorization.
-const MAX_CHORD_STEPS: usize = 20;
 
 /// Settings of the equilibrium solver (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -186,7 +183,8 @@ pub struct Equilibrium {
 pub struct StaticSolver {
     /// Settings.
     pub settings: NewtonSettings,
-    chol: SparseCholesky,
+    /// The factorization workspace and the chord steps after a full Newton step.
+    corr: Corrector,
     r: Vec<f64>,
     k: Vec<f64>,
     kshift: Vec<f64>,
@@ -198,7 +196,6 @@ pub struct StaticSolver {
     chord_steps: usize,
     projected_steps: usize,
     inversion_limited: usize,
-    mix: Anderson,
     /// The solver of the model's coarser level, if it has one.
     coarse: Option<Box<StaticSolver>>,
 }
@@ -247,7 +244,7 @@ impl StaticSolver {
         };
         Ok(StaticSolver {
             settings,
-            chol: model.cholesky()?,
+            corr: Corrector::new(model)?,
             r: vec![0.0; n],
             k: vec![0.0; model.pattern.nnz()],
             kshift: vec![0.0; model.pattern.nnz()],
@@ -259,14 +256,13 @@ impl StaticSolver {
             chord_steps: 0,
             projected_steps: 0,
             inversion_limited: 0,
-            mix: Anderson::new(n, anderson::DEPTH),
             coarse,
         })
     }
 
     /// Total numeric factorizations done by this solver so far.
     pub fn factorizations(&self) -> usize {
-        self.chol.factorizations
+        self.corr.factorizations()
     }
 
     /// Solve equilibrium at tensions `u` (N) under the full dead load.
@@ -281,7 +277,7 @@ impl StaticSolver {
         if let Some(bad) = u.iter().position(|x| !x.is_finite()) {
             return Err(Error::Usage(format!("tension {} is not finite", bad + 1)));
         }
-        let f0 = self.chol.factorizations;
+        let f0 = self.corr.factorizations();
         let c0 = self.chord_steps;
         let (p0, i0) = (self.projected_steps, self.inversion_limited);
         let target = Loads {
@@ -307,7 +303,7 @@ impl StaticSolver {
                             iterations: total_iters,
                             residual,
                             load_steps: steps,
-                            factorizations: self.chol.factorizations - f0,
+                            factorizations: self.corr.factorizations() - f0,
                             chord_steps: self.chord_steps - c0,
                             projected_steps: self.projected_steps - p0,
                             inversion_limited_steps: self.inversion_limited - i0,
@@ -330,7 +326,7 @@ impl StaticSolver {
                 iterations: total_iters,
                 residual,
                 load_steps: 1,
-                factorizations: self.chol.factorizations - f0,
+                factorizations: self.corr.factorizations() - f0,
                 chord_steps: self.chord_steps - c0,
                 projected_steps: self.projected_steps - p0,
                 inversion_limited_steps: self.inversion_limited - i0,
@@ -352,7 +348,7 @@ impl StaticSolver {
             iterations: total_iters,
             residual,
             load_steps: steps,
-            factorizations: self.chol.factorizations - f0,
+            factorizations: self.corr.factorizations() - f0,
             chord_steps: self.chord_steps - c0,
             projected_steps: self.projected_steps - p0,
             inversion_limited_steps: self.inversion_limited - i0,
@@ -578,7 +574,7 @@ impl StaticSolver {
             let factorized = match st.tangent {
                 TangentMode::Shifted => self.factorize_shifted_values(model, Which::Exact),
                 TangentMode::Hybrid => {
-                    self.chol.factorize(&self.k) || {
+                    self.corr.factorize_values(&self.k) || {
                         // Indefinite: the projected tangent (a second assembly) instead of a
                         // shift.
                         if let Err(e) = model.assemble_projected_into(
@@ -604,7 +600,7 @@ impl StaticSolver {
                     if local && assembled.projected_points == 0 {
                         // The projected tangent is the exact one.
                         self.factorize_shifted_values(model, Which::Projected)
-                    } else if local && self.chol.factorize(&self.k) {
+                    } else if local && self.corr.factorize_values(&self.k) {
                         true
                     } else {
                         if assembled.projected_points > 0 {
@@ -624,7 +620,7 @@ impl StaticSolver {
             for (d, r) in self.dq.iter_mut().zip(&self.r) {
                 *d = -r;
             }
-            self.chol.solve_in_place(&mut self.dq)?;
+            self.corr.factor().solve_in_place(&mut self.dq)?;
             let dq_max = self.dq.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             if dq_max <= floor_step && residual <= FLOOR_RESIDUAL {
                 log::debug!(
@@ -757,12 +753,10 @@ impl StaticSolver {
     }
 
     /// Chord steps from `q` (just reached by a full Newton step from a point of relative
-    /// residual `before`) with the factor of that step, accelerated by Anderson mixing
-    /// ([`Anderson`]): a residual and a back-solve each, no assembly of the tangent and no
-    /// factorization. Taken only in the local phase of Newton's method (the Newton step cut
-    /// the residual at least tenfold), at most 20, and three in a row without a new smallest
-    /// residual end them; `q` is left at the iterate of the smallest residual. Returns the
-    /// residual when converged.
+    /// residual `before`) with the factor of that step ([`Corrector::chord`]), taken only in
+    /// the local phase of Newton's method (the Newton step cut the residual at least tenfold);
+    /// `q` is left at the iterate of the smallest residual. Returns the residual when
+    /// converged.
     fn chord_steps(
         &mut self,
         model: &Model,
@@ -771,8 +765,7 @@ impl StaticSolver {
         before: f64,
     ) -> Result<Option<f64>> {
         let rtol = self.settings.rtol;
-        let Some(rel) = relative_residual_into(model, q, loads, &mut self.r, &mut self.scratch)
-        else {
+        let Some(rel) = self.corr.residual(model, q, &loads.u, loads.ext, false)? else {
             return Ok(None);
         };
         if rel <= rtol {
@@ -781,38 +774,20 @@ impl StaticSolver {
         if rel > CHORD_CONTRACTION * before {
             return Ok(None);
         }
-        self.mix.reset();
-        self.trial.copy_from_slice(q);
-        let mut best = rel;
-        let mut since_best = 0;
-        for _ in 0..MAX_CHORD_STEPS {
-            for (d, r) in self.dq.iter_mut().zip(&self.r) {
-                *d = -r;
-            }
-            self.chol.approximate_solve(&mut self.dq)?;
-            self.mix.step(&mut self.trial, &self.dq);
-            self.chord_steps += 1;
-            let Some(next) =
-                relative_residual_into(model, &self.trial, loads, &mut self.r, &mut self.scratch)
-            else {
-                break;
-            };
-            log::trace!("chord step: relative residual {next:.3e}");
-            if next < best {
-                best = next;
-                q.copy_from_slice(&self.trial);
-                since_best = 0;
-                if next <= rtol {
-                    return Ok(Some(next));
-                }
-            } else {
-                since_best += 1;
-                if since_best == anderson::STALL {
-                    break;
-                }
-            }
-        }
-        Ok(None)
+        let c0 = self.corr.counters.chord_steps;
+        let progress = self.corr.chord(
+            model,
+            q,
+            &loads.u,
+            loads.ext,
+            Some(rel),
+            ChordRule::at(rtol),
+        );
+        self.chord_steps += self.corr.counters.chord_steps - c0;
+        Ok(match progress? {
+            Progress::Converged(r) => Some(r),
+            Progress::Improved(_) | Progress::Worse => None,
+        })
     }
 
     /// Factorize the exact (`self.k`) or the projected (`self.kproj`) tangent, shifting its
@@ -823,7 +798,7 @@ impl StaticSolver {
             Which::Exact => &self.k,
             Which::Projected => &self.kproj,
         };
-        if self.chol.factorize(k) {
+        if self.corr.factorize_values(k) {
             return true;
         }
         let diag = &model.pattern.diag;
@@ -838,7 +813,7 @@ impl StaticSolver {
             for &s in diag {
                 self.kshift[s] += tau * k[s].abs().max(1e-6 * dmax);
             }
-            if self.chol.factorize(&self.kshift) {
+            if self.corr.factorize_values(&self.kshift) {
                 log::debug!("indefinite tangent: factorized with diagonal shift {tau:.1e}");
                 return true;
             }
@@ -885,26 +860,4 @@ fn collapsed_segment(model: &Model, q: &[f64]) -> Option<String> {
             )
         })
     })
-}
-
-fn relative_residual_into(
-    model: &Model,
-    q: &[f64],
-    loads: &Loads,
-    r: &mut [f64],
-    scratch: &mut ModelScratch,
-) -> Option<f64> {
-    let scale = model
-        .assemble_into(q, &loads.u, loads.ext, r, None, scratch)
-        .ok()?;
-    let rel = relative(norm(r), scale);
-    rel.is_finite().then_some(rel)
-}
-
-fn relative(rnorm: f64, scale: f64) -> f64 {
-    if rnorm == 0.0 {
-        0.0
-    } else {
-        rnorm / scale.max(f64::MIN_POSITIVE)
-    }
 }

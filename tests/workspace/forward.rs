@@ -120,7 +120,7 @@ fn failed_points_are_recorded_not_dropped() {
     newton.max_iterations = 1;
     newton.max_load_steps = 1;
     let mut s = ForwardSettings::new(TensionSet::Grid { n_d: 3 }, newton);
-    s.chord.max_iterations = 1;
+    s.chord.max_refreshes = 0;
     let run = run_forward(Some(&sc), &model, &s).unwrap();
     assert_eq!(run.points.len(), 27);
     let failed: Vec<_> = run.points.iter().filter(|p| !p.converged).collect();

@@ -29,10 +29,9 @@ use std::sync::Arc;
 
 use crate::error::{Error, Result};
 use crate::fem::hessian::HessianScratch;
-use crate::fem::model::{ModelScratch, norm};
+use crate::fem::model::ModelScratch;
 use crate::statics::Model;
-use crate::statics::anderson::{self, Anderson};
-use crate::statics::linear::SparseCholesky;
+use crate::statics::corrector::{ChordRule, Corrector, CorrectorCounters, Progress};
 use crate::statics::{Equilibrium, NewtonSettings, Start, StaticSolver};
 
 /// Work counters of a [`ReducedEvaluator`].
@@ -72,13 +71,6 @@ pub struct EvalCounters {
     pub projected: usize,
 }
 
-/// Anderson mixing of the trials' chord iterations ([`anderson::DEPTH`] differences kept):
-/// iterations at most. Measured on the 3-tendon trunk's first great circle (one thread):
-/// depth 6 and 20 iterations, 274 factorizations and 33.3 s against 394 and 41.1 s with plain
-/// chord steps; depth 4 / 15 and 8 / 30 within 2 % of that. With the mixing also after each
-/// trial Newton step: 181 factorizations, 28.7 s.
-const ANDERSON_ITERATIONS: usize = 20;
-
 /// Earlier base points kept for the curved predictor.
 const HISTORY: usize = 8;
 /// Tension distance (in tension-range units) beyond which a fallback solve starts from rest
@@ -88,16 +80,6 @@ const FAR_FALLBACK: f64 = 0.15;
 /// A predictor candidate: weighted corrections added to the linear predictor, and whether it
 /// is the second-order Taylor one.
 type Candidate<'a> = (Vec<(f64, &'a [f64])>, bool);
-
-/// How the chord iterations of a trial ended.
-enum ChordOutcome {
-    Converged,
-    /// Not converged, but the residual fell: Newton continues from the last iterate.
-    Improved,
-    /// The residual did not fall (or the iterate became invalid): Newton restarts from the
-    /// predictor.
-    Worse,
-}
 
 /// A known equilibrium `(u, q)` (a seed of the sweep) that trial points far from the base may
 /// start from.
@@ -115,9 +97,9 @@ pub struct ReducedEvaluator<'m> {
     model: &'m Model,
     rtol: f64,
     max_newton: usize,
-    max_chord: usize,
-    chol: SparseCholesky,
-    mix: Anderson,
+    // The local corrector: its factor is the base point's while `factored`, its tangent the
+    // base point's while `kv_base`.
+    corr: Corrector,
     fallback: StaticSolver,
     selection: Vec<(usize, usize, f64)>,
     // Known equilibria the safeguarded solver may start from, and the tension range per
@@ -130,9 +112,9 @@ pub struct ReducedEvaluator<'m> {
     u: Vec<f64>,
     q: Vec<f64>,
     have_base: bool,
-    // `kv` holds K(q_base) (assembled, maybe not factorized).
+    // The corrector's tangent is K(q_base) (assembled, maybe not factorized).
     kv_base: bool,
-    // `chol` holds the factor of K(q_base).
+    // The corrector's factor is that of K(q_base).
     factored: bool,
     // `s` holds dq/du at the base.
     sens: bool,
@@ -143,16 +125,12 @@ pub struct ReducedEvaluator<'m> {
     u_trial: Vec<f64>,
     q_trial: Vec<f64>,
     q_pred: Vec<f64>,
-    q_best: Vec<f64>,
     trial_ok: bool,
     trial_kv: bool,
     trial_residual: f64,
     base_residual: f64,
     // Work vectors.
     r: Vec<f64>,
-    kv: Vec<f64>,
-    // The projected tangent of a trial whose exact tangent is indefinite.
-    kproj: Vec<f64>,
     g: Vec<f64>,
     mu: Vec<f64>,
     tmp: Vec<f64>,
@@ -196,9 +174,7 @@ impl<'m> ReducedEvaluator<'m> {
             model,
             rtol: newton.rtol,
             max_newton: 6,
-            max_chord: 10,
-            mix: Anderson::new(model.n_free, anderson::DEPTH),
-            chol: model.cholesky()?,
+            corr: Corrector::new(model)?,
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
             anchors: Arc::new(Vec::new()),
@@ -226,14 +202,11 @@ impl<'m> ReducedEvaluator<'m> {
             u_trial: vec![0.0; nu],
             q_trial: vec![0.0; n],
             q_pred: vec![0.0; n],
-            q_best: vec![0.0; n],
             trial_ok: false,
             trial_kv: false,
             trial_residual: f64::NAN,
             base_residual: f64::NAN,
             r: vec![0.0; n],
-            kv: vec![0.0; model.pattern.nnz()],
-            kproj: vec![0.0; model.pattern.nnz()],
             g: vec![0.0; n],
             mu: vec![0.0; n],
             tmp: vec![0.0; n],
@@ -399,16 +372,9 @@ impl<'m> ReducedEvaluator<'m> {
         }
         // Chord steps with the base factor first (cheap when the predictor is close), then
         // Newton from wherever they stopped, restarting from the predictor if they diverged.
-        if self.factored {
-            self.q_pred.copy_from_slice(&self.q_trial);
-            match self.mixed_chord_trial()? {
-                ChordOutcome::Converged => {
-                    self.trial_ok = true;
-                    return Ok(true);
-                }
-                ChordOutcome::Improved => {}
-                ChordOutcome::Worse => self.q_trial.copy_from_slice(&self.q_pred),
-            }
+        if self.factored && self.chord_trial()? {
+            self.trial_ok = true;
+            return Ok(true);
         }
         if self.newton_trial()? {
             self.trial_ok = true;
@@ -552,7 +518,10 @@ impl<'m> ReducedEvaluator<'m> {
         if on_line.is_empty() && quadratic.is_none() {
             return Ok(());
         }
-        let Some(r_linear) = self.trial_residual_at(false)? else {
+        let Some(r_linear) =
+            self.corr
+                .residual(self.model, &self.q_trial, &self.u_trial, 1.0, false)?
+        else {
             return Ok(());
         };
         // Each candidate: weighted corrections added to the linear predictor, and whether it
@@ -597,7 +566,9 @@ impl<'m> ReducedEvaluator<'m> {
                     *qj += w * ej;
                 }
             }
-            if let Some(r) = self.trial_residual_at(false)?
+            if let Some(r) =
+                self.corr
+                    .residual(self.model, &self.q_trial, &self.u_trial, 1.0, false)?
                 && r < best.0
             {
                 best = (r, Some((self.q_trial.clone(), *taylor)));
@@ -658,7 +629,7 @@ impl<'m> ReducedEvaluator<'m> {
         for bi in b.iter_mut() {
             *bi *= -0.5;
         }
-        self.chol.approximate_solve(&mut b)?;
+        self.corr.factor().approximate_solve(&mut b)?;
         Ok(b.iter().all(|v| v.is_finite()).then_some(b))
     }
 
@@ -685,7 +656,7 @@ impl<'m> ReducedEvaluator<'m> {
             }
             // (No usable factor: the midpoint converged before Newton factorized anything
             // after a failed factorization. Leave the step to the fallback.)
-            if self.chol.solve_in_place(&mut self.tmp).is_err() {
+            if self.corr.factor().solve_in_place(&mut self.tmp).is_err() {
                 return Ok(false);
             }
             let du = u[k] - u_mid[k];
@@ -695,14 +666,9 @@ impl<'m> ReducedEvaluator<'m> {
         }
         self.u_trial.copy_from_slice(u);
         self.q_trial.copy_from_slice(&q_next);
-        self.q_pred.copy_from_slice(&q_next);
-        match self.chord_trial()? {
-            ChordOutcome::Converged => {
-                self.counters.halves_won += 1;
-                return Ok(true);
-            }
-            ChordOutcome::Improved => {}
-            ChordOutcome::Worse => self.q_trial.copy_from_slice(&self.q_pred),
+        if self.chord_trial()? {
+            self.counters.halves_won += 1;
+            return Ok(true);
         }
         let ok = self.newton_trial()?;
         if ok {
@@ -711,209 +677,65 @@ impl<'m> ReducedEvaluator<'m> {
         Ok(ok)
     }
 
-    /// Chord iterations with the base point's factor (residual assemblies and back-solves
-    /// only), while they contract fast; true when converged.
-    fn chord_trial(&mut self) -> Result<ChordOutcome> {
-        let mut prev = f64::INFINITY;
-        let mut first = f64::INFINITY;
-        let mut outcome = ChordOutcome::Worse;
-        for _ in 0..self.max_chord {
-            let Some(rel) = self.trial_residual_at(false)? else {
-                return Ok(ChordOutcome::Worse);
-            };
-            // Chord steps are cheap: go a thousand times below the tolerance (derivatives and
-            // φ at the point are then as accurate as after Newton's quadratic last step),
-            // but accept the tolerance where round-off stops the contraction.
-            if rel <= 1e-3 * self.rtol || (rel <= self.rtol && rel > 0.25 * prev) {
-                self.trial_residual = rel;
-                self.trial_kv = false;
-                return Ok(ChordOutcome::Converged);
-            }
-            if first.is_infinite() {
-                first = rel;
-            } else if rel < first {
-                outcome = ChordOutcome::Improved;
-            } else {
-                return Ok(ChordOutcome::Worse);
-            }
-            // Contraction slower than 1/4 per step: hand over to Newton from here.
-            if rel > 0.25 * prev {
-                return Ok(outcome);
-            }
-            prev = rel;
-            self.counters.chord_iterations += 1;
-            self.correct_trial()?;
-        }
-        Ok(outcome)
+    /// The corrector's work since `c0`, added to the counters; true when it factorized (the
+    /// workspace no longer holds the base point's factor).
+    fn sync(&mut self, c0: CorrectorCounters) -> bool {
+        let c = self.corr.counters;
+        self.counters.factorizations += c.factorizations - c0.factorizations;
+        self.counters.newton_iterations += c.newton_steps - c0.newton_steps;
+        self.counters.chord_iterations += c.chord_steps - c0.chord_steps;
+        self.counters.projected += c.projected - c0.projected;
+        c.factorizations != c0.factorizations
     }
 
-    /// Chord iterations with the factor in `chol`, accelerated by Anderson mixing
-    /// ([`Anderson`]): a residual and a back-solve each, while they make progress (at most
-    /// 20, and 3 in a row without a new smallest residual end them). Converged a thousand
-    /// times below the tolerance, or within it where progress stops (round-off); else
-    /// `q_trial` is left at the iterate of the smallest residual when it beat the start
-    /// (`Improved`).
-    fn mixed_chord_trial(&mut self) -> Result<ChordOutcome> {
-        self.mix.reset();
-        let (mut first, mut best) = (f64::INFINITY, f64::INFINITY);
-        let mut since_best = 0;
-        for _ in 0..ANDERSON_ITERATIONS {
-            let Some(rel) = self.trial_residual_at(false)? else {
-                break;
-            };
-            // Converged a thousand times below the tolerance, as in `chord_trial`; within the
-            // tolerance only where progress stops (after the loop).
-            if rel <= 1e-3 * self.rtol {
-                self.trial_residual = rel;
-                self.trial_kv = false;
-                return Ok(ChordOutcome::Converged);
-            }
-            if first.is_infinite() {
-                first = rel;
-            }
-            if rel < best {
-                best = rel;
-                self.q_best.copy_from_slice(&self.q_trial);
-                since_best = 0;
-            } else {
-                // Mixed iterates do not fall monotonically (see `anderson::STALL`).
-                since_best += 1;
-                if since_best == anderson::STALL {
-                    break;
-                }
-            }
-            for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
-                *d = -ri;
-            }
-            self.chol.approximate_solve(&mut self.tmp)?;
-            self.mix.step(&mut self.q_trial, &self.tmp);
-            self.counters.chord_iterations += 1;
-        }
-        if best < first || best <= self.rtol {
-            self.q_trial.copy_from_slice(&self.q_best);
-        }
-        if best <= self.rtol {
-            self.trial_residual = best;
-            self.trial_kv = false;
-            Ok(ChordOutcome::Converged)
-        } else if best < first {
-            Ok(ChordOutcome::Improved)
-        } else {
-            Ok(ChordOutcome::Worse)
-        }
-    }
-
-    /// The residual at the trial point into `r` (with `tangent`, K into `kv` too): its
-    /// relative norm, or None at an invalid point (inverted elements, non-finite values).
-    fn trial_residual_at(&mut self, tangent: bool) -> Result<Option<f64>> {
-        let kv = if tangent {
-            Some(&mut self.kv[..])
-        } else {
-            None
-        };
-        let scale = match self.model.assemble_into(
-            &self.q_trial,
+    /// Chord steps from `q_trial` with the factor at hand ([`Corrector::chord`], the ray
+    /// solvers' rule [`ChordRule::below`]); true when converged.
+    fn chord_trial(&mut self) -> Result<bool> {
+        let c0 = self.corr.counters;
+        let progress = self.corr.chord(
+            self.model,
+            &mut self.q_trial,
             &self.u_trial,
             1.0,
-            &mut self.r,
-            kv,
-            &mut self.scratch,
-        ) {
-            Ok(s) => s,
-            Err(Error::InvalidState { .. }) => return Ok(None),
-            Err(e) => return Err(e),
-        };
-        let rn = norm(&self.r);
-        let rel = if rn == 0.0 {
-            0.0
-        } else {
-            rn / scale.max(f64::MIN_POSITIVE)
-        };
-        Ok(rel.is_finite().then_some(rel))
-    }
-
-    /// Where the exact tangent at the trial point is indefinite: factorize the tangent with
-    /// each quadrature point's material tangent projected onto the positive semidefinite
-    /// matrices (as the static solver's hybrid mode does), the tendons' terms kept exact.
-    /// Its step is a descent direction of the energy; the caller's stall rule still ends a
-    /// slow trial. False when that one does not factorize either. Measured on the soft SOFA
-    /// trunk's 12 × 3 sweep: 52 of the 64 trials that fell back to the static solver had met
-    /// an indefinite tangent; with the projected one 33 fall back, 917 factorizations instead
-    /// of 1047, the same boundary (within 8e-11 m).
-    fn factorize_projected(&mut self) -> Result<bool> {
-        match self.model.assemble_projected_into(
-            &self.q_trial,
-            &self.u_trial,
-            1.0,
-            &mut self.r,
             None,
-            &mut self.kproj,
-            &mut self.scratch,
-        ) {
-            Ok(_) => {}
-            Err(Error::InvalidState { .. }) => return Ok(false),
-            Err(e) => return Err(e),
+            ChordRule::below(self.rtol),
+        );
+        self.sync(c0);
+        match progress? {
+            Progress::Converged(r) => {
+                self.trial_residual = r;
+                self.trial_kv = false;
+                Ok(true)
+            }
+            Progress::Improved(_) | Progress::Worse => Ok(false),
         }
-        self.counters.factorizations += 1;
-        self.counters.projected += 1;
-        Ok(self.chol.factorize(&self.kproj))
     }
 
-    /// `q_trial -= F⁻¹ r` with the factor `F` in `chol` and the residual in `r`.
-    fn correct_trial(&mut self) -> Result<()> {
-        for (d, ri) in self.tmp.iter_mut().zip(&self.r) {
-            *d = -ri;
-        }
-        self.chol.solve_in_place(&mut self.tmp)?;
-        for (qi, d) in self.q_trial.iter_mut().zip(&self.tmp) {
-            *qi += d;
-        }
-        Ok(())
-    }
-
-    /// Newton from `q_trial`, each factorization followed by mixed chord iterations with it
-    /// ([`mixed_chord_trial`](Self::mixed_chord_trial)); true when converged.
+    /// Newton from `q_trial` without a line search, each factorization followed by chord
+    /// steps with it ([`Corrector::newton`]); true when converged.
     fn newton_trial(&mut self) -> Result<bool> {
-        let mut prev = f64::INFINITY;
-        // `kv` is about to be overwritten with trial tangents.
+        // The corrector's tangent is about to be overwritten with trial tangents.
         self.kv_base = false;
-        for it in 0..=self.max_newton {
-            crate::stop::check()?;
-            let Some(rel) = self.trial_residual_at(true)? else {
-                log::trace!("Newton from the predictor: invalid point at iteration {it}");
-                return Ok(false);
-            };
-            if rel <= self.rtol {
-                self.trial_residual = rel;
-                self.trial_kv = true;
-                return Ok(true);
-            }
-            // Newton converges quadratically from a good predictor: give up on a slow start.
-            if it == self.max_newton || (it > 0 && rel > 0.5 * prev) {
-                log::trace!(
-                    "Newton from the predictor stalls: iteration {it}, residual {rel:.2e} after {prev:.2e}"
-                );
-                return Ok(false);
-            }
-            prev = rel;
-            self.counters.factorizations += 1;
+        let c0 = self.corr.counters;
+        let solved = self.corr.newton(
+            self.model,
+            &mut self.q_trial,
+            &self.u_trial,
+            self.rtol,
+            self.max_newton,
+            ChordRule::below(self.rtol),
+        );
+        if self.sync(c0) {
             self.factored = false; // the factor no longer belongs to the base
-            if !self.chol.factorize(&self.kv) && !self.factorize_projected()? {
-                log::trace!("Newton from the predictor: indefinite tangent at iteration {it}");
-                return Ok(false);
-            }
-            self.counters.newton_iterations += 1;
-            self.correct_trial()?;
-            // The fresh factor drives mixed chord iterations from here; Newton goes on from
-            // their best iterate, or from here when they made no progress.
-            self.q_pred.copy_from_slice(&self.q_trial);
-            match self.mixed_chord_trial()? {
-                ChordOutcome::Converged => return Ok(true),
-                ChordOutcome::Improved => {}
-                ChordOutcome::Worse => self.q_trial.copy_from_slice(&self.q_pred),
-            }
         }
-        Ok(false)
+        match solved? {
+            Some(c) => {
+                self.trial_residual = c.residual;
+                self.trial_kv = c.tangent;
+                Ok(true)
+            }
+            None => Ok(false),
+        }
     }
 
     /// The last successful trial's effector position (m), if any.
@@ -954,13 +776,15 @@ impl<'m> ReducedEvaluator<'m> {
                 &self.u,
                 1.0,
                 &mut self.r,
-                Some(&mut self.kv),
+                Some(self.corr.tangent_mut()),
                 &mut self.scratch,
             )?;
             self.kv_base = true;
         }
-        self.counters.factorizations += 1;
-        if !self.chol.factorize(&self.kv) {
+        let c0 = self.corr.counters;
+        let ok = self.corr.factorize_tangent();
+        self.sync(c0);
+        if !ok {
             return Err(Error::LinearSolver(
                 "the tangent at the equilibrium is not positive definite (unstable equilibrium): \
                  its sensitivities are undefined"
@@ -984,7 +808,7 @@ impl<'m> ReducedEvaluator<'m> {
                 }
             }
             let mut columns: Vec<&mut [f64]> = self.s.iter_mut().map(|c| &mut c[..]).collect();
-            self.chol.solve_columns(&mut columns)?;
+            self.corr.factor().solve_columns(&mut columns)?;
             self.sens = true;
         }
         Ok(&self.s)
@@ -1020,7 +844,7 @@ impl<'m> ReducedEvaluator<'m> {
         for &(i, d, wt) in &self.selection {
             self.mu[d] -= wt * w[i];
         }
-        self.chol.solve_in_place(&mut self.mu)?;
+        self.corr.factor().solve_in_place(&mut self.mu)?;
         self.counters.hessians += 1;
         let model = self.model;
         // Sᵀ R[μ] S as a form on the sensitivities (R is never assembled).
