@@ -88,13 +88,6 @@ pub enum TangentMode {
     Shifted,
 }
 
-/// Which assembled tangent to factorize.
-#[derive(Debug, Clone, Copy)]
-enum Which {
-    Exact,
-    Projected,
-}
-
 impl Default for NewtonSettings {
     fn default() -> Self {
         NewtonSettings {
@@ -186,9 +179,6 @@ pub struct StaticSolver {
     /// The factorization workspace and the chord steps after a full Newton step.
     corr: Corrector,
     r: Vec<f64>,
-    k: Vec<f64>,
-    kshift: Vec<f64>,
-    kproj: Vec<f64>,
     dq: Vec<f64>,
     trial: Vec<f64>,
     r_trial: Vec<f64>,
@@ -246,9 +236,6 @@ impl StaticSolver {
             settings,
             corr: Corrector::new(model)?,
             r: vec![0.0; n],
-            k: vec![0.0; model.pattern.nnz()],
-            kshift: vec![0.0; model.pattern.nnz()],
-            kproj: vec![0.0; model.pattern.nnz()],
             dq: vec![0.0; n],
             trial: vec![0.0; n],
             r_trial: vec![0.0; n],
@@ -518,13 +505,14 @@ impl StaticSolver {
         for it in 0..st.max_iterations {
             crate::stop::check()?;
             let assembled = if st.tangent == TangentMode::Projected {
+                let (k, kproj) = self.corr.tangents_mut();
                 model.assemble_projected_into(
                     q,
                     &loads.u,
                     loads.ext,
                     &mut self.r,
-                    local.then_some(&mut self.k[..]),
-                    &mut self.kproj,
+                    local.then_some(k),
+                    kproj,
                     &mut self.scratch,
                 )
             } else {
@@ -534,7 +522,7 @@ impl StaticSolver {
                         &loads.u,
                         loads.ext,
                         &mut self.r,
-                        Some(&mut self.k),
+                        Some(self.corr.tangent_mut()),
                         &mut self.scratch,
                     )
                     .map(|scale| Assembled {
@@ -572,9 +560,9 @@ impl StaticSolver {
                 });
             }
             let factorized = match st.tangent {
-                TangentMode::Shifted => self.factorize_shifted_values(model, Which::Exact),
+                TangentMode::Shifted => self.corr.factorize_shifted(&model.pattern.diag, false),
                 TangentMode::Hybrid => {
-                    self.corr.factorize_values(&self.k) || {
+                    self.corr.factorize_tangent() || {
                         // Indefinite: the projected tangent (a second assembly) instead of a
                         // shift.
                         if let Err(e) = model.assemble_projected_into(
@@ -583,7 +571,7 @@ impl StaticSolver {
                             loads.ext,
                             &mut self.r,
                             None,
-                            &mut self.kproj,
+                            self.corr.tangents_mut().1,
                             &mut self.scratch,
                         ) {
                             return Ok(StepOutcome::Failed {
@@ -593,20 +581,20 @@ impl StaticSolver {
                             });
                         }
                         self.projected_steps += 1;
-                        self.factorize_shifted_values(model, Which::Projected)
+                        self.corr.factorize_shifted(&model.pattern.diag, true)
                     }
                 }
                 TangentMode::Projected => {
                     if local && assembled.projected_points == 0 {
                         // The projected tangent is the exact one.
-                        self.factorize_shifted_values(model, Which::Projected)
-                    } else if local && self.corr.factorize_values(&self.k) {
+                        self.corr.factorize_shifted(&model.pattern.diag, true)
+                    } else if local && self.corr.factorize_tangent() {
                         true
                     } else {
                         if assembled.projected_points > 0 {
                             self.projected_steps += 1;
                         }
-                        self.factorize_shifted_values(model, Which::Projected)
+                        self.corr.factorize_shifted(&model.pattern.diag, true)
                     }
                 }
             };
@@ -788,38 +776,6 @@ impl StaticSolver {
             Progress::Converged(r) => Some(r),
             Progress::Improved(_) | Progress::Worse => None,
         })
-    }
-
-    /// Factorize the exact (`self.k`) or the projected (`self.kproj`) tangent, shifting its
-    /// diagonal (τ · diag, τ = 1e-8, ×10 …) when it is not positive definite. The projected
-    /// tangent is positive semidefinite, so it needs a shift only where it is singular.
-    fn factorize_shifted_values(&mut self, model: &Model, which: Which) -> bool {
-        let k = match which {
-            Which::Exact => &self.k,
-            Which::Projected => &self.kproj,
-        };
-        if self.corr.factorize_values(k) {
-            return true;
-        }
-        let diag = &model.pattern.diag;
-        let dmax = diag
-            .iter()
-            .map(|&s| k[s].abs())
-            .fold(0.0, f64::max)
-            .max(f64::MIN_POSITIVE);
-        let mut tau = 1e-8;
-        while tau <= 1e4 {
-            self.kshift.copy_from_slice(k);
-            for &s in diag {
-                self.kshift[s] += tau * k[s].abs().max(1e-6 * dmax);
-            }
-            if self.corr.factorize_values(&self.kshift) {
-                log::debug!("indefinite tangent: factorized with diagonal shift {tau:.1e}");
-                return true;
-            }
-            tau *= 10.0;
-        }
-        false
     }
 
     /// Relative residual of `q` at tensions `u` under the full dead load.

@@ -15,8 +15,8 @@
 //! `q_base + S (u − u_base)`, plus the exact second-order term of the path `½ q''[d, d]`
 //! (see `second_order_term`) or bent by the path's curvature when earlier base points lie on
 //! the same line in tension space (see `curved_predictor`; a sweep walking along an edge of
-//! the tension box), whichever leaves the smallest residual, then chord steps with the base's
-//! factor and full Newton steps. When
+//! the tension box), whichever leaves the smallest residual, then the static solver's local
+//! corrector ([`Corrector`]): chord steps with the base's factor and full Newton steps. When
 //! Newton does not converge quickly (typically its tangent at the predictor is indefinite: a
 //! 15 N step along an edge of the tension box at full tension on the 3-tendon trunk), the step
 //! is taken in two halves, each from its own predictor (the midpoint's sensitivities from
