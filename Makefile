@@ -21,7 +21,7 @@ PYTHON ?= python3
 VENV ?= $(TARGET_DIR)/venv
 PY_TOOLS = "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7" "matplotlib>=3.5"
 
-.PHONY: deps build demo test test-long bench doc clean-out python python-test python-bench
+.PHONY: deps build demo test test-long bench bench-long doc clean-out python python-test python-bench
 
 deps:
 	@bash scripts/install-deps.sh
@@ -74,8 +74,15 @@ python-bench: python
 	$(CARGO) build --release --bin softreach
 	$(VENV)/bin/python python/bench/bench_overhead.py --cli $(TARGET_DIR)/release/softreach
 
-bench: deps
-	$(CARGO) bench --bench statics
+# The benchmark tables of docs/benchmarks.md, measured again and rewritten in place (each with
+# its machine, date, command and commit): the quick set (about 10 minutes), or with the long
+# one too (the soft trunk's 864-ray sweeps and three forward-cloud checks, about an hour more). BENCH=name,name runs
+# those only (`scripts/bench.py --list` names them).
+bench: build
+	$(PYTHON) scripts/bench.py $(if $(BENCH),--only $(BENCH))
+
+bench-long: build
+	$(PYTHON) scripts/bench.py --long $(if $(BENCH),--only $(BENCH))
 
 clean-out:
 	rm -rf $(OUT)
