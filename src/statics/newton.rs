@@ -75,7 +75,7 @@ pub enum TangentMode {
     /// a descent direction at every state; the exact tangent once a full step was taken
     /// (where it is positive definite), for quadratic convergence. Each line search starts
     /// below the step at which the first element would invert
-    /// ([`Model::max_step_before_inversion`]).
+    /// ([`FeModel::max_step_before_inversion`](crate::fem::model::FeModel::max_step_before_inversion)).
     Projected,
     /// The exact tangent whenever it is positive definite (quadratic convergence, no
     /// projection work), the projected one where it is not, instead of a diagonal shift; the
