@@ -69,6 +69,9 @@ pub struct EvalCounters {
     pub quadratic: usize,
     /// Trial Newton steps taken with the projected tangent, the exact one being indefinite.
     pub projected: usize,
+    /// Trials far in tension from the base and every anchor rejected instead of solved from
+    /// rest ([`ReducedEvaluator::set_rest_fallback`]).
+    pub rejected_far: usize,
 }
 
 /// Earlier base points kept for the curved predictor.
@@ -97,6 +100,9 @@ pub struct ReducedEvaluator<'m> {
     model: &'m Model,
     rtol: f64,
     max_newton: usize,
+    // Whether a trial far from the base and every anchor may be solved from rest (else it is
+    // rejected when the corrector cannot solve it).
+    rest_allowed: bool,
     // The local corrector: its factor is the base point's while `factored`, its tangent the
     // base point's while `kv_base`.
     corr: Corrector,
@@ -159,6 +165,7 @@ impl EvalCounters {
             curved: self.curved + o.curved,
             quadratic: self.quadratic + o.quadratic,
             projected: self.projected + o.projected,
+            rejected_far: self.rejected_far + o.rejected_far,
         }
     }
 }
@@ -174,6 +181,7 @@ impl<'m> ReducedEvaluator<'m> {
             model,
             rtol: newton.rtol,
             max_newton: 6,
+            rest_allowed: true,
             corr: Corrector::new(model)?,
             fallback: StaticSolver::new(model, newton)?,
             selection: model.effector_selection(),
@@ -226,6 +234,14 @@ impl<'m> ReducedEvaluator<'m> {
     /// in every worker keep the output independent of the thread count.
     pub fn set_anchors(&mut self, anchors: Arc<Vec<Anchor>>) {
         self.anchors = anchors;
+    }
+
+    /// Whether a trial that the corrector cannot solve, and that is farther in tension than
+    /// [`FAR_FALLBACK`] from the base and from every anchor, is solved from rest through the
+    /// model's coarse levels (the default) or rejected (the caller then takes a shorter step;
+    /// see [`crate::nlp::reduced`]). Nearer trials always go on to the safeguarded solver.
+    pub fn set_rest_fallback(&mut self, allowed: bool) {
+        self.rest_allowed = allowed;
     }
 
     /// Distance between two tension vectors, each tendon measured in its tension range.
@@ -426,6 +442,11 @@ impl<'m> ReducedEvaluator<'m> {
         // failed.
         let nearest = closest.map_or(base_distance, |(_, d)| d);
         let far = self.model.coarse.is_some() && nearest > FAR_FALLBACK;
+        if far && !self.rest_allowed {
+            log::trace!("trial far from the base and every anchor: rejected, not solved from rest");
+            self.counters.rejected_far += 1;
+            return Ok(false);
+        }
         if anchored {
             self.counters.anchored_fallbacks += 1;
         }

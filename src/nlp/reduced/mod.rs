@@ -33,6 +33,22 @@ use crate::error::{Error, Result};
 use crate::statics::Model;
 use crate::statics::NewtonSettings;
 
+/// Line-search attempts of projected Newton (steps 1, 1/2, 1/4) in which a trial that the
+/// corrector cannot solve and that lies far in tension from the base and every anchor is
+/// rejected, and the step halved, instead of being solved from rest through the coarse levels
+/// (a cold solve, about 27 factorizations on the soft SOFA trunk). Nearer trials always go to
+/// the safeguarded solver. Measured at 5eeb521 on the soft trunk's 12 × 3 sweep and the paper
+/// trunk's 72 × 12 (factorizations in all, fallbacks to the static solver; the boundaries within
+/// 8.4e-8 and 1.7e-8 m of those with 0 attempts, every certificate holds):
+///
+/// | attempts | soft SOFA trunk | paper trunk, 72 × 12 |
+/// |---|---|---|
+/// | 0 (every far trial from rest) | 916, 33 fallbacks | 973, 10 fallbacks |
+/// | 2 | 521 | 988 |
+/// | 3 | 499, 39 fallbacks (none from rest) | 988, 13 (none from rest) |
+/// | 3, every trial the corrector cannot solve rejected | 546 | 1013 |
+const SHORTER_BEFORE_REST: usize = 3;
+
 /// How the small problem in u is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ReducedMethod {
@@ -314,7 +330,8 @@ impl<'m> ReducedRaySolver<'m> {
             );
             let mut alpha = 1.0;
             let mut accepted = false;
-            for _ in 0..40 {
+            for attempt in 0..40 {
+                self.ev.set_rest_fallback(attempt >= SHORTER_BEFORE_REST);
                 let tt: Vec<f64> = (0..n).map(|k| clamp(k, t[k] + alpha * d[k])).collect();
                 let moved = (0..n).map(|k| (tt[k] - t[k]).abs()).fold(0.0, f64::max);
                 if moved <= 1e-15 {
@@ -323,8 +340,12 @@ impl<'m> ReducedRaySolver<'m> {
                 let ut: Vec<f64> = (0..n).map(|k| tt[k] * self.ubar[k]).collect();
                 // A trial whose equilibrium Newton cannot reach from the predictor goes to the
                 // safeguarded solver: measured cheaper than shortening the step instead (864
-                // trunk rays: 5.25 vs 6.07 factorizations per solve).
-                if self.ev.trial(&ut)? {
+                // trunk rays: 5.25 vs 6.07 factorizations per solve), except a far one in the
+                // first attempts, which a shorter step serves better than a cold solve
+                // ([`SHORTER_BEFORE_REST`]).
+                let ok = self.ev.trial(&ut);
+                self.ev.set_rest_fallback(true);
+                if ok? {
                     let p = self.ev.trial_effector().expect("trial succeeded");
                     let phi = self.phi(p, v);
                     let slope: f64 = (0..n).map(|k| g[k] * (tt[k] - t[k])).sum();
@@ -335,6 +356,8 @@ impl<'m> ReducedRaySolver<'m> {
                         accepted = true;
                         break;
                     }
+                    alpha *= 0.5;
+                } else if attempt < SHORTER_BEFORE_REST {
                     alpha *= 0.5;
                 } else {
                     alpha *= 0.25;
