@@ -157,17 +157,6 @@ impl Corrector {
         self.factored
     }
 
-    /// Forget the factor (the caller overwrote the workspace, or it belongs to another model
-    /// state that must not be used).
-    pub fn forget_factor(&mut self) {
-        self.factored = false;
-    }
-
-    /// The residual of the last [`residual`](Self::residual) call.
-    pub fn residual_vector(&self) -> &[f64] {
-        &self.r
-    }
-
     /// The tangent (lower triangle, [`FeModel::pattern`] order) of the last
     /// [`residual`](Self::residual) call that asked for it.
     pub fn tangent(&self) -> &[f64] {
@@ -241,7 +230,7 @@ impl Corrector {
     }
 
     /// Relative residual `‖r‖ / scale` at `q` under tensions `u` and the fraction `ext` of the
-    /// dead load, the residual kept ([`residual_vector`](Self::residual_vector)), and with
+    /// dead load, the residual kept for the next step, and with
     /// `tangent` the tangent too ([`tangent`](Self::tangent)). None at an invalid state
     /// (an inverted element, non-finite values).
     pub fn residual(

@@ -109,15 +109,4 @@ impl Model {
         self.coarse = Some(Arc::new(Level { model: coarse, map }));
         Ok(())
     }
-
-    /// The number of levels below this one (0 without a coarser model).
-    pub fn coarse_levels(&self) -> usize {
-        let mut n = 0;
-        let mut level = self.coarse.as_deref();
-        while let Some(c) = level {
-            n += 1;
-            level = c.model.coarse.as_deref();
-        }
-        n
-    }
 }

@@ -13,6 +13,7 @@ mod common;
 
 mod cantilever_beam_theory;
 mod coarse_start;
+mod corrector;
 mod full_circle;
 mod heavy_elastica;
 mod mattiasson_large_deflection;

@@ -237,7 +237,7 @@ impl<'m> ReducedEvaluator<'m> {
     }
 
     /// Whether a trial that the corrector cannot solve, and that is farther in tension than
-    /// [`FAR_FALLBACK`] from the base and from every anchor, is solved from rest through the
+    /// 0.15 of the tension range from the base and from every anchor, is solved from rest through the
     /// model's coarse levels (the default) or rejected (the caller then takes a shorter step;
     /// see [`crate::nlp::reduced`]). Nearer trials always go on to the safeguarded solver.
     pub fn set_rest_fallback(&mut self, allowed: bool) {
