@@ -183,7 +183,6 @@ pub struct StaticSolver {
     trial: Vec<f64>,
     r_trial: Vec<f64>,
     scratch: ModelScratch,
-    chord_steps: usize,
     projected_steps: usize,
     inversion_limited: usize,
     /// The solver of the model's coarser level, if it has one.
@@ -240,7 +239,6 @@ impl StaticSolver {
             trial: vec![0.0; n],
             r_trial: vec![0.0; n],
             scratch: ModelScratch::default(),
-            chord_steps: 0,
             projected_steps: 0,
             inversion_limited: 0,
             coarse,
@@ -265,7 +263,7 @@ impl StaticSolver {
             return Err(Error::Usage(format!("tension {} is not finite", bad + 1)));
         }
         let f0 = self.corr.factorizations();
-        let c0 = self.chord_steps;
+        let c0 = self.corr.counters.chord_steps;
         let (p0, i0) = (self.projected_steps, self.inversion_limited);
         let target = Loads {
             u: u.to_vec(),
@@ -291,7 +289,7 @@ impl StaticSolver {
                             residual,
                             load_steps: steps,
                             factorizations: self.corr.factorizations() - f0,
-                            chord_steps: self.chord_steps - c0,
+                            chord_steps: self.corr.counters.chord_steps - c0,
                             projected_steps: self.projected_steps - p0,
                             inversion_limited_steps: self.inversion_limited - i0,
                             coarse_iterations: 0,
@@ -314,7 +312,7 @@ impl StaticSolver {
                 residual,
                 load_steps: 1,
                 factorizations: self.corr.factorizations() - f0,
-                chord_steps: self.chord_steps - c0,
+                chord_steps: self.corr.counters.chord_steps - c0,
                 projected_steps: self.projected_steps - p0,
                 inversion_limited_steps: self.inversion_limited - i0,
                 coarse_iterations,
@@ -336,7 +334,7 @@ impl StaticSolver {
             residual,
             load_steps: steps,
             factorizations: self.corr.factorizations() - f0,
-            chord_steps: self.chord_steps - c0,
+            chord_steps: self.corr.counters.chord_steps - c0,
             projected_steps: self.projected_steps - p0,
             inversion_limited_steps: self.inversion_limited - i0,
             coarse_iterations: 0,
@@ -762,7 +760,6 @@ impl StaticSolver {
         if rel > CHORD_CONTRACTION * before {
             return Ok(None);
         }
-        let c0 = self.corr.counters.chord_steps;
         let progress = self.corr.chord(
             model,
             q,
@@ -771,7 +768,6 @@ impl StaticSolver {
             Some(rel),
             ChordRule::at(rtol),
         );
-        self.chord_steps += self.corr.counters.chord_steps - c0;
         Ok(match progress? {
             Progress::Converged(r) => Some(r),
             Progress::Improved(_) | Progress::Worse => None,
