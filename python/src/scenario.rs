@@ -232,7 +232,7 @@ impl NativeScenario {
             let mut last = (0, 0, 0);
             let outcome = job.run(stop, |p| {
                 if let Some(b) = bar.as_mut() {
-                    b.update(p.done, p.planned, p.failed)
+                    b.update_solves(p.done, p.planned, p.failed, p.solved, p.left)
                 }
                 last = (p.done, p.planned, p.failed);
                 call(p.done, p.planned, p.failed, false);

@@ -43,7 +43,9 @@ pub(crate) fn cmd_boundary(
             path.display(),
             dir.display()
         ))
-        .run(&STOP, |p| progress.update(p.done, p.planned, p.failed))?;
+        .run(&STOP, |p| {
+            progress.update_solves(p.done, p.planned, p.failed, p.solved, p.left)
+        })?;
     progress.finish();
     let run = &outcome.run;
     let interrupted = outcome.interrupted();

@@ -295,6 +295,26 @@ pub struct BoundaryDriver<'s, S: RaySolver> {
     /// Per row: the row it is a mirrored copy of and the symmetry, while it still is one (a
     /// copy the neighbour pass improves on its own is a copy no longer).
     copy_of: Vec<Option<(usize, usize)>>,
+    /// Solves of rows put back by [`restore_all`](Self::restore_all) (not this run's work).
+    restored_solves: usize,
+}
+
+/// How far a run has got, for progress reports ([`BoundaryDriver::tally`]): rows recorded and
+/// planned, and the solves done and known to be left. Rows and solves differ: a mirror image of
+/// an earlier ray, or a repeated gap's point, is a row recorded at once, without a solve, so an
+/// estimate of the time left counts solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Tally {
+    /// Rows recorded (rows put back from an earlier run included).
+    pub done: usize,
+    /// Rows planned: rays, plus the gap points known so far.
+    pub planned: usize,
+    /// Solves done in this run (not counting copies or rows put back from an earlier run).
+    pub solved: usize,
+    /// Solves known to be left: the sweep's rays that are not copies, then the points of
+    /// the gaps found so far that repeat no other gap. The neighbour pass's re-solves are not
+    /// known in advance and are not counted.
+    pub left: usize,
 }
 
 impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
@@ -321,6 +341,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             symmetries: Vec::new(),
             ray_mirror: Vec::new(),
             copy_of: Vec::new(),
+            restored_solves: 0,
         }
     }
 
@@ -475,6 +496,29 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// Total solves planned so far (rays, plus gap points once gaps are known).
     pub fn planned(&self) -> usize {
         self.rays.len() + self.gaps.len() * self.settings.gap_samples
+    }
+
+    /// Rows and solves done and planned ([`Tally`]).
+    pub fn tally(&self) -> Tally {
+        let n_s = self.settings.gap_samples;
+        let solved_gap = |g: usize| self.gaps[g].repeat_of.is_none();
+        let left = match self.phase {
+            Phase::Sweep { next } => (next..self.rays.len())
+                .filter(|&i| self.owns(i) && self.ray_mirror(i).is_none())
+                .count(),
+            Phase::Gaps { gap, sample } => (gap..self.gaps.len())
+                .filter(|&g| solved_gap(g))
+                .map(|g| if g == gap { n_s - sample.min(n_s) } else { n_s })
+                .sum(),
+            Phase::Pass { .. } | Phase::Done | Phase::Interrupted => 0,
+        };
+        Tally {
+            done: self.points.len(),
+            planned: self.planned(),
+            solved: (self.counters.rays_done + self.counters.gap_solves)
+                .saturating_sub(self.restored_solves),
+            left,
+        }
     }
 
     /// Run to completion, calling `progress` after each solve. Stops early (phase
@@ -1027,6 +1071,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         for p in rows {
             self.restore(p)?;
         }
+        self.restored_solves = self.counters.rays_done + self.counters.gap_solves;
         self.rebuild_warm_states()?;
         Ok(())
     }

@@ -35,7 +35,7 @@
 
 use super::boundary::{BoundaryPoint, CsvPoint, PointLabel, read_points, write_csv};
 use super::output::write_boundary_outputs;
-use super::run::{BoundaryRun, RunOptions, boundary_settings, resume_boundary, run_fingerprint};
+use super::run::{BoundaryRun, RunOptions, boundary_settings, resume_tallied, run_fingerprint};
 use super::surface::{Surface, SurfaceStats};
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
@@ -149,6 +149,12 @@ pub struct JobProgress<'a> {
     pub planned: usize,
     /// Rows currently labelled failed.
     pub failed: usize,
+    /// Solves done in this run: rows that were solved, not copied from a mirror image or a
+    /// repeated gap, nor put back from an earlier run.
+    pub solved: usize,
+    /// Solves known to be left (the neighbour pass's re-solves are not known in advance).
+    /// `solved` and `left` are what an estimate of the time left rests on: copies take no time.
+    pub left: usize,
     /// The row just recorded (a new row, or one the neighbour pass improved).
     pub point: &'a BoundaryPoint,
 }
@@ -303,14 +309,14 @@ impl<'a> BoundaryJob<'a> {
             .count();
         let mut last_save = Instant::now();
         let mut save_error = None;
-        let run = resume_boundary(
+        let run = resume_tallied(
             sc,
             model,
             settings,
             self.options,
             &previous,
             stop,
-            |done, planned, p| {
+            |tally, p| {
                 let is_failed = |p: &BoundaryPoint| usize::from(p.label == PointLabel::Failed);
                 if p.index >= rows.len() {
                     rows.push(p.clone());
@@ -321,9 +327,11 @@ impl<'a> BoundaryJob<'a> {
                 }
                 failed += is_failed(p);
                 progress(&JobProgress {
-                    done,
-                    planned,
+                    done: tally.done,
+                    planned: tally.planned,
                     failed,
+                    solved: tally.solved,
+                    left: tally.left,
                     point: p,
                 });
                 if let Some(f) = &files

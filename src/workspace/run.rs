@@ -4,7 +4,7 @@
 use super::boundary::BoundaryPoint;
 use super::certificate::ClosestPointCheck;
 use super::driver::{
-    BoundaryDriver, BoundarySettings, Counters, PassRound, Phase, resolve_settings,
+    BoundaryDriver, BoundarySettings, Counters, PassRound, Phase, Tally, resolve_settings,
 };
 pub use super::output::write_boundary_outputs;
 use super::seeds::{SeedWork, Seeds, compute_seeds, solve_seeded};
@@ -15,6 +15,7 @@ use crate::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RaySolver};
 use crate::nlp::reduced::{EvalCounters, ReducedRaySolver, ReducedSettings, ReducedState};
 use crate::scenario::Scenario;
 use crate::statics::Model;
+pub use crate::statics::model::{MeshSize, mesh_size};
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -115,19 +116,6 @@ impl From<&Seeds> for SeedingSummary {
     }
 }
 
-/// Mesh size for reports.
-#[derive(Debug, Clone, Serialize)]
-pub struct MeshSize {
-    /// Nodes.
-    pub nodes: usize,
-    /// Tetrahedra.
-    pub tets: usize,
-    /// Free degrees of freedom.
-    pub free_dofs: usize,
-    /// Tendons.
-    pub tendons: usize,
-}
-
 /// Operation counts (the paper's Table I).
 #[derive(Debug, Clone, Serialize)]
 pub struct Operations {
@@ -152,16 +140,6 @@ pub struct BoundaryRun {
     pub points: Vec<BoundaryPoint>,
     /// The summary.
     pub summary: BoundarySummary,
-}
-
-/// Mesh size of `model`.
-pub fn mesh_size(model: &Model) -> MeshSize {
-    MeshSize {
-        nodes: model.mesh.n_nodes(),
-        tets: model.mesh.n_tets(),
-        free_dofs: model.n_free,
-        tendons: model.n_tendons(),
-    }
 }
 
 /// Which ray solver a boundary run uses.
@@ -329,6 +307,23 @@ pub fn resume_boundary(
     stop: &AtomicBool,
     progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
+    resume_tallied(scenario, model, settings, options, previous, stop, {
+        let mut progress = progress;
+        move |t: Tally, p: &BoundaryPoint| progress(t.done, t.planned, p)
+    })
+}
+
+/// [`resume_boundary`] whose progress callback sees the run's [`Tally`] (solves done and left
+/// beside rows, for an estimate of the time left).
+pub(crate) fn resume_tallied(
+    scenario: &Scenario,
+    model: &Model,
+    settings: BoundarySettings,
+    options: impl Into<RunOptions>,
+    previous: &[BoundaryPoint],
+    stop: &AtomicBool,
+    progress: impl FnMut(Tally, &BoundaryPoint),
+) -> Result<BoundaryRun> {
     let options = options.into();
     // Every solve below watches `stop` (see `crate::stop`), in this thread and the workers.
     crate::stop::watching(stop, || {
@@ -354,7 +349,7 @@ fn resume_watched(
     options: RunOptions,
     previous: &[BoundaryPoint],
     stop: &AtomicBool,
-    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
+    mut progress: impl FnMut(Tally, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     if options.threads == 0 {
         return Err(Error::Usage("threads must be at least 1".into()));
@@ -392,7 +387,7 @@ fn resume_watched(
                 .with_seeds(seeds)
                 .with_symmetries(symmetries);
             unless_stopped(driver.restore_all(previous))?;
-            driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
+            driver.run(stop, |d, p| progress(d.tally(), p))?;
             let mut run = finish(&driver, scenario, model, &options, t0);
             run.summary.kkt = Some(kkt::counters().since(&kkt_before));
             Ok(run)
@@ -413,7 +408,7 @@ fn resume_watched(
                     && let Some(Some(row)) = unless_stopped(driver.step())?
                 {
                     let p = driver.points[row].clone();
-                    progress(driver.points.len(), driver.planned(), &p);
+                    progress(driver.tally(), &p);
                 }
                 extra = unless_stopped(parallel_run(
                     &mut driver,
@@ -425,7 +420,7 @@ fn resume_watched(
                 ))?
                 .unwrap_or_default();
             }
-            driver.run(stop, |d, p| progress(d.points.len(), d.planned(), p))?;
+            driver.run(stop, |d, p| progress(d.tally(), p))?;
             let mut run = finish(&driver, scenario, model, &options, t0);
             drop(driver);
             let c = solver.counters().plus(extra);
@@ -603,7 +598,7 @@ fn parallel_run(
     settings: &ReducedSettings,
     threads: usize,
     stop: &AtomicBool,
-    progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
+    progress: &mut impl FnMut(Tally, &BoundaryPoint),
 ) -> Result<EvalCounters> {
     // A private flag: the workers stop on the caller's Ctrl-C and on our own errors.
     let halt = AtomicBool::new(false);
@@ -649,7 +644,7 @@ fn parallel_run(
             .unzip();
         // Record the copies due before the next solved ray; false when stopped meanwhile.
         let copies = |driver: &mut BoundaryDriver<'_, ReducedRaySolver<'_>>,
-                      progress: &mut dyn FnMut(usize, usize, &BoundaryPoint),
+                      progress: &mut dyn FnMut(Tally, &BoundaryPoint),
                       halt: &AtomicBool|
          -> Result<bool> {
             while let Phase::Sweep { next } = driver.phase
@@ -660,7 +655,7 @@ fn parallel_run(
                 }
                 let row = driver.record_ray_copy(next)?;
                 let p = driver.points[row].clone();
-                progress(driver.points.len(), driver.planned(), &p);
+                progress(driver.tally(), &p);
                 watch(halt);
             }
             Ok(!halt.load(std::sync::atomic::Ordering::Relaxed))
@@ -679,7 +674,7 @@ fn parallel_run(
                 }
                 let row = driver.record_ray_seeded(ids[c][i], res, seed_work)?;
                 let p = driver.points[row].clone();
-                progress(driver.points.len(), driver.planned(), &p);
+                progress(driver.tally(), &p);
                 watch(&halt);
                 Ok(())
             },
@@ -727,7 +722,7 @@ fn parallel_run(
                 };
                 let row = driver.record_gap_seeded(gap, sample, res, seed_work)?;
                 let p = driver.points[row].clone();
-                progress(driver.points.len(), driver.planned(), &p);
+                progress(driver.tally(), &p);
                 watch(&halt);
                 Ok(())
             },
@@ -749,7 +744,7 @@ fn parallel_pass(
     threads: usize,
     halt: &AtomicBool,
     stop: &AtomicBool,
-    progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
+    progress: &mut impl FnMut(Tally, &BoundaryPoint),
 ) -> Result<EvalCounters> {
     if !matches!(driver.phase, Phase::Pass { .. }) {
         return Ok(EvalCounters::default());
@@ -794,7 +789,7 @@ fn parallel_pass(
     driver.run_pass(Some(&mut batch))?;
     for row in driver.take_updated() {
         let p = driver.points[row].clone();
-        progress(driver.points.len(), driver.planned(), &p);
+        progress(driver.tally(), &p);
     }
     Ok(work)
 }
