@@ -4,8 +4,8 @@
 //! Run: `cargo run --release --example forward_report [-- OUT_DIR]` (default
 //! `out/forward-report`); takes a few seconds on `scenarios/trunk-small.toml`.
 
-use softreach::forward::pipeline::{ReportOptions, run_report};
 use softreach::forward::{ForwardSettings, TensionSet, run_forward, write_forward_outputs};
+use softreach::report::pipeline::{ReportOptions, run_report};
 use softreach::scenario::Scenario;
 use std::path::{Path, PathBuf};
 
@@ -50,7 +50,7 @@ fn main() -> softreach::Result<()> {
     );
     println!(
         "{}",
-        softreach::forward::report::tables_markdown(std::slice::from_ref(&report.costs))
+        softreach::report::tables_markdown(std::slice::from_ref(&report.costs))
     );
     println!("wrote {}/report.md", out.display());
     Ok(())

@@ -49,6 +49,7 @@ pub mod forward;
 pub mod io;
 pub mod mesh;
 pub mod nlp;
+pub mod report;
 pub mod scenario;
 pub mod statics;
 pub mod stop;

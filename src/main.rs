@@ -372,7 +372,7 @@ fn main() -> ExitCode {
         } => match scenario {
             _ if !combine.is_empty() => cmd_fig11(&mut out, &dir, &combine),
             Some(sc) => (|| {
-                let opts = softreach::forward::pipeline::ReportOptions {
+                let opts = softreach::report::pipeline::ReportOptions {
                     boundary,
                     forward,
                     n_d: nd,

@@ -127,10 +127,10 @@ pub(crate) fn cmd_report(
     out: &mut String,
     path: &Path,
     dir: &Path,
-    opts: &softreach::forward::pipeline::ReportOptions,
+    opts: &softreach::report::pipeline::ReportOptions,
 ) -> Result<ExitCode, Error> {
     let sc = Scenario::load(path)?;
-    let run = softreach::forward::pipeline::run_report(&sc, dir, opts)?;
+    let run = softreach::report::pipeline::run_report(&sc, dir, opts)?;
     let r = &run.report;
     let e = &r.enclosure;
     wln!(out, "scenario      {}", path.display());
@@ -183,7 +183,7 @@ pub(crate) fn cmd_report(
         r.distances.mean
     );
     let c = &r.costs;
-    let secs = |m: &softreach::forward::report::MethodCost| match m.seconds {
+    let secs = |m: &softreach::report::MethodCost| match m.seconds {
         Some(s) if m.extrapolated => format!(
             "~{s:.3e} s (extrapolated from {} ops)",
             m.measured_operations
@@ -242,7 +242,7 @@ pub(crate) fn cmd_fig11(
     dir: &Path,
     reports: &[PathBuf],
 ) -> Result<ExitCode, Error> {
-    let rows = softreach::forward::report::write_fig11(dir, reports)?;
+    let rows = softreach::report::write_fig11(dir, reports)?;
     for r in &rows {
         wln!(
             out,

@@ -20,8 +20,6 @@
 //! sample index.
 
 pub mod chord;
-pub mod pipeline;
-pub mod report;
 
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
@@ -29,7 +27,7 @@ use crate::io::vtu::{PointField, write_vtp_points};
 use crate::scenario::Scenario;
 use crate::statics::Model;
 use crate::statics::NewtonSettings;
-use crate::workspace::run::{MeshSize, mesh_size};
+use crate::statics::model::{MeshSize, mesh_size};
 use chord::{ChordSettings, ChordSolver, SolveCounters, SolveKind};
 use nalgebra::Vector3;
 use rayon::prelude::*;

@@ -16,6 +16,29 @@ use crate::error::{Error, Result};
 use crate::fem::model::{FeModel, ModelParts};
 use std::sync::{Arc, OnceLock};
 
+/// The size of a model, for reports and summaries.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct MeshSize {
+    /// Nodes.
+    pub nodes: usize,
+    /// Tetrahedra.
+    pub tets: usize,
+    /// Free degrees of freedom.
+    pub free_dofs: usize,
+    /// Tendons.
+    pub tendons: usize,
+}
+
+/// The size of `model`.
+pub fn mesh_size(model: &Model) -> MeshSize {
+    MeshSize {
+        nodes: model.mesh.n_nodes(),
+        tets: model.mesh.n_tets(),
+        free_dofs: model.n_free,
+        tendons: model.n_tendons(),
+    }
+}
+
 /// A finite-element model ready to be solved: the model, its shared factorization analysis and
 /// its coarser levels.
 #[derive(Debug, Clone)]

@@ -18,23 +18,15 @@ const LAYERS: &[&[&str]] = &[
     &["fem"],
     &["statics"],
     &["scenario", "nlp"],
-    &["forward", "workspace"],
+    &["forward"],
+    &["workspace"],
+    &["report"],
 ];
 
 /// Imports that break the layers today, each with what removes it. The test fails
-/// when one of them goes, so that this list stays true.
-const KNOWN: &[(&str, &str, &str)] = &[
-    (
-        "forward",
-        "workspace",
-        "the report moves to a layer above both",
-    ),
-    (
-        "workspace",
-        "forward",
-        "the seeds are to call a lower-layer function",
-    ),
-];
+/// when one of them goes, so that this list stays true. (Empty since the report moved above
+/// `forward` and `workspace`, and `forward` stopped importing `workspace`.)
+const KNOWN: &[(&str, &str, &str)] = &[];
 
 fn src() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("src")

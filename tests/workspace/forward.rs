@@ -17,11 +17,11 @@
 
 use nalgebra::Vector3;
 use softreach::forward::chord::SolveKind;
-use softreach::forward::pipeline::{ReportOptions, default_nd, run_report};
-use softreach::forward::report::{enclosure, write_fig11};
 use softreach::forward::{
     ForwardSettings, TensionSet, plan, read_forward_csv, run_forward, write_forward_outputs,
 };
+use softreach::report::pipeline::{ReportOptions, default_nd, run_report};
+use softreach::report::{enclosure, write_fig11};
 use softreach::scenario::Scenario;
 use softreach::statics::{Start, StaticSolver};
 use std::path::{Path, PathBuf};

@@ -8,12 +8,14 @@
 //! `forward/forward.csv` and `forward-timing/summary.json` are reused, so a report can be
 //! re-made without solving again.
 
-use super::report::{
+use super::{
     CostRow, MethodCost, Report, boundary_points, boundary_to_cloud, enclosure, grid_resolution,
     paper_costs, read_ray_directions, write_report,
 };
-use super::{ForwardSettings, TensionSet, read_forward_csv, run_forward, write_forward_outputs};
 use crate::error::{Error, Result};
+use crate::forward::{
+    ForwardSettings, TensionSet, read_forward_csv, run_forward, write_forward_outputs,
+};
 use crate::nlp::ipopt::kkt::KktSolver;
 use crate::scenario::Scenario;
 use crate::workspace::boundary::read_csv;

@@ -1,4 +1,7 @@
-//! The paper's validation (Section VI): the optimization boundary against the forward cloud.
+//! The paper's validation (Section VI): the optimization boundary against the forward cloud,
+//! and its figures. This layer sits above both methods: it reads the boundary
+//! ([`crate::workspace`]) and the cloud ([`crate::forward`]), which do not import each other
+//! or it. [`pipeline`] runs `softreach report` end to end.
 //!
 //! - Enclosure: for every ray direction `d` the boundary reaches at least as far as the cloud,
 //!   `h_B(d) ≥ h_F(d) − slack(d) − tol`, with the support functions `h_S(d) = max_{p∈S} d·p`
@@ -18,8 +21,10 @@
 //! - Tables I–II: operations and wall time of both methods, measured, or extrapolated from a
 //!   measured part as the paper did (marked so).
 
-use super::ForwardPoint;
+pub mod pipeline;
+
 use crate::error::{Error, Result};
+use crate::forward::ForwardPoint;
 use crate::io::atomic::write_atomic;
 use crate::workspace::boundary::CsvPoint;
 use nalgebra::Vector3;
