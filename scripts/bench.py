@@ -7,7 +7,7 @@ the top of the generated part) and leaves the rest of the page alone. Every sect
 gives the machine, the date, the command and the commit it was measured on.
 
     scripts/bench.py                 # the quick set (about 10 minutes on 2 cores)
-    scripts/bench.py --long          # the quick set and the long one (about an hour)
+    scripts/bench.py --long          # the quick set and the long one (about an hour more)
     scripts/bench.py --only soft-box,paper-sweep
     scripts/bench.py --list
 
@@ -73,6 +73,18 @@ def machine():
 
 
 def commit():
+    """The checkout the run measures, taken once when the run starts (the binaries are built
+    before it), so that editing the code while a long run goes on does not change it."""
+    global _COMMIT
+    if _COMMIT is None:
+        _COMMIT = _commit_now()
+    return _COMMIT
+
+
+_COMMIT = None
+
+
+def _commit_now():
     def git(*a):
         return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout.strip()
 
@@ -229,6 +241,50 @@ def forward(title, scenario, nd, label, note=None):
     return run
 
 
+def solvers(title, scenario, extra, label, note=None):
+    """The same rays by the reduced solver and by the full-space one (Ipopt), and the distance
+    between the two boundaries (`softreach compare`)."""
+
+    def run():
+        cmds, rows, outs = [], [], {}
+        for solver in ("reduced", "full"):
+            name = f"{label}-{solver}"
+            out = OUT / name
+            args = [*extra, "--solver", solver]
+            sh([str(CLI), "boundary", scenario, "-o", str(out), *args], OUT / f"{name}.log")
+            cmds.append(shlex.join(["softreach", "boundary", scenario, "-o", f"target/bench/{name}", *args]))
+            s = json.loads((out / "summary.json").read_text())
+            outs[solver] = out
+            c = s["counters"]
+            rows.append(
+                f"| {solver} | {s['rays']['n_z']} × {s['rays']['n_x']} | {c['failed']} "
+                f"| {len(s['certificate']['violating_rows'])} of {s['certificate']['checked']} "
+                f"| {s['factorizations']} | {s['wall_seconds']:.1f} |"
+            )
+        p = subprocess.run(
+            [str(CLI), "compare", str(outs["reduced"] / "boundary.csv"), str(outs["full"] / "boundary.csv"),
+             "--tol", "1e-6", "--json"],
+            cwd=ROOT, capture_output=True, text=True,
+        )
+        if p.returncode not in (0, 1):
+            sys.exit(f"bench: compare of {label} failed: {p.stderr}")
+        cmds.append(f"softreach compare target/bench/{label}-reduced/boundary.csv target/bench/{label}-full/boundary.csv --tol 1e-6")
+        cmp = json.loads(p.stdout)["comparison"]
+        head = [
+            "| solver | rays | failed | certificate: rows beaten | factorizations | wall (s) |",
+            "|---|---|---:|---|---:|---:|",
+        ]
+        tail = [
+            "",
+            f"The two boundaries: Hausdorff distance {cmp['hausdorff']:.1e} m over {cmp['matched_rows']} "
+            f"rows matched by index (largest row-to-row distance {cmp['per_row_max']:.1e} m, mean "
+            f"nearest {cmp['mean_nearest']:.1e} m).",
+        ]
+        return header(title, cmds, note) + head + rows + tail
+
+    return run
+
+
 # name: (long?, section builder). Quick ones first; the order is the page's order.
 BENCHES = {
     "paper-sweep": (
@@ -279,6 +335,28 @@ BENCHES = {
             "statics",
             [],
             "Medians of repeated solves, one thread.",
+        ),
+    ),
+    "convergence": (
+        True,
+        cargo_bench_text(
+            "Paper trunk: mesh convergence",
+            "convergence",
+            ["--no-boundaries"],
+            "Tip displacement along x (mm) at one tendon's tension, each a Newton solve from rest; "
+            "errors against the Richardson-extrapolated value. The default mesh is the quadratic "
+            "one with the fewest DOFs within 1 % at both 30 and 100 N.",
+        ),
+    ),
+    "solvers": (
+        True,
+        solvers(
+            "Paper trunk: the first great circle by each ray solver",
+            "scenarios/trunk-3-tendons.toml",
+            ["--n-x", "1"],
+            "paper-circle",
+            "72 rays, seeds and the neighbour pass on; the reduced solver on 2 threads, the "
+            "full-space one (the paper's formulation, Ipopt with the structured KKT solver) on one.",
         ),
     ),
     "soft-sweep": (
@@ -344,6 +422,7 @@ def main():
             print(f"{n}{' (long)' if long else ''}")
         return
     names = [n for n, (long, _) in BENCHES.items() if a.long or not long]
+    commit()
     if a.only:
         names = a.only.split(",")
         unknown = [n for n in names if n not in BENCHES]

@@ -13,6 +13,7 @@ mod common;
 
 mod bad_input;
 mod cli_version;
+mod doc_links;
 mod docs_reference;
 mod fuzz_corpus;
 mod imported_mesh;
