@@ -256,10 +256,15 @@ def solvers(title, scenario, extra, label, note=None):
             s = json.loads((out / "summary.json").read_text())
             outs[solver] = out
             c = s["counters"]
+            if s.get("kkt"):
+                k = s["kkt"]
+                facts = f"{k['structured'] + k['fallback']} KKT ({k['structured']} structured, {k['fallback']} by MUMPS)"
+            else:
+                facts = str(s["factorizations"])
             rows.append(
                 f"| {solver} | {s['rays']['n_z']} × {s['rays']['n_x']} | {c['failed']} "
                 f"| {len(s['certificate']['violating_rows'])} of {s['certificate']['checked']} "
-                f"| {s['factorizations']} | {s['wall_seconds']:.1f} |"
+                f"| {facts} | {s['threads']} | {s['seconds_per_solve']:.2f} | {s['wall_seconds']:.1f} |"
             )
         p = subprocess.run(
             [str(CLI), "compare", str(outs["reduced"] / "boundary.csv"), str(outs["full"] / "boundary.csv"),
@@ -271,8 +276,8 @@ def solvers(title, scenario, extra, label, note=None):
         cmds.append(f"softreach compare target/bench/{label}-reduced/boundary.csv target/bench/{label}-full/boundary.csv --tol 1e-6")
         cmp = json.loads(p.stdout)["comparison"]
         head = [
-            "| solver | rays | failed | certificate: rows beaten | factorizations | wall (s) |",
-            "|---|---|---:|---|---:|---:|",
+            "| solver | rays | failed | certificate: rows beaten | factorizations | threads | per solve (s) | wall (s) |",
+            "|---|---|---:|---|---|---:|---:|---:|",
         ]
         tail = [
             "",
@@ -338,7 +343,7 @@ BENCHES = {
         ),
     ),
     "convergence": (
-        True,
+        False,
         cargo_bench_text(
             "Paper trunk: mesh convergence",
             "convergence",
