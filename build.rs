@@ -2,9 +2,10 @@
 //! - records the Ipopt version for `softreach::nlp::ipopt::ipopt_version()` (Ipopt 3.11 has no
 //!   version API). Never fails: without pkg-config or Ipopt's .pc file the version is "unknown";
 //! - compiles `csrc/mumps_hook.c`, the `dmumps_c` entry point through which Ipopt's KKT systems
-//!   of ray problems reach the structured solver in `src/nlp/ipopt/kkt.rs`, and exports that
-//!   symbol from this package's binaries, tests, examples and benches so that the dynamic linker
-//!   binds Ipopt's calls to it (see vendor-notes.md, "Structured KKT solver").
+//!   of ray problems reach the structured solver in `src/nlp/ipopt/kkt/` (`hook.rs` receives
+//!   them), and exports that symbol from this package's binaries, tests, examples and benches so
+//!   that the dynamic linker binds Ipopt's calls to it (see vendor-notes.md, "Structured KKT
+//!   solver").
 
 use std::process::Command;
 

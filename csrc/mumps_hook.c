@@ -6,9 +6,9 @@
  * other linear solver), and it calls MUMPS through the dynamic symbol `dmumps_c`. Binaries built
  * by this package define `dmumps_c` here and export it (build.rs passes
  * `-Wl,--export-dynamic-symbol=dmumps_c`), so the dynamic linker binds Ipopt's calls to it. Every
- * call is first offered to Rust (`softreach_kkt_hook`, src/nlp/ipopt/kkt.rs): for the KKT matrix
- * of a registered ray problem Rust does the analysis, factorization and solves itself; anything
- * else (other problems, other MUMPS users, and the cases Rust declines) goes to the real
+ * call is first offered to Rust (`softreach_kkt_hook`, src/nlp/ipopt/kkt/hook.rs): for the KKT
+ * matrix of a registered ray problem Rust does the analysis, factorization and solves itself;
+ * anything else (other problems, other MUMPS users, and the cases Rust declines) goes to the real
  * `dmumps_c` of libdmumps_seq, found with dlsym(RTLD_NEXT).
  *
  * The struct layout is the one of the installed MUMPS headers (5.5 on Debian 12), which is what

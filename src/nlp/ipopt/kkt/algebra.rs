@@ -1,452 +1,15 @@
-//! A structured solver for the KKT systems Ipopt builds for the full-space ray problem.
-//!
-//! # Why
-//! Each Ipopt iteration on the ray problem solves the primal-dual system
-//!
-//! ```text
-//!   ⎡ H_uu  H_uqᵀ  Gᵀ ⎤ ⎡du⎤   ⎡r_u⎤      H = ∇²Lagrangian + Σ + δ_w I   (x = (u, q))
-//!   ⎢ H_qu  H_qq   K  ⎥ ⎢dq⎥ = ⎢r_q⎥      J = [G  K]: the equilibrium rows' Jacobian,
-//!   ⎣ G     K      0  ⎦ ⎣dλ⎦   ⎣r_λ⎦      K = ∂r/∂q the symmetric tangent stiffness
-//! ```
-//!
-//! of 2 n + n_u rows. Debian's Ipopt 3.11 can only hand it to MUMPS (its C interface has no
-//! other linear solver), whose general indefinite LDLᵀ of it costs ≈ 47 ms at 2508 free DOFs:
-//! ≈ 17 Cholesky factorizations of K, and 85 % of a warm ray (vendor-notes.md). But K is
-//! nonsingular (positive definite at every stable equilibrium and near it), so the system
-//! reduces exactly to K and an n_u × n_u Schur complement (null-space elimination, Z = [I; −K⁻¹G]
-//! spans the null space of J):
-//!
-//! ```text
-//!   Z_q = −K⁻¹ G                                   (n_u solves, once per factorization)
-//!   R   = H_uu + H_quᵀ Z_q + Z_qᵀ (H_qq Z_q + H_qu)   (= Zᵀ H Z, the reduced Hessian)
-//!   dq₀ = K⁻¹ r_λ
-//!   R du = r_u + Z_qᵀ r_q − H_quᵀ dq₀ − Z_qᵀ H_qq dq₀
-//!   dq  = dq₀ + Z_q du,    dλ = K⁻¹ (r_q − H_qu du − H_qq dq)
-//! ```
-//!
-//! One sparse Cholesky of K (faer, the same as the static solver's) per factorization and two
-//! triangular solve pairs per right-hand side. The inertia Ipopt asks for follows from
-//! Sylvester's law: with J of full row rank the KKT matrix has n + (negative eigenvalues of R)
-//! negative eigenvalues, so Ipopt's inertia correction works unchanged. Ipopt's own iterative
-//! refinement still checks every solve against the full residual. Ipopt's algorithm and iterates
-//! are untouched; only its linear algebra is done differently.
-//!
-//! # How Ipopt reaches it
-//! Ipopt calls MUMPS through the dynamic symbol `dmumps_c`. `csrc/mumps_hook.c` defines that
-//! symbol in this package's binaries (exported by build.rs) and offers every call to
-//! [`softreach_kkt_hook`] first. A MUMPS instance is taken over only when
-//! - a ray solve has announced its sizes (`expect`, called by
-//!   [`FullSpaceRaySolver`](crate::nlp::ray::FullSpaceRaySolver) around each solve with
-//!   [`KktSolver::Structured`]), and
-//! - the matrix has 2 n + n_u rows and exactly the block pattern above (variables in the order
-//!   (u, q), no slack rows, the λλ block diagonal).
-//!
-//! Everything else goes to MUMPS unchanged.
-//!
-//! Ipopt's gradient-based scaling may divide some equality rows (when a row's largest entry
-//! exceeds `nlp_scaling_max_gradient`, e.g. on SOFA's Trunk mesh): the q block of J is then
-//! D K, and D is recovered from the ratios of mirrored entries (D K D⁻¹-symmetry along the
-//! graph of K), after which the same elimination applies with dλ = D⁻¹ dλ'. An indefinite K (an
-//! iterate past a limit point) is factorized by unpivoted LDLᵀ, kept only when it solves a
-//! system with a known solution to 1e-9. A factorization is handed back to MUMPS (which then
-//! runs its analysis once for that instance) when Ipopt regularizes the equality block
-//! (δ_c ≠ 0), when the q block is not a row-scaled symmetric matrix, when the LDLᵀ check fails,
-//! or once Ipopt raises MUMPS's pivot tolerance (its iterative refinement was not satisfied);
-//! [`counters`] counts both kinds.
-//!
-//! Programs outside this package that link softreach must export `dmumps_c` themselves
-//! (`-C link-arg=-Wl,--export-dynamic-symbol=dmumps_c`) to get the structured solver; without it
-//! [`active`] is false and MUMPS factorizes, with the same results (slower).
+//! The safe half of the structured KKT solver: the elimination on K (see the module docs of
+//! `kkt`), on the KKT matrix's triplets and values as slices. No raw pointers and no
+//! process-wide state here; `hook.rs` hands it what MUMPS was given.
 
-use std::collections::HashMap;
+#![forbid(unsafe_code)]
+
 use std::os::raw::c_int;
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 use nalgebra::{DMatrix, SymmetricEigen};
-use serde::{Deserialize, Serialize};
 
 use crate::fem::assembly::Pattern;
 use crate::statics::linear::SparseCholesky;
-
-/// Which linear solver factorizes the full-space ray problem's KKT systems.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum KktSolver {
-    /// The structured elimination on K (this module); MUMPS for what it declines.
-    #[default]
-    Structured,
-    /// Ipopt's MUMPS for every factorization.
-    Mumps,
-}
-
-impl KktSolver {
-    /// The name used on the command line and in summaries.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            KktSolver::Structured => "structured",
-            KktSolver::Mumps => "mumps",
-        }
-    }
-}
-
-impl std::str::FromStr for KktSolver {
-    type Err = crate::Error;
-    fn from_str(s: &str) -> crate::Result<Self> {
-        match s {
-            "structured" => Ok(KktSolver::Structured),
-            "mumps" => Ok(KktSolver::Mumps),
-            _ => Err(crate::Error::Usage(format!(
-                "unknown KKT solver {s:?}: use structured or mumps"
-            ))),
-        }
-    }
-}
-
-/// Process-wide counts of the KKT factorizations seen by the hook (all solves so far).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct KktCounters {
-    /// Factorizations done by the structured solver.
-    pub structured: u64,
-    /// Factorizations of taken-over instances handed back to MUMPS.
-    pub fallback: u64,
-    /// Right-hand sides solved by the structured solver.
-    pub solves: u64,
-    /// Announced problems whose matrix did not have the expected pattern (left to MUMPS).
-    pub declined: u64,
-    /// Structured factorizations where K was indefinite (LDLᵀ instead of Cholesky).
-    pub indefinite: u64,
-}
-
-impl KktCounters {
-    /// `self − earlier`, field by field.
-    pub fn since(&self, earlier: &KktCounters) -> KktCounters {
-        KktCounters {
-            structured: self.structured - earlier.structured,
-            fallback: self.fallback - earlier.fallback,
-            solves: self.solves - earlier.solves,
-            declined: self.declined - earlier.declined,
-            indefinite: self.indefinite - earlier.indefinite,
-        }
-    }
-}
-
-static STRUCTURED: AtomicU64 = AtomicU64::new(0);
-static FALLBACK: AtomicU64 = AtomicU64::new(0);
-static SOLVES: AtomicU64 = AtomicU64::new(0);
-static DECLINED: AtomicU64 = AtomicU64::new(0);
-static INDEFINITE: AtomicU64 = AtomicU64::new(0);
-static WARNED_INACTIVE: AtomicBool = AtomicBool::new(false);
-static HAND_BACK_ALL: AtomicBool = AtomicBool::new(false);
-
-/// For tests of the hand-back path: while on, every factorization of a taken-over instance goes
-/// to MUMPS (which runs its analysis on the instance first), as if the structured solver had
-/// declined it.
-#[doc(hidden)]
-pub fn hand_back_all(on: bool) {
-    HAND_BACK_ALL.store(on, Ordering::Relaxed);
-}
-
-/// The counters so far.
-pub fn counters() -> KktCounters {
-    KktCounters {
-        structured: STRUCTURED.load(Ordering::Relaxed),
-        fallback: FALLBACK.load(Ordering::Relaxed),
-        solves: SOLVES.load(Ordering::Relaxed),
-        declined: DECLINED.load(Ordering::Relaxed),
-        indefinite: INDEFINITE.load(Ordering::Relaxed),
-    }
-}
-
-unsafe extern "C" {
-    fn softreach_kkt_hook_active() -> c_int;
-}
-
-/// Whether Ipopt's MUMPS calls reach the hook in this process (the running binary exports
-/// `dmumps_c`; see the module docs).
-pub fn active() -> bool {
-    // Fixed for the life of the process: looked up once, not on every ray solve.
-    static ACTIVE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    // SAFETY: a C function without arguments that only calls dlsym.
-    *ACTIVE.get_or_init(|| unsafe { softreach_kkt_hook_active() != 0 })
-}
-
-/// Sizes of the ray problem about to be solved.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct Expected {
-    n_u: usize,
-    n: usize,
-}
-
-static EXPECTED: Mutex<Option<Expected>> = Mutex::new(None);
-
-/// While alive, MUMPS instances of a KKT matrix with `2 n + n_u` rows in the ray problem's
-/// block pattern are factorized by the structured solver.
-pub(crate) struct Announcement(());
-
-impl Drop for Announcement {
-    fn drop(&mut self) {
-        *EXPECTED.lock().unwrap_or_else(|e| e.into_inner()) = None;
-    }
-}
-
-/// Announces the next solve's sizes: `n_u` tensions first, then `n` displacements, and `n`
-/// equality rows. Warns once per process when the hook is not reachable.
-pub(crate) fn expect(n_u: usize, n: usize) -> Announcement {
-    if !active() && !WARNED_INACTIVE.swap(true, Ordering::Relaxed) {
-        log::warn!(
-            "the structured KKT solver is not reachable in this program (it does not export \
-             dmumps_c); MUMPS factorizes the ray problems"
-        );
-    }
-    *EXPECTED.lock().unwrap_or_else(|e| e.into_inner()) = Some(Expected { n_u, n });
-    Announcement(())
-}
-
-// ---------------------------------------------------------------------------------------------
-// The hook
-
-const FORWARD: c_int = 0;
-const HANDLED: c_int = 1;
-const ANALYSE_FORWARD: c_int = 2;
-
-/// MUMPS's INFO(1) for a numerically singular matrix.
-const SINGULAR: c_int = -10;
-
-struct Instance {
-    layout: Box<Layout>,
-    /// MUMPS's own analysis has been run on this instance.
-    mumps_analysed: bool,
-    /// The last factorization is ours (solves are ours), not MUMPS's.
-    ours: bool,
-    /// MUMPS's pivot tolerance at the analysis.
-    pivtol: f64,
-    /// Ipopt raised the pivot tolerance (its iterative refinement was not satisfied): MUMPS
-    /// factorizes from then on.
-    mumps_only: bool,
-}
-
-#[derive(Default)]
-struct Hook {
-    instances: HashMap<usize, Instance>,
-    /// The layout of the last finished instance, re-used when the next has the same pattern.
-    cache: Option<Box<Layout>>,
-}
-
-impl Hook {
-    /// Stops tracking `instance`; its layout becomes the candidate for re-use.
-    fn retire(&mut self, instance: usize) {
-        if let Some(inst) = self.instances.remove(&instance) {
-            self.cache = Some(inst.layout);
-        }
-    }
-}
-
-static HOOK: Mutex<Option<Hook>> = Mutex::new(None);
-
-/// Called by `csrc/mumps_hook.c` for every `dmumps_c` call: `instance` is the MUMPS structure's
-/// address, the rest its fields. Returns 0 (let MUMPS do it), 1 (done here; `info1` and
-/// `negative_pivots` are the results) or 2 (run MUMPS's analysis first, then let MUMPS do it).
-///
-/// # Safety
-/// For jobs 1 and 2 `irn`, `jcn` (and for job 2 `a`) must point to `nz` valid entries of an
-/// `n × n` matrix (1-based); for job 3 `rhs` to `n` values. That is MUMPS's own contract, which
-/// Ipopt honours.
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn softreach_kkt_hook(
-    instance: usize,
-    job: c_int,
-    n: c_int,
-    nz: i64,
-    irn: *const c_int,
-    jcn: *const c_int,
-    a: *const f64,
-    rhs: *mut f64,
-    pivtol: f64,
-    info1: *mut c_int,
-    negative_pivots: *mut c_int,
-) -> c_int {
-    let call = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        // SAFETY: forwarded from the caller's contract.
-        unsafe { dispatch(instance, job, n, nz, irn, jcn, a, rhs, pivtol) }
-    }));
-    match call {
-        Ok((action, info, negative)) => {
-            // SAFETY: the C caller passes pointers to two local ints.
-            unsafe {
-                *info1 = info;
-                *negative_pivots = negative;
-            }
-            action
-        }
-        Err(_) => {
-            log::error!("the structured KKT solver panicked; MUMPS takes over this instance");
-            let mut hook = HOOK.lock().unwrap_or_else(|e| e.into_inner());
-            let analysed = hook
-                .as_mut()
-                .and_then(|h| h.instances.remove(&instance))
-                .map(|i| i.mumps_analysed);
-            match (job, analysed) {
-                (2, Some(false)) => ANALYSE_FORWARD,
-                _ => FORWARD,
-            }
-        }
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-unsafe fn dispatch(
-    instance: usize,
-    job: c_int,
-    n: c_int,
-    nz: i64,
-    irn: *const c_int,
-    jcn: *const c_int,
-    a: *const f64,
-    rhs: *mut f64,
-    pivtol: f64,
-) -> (c_int, c_int, c_int) {
-    let mut guard = HOOK.lock().unwrap_or_else(|e| e.into_inner());
-    let hook = guard.get_or_insert_with(Hook::default);
-    match job {
-        // Init: a new structure may reuse a freed one's address.
-        -1 => {
-            hook.instances.remove(&instance);
-            (FORWARD, 0, 0)
-        }
-        -2 => {
-            hook.retire(instance);
-            (FORWARD, 0, 0)
-        }
-        1 => {
-            // A re-analysis of a live instance (Ipopt's re-optimization).
-            hook.retire(instance);
-            let expected = *EXPECTED.lock().unwrap_or_else(|e| e.into_inner());
-            let Some(exp) = expected else {
-                return (FORWARD, 0, 0);
-            };
-            if n < 0
-                || nz < 0
-                || n as usize != 2 * exp.n + exp.n_u
-                || irn.is_null()
-                || jcn.is_null()
-            {
-                return (FORWARD, 0, 0);
-            }
-            // SAFETY: MUMPS's contract for job 1 (see `softreach_kkt_hook`).
-            let (rows, cols) = unsafe {
-                (
-                    std::slice::from_raw_parts(irn, nz as usize),
-                    std::slice::from_raw_parts(jcn, nz as usize),
-                )
-            };
-            let layout = match hook.cache.take() {
-                Some(l) if l.matches(exp, rows, cols) => Ok(l),
-                _ => Layout::new(exp.n_u, exp.n, rows, cols).map(Box::new),
-            };
-            match layout {
-                Ok(layout) => {
-                    hook.instances.insert(
-                        instance,
-                        Instance {
-                            layout,
-                            mumps_analysed: false,
-                            ours: false,
-                            pivtol,
-                            mumps_only: false,
-                        },
-                    );
-                    (HANDLED, 0, 0)
-                }
-                Err(why) => {
-                    // Once at info level (every ray of a sweep would repeat it), then debug.
-                    if DECLINED.fetch_add(1, Ordering::Relaxed) == 0 {
-                        log::info!(
-                            "structured KKT solver declined a ray problem: {why}; using MUMPS"
-                        );
-                    } else {
-                        log::debug!("structured KKT solver declined a ray problem: {why}");
-                    }
-                    (FORWARD, 0, 0)
-                }
-            }
-        }
-        2 => {
-            let Some(inst) = hook.instances.get_mut(&instance) else {
-                return (FORWARD, 0, 0);
-            };
-            let nz = inst.layout.rows.len();
-            if a.is_null() {
-                return (FORWARD, 0, 0);
-            }
-            // SAFETY: MUMPS's contract for job 2, with the structure analysed in job 1.
-            let values = unsafe { std::slice::from_raw_parts(a, nz) };
-            if pivtol > inst.pivtol && !inst.mumps_only {
-                log::debug!(
-                    "Ipopt asked for a more accurate factorization (pivot tolerance {:.1e} -> \
-                     {pivtol:.1e}); MUMPS factorizes this problem from now on",
-                    inst.pivtol
-                );
-                inst.mumps_only = true;
-            }
-            let result = if inst.mumps_only {
-                Err(Refusal::Decline("Ipopt raised the pivot tolerance"))
-            } else if HAND_BACK_ALL.load(Ordering::Relaxed) {
-                Err(Refusal::Decline("hand-back requested (hand_back_all)"))
-            } else {
-                inst.layout.factorize(values)
-            };
-            match result {
-                Ok(negative) => {
-                    inst.ours = true;
-                    STRUCTURED.fetch_add(1, Ordering::Relaxed);
-                    (HANDLED, 0, negative as c_int)
-                }
-                Err(Refusal::Singular) => {
-                    inst.ours = false;
-                    STRUCTURED.fetch_add(1, Ordering::Relaxed);
-                    (HANDLED, SINGULAR, 0)
-                }
-                Err(Refusal::Decline(why)) => {
-                    log::debug!("structured KKT factorization handed to MUMPS: {why}");
-                    inst.ours = false;
-                    FALLBACK.fetch_add(1, Ordering::Relaxed);
-                    if inst.mumps_analysed {
-                        (FORWARD, 0, 0)
-                    } else {
-                        inst.mumps_analysed = true;
-                        (ANALYSE_FORWARD, 0, 0)
-                    }
-                }
-            }
-        }
-        3 => {
-            let Some(inst) = hook.instances.get_mut(&instance) else {
-                return (FORWARD, 0, 0);
-            };
-            if !inst.ours || rhs.is_null() {
-                return (FORWARD, 0, 0);
-            }
-            // SAFETY: MUMPS's contract for job 3: `rhs` holds n values.
-            let b = unsafe { std::slice::from_raw_parts_mut(rhs, inst.layout.dim()) };
-            inst.layout.solve(b);
-            SOLVES.fetch_add(1, Ordering::Relaxed);
-            (HANDLED, 0, 0)
-        }
-        // Jobs Ipopt does not use: MUMPS needs its analysis for them.
-        _ => match hook.instances.get_mut(&instance) {
-            Some(inst) if !inst.mumps_analysed => {
-                inst.mumps_analysed = true;
-                inst.ours = false;
-                (ANALYSE_FORWARD, 0, 0)
-            }
-            _ => (FORWARD, 0, 0),
-        },
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// The elimination
 
 /// Where one triplet of the KKT matrix goes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -469,7 +32,7 @@ enum Slot {
 
 /// Why a factorization is not done here.
 #[derive(Debug)]
-enum Refusal {
+pub(super) enum Refusal {
     /// The reduced Hessian is singular: the KKT matrix is (MUMPS's INFO(1) = −10).
     Singular,
     /// Not ours to do; MUMPS does it.
@@ -531,7 +94,7 @@ impl LowerCsc {
 
 /// The pattern-dependent part of the structured solver for one KKT pattern, and its numeric
 /// workspace.
-struct Layout {
+pub(super) struct Layout {
     n_u: usize,
     n: usize,
     /// The pattern (1-based, as given), to recognise it again.
@@ -562,19 +125,40 @@ struct Layout {
     r_inv: DMatrix<f64>,
     work: Vec<f64>,
     work2: Vec<f64>,
+    /// The last [`factorize`](Layout::factorize) accepted an unpivoted LDLᵀ of K (K
+    /// indefinite), whether or not it then finished: what the hook counts as `indefinite`.
+    k_indefinite: bool,
 }
 
 impl Layout {
-    fn dim(&self) -> usize {
+    /// The number of rows of the KKT matrix, 2 n + n_u.
+    pub(super) fn dim(&self) -> usize {
         self.n_u + 2 * self.n
     }
 
-    fn matches(&self, exp: Expected, rows: &[c_int], cols: &[c_int]) -> bool {
-        self.n_u == exp.n_u && self.n == exp.n && self.rows == rows && self.cols == cols
+    /// The number of triplets of the pattern (values per factorization).
+    pub(super) fn nz(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether this is the layout for `n_u` tensions, `n` displacements and this pattern.
+    pub(super) fn matches(&self, n_u: usize, n: usize, rows: &[c_int], cols: &[c_int]) -> bool {
+        self.n_u == n_u && self.n == n && self.rows == rows && self.cols == cols
+    }
+
+    /// Whether the last [`factorize`](Layout::factorize) accepted an unpivoted LDLᵀ of an
+    /// indefinite K (counted even when it then refused, e.g. a singular reduced Hessian).
+    pub(super) fn k_was_indefinite(&self) -> bool {
+        self.k_indefinite
     }
 
     /// Classifies every triplet; `Err` when the pattern is not the ray problem's.
-    fn new(n_u: usize, n: usize, rows: &[c_int], cols: &[c_int]) -> Result<Layout, String> {
+    pub(super) fn new(
+        n_u: usize,
+        n: usize,
+        rows: &[c_int],
+        cols: &[c_int],
+    ) -> Result<Layout, String> {
         let dim = n_u + 2 * n;
         let (q0, l0) = (n_u, n_u + n);
         #[derive(Clone, Copy)]
@@ -697,13 +281,15 @@ impl Layout {
             r_inv: DMatrix::zeros(n_u, n_u),
             work: vec![0.0; n],
             work2: vec![0.0; n],
+            k_indefinite: false,
         })
     }
 
     /// Factorizes the matrix with values `a` (one per triplet); returns the number of negative
     /// eigenvalues of the whole KKT matrix.
-    fn factorize(&mut self, a: &[f64]) -> Result<usize, Refusal> {
+    pub(super) fn factorize(&mut self, a: &[f64]) -> Result<usize, Refusal> {
         let (n, n_u) = (self.n, self.n_u);
+        self.k_indefinite = false;
         self.k.values.fill(0.0);
         self.k_upper.fill(0.0);
         self.hqq.values.fill(0.0);
@@ -756,7 +342,7 @@ impl Layout {
                     "K is indefinite and its unpivoted LDLᵀ is inaccurate",
                 ));
             }
-            INDEFINITE.fetch_add(1, Ordering::Relaxed);
+            self.k_indefinite = true;
         }
         // Z_q = −K⁻¹ G and H_qq Z_q + H_qu.
         for k in 0..n_u {
@@ -912,7 +498,7 @@ impl Layout {
 
     /// Solves with the last factorization, in place: `b = (r_u, r_q, r_λ)` in, `(du, dq, dλ)`
     /// out.
-    fn solve(&mut self, b: &mut [f64]) {
+    pub(super) fn solve(&mut self, b: &mut [f64]) {
         let (n, n_u) = (self.n, self.n_u);
         let (ru, rest) = b.split_at_mut(n_u);
         let (rq, rl) = rest.split_at_mut(n);
@@ -1201,10 +787,5 @@ mod tests {
         rows2.push((n_u + 2 * n + 1) as c_int);
         cols2.push(1);
         assert!(Layout::new(n_u, n, &rows2, &cols2).is_err());
-    }
-
-    #[test]
-    fn the_hook_is_reachable_from_this_test_binary() {
-        assert!(active(), "build.rs exports dmumps_c from test binaries");
     }
 }
