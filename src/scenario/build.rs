@@ -1,0 +1,467 @@
+//! Building a scenario: its mesh (generated or read, refined, at its element order) and the
+//! static model on it (supports, loads, tendons, effector, the coarse start), and the
+//! settings the solvers take from the file.
+
+use super::{
+    GuidePatch, Key, MAX_GENERATED_TETS, MAX_REFINE, OutsideGuides, RouteSpec, Scenario,
+    SelfContactMode, patch_offsets,
+};
+use crate::actuation::{Tendon, TendonPoint};
+use crate::error::{Error, Result};
+use crate::fem::material::Material;
+use crate::fem::model::{ModelParts, PointLoad};
+use crate::mesh::generate::{self, TrunkParams};
+use crate::mesh::locate::{PointLocator, SpreadPoint};
+use crate::mesh::{MeshReport, Order, RawMesh, TetMesh, refine};
+use crate::statics::Model;
+use nalgebra::Vector3;
+use std::path::{Path, PathBuf};
+
+impl Scenario {
+    /// Directory that relative paths in the scenario are resolved against.
+    pub fn base_dir(&self) -> PathBuf {
+        self.path
+            .as_ref()
+            .and_then(|p| p.parent())
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
+    }
+
+    /// The trunk parameters when the mesh is the trunk generator.
+    pub fn trunk_params(&self) -> Option<TrunkParams> {
+        let m = &self.spec.mesh;
+        (m.generator.as_deref() == Some("trunk")).then(|| {
+            let d = TrunkParams::default();
+            TrunkParams {
+                length: m.length.unwrap_or(d.length),
+                base_radius: m.base_radius.unwrap_or(d.base_radius),
+                tip_radius: m.tip_radius.unwrap_or(d.tip_radius),
+                layers: m.layers.unwrap_or(d.layers),
+                rings: m.rings.unwrap_or(d.rings),
+            }
+        })
+    }
+
+    /// Build (or read) and validate the mesh.
+    pub fn build_mesh(&self) -> Result<(TetMesh, MeshReport)> {
+        use Key::*;
+        let m = &self.spec.mesh;
+        if let Some(file) = &m.file {
+            let path = self.base_dir().join(file);
+            if !path.is_file() {
+                return Err(self.error_at(
+                    &[Name("mesh"), Name("file")],
+                    format!(
+                        "mesh file {} does not exist (paths are relative to the scenario file)",
+                        path.display()
+                    ),
+                ));
+            }
+            let raw = read_mesh_file(&path)?;
+            let (mesh, report) = TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path))?;
+            // A quadratic file is refined with its mid-edge nodes (they become corners), so
+            // `order = 1` afterwards keeps the file's geometry at the new corners.
+            let mesh = self.refined(mesh, Some(&path), |_, _, mid| mid)?;
+            let mesh = match self.order() {
+                Order::Linear => mesh.linear(),
+                Order::Quadratic => mesh.elevate(|_, _, mid| mid),
+            };
+            return Ok((mesh, report));
+        }
+        let raw: RawMesh = match m.generator.as_deref() {
+            Some("trunk") => generate::trunk(&self.trunk_params().expect("trunk"))
+                .map_err(|e| self.error_at(&[Name("mesh")], e))?,
+            Some("beam") => generate::beam(m.size.expect("validated"), m.cells.expect("validated"))
+                .map_err(|e| self.error_at(&[Name("mesh")], e))?,
+            _ => unreachable!("validated"),
+        };
+        let (mesh, report) = TetMesh::try_new(raw, 1.0, None)?;
+        // New nodes (of refinement, then of elevation) on the trunk's lateral surface go onto
+        // the true cone; every other one stays at its edge's midpoint.
+        let trunk = self.trunk_params();
+        let place = |a: &Vector3<f64>, b: &Vector3<f64>, mid: Vector3<f64>| match &trunk {
+            Some(p) => p.surface_place(a, b, mid),
+            None => mid,
+        };
+        let mesh = self.refined(mesh, None, place)?;
+        let mesh = match self.order() {
+            Order::Linear => mesh,
+            Order::Quadratic => mesh.elevate(place),
+        };
+        Ok((mesh, report))
+    }
+
+    /// `mesh` after the `[mesh] refine` levels, new nodes of a linear mesh placed by `place`.
+    /// Errors at `mesh.refine` when the result would exceed [`MAX_GENERATED_TETS`]; refinement
+    /// errors (a child of zero or negative volume) name the file and the level.
+    fn refined(
+        &self,
+        mut mesh: TetMesh,
+        file: Option<&Path>,
+        place: impl Fn(&Vector3<f64>, &Vector3<f64>, Vector3<f64>) -> Vector3<f64>,
+    ) -> Result<TetMesh> {
+        let levels = self.refine();
+        if levels == 0 {
+            return Ok(mesh);
+        }
+        let n = mesh.n_tets();
+        if n.checked_mul(8usize.pow(levels as u32))
+            .is_none_or(|v| v > MAX_GENERATED_TETS)
+        {
+            return Err(self.refine_too_large(n));
+        }
+        for level in 1..=levels {
+            mesh = refine::refine_with(&mesh, &place).map_err(|e| match e {
+                Error::Mesh {
+                    message,
+                    element_ids,
+                    ..
+                } => Error::Mesh {
+                    file: file.map(Path::to_path_buf),
+                    message: if level == 1 {
+                        format!("[mesh] refine, level 1 of {levels}: {message}")
+                    } else {
+                        format!(
+                            "[mesh] refine, level {level} of {levels} (element ids after level \
+                             {}: element 8 e + k is child k of element e): {message}",
+                            level - 1
+                        )
+                    },
+                    element_ids,
+                },
+                other => other,
+            })?;
+        }
+        Ok(mesh)
+    }
+
+    /// The error for a mesh of `n` tetrahedra that `refine` would take past
+    /// [`MAX_GENERATED_TETS`].
+    pub(super) fn refine_too_large(&self, n: usize) -> Error {
+        let levels = self.refine();
+        let refined = n
+            .checked_mul(8usize.pow(levels as u32))
+            .map_or("too many".to_string(), |v| v.to_string());
+        self.error_at(
+            &[Key::Name("mesh"), Key::Name("refine")],
+            format!(
+                "{levels} levels of refinement would turn {n} tetrahedra into {refined}, more \
+                 than the limit of {MAX_GENERATED_TETS}; use fewer levels"
+            ),
+        )
+    }
+
+    /// Levels of uniform refinement from `[mesh] refine` (default 0).
+    pub fn refine(&self) -> usize {
+        self.spec
+            .mesh
+            .refine
+            .map_or(0, |r| r.clamp(0, MAX_REFINE as i64) as usize)
+    }
+
+    /// The element order from `[mesh] order` (default quadratic).
+    pub fn order(&self) -> Order {
+        self.spec
+            .mesh
+            .order
+            .and_then(Order::from_degree)
+            .unwrap_or(Order::Quadratic)
+    }
+
+    /// The material.
+    pub fn material(&self) -> Material {
+        let m = &self.spec.material;
+        Material::try_new(m.model, m.young, m.poisson, m.density).expect("validated at parse")
+    }
+
+    /// `[solver] self_contact` (default [`SelfContactMode::Flag`]).
+    pub fn self_contact_mode(&self) -> SelfContactMode {
+        self.spec.solver.self_contact.unwrap_or_default()
+    }
+
+    /// Newton settings from `[solver]`.
+    pub fn newton_settings(&self) -> crate::statics::NewtonSettings {
+        let mut s = crate::statics::NewtonSettings::default();
+        if let Some(r) = self.spec.solver.rtol {
+            s.rtol = r;
+        }
+        if let Some(m) = self.spec.solver.max_iterations {
+            s.max_iterations = m;
+        }
+        if let Some(t) = self.spec.solver.tangent {
+            s.tangent = t;
+        }
+        s
+    }
+
+    /// Build the static model (mesh, supports, loads, tendons, effector).
+    pub fn build_model(&self) -> Result<(Model, MeshReport)> {
+        use Key::*;
+        let (mesh, report) = self.build_mesh()?;
+        let (lo, hi) = mesh.bounding_box();
+        let size = (hi - lo).norm();
+        let tol = 1e-9 * size;
+        let bbox = match &self.spec.fixed {
+            Some(f) => f.bbox,
+            None => match self.spec.mesh.generator.as_deref() {
+                Some("beam") => [
+                    [lo.x - tol, lo.y - tol, lo.z - tol],
+                    [lo.x + tol, hi.y + tol, hi.z + tol],
+                ],
+                _ => [
+                    [lo.x - tol, lo.y - tol, lo.z - tol],
+                    [hi.x + tol, hi.y + tol, lo.z + tol],
+                ],
+            },
+        };
+        let fixed: Vec<bool> = mesh
+            .nodes
+            .iter()
+            .map(|p| (0..3).all(|i| p[i] >= bbox[0][i] - tol && p[i] <= bbox[1][i] + tol))
+            .collect();
+        let n_fixed = fixed.iter().filter(|&&f| f).count();
+        if n_fixed == 0 {
+            return Err(self.error_at(&[Name("fixed"), Name("box")], format!(
+                "no mesh node lies in the box; the mesh spans [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m",
+                lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+            )));
+        }
+        if n_fixed == mesh.n_nodes() {
+            return Err(self.error_at(
+                &[Name("fixed"), Name("box")],
+                "every node lies in the box: nothing could move; shrink it to the base",
+            ));
+        }
+        let locator = PointLocator::new(&mesh);
+        let locate = |p: [f64; 3], key: &[Key<'_>], what: &str| {
+            let v = Vector3::new(p[0], p[1], p[2]);
+            locator.locate(&mesh, &v).map_err(|_| {
+                self.error_at(key, format!(
+                    "{what} ({:.6}, {:.6}, {:.6}) m is outside the mesh (which spans [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m)",
+                    p[0], p[1], p[2], lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+                ))
+            })
+        };
+        let mut point_loads = Vec::new();
+        for (i, pl) in self.spec.loads.point.iter().enumerate() {
+            let at = locate(
+                pl.at,
+                &[Name("loads"), Name("point"), Index(i), Name("at")],
+                "point load",
+            )?;
+            point_loads.push(PointLoad {
+                at,
+                force: Vector3::from(pl.force),
+            });
+        }
+        let effector_point = match self.spec.effector.point {
+            Some(p) => p,
+            None => tip_centre(&mesh),
+        };
+        let effector = locate(
+            effector_point,
+            &[Name("effector"), Name("point")],
+            "effector",
+        )?;
+        let mut tendons = Vec::new();
+        for (i, t) in self.spec.tendon.iter().enumerate() {
+            let pts: Vec<[f64; 3]> = match (&t.points, &t.route) {
+                (Some(p), _) => p.clone(),
+                (None, Some(r)) => route_points(r),
+                _ => unreachable!("validated"),
+            };
+            let key: Vec<Key<'_>> = if t.points.is_some() {
+                vec![Name("tendon"), Index(i), Name("points")]
+            } else {
+                vec![Name("tendon"), Index(i), Name("route")]
+            };
+            let mut points = vec![TendonPoint::Anchor(Vector3::from(pts[0]))];
+            let patch = t.route.as_ref().filter(|r| r.guide_radius > 0.0).map(|r| {
+                let (s, c) = r.angle_deg.to_radians().sin_cos();
+                let radial = Vector3::new(c, s, 0.0);
+                let circumferential = Vector3::new(-s, c, 0.0);
+                let (e1, e2) = match r.guide_patch {
+                    GuidePatch::Tangent => (circumferential, Vector3::z()),
+                    GuidePatch::Section => (radial, circumferential),
+                };
+                patch_offsets(r.guide_radius, e1, e2)
+            });
+            for (g, p) in pts.iter().enumerate().skip(1) {
+                let e = match locate(*p, &key, &format!("guide point {g}")) {
+                    Ok(e) => e,
+                    Err(err) if t.outside == OutsideGuides::Extend => {
+                        let v = Vector3::from(*p);
+                        let Some(e) = locator.locate_or_extend(&mesh, &v) else {
+                            return Err(err);
+                        };
+                        log::info!(
+                            "tendon {}: guide point {g} ({:.6}, {:.6}, {:.6}) m lies outside \
+                             the mesh; carried by element {} extended",
+                            i + 1,
+                            p[0],
+                            p[1],
+                            p[2],
+                            e.tet
+                        );
+                        e
+                    }
+                    Err(err) => return Err(err),
+                };
+                let Some(offsets) = &patch else {
+                    points.push(TendonPoint::Guide(e));
+                    continue;
+                };
+                let centre = Vector3::from(*p);
+                let mut at = Vec::with_capacity(offsets.len());
+                let mut c = Vec::with_capacity(offsets.len());
+                for (d, w) in offsets {
+                    let q = centre + d;
+                    let patch_key = [
+                        Name("tendon"),
+                        Index(i),
+                        Name("route"),
+                        Name("guide_radius"),
+                    ];
+                    at.push(locate(
+                        [q.x, q.y, q.z],
+                        &patch_key,
+                        &format!("patch point of guide {g}"),
+                    )?);
+                    c.push(*w);
+                }
+                points.push(TendonPoint::Spread(SpreadPoint::new(&at, &c)));
+            }
+            let rest: Vec<Vector3<f64>> = points.iter().map(|p| p.position(&mesh.nodes)).collect();
+            let total: f64 = rest.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+            if let Some(s) = rest.windows(2).position(|w| {
+                (w[1] - w[0]).norm()
+                    <= crate::actuation::tendon::MIN_SEGMENT_FRACTION * total.max(size)
+            }) {
+                return Err(self.error_at(
+                    &key,
+                    format!(
+                        "points {s} and {} coincide: a tendon segment needs a length",
+                        s + 1
+                    ),
+                ));
+            }
+            tendons.push(Tendon {
+                name: t.name.clone().unwrap_or_else(|| format!("t{}", i + 1)),
+                points,
+                min_tension: t.min_tension,
+                max_tension: t.max_tension,
+            });
+        }
+        let parts = ModelParts {
+            mesh,
+            material: self.material(),
+            fixed,
+            gravity: Vector3::from(self.spec.loads.gravity),
+            point_loads,
+            tendons,
+            effector,
+        };
+        let mut model = Model::try_new(parts)?;
+        if self.spec.solver.coarse_start != Some(false)
+            && model.n_free >= COARSE_START_MIN_DOFS
+            && let Some(coarse) = self.coarse_scenario()
+        {
+            // A coarse level is only a faster start: without one, solves start from rest.
+            match coarse.build_model() {
+                Ok((c, _)) => {
+                    if let Err(e) = model.set_coarse(c) {
+                        log::debug!("no coarse start: {e}");
+                    }
+                }
+                Err(e) => log::debug!("no coarse start: the coarse scenario failed ({e})"),
+            }
+        }
+        Ok((model, report))
+    }
+
+    /// The same scenario on the next coarser mesh: with `[mesh] refine = N > 0` the same
+    /// scenario at `refine = N − 1` (its nodes are a subset of this mesh's); otherwise the
+    /// trunk with half the layers (rounded up, at least 3) and one ring, the beam with half the
+    /// cells along each axis (rounded up). None for an unrefined mesh file or when the mesh
+    /// cannot get coarser.
+    pub fn coarse_scenario(&self) -> Option<Scenario> {
+        let mut c = self.clone();
+        let m = &mut c.spec.mesh;
+        if let Some(levels) = m.refine.filter(|&r| r > 0) {
+            m.refine = Some(levels - 1);
+            return Some(c);
+        }
+        match m.generator.as_deref() {
+            Some("trunk") => {
+                let p = self.trunk_params()?;
+                let layers = p.layers.div_ceil(2).max(3);
+                if layers == p.layers && p.rings == 1 {
+                    return None;
+                }
+                m.layers = Some(layers);
+                m.rings = Some(1);
+            }
+            Some("beam") => {
+                let cells = m.cells?;
+                let half = cells.map(|n| n.div_ceil(2).max(1));
+                if half == cells {
+                    return None;
+                }
+                m.cells = Some(half);
+            }
+            None if m.file.is_some() && self.order() == Order::Quadratic => {
+                // The file's own mesh at order 1: its displacements are P2 fields too (exactly
+                // where the quadratic elements are straight-sided), so Newton on the quadratic
+                // model starts where the linear one ended.
+                m.order = Some(1);
+            }
+            _ => return None,
+        }
+        Some(c)
+    }
+}
+
+/// Meshes with fewer free DOFs get no coarse level (their cold solves are cheap already).
+pub const COARSE_START_MIN_DOFS: usize = 1500;
+
+/// Guide and anchor positions of a generated route: anchor at `z_start`, guides at
+/// `z_start + i (z_end − z_start) / guides`, i = 1..=guides, radius linear in z.
+pub fn route_points(r: &RouteSpec) -> Vec<[f64; 3]> {
+    let (s, c) = r.angle_deg.to_radians().sin_cos();
+    (0..=r.guides)
+        .map(|i| {
+            let f = i as f64 / r.guides as f64;
+            let z = r.z_start + f * (r.z_end - r.z_start);
+            let rad = r.base_radius + f * (r.tip_radius - r.base_radius);
+            [rad * c, rad * s, z]
+        })
+        .collect()
+}
+
+/// Centroid of the nodes on the top face (z within 1e-6 of the size below the maximum).
+pub fn tip_centre(mesh: &TetMesh) -> [f64; 3] {
+    let (lo, hi) = mesh.bounding_box();
+    let tol = 1e-6 * (hi - lo).norm();
+    let top: Vec<&Vector3<f64>> = mesh.nodes.iter().filter(|p| p.z >= hi.z - tol).collect();
+    let c: Vector3<f64> = top.iter().copied().sum::<Vector3<f64>>() / top.len() as f64;
+    [c.x, c.y, c.z]
+}
+
+/// Read a mesh file by extension: `.msh` (Gmsh) or `.vtk` (legacy VTK).
+pub fn read_mesh_file(path: &Path) -> Result<RawMesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .as_deref()
+    {
+        Some("msh") => crate::mesh::gmsh::read_msh(&bytes, Some(path)),
+        Some("vtk") => crate::mesh::vtk::read_vtk(&bytes, Some(path)),
+        _ => Err(Error::mesh_parse(
+            Some(path.to_path_buf()),
+            None,
+            "unknown mesh format: use a .msh (Gmsh 2.2 or 4.1) or .vtk (legacy) file",
+        )),
+    }
+}
