@@ -3,7 +3,7 @@
 //! or value, the mesh file's line, or the element/point) and the offending key or value, and the
 //! CLI exits with code 2 without writing an output file.
 //!
-//! Reference: the contract in `src/scenario.rs` and `src/mesh/` (unknown keys are errors; every
+//! Reference: the contract in `src/scenario/` and `src/mesh/` (unknown keys are errors; every
 //! error names the file, the line and column, and the key) and the exit codes in `src/main.rs`
 //! (2: bad input).
 //! Inputs: a valid base scenario (beam generator 0.1 × 0.01 × 0.01 m, cells 4 × 1 × 1, one

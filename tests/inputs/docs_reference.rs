@@ -1,6 +1,6 @@
 //! The reference pages against the code they describe.
 //!
-//! - `docs/scenarios.md` against the scenario parser (`src/scenario.rs`). The parser's own keys
+//! - `docs/scenarios.md` against the scenario parser (`src/scenario/schema.rs`). The parser's own keys
 //!   come from serde: every scenario table is a struct with `deny_unknown_fields`, and feeding
 //!   a table an unknown key (`zzz_probe`) makes serde list the fields that table accepts. The
 //!   test walks the tables from the top level down (a key is itself a table, or an array of
@@ -190,7 +190,7 @@ fn scenario_reference_documents_exactly_the_keys_the_parser_accepts() {
     let bad = differences(&parser, &doc);
     assert!(
         bad.is_empty(),
-        "docs/scenarios.md and src/scenario.rs disagree:\n{}",
+        "docs/scenarios.md and src/scenario/schema.rs disagree:\n{}",
         bad.join("\n")
     );
 }

@@ -1,6 +1,6 @@
 //! Every way a scenario can be rejected, and what the message says.
 //!
-//! Reference: the contract in `src/scenario.rs`: unknown keys are errors, and
+//! Reference: the contract in `src/scenario/`: unknown keys are errors, and
 //! every error names the file, the line and column and the key (`material.poisson`), or for mesh
 //! files the file (and line, for text formats) and the offending element ids.
 //! Inputs: a valid base scenario (beam generator, box 0.1 × 0.01 × 0.01 m, cells 4 × 1 × 1, one
