@@ -116,9 +116,27 @@ pub enum Error {
     #[error("optimizer: {0}")]
     Optimizer(String),
 
-    /// Bad command-line input.
+    /// Bad command-line input: a flag's value or a combination of flags, raised by the CLI
+    /// (`src/main.rs`, `src/cli/`) only. The library reports a caller's bad value as
+    /// [`Error::InvalidArgument`].
     #[error("{0}")]
     Usage(String),
+
+    /// A caller gave a library function a bad value: out of range (`threads = 0`, a shard
+    /// index not below the count), inconsistent (vectors of mismatched lengths), or a bad value
+    /// in a file the caller asked to read or resume when no more specific variant fits.
+    #[error("{0}")]
+    InvalidArgument(String),
+
+    /// A broken invariant inside softreach: a bug, not a bad input (e.g. the library's own
+    /// calls made out of order). Please report it.
+    #[error("internal error: {what} (expected {expected}); please report this")]
+    Internal {
+        /// What happened.
+        what: String,
+        /// What should have held instead.
+        expected: String,
+    },
 
     /// The caller asked the computation to stop (Ctrl-C, `KeyboardInterrupt`, a job's stop
     /// flag; see [`crate::stop`]) before it finished.
@@ -156,6 +174,20 @@ fn ids_suffix(ids: &[usize]) -> String {
 }
 
 impl Error {
+    /// A caller's bad value ([`Error::InvalidArgument`]), its message shown as is.
+    pub fn invalid(message: impl Into<String>) -> Self {
+        Error::InvalidArgument(message.into())
+    }
+
+    /// A broken invariant ([`Error::Internal`]): `what` happened where `expected` should have
+    /// held.
+    pub fn internal(what: impl Into<String>, expected: impl Into<String>) -> Self {
+        Error::Internal {
+            what: what.into(),
+            expected: expected.into(),
+        }
+    }
+
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
@@ -192,3 +224,35 @@ impl Error {
 
 /// Crate-wide result alias.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_argument_shows_its_message_as_is() {
+        let e = Error::invalid("threads must be at least 1");
+        assert!(matches!(&e, Error::InvalidArgument(m) if m == "threads must be at least 1"));
+        assert_eq!(e.to_string(), "threads must be at least 1");
+        // The same text a usage error shows, so CLI messages do not change.
+        assert_eq!(
+            e.to_string(),
+            Error::Usage("threads must be at least 1".into()).to_string()
+        );
+    }
+
+    #[test]
+    fn internal_says_what_was_expected_and_asks_for_a_report() {
+        let e = Error::internal(
+            "record_ray(5) out of order: the driver is at Gaps { gap: 0, sample: 1 }",
+            "Sweep { next: 5 }",
+        );
+        assert!(matches!(&e, Error::Internal { what, expected }
+            if what.starts_with("record_ray(5)") && expected == "Sweep { next: 5 }"));
+        assert_eq!(
+            e.to_string(),
+            "internal error: record_ray(5) out of order: the driver is at Gaps { gap: 0, \
+             sample: 1 } (expected Sweep { next: 5 }); please report this"
+        );
+    }
+}

@@ -407,9 +407,11 @@ fn exit_code(e: &Error) -> u8 {
         | Error::MeshParse { .. }
         | Error::Mesh { .. }
         | Error::Usage(_)
+        | Error::InvalidArgument(_)
         | Error::Io { .. } => 2,
         Error::NotConverged { .. } => 3,
         Error::Interrupted => 130,
+        // A bug (Error::Internal) or a failed computation.
         _ => 1,
     }
 }

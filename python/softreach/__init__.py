@@ -14,7 +14,8 @@ arrays. Units are those of the scenario files: m, N, Pa, kg/m^3, s.
 Errors: a malformed scenario raises :class:`ScenarioError` (a ``ValueError``) whose message
 names the file, line, column and field, as the CLI prints it; other bad arguments raise
 ``ValueError``; missing files ``FileNotFoundError``; failed computations :class:`SolverError`
-(a ``RuntimeError``; :class:`EquilibriumError` when no equilibrium was found).
+(a ``RuntimeError``; :class:`EquilibriumError` when no equilibrium was found), as do internal
+errors (a bug in softreach: the message starts with ``internal error:`` and asks to report it).
 
 Long calls release the GIL. Ctrl-C stops a boundary run within a fraction of a second: its
 finished rows are kept on the ``KeyboardInterrupt`` (``exc.partial``, a :class:`Boundary`) and,

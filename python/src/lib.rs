@@ -8,7 +8,8 @@
 //!   `KeyboardInterrupt` is raised;
 //! - library errors become Python exceptions with the CLI's message ([`to_py`]): scenario and
 //!   mesh errors `ScenarioError` (a `ValueError`), bad arguments `ValueError`, files `OSError`,
-//!   solver failures `SolverError` (a `RuntimeError`);
+//!   solver failures and internal errors (a broken invariant, i.e. a bug) `SolverError` (a
+//!   `RuntimeError`);
 //! - a panic inside the library is caught and raised as `SolverError`, never unwound into
 //!   Python.
 
@@ -33,7 +34,8 @@ pyo3::create_exception!(
     softreach,
     SolverError,
     pyo3::exceptions::PyRuntimeError,
-    "A computation failed: no equilibrium, an optimizer or linear-solver failure."
+    "A computation failed: no equilibrium, an optimizer or linear-solver failure, or an internal \
+     error (a bug in softreach; the message asks to report it)."
 );
 pyo3::create_exception!(
     softreach,
@@ -49,7 +51,7 @@ pub(crate) fn to_py(e: softreach::Error) -> PyErr {
     let msg = e.to_string();
     match &e {
         E::Scenario { .. } | E::MeshParse { .. } | E::Mesh { .. } => ScenarioError::new_err(msg),
-        E::Usage(_) => pyo3::exceptions::PyValueError::new_err(msg),
+        E::Usage(_) | E::InvalidArgument(_) => pyo3::exceptions::PyValueError::new_err(msg),
         E::Io { source, .. } => match source.kind() {
             std::io::ErrorKind::NotFound => pyo3::exceptions::PyFileNotFoundError::new_err(msg),
             std::io::ErrorKind::PermissionDenied => {

@@ -408,9 +408,9 @@ pub(crate) fn cmd_merge(
         let f = d.join("shard.json");
         let text = std::fs::read_to_string(&f).map_err(|e| Error::io(&f, e))?;
         let v: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| Error::Usage(format!("{}: {e}", f.display())))?;
+            .map_err(|e| Error::InvalidArgument(format!("{}: {e}", f.display())))?;
         if v["complete"].as_bool() != Some(true) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "{}: shard {} is incomplete; run it again first",
                 f.display(),
                 v["shard"]
@@ -457,7 +457,7 @@ pub(crate) fn cmd_merge(
     if run_fingerprint(&sc, &settings, options)?
         != first["fingerprint"].as_str().unwrap_or_default()
     {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "{} or its mesh changed since the shards were solved; solve them again",
             path.display()
         )));

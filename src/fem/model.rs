@@ -115,20 +115,20 @@ impl FeModel {
         let mesh = parts.mesh;
         let nn = mesh.n_nodes();
         if parts.fixed.len() != nn {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "fixed flags: expected {nn} entries, got {}",
                 parts.fixed.len()
             )));
         }
         let n_fixed = parts.fixed.iter().filter(|&&f| f).count();
         if n_fixed == 0 {
-            return Err(Error::Usage(
+            return Err(Error::InvalidArgument(
                 "no node is fixed: enlarge [fixed] box so it contains the robot's base nodes"
                     .into(),
             ));
         }
         if n_fixed == nn {
-            return Err(Error::Usage(
+            return Err(Error::InvalidArgument(
                 "every node is fixed: shrink [fixed] box to the robot's base only".into(),
             ));
         }

@@ -133,26 +133,34 @@ impl ForwardSettings {
     pub fn validate(&self) -> Result<()> {
         match self.tensions {
             TensionSet::Grid { n_d } if n_d < 2 => {
-                return Err(Error::Usage(format!(
+                return Err(Error::InvalidArgument(format!(
                     "--nd must be at least 2 (both tension bounds are grid values), got {n_d}"
                 )));
             }
             TensionSet::Samples { count: 0, .. } => {
-                return Err(Error::Usage("--samples must be at least 1".into()));
+                return Err(Error::InvalidArgument(
+                    "--samples must be at least 1".into(),
+                ));
             }
             _ => {}
         }
         if self.block_len == 0 {
-            return Err(Error::Usage("block length must be at least 1".into()));
+            return Err(Error::InvalidArgument(
+                "block length must be at least 1".into(),
+            ));
         }
         if self.threads == Some(0) {
-            return Err(Error::Usage("--threads must be at least 1".into()));
+            return Err(Error::InvalidArgument(
+                "--threads must be at least 1".into(),
+            ));
         }
         if self.limit == Some(0) {
-            return Err(Error::Usage("the point limit must be at least 1".into()));
+            return Err(Error::InvalidArgument(
+                "the point limit must be at least 1".into(),
+            ));
         }
         if self.predictor_order > 2 {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "predictor order must be 0, 1 or 2, got {}",
                 self.predictor_order
             )));
@@ -235,14 +243,14 @@ fn splitmix64(state: &mut u64) -> u64 {
 pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Result<Plan> {
     let n_u = model.n_tendons();
     if n_u == 0 {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "the scenario has no tendons: there is no tension to discretize".into(),
         ));
     }
     let lo: Vec<f64> = model.tendons.iter().map(|t| t.min_tension).collect();
     let hi: Vec<f64> = model.tendons.iter().map(|t| t.max_tension).collect();
     let too_many = |what: String| {
-        Error::Usage(format!(
+        Error::InvalidArgument(format!(
             "{what} tension vectors exceed the limit of {MAX_POINTS}: use a smaller --nd or --samples"
         ))
     };
@@ -570,7 +578,7 @@ pub fn resume_forward(
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| Error::Usage(format!("cannot start {threads} threads: {e}")))?;
+        .map_err(|e| Error::InvalidArgument(format!("cannot start {threads} threads: {e}")))?;
     let blocks: Vec<std::ops::Range<usize>> = (0..walk.len())
         .step_by(settings.block_len)
         .map(|a| a..(a + settings.block_len).min(walk.len()))
@@ -772,8 +780,12 @@ pub fn write_forward_outputs(dir: &Path, run: &ForwardRun) -> Result<()> {
         fields.push(PointField::Scalar(&names[k], &us[k]));
     }
     write_vtp_points(&dir.join("forward.vtp"), &pts, &fields)?;
-    let json =
-        serde_json::to_string_pretty(&run.summary).map_err(|e| Error::Usage(e.to_string()))?;
+    let json = serde_json::to_string_pretty(&run.summary).map_err(|e| {
+        Error::internal(
+            format!("summary.json: {e}"),
+            "the forward summary to serialize as JSON",
+        )
+    })?;
     write_atomic(&dir.join("summary.json"), |w| w.write_all(json.as_bytes()))
 }
 

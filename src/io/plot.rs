@@ -31,23 +31,44 @@ pub const FONT_PATHS: &[&str] = &[
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
 ];
 
+/// The font, loaded once; a missing or unusable font is an I/O error on its file.
 fn font_ready() -> Result<()> {
-    static FONT: OnceLock<std::result::Result<(), String>> = OnceLock::new();
+    type Failure = (&'static str, std::io::ErrorKind, String);
+    static FONT: OnceLock<std::result::Result<(), Failure>> = OnceLock::new();
     FONT.get_or_init(|| {
         for p in FONT_PATHS {
             if let Ok(bytes) = std::fs::read(p) {
                 let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
                 return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-                    .map_err(|_| format!("{p} is not a usable TrueType font"));
+                    .map_err(|_| {
+                        (
+                            *p,
+                            std::io::ErrorKind::InvalidData,
+                            "not a usable TrueType font".to_string(),
+                        )
+                    });
             }
         }
-        Err(format!(
-            "no font for plot labels: install Debian's fonts-dejavu-core (looked in {})",
-            FONT_PATHS.join(", ")
+        Err((
+            "DejaVuSans.ttf",
+            std::io::ErrorKind::NotFound,
+            format!(
+                "no font for plot labels: install Debian's fonts-dejavu-core (looked in {})",
+                FONT_PATHS.join(", ")
+            ),
         ))
     })
     .clone()
-    .map_err(Error::Usage)
+    .map_err(|(path, kind, message)| Error::io(path, std::io::Error::new(kind, message)))
+}
+
+/// The plotting backend failed to draw (into memory or a string): nothing the caller gave
+/// can cause that.
+fn draw_failed(e: impl std::fmt::Display) -> Error {
+    Error::internal(
+        format!("plot: {e}"),
+        "the plotting backend to draw the figure",
+    )
 }
 
 /// A triangulated surface for the 3D panel.
@@ -84,7 +105,7 @@ pub fn views(
     font_ready()?;
     let all: Vec<&Vector3<f64>> = layers.iter().flat_map(|l| l.points.iter()).collect();
     if all.is_empty() {
-        return Err(Error::Usage("nothing to plot".into()));
+        return Err(Error::InvalidArgument("nothing to plot".into()));
     }
     let mut lo = Vector3::repeat(f64::INFINITY);
     let mut hi = Vector3::repeat(f64::NEG_INFINITY);
@@ -104,10 +125,9 @@ pub fn views(
         let tmp = path.with_extension("tmp.png");
         {
             let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-            draw(&root, title, layers, surface, mid, half)
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            draw(&root, title, layers, surface, mid, half).map_err(draw_failed)?;
             root.present()
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+                .map_err(|e| Error::io(&tmp, std::io::Error::other(format!("plot: {e}"))))?;
         }
         std::fs::rename(&tmp, path).map_err(|e| {
             let _ = std::fs::remove_file(&tmp);
@@ -118,10 +138,8 @@ pub fn views(
         let mut text = String::new();
         {
             let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-            draw(&root, title, layers, surface, mid, half)
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
-            root.present()
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            draw(&root, title, layers, surface, mid, half).map_err(draw_failed)?;
+            root.present().map_err(draw_failed)?;
         }
         write_atomic(path, |w| w.write_all(text.as_bytes()))?;
     }
@@ -318,14 +336,14 @@ pub fn cost_plot(
     let ops: Vec<(f64, f64, bool)> = series.iter().flat_map(|s| s.operations.clone()).collect();
     let secs: Vec<(f64, f64, bool)> = series.iter().flat_map(|s| s.seconds.clone()).collect();
     if ops.is_empty() && secs.is_empty() {
-        return Err(Error::Usage("nothing to plot".into()));
+        return Err(Error::InvalidArgument("nothing to plot".into()));
     }
     if ops
         .iter()
         .chain(&secs)
         .any(|p| !(p.1 > 0.0 && p.1.is_finite()))
     {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "cost plot: every value must be positive and finite (log scale)".into(),
         ));
     }
@@ -334,10 +352,9 @@ pub fn cost_plot(
         let tmp = path.with_extension("tmp.png");
         {
             let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-            draw_costs(&root, title, series, &ops, &secs)
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            draw_costs(&root, title, series, &ops, &secs).map_err(draw_failed)?;
             root.present()
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+                .map_err(|e| Error::io(&tmp, std::io::Error::other(format!("plot: {e}"))))?;
         }
         std::fs::rename(&tmp, path).map_err(|e| {
             let _ = std::fs::remove_file(&tmp);
@@ -348,10 +365,8 @@ pub fn cost_plot(
         let mut text = String::new();
         {
             let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
-            draw_costs(&root, title, series, &ops, &secs)
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
-            root.present()
-                .map_err(|e| Error::Usage(format!("plot: {e}")))?;
+            draw_costs(&root, title, series, &ops, &secs).map_err(draw_failed)?;
+            root.present().map_err(draw_failed)?;
         }
         write_atomic(path, |w| w.write_all(text.as_bytes()))?;
     }

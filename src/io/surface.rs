@@ -10,7 +10,7 @@ use std::path::Path;
 
 fn check(points: &[Vector3<f64>], triangles: &[[usize; 3]]) -> Result<()> {
     if let Some(i) = points.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "surface vertex {i} has a non-finite coordinate"
         )));
     }
@@ -19,7 +19,7 @@ fn check(points: &[Vector3<f64>], triangles: &[[usize; 3]]) -> Result<()> {
         .enumerate()
         .find_map(|(t, tri)| tri.iter().find(|&&v| v >= points.len()).map(|&v| (t, v)))
     {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "triangle {t} refers to vertex {v}, but there are only {} vertices",
             points.len()
         )));
@@ -38,7 +38,7 @@ pub fn write_stl(
 ) -> Result<()> {
     check(points, triangles)?;
     let n = u32::try_from(triangles.len())
-        .map_err(|_| Error::Usage("too many triangles for STL".into()))?;
+        .map_err(|_| Error::InvalidArgument("too many triangles for STL".into()))?;
     write_atomic(path, |w| {
         let mut header = [b' '; 80];
         // A header must not start with "solid" (readers would take the file for ASCII STL).
@@ -87,18 +87,18 @@ pub fn write_ply(
         .chain(face_props.iter().map(|(a, b)| (a, b, triangles.len())))
     {
         if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "PLY property name `{name}` must be a non-empty identifier"
             )));
         }
         if v.len() != n {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "PLY property `{name}` has {} values for {n} elements",
                 v.len()
             )));
         }
         if v.iter().any(|x| !x.is_finite()) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "PLY property `{name}` has a non-finite value"
             )));
         }

@@ -57,15 +57,15 @@ struct Payload<'a> {
 pub fn write_viewer(path: &Path, data: &ViewerData) -> Result<()> {
     let n = data.points.len();
     if n == 0 {
-        return Err(Error::Usage("viewer: no points to show".into()));
+        return Err(Error::InvalidArgument("viewer: no points to show".into()));
     }
     if data.points.iter().any(|p| p.iter().any(|c| !c.is_finite())) {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "viewer: a point has a non-finite coordinate".into(),
         ));
     }
     if let Some(c) = data.columns.iter().find(|c| c.values.len() != n) {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "viewer: column `{}` has {} values for {n} points",
             c.name,
             c.values.len()
@@ -73,7 +73,7 @@ pub fn write_viewer(path: &Path, data: &ViewerData) -> Result<()> {
     }
     if data.triangles.iter().flatten().any(|&v| v >= n) || data.folded.len() != data.triangles.len()
     {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "viewer: triangles must index the points and have one fold flag each".into(),
         ));
     }
@@ -86,8 +86,12 @@ pub fn write_viewer(path: &Path, data: &ViewerData) -> Result<()> {
                 .collect::<Vec<_>>()
         })
         .collect();
-    let mut json = serde_json::to_string(&Payload { data, xyz })
-        .map_err(|e| Error::Usage(format!("viewer: {e}")))?;
+    let mut json = serde_json::to_string(&Payload { data, xyz }).map_err(|e| {
+        Error::internal(
+            format!("viewer: {e}"),
+            "the viewer data to serialize as JSON",
+        )
+    })?;
     // Data inside a <script> element must not close it.
     json = json.replace("</", "<\\/");
     let title = html_escape(&data.title);

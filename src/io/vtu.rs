@@ -64,7 +64,7 @@ fn first_non_finite_vector(v: &[Vector3<f64>]) -> Option<usize> {
 /// quadratic one `VTK_QUADRATIC_TETRA` cells (type 24, 10 points each in
 /// [`crate::mesh::EDGES`] order).
 ///
-/// Errors: [`Error::Usage`] if a field's length is not `points.len()` (point data) or the
+/// Errors: [`Error::InvalidArgument`] if a field's length is not `points.len()` (point data) or the
 /// number of elements (cell data), a field name is empty or repeated, a cell refers to a missing
 /// point, the mesh has mid-edge nodes for some elements only, or a coordinate or value is NaN or
 /// infinite (VTK's ASCII reader cannot read them); [`Error::Io`] if the file cannot be written.
@@ -78,7 +78,7 @@ pub fn write_vtu(
     check_points(points)?;
     let tets = &mesh.tets;
     if !mesh.edge_nodes.is_empty() && mesh.edge_nodes.len() != tets.len() {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "the mesh has {} elements but mid-edge nodes for {}",
             tets.len(),
             mesh.edge_nodes.len()
@@ -94,7 +94,7 @@ pub fn write_vtu(
             .find(|&v| v >= points.len())
             .map(|v| (e, v))
     }) {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "cell {e} refers to point {v}, but there are only {} points",
             points.len()
         )));
@@ -179,7 +179,7 @@ pub fn write_vtp(
         .enumerate()
         .find_map(|(e, t)| t.iter().find(|&&v| v >= n).map(|v| (e, v)))
     {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "polygon {e} refers to point {v}, but there are only {n} points"
         )));
     }
@@ -223,7 +223,7 @@ pub fn write_vtp(
 
 fn check_points(points: &[Vector3<f64>]) -> Result<()> {
     match first_non_finite_vector(points) {
-        Some(i) => Err(Error::Usage(format!(
+        Some(i) => Err(Error::InvalidArgument(format!(
             "point {i} has a non-finite coordinate {:?}; only finite positions can be written",
             points[i].as_slice()
         ))),
@@ -235,10 +235,12 @@ fn check_names<'n>(kind: &str, names: impl Iterator<Item = &'n str>) -> Result<(
     let mut seen: Vec<&str> = Vec::new();
     for name in names {
         if name.is_empty() {
-            return Err(Error::Usage(format!("a {kind} field has an empty name")));
+            return Err(Error::InvalidArgument(format!(
+                "a {kind} field has an empty name"
+            )));
         }
         if seen.contains(&name) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "{kind} field '{name}' is given twice; field names must be unique"
             )));
         }
@@ -251,14 +253,14 @@ fn check_point_fields(fields: &[PointField<'_>], n_points: usize) -> Result<()> 
     check_names("point", fields.iter().map(PointField::name))?;
     for f in fields {
         if f.len() != n_points {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "point field '{}' has {} values but there are {n_points} points",
                 f.name(),
                 f.len()
             )));
         }
         if let Some(i) = f.first_non_finite() {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "point field '{}' has a non-finite value at point {i}",
                 f.name()
             )));
@@ -271,13 +273,13 @@ fn check_cell_fields(fields: &[CellField<'_>], n_cells: usize) -> Result<()> {
     check_names("cell", fields.iter().map(|CellField::Scalar(n, _)| *n))?;
     for CellField::Scalar(name, v) in fields {
         if v.len() != n_cells {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "cell field '{name}' has {} values but there are {n_cells} cells",
                 v.len()
             )));
         }
         if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "cell field '{name}' has a non-finite value at cell {i}"
             )));
         }
@@ -589,17 +591,17 @@ mod tests {
     }
 
     #[test]
-    fn bad_inputs_are_usage_errors_and_write_nothing() {
+    fn bad_inputs_are_invalid_arguments_and_write_nothing() {
         let dir = test_dir("bad");
         let path = dir.join("bad.vtu");
         let (pts, mesh) = two_tets();
         let short = [1.0; 4];
         let nan = [0.0, f64::NAN, 0.0, 0.0, 0.0];
-        let usage = |r: Result<()>| match r {
-            Err(Error::Usage(m)) => m,
-            other => panic!("expected a usage error, got {other:?}"),
+        let invalid = |r: Result<()>| match r {
+            Err(Error::InvalidArgument(m)) => m,
+            other => panic!("expected an invalid-argument error, got {other:?}"),
         };
-        let m = usage(write_vtu(
+        let m = invalid(write_vtu(
             &path,
             &pts,
             &mesh,
@@ -610,7 +612,7 @@ mod tests {
             m.contains("'s'") && m.contains("4 values") && m.contains("5 points"),
             "{m}"
         );
-        let m = usage(write_vtu(
+        let m = invalid(write_vtu(
             &path,
             &pts,
             &mesh,
@@ -618,7 +620,7 @@ mod tests {
             &[CellField::Scalar("q", &short)],
         ));
         assert!(m.contains("'q'") && m.contains("2 cells"), "{m}");
-        let m = usage(write_vtu(
+        let m = invalid(write_vtu(
             &path,
             &pts,
             &mesh_of(vec![[0, 1, 2, 5]]),
@@ -626,7 +628,7 @@ mod tests {
             &[],
         ));
         assert!(m.contains("cell 0") && m.contains("point 5"), "{m}");
-        let m = usage(write_vtu(
+        let m = invalid(write_vtu(
             &path,
             &pts,
             &mesh,
@@ -634,7 +636,7 @@ mod tests {
             &[],
         ));
         assert!(m.contains("non-finite") && m.contains("point 1"), "{m}");
-        let m = usage(write_vtu(
+        let m = invalid(write_vtu(
             &path,
             &pts,
             &mesh,
@@ -647,14 +649,14 @@ mod tests {
         assert!(m.contains("twice"), "{m}");
         let mut bad_pts = pts.clone();
         bad_pts[3].y = f64::INFINITY;
-        let m = usage(write_vtp_points(&path, &bad_pts, &[]));
+        let m = invalid(write_vtp_points(&path, &bad_pts, &[]));
         assert!(m.contains("point 3"), "{m}");
         let mut partial = mesh.elevate(|_, _, p| p);
         partial.edge_nodes.pop();
-        let m = usage(write_vtu(&path, &partial.nodes, &partial, &[], &[]));
+        let m = invalid(write_vtu(&path, &partial.nodes, &partial, &[], &[]));
         assert!(m.contains("mid-edge nodes for 1"), "{m}");
         let q = mesh.elevate(|_, _, p| p);
-        let m = usage(write_vtu(&path, &pts, &q, &[], &[]));
+        let m = invalid(write_vtu(&path, &pts, &q, &[], &[]));
         assert!(m.contains("cell 0") && m.contains("point 5"), "{m}");
         assert!(fs::read_dir(&dir).unwrap().next().is_none());
         fs::remove_dir_all(&dir).unwrap();

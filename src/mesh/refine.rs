@@ -280,7 +280,7 @@ pub fn refine_levels(
     place: impl Fn(&Vector3<f64>, &Vector3<f64>, Vector3<f64>) -> Vector3<f64>,
 ) -> Result<TetMesh> {
     if levels > MAX_LEVELS {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "refinement levels must be 0..={MAX_LEVELS} (each multiplies the elements by 8), got \
              {levels}"
         )));

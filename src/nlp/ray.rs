@@ -114,19 +114,19 @@ impl RayScaling {
     pub fn validate(&self, n_u: usize) -> Result<()> {
         let ok = |v: f64| v > 0.0 && v.is_finite();
         if !ok(self.length) || !ok(self.force) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "ray scaling: length ({} m) and force ({} N) units must be positive and finite",
                 self.length, self.force
             )));
         }
         if self.tension.len() != n_u {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "ray scaling: {} tension units for {n_u} tendons; give one per tendon",
                 self.tension.len()
             )));
         }
         if let Some(k) = self.tension.iter().position(|&t| !ok(t)) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "ray scaling: tension unit {k} = {} N must be positive and finite",
                 self.tension[k]
             )));
@@ -248,7 +248,7 @@ impl<'m> RayNlp<'m> {
     pub fn new(model: &'m Model, scaling: RayScaling) -> Result<Self> {
         let n_u = model.n_tendons();
         if n_u == 0 {
-            return Err(Error::Usage(
+            return Err(Error::InvalidArgument(
                 "the ray problem needs at least one tendon; add a [[tendon]] to the scenario"
                     .into(),
             ));
@@ -257,7 +257,7 @@ impl<'m> RayNlp<'m> {
             if !(t.min_tension.is_finite() && t.max_tension.is_finite())
                 || t.min_tension > t.max_tension
             {
-                return Err(Error::Usage(format!(
+                return Err(Error::InvalidArgument(format!(
                     "tendon {}: tension range [{}, {}] N must be finite with min <= max",
                     t.name, t.min_tension, t.max_tension
                 )));
@@ -432,7 +432,7 @@ impl<'m> RayNlp<'m> {
         let (n, m) = (self.n_u + self.model.n_free, self.model.n_free);
         let lens = [x.len(), z_l.len(), z_u.len(), lambda.len()];
         if lens != [n, n, n, m] {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "ray warm start: lengths (x, z_l, z_u, lambda) = {lens:?}, expected \
                  ({n}, {n}, {n}, {m}); was the state made for another model?"
             )));
@@ -441,7 +441,7 @@ impl<'m> RayNlp<'m> {
             .iter()
             .any(|v| v.iter().any(|a| !a.is_finite()))
         {
-            return Err(Error::Usage(
+            return Err(Error::InvalidArgument(
                 "ray warm start: the state holds non-finite values".into(),
             ));
         }

@@ -65,7 +65,7 @@ pub fn enclosure(
     tol: f64,
 ) -> Result<Enclosure> {
     if boundary.is_empty() || cloud.is_empty() || rays.is_empty() {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "enclosure check needs boundary points, cloud points and ray directions".into(),
         ));
     }
@@ -130,7 +130,7 @@ pub fn boundary_to_cloud(
     cloud: &[Vector3<f64>],
 ) -> Result<Distances> {
     if boundary.is_empty() || cloud.is_empty() {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "distance check needs boundary points and cloud points".into(),
         ));
     }
@@ -430,7 +430,12 @@ pub fn write_report(
     ) {
         log::warn!("overlay plot not written: {e}");
     }
-    let json = serde_json::to_string_pretty(report).map_err(|e| Error::Usage(e.to_string()))?;
+    let json = serde_json::to_string_pretty(report).map_err(|e| {
+        Error::internal(
+            format!("report.json: {e}"),
+            "the report to serialize as JSON",
+        )
+    })?;
     write_atomic(&dir.join("report.json"), |w| w.write_all(json.as_bytes()))?;
     let md = markdown(report);
     write_atomic(&dir.join("report.md"), |w| w.write_all(md.as_bytes()))
@@ -570,7 +575,7 @@ pub fn write_fig11(dir: &Path, reports: &[PathBuf]) -> Result<Vec<CostRow>> {
         rows.push(r.costs);
     }
     if rows.is_empty() {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "--combine needs at least one report.json".into(),
         ));
     }

@@ -116,7 +116,9 @@ fn f64_at(v: &Value, path: &[&str]) -> Option<f64> {
 /// Run (or reuse) everything and write the report into `dir`.
 pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Result<ReportRun> {
     if !(opts.tol >= 0.0 && opts.tol.is_finite()) {
-        return Err(Error::Usage("--tol must be a length >= 0 in m".into()));
+        return Err(Error::InvalidArgument(
+            "--tol must be a length >= 0 in m".into(),
+        ));
     }
     let (model, _) = scenario.build_model()?;
     let n_u = model.n_tendons();
@@ -136,7 +138,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
                     sc.spec.rays.n_x = n;
                 }
                 if sc.spec.rays.n_z < 2 || sc.spec.rays.n_x < 1 {
-                    return Err(Error::Usage(
+                    return Err(Error::InvalidArgument(
                         "--n-z must be at least 2 and --n-x at least 1".into(),
                     ));
                 }
@@ -192,7 +194,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
     };
     let cloud_rows = read_forward_csv(&forward_file)?;
     if cloud_rows.iter().any(|p| p.u.len() != n_u) {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "{}: the cloud has {} tensions per row but the scenario has {n_u} tendons",
             forward_file.display(),
             cloud_rows[0].u.len()
@@ -315,13 +317,13 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
         .map(|p| p.p)
         .collect();
     if bnd.is_empty() {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "{}: no point labelled `boundary`",
             boundary_file.display()
         )));
     }
     if cloud.is_empty() {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "{}: no converged point",
             forward_file.display()
         )));

@@ -40,7 +40,7 @@ impl Prolongation {
             let free = (0..3).any(|i| fine.dof_map[3 * node + i] != NONE);
             if free {
                 let p = locator.locate_or_extend(&coarse.mesh, x).ok_or_else(|| {
-                    Error::Usage(format!(
+                    Error::InvalidArgument(format!(
                         "coarse model: fine node {node} at ({:.6}, {:.6}, {:.6}) m is not in or \
                          next to the coarse mesh",
                         x[0], x[1], x[2]

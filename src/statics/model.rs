@@ -122,7 +122,7 @@ impl Model {
     /// cover this mesh or its tendons differ in number.
     pub fn set_coarse(&mut self, coarse: Model) -> Result<()> {
         if coarse.n_tendons() != self.n_tendons() {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "coarse model has {} tendons, the model {}",
                 coarse.n_tendons(),
                 self.n_tendons()

@@ -104,7 +104,7 @@ impl Default for NewtonSettings {
 impl NewtonSettings {
     /// Check the settings.
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: &str| Err(Error::Usage(format!("newton settings: {m}")));
+        let bad = |m: &str| Err(Error::InvalidArgument(format!("newton settings: {m}")));
         if !(self.rtol > 0.0 && self.rtol < 1.0) {
             return bad("rtol must be in (0, 1)");
         }
@@ -253,14 +253,17 @@ impl StaticSolver {
     /// Solve equilibrium at tensions `u` (N) under the full dead load.
     pub fn solve(&mut self, model: &Model, u: &[f64], start: Start<'_>) -> Result<Equilibrium> {
         if u.len() != model.n_tendons() {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "expected {} tensions, got {}",
                 model.n_tendons(),
                 u.len()
             )));
         }
         if let Some(bad) = u.iter().position(|x| !x.is_finite()) {
-            return Err(Error::Usage(format!("tension {} is not finite", bad + 1)));
+            return Err(Error::InvalidArgument(format!(
+                "tension {} is not finite",
+                bad + 1
+            )));
         }
         let f0 = self.corr.factorizations();
         let c0 = self.corr.counters.chord_steps;

@@ -433,7 +433,7 @@ pub fn compare(a: &[CsvPoint], b: &[CsvPoint]) -> Result<Comparison> {
     let pa: Vec<&CsvPoint> = a.iter().filter(|p| p.label == "boundary").collect();
     let pb: Vec<&CsvPoint> = b.iter().filter(|p| p.label == "boundary").collect();
     if pa.is_empty() || pb.is_empty() {
-        return Err(Error::Usage(
+        return Err(Error::InvalidArgument(
             "a file has no points labelled `boundary` to compare".into(),
         ));
     }

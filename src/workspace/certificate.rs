@@ -119,7 +119,7 @@ pub fn promises_from_csv(rows: &[CsvPoint]) -> Result<Vec<Promise>> {
         .filter(|r| r.usable && (r.label == "boundary" || r.label == "interior"))
         .map(|r| {
             let v = r.v.ok_or_else(|| {
-                Error::Usage(
+                Error::InvalidArgument(
                     "the boundary file has no vx,vy,vz columns: the per-ray test needs each ray's target"
                         .into(),
                 )
@@ -143,16 +143,16 @@ pub fn cloud_from_csv(rows: &[CsvPoint]) -> Vec<Vector3<f64>> {
 /// boundary, or any CSV with `px,py,pz`), tolerance `tol` (m): what `softreach verify` runs.
 pub fn verify_files(boundary: &Path, cloud: &Path, tol: f64) -> Result<ClosestPointCheck> {
     let promises = promises_from_csv(&read_csv(boundary)?)
-        .map_err(|e| Error::Usage(format!("{}: {e}", boundary.display())))?;
+        .map_err(|e| Error::InvalidArgument(format!("{}: {e}", boundary.display())))?;
     if promises.is_empty() {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "{}: no boundary or interior rows to check",
             boundary.display()
         )));
     }
     let points = cloud_from_csv(&read_csv(cloud)?);
     if points.is_empty() {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "{}: no converged points",
             cloud.display()
         )));

@@ -64,7 +64,7 @@ pub fn set_ray_counts(
     }
     let rays = &scenario.spec.rays;
     if rays.n_z < 2 || rays.n_x < 1 {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "n_z must be at least 2 and n_x at least 1 (got n_z = {}, n_x = {})",
             rays.n_z, rays.n_x
         )));
@@ -107,7 +107,12 @@ pub struct ResumeState {
 impl ResumeState {
     /// Write the state to `file` atomically.
     pub fn write(&self, file: &Path) -> Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Usage(e.to_string()))?;
+        let text = serde_json::to_string_pretty(self).map_err(|e| {
+            Error::internal(
+                format!("resume state: {e}"),
+                "the resume state to serialize as JSON",
+            )
+        })?;
         write_atomic(file, |w| writeln!(w, "{text}"))
     }
 
@@ -116,21 +121,22 @@ impl ResumeState {
     pub fn check(file: &Path, fingerprint: &str) -> Result<ResumeState> {
         let folder = file.parent().unwrap_or(Path::new("."));
         let text = std::fs::read_to_string(file).map_err(|e| {
-            Error::Usage(format!(
+            Error::InvalidArgument(format!(
                 "cannot resume: {} is missing ({e}); was the run started in this folder?",
                 file.display()
             ))
         })?;
-        let state: ResumeState = serde_json::from_str(&text)
-            .map_err(|e| Error::Usage(format!("cannot resume: {}: {e}", file.display())))?;
+        let state: ResumeState = serde_json::from_str(&text).map_err(|e| {
+            Error::InvalidArgument(format!("cannot resume: {}: {e}", file.display()))
+        })?;
         if state.complete {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "nothing to resume: the run in {} is complete",
                 folder.display()
             )));
         }
         if state.fingerprint != fingerprint {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "cannot resume: the scenario, its mesh, the [rays] settings or the solver changed since the run in {} started (fingerprint {} vs {fingerprint}); start a new run in another folder",
                 folder.display(),
                 state.fingerprint
@@ -253,7 +259,7 @@ impl<'a> BoundaryJob<'a> {
     ) -> Result<BoundaryOutcome> {
         let (sc, model) = (self.scenario, self.model);
         if self.options.threads == 0 {
-            return Err(Error::Usage("threads must be at least 1".into()));
+            return Err(Error::InvalidArgument("threads must be at least 1".into()));
         }
         let settings = boundary_settings(sc, model).map_err(|e| sc.locate(e))?;
         log::info!(
@@ -290,7 +296,7 @@ impl<'a> BoundaryJob<'a> {
                 rows
             }
             (None, true) => {
-                return Err(Error::Usage(
+                return Err(Error::InvalidArgument(
                     "resume needs the output folder of the run to continue".into(),
                 ));
             }

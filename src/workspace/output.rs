@@ -43,10 +43,16 @@ pub fn write_boundary_outputs(
             None
         }
     };
-    let mut json = serde_json::to_value(&run.summary).map_err(|e| Error::Usage(e.to_string()))?;
-    json["surface"] = serde_json::to_value(surface.as_ref().map(|s| &s.stats))
-        .map_err(|e| Error::Usage(e.to_string()))?;
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::Usage(e.to_string()))?;
+    let unserializable = |e: serde_json::Error| {
+        Error::internal(
+            format!("summary.json: {e}"),
+            "the run summary to serialize as JSON",
+        )
+    };
+    let mut json = serde_json::to_value(&run.summary).map_err(unserializable)?;
+    json["surface"] =
+        serde_json::to_value(surface.as_ref().map(|s| &s.stats)).map_err(unserializable)?;
+    let text = serde_json::to_string_pretty(&json).map_err(unserializable)?;
     write_atomic(&dir.join("summary.json"), |w| w.write_all(text.as_bytes()))?;
     write_surface_outputs(dir, &run.points, n_u, surface.as_ref())?;
     Ok(surface.map(|s| s.stats))

@@ -853,6 +853,31 @@ fn generated_meshes_beyond_the_size_limit() {
     );
 }
 
+// ---- The library: a caller's bad argument is `Error::InvalidArgument`, shown as is.
+
+#[test]
+fn library_calls_with_bad_arguments_return_invalid_argument() {
+    // Comparing point sets without a `boundary`-labelled point.
+    let e = softreach::workspace::boundary::compare(&[], &[]).unwrap_err();
+    match &e {
+        Error::InvalidArgument(m) => assert!(m.contains("no points labelled `boundary`"), "{m}"),
+        other => panic!("expected InvalidArgument, got {other:?}"),
+    }
+    assert_eq!(
+        e.to_string(),
+        "a file has no points labelled `boundary` to compare"
+    );
+    // Newton settings out of range.
+    let settings = softreach::statics::NewtonSettings {
+        rtol: 2.0,
+        ..Default::default()
+    };
+    match settings.validate().unwrap_err() {
+        Error::InvalidArgument(m) => assert!(m.contains("rtol must be in (0, 1)"), "{m}"),
+        other => panic!("expected InvalidArgument, got {other:?}"),
+    }
+}
+
 // ---- The command line: exit code 2, `error: FILE:LINE:COL: KEY: MESSAGE`, no output written.
 
 fn softreach(args: &[&std::ffi::OsStr]) -> (i32, String) {

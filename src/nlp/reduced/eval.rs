@@ -305,7 +305,7 @@ impl<'m> ReducedEvaluator<'m> {
     pub fn set_base(&mut self, u: &[f64], q: &[f64]) -> Result<bool> {
         self.check_u(u)?;
         if q.len() != self.model.n_free {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "expected {} displacements, got {}",
                 self.model.n_free,
                 q.len()
@@ -356,14 +356,14 @@ impl<'m> ReducedEvaluator<'m> {
 
     fn check_u(&self, u: &[f64]) -> Result<()> {
         if u.len() != self.model.n_tendons() {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "expected {} tensions, got {}",
                 self.model.n_tendons(),
                 u.len()
             )));
         }
         if u.iter().any(|x| !x.is_finite()) {
-            return Err(Error::Usage(format!("non-finite tensions {u:?}")));
+            return Err(Error::InvalidArgument(format!("non-finite tensions {u:?}")));
         }
         Ok(())
     }
@@ -376,7 +376,10 @@ impl<'m> ReducedEvaluator<'m> {
         self.check_u(u)?;
         crate::stop::check()?;
         if !self.have_base {
-            return Err(Error::Usage("reduced evaluator: no base point".into()));
+            return Err(Error::internal(
+                "reduced evaluator: trial without a base point",
+                "set_base to have found an equilibrium before trial",
+            ));
         }
         self.counters.equilibria += 1;
         self.trial_ok = false;

@@ -126,17 +126,17 @@ impl<'m> ReducedRaySolver<'m> {
     /// Prepare a solver for `model`.
     pub fn new(model: &'m Model, settings: ReducedSettings) -> Result<Self> {
         if model.n_tendons() == 0 {
-            return Err(Error::Usage(
+            return Err(Error::InvalidArgument(
                 "the reduced ray solver needs at least one tendon".into(),
             ));
         }
         if !(settings.gtol > 0.0 && settings.acceptable_gtol >= settings.gtol) {
-            return Err(Error::Usage(
+            return Err(Error::InvalidArgument(
                 "reduced solver: need 0 < gtol <= acceptable_gtol".into(),
             ));
         }
         if !(settings.xtol >= 0.0 && settings.xtol.is_finite()) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "reduced solver: xtol must be a finite length >= 0 m, got {}",
                 settings.xtol
             )));

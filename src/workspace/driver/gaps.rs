@@ -172,10 +172,13 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         work: SeedWork,
     ) -> Result<usize> {
         if self.phase != (Phase::Gaps { gap, sample }) {
-            return Err(Error::Usage(format!(
-                "record_gap({gap}, {sample}) out of order: the driver is at {:?}",
-                self.phase
-            )));
+            return Err(Error::internal(
+                format!(
+                    "record_gap({gap}, {sample}) out of order: the driver is at {:?}",
+                    self.phase
+                ),
+                format!("the driver at {:?}", Phase::Gaps { gap, sample }),
+            ));
         }
         let g = self.gaps[gap];
         let n_s = self.settings.gap_samples;

@@ -75,13 +75,19 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// mirrored, its own target and distance, start `mirror`, no iterations. Returns the row.
     pub fn record_ray_copy(&mut self, next: usize) -> Result<usize> {
         let Some((src, k)) = self.ray_mirror(next) else {
-            return Err(Error::Usage(format!("ray {next} is not a mirror image")));
+            return Err(Error::internal(
+                format!("record_ray_copy({next}): ray {next} is not a mirror image"),
+                "a ray whose mirror image was solved before it",
+            ));
         };
         if self.phase != (Phase::Sweep { next }) {
-            return Err(Error::Usage(format!(
-                "record_ray_copy({next}) out of order: the driver is at {:?}",
-                self.phase
-            )));
+            return Err(Error::internal(
+                format!(
+                    "record_ray_copy({next}) out of order: the driver is at {:?}",
+                    self.phase
+                ),
+                format!("the driver at {:?}", Phase::Sweep { next }),
+            ));
         }
         let ray = self.rays[next];
         let row = self.push_mirrored(src, k, ray.v);

@@ -430,10 +430,17 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         work: SeedWork,
     ) -> Result<usize> {
         if self.phase != (Phase::Sweep { next }) || next >= self.rays.len() {
-            return Err(Error::Usage(format!(
-                "record_ray({next}) out of order: the driver is at {:?}",
-                self.phase
-            )));
+            return Err(Error::internal(
+                format!(
+                    "record_ray({next}) out of order: the driver is at {:?}",
+                    self.phase
+                ),
+                format!(
+                    "the driver at {:?}, one of its {} rays",
+                    Phase::Sweep { next },
+                    self.rays.len()
+                ),
+            ));
         }
         let ray = self.rays[next];
         let res = self.polished(res)?;
@@ -441,7 +448,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         self.note_seed_work(row, work);
         self.counters.rays_done += 1;
         if self.points[row].label == PointLabel::Interior {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "ray {next} reached its radiating point ({:.4}, {:.4}, {:.4}) m: the [rays] radius {} m is too small for this workspace",
                 ray.v.x, ray.v.y, ray.v.z, self.settings.radius
             )));

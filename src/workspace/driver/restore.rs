@@ -13,7 +13,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// and the phase advance as if it had just been solved; its warm state is rebuilt later by
     /// [`rebuild_warm_states`](Self::rebuild_warm_states).
     pub fn restore(&mut self, p: &BoundaryPoint) -> Result<()> {
-        let bad = |what: String| Err(Error::Usage(format!("cannot resume: {what}")));
+        let bad = |what: String| Err(Error::InvalidArgument(format!("cannot resume: {what}")));
         // A repeated gap's copies were recorded with the gap they repeat: check them.
         if p.kind == PointKind::Gap
             && let Some(q) = self.points.get(p.index)
@@ -64,8 +64,9 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             }
             return Ok(());
         }
-        let status = IpoptStatus::from_name(&p.status)
-            .ok_or_else(|| Error::Usage(format!("cannot resume: unknown status `{}`", p.status)))?;
+        let status = IpoptStatus::from_name(&p.status).ok_or_else(|| {
+            Error::InvalidArgument(format!("cannot resume: unknown status `{}`", p.status))
+        })?;
         let start = match p.start.as_str() {
             // Re-solves from a seed or a neighbour are warm starts.
             "warm" | "seed" | "neighbour" => RayStart::Warm,

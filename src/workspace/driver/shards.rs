@@ -13,7 +13,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// status [`SKIPPED`], which [`shard_points`](Self::shard_points) leaves out.
     pub fn with_shard(mut self, index: usize, count: usize) -> Result<Self> {
         if count == 0 || index >= count {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "shard {index}/{count}: need 0 <= index < count"
             )));
         }

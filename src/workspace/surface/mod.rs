@@ -177,14 +177,14 @@ fn grid_of(points: &[BoundaryPoint]) -> Result<(usize, usize, RayCells)> {
     tx.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
     let n_x = tx.len();
     if n_x == 0 || !rays.len().is_multiple_of(n_x) {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "surface: {} ray rows over {n_x} great circles is not a full n_z x n_x sweep",
             rays.len()
         )));
     }
     let n_z = rays.len() / n_x;
     if n_z < 4 || n_x < 2 {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "surface: a {n_z} x {n_x} sweep is too coarse to enclose a volume (needs n_z >= 4 \
              rays per circle and n_x >= 2 circles)"
         )));
@@ -196,14 +196,14 @@ fn grid_of(points: &[BoundaryPoint]) -> Result<(usize, usize, RayCells)> {
         let fx = p.theta_x * n_x as f64 / PI;
         let (iz, ix) = (fz.round(), fx.round());
         if (fz - iz).abs() > 1e-6 || (fx - ix).abs() > 1e-6 || iz < 0.0 || ix < 0.0 {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "surface: row {}: theta_z = {}, theta_x = {} is not on the {n_z} x {n_x} grid",
                 p.index, p.theta_z, p.theta_x
             )));
         }
         let (iz, ix) = (iz as usize % n_z, ix as usize);
         if ix >= n_x || !seen.insert((iz, ix)) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "surface: row {}: ray ({iz}, {ix}) is out of range or repeated",
                 p.index
             )));
@@ -223,7 +223,7 @@ impl Surface {
     /// `n_z × n_x` sweep (n_z ≥ 4, n_x ≥ 2).
     pub fn build(points: &[BoundaryPoint]) -> Result<Surface> {
         if let Some((k, p)) = points.iter().enumerate().find(|(k, p)| p.index != *k) {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "surface: row {k} has index {}: rows must be in index order",
                 p.index
             )));

@@ -100,7 +100,7 @@ impl std::str::FromStr for KktSolver {
         match s {
             "structured" => Ok(KktSolver::Structured),
             "mumps" => Ok(KktSolver::Mumps),
-            _ => Err(crate::Error::Usage(format!(
+            _ => Err(crate::Error::InvalidArgument(format!(
                 "unknown KKT solver {s:?}: use structured or mumps"
             ))),
         }
