@@ -53,6 +53,11 @@ pub fn watching<R>(flag: &AtomicBool, f: impl FnOnce() -> R) -> R {
 }
 
 /// True when a flag watched on this thread is set.
+// The one use of unsafe code outside `nlp::ipopt`: the registry holds borrowed flags of any
+// lifetime, which safe code can store only as `'static` references or shared pointers, and
+// every caller (the CLI's static flag, Python's per-call flag, a run's own halt flag) would
+// then have to allocate its flag behind an `Arc`.
+#[allow(unsafe_code)]
 pub fn requested() -> bool {
     WATCHED.with(|w| {
         w.borrow().iter().any(|&p| {

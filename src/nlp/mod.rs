@@ -13,6 +13,7 @@
 //! The Hessian of the Lagrangian
 //! `L(x, λ) = σ f(x) + Σ_i λ_i g_i(x)` lists the lower triangle only (`row >= col`).
 
+#[allow(unsafe_code)] // FFI: Ipopt's C interface and the KKT hook MUMPS calls.
 pub mod ipopt;
 pub mod ray;
 pub mod reduced;

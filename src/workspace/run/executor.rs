@@ -299,7 +299,10 @@ pub(super) fn parallel_run(
             &halt,
             |_, _, (res, seed_work)| {
                 let Phase::Gaps { gap, sample } = driver.phase else {
-                    return Err(Error::Usage("gap result after the gap phase".into()));
+                    return Err(Error::internal(
+                        "a gap result after the gap phase",
+                        "every gap result recorded while the driver is in its gap phase",
+                    ));
                 };
                 let row = driver.record_gap_seeded(gap, sample, res, seed_work)?;
                 let p = driver.points[row].clone();

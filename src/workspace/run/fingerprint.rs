@@ -15,8 +15,12 @@ pub fn run_fingerprint(
     options: impl Into<RunOptions>,
 ) -> Result<String> {
     let options = options.into();
-    let settings =
-        serde_json::to_string(settings).map_err(|e| Error::Usage(format!("settings: {e}")))?;
+    let settings = serde_json::to_string(settings).map_err(|e| {
+        Error::internal(
+            format!("the settings do not serialize: {e}"),
+            "settings that serialize to JSON",
+        )
+    })?;
     let solver = match options.solver {
         SolverKind::Full => format!("full/{}", options.kkt.as_str()),
         SolverKind::Reduced => "reduced".into(),

@@ -249,7 +249,7 @@ fn resume_watched(
     mut progress: impl FnMut(Tally, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     if options.threads == 0 {
-        return Err(Error::Usage("threads must be at least 1".into()));
+        return Err(Error::InvalidArgument("threads must be at least 1".into()));
     }
     let t0 = Instant::now();
     let kind = options.solver;
@@ -416,7 +416,7 @@ mod tests {
         let e = r.threads(Some(0), "threads").unwrap_err().to_string();
         assert!(e.contains("threads must be at least 1"), "{e}");
         let e = f.threads(Some(2), "--threads").unwrap_err();
-        assert!(matches!(e, Error::Usage(_)));
+        assert!(matches!(e, Error::InvalidArgument(_)));
         let e = e.to_string();
         assert!(
             e.starts_with("--threads applies to the reduced solver only"),

@@ -33,8 +33,10 @@ impl SolverKind {
     /// caller's option `option` (e.g. `"--threads"`).
     pub fn threads(self, requested: Option<usize>, option: &str) -> Result<usize> {
         match (self, requested) {
-            (_, Some(0)) => Err(Error::Usage(format!("{option} must be at least 1"))),
-            (SolverKind::Full, Some(n)) if n > 1 => Err(Error::Usage(format!(
+            (_, Some(0)) => Err(Error::InvalidArgument(format!(
+                "{option} must be at least 1"
+            ))),
+            (SolverKind::Full, Some(n)) if n > 1 => Err(Error::InvalidArgument(format!(
                 "{option} applies to the reduced solver only: Debian's Ipopt is not thread-safe, \
                  so the full-space solver runs in one thread"
             ))),
@@ -60,7 +62,7 @@ impl std::str::FromStr for SolverKind {
         match s {
             "full" => Ok(SolverKind::Full),
             "reduced" => Ok(SolverKind::Reduced),
-            _ => Err(Error::Usage(format!(
+            _ => Err(Error::InvalidArgument(format!(
                 "unknown ray solver {s:?}: use full or reduced"
             ))),
         }

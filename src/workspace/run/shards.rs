@@ -118,7 +118,7 @@ pub fn merge_shards(
     rows.sort_by_key(|p| p.index);
     for (i, p) in rows.iter().enumerate() {
         if p.index != i || p.kind != crate::workspace::boundary::PointKind::Ray {
-            return Err(Error::Usage(format!(
+            return Err(Error::InvalidArgument(format!(
                 "cannot merge: ray {i} is {} (the shards must hold every ray of the sweep once)",
                 if p.index > i {
                     "missing"
@@ -129,7 +129,7 @@ pub fn merge_shards(
         }
     }
     if rows.len() != n {
-        return Err(Error::Usage(format!(
+        return Err(Error::InvalidArgument(format!(
             "cannot merge: the shards hold {} of the sweep's {n} rays",
             rows.len()
         )));
