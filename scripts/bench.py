@@ -290,6 +290,43 @@ def solvers(title, scenario, extra, label, note=None):
     return run
 
 
+def fresh_clone(title, note=None):
+    """The test tiers on a fresh clone of the checkout's HEAD: `make test` with its build, the
+    Rust tests again with the build done (the tests themselves), then `make test-long`."""
+
+    def run():
+        import shutil
+        import tempfile
+
+        tmp = Path(tempfile.mkdtemp(prefix="softreach-fresh-"))
+        repo = tmp / "repo"
+        env = {k: v for k, v in os.environ.items() if k != "CARGO_TARGET_DIR"}
+        steps = [
+            ("`make test`, build included", ["make", "test"]),
+            ("`cargo test --release` again (the Rust tests themselves, build done)", ["cargo", "test", "--release"]),
+            ("`make test-long` (build reused)", ["make", "test-long"]),
+        ]
+        rows = []
+        try:
+            subprocess.run(["git", "clone", "-q", str(ROOT), str(repo)], check=True)
+            for i, (label, cmd) in enumerate(steps):
+                t0 = time.monotonic()
+                log = OUT / f"fresh-clone-{i + 1}.log"
+                with open(log, "w") as f:
+                    r = subprocess.run(cmd, cwd=repo, env=env, stdout=f, stderr=subprocess.STDOUT)
+                secs = time.monotonic() - t0
+                if r.returncode != 0:
+                    sys.exit(f"bench: `{shlex.join(cmd)}` failed on the fresh clone; its output is in {log}")
+                rows.append(f"| {label} | {secs / 60:.0f} min {secs % 60:02.0f} s | passed |")
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        head = ["| step | wall | result |", "|---|---:|---|"]
+        cmds = ["git clone <this checkout> repo && cd repo", "make test", "cargo test --release", "make test-long"]
+        return header(title, cmds, note) + head + rows
+
+    return run
+
+
 # name: (long?, section builder). Quick ones first; the order is the page's order.
 BENCHES = {
     "paper-sweep": (
@@ -372,6 +409,14 @@ BENCHES = {
                 ("soft-trunk-864", "scenarios/sofa-trunk-soft.toml", []),
                 ("soft-hanging-864", "scenarios/sofa-trunk-soft-hanging.toml", []),
             ],
+        ),
+    ),
+    "test-tiers": (
+        True,
+        fresh_clone(
+            "Test tiers on a fresh clone",
+            "System packages installed already (`make test` checks them); a fresh cargo target "
+            "folder inside the clone, so the build is timed; nothing else running.",
         ),
     ),
     "certified": (
