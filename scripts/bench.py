@@ -317,7 +317,8 @@ def fresh_clone(title, note=None):
                 secs = time.monotonic() - t0
                 if r.returncode != 0:
                     sys.exit(f"bench: `{shlex.join(cmd)}` failed on the fresh clone; its output is in {log}")
-                rows.append(f"| {label} | {secs / 60:.0f} min {secs % 60:02.0f} s | passed |")
+                m, s = divmod(round(secs), 60)
+                rows.append(f"| {label} | {m} min {s:02d} s | passed |")
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         head = ["| step | wall | result |", "|---|---:|---|"]
