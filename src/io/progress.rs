@@ -13,8 +13,8 @@
 //!
 //! The rate is taken from the first report on, not from the start: what comes before the
 //! first finished point (building the model, the seeds, a cold first solve) is no guide to
-//! the rest. On the demo this took the estimate at 10 % from 1.5 times the time left to
-//! within about 10 % of it (docs/notes/2026-12-23-measurements.md).
+//! the rest. On the demo this took the estimate at 10 % from 1.5 times the time left to 1.13
+//! times (docs/notes/2026-12-23-measurements.md).
 
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};

@@ -202,12 +202,17 @@ pub fn resume_boundary(
     options: impl Into<RunOptions>,
     previous: &[BoundaryPoint],
     stop: &AtomicBool,
-    progress: impl FnMut(usize, usize, &BoundaryPoint),
+    mut progress: impl FnMut(usize, usize, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
-    resume_tallied(scenario, model, settings, options, previous, stop, {
-        let mut progress = progress;
-        move |t: Tally, p: &BoundaryPoint| progress(t.done, t.planned, p)
-    })
+    resume_tallied(
+        scenario,
+        model,
+        settings,
+        options,
+        previous,
+        stop,
+        |t, p| progress(t.done, t.planned, p),
+    )
 }
 
 /// [`resume_boundary`] whose progress callback sees the run's [`Tally`] (solves done and left
