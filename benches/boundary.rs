@@ -188,7 +188,11 @@ fn sweep(sc: &Scenario, model: &Model, options: RunOptions, floor: f64) -> Bound
     let _ = done;
     let s = &run.summary;
     let by = |start: &str| -> (Vec<f64>, Vec<f64>) {
-        let pts: Vec<_> = run.points.iter().filter(|p| p.start == start).collect();
+        let pts: Vec<_> = run
+            .points
+            .iter()
+            .filter(|p| p.start.as_str() == start)
+            .collect();
         (
             pts.iter().map(|p| p.wall_seconds).collect(),
             pts.iter().map(|p| p.iterations as f64).collect(),

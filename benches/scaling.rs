@@ -24,7 +24,7 @@ use softreach::nlp::ipopt::kkt::{self, KktSolver};
 use softreach::nlp::ipopt::{MuStrategy, RawOption};
 use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings};
 use softreach::scenario::Scenario;
-use softreach::workspace::boundary::BoundaryPoint;
+use softreach::workspace::boundary::{BoundaryPoint, PointStart, status_word};
 use softreach::workspace::driver::BoundaryDriver;
 use softreach::workspace::run::{RunOptions, SolverKind, boundary_settings, run_boundary_with};
 use std::collections::BTreeMap;
@@ -235,12 +235,12 @@ fn child() {
     let t: Vec<f64> = points.iter().map(|p| p.wall_seconds).collect();
     let warm: Vec<f64> = points
         .iter()
-        .filter(|p| p.start == "warm")
+        .filter(|p| p.start == PointStart::Warm)
         .map(|p| p.wall_seconds)
         .collect();
     let warm_it: Vec<f64> = points
         .iter()
-        .filter(|p| p.start == "warm")
+        .filter(|p| p.start == PointStart::Warm)
         .map(|p| p.iterations as f64)
         .collect();
     let first = points.first().map_or(f64::NAN, |p| p.wall_seconds);
@@ -249,12 +249,22 @@ fn child() {
         .iter()
         .filter(|p| p.label == softreach::workspace::boundary::PointLabel::Failed)
         .count();
-    let not_warm = points.iter().filter(|p| p.start != "warm").count();
+    let not_warm = points
+        .iter()
+        .filter(|p| p.start != PointStart::Warm)
+        .count();
     if flag("--points") {
         for p in &points {
             println!(
                 "PT {} {:.15e} {:.15e} {:.15e} {} {:.4} {} {}",
-                p.index, p.p.x, p.p.y, p.p.z, p.iterations, p.wall_seconds, p.start, p.status
+                p.index,
+                p.p.x,
+                p.p.y,
+                p.p.z,
+                p.iterations,
+                p.wall_seconds,
+                p.start,
+                status_word(p.status)
             );
         }
     }

@@ -8,8 +8,8 @@
 
 use nalgebra::Vector3;
 use softreach::nlp::ipopt::kkt::{self, KktSolver};
-use softreach::nlp::ray::RaySolver;
 use softreach::nlp::reduced::{ReducedRaySolver, ReducedSettings};
+use softreach::nlp::solver::RaySolver;
 use softreach::scenario::Scenario;
 use softreach::workspace::boundary::{compare, read_csv};
 use softreach::workspace::run::{

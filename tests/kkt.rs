@@ -10,7 +10,8 @@
 use nalgebra::Vector3;
 use softreach::nlp::ipopt::RawOption;
 use softreach::nlp::ipopt::kkt::{self, KktCounters, KktSolver};
-use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayResult, RaySolver};
+use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayState};
+use softreach::nlp::solver::{RayResult, RaySolver};
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
 use std::path::Path;
@@ -28,7 +29,7 @@ fn target(az: f64, el: f64, center: Vector3<f64>, radius: f64) -> Vector3<f64> {
 }
 
 /// Solves a warm-chained ring of 12 rays; returns the results and what the hook counted.
-fn ring(model: &Model, settings: FullSpaceSettings) -> (Vec<RayResult>, KktCounters) {
+fn ring(model: &Model, settings: FullSpaceSettings) -> (Vec<RayResult<RayState>>, KktCounters) {
     let mut solver = FullSpaceRaySolver::new(model, settings).unwrap();
     let before = kkt::counters();
     let mut warm = None;

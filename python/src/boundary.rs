@@ -79,7 +79,9 @@ impl NativeBoundary {
         d.set_item("distance", vector(py, floats(|x| x.distance)))?;
         d.set_item(
             "status",
-            p.iter().map(|x| x.status.as_str()).collect::<Vec<_>>(),
+            p.iter()
+                .map(|x| softreach::workspace::boundary::status_word(x.status))
+                .collect::<Vec<_>>(),
         )?;
         d.set_item("iterations", vector(py, ints(|x| x.iterations)))?;
         d.set_item("residual", vector(py, floats(|x| x.residual)))?;

@@ -17,6 +17,7 @@
 pub mod ipopt;
 pub mod ray;
 pub mod reduced;
+pub mod solver;
 
 use crate::{Error, Result};
 

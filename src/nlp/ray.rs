@@ -38,14 +38,15 @@
 //! lower bounds, or the equilibrium at mid-range tensions. Warm start: a previous ray's
 //! iterate and multipliers ([`RayNlp::set_start`]), e.g. the neighbouring ray's solution.
 
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use super::Nlp;
 use super::ipopt::kkt::{self, KktSolver};
-use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus, MuStrategy, RawOption, Solution};
+use super::ipopt::{IpoptOptions, IpoptSolver, MuStrategy, RawOption, Solution};
+use super::solver::{EquilibriumPoint, Outcome, RayResult, RaySolver, RayStart};
 use crate::fem::assembly::NONE;
 use crate::fem::hessian::HessianScratch;
 use crate::fem::model::norm;
@@ -691,109 +692,6 @@ impl Nlp for RayNlp<'_> {
 // ---------------------------------------------------------------------------------------------
 // Solvers
 
-/// How the solve behind a [`RayResult`] started.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RayStart {
-    /// From the cold starting point (no warm state given).
-    Cold,
-    /// From the given warm state.
-    Warm,
-    /// The warm start failed with `warm_status` after `warm_iterations`; the result is the
-    /// cold retry.
-    ColdAfterWarmFailure {
-        /// Ipopt's status of the failed warm solve.
-        warm_status: IpoptStatus,
-        /// Its iterations.
-        warm_iterations: usize,
-    },
-}
-
-/// One solved (or failed) ray; `S` is the solver's warm-start state ([`RaySolver::State`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RayResult<S = RayState> {
-    /// The target v (m).
-    pub target: Vector3<f64>,
-    /// Effector position p_E = p_E⁽⁰⁾ + C q (m).
-    pub p_e: Vector3<f64>,
-    /// Tensions (N), (n_u,).
-    pub u: Vec<f64>,
-    /// Displacements of the free dofs (m), (n_free,).
-    pub q: Vec<f64>,
-    /// ‖p_E − v‖ (m).
-    pub distance: f64,
-    /// Ipopt's status of the returned solve (branch on `status.is_acceptable()`).
-    pub status: IpoptStatus,
-    /// Ipopt iterations of the returned solve.
-    pub iterations: usize,
-    /// Iterations including a failed warm attempt.
-    pub total_iterations: usize,
-    /// Equilibrium residual `‖r(q; u)‖ / (‖f_int‖ + ‖f_ext‖ + Σ u_k ‖∇L_k‖)` at the result,
-    /// recomputed by assembly (∞ at an invalid point, NaN without a finite iterate).
-    pub residual: f64,
-    /// Wall-clock time including retries.
-    pub wall_time: Duration,
-    /// How the returned solve started.
-    pub start: RayStart,
-    /// State for warm-starting a neighbouring ray (for the full-space solver Ipopt's iterate
-    /// and multipliers; None without a finite iterate).
-    pub state: Option<S>,
-}
-
-/// A method for the ray problem. Implementations keep their setup (patterns, factorization
-/// workspaces, solver handles) across rays.
-pub trait RaySolver {
-    /// What a solved ray hands to the next one as a warm start.
-    type State: Clone;
-    /// Solves the ray towards target `v` (m), warm-started from `warm` when given. `Err` only
-    /// when the solver could not run, or [`Error::Interrupted`] when
-    /// a watched stop flag was set meanwhile ([`crate::stop`]); the optimizer's verdict is in
-    /// [`RayResult::status`].
-    fn solve_ray(
-        &mut self,
-        v: Vector3<f64>,
-        warm: Option<&Self::State>,
-    ) -> Result<RayResult<Self::State>>;
-
-    /// A warm state rebuilt from tensions alone (e.g. a point read back from a file when a run
-    /// is resumed): the equilibrium at `u`. None when the solver cannot build one.
-    fn state_at(&mut self, u: &[f64]) -> Result<Option<Self::State>> {
-        let _ = u;
-        Ok(None)
-    }
-
-    /// A warm state from a known equilibrium: tensions `u` (N, (n_u,)) and displacements `q`
-    /// (m, (n_free,)) in equilibrium at `u` (e.g. a seed of the forward method). No solve; None
-    /// when the solver cannot start from it.
-    fn state_from_equilibrium(&mut self, u: &[f64], q: &[f64]) -> Option<Self::State> {
-        let _ = (u, q);
-        None
-    }
-
-    /// Known equilibria (the sweep's seeds) the solver may start its own equilibrium solves
-    /// from. The default ignores them.
-    fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<crate::nlp::reduced::Anchor>>) {
-        let _ = anchors;
-    }
-
-    /// A new chain of warm-started solves begins: forget what earlier chains left behind
-    /// (the reduced solver's path history), so that a chain's results do not depend on which
-    /// chains the same solver did before (and a threaded sweep on which worker it ran). The
-    /// default does nothing.
-    fn begin_chain(&mut self) {}
-
-    /// The mirror image of a warm state under a symmetry of the model (for a ray whose
-    /// solution is copied from its mirror-image ray). None (the default) when the solver
-    /// cannot map its states; the copy then gets its state rebuilt when one is needed.
-    fn mirror_state(
-        &self,
-        state: &Self::State,
-        sym: &crate::fem::symmetry::Symmetry,
-    ) -> Option<Self::State> {
-        let _ = (state, sym);
-        None
-    }
-}
-
 /// Settings of [`FullSpaceRaySolver`], fixed at construction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FullSpaceSettings {
@@ -933,7 +831,7 @@ impl<'m> FullSpaceRaySolver<'m> {
         self.ipopt.solve(&mut self.nlp)
     }
 
-    fn result(&mut self, v: Vector3<f64>, sol: &Solution) -> RayResult {
+    fn result(&mut self, v: Vector3<f64>, sol: &Solution) -> RayResult<RayState> {
         let state = RayState::from_solution(sol);
         let u = self.nlp.tensions(&sol.x);
         let q = self.nlp.displacements(&sol.x);
@@ -960,7 +858,7 @@ impl<'m> FullSpaceRaySolver<'m> {
             u,
             q,
             distance: (p_e - v).norm(),
-            status: sol.status,
+            status: Outcome::from(sol.status),
             iterations: sol.iterations,
             total_iterations: sol.iterations,
             residual,
@@ -981,12 +879,16 @@ impl RaySolver for FullSpaceRaySolver<'_> {
             Ok(eq) if eq.converged => eq,
             _ => return Ok(None),
         };
-        Ok(self.state_from_equilibrium(u, &eq.q))
+        Ok(self.state_from_equilibrium(&EquilibriumPoint {
+            u: u.to_vec(),
+            q: eq.q,
+        }))
     }
 
     /// The scaled point of `(u, q)` with zero multipliers (Ipopt's warm start then rebuilds
     /// them from its barrier parameter).
-    fn state_from_equilibrium(&mut self, u: &[f64], q: &[f64]) -> Option<RayState> {
+    fn state_from_equilibrium(&mut self, point: &EquilibriumPoint) -> Option<RayState> {
+        let (u, q) = (&point.u, &point.q);
         let n_free = self.nlp.model().n_free;
         if q.len() != n_free {
             return None;
@@ -1002,7 +904,11 @@ impl RaySolver for FullSpaceRaySolver<'_> {
         })
     }
 
-    fn solve_ray(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {
+    fn solve_ray(
+        &mut self,
+        v: Vector3<f64>,
+        warm: Option<&RayState>,
+    ) -> Result<RayResult<RayState>> {
         let t0 = Instant::now();
         let res = self.solve_with_retry(v, warm)?;
         // A solve cut short by a stop request is not an answer (see `crate::stop`).
@@ -1022,13 +928,18 @@ impl RaySolver for FullSpaceRaySolver<'_> {
 }
 
 impl FullSpaceRaySolver<'_> {
-    fn solve_with_retry(&mut self, v: Vector3<f64>, warm: Option<&RayState>) -> Result<RayResult> {
+    fn solve_with_retry(
+        &mut self,
+        v: Vector3<f64>,
+        warm: Option<&RayState>,
+    ) -> Result<RayResult<RayState>> {
         let t0 = Instant::now();
         self.nlp.set_target(v);
         let mut failed_warm = None;
         if let Some(state) = warm {
             let sol = self.run(Some(state))?;
-            if sol.status.is_acceptable() || !self.settings.retry_cold {
+            let outcome = Outcome::from(sol.status);
+            if outcome.is_acceptable() || !self.settings.retry_cold {
                 let mut res = self.result(v, &sol);
                 res.start = RayStart::Warm;
                 res.wall_time = t0.elapsed();
@@ -1039,13 +950,13 @@ impl FullSpaceRaySolver<'_> {
                 sol.status.as_str(),
                 sol.iterations
             );
-            failed_warm = Some((sol.status, sol.iterations));
+            failed_warm = Some((outcome, sol.iterations));
         }
         let sol = self.run(None)?;
         let mut res = self.result(v, &sol);
-        if let Some((warm_status, warm_iterations)) = failed_warm {
+        if let Some((warm_outcome, warm_iterations)) = failed_warm {
             res.start = RayStart::ColdAfterWarmFailure {
-                warm_status,
+                warm_outcome,
                 warm_iterations,
             };
             res.total_iterations += warm_iterations;

@@ -4,8 +4,10 @@
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Serialize, Serializer};
 use std::path::Path;
+
+use crate::nlp::solver::Outcome;
 
 /// What produced a point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -32,6 +34,86 @@ pub enum PointLabel {
     /// equilibria out of the workspace (`[solver] self_contact = "exclude"`): the row keeps
     /// it for diagnosis, but it is no boundary point.
     Excluded,
+}
+
+/// Which start produced a row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PointStart {
+    /// Warm-started from the neighbouring solution (`warm`).
+    Warm,
+    /// From the solver's cold start (`cold`).
+    Cold,
+    /// The warm start failed; this is the cold retry (`cold-retry`).
+    ColdRetry,
+    /// Re-solved from a seed of the forward method, which won (`seed`).
+    Seed,
+    /// Re-solved by the neighbour pass from a better neighbour (`neighbour`).
+    Neighbour,
+    /// Copied from its mirror-image row (`mirror`).
+    Mirror,
+    /// A gap point repeated from an earlier gap's solution (`copy`).
+    Copy,
+    /// Not solved: another shard's ray (`none`).
+    NotSolved,
+}
+
+const STARTS: [(PointStart, &str); 8] = [
+    (PointStart::Warm, "warm"),
+    (PointStart::Cold, "cold"),
+    (PointStart::ColdRetry, "cold-retry"),
+    (PointStart::Seed, "seed"),
+    (PointStart::Neighbour, "neighbour"),
+    (PointStart::Mirror, "mirror"),
+    (PointStart::Copy, "copy"),
+    (PointStart::NotSolved, "none"),
+];
+
+impl PointStart {
+    /// Every start.
+    pub fn all() -> impl Iterator<Item = PointStart> {
+        STARTS.iter().map(|&(s, _)| s)
+    }
+
+    /// CSV name.
+    pub fn as_str(self) -> &'static str {
+        STARTS
+            .iter()
+            .find(|&&(s, _)| s == self)
+            .map_or("none", |&(_, w)| w)
+    }
+
+    /// The start named `word` by [`as_str`](Self::as_str); None for any other text.
+    pub fn from_name(word: &str) -> Option<PointStart> {
+        STARTS.iter().find(|&&(_, w)| w == word).map(|&(s, _)| s)
+    }
+}
+
+impl std::fmt::Display for PointStart {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl Serialize for PointStart {
+    fn serialize<Z: Serializer>(&self, s: Z) -> std::result::Result<Z::Ok, Z::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
+/// The `status` word of a row: the outcome's ([`Outcome::as_str`]), `skipped` for a row not
+/// solved here (another shard's ray).
+pub fn status_word(status: Option<Outcome>) -> &'static str {
+    status.map_or(SKIPPED, Outcome::as_str)
+}
+
+/// The `status` of a row that was not solved: another shard's ray.
+pub const SKIPPED: &str = "skipped";
+
+fn serialize_status<Z: Serializer>(
+    status: &Option<Outcome>,
+    s: Z,
+) -> std::result::Result<Z::Ok, Z::Error> {
+    s.serialize_str(status_word(*status))
 }
 
 impl PointKind {
@@ -79,16 +161,18 @@ pub struct BoundaryPoint {
     pub u: Vec<f64>,
     /// ‖p_E − v‖ (m).
     pub distance: f64,
-    /// Optimizer status (`IpoptStatus::as_str`).
-    pub status: String,
+    /// How the solve ended; None for a row not solved here (another shard's ray, written
+    /// [`SKIPPED`]).
+    #[serde(serialize_with = "serialize_status")]
+    pub status: Option<Outcome>,
     /// Optimizer iterations.
     pub iterations: usize,
     /// Relative equilibrium residual at the solution.
     pub residual: f64,
     /// Wall time of the solve (s).
     pub wall_seconds: f64,
-    /// `warm` or `cold`: which start produced the result.
-    pub start: String,
+    /// Which start produced the result.
+    pub start: PointStart,
     /// The body passes through itself at this point's equilibrium, or the effector has
     /// entered it ([`crate::mesh::contact`]): the model has no contact forces, so the point is
     /// unphysical. False for failed rows, and for rows of a driver that was given no model
@@ -136,11 +220,11 @@ impl BoundaryPoint {
         s.push_str(&format!(
             ",{:e},{},{},{:e},{:e},{},{}",
             self.distance,
-            self.status,
+            status_word(self.status),
             self.iterations,
             self.residual,
             self.wall_seconds,
-            self.start,
+            self.start.as_str(),
             u8::from(self.self_contact)
         ));
         s
@@ -365,11 +449,18 @@ pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
             p: Vector3::new(num(9)?, num(10)?, num(11)?),
             u: (0..n_u).map(|k| num(12 + k)).collect::<Result<_>>()?,
             distance: num(o)?,
-            status: f[o + 1].to_string(),
+            status: match f[o + 1] {
+                SKIPPED => None,
+                w => Some(
+                    Outcome::from_name(w)
+                        .ok_or_else(|| bad(n + 1, format!("unknown status `{w}`")))?,
+                ),
+            },
             iterations: int(o + 2)?,
             residual: num(o + 3)?,
             wall_seconds: num(o + 4)?,
-            start: f[o + 5].to_string(),
+            start: PointStart::from_name(f[o + 5])
+                .ok_or_else(|| bad(n + 1, format!("unknown start `{}`", f[o + 5])))?,
             self_contact: match (with_contact, f.get(o + 6).copied()) {
                 (false, _) => false,
                 (true, Some("0")) => false,
@@ -516,11 +607,11 @@ mod tests {
             p: Vector3::new(0.1, 0.2, 0.3),
             u: vec![1.0, 2.0],
             distance: 3.0,
-            status: "solve_succeeded".into(),
+            status: Some(Outcome::Converged),
             iterations: 7,
             residual: 1e-9,
             wall_seconds: 0.5,
-            start: "warm".into(),
+            start: PointStart::Warm,
             self_contact: true,
         };
         let f = dir.join("b.csv");
@@ -536,7 +627,7 @@ mod tests {
         let g = dir.join("old.csv");
         std::fs::write(&g, &old).unwrap();
         let back = read_points(&g, 2).unwrap();
-        assert!(!back[0].self_contact && back[0].start == "warm");
+        assert!(!back[0].self_contact && back[0].start == PointStart::Warm);
         // A flag that is neither 0 nor 1 is refused, naming the line.
         std::fs::write(&g, text.replace(",warm,1", ",warm,yes")).unwrap();
         let e = read_points(&g, 2).unwrap_err().to_string();

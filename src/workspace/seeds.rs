@@ -9,8 +9,7 @@
 
 use crate::error::Result;
 use crate::forward::{ForwardSettings, TensionSet, resume_forward};
-use crate::nlp::ray::{RayResult, RaySolver};
-use crate::nlp::reduced::Anchor;
+use crate::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
 use crate::statics::Model;
 use crate::statics::NewtonSettings;
 use nalgebra::Vector3;
@@ -27,10 +26,9 @@ const MAX_SEED_TRIES: usize = 3;
 /// One equilibrium of the seeding grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Seed {
-    /// Tensions (N), (n_u,).
-    pub u: Vec<f64>,
-    /// Displacements of the free dofs (m), (n_free,), in equilibrium at `u`.
-    pub q: Vec<f64>,
+    /// Tensions (N), (n_u,), and displacements of the free dofs (m), (n_free,), in
+    /// equilibrium.
+    pub point: EquilibriumPoint,
     /// Effector position (m).
     pub p: Vector3<f64>,
 }
@@ -54,16 +52,8 @@ pub struct Seeds {
 impl Seeds {
     /// The seeds as known equilibria for a ray solver's own equilibrium solves
     /// ([`RaySolver::use_anchors`]).
-    pub fn anchors(&self) -> Arc<Vec<Anchor>> {
-        Arc::new(
-            self.points
-                .iter()
-                .map(|s| Anchor {
-                    u: s.u.clone(),
-                    q: s.q.clone(),
-                })
-                .collect(),
-        )
+    pub fn anchors(&self) -> Arc<Vec<EquilibriumPoint>> {
+        Arc::new(self.points.iter().map(|s| s.point.clone()).collect())
     }
 }
 
@@ -125,7 +115,10 @@ pub fn compute_seeds(
     for (p, q) in run.points.into_iter().zip(run.states) {
         match q {
             Some(_) if p.excluded => seeds.excluded += 1,
-            Some(q) if p.converged => seeds.points.push(Seed { u: p.u, q, p: p.p }),
+            Some(q) if p.converged => seeds.points.push(Seed {
+                point: EquilibriumPoint { u: p.u, q },
+                p: p.p,
+            }),
             _ => seeds.failed += 1,
         }
     }
@@ -203,7 +196,7 @@ pub fn solve_seeded<S: RaySolver>(
         if (seed.p - v).norm() >= limit(&best) {
             break; // an earlier seed's solve already beat this one
         }
-        let Some(state) = solver.state_from_equilibrium(&seed.u, &seed.q) else {
+        let Some(state) = solver.state_from_equilibrium(&seed.point) else {
             break;
         };
         let r = solver.solve_ray(v, Some(&state))?;
@@ -242,8 +235,10 @@ mod tests {
     #[test]
     fn closest_seeds_first() {
         let seed = |x: f64| Seed {
-            u: vec![],
-            q: vec![],
+            point: EquilibriumPoint {
+                u: vec![],
+                q: vec![],
+            },
             p: Vector3::new(x, 0.0, 0.0),
         };
         let s = Seeds {

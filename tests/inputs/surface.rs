@@ -10,7 +10,8 @@
 //! 72 × 12.
 
 use nalgebra::Vector3;
-use softreach::workspace::boundary::{BoundaryPoint, PointKind, PointLabel};
+use softreach::nlp::solver::Outcome;
+use softreach::workspace::boundary::{BoundaryPoint, PointKind, PointLabel, PointStart};
 use softreach::workspace::rays::sweep;
 use softreach::workspace::surface::{Surface, convex_hull};
 use std::f64::consts::PI;
@@ -27,11 +28,11 @@ fn point(index: usize, ray: &softreach::workspace::rays::Ray, p: Vector3<f64>) -
         p,
         u: vec![0.0],
         distance: (ray.v - p).norm(),
-        status: "solve_succeeded".into(),
+        status: Some(Outcome::Converged),
         iterations: 1,
         residual: 0.0,
         wall_seconds: 0.0,
-        start: "warm".into(),
+        start: PointStart::Warm,
         self_contact: false,
     }
 }

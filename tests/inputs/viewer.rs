@@ -4,7 +4,8 @@
 //! coloured surface (many saturated pixels), not a blank page or only the text panel.
 
 use nalgebra::Vector3;
-use softreach::workspace::boundary::{BoundaryPoint, PointKind, PointLabel};
+use softreach::nlp::solver::Outcome;
+use softreach::workspace::boundary::{BoundaryPoint, PointKind, PointLabel, PointStart};
 use softreach::workspace::output::write_surface_outputs;
 use softreach::workspace::rays::sweep;
 use softreach::workspace::surface::Surface;
@@ -27,11 +28,11 @@ fn sphere_workspace() -> Vec<BoundaryPoint> {
                 p,
                 u: vec![r.dir.x.abs() * 10.0, r.dir.y.abs() * 10.0],
                 distance: (r.v - p).norm(),
-                status: "solve_succeeded".into(),
+                status: Some(Outcome::Converged),
                 iterations: 1,
                 residual: 0.0,
                 wall_seconds: 0.0,
-                start: "warm".into(),
+                start: PointStart::Warm,
                 self_contact: r.index % 3 == 0,
             }
         })

@@ -15,7 +15,7 @@ use nalgebra::Vector3;
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
-use softreach::workspace::boundary::{PointKind, PointLabel, compare, read_csv};
+use softreach::workspace::boundary::{PointKind, PointLabel, PointStart, compare, read_csv};
 use softreach::workspace::run::{
     BoundaryRun, RunOptions, SolverKind, boundary_settings, reach, run_boundary_with,
     write_boundary_outputs,
@@ -142,13 +142,16 @@ fn repeated_gaps_are_copied_not_solved() {
             .collect();
         // The neighbour pass after gap filling may solve a copied point again (it then says
         // `neighbour`); the others must still be exact copies.
-        let copies: Vec<_> = gap_rows.iter().filter(|p| p.start == "copy").collect();
+        let copies: Vec<_> = gap_rows
+            .iter()
+            .filter(|p| p.start == PointStart::Copy)
+            .collect();
         assert!(!copies.is_empty() && copies.len() <= s.counters.gap_copies);
         for c in copies {
             assert_eq!((c.iterations, c.wall_seconds), (0, 0.0));
             let solved = gap_rows
                 .iter()
-                .find(|p| p.start != "copy" && p.v == c.v)
+                .find(|p| p.start != PointStart::Copy && p.v == c.v)
                 .unwrap_or_else(|| panic!("row {}: no solved gap point has its target", c.index));
             assert_eq!((c.p, &c.u, c.label), (solved.p, &solved.u, solved.label));
             assert_eq!(c.status, solved.status);
@@ -271,7 +274,7 @@ fn same_output_for_any_thread_count(sc: &Scenario) {
                         assert_eq!(p.index, order.len(), "rows out of order");
                         order.push(p.index);
                     } else {
-                        assert_eq!(p.start, "neighbour", "row {} sent twice", p.index);
+                        assert_eq!(p.start, PointStart::Neighbour, "row {} sent twice", p.index);
                     }
                 },
             )

@@ -13,7 +13,7 @@
 //! optimality certificate of both. A centre off the plane y = 0 gets no copies.
 
 use softreach::scenario::Scenario;
-use softreach::workspace::boundary::{BoundaryPoint, PointKind};
+use softreach::workspace::boundary::{BoundaryPoint, PointKind, PointStart};
 use softreach::workspace::job::set_ray_counts;
 use softreach::workspace::run::{
     BoundaryRun, RunOptions, SolverKind, boundary_settings, run_boundary_with,
@@ -47,7 +47,7 @@ fn run(n_z: usize, n_x: usize, solver: SolverKind, edit: impl Fn(&mut Scenario))
 fn source_of<'a>(rows: &'a [BoundaryPoint], p: &BoundaryPoint) -> &'a BoundaryPoint {
     let image = nalgebra::Vector3::new(p.v.x, -p.v.y, p.v.z);
     rows.iter()
-        .filter(|q| q.kind == PointKind::Ray && q.start != "mirror")
+        .filter(|q| q.kind == PointKind::Ray && q.start != PointStart::Mirror)
         .min_by(|a, b| {
             (a.v - image)
                 .norm()
@@ -89,11 +89,11 @@ fn mirrored_rays_are_copied_and_match_the_solved_ones() {
     assert_eq!(ops.ray_copies, 65);
     assert_eq!(ops.rays, 144 - 65);
     assert_eq!(off.summary.operations.ray_copies, 0);
-    assert!(off.points.iter().all(|p| p.start != "mirror"));
+    assert!(off.points.iter().all(|p| p.start != PointStart::Mirror));
     let copies: Vec<&BoundaryPoint> = on
         .points
         .iter()
-        .filter(|p| p.kind == PointKind::Ray && p.start == "mirror")
+        .filter(|p| p.kind == PointKind::Ray && p.start == PointStart::Mirror)
         .collect();
     assert_eq!(copies.len(), 65);
     for p in &copies {
@@ -129,5 +129,5 @@ fn a_centre_off_the_mirror_plane_gets_no_copies() {
         sc.spec.rays.center = Some([-4.5e-4, 2e-3, 0.188]);
     });
     assert_eq!(r.summary.operations.ray_copies, 0);
-    assert!(r.points.iter().all(|p| p.start != "mirror"));
+    assert!(r.points.iter().all(|p| p.start != PointStart::Mirror));
 }

@@ -25,9 +25,8 @@
 
 use nalgebra::Vector3;
 use softreach::nlp::ipopt::{DerivativeTest, IpoptOptions, RawOption, derivative_test_report};
-use softreach::nlp::ray::{
-    FullSpaceRaySolver, FullSpaceSettings, RayNlp, RayResult, RayScaling, RaySolver, RayStart,
-};
+use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayNlp, RayScaling, RayState};
+use softreach::nlp::solver::{RayResult, RaySolver, RayStart};
 use softreach::nlp::{Nlp, check_derivatives};
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
@@ -254,9 +253,9 @@ fn invalid_setups_are_rejected_with_a_fix() {
     assert!(e.unwrap_err().to_string().contains("non-finite"));
 }
 
-fn assert_solved(r: &RayResult, model: &Model, what: &str) {
+fn assert_solved(r: &RayResult<RayState>, model: &Model, what: &str) {
     assert!(
-        r.status.is_success(),
+        r.status.is_converged(),
         "{what}: {:?} after {} iterations",
         r.status,
         r.iterations
@@ -425,15 +424,17 @@ fn report_ray_timings() {
             let v = trunk_target(az, el);
             let cold = solver.solve_ray(v, None).unwrap();
             let warm = prev.as_ref().map(|s| solver.solve_ray(v, Some(s)).unwrap());
-            let w = warm.as_ref().map_or("-".to_string(), |w: &RayResult| {
-                format!(
-                    "{:?} {} it {:.2} s ({:?})",
-                    w.status,
-                    w.iterations,
-                    w.wall_time.as_secs_f64(),
-                    w.start
-                )
-            });
+            let w = warm
+                .as_ref()
+                .map_or("-".to_string(), |w: &RayResult<RayState>| {
+                    format!(
+                        "{:?} {} it {:.2} s ({:?})",
+                        w.status,
+                        w.iterations,
+                        w.wall_time.as_secs_f64(),
+                        w.start
+                    )
+                });
             println!(
                 "  az {az:5.1} el {el:4.1}: cold {:?} {} it {:.2} s, dist {:.9} m, u {:.3?} | warm {w}",
                 cold.status,

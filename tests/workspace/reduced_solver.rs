@@ -3,10 +3,9 @@
 //! and its behaviour on bad input.
 
 use nalgebra::Vector3;
-use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings, RayResult, RaySolver};
-use softreach::nlp::reduced::{
-    ReducedEvaluator, ReducedMethod, ReducedRaySolver, ReducedSettings, ReducedState,
-};
+use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings};
+use softreach::nlp::reduced::{ReducedEvaluator, ReducedMethod, ReducedRaySolver, ReducedSettings};
+use softreach::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
@@ -149,8 +148,8 @@ fn reduced_and_full_space_optima_agree() {
         },
     )
     .unwrap();
-    let mut warm_pn: Option<ReducedState> = None;
-    let mut warm_ip: Option<ReducedState> = None;
+    let mut warm_pn: Option<EquilibriumPoint> = None;
+    let mut warm_ip: Option<EquilibriumPoint> = None;
     let mut warm_full = None;
     for i in 0..12 {
         let v = target(30.0 * i as f64, 20.0, center, 0.4);
@@ -202,7 +201,8 @@ fn the_position_test_saves_the_last_step_and_not_the_accuracy() {
         },
     )
     .unwrap();
-    let (mut warm_a, mut warm_b): (Option<ReducedState>, Option<ReducedState>) = (None, None);
+    let (mut warm_a, mut warm_b): (Option<EquilibriumPoint>, Option<EquilibriumPoint>) =
+        (None, None);
     let (mut its_a, mut its_b) = (0, 0);
     let mut worst: f64 = 0.0;
     for i in 0..24 {
@@ -244,7 +244,7 @@ fn the_position_test_saves_the_last_step_and_not_the_accuracy() {
 fn bad_warm_states_are_errors_not_panics() {
     let model = scenario_model("beam-small.toml");
     let mut s = ReducedRaySolver::new(&model, ReducedSettings::default()).unwrap();
-    let bad = ReducedState {
+    let bad = EquilibriumPoint {
         u: vec![1.0],
         q: vec![0.0; model.n_free],
     };
@@ -252,7 +252,7 @@ fn bad_warm_states_are_errors_not_panics() {
         s.solve_ray(Vector3::new(0.3, 0.0, 0.0), Some(&bad))
             .is_err()
     );
-    let bad = ReducedState {
+    let bad = EquilibriumPoint {
         u: vec![1.0, f64::NAN],
         q: vec![0.0; model.n_free],
     };
@@ -260,7 +260,7 @@ fn bad_warm_states_are_errors_not_panics() {
         s.solve_ray(Vector3::new(0.3, 0.0, 0.0), Some(&bad))
             .is_err()
     );
-    let bad = ReducedState {
+    let bad = EquilibriumPoint {
         u: vec![1.0, 1.0],
         q: vec![0.0; 3],
     };
@@ -290,7 +290,6 @@ fn bad_warm_states_are_errors_not_panics() {
 /// equilibrium as a solve from rest, and costs fewer factorizations than from the base.
 #[test]
 fn far_trials_start_from_the_closest_anchor() {
-    use softreach::nlp::reduced::Anchor;
     use std::sync::Arc;
     let model = scenario_model("trunk-small.toml");
     let far = [100.0, 100.0, 0.0];
@@ -298,7 +297,7 @@ fn far_trials_start_from_the_closest_anchor() {
     let mut s = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
     let exact = s.solve(&model, &far, Start::Rest).unwrap();
     let seed = s.solve(&model, &near, Start::Rest).unwrap();
-    let run = |anchors: Vec<Anchor>| {
+    let run = |anchors: Vec<EquilibriumPoint>| {
         let mut ev = ReducedEvaluator::new(&model, NewtonSettings::default()).unwrap();
         ev.set_anchors(Arc::new(anchors));
         assert!(ev.set_base_from_rest(&[0.0, 0.0, 20.0]).unwrap());
@@ -309,7 +308,7 @@ fn far_trials_start_from_the_closest_anchor() {
         (p, before, ev.counters)
     };
     let (p_base, b0, c0) = run(Vec::new());
-    let (p_anchor, b1, c1) = run(vec![Anchor {
+    let (p_anchor, b1, c1) = run(vec![EquilibriumPoint {
         u: near.to_vec(),
         q: seed.q.clone(),
     }]);

@@ -1,7 +1,7 @@
 //! Interrupting a boundary run and resuming it gives the rows of an uninterrupted run.
 
 use softreach::scenario::Scenario;
-use softreach::workspace::boundary::{BoundaryPoint, read_points, write_csv};
+use softreach::workspace::boundary::{BoundaryPoint, PointStart, read_points, write_csv};
 use softreach::workspace::run::{
     BoundaryRun, RunOptions, SolverKind, boundary_settings, resume_boundary, run_boundary_with,
 };
@@ -92,7 +92,7 @@ fn check(sc: &Scenario, options: RunOptions, stop_after: usize, tol: f64) {
     }
     // The restored prefix is kept as it was, unless the neighbour pass improved a row.
     for (a, b) in resumed.points.iter().zip(&first.points) {
-        if a.start != "neighbour" || b.start == "neighbour" {
+        if a.start != PointStart::Neighbour || b.start == PointStart::Neighbour {
             assert_eq!(a.p, b.p);
             assert_eq!(a.u, b.u);
         }
@@ -286,7 +286,10 @@ fn resuming_a_finished_run_with_copied_gap_points_keeps_every_row() {
     }
     // A copied row whose target is not its gap's is refused.
     let mut doctored = back.clone();
-    let row = doctored.iter().position(|p| p.start == "copy").unwrap();
+    let row = doctored
+        .iter()
+        .position(|p| p.start == PointStart::Copy)
+        .unwrap();
     doctored[row].v.x += 1e-3;
     let err = refused(&sc, options, &doctored);
     assert!(

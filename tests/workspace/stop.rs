@@ -9,8 +9,9 @@
 
 use nalgebra::Vector3;
 use softreach::Error;
-use softreach::nlp::ray::{FullSpaceRaySolver, RayResult, RaySolver};
+use softreach::nlp::ray::FullSpaceRaySolver;
 use softreach::nlp::reduced::{ReducedRaySolver, ReducedSettings};
+use softreach::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
 use softreach::scenario::Scenario;
 use softreach::statics::{Start, StaticSolver};
 use softreach::workspace::boundary::{BoundaryPoint, PointLabel};
@@ -87,8 +88,8 @@ impl RaySolver for StopsDuring<'_, '_> {
     fn state_at(&mut self, u: &[f64]) -> softreach::Result<Option<Self::State>> {
         self.inner.state_at(u)
     }
-    fn state_from_equilibrium(&mut self, u: &[f64], q: &[f64]) -> Option<Self::State> {
-        self.inner.state_from_equilibrium(u, q)
+    fn state_from_equilibrium(&mut self, point: &EquilibriumPoint) -> Option<Self::State> {
+        self.inner.state_from_equilibrium(point)
     }
     fn begin_chain(&mut self) {
         self.inner.begin_chain()

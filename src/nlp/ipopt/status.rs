@@ -4,6 +4,8 @@
 
 use std::fmt;
 
+use crate::nlp::solver::{FailReason, Outcome};
+
 /// How an Ipopt solve ended. The raw codes are those of Ipopt's `ApplicationReturnStatus`
 /// (`IpReturnCodes_inc.h`), which CNLP passes through unchanged.
 ///
@@ -247,6 +249,37 @@ impl fmt::Display for IpoptStatus {
     }
 }
 
+/// Ipopt's verdict in the solver-neutral words of [`crate::nlp::solver`].
+impl From<IpoptStatus> for Outcome {
+    fn from(s: IpoptStatus) -> Outcome {
+        use IpoptStatus::*;
+        match s {
+            SolveSucceeded => Outcome::Converged,
+            SolvedToAcceptableLevel => Outcome::Acceptable,
+            InfeasibleProblemDetected => Outcome::NoEquilibrium,
+            MaximumIterationsExceeded => Outcome::IterationLimit,
+            SearchDirectionBecomesTooSmall => Outcome::Failed(FailReason::Stalled),
+            ErrorInStepComputation => Outcome::Failed(FailReason::NoStep),
+            InvalidNumberDetected => Outcome::Failed(FailReason::InvalidNumber),
+            RestorationFailed => Outcome::Failed(FailReason::RestorationFailed),
+            DivergingIterates => Outcome::Failed(FailReason::Diverging),
+            MaximumCpuTimeExceeded => Outcome::Failed(FailReason::TimeLimit),
+            UserRequestedStop => Outcome::Failed(FailReason::Stopped),
+            // A square problem's feasible point is no optimum of ours (the ray problem always
+            // has more variables than equality constraints).
+            FeasiblePointFound
+            | NotEnoughDegreesOfFreedom
+            | InvalidProblemDefinition
+            | InvalidOption => Outcome::Failed(FailReason::Rejected),
+            UnrecoverableException
+            | NonIpoptExceptionThrown
+            | InsufficientMemory
+            | InternalError
+            | Unknown(_) => Outcome::Failed(FailReason::SolverError),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -280,6 +313,42 @@ mod tests {
             assert_eq!(s.to_string(), format!("unknown({raw})"));
             assert!(s.is_failure() && !s.is_acceptable());
         }
+    }
+
+    /// Each outcome's word is the word of the Ipopt status it maps from, when there is one,
+    /// so `boundary.csv` spells Ipopt solves as before.
+    #[test]
+    fn outcomes_keep_ipopt_words() {
+        for s in IpoptStatus::all() {
+            let o = Outcome::from(s);
+            assert_eq!(o.is_acceptable(), s.is_acceptable(), "{s}");
+            let many_to_one = matches!(
+                o,
+                Outcome::Failed(FailReason::Rejected | FailReason::SolverError)
+            );
+            if !many_to_one {
+                assert_eq!(o.as_str(), s.as_str());
+            }
+        }
+        for r in FailReason::all() {
+            assert!(
+                IpoptStatus::from_name(r.as_str()).is_some(),
+                "{}",
+                r.as_str()
+            );
+        }
+        // Every word an Ipopt solve ever wrote reads back as the outcome it maps to.
+        for s in IpoptStatus::all() {
+            assert_eq!(
+                Outcome::from_name(s.as_str()),
+                Some(Outcome::from(s)),
+                "{s}"
+            );
+        }
+        assert_eq!(
+            Outcome::from(IpoptStatus::Unknown(7)),
+            Outcome::Failed(FailReason::SolverError)
+        );
     }
 
     #[test]

@@ -30,6 +30,7 @@ use std::sync::Arc;
 use crate::error::{Error, Result};
 use crate::fem::hessian::HessianScratch;
 use crate::fem::model::ModelScratch;
+use crate::nlp::solver::EquilibriumPoint;
 use crate::statics::Model;
 use crate::statics::corrector::{ChordRule, Corrector, CorrectorCounters, Progress};
 use crate::statics::{Equilibrium, NewtonSettings, Start, StaticSolver};
@@ -84,16 +85,6 @@ const FAR_FALLBACK: f64 = 0.15;
 /// is the second-order Taylor one.
 type Candidate<'a> = (Vec<(f64, &'a [f64])>, bool);
 
-/// A known equilibrium `(u, q)` (a seed of the sweep) that trial points far from the base may
-/// start from.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Anchor {
-    /// Tensions (N).
-    pub u: Vec<f64>,
-    /// Displacements of the free dofs (m), in equilibrium at `u`.
-    pub q: Vec<f64>,
-}
-
 /// Equilibria and exact reduced derivatives for one model, with factorization workspaces and
 /// vectors allocated once.
 pub struct ReducedEvaluator<'m> {
@@ -110,9 +101,9 @@ pub struct ReducedEvaluator<'m> {
     selection: Vec<(usize, usize, f64)>,
     // Known equilibria the safeguarded solver may start from, and the tension range per
     // tendon that measures distances between tensions.
-    anchors: Arc<Vec<Anchor>>,
+    anchors: Arc<Vec<EquilibriumPoint>>,
     // Earlier base points, most recent last (cleared when the base jumps).
-    history: Vec<Anchor>,
+    history: Vec<EquilibriumPoint>,
     range: Vec<f64>,
     // The base point: an equilibrium (u, q).
     u: Vec<f64>,
@@ -232,7 +223,7 @@ impl<'m> ReducedEvaluator<'m> {
     /// Known equilibria (the sweep's seeds) that a trial far from the base starts its
     /// safeguarded solve from when one is closer in tension than the base. The same anchors
     /// in every worker keep the output independent of the thread count.
-    pub fn set_anchors(&mut self, anchors: Arc<Vec<Anchor>>) {
+    pub fn set_anchors(&mut self, anchors: Arc<Vec<EquilibriumPoint>>) {
         self.anchors = anchors;
     }
 
@@ -557,11 +548,12 @@ impl<'m> ReducedEvaluator<'m> {
         let (e1, e2);
         if let Some(&(i1, t1)) = on_line.first() {
             // e_h for the chosen points.
-            let off_tangent = |h: &Anchor, q: &[f64], s: &[Vec<f64>], u: &[f64]| -> Vec<f64> {
-                let mut e: Vec<f64> = h.q.iter().zip(q).map(|(a, b)| a - b).collect();
-                step_along(&mut e, s, &h.u, u);
-                e
-            };
+            let off_tangent =
+                |h: &EquilibriumPoint, q: &[f64], s: &[Vec<f64>], u: &[f64]| -> Vec<f64> {
+                    let mut e: Vec<f64> = h.q.iter().zip(q).map(|(a, b)| a - b).collect();
+                    step_along(&mut e, s, &h.u, u);
+                    e
+                };
             e1 = off_tangent(&self.history[i1], &self.q, &self.s, &self.u);
             candidates.push((vec![(1.0 / (t1 * t1), &e1[..])], false));
             let second = on_line
@@ -775,7 +767,7 @@ impl<'m> ReducedEvaluator<'m> {
             if self.history.len() == HISTORY {
                 self.history.remove(0);
             }
-            self.history.push(Anchor {
+            self.history.push(EquilibriumPoint {
                 u: self.u.clone(),
                 q: self.q.clone(),
             });

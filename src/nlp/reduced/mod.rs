@@ -24,11 +24,11 @@ use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-pub use eval::{Anchor, EvalCounters, ReducedEvaluator};
+pub use eval::{EvalCounters, ReducedEvaluator};
 
 use super::Nlp;
-use super::ipopt::{IpoptOptions, IpoptSolver, IpoptStatus};
-use super::ray::{RayResult, RaySolver, RayStart};
+use super::ipopt::{IpoptOptions, IpoptSolver};
+use super::solver::{EquilibriumPoint, FailReason, Outcome, RayResult, RaySolver, RayStart};
 use crate::error::{Error, Result};
 use crate::statics::Model;
 use crate::statics::NewtonSettings;
@@ -100,15 +100,6 @@ impl Default for ReducedSettings {
             retry_cold: true,
         }
     }
-}
-
-/// Warm-start state of the reduced solver: an equilibrium.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ReducedState {
-    /// Tensions (N).
-    pub u: Vec<f64>,
-    /// Displacements of the free dofs (m), in equilibrium at `u`.
-    pub q: Vec<f64>,
 }
 
 /// The reduced-space ray solver (see the module docs).
@@ -201,7 +192,7 @@ impl<'m> ReducedRaySolver<'m> {
     }
 
     /// One attempt from the evaluator's base point: (status, iterations).
-    fn optimize(&mut self, v: Vector3<f64>) -> Result<(IpoptStatus, usize)> {
+    fn optimize(&mut self, v: Vector3<f64>) -> Result<(Outcome, usize)> {
         match self.settings.method {
             ReducedMethod::ProjectedNewton => self.projected_newton(v),
             ReducedMethod::Ipopt => self.ipopt_solve(v),
@@ -226,7 +217,7 @@ impl<'m> ReducedRaySolver<'m> {
         Ok((gs, hs))
     }
 
-    fn projected_newton(&mut self, v: Vector3<f64>) -> Result<(IpoptStatus, usize)> {
+    fn projected_newton(&mut self, v: Vector3<f64>) -> Result<(Outcome, usize)> {
         let n = self.ubar.len();
         let mut it = 0;
         loop {
@@ -237,7 +228,7 @@ impl<'m> ReducedRaySolver<'m> {
                 Ok(g) => g,
                 Err(Error::LinearSolver(m)) => {
                     log::debug!("reduced solver: {m}");
-                    return Ok((IpoptStatus::ErrorInStepComputation, it));
+                    return Ok((Outcome::Failed(FailReason::NoStep), it));
                 }
                 Err(e) => return Err(e),
             };
@@ -248,19 +239,19 @@ impl<'m> ReducedRaySolver<'m> {
                 .map(|k| (t[k] - clamp(k, t[k] - g[k])).abs())
                 .fold(0.0, f64::max);
             if !pg.is_finite() {
-                return Ok((IpoptStatus::InvalidNumberDetected, it));
+                return Ok((Outcome::Failed(FailReason::InvalidNumber), it));
             }
             if pg <= self.settings.gtol {
-                return Ok((IpoptStatus::SolveSucceeded, it));
+                return Ok((Outcome::Converged, it));
             }
             if it >= self.settings.max_iterations {
-                return Ok((IpoptStatus::MaximumIterationsExceeded, it));
+                return Ok((Outcome::IterationLimit, it));
             }
             let h = match self.scaled_derivatives(v) {
                 Ok((_, h)) => h,
                 Err(Error::LinearSolver(m)) => {
                     log::debug!("reduced solver: {m}");
-                    return Ok((IpoptStatus::ErrorInStepComputation, it));
+                    return Ok((Outcome::Failed(FailReason::NoStep), it));
                 }
                 Err(e) => return Err(e),
             };
@@ -319,7 +310,7 @@ impl<'m> ReducedRaySolver<'m> {
                     log::trace!(
                         "projected Newton {it}: converged in position (pg {pg:.3e}, step {moved:.3e} m)"
                     );
-                    return Ok((IpoptStatus::SolveSucceeded, it));
+                    return Ok((Outcome::Converged, it));
                 }
             }
             let phi0 = self.phi(self.ev.effector(), v);
@@ -366,16 +357,16 @@ impl<'m> ReducedRaySolver<'m> {
             it += 1;
             if !accepted {
                 let status = if pg <= self.settings.acceptable_gtol {
-                    IpoptStatus::SolvedToAcceptableLevel
+                    Outcome::Acceptable
                 } else {
-                    IpoptStatus::SearchDirectionBecomesTooSmall
+                    Outcome::Failed(FailReason::Stalled)
                 };
                 return Ok((status, it));
             }
         }
     }
 
-    fn ipopt_solve(&mut self, v: Vector3<f64>) -> Result<(IpoptStatus, usize)> {
+    fn ipopt_solve(&mut self, v: Vector3<f64>) -> Result<(Outcome, usize)> {
         let mut ipopt = self.ipopt.take().expect("Ipopt method has a solver");
         let t0: Vec<f64> = (0..self.ubar.len())
             .map(|k| self.ev.u()[k] / self.ubar[k])
@@ -397,20 +388,20 @@ impl<'m> ReducedRaySolver<'m> {
         let u: Vec<f64> = sol.x.iter().zip(&self.ubar).map(|(t, b)| t * b).collect();
         if u != self.ev.u() {
             if !self.ev.trial(&u)? {
-                return Ok((IpoptStatus::InvalidNumberDetected, sol.iterations));
+                return Ok((Outcome::Failed(FailReason::InvalidNumber), sol.iterations));
             }
             self.ev.accept();
         }
-        Ok((sol.status, sol.iterations))
+        Ok((Outcome::from(sol.status), sol.iterations))
     }
 
     fn result(
         &mut self,
         v: Vector3<f64>,
-        status: IpoptStatus,
+        status: Outcome,
         iterations: usize,
         start: RayStart,
-    ) -> RayResult<ReducedState> {
+    ) -> RayResult<EquilibriumPoint> {
         let have = self.ev.has_base();
         let (u, q) = if have {
             (self.ev.u().to_vec(), self.ev.q().to_vec())
@@ -432,7 +423,7 @@ impl<'m> ReducedRaySolver<'m> {
             residual: if have { self.ev.residual() } else { f64::NAN },
             wall_time: Default::default(),
             start,
-            state: have.then(|| ReducedState {
+            state: have.then(|| EquilibriumPoint {
                 u: u.clone(),
                 q: q.clone(),
             }),
@@ -441,10 +432,10 @@ impl<'m> ReducedRaySolver<'m> {
         }
     }
 
-    fn cold(&mut self, v: Vector3<f64>, start: RayStart) -> Result<RayResult<ReducedState>> {
+    fn cold(&mut self, v: Vector3<f64>, start: RayStart) -> Result<RayResult<EquilibriumPoint>> {
         let u0 = self.cold_u();
         if !self.ev.set_base_from_rest(&u0)? {
-            return Ok(self.result(v, IpoptStatus::InfeasibleProblemDetected, 0, start));
+            return Ok(self.result(v, Outcome::NoEquilibrium, 0, start));
         }
         let (status, it) = self.optimize(v)?;
         Ok(self.result(v, status, it, start))
@@ -452,20 +443,20 @@ impl<'m> ReducedRaySolver<'m> {
 }
 
 impl RaySolver for ReducedRaySolver<'_> {
-    type State = ReducedState;
+    type State = EquilibriumPoint;
 
     fn mirror_state(
         &self,
-        state: &ReducedState,
+        state: &EquilibriumPoint,
         sym: &crate::fem::symmetry::Symmetry,
-    ) -> Option<ReducedState> {
-        Some(ReducedState {
+    ) -> Option<EquilibriumPoint> {
+        Some(EquilibriumPoint {
             u: sym.u(&state.u),
             q: sym.q(&state.q),
         })
     }
 
-    fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<Anchor>>) {
+    fn use_anchors(&mut self, anchors: std::sync::Arc<Vec<EquilibriumPoint>>) {
         self.ev.set_anchors(anchors);
     }
 
@@ -473,25 +464,22 @@ impl RaySolver for ReducedRaySolver<'_> {
         self.ev.forget_history();
     }
 
-    fn state_at(&mut self, u: &[f64]) -> Result<Option<ReducedState>> {
-        Ok(self.ev.set_base_from_rest(u)?.then(|| ReducedState {
+    fn state_at(&mut self, u: &[f64]) -> Result<Option<EquilibriumPoint>> {
+        Ok(self.ev.set_base_from_rest(u)?.then(|| EquilibriumPoint {
             u: self.ev.u().to_vec(),
             q: self.ev.q().to_vec(),
         }))
     }
 
-    fn state_from_equilibrium(&mut self, u: &[f64], q: &[f64]) -> Option<ReducedState> {
-        Some(ReducedState {
-            u: u.to_vec(),
-            q: q.to_vec(),
-        })
+    fn state_from_equilibrium(&mut self, point: &EquilibriumPoint) -> Option<EquilibriumPoint> {
+        Some(point.clone())
     }
 
     fn solve_ray(
         &mut self,
         v: Vector3<f64>,
-        warm: Option<&ReducedState>,
-    ) -> Result<RayResult<ReducedState>> {
+        warm: Option<&EquilibriumPoint>,
+    ) -> Result<RayResult<EquilibriumPoint>> {
         let t0 = Instant::now();
         let c0 = self.ev.counters;
         let mut res = match warm {
@@ -499,7 +487,7 @@ impl RaySolver for ReducedRaySolver<'_> {
                 let (status, it) = if self.ev.set_base(&w.u, &w.q)? {
                     self.optimize(v)?
                 } else {
-                    (IpoptStatus::InfeasibleProblemDetected, 0)
+                    (Outcome::NoEquilibrium, 0)
                 };
                 if status.is_acceptable() || !self.settings.retry_cold {
                     self.result(v, status, it, RayStart::Warm)
@@ -507,7 +495,7 @@ impl RaySolver for ReducedRaySolver<'_> {
                     let mut r = self.cold(
                         v,
                         RayStart::ColdAfterWarmFailure {
-                            warm_status: status,
+                            warm_outcome: status,
                             warm_iterations: it,
                         },
                     )?;

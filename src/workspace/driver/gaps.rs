@@ -3,8 +3,8 @@
 
 use super::{BoundaryDriver, Phase};
 use crate::error::{Error, Result};
-use crate::nlp::ray::{RayResult, RaySolver};
-use crate::workspace::boundary::{PointKind, PointLabel};
+use crate::nlp::solver::{RayResult, RaySolver};
+use crate::workspace::boundary::{PointKind, PointLabel, PointStart};
 use crate::workspace::seeds::SeedWork;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -115,7 +115,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 p.theta_x = tx;
                 p.iterations = 0;
                 p.wall_seconds = 0.0;
-                p.start = "copy".into();
+                p.start = PointStart::Copy;
                 *self.label_count(p.label) += 1;
                 self.points.push(p);
                 self.states.push(self.states[src].clone());

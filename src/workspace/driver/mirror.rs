@@ -4,8 +4,8 @@
 use super::{BoundaryDriver, Phase};
 use crate::error::{Error, Result};
 use crate::fem::symmetry::Symmetry;
-use crate::nlp::ray::RaySolver;
-use crate::workspace::boundary::{BoundaryPoint, PointKind};
+use crate::nlp::solver::RaySolver;
+use crate::workspace::boundary::{BoundaryPoint, PointKind, PointStart};
 use nalgebra::Vector3;
 
 impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
@@ -107,7 +107,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         p.v = v;
         p.iterations = 0;
         p.wall_seconds = 0.0;
-        p.start = "mirror".into();
+        p.start = PointStart::Mirror;
         let state = self.mirror_into(src, k, &mut p);
         *self.label_count(p.label) += 1;
         self.points.push(p);
@@ -130,7 +130,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         p.p = sym.point(&q.p);
         p.u = sym.u(&q.u);
         p.distance = (p.p - p.v).norm();
-        p.status.clone_from(&q.status);
+        p.status = q.status;
         p.residual = q.residual;
         // The mirror image of a body that passes through itself passes through itself.
         p.self_contact = q.self_contact;

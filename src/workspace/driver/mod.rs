@@ -21,6 +21,7 @@
 //! `pass.rs` the neighbour pass and the certificate; `restore.rs` resuming; `shards.rs` the
 //! shards.
 
+mod executor;
 mod gaps;
 mod mirror;
 mod pass;
@@ -28,16 +29,18 @@ mod restore;
 mod settings;
 mod shards;
 
+pub(crate) use executor::unless_stopped;
+pub use executor::{Executor, Threads};
 pub use gaps::Gap;
 pub use pass::{BatchSolve, MAX_PASS_ROUNDS, PassRound};
 pub use settings::{BoundarySettings, resolve_settings};
 
-use super::boundary::{BoundaryPoint, PointKind, PointLabel};
+use super::boundary::{BoundaryPoint, PointKind, PointLabel, PointStart};
 use super::rays::{Ray, sweep};
 use super::seeds::{SeedWork, Seeds, acceptable, solve_seeded};
 use crate::error::{Error, Result};
 use crate::fem::symmetry::Symmetry;
-use crate::nlp::ray::{RayResult, RaySolver, RayStart};
+use crate::nlp::solver::{RayResult, RaySolver, RayStart};
 use crate::statics::Model;
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
@@ -114,9 +117,6 @@ pub enum Phase {
     /// Stopped by the caller; finished work is kept.
     Interrupted,
 }
-
-/// Status of the placeholder rows a shard keeps for other shards' rays.
-pub const SKIPPED: &str = "skipped";
 
 /// How warm starts chain through the sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -462,7 +462,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         self.counters.seed_resolve_seconds += work.time.as_secs_f64();
         if work.won {
             self.counters.seed_wins += 1;
-            self.points[row].start = "seed".into();
+            self.points[row].start = PointStart::Seed;
         }
     }
 
@@ -511,11 +511,11 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                         p: Vector3::repeat(f64::NAN),
                         u: Vec::new(),
                         distance: f64::NAN,
-                        status: SKIPPED.into(),
+                        status: None,
                         iterations: 0,
                         residual: f64::NAN,
                         wall_seconds: 0.0,
-                        start: "none".into(),
+                        start: PointStart::NotSolved,
                         self_contact: false,
                     });
                     self.states.push(None);
@@ -632,15 +632,15 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         let start = match res.start {
             RayStart::Warm => {
                 self.counters.warm_starts += 1;
-                "warm"
+                PointStart::Warm
             }
             RayStart::Cold => {
                 self.counters.cold_starts += 1;
-                "cold"
+                PointStart::Cold
             }
             RayStart::ColdAfterWarmFailure { .. } => {
                 self.counters.cold_retries += 1;
-                "cold-retry"
+                PointStart::ColdRetry
             }
         };
         let row = self.points.len();
@@ -658,11 +658,11 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             p: res.p_e,
             u: res.u,
             distance: res.distance,
-            status: res.status.as_str().to_string(),
+            status: Some(res.status),
             iterations: res.total_iterations,
             residual: res.residual,
             wall_seconds: res.wall_time.as_secs_f64(),
-            start: start.to_string(),
+            start,
             self_contact,
         });
         self.states.push(if label == PointLabel::Failed {

@@ -2,10 +2,10 @@
 //! after gap filling, every point whose target is closer to another point found (or a seed)
 //! than to its own solution is solved again from that point, in rounds.
 
-use super::{BoundaryDriver, Phase, SKIPPED};
+use super::{BoundaryDriver, Phase};
 use crate::error::{Error, Result};
-use crate::nlp::ray::{RayResult, RaySolver};
-use crate::workspace::boundary::PointLabel;
+use crate::nlp::solver::{RayResult, RaySolver};
+use crate::workspace::boundary::{PointLabel, PointStart};
 use crate::workspace::certificate::{ClosestPointCheck, Promise, closest_point_check};
 use crate::workspace::seeds::acceptable;
 use nalgebra::Vector3;
@@ -51,7 +51,7 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
     fn is_found(&self, j: usize) -> bool {
         let p = &self.points[j];
         !matches!(p.label, PointLabel::Failed | PointLabel::Excluded)
-            && p.status != SKIPPED
+            && p.status.is_some()
             && p.p.iter().all(|c| c.is_finite())
     }
 
@@ -66,7 +66,7 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
             .collect();
         let mut out = Vec::new();
         for (i, p) in self.points.iter().enumerate() {
-            if p.status == SKIPPED {
+            if p.status.is_none() {
                 continue;
             }
             // A failed or excluded row has no workspace point of its own yet.
@@ -142,7 +142,7 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
                     }
                     Source::Seed(k) => {
                         let s = &self.seeds.points[k];
-                        self.solver.state_from_equilibrium(&s.u, &s.q)
+                        self.solver.state_from_equilibrium(&s.point)
                     }
                 };
                 if let Some(state) = state {
@@ -238,9 +238,9 @@ impl<S: RaySolver> BoundaryDriver<'_, S> {
         p.p = res.p_e;
         p.u = res.u;
         p.distance = res.distance;
-        p.status = res.status.as_str().to_string();
+        p.status = Some(res.status);
         p.residual = res.residual;
-        p.start = "neighbour".into();
+        p.start = PointStart::Neighbour;
         self.states[row] = res.state;
         self.counters.neighbour_wins += 1;
         self.updated.push(row);

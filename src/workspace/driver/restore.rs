@@ -3,9 +3,8 @@
 
 use super::{BlockSeeding, BoundaryDriver, Phase};
 use crate::error::{Error, Result};
-use crate::nlp::ipopt::IpoptStatus;
-use crate::nlp::ray::{RayResult, RaySolver, RayStart};
-use crate::workspace::boundary::{BoundaryPoint, PointKind, PointLabel};
+use crate::nlp::solver::{FailReason, Outcome, RayResult, RaySolver, RayStart};
+use crate::workspace::boundary::{BoundaryPoint, PointKind, PointLabel, PointStart, SKIPPED};
 
 impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// Put back a point of an earlier, interrupted run of the same sweep: it must be the next
@@ -18,7 +17,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
         if p.kind == PointKind::Gap
             && let Some(q) = self.points.get(p.index)
             && q.kind == PointKind::Gap
-            && (q.start == "copy" || q.start == "mirror")
+            && matches!(q.start, PointStart::Copy | PointStart::Mirror)
         {
             if (q.v - p.v).norm() > self.settings.certificate_tol {
                 return bad(format!("row {} targets another gap point", p.index));
@@ -39,7 +38,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
                 self.finish_pass();
             }
         }
-        if p.start == "mirror" {
+        if p.start == PointStart::Mirror {
             // A ray copied from its mirror image: copy it again from the row put back.
             let row = match self.phase {
                 Phase::Sweep { next }
@@ -64,18 +63,19 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             }
             return Ok(());
         }
-        let status = IpoptStatus::from_name(&p.status).ok_or_else(|| {
-            Error::InvalidArgument(format!("cannot resume: unknown status `{}`", p.status))
-        })?;
-        let start = match p.start.as_str() {
+        let Some(status) = p.status else {
+            return bad(format!("row {} has status `{SKIPPED}`", p.index));
+        };
+        let start = match p.start {
             // Re-solves from a seed or a neighbour are warm starts.
-            "warm" | "seed" | "neighbour" => RayStart::Warm,
-            "cold" => RayStart::Cold,
-            "cold-retry" => RayStart::ColdAfterWarmFailure {
-                warm_status: IpoptStatus::Unknown(0),
+            PointStart::Warm | PointStart::Seed | PointStart::Neighbour => RayStart::Warm,
+            PointStart::Cold => RayStart::Cold,
+            // The file does not say how the warm start ended.
+            PointStart::ColdRetry => RayStart::ColdAfterWarmFailure {
+                warm_outcome: Outcome::Failed(FailReason::SolverError),
                 warm_iterations: 0,
             },
-            s => return bad(format!("unknown start `{s}`")),
+            s => return bad(format!("row {} has start `{s}`", p.index)),
         };
         let res = RayResult {
             target: p.v,
@@ -122,7 +122,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
             ));
         }
         self.points[row].wall_seconds = p.wall_seconds;
-        self.points[row].start = p.start.clone();
+        self.points[row].start = p.start;
         Ok(())
     }
 

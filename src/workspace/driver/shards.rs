@@ -1,8 +1,8 @@
 //! Shards: a sweep split by great circles into independent jobs, merged afterwards.
 
-use super::{BlockSeeding, BoundaryDriver, SKIPPED};
+use super::{BlockSeeding, BoundaryDriver};
 use crate::error::{Error, Result};
-use crate::nlp::ray::RaySolver;
+use crate::nlp::solver::RaySolver;
 use crate::workspace::boundary::BoundaryPoint;
 
 impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
@@ -10,7 +10,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     /// `c % count == index` (and ray 0, which seeds every circle, in every shard; it is
     /// reported by shard 0 only). Implies [`BlockSeeding::FirstRay`]; no gap filling (that
     /// happens when the shards are merged). The other rays appear as placeholder rows with
-    /// status [`SKIPPED`], which [`shard_points`](Self::shard_points) leaves out.
+    /// status [`SKIPPED`](crate::workspace::boundary::SKIPPED), which [`shard_points`](Self::shard_points) leaves out.
     pub fn with_shard(mut self, index: usize, count: usize) -> Result<Self> {
         if count == 0 || index >= count {
             return Err(Error::InvalidArgument(format!(
@@ -34,7 +34,7 @@ impl<'s, S: RaySolver> BoundaryDriver<'s, S> {
     pub fn shard_points(&self) -> Vec<BoundaryPoint> {
         self.points
             .iter()
-            .filter(|p| p.status != SKIPPED)
+            .filter(|p| p.status.is_some())
             .filter(|p| match self.shard {
                 Some((k, _)) => p.index != 0 || k == 0,
                 None => true,

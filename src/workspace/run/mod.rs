@@ -6,7 +6,6 @@
 //! single-target question; `fingerprint.rs` the inputs' fingerprint; `shards.rs` sharded
 //! sweeps and their merge.
 
-mod executor;
 mod fingerprint;
 mod options;
 mod reach;
@@ -17,26 +16,28 @@ pub use options::{RunOptions, SolverKind};
 pub use reach::{ReachAnswer, reach};
 pub use shards::{merge_shards, run_boundary_shard};
 
-use super::boundary::BoundaryPoint;
+use super::boundary::{BoundaryPoint, status_word};
 use super::certificate::ClosestPointCheck;
+pub(crate) use super::driver::unless_stopped;
 use super::driver::{
-    BoundaryDriver, BoundarySettings, Counters, PassRound, Phase, Tally, resolve_settings,
+    BoundaryDriver, BoundarySettings, Counters, Executor, PassRound, Phase, Tally, Threads,
+    resolve_settings,
 };
 pub use super::output::write_boundary_outputs;
 use super::seeds::{Seeds, compute_seeds};
 use crate::error::{Error, Result};
 use crate::nlp::ipopt::kkt::{self, KktCounters};
-use crate::nlp::ray::{FullSpaceRaySolver, RaySolver};
+use crate::nlp::ray::FullSpaceRaySolver;
 use crate::nlp::reduced::{EvalCounters, ReducedRaySolver, ReducedSettings};
+use crate::nlp::solver::RaySolver;
 use crate::scenario::Scenario;
 use crate::statics::Model;
 pub use crate::statics::model::{MeshSize, mesh_size};
-use executor::parallel_run;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// What `boundary` reports in `summary.json`.
@@ -233,16 +234,6 @@ pub(crate) fn resume_tallied(
     })
 }
 
-/// `Ok` for `Ok` and for [`Error::Interrupted`]: the run goes on to its end, which the stop
-/// flag makes immediate, and reports the rows it finished.
-fn unless_stopped<T>(r: Result<T>) -> Result<Option<T>> {
-    match r {
-        Ok(t) => Ok(Some(t)),
-        Err(Error::Interrupted) => Ok(None),
-        Err(e) => Err(e),
-    }
-}
-
 /// [`resume_boundary`] with its stop flag watched.
 fn resume_watched(
     scenario: &Scenario,
@@ -251,7 +242,7 @@ fn resume_watched(
     options: RunOptions,
     previous: &[BoundaryPoint],
     stop: &AtomicBool,
-    mut progress: impl FnMut(Tally, &BoundaryPoint),
+    progress: impl FnMut(Tally, &BoundaryPoint),
 ) -> Result<BoundaryRun> {
     if options.threads == 0 {
         return Err(Error::InvalidArgument("threads must be at least 1".into()));
@@ -289,7 +280,8 @@ fn resume_watched(
                 .with_seeds(seeds)
                 .with_symmetries(symmetries);
             unless_stopped(driver.restore_all(previous))?;
-            driver.run(stop, |d, p| progress(d.tally(), p))?;
+            // Ipopt's KKT hook keeps global state: one thread.
+            driver.execute(&Executor::Serial, stop, progress)?;
             let mut run = finish(&driver, scenario, model, &options, t0);
             run.summary.kkt = Some(kkt::counters().since(&kkt_before));
             Ok(run)
@@ -303,28 +295,22 @@ fn resume_watched(
                 .with_seeds(seeds)
                 .with_symmetries(symmetries);
             unless_stopped(driver.restore_all(previous))?;
-            let mut extra = EvalCounters::default();
-            if options.threads > 1 && driver.rays.len() > 1 {
-                // Ray 0 seeds every circle: solve it here, the rest in the workers.
-                if driver.points.is_empty()
-                    && let Some(Some(row)) = unless_stopped(driver.step())?
-                {
-                    let p = driver.points[row].clone();
-                    progress(driver.tally(), &p);
-                }
-                extra = unless_stopped(parallel_run(
-                    &mut driver,
-                    model,
-                    &reduced,
-                    options.threads,
-                    stop,
-                    &mut progress,
-                ))?
-                .unwrap_or_default();
-            }
-            driver.run(stop, |d, p| progress(d.tally(), p))?;
+            // The workers' solvers hand their counters in when they end.
+            let extra = Mutex::new(EvalCounters::default());
+            let make = || ReducedRaySolver::new(model, reduced.clone());
+            let retire = |s: ReducedRaySolver<'_>| {
+                let mut e = extra.lock().unwrap_or_else(|p| p.into_inner());
+                *e = e.plus(s.counters());
+            };
+            let exec = Executor::Threads(Threads {
+                threads: options.threads,
+                make: &make,
+                retire: &retire,
+            });
+            driver.execute(&exec, stop, progress)?;
             let mut run = finish(&driver, scenario, model, &options, t0);
             drop(driver);
+            let extra = extra.into_inner().unwrap_or_else(|p| p.into_inner());
             let c = solver.counters().plus(extra);
             run.summary.factorizations = Some(c.factorizations);
             run.summary.equilibria = Some(c.equilibria);
@@ -347,7 +333,9 @@ fn finish<S: RaySolver>(
     let points = driver.points.clone();
     let mut status_counts = BTreeMap::new();
     for p in &points {
-        *status_counts.entry(p.status.clone()).or_insert(0) += 1;
+        *status_counts
+            .entry(status_word(p.status).to_string())
+            .or_insert(0) += 1;
     }
     let solve_seconds: f64 = points.iter().map(|p| p.wall_seconds).sum();
     let n = points.len().max(1) as f64;

@@ -1,9 +1,8 @@
 //! The single-target question: can the tip reach a point, and with which tensions?
 
 use crate::error::{Error, Result};
-use crate::nlp::ray::RayResult;
-use crate::nlp::ray::RaySolver;
-use crate::nlp::reduced::{ReducedRaySolver, ReducedSettings, ReducedState};
+use crate::nlp::reduced::{ReducedRaySolver, ReducedSettings};
+use crate::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
 use crate::statics::Model;
 use crate::statics::{Start, StaticSolver};
 use nalgebra::Vector3;
@@ -53,9 +52,10 @@ pub fn reach(
             ..ReducedSettings::default()
         },
     )?;
-    let mut best: Option<RayResult<ReducedState>> = None;
+    let mut best: Option<RayResult<EquilibriumPoint>> = None;
     let mut starts = 0;
-    let consider = |r: RayResult<ReducedState>, best: &mut Option<RayResult<ReducedState>>| {
+    let consider = |r: RayResult<EquilibriumPoint>,
+                    best: &mut Option<RayResult<EquilibriumPoint>>| {
         let ok = r.status.is_acceptable() && r.residual <= 1e-6;
         if ok && best.as_ref().is_none_or(|b| r.distance < b.distance) {
             *best = Some(r);
@@ -95,7 +95,7 @@ pub fn reach(
         grid.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (_, u, q) in grid.into_iter().take(2) {
             starts += 1;
-            let r = solver.solve_ray(target, Some(&ReducedState { u, q }))?;
+            let r = solver.solve_ray(target, Some(&EquilibriumPoint { u, q }))?;
             consider(r, &mut best);
         }
     }

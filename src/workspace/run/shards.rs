@@ -5,8 +5,9 @@ use super::{
     BoundaryRun, RunOptions, SolverKind, finish, reduced_settings, resume_boundary, unless_stopped,
 };
 use crate::error::{Error, Result};
-use crate::nlp::ray::{FullSpaceRaySolver, RaySolver};
+use crate::nlp::ray::FullSpaceRaySolver;
 use crate::nlp::reduced::ReducedRaySolver;
+use crate::nlp::solver::RaySolver;
 use crate::scenario::Scenario;
 use crate::statics::Model;
 use crate::workspace::boundary::BoundaryPoint;
