@@ -343,8 +343,10 @@ impl NativeScenario {
         }
         let v = nalgebra::Vector3::new(target[0], target[1], target[2]);
         let (model, newton) = (&self.model, self.scenario.newton_settings());
+        let scenario = &self.scenario;
         let answer = uninterrupted(py, |_| {
-            softreach::workspace::run::reach(model, v, tol, newton)
+            let settings = softreach::workspace::run::boundary_settings(scenario, model)?;
+            softreach::workspace::run::reach_with(model, v, tol, newton, &settings)
         })?;
         to_python(py, &answer)
     }

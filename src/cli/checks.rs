@@ -24,7 +24,8 @@ pub(crate) fn cmd_reach(
     }
     let (sc, model, _) = load(path)?;
     let v = nalgebra::Vector3::new(target[0], target[1], target[2]);
-    let a = softreach::workspace::run::reach(&model, v, tol, sc.newton_settings())?;
+    let settings = softreach::workspace::run::boundary_settings(&sc, &model)?;
+    let a = softreach::workspace::run::reach_with(&model, v, tol, sc.newton_settings(), &settings)?;
     if json {
         wln!(out, "{}", serde_json::to_string_pretty(&a).expect("json"));
     } else {

@@ -13,7 +13,7 @@ mod shards;
 
 pub use fingerprint::{inputs_fingerprint, run_fingerprint};
 pub use options::{RunOptions, SolverKind};
-pub use reach::{ReachAnswer, reach};
+pub use reach::{ReachAnswer, reach, reach_with};
 pub use shards::{merge_shards, run_boundary_shard};
 
 use super::boundary::{BoundaryPoint, status_word};

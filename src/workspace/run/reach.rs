@@ -2,11 +2,14 @@
 
 use crate::error::{Error, Result};
 use crate::nlp::reduced::{ReducedRaySolver, ReducedSettings};
-use crate::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
+use crate::nlp::solver::RaySolver;
+use crate::scenario::RaysSpec;
 use crate::statics::Model;
-use crate::statics::{Start, StaticSolver};
+use crate::workspace::driver::{BoundarySettings, resolve_settings};
+use crate::workspace::seeds::{acceptable, compute_seeds, solve_seeded};
 use nalgebra::Vector3;
 use serde::Serialize;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 /// The answer to "can the tip reach this point?".
@@ -24,86 +27,76 @@ pub struct ReachAnswer {
     pub distance: f64,
     /// Tensions that reach it (N).
     pub u: Vec<f64>,
-    /// Optimizer status of the best solve.
+    /// How the best solve ended ([`crate::nlp::solver::Outcome::as_str`]).
     pub status: String,
     /// Relative equilibrium residual at the answer.
     pub residual: f64,
-    /// Solves tried (starts).
+    /// Solves tried (the cold start and the seeds').
     pub starts: usize,
     /// Wall time (s).
     pub wall_seconds: f64,
 }
 
-/// Can the tip reach `target`? Solves eq. 4 with the reduced ray solver from several starts —
-/// mid-range tensions, and the best points of a coarse tension grid (3 values per tendon) —
-/// and keeps the closest acceptable answer. (The full-space solver, tried from the same
-/// starts, failed from all of them on a target 1 m above the small trunk.)
+/// Can the tip reach `target`? [`reach_with`] with the sweep's default settings
+/// ([`resolve_settings`] of a default `[rays]` table): its seed grid and tolerances.
 pub fn reach(
     model: &Model,
     target: Vector3<f64>,
     tol: f64,
     newton: crate::statics::NewtonSettings,
 ) -> Result<ReachAnswer> {
+    let settings = resolve_settings(model, &RaysSpec::default(), newton.clone())?;
+    reach_with(model, target, tol, newton, &settings)
+}
+
+/// Can the tip reach `target`? Solves eq. 4 with the reduced ray solver as the sweep solves a
+/// ray: from the cold start, then again from every seed of the sweep's grid
+/// (`settings.seed_nd` values per tendon, [`compute_seeds`]) that is closer to the target than
+/// the best answer by more than `settings.certificate_tol`, closest first (at most three), and
+/// keeps the closest answer whose equilibrium residual is within `settings.max_residual`
+/// ([`solve_seeded`]). (The full-space solver, tried from the same starts, failed from all of
+/// them on a target 1 m above the small trunk.)
+pub fn reach_with(
+    model: &Model,
+    target: Vector3<f64>,
+    tol: f64,
+    newton: crate::statics::NewtonSettings,
+    settings: &BoundarySettings,
+) -> Result<ReachAnswer> {
     let t0 = Instant::now();
+    let never = AtomicBool::new(false);
+    let seeds = compute_seeds(
+        model,
+        settings.seed_nd,
+        newton.clone(),
+        crate::cores(),
+        &never,
+        settings.exclude_self_contact,
+    )?;
     let mut solver = ReducedRaySolver::new(
         model,
         ReducedSettings {
-            newton: newton.clone(),
+            newton,
             ..ReducedSettings::default()
         },
     )?;
-    let mut best: Option<RayResult<EquilibriumPoint>> = None;
-    let mut starts = 0;
-    let consider = |r: RayResult<EquilibriumPoint>,
-                    best: &mut Option<RayResult<EquilibriumPoint>>| {
-        let ok = r.status.is_acceptable() && r.residual <= 1e-6;
-        if ok && best.as_ref().is_none_or(|b| r.distance < b.distance) {
-            *best = Some(r);
-        }
-    };
-    starts += 1;
-    let cold = solver.solve_ray(target, None)?;
-    consider(cold, &mut best);
-    // Grid starts: the equilibria closest to the target on a 3^n_u tension grid.
-    let nu = model.n_tendons();
-    if nu > 0 && nu <= 6 {
-        let mut stat = StaticSolver::new(model, newton)?;
-        let mut grid: Vec<(f64, Vec<f64>, Vec<f64>)> = Vec::new();
-        let total = 3usize.pow(nu as u32);
-        let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
-        for idx in 0..total {
-            let mut k = idx;
-            let u: Vec<f64> = model
-                .tendons
-                .iter()
-                .map(|t| {
-                    let s = (k % 3) as f64 / 2.0;
-                    k /= 3;
-                    t.min_tension + s * (t.max_tension - t.min_tension)
-                })
-                .collect();
-            let start = match &prev {
-                Some((q, u0)) => Start::From { q, u: u0 },
-                None => Start::Rest,
-            };
-            if let Ok(eq) = stat.solve(model, &u, start) {
-                let d = (model.effector_position(&eq.q) - target).norm();
-                grid.push((d, u.clone(), eq.q.clone()));
-                prev = Some((eq.q, u));
-            }
-        }
-        grid.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (_, u, q) in grid.into_iter().take(2) {
-            starts += 1;
-            let r = solver.solve_ray(target, Some(&EquilibriumPoint { u, q }))?;
-            consider(r, &mut best);
-        }
-    }
-    let Some(b) = best else {
+    solver.use_anchors(seeds.anchors());
+    let (b, work) = solve_seeded(
+        &mut solver,
+        target,
+        None,
+        &seeds,
+        settings.certificate_tol,
+        settings.max_residual,
+    )?;
+    if !acceptable(&b, settings.max_residual) {
         return Err(Error::Optimizer(format!(
-            "no start reached an acceptable solution for target {target:?}"
+            "no start reached an acceptable solution for target {target:?} ({} starts, the \
+             last ended {})",
+            1 + work.tries,
+            b.status
         )));
-    };
+    }
     Ok(ReachAnswer {
         target: [target.x, target.y, target.z],
         reachable: b.distance <= tol,
@@ -113,7 +106,7 @@ pub fn reach(
         u: b.u.clone(),
         status: b.status.as_str().to_string(),
         residual: b.residual,
-        starts,
+        starts: 1 + work.tries,
         wall_seconds: t0.elapsed().as_secs_f64(),
     })
 }
