@@ -170,6 +170,13 @@ impl Outcome {
     }
 }
 
+/// An outcome serializes as its word ([`Outcome::as_str`]).
+impl serde::Serialize for Outcome {
+    fn serialize<Z: serde::Serializer>(&self, s: Z) -> std::result::Result<Z::Ok, Z::Error> {
+        s.serialize_str(self.as_str())
+    }
+}
+
 impl fmt::Display for Outcome {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.as_str())

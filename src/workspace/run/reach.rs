@@ -2,7 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::nlp::reduced::{ReducedRaySolver, ReducedSettings};
-use crate::nlp::solver::RaySolver;
+use crate::nlp::solver::{Outcome, RaySolver};
 use crate::scenario::RaysSpec;
 use crate::statics::Model;
 use crate::workspace::driver::{BoundarySettings, resolve_settings};
@@ -27,8 +27,8 @@ pub struct ReachAnswer {
     pub distance: f64,
     /// Tensions that reach it (N).
     pub u: Vec<f64>,
-    /// How the best solve ended ([`crate::nlp::solver::Outcome::as_str`]).
-    pub status: String,
+    /// How the best solve ended (serialized as its word, [`Outcome::as_str`]).
+    pub status: Outcome,
     /// Relative equilibrium residual at the answer.
     pub residual: f64,
     /// Solves tried (the cold start and the seeds').
@@ -104,7 +104,7 @@ pub fn reach_with(
         closest: [b.p_e.x, b.p_e.y, b.p_e.z],
         distance: b.distance,
         u: b.u.clone(),
-        status: b.status.as_str().to_string(),
+        status: b.status,
         residual: b.residual,
         starts: 1 + work.tries,
         wall_seconds: t0.elapsed().as_secs_f64(),
