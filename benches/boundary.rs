@@ -110,7 +110,7 @@ fn main() {
     let run = sweep(&sc, &model, options, floor);
     if let Some(dir) = arg("--out") {
         std::fs::create_dir_all(&dir).expect("output folder");
-        write_boundary_outputs(std::path::Path::new(&dir), &run, model.n_tendons())
+        write_boundary_outputs(std::path::Path::new(&dir), &run, model.n_actuators())
             .expect("write outputs");
     }
     if let Some(b) = &baseline {
@@ -138,7 +138,7 @@ fn main() {
             .collect();
         println!(
             "cloud             {n_d}^{} grid: {} converged points in {:.1} s",
-            model.n_tendons(),
+            model.n_actuators(),
             pts.len(),
             t.elapsed().as_secs_f64()
         );
@@ -267,7 +267,7 @@ fn sweep(sc: &Scenario, model: &Model, options: RunOptions, floor: f64) -> Bound
         "seeding           {} seeds ({}^{} grid) in {:.2} s; {} seed re-solves ({} won) in {:.2} s",
         s.seeding.seeds,
         s.seeding.n_d,
-        model.n_tendons(),
+        model.n_actuators(),
         s.seeding.seconds,
         c.seed_resolves,
         c.seed_wins,

@@ -53,7 +53,7 @@ fn main() {
         "{}: {} free dofs, {} tendons, n_d = {n_d}, setup {setup:.2} s",
         path.display(),
         model.n_free,
-        model.n_tendons()
+        model.n_actuators()
     );
     let run = run_forward(Some(&sc), &model, &settings).expect("forward run");
     let s = &run.summary;
@@ -88,7 +88,7 @@ fn main() {
 fn components(model: &softreach::statics::Model) {
     use softreach::statics::linear::SparseCholesky;
     let n = model.n_free;
-    let u: Vec<f64> = model.tendons.iter().map(|t| 0.5 * t.max_tension).collect();
+    let u: Vec<f64> = model.actuators.iter().map(|t| 0.5 * t.upper()).collect();
     let mut s = softreach::statics::StaticSolver::new(model, Default::default()).expect("solver");
     let q = s
         .solve(model, &u, softreach::statics::Start::Rest)

@@ -40,7 +40,7 @@ fn scenario(layers: usize, rings: usize, radius: f64, patch: GuidePatch) -> Scen
 /// Mean number of distinct nodes per guide over all tendons.
 fn nodes_per_guide(model: &softreach::statics::Model) -> f64 {
     let (mut n, mut g) = (0usize, 0usize);
-    for t in &model.tendons {
+    for t in model.actuators.iter().filter_map(|a| a.as_tendon()) {
         for p in &t.points[1..] {
             n += p.node_weights().count();
             g += 1;

@@ -69,9 +69,9 @@ fn run(name: &str, path: &str, bound: Option<f64>, new_only: bool, first: usize)
     let sc = Scenario::load(Path::new(path)).expect("scenario");
     let (model, _) = sc.build_model().expect("model");
     let bounds: Vec<f64> = model
-        .tendons
+        .actuators
         .iter()
-        .map(|t| bound.unwrap_or(t.max_tension))
+        .map(|t| bound.unwrap_or(t.upper()))
         .collect();
     println!(
         "\n## {name}: {path}, {} free DOFs, tension box [0, {:?}] N, {} vertices",

@@ -56,7 +56,7 @@ fn main() -> Result<(), softreach::Error> {
         )?;
         let dir = PathBuf::from("out/boundary_trunk").join(name);
         std::fs::create_dir_all(&dir).map_err(|e| softreach::Error::io(&dir, e))?;
-        write_boundary_outputs(&dir, &run, model.n_tendons())?;
+        write_boundary_outputs(&dir, &run, model.n_actuators())?;
         let s = &run.summary;
         println!(
             "{name}: {} solves ({} rays copied from mirror images), {} boundary, {} failed, {:.2} s -> {}",

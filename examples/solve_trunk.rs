@@ -22,13 +22,13 @@ fn main() -> Result<(), softreach::Error> {
         model.mesh.n_nodes(),
         model.mesh.n_tets(),
         model.n_free,
-        model.n_tendons()
+        model.n_actuators()
     );
     let mut solver = StaticSolver::new(&model, scenario.newton_settings())?;
     // Pull tendon 1 harder and harder; each solve starts from the previous equilibrium.
     let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
     for step in 0..=5 {
-        let mut u = vec![0.0; model.n_tendons()];
+        let mut u = vec![0.0; model.n_actuators()];
         u[0] = 20.0 * step as f64;
         let start = match &prev {
             Some((q, u0)) => Start::From { q, u: u0 },

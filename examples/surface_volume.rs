@@ -48,7 +48,7 @@ fn main() -> Result<(), softreach::Error> {
     // The output stage writes the files (boundary.csv ... boundary.html) and returns the same
     // numbers; reading the CSV back rebuilds them exactly.
     let dir = PathBuf::from("out/surface_volume");
-    write_boundary_outputs(&dir, &run, model.n_tendons())?;
+    write_boundary_outputs(&dir, &run, model.n_actuators())?;
     let (points, _n_u) = read_boundary(&dir.join("boundary.csv"))?;
     let again = Surface::build(&points)?;
     assert_eq!(again.stats.volume, st.volume);

@@ -38,7 +38,7 @@ pub fn factorization_seconds(model: &Model, reps: usize) -> f64 {
     use softreach::fem::model::ModelScratch;
     use softreach::statics::linear::SparseCholesky;
     let q = vec![0.0; model.n_free];
-    let u = vec![0.0; model.n_tendons()];
+    let u = vec![0.0; model.n_actuators()];
     let mut r = vec![0.0; model.n_free];
     let mut k = vec![0.0; model.pattern.nnz()];
     model

@@ -38,9 +38,9 @@ impl NativeScenario {
 
     /// Check `u` against the tendons: one value per tendon, each within its bounds.
     fn check_tensions(&self, u: &[f64]) -> PyResult<()> {
-        let tendons = &self.model.tendons;
+        let tendons = &self.model.actuators;
         if u.len() != tendons.len() {
-            let names: Vec<&str> = tendons.iter().map(|t| t.name.as_str()).collect();
+            let names: Vec<&str> = tendons.iter().map(|t| t.name()).collect();
             return Err(PyValueError::new_err(format!(
                 "u has {} values but the scenario has {} tendons ({})",
                 u.len(),
@@ -49,10 +49,14 @@ impl NativeScenario {
             )));
         }
         for (k, (t, &uk)) in tendons.iter().zip(u).enumerate() {
-            if !(uk >= t.min_tension && uk <= t.max_tension) {
+            if !(uk >= t.lower() && uk <= t.upper()) {
                 return Err(PyValueError::new_err(format!(
-                    "u[{k}] (tendon {}) is {uk} N, outside its bounds [{}, {}] N",
-                    t.name, t.min_tension, t.max_tension
+                    "u[{k}] ({} {}) is {uk} {unit}, outside its bounds [{}, {}] {unit}",
+                    t.kind().as_str(),
+                    t.name(),
+                    t.lower(),
+                    t.upper(),
+                    unit = t.kind().unit()
                 )));
             }
         }
@@ -100,9 +104,9 @@ impl NativeScenario {
     #[getter]
     fn tendons(&self) -> Vec<(String, f64, f64)> {
         self.model
-            .tendons
+            .actuators
             .iter()
-            .map(|t| (t.name.clone(), t.min_tension, t.max_tension))
+            .map(|t| (t.name().to_string(), t.lower(), t.upper()))
             .collect()
     }
 
@@ -170,7 +174,7 @@ impl NativeScenario {
         d.set_item("load_steps", eq.load_steps)?;
         d.set_item("factorizations", eq.factorizations)?;
         d.set_item("wall_seconds", wall)?;
-        let lengths = model.tendon_lengths(&eq.q, &mut Default::default());
+        let lengths = model.actuator_values(&eq.q, &mut Default::default());
         d.set_item("tendon_lengths", vector(py, lengths))?;
         Ok(d)
     }
@@ -249,7 +253,7 @@ impl NativeScenario {
         if let Some(e) = callback_error.into_inner().ok().flatten() {
             return Err(e);
         }
-        let n_u = model.n_tendons();
+        let n_u = model.n_actuators();
         let interrupted = outcome.interrupted();
         let native = NativeBoundary::from_outcome(outcome, n_u)?;
         match signal {
@@ -313,7 +317,7 @@ impl NativeScenario {
             }
             Ok(run)
         })?;
-        let d = forward_dict(py, &run, model.n_tendons())?;
+        let d = forward_dict(py, &run, model.n_actuators())?;
         match signal {
             // The finished blocks are kept: the caller raises KeyboardInterrupt with them.
             Some(sig) => {

@@ -291,7 +291,7 @@ pub(crate) fn cmd_shard(
     )?;
     progress.finish();
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    write_csv(&dir.join("boundary.csv"), &run.points, model.n_tendons())?;
+    write_csv(&dir.join("boundary.csv"), &run.points, model.n_actuators())?;
     let abs = std::fs::canonicalize(path).map_err(|e| Error::io(path, e))?;
     let meta = json!({
         "fingerprint": fingerprint,
@@ -464,14 +464,14 @@ pub(crate) fn cmd_merge(
     }
     let shards: Vec<_> = metas
         .iter()
-        .map(|(d, _)| read_points(&d.join("boundary.csv"), model.n_tendons()))
+        .map(|(d, _)| read_points(&d.join("boundary.csv"), model.n_actuators()))
         .collect::<Result<_, _>>()?;
     let mut progress = softreach::io::progress::Progress::new("merge (gaps)");
     let run = merge_shards(&sc, &model, settings, options, &shards, &STOP, |d, p, _| {
         progress.update(d, p, 0)
     })?;
     progress.finish();
-    let surface = write_boundary_outputs(dir, &run, model.n_tendons())?;
+    let surface = write_boundary_outputs(dir, &run, model.n_actuators())?;
     let s = &run.summary;
     wln!(out, "merged        {n} shards of {}", path.display());
     wln!(

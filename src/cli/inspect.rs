@@ -21,29 +21,31 @@ pub(crate) fn cmd_solve(
     vtu: Option<&Path>,
 ) -> Result<ExitCode, Error> {
     let (sc, model, _) = load(path)?;
-    let nu = model.n_tendons();
+    let nu = model.n_actuators();
     let u = u.unwrap_or_else(|| vec![0.0; nu]);
     if u.len() != nu {
         return Err(Error::Usage(format!(
-            "--u has {} values but the scenario has {nu} tendons ({})",
+            "--u has {} values but the scenario has {nu} actuators ({})",
             u.len(),
             model
-                .tendons
+                .actuators
                 .iter()
-                .map(|t| t.name.as_str())
+                .map(|t| t.name())
                 .collect::<Vec<_>>()
                 .join(", ")
         )));
     }
-    for (k, (t, &uk)) in model.tendons.iter().zip(&u).enumerate() {
-        if !(uk >= t.min_tension && uk <= t.max_tension) {
+    for (k, (t, &uk)) in model.actuators.iter().zip(&u).enumerate() {
+        if !(uk >= t.lower() && uk <= t.upper()) {
             return Err(Error::Usage(format!(
-                "--u value {} for tendon {} ({}) is {uk} N, outside its bounds [{}, {}] N",
+                "--u value {} for {} {} ({}) is {uk} {unit}, outside its bounds [{}, {}] {unit}",
                 k + 1,
-                t.name,
+                t.kind().as_str(),
+                t.name(),
                 uk,
-                t.min_tension,
-                t.max_tension
+                t.lower(),
+                t.upper(),
+                unit = t.kind().unit()
             )));
         }
     }
@@ -75,7 +77,7 @@ pub(crate) fn cmd_solve(
     };
     let p = model.effector_position(&eq.q);
     let d = p - model.effector_rest();
-    let lengths = model.tendon_lengths(&eq.q, &mut Default::default());
+    let lengths = model.actuator_values(&eq.q, &mut Default::default());
     let surface = softreach::mesh::contact::BoundarySurface::new(&model.mesh);
     let contact = model.self_contact(&surface, &eq.q);
     if contact.any() {
@@ -228,7 +230,7 @@ pub(crate) fn cmd_mesh(
             "reoriented": report.reoriented.len(),
             "dropped_nodes": report.dropped_nodes,
             "skipped_cells": report.skipped_cells,
-            "tendons": model.n_tendons(),
+            "tendons": model.n_actuators(),
             "effector": [pe.x, pe.y, pe.z],
             "stiffness_nnz": model.pattern.nnz(),
         });
@@ -277,7 +279,7 @@ pub(crate) fn cmd_mesh(
             q.min_edge,
             q.max_edge
         );
-        wln!(out, "tendons       {}", model.n_tendons());
+        wln!(out, "tendons       {}", model.n_actuators());
         wln!(
             out,
             "effector      ({:.6}, {:.6}, {:.6}) m",

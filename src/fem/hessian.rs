@@ -46,7 +46,7 @@ pub struct HessianScratch {
 
 impl FeModel {
     /// `hv = ∇²_qq (λᵀ r)(q; u)` (overwritten; lower triangle in [`FeModel::pattern`] order):
-    /// the internal-force term for every element plus `u_k ∇³L_k[λ]` for every tendon.
+    /// the internal-force term for every element plus `u_k ∇³g_k[λ]` for every actuator.
     ///
     /// `q`, `lambda`: (n_free,); `u`: (n_u,) (N). Units of `hv`: `[λ]·N/m²`.
     /// Errors with [`Error::InvalidState`] naming the inverted elements (det F ≤ 0).
@@ -71,9 +71,9 @@ impl FeModel {
                 block[..packed(nd)].iter_mut().for_each(|v| *v = 0.0);
             }
         })?;
-        for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
+        for (k, &uk) in u.iter().enumerate().take(self.actuators.len()) {
             if uk != 0.0 {
-                self.accumulate_tendon_hessian_derivative(k, &s.model.x, &s.dir, uk, hv);
+                self.accumulate_actuator_hessian_derivative(k, &s.model.x, &s.dir, uk, hv);
             }
         }
         Ok(())
@@ -132,13 +132,13 @@ impl FeModel {
                 }
             }
         })?;
-        for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
+        for (k, &uk) in u.iter().enumerate().take(self.actuators.len()) {
             if uk == 0.0 {
                 continue;
             }
-            let t = &self.tendons[k];
-            for seg in 0..t.points.len().saturating_sub(1) {
-                t.for_each_segment_hessian_derivative(seg, &s.model.x, &s.dir, |na, nb, m| {
+            let act = &self.actuators[k];
+            for group in 0..self.actuator_groups[k].len() {
+                act.for_each_group_hessian_derivative(group, &s.model.x, &s.dir, |na, nb, m| {
                     for a in 0..nd {
                         let xa = s.dirs[a][na];
                         if xa == Vector3::zeros() {
@@ -199,13 +199,13 @@ impl FeModel {
             }
         })?;
         let dof_map = &self.dof_map;
-        for (k, &uk) in u.iter().enumerate().take(self.tendons.len()) {
+        for (k, &uk) in u.iter().enumerate().take(self.actuators.len()) {
             if uk == 0.0 {
                 continue;
             }
-            let t = &self.tendons[k];
-            for seg in 0..t.points.len().saturating_sub(1) {
-                t.for_each_segment_hessian_derivative(seg, &s.model.x, &s.dir, |na, nb, m| {
+            let act = &self.actuators[k];
+            for group in 0..self.actuator_groups[k].len() {
+                act.for_each_group_hessian_derivative(group, &s.model.x, &s.dir, |na, nb, m| {
                     let v = uk * (m * s.dir[nb]);
                     for i in 0..3 {
                         let dof = dof_map[3 * na + i];
@@ -272,9 +272,9 @@ impl FeModel {
         }
     }
 
-    /// Adds `scale · ∇³L_k[dir]` (the derivative of tendon `k`'s length Hessian along the node
+    /// Adds `scale · ∇³g_k[dir]` (the derivative of actuator `k`'s Hessian along the node
     /// field `dir`) into `hv` (lower triangle, [`FeModel::pattern`] order). `x`: node positions.
-    pub fn accumulate_tendon_hessian_derivative(
+    pub fn accumulate_actuator_hessian_derivative(
         &self,
         k: usize,
         x: &[Vector3<f64>],
@@ -282,13 +282,12 @@ impl FeModel {
         scale: f64,
         hv: &mut [f64],
     ) {
-        let t = &self.tendons[k];
-        for seg in 0..t.points.len().saturating_sub(1) {
-            // Same local order and scatter map as the tendon's stiffness (`coupled_node_sets`).
-            let local = &self.tendon_seg_nodes[k][seg];
-            let map = &self.tendon_scatter[k][seg];
+        let a = &self.actuators[k];
+        for (group, local) in self.actuator_groups[k].iter().enumerate() {
+            // Same local order and scatter map as the actuator's stiffness (`Actuator::groups`).
+            let map = &self.actuator_scatter[k][group];
             let m = local.len() * 3;
-            t.for_each_segment_hessian_derivative(seg, x, dir, |na, nb, h| {
+            a.for_each_group_hessian_derivative(group, x, dir, |na, nb, h| {
                 let (Ok(la), Ok(lb)) = (local.binary_search(&na), local.binary_search(&nb)) else {
                     return;
                 };
@@ -304,9 +303,9 @@ impl FeModel {
         }
     }
 
-    /// `out = ∇²L_k(q) λ` (overwritten; (n_free,), `[λ]/m`): the mixed derivative
+    /// `out = ∇²g_k(q) λ` (overwritten; (n_free,), `[λ]·[g]/m²`): the mixed derivative
     /// `∂²(λᵀ r)/∂u_k ∂q`.
-    pub fn tendon_hessian_vector_into(
+    pub fn actuator_hessian_vector_into(
         &self,
         k: usize,
         q: &[f64],
@@ -318,7 +317,7 @@ impl FeModel {
         self.displacements_into(lambda, &mut s.dir);
         out.iter_mut().for_each(|v| *v = 0.0);
         let dof_map = &self.dof_map;
-        self.tendons[k].for_each_hessian_vector(&s.model.x, &s.dir, |node, v| {
+        self.actuators[k].for_each_hessian_vector(&s.model.x, &s.dir, |node, v| {
             for i in 0..3 {
                 let d = dof_map[3 * node + i];
                 if d != NONE {
@@ -328,10 +327,10 @@ impl FeModel {
         });
     }
 
-    /// Free dofs (sorted, (≤ 12·guides,)) through which tendon `k` acts: the rows where
-    /// `∇L_k` and `∇²L_k λ` can be non-zero.
-    pub fn tendon_free_dofs(&self, k: usize) -> Vec<usize> {
-        let mut v: Vec<usize> = self.tendons[k]
+    /// Free dofs (sorted) through which actuator `k` acts: the rows where `∇g_k` and
+    /// `∇²g_k λ` can be non-zero.
+    pub fn actuator_free_dofs(&self, k: usize) -> Vec<usize> {
+        let mut v: Vec<usize> = self.actuators[k]
             .nodes()
             .into_iter()
             .flat_map(|n| (0..3).map(move |i| 3 * n + i))
@@ -541,7 +540,7 @@ max_tension = 2.0
         let mut s = HessianScratch::default();
         for k in 0..2 {
             let mut hv = vec![0.0; n];
-            m.tendon_hessian_vector_into(k, &q, &lambda, &mut hv, &mut s);
+            m.actuator_hessian_vector_into(k, &q, &lambda, &mut hv, &mut s);
             let h = 1e-7;
             let grad = |sign: f64| {
                 let qp: Vec<f64> = q
@@ -550,7 +549,7 @@ max_tension = 2.0
                     .map(|(a, b)| a + sign * h * b)
                     .collect();
                 let mut g = vec![0.0; n];
-                m.tendon_gradient_into(k, &qp, &mut g, &mut ModelScratch::default());
+                m.actuator_gradient_into(k, &qp, &mut g, &mut ModelScratch::default());
                 g
             };
             let (gp, gm) = (grad(1.0), grad(-1.0));
@@ -563,7 +562,7 @@ max_tension = 2.0
             let rel = norm(&diff) / norm(&hv);
             assert!(rel < 1e-6, "tendon {k}: rel {rel:e}");
             // Non-zero rows only where the tendon acts.
-            let rows = m.tendon_free_dofs(k);
+            let rows = m.actuator_free_dofs(k);
             for (i, v) in hv.iter().enumerate() {
                 assert!(*v == 0.0 || rows.binary_search(&i).is_ok(), "row {i}");
             }

@@ -1,21 +1,21 @@
-//! The finite-element model: mesh + material + supports + loads + tendons + effector, with
+//! The finite-element model: mesh + material + supports + loads + actuators + effector, with
 //! the free-dof map, the stiffness pattern and the scatter maps built once. It evaluates the
 //! energy, the residual, the tangent and their derivatives; it knows nothing of how equilibria
 //! are solved. The static model that solvers take, [`crate::statics::Model`], wraps it with its
 //! factorization analysis and coarser levels.
 //!
 //! Unknowns: `q ∈ R^{n_free}`, the displacements (m) of the free dofs (node-major,
-//! `3 node + component`, fixed nodes removed). Tensions `u ∈ R^{n_u}` (N).
-//! Total potential energy
-//! `Π(q; u) = Σ_e V_e W(F_e(q)) + Σ_k u_k L_k(q) − f_extᵀ q`,
+//! `3 node + component`, fixed nodes removed). Actuator inputs `u ∈ R^{n_u}` (a tendon's
+//! tension in N; [`crate::actuation`]). Total potential energy
+//! `Π(q; u) = Σ_e V_e W(F_e(q)) + Σ_k u_k g_k(q) − f_extᵀ q` (`g_k` a tendon's length `L_k`),
 //! whose gradient is the equilibrium residual
-//! `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q) − f_ext` and whose Hessian is the tangent
-//! `K(q; u) = ∂f_int/∂q + Σ_k u_k ∇²L_k(q)` (symmetric: every load here is conservative).
+//! `r(q; u) = f_int(q) + Σ_k u_k ∇g_k(q) − f_ext` and whose Hessian is the tangent
+//! `K(q; u) = ∂f_int/∂q + Σ_k u_k ∇²g_k(q)` (symmetric: every load here is conservative).
 
 use super::assembly::{NONE, Pattern};
 use super::element::{ElementBuffer, Elements, MAX_DOFS, PACKED_DOFS, packed};
 use super::material::Material;
-use crate::actuation::Tendon;
+use crate::actuation::Actuator;
 use crate::error::{Error, Result};
 use crate::mesh::TetMesh;
 use crate::mesh::locate::EmbeddedPoint;
@@ -44,8 +44,8 @@ pub struct ModelParts {
     pub gravity: Vector3<f64>,
     /// Point loads.
     pub point_loads: Vec<PointLoad>,
-    /// Tendons.
-    pub tendons: Vec<Tendon>,
+    /// Actuators, in input order.
+    pub actuators: Vec<Actuator>,
     /// The end-effector point.
     pub effector: EmbeddedPoint,
 }
@@ -65,8 +65,8 @@ pub struct FeModel {
     pub n_free: usize,
     /// External dead load on the free dofs (N), gravity plus point loads.
     pub f_ext: Vec<f64>,
-    /// Tendons.
-    pub tendons: Vec<Tendon>,
+    /// Actuators, in input order (`u_k` drives `actuators[k]`).
+    pub actuators: Vec<Actuator>,
     /// The end-effector point.
     pub effector: EmbeddedPoint,
     /// Point loads (kept for reports).
@@ -78,8 +78,10 @@ pub struct FeModel {
     /// Free dofs of each element, `3 n_nodes` per element (flat), [`NONE`] when fixed.
     pub(crate) elem_dofs: Vec<u32>,
     pub(crate) elem_scatter: Vec<u32>,
-    pub(crate) tendon_seg_nodes: Vec<Vec<Vec<usize>>>,
-    pub(crate) tendon_scatter: Vec<Vec<Vec<u32>>>,
+    /// Per actuator, per group ([`Actuator::groups`]): its nodes, sorted.
+    pub(crate) actuator_groups: Vec<Vec<Vec<usize>>>,
+    /// Per actuator, per group: the tangent slot of each local entry (row-major, 3 per node).
+    pub(crate) actuator_scatter: Vec<Vec<Vec<u32>>>,
 }
 
 /// What an assembly found besides the values it wrote.
@@ -166,7 +168,7 @@ impl FeModel {
                 add_node(&dof_map, &mut f_ext, node, &(pl.force * w));
             }
         }
-        // Pattern: elements and tendon segments.
+        // Pattern: elements and actuator groups.
         let elem_dofs: Vec<u32> = elements
             .iter()
             .flat_map(|el| {
@@ -177,12 +179,9 @@ impl FeModel {
             .map(|g| dof_map[g])
             .collect();
         let nd = 3 * elements.n_nodes;
-        let tendon_seg_nodes: Vec<Vec<Vec<usize>>> = parts
-            .tendons
-            .iter()
-            .map(|t| t.coupled_node_sets())
-            .collect();
-        let tendon_groups: Vec<Vec<Vec<u32>>> = tendon_seg_nodes
+        let actuator_groups: Vec<Vec<Vec<usize>>> =
+            parts.actuators.iter().map(|a| a.groups()).collect();
+        let group_dofs: Vec<Vec<Vec<u32>>> = actuator_groups
             .iter()
             .map(|segs| {
                 segs.iter()
@@ -198,13 +197,13 @@ impl FeModel {
             .collect();
         let groups = elem_dofs
             .chunks(nd)
-            .chain(tendon_groups.iter().flatten().map(|g| g.as_slice()));
+            .chain(group_dofs.iter().flatten().map(|g| g.as_slice()));
         let pattern = Pattern::from_groups(n_free, groups);
         let mut elem_scatter = Vec::with_capacity(elements.len() * packed(nd));
         for d in elem_dofs.chunks(nd) {
             elem_scatter.extend(pattern.scatter_map_lower(d));
         }
-        let tendon_scatter = tendon_groups
+        let actuator_scatter = group_dofs
             .iter()
             .map(|segs| segs.iter().map(|g| pattern.scatter_map(g)).collect())
             .collect();
@@ -215,21 +214,27 @@ impl FeModel {
             dof_map,
             n_free,
             f_ext,
-            tendons: parts.tendons,
+            actuators: parts.actuators,
             effector: parts.effector,
             point_loads: parts.point_loads,
             gravity: parts.gravity,
             pattern,
             elem_dofs,
             elem_scatter,
-            tendon_seg_nodes,
-            tendon_scatter,
+            actuator_groups,
+            actuator_scatter,
         })
     }
 
-    /// Number of tendons (n_u).
+    /// Number of actuators (n_u).
+    pub fn n_actuators(&self) -> usize {
+        self.actuators.len()
+    }
+
+    /// Number of actuators (n_u); the name from when every actuator was a tendon.
+    #[deprecated(since = "0.10.0", note = "use n_actuators")]
     pub fn n_tendons(&self) -> usize {
-        self.tendons.len()
+        self.n_actuators()
     }
 
     /// Node positions `x = X + u(q)` into `x` (resized to the node count).
@@ -329,8 +334,8 @@ impl FeModel {
                 w += wg * self.material.energy_density_grad(&H)?;
             }
         }
-        for (k, t) in self.tendons.iter().enumerate() {
-            w += u[k] * t.length(&s.x);
+        for (k, a) in self.actuators.iter().enumerate() {
+            w += u[k] * a.value(&s.x);
         }
         let work: f64 = ext_scale * self.f_ext.iter().zip(q).map(|(f, qi)| f * qi).sum::<f64>();
         let total = w - work;
@@ -350,9 +355,9 @@ impl FeModel {
             .collect()
     }
 
-    /// Residual `r = f_int + Σ u_k ∇L_k − f_ext` into `r` and, when given, the tangent values
+    /// Residual `r = f_int + Σ u_k ∇g_k − f_ext` into `r` and, when given, the tangent values
     /// (lower triangle, in `self.pattern` order) into `k_values`. Also returns the force scale
-    /// `‖f_int‖ + ‖f_ext‖ + Σ max(|u_k|, 10⁻³ ū_k) ‖∇L_k‖` (ū_k the upper tension bound) used
+    /// `‖f_int‖ + ‖f_ext‖ + Σ max(|u_k|, 10⁻³ |ū_k|) ‖∇g_k‖` (ū_k the upper input bound) used
     /// for relative residuals: the floor keeps them meaningful at zero tension. `ext_scale`
     /// multiplies the dead loads.
     ///
@@ -372,7 +377,7 @@ impl FeModel {
 
     /// As [`FeModel::assemble_into`], and the *projected* tangent into `k_projected`: every
     /// quadrature point's material tangent replaced by its nearest positive semidefinite
-    /// matrix ([`crate::fem::material::project_psd`]), the tendons' terms exact. With
+    /// matrix ([`crate::fem::material::project_psd`]), the actuators' terms exact. With
     /// `u ≥ 0` the projected tangent is positive semidefinite at every state, so a Newton
     /// step on it is a descent direction of the energy. `k_exact`, when given, receives the
     /// exact tangent in the same pass (the two differ only at the projected points).
@@ -487,24 +492,24 @@ impl FeModel {
             });
         }
         let fint_norm = norm(r);
-        let mut tendon_scale = 0.0;
-        for (k, t) in self.tendons.iter().enumerate() {
+        let mut actuator_scale = 0.0;
+        for (k, a) in self.actuators.iter().enumerate() {
             let uk = u[k];
-            t.for_each_gradient(&s.x, |node, g| {
+            a.for_each_gradient(&s.x, |node, g| {
                 add_node(&self.dof_map, r, node, &(g * uk));
             });
-            // Force reference of this tendon: its actual force, but at least 1e-3 of the force
-            // at its upper bound, so that residuals stay meaningful at (near) zero tension.
-            let u_ref = uk.abs().max(1e-3 * self.tendons[k].max_tension.abs());
+            // Force reference of this actuator: its actual force, but at least 1e-3 of the force
+            // at its upper bound, so that residuals stay meaningful at (near) zero input.
+            let u_ref = uk.abs().max(1e-3 * a.upper().abs());
             if u_ref > 0.0 {
-                tendon_scale += u_ref * self.tendon_gradient_norm(k, &s.x, &mut s.g);
+                actuator_scale += u_ref * self.actuator_gradient_norm(k, &s.x, &mut s.g);
             }
             if uk != 0.0 {
                 for kv in [k_values.as_deref_mut(), k_proj.as_deref_mut()]
                     .into_iter()
                     .flatten()
                 {
-                    self.accumulate_tendon_hessian(k, &s.x, uk, kv);
+                    self.accumulate_actuator_hessian(k, &s.x, uk, kv);
                 }
             }
         }
@@ -512,17 +517,17 @@ impl FeModel {
             *ri -= ext_scale * fi;
         }
         Ok(Assembled {
-            scale: fint_norm + ext_scale.abs() * norm(&self.f_ext) + tendon_scale,
+            scale: fint_norm + ext_scale.abs() * norm(&self.f_ext) + actuator_scale,
             projected_points,
         })
     }
 
-    /// ‖∇L_k‖ over the free dofs, using `g` (resized to n_free, left zeroed) as scratch.
-    fn tendon_gradient_norm(&self, k: usize, x: &[Vector3<f64>], g: &mut Vec<f64>) -> f64 {
+    /// ‖∇g_k‖ over the free dofs, using `g` (resized to n_free, left zeroed) as scratch.
+    fn actuator_gradient_norm(&self, k: usize, x: &[Vector3<f64>], g: &mut Vec<f64>) -> f64 {
         g.resize(self.n_free, 0.0);
-        self.tendons[k].for_each_gradient(x, |node, v| add_node(&self.dof_map, g, node, &v));
+        self.actuators[k].for_each_gradient(x, |node, v| add_node(&self.dof_map, g, node, &v));
         let mut n2 = 0.0;
-        self.tendons[k].for_each_gradient(x, |node, _| {
+        self.actuators[k].for_each_gradient(x, |node, _| {
             for i in 0..3 {
                 let d = self.dof_map[3 * node + i];
                 if d != NONE {
@@ -534,21 +539,20 @@ impl FeModel {
         n2.sqrt()
     }
 
-    /// Adds `scale · ∇²L_k` into the tangent values.
-    pub fn accumulate_tendon_hessian(
+    /// Adds `scale · ∇²g_k` into the tangent values.
+    pub fn accumulate_actuator_hessian(
         &self,
         k: usize,
         x: &[Vector3<f64>],
         scale: f64,
         kv: &mut [f64],
     ) {
-        let t = &self.tendons[k];
-        for seg in 0..t.points.len().saturating_sub(1) {
-            // Local node order of the segment's group: sorted, deduplicated (coupled_node_sets).
-            let local = &self.tendon_seg_nodes[k][seg];
-            let map = &self.tendon_scatter[k][seg];
+        let a = &self.actuators[k];
+        for (group, local) in self.actuator_groups[k].iter().enumerate() {
+            // Local node order of the group: sorted, deduplicated (`Actuator::groups`).
+            let map = &self.actuator_scatter[k][group];
             let m = local.len() * 3;
-            t.for_each_segment_hessian(seg, x, |na, nb, h: Matrix3<f64>| {
+            a.for_each_group_hessian(group, x, |na, nb, h: Matrix3<f64>| {
                 let (Ok(la), Ok(lb)) = (local.binary_search(&na), local.binary_search(&nb)) else {
                     return;
                 };
@@ -564,17 +568,29 @@ impl FeModel {
         }
     }
 
-    /// Gradient of tendon `k`'s length with respect to q (n_free,) into `g`.
-    pub fn tendon_gradient_into(&self, k: usize, q: &[f64], g: &mut [f64], s: &mut ModelScratch) {
+    /// Gradient `∇g_k` of actuator `k` with respect to q (n_free,) into `g`.
+    pub fn actuator_gradient_into(&self, k: usize, q: &[f64], g: &mut [f64], s: &mut ModelScratch) {
         self.positions_into(q, &mut s.x);
         g.iter_mut().for_each(|v| *v = 0.0);
-        self.tendons[k].for_each_gradient(&s.x, |node, v| add_node(&self.dof_map, g, node, &v));
+        self.actuators[k].for_each_gradient(&s.x, |node, v| add_node(&self.dof_map, g, node, &v));
     }
 
-    /// Tendon lengths (m) at `q`.
-    pub fn tendon_lengths(&self, q: &[f64], s: &mut ModelScratch) -> Vec<f64> {
+    /// The name from when every actuator was a tendon.
+    #[deprecated(since = "0.10.0", note = "use actuator_gradient_into")]
+    pub fn tendon_gradient_into(&self, k: usize, q: &[f64], g: &mut [f64], s: &mut ModelScratch) {
+        self.actuator_gradient_into(k, q, g, s)
+    }
+
+    /// Every actuator's `g_k` at `q` (a tendon's length in m).
+    pub fn actuator_values(&self, q: &[f64], s: &mut ModelScratch) -> Vec<f64> {
         self.positions_into(q, &mut s.x);
-        self.tendons.iter().map(|t| t.length(&s.x)).collect()
+        self.actuators.iter().map(|a| a.value(&s.x)).collect()
+    }
+
+    /// Tendon lengths (m) at `q`: the name from when every actuator was a tendon.
+    #[deprecated(since = "0.10.0", note = "use actuator_values")]
+    pub fn tendon_lengths(&self, q: &[f64], s: &mut ModelScratch) -> Vec<f64> {
+        self.actuator_values(q, s)
     }
 
     /// Effector position p_E(q) (m).

@@ -29,8 +29,8 @@ const FUNCTION_TOL: f64 = 1e-9;
 pub struct Symmetry {
     /// The point map `p ↦ diag(signs) p`: −1 on each mirrored axis.
     pub signs: [f64; 3],
-    /// Tendon `k` maps to tendon `tendons[k]`.
-    pub tendons: Vec<usize>,
+    /// Actuator `k` maps to actuator `actuators[k]`.
+    pub actuators: Vec<usize>,
     /// Free dof `i` maps to free dof `dof_target[i]`, times `dof_sign[i]`.
     dof_target: Vec<u32>,
     dof_sign: Vec<f64>,
@@ -48,9 +48,9 @@ impl Symmetry {
 
     /// A one-line description, e.g. `mirror y = 0, tendons 2 <-> 3`.
     pub fn describe(&self) -> String {
-        let swaps: Vec<String> = (0..self.tendons.len())
-            .filter(|&k| self.tendons[k] > k)
-            .map(|k| format!("{} <-> {}", k + 1, self.tendons[k] + 1))
+        let swaps: Vec<String> = (0..self.actuators.len())
+            .filter(|&k| self.actuators[k] > k)
+            .map(|k| format!("{} <-> {}", k + 1, self.actuators[k] + 1))
             .collect();
         if swaps.is_empty() {
             format!("mirror {}", self.plane())
@@ -77,7 +77,7 @@ impl Symmetry {
     pub fn u(&self, u: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; u.len()];
         for (k, &v) in u.iter().enumerate() {
-            out[self.tendons[k]] = v;
+            out[self.actuators[k]] = v;
         }
         out
     }
@@ -133,35 +133,15 @@ fn mirror(model: &FeModel, axis: usize) -> Option<Symmetry> {
             }
         }
     }
-    // Tendons: each onto one whose rest points are its mirror image, with the same bounds.
-    let rest = |k: usize| -> Vec<Vector3<f64>> {
-        model.tendons[k]
-            .points
-            .iter()
-            .map(|p| p.position(nodes))
-            .collect()
-    };
-    let n_t = model.tendons.len();
-    let mut tendons = Vec::with_capacity(n_t);
-    for k in 0..n_t {
-        let mirrored: Vec<Vector3<f64>> = rest(k).iter().map(flip).collect();
-        let t = &model.tendons[k];
-        let image = (0..n_t).find(|&j| {
-            let o = &model.tendons[j];
-            let pts = rest(j);
-            o.min_tension == t.min_tension
-                && o.max_tension == t.max_tension
-                && pts.len() == mirrored.len()
-                && pts
-                    .iter()
-                    .zip(&mirrored)
-                    .all(|(a, b)| (a - b).norm() <= tol)
-        })?;
-        tendons.push(image);
-    }
+    // Actuators: each onto one of the same kind and bounds whose rest geometry is its mirror
+    // image.
+    let acts = &model.actuators;
+    let actuators = (0..acts.len())
+        .map(|k| (0..acts.len()).find(|&j| acts[k].is_image(&acts[j], nodes, flip, tol)))
+        .collect::<Option<Vec<usize>>>()?;
     let sym = Symmetry {
         signs,
-        tendons,
+        actuators,
         dof_target,
         dof_sign,
     };
@@ -182,11 +162,11 @@ fn check(model: &FeModel, sym: &Symmetry) -> bool {
     let amp = 1e-4 * model.size();
     let q: Vec<f64> = (0..n).map(|_| amp * next()).collect();
     let u: Vec<f64> = model
-        .tendons
+        .actuators
         .iter()
         .map(|t| {
             let f = 0.5 * (1.0 + next());
-            t.min_tension + f * (t.max_tension - t.min_tension)
+            t.lower() + f * (t.upper() - t.lower())
         })
         .collect();
     let (mq, mu) = (sym.q(&q), sym.u(&u));
@@ -210,11 +190,11 @@ fn check(model: &FeModel, sym: &Symmetry) -> bool {
         return false;
     }
     let (l, lm) = (
-        model.tendon_lengths(&q, &mut s),
-        model.tendon_lengths(&mq, &mut s),
+        model.actuator_values(&q, &mut s),
+        model.actuator_values(&mq, &mut s),
     );
     let size = model.size();
-    if !(0..l.len()).all(|k| (lm[sym.tendons[k]] - l[k]).abs() <= FUNCTION_TOL * size) {
+    if !(0..l.len()).all(|k| (lm[sym.actuators[k]] - l[k]).abs() <= FUNCTION_TOL * size) {
         return false;
     }
     let p = model.effector_position(&q);
@@ -290,7 +270,7 @@ mod tests {
             s.iter().map(|s| s.describe()).collect::<Vec<_>>()
         );
         assert_eq!(s[0].signs, [1.0, -1.0, 1.0]);
-        assert_eq!(s[0].tendons, vec![0, 2, 1]);
+        assert_eq!(s[0].actuators, vec![0, 2, 1]);
         assert_eq!(s[0].describe(), "mirror y = 0, tendons 2 <-> 3");
         // An involution: mirrored twice is the identity.
         let q: Vec<f64> = (0..m.n_free).map(|i| (i as f64).sin()).collect();
@@ -307,7 +287,7 @@ mod tests {
             eprintln!("{}", s.describe());
         }
         assert_eq!(s.len(), 1);
-        assert_eq!(s[0].tendons, vec![0, 3, 2, 1]);
+        assert_eq!(s[0].actuators, vec![0, 3, 2, 1]);
     }
 
     #[test]
@@ -318,7 +298,8 @@ mod tests {
         m.f_ext[i] += 1.0;
         assert!(symmetries(&m).is_empty());
         let mut m = model("scenarios/trunk-small.toml");
-        m.tendons[1].max_tension *= 2.0;
+        let crate::actuation::Actuator::Tendon(t) = &mut m.actuators[1];
+        t.max_tension *= 2.0;
         assert!(symmetries(&m).is_empty());
     }
 }

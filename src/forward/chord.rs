@@ -164,13 +164,15 @@ impl ChordSolver {
         // A model with a coarser level solves a far point from rest through that level
         // faster than by continuation along the long path from the previous point (the 2³
         // seed grid of the 3-tendon trunk: 100 N between neighbours).
-        let far =
-            |u0: &[f64]| {
-                model.coarse.is_some()
-                    && model.tendons.iter().zip(u).zip(u0).any(|((t, a), b)| {
-                        (a - b).abs() > FAR_STEP * (t.max_tension - t.min_tension)
-                    })
-            };
+        let far = |u0: &[f64]| {
+            model.coarse.is_some()
+                && model
+                    .actuators
+                    .iter()
+                    .zip(u)
+                    .zip(u0)
+                    .any(|((t, a), b)| (a - b).abs() > FAR_STEP * (t.upper() - t.lower()))
+        };
         let start = match previous {
             Some((q0, u0)) if !far(u0) => Start::From { q: q0, u: u0 },
             _ => Start::Rest,

@@ -241,14 +241,14 @@ fn splitmix64(state: &mut u64) -> u64 {
 /// Build the tension vectors and the walk for `model`'s tendons; `limit` keeps only the first
 /// points of the walk (a grid too large to solve can still be timed on a prefix).
 pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Result<Plan> {
-    let n_u = model.n_tendons();
+    let n_u = model.n_actuators();
     if n_u == 0 {
         return Err(Error::InvalidArgument(
             "the scenario has no tendons: there is no tension to discretize".into(),
         ));
     }
-    let lo: Vec<f64> = model.tendons.iter().map(|t| t.min_tension).collect();
-    let hi: Vec<f64> = model.tendons.iter().map(|t| t.max_tension).collect();
+    let lo: Vec<f64> = model.actuators.iter().map(|t| t.lower()).collect();
+    let hi: Vec<f64> = model.actuators.iter().map(|t| t.upper()).collect();
     let too_many = |what: String| {
         Error::InvalidArgument(format!(
             "{what} tension vectors exceed the limit of {MAX_POINTS}: use a smaller --nd or --samples"

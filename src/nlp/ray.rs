@@ -83,15 +83,9 @@ impl RayScaling {
             1e-3
         };
         let tension: Vec<f64> = model
-            .tendons
+            .actuators
             .iter()
-            .map(|t| {
-                if t.max_tension > 0.0 {
-                    t.max_tension
-                } else {
-                    1.0
-                }
-            })
+            .map(|t| if t.upper() > 0.0 { t.upper() } else { 1.0 })
             .collect();
         let force = tension.iter().copied().fold(0.0, f64::max);
         RayScaling {
@@ -247,27 +241,30 @@ impl<'m> RayNlp<'m> {
     /// Errors when the model has no tendon, a tension range is invalid or the scaling does not
     /// fit the model.
     pub fn new(model: &'m Model, scaling: RayScaling) -> Result<Self> {
-        let n_u = model.n_tendons();
+        let n_u = model.n_actuators();
         if n_u == 0 {
             return Err(Error::InvalidArgument(
                 "the ray problem needs at least one tendon; add a [[tendon]] to the scenario"
                     .into(),
             ));
         }
-        for t in &model.tendons {
-            if !(t.min_tension.is_finite() && t.max_tension.is_finite())
-                || t.min_tension > t.max_tension
-            {
+        for t in &model.actuators {
+            if !(t.lower().is_finite() && t.upper().is_finite()) || t.lower() > t.upper() {
                 return Err(Error::InvalidArgument(format!(
-                    "tendon {}: tension range [{}, {}] N must be finite with min <= max",
-                    t.name, t.min_tension, t.max_tension
+                    "{} {}: {} range [{}, {}] {} must be finite with min <= max",
+                    t.kind().as_str(),
+                    t.name(),
+                    t.kind().input(),
+                    t.lower(),
+                    t.upper(),
+                    t.kind().unit()
                 )));
             }
         }
         scaling.validate(n_u)?;
         let n = model.n_free;
         let p = &model.pattern;
-        let tendon_rows: Vec<Vec<usize>> = (0..n_u).map(|k| model.tendon_free_dofs(k)).collect();
+        let tendon_rows: Vec<Vec<usize>> = (0..n_u).map(|k| model.actuator_free_dofs(k)).collect();
 
         // Jacobian: tendon columns, then both triangles of K.
         let mut jac_pattern = Vec::new();
@@ -392,13 +389,13 @@ impl<'m> RayNlp<'m> {
     pub fn set_cold_start(&mut self, how: ColdStart) -> Result<()> {
         let model = self.model;
         let mid: Vec<f64> = model
-            .tendons
+            .actuators
             .iter()
-            .map(|t| 0.5 * (t.min_tension + t.max_tension))
+            .map(|t| 0.5 * (t.lower() + t.upper()))
             .collect();
         let (u, q) = match how {
             ColdStart::LowerBound => (
-                model.tendons.iter().map(|t| t.min_tension).collect(),
+                model.actuators.iter().map(|t| t.lower()).collect(),
                 vec![0.0; model.n_free],
             ),
             ColdStart::Midpoint => (mid, vec![0.0; model.n_free]),
@@ -554,9 +551,9 @@ impl Nlp for RayNlp<'_> {
     }
 
     fn bounds(&self, x_l: &mut [f64], x_u: &mut [f64], g_l: &mut [f64], g_u: &mut [f64]) {
-        for (k, t) in self.model.tendons.iter().enumerate() {
-            x_l[k] = t.min_tension / self.scaling.tension[k];
-            x_u[k] = t.max_tension / self.scaling.tension[k];
+        for (k, t) in self.model.actuators.iter().enumerate() {
+            x_l[k] = t.lower() / self.scaling.tension[k];
+            x_u[k] = t.upper() / self.scaling.tension[k];
         }
         x_l[self.n_u..].fill(f64::NEG_INFINITY);
         x_u[self.n_u..].fill(f64::INFINITY);
@@ -629,7 +626,7 @@ impl Nlp for RayNlp<'_> {
         for k in 0..self.n_u {
             let ku = s.tension[k] / s.force;
             self.model
-                .tendon_gradient_into(k, &self.q, &mut self.tmp, &mut self.scratch.model);
+                .actuator_gradient_into(k, &self.q, &mut self.tmp, &mut self.scratch.model);
             let start = self.jac_u_start[k];
             for (e, &row) in self.tendon_rows[k].iter().enumerate() {
                 vals[start + e] = self.tmp[row] * ku;
@@ -673,7 +670,7 @@ impl Nlp for RayNlp<'_> {
         // ∂²/∂û_k∂q̂ = ū_k ℓ ∇²L_k λ.
         for k in 0..self.n_u {
             let ku = self.scaling.tension[k] * l;
-            model.tendon_hessian_vector_into(
+            model.actuator_hessian_vector_into(
                 k,
                 &self.q,
                 &self.lam,
@@ -827,7 +824,7 @@ impl<'m> FullSpaceRaySolver<'m> {
             self.ipopt.set_options(&options)?;
         }
         let _announced = (self.settings.kkt == KktSolver::Structured)
-            .then(|| kkt::expect(self.nlp.model().n_tendons(), self.nlp.model().n_free));
+            .then(|| kkt::expect(self.nlp.model().n_actuators(), self.nlp.model().n_free));
         self.ipopt.solve(&mut self.nlp)
     }
 

@@ -121,7 +121,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
         ));
     }
     let (model, _) = scenario.build_model()?;
-    let n_u = model.n_tendons();
+    let n_u = model.n_actuators();
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     // The boundary.
     let mut ran_boundary = false;

@@ -6,7 +6,7 @@ use super::{
     GuidePatch, Key, MAX_GENERATED_TETS, MAX_REFINE, OutsideGuides, RouteSpec, Scenario,
     SelfContactMode, patch_offsets,
 };
-use crate::actuation::{Tendon, TendonPoint};
+use crate::actuation::{Actuator, Tendon, TendonPoint};
 use crate::error::{Error, Result};
 use crate::fem::material::Material;
 use crate::fem::model::{ModelParts, PointLoad};
@@ -345,12 +345,12 @@ impl Scenario {
                     ),
                 ));
             }
-            tendons.push(Tendon {
+            tendons.push(Actuator::from(Tendon {
                 name: t.name.clone().unwrap_or_else(|| format!("t{}", i + 1)),
                 points,
                 min_tension: t.min_tension,
                 max_tension: t.max_tension,
-            });
+            }));
         }
         let parts = ModelParts {
             mesh,
@@ -358,7 +358,7 @@ impl Scenario {
             fixed,
             gravity: Vector3::from(self.spec.loads.gravity),
             point_loads,
-            tendons,
+            actuators: tendons,
             effector,
         };
         let mut model = Model::try_new(parts)?;

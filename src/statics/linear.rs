@@ -519,7 +519,7 @@ mod tests {
         let mut r = vec![0.0; n];
         let mut k = vec![0.0; model.pattern.nnz()];
         let q = vec![0.0; n];
-        let u = vec![0.0; model.n_tendons()];
+        let u = vec![0.0; model.n_actuators()];
         model
             .assemble_into(
                 &q,

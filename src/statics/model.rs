@@ -35,7 +35,7 @@ pub fn mesh_size(model: &Model) -> MeshSize {
         nodes: model.mesh.n_nodes(),
         tets: model.mesh.n_tets(),
         free_dofs: model.n_free,
-        tendons: model.n_tendons(),
+        tendons: model.n_actuators(),
     }
 }
 
@@ -121,11 +121,11 @@ impl Model {
     /// displacement field ([`crate::statics::coarse`]). Errors when the coarse mesh does not
     /// cover this mesh or its tendons differ in number.
     pub fn set_coarse(&mut self, coarse: Model) -> Result<()> {
-        if coarse.n_tendons() != self.n_tendons() {
+        if coarse.n_actuators() != self.n_actuators() {
             return Err(Error::InvalidArgument(format!(
                 "coarse model has {} tendons, the model {}",
-                coarse.n_tendons(),
-                self.n_tendons()
+                coarse.n_actuators(),
+                self.n_actuators()
             )));
         }
         let map = Prolongation::new(&coarse, &self.fe)?;

@@ -252,10 +252,10 @@ impl StaticSolver {
 
     /// Solve equilibrium at tensions `u` (N) under the full dead load.
     pub fn solve(&mut self, model: &Model, u: &[f64], start: Start<'_>) -> Result<Equilibrium> {
-        if u.len() != model.n_tendons() {
+        if u.len() != model.n_actuators() {
             return Err(Error::InvalidArgument(format!(
                 "expected {} tensions, got {}",
-                model.n_tendons(),
+                model.n_actuators(),
                 u.len()
             )));
         }
@@ -802,9 +802,13 @@ pub const COLLAPSED_SEGMENT_FRACTION: f64 = 1e-6;
 /// the segment, instead of a search through ever smaller load steps.
 fn collapsed_segment(model: &Model, q: &[f64]) -> Option<String> {
     let x = model.positions(q);
-    model.tendons.iter().find_map(|t| {
-        let (s, now, rest) = t.shortest_segment(&model.mesh.nodes, &x)?;
-        (now <= COLLAPSED_SEGMENT_FRACTION * rest).then(|| {
+    model
+        .actuators
+        .iter()
+        .filter_map(|a| a.as_tendon())
+        .find_map(|t| {
+            let (s, now, rest) = t.shortest_segment(&model.mesh.nodes, &x)?;
+            (now <= COLLAPSED_SEGMENT_FRACTION * rest).then(|| {
             format!(
                 "tendon {}: its segment between points {s} and {} (0-based) shrank to {now:.1e} m \
                  ({rest:.1e} m at rest), so the parts of the robot it joins meet (self-contact, \
@@ -814,5 +818,5 @@ fn collapsed_segment(model: &Model, q: &[f64]) -> Option<String> {
                 s + 1
             )
         })
-    })
+        })
 }

@@ -272,7 +272,7 @@ impl<'a> BoundaryJob<'a> {
             model.n_free
         );
         let fingerprint = run_fingerprint(sc, &settings, self.options)?;
-        let n_u = model.n_tendons();
+        let n_u = model.n_actuators();
         let files = self.out_dir.as_deref().map(|dir| Files {
             dir,
             fingerprint: &fingerprint,

@@ -87,14 +87,14 @@ pub fn compute_seeds(
     stop: &std::sync::atomic::AtomicBool,
     exclude_self_contact: bool,
 ) -> Result<Seeds> {
-    if n_d == 0 || model.n_tendons() == 0 {
+    if n_d == 0 || model.n_actuators() == 0 {
         return Ok(Seeds::default());
     }
     let t0 = Instant::now();
     let mut settings = ForwardSettings::new(TensionSet::Grid { n_d }, newton);
     // Vertex-only grids: one block per pair, so the few costly solves spread over the threads.
     let points = n_d
-        .checked_pow(model.n_tendons() as u32)
+        .checked_pow(model.n_actuators() as u32)
         .unwrap_or(usize::MAX);
     settings.block_len = if points <= SEED_BLOCK {
         n_d
@@ -127,7 +127,7 @@ pub fn compute_seeds(
         "seeds: {} equilibria of the {n_d}^{} tension grid in {:.2} s ({} without equilibrium, {} \
          excluded for self-contact)",
         seeds.points.len(),
-        model.n_tendons(),
+        model.n_actuators(),
         seeds.wall_seconds,
         seeds.failed,
         seeds.excluded

@@ -128,7 +128,7 @@ fn check_scenario(e: &Error, text: &str, needle: &str, field: &str, parts: &[&st
 fn base_scenario_is_valid() {
     let sc = Scenario::parse(BASE, Some(Path::new("x.toml"))).unwrap();
     let (model, _) = sc.build_model().unwrap();
-    assert_eq!(model.n_tendons(), 1);
+    assert_eq!(model.n_actuators(), 1);
 }
 
 #[test]

@@ -94,7 +94,7 @@ fn base_scenario_is_valid() {
         .unwrap()
         .build_model()
         .unwrap();
-    assert_eq!(model.n_tendons(), 1);
+    assert_eq!(model.n_actuators(), 1);
 }
 
 #[test]

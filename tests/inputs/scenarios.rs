@@ -24,7 +24,7 @@ fn every_shipped_scenario_builds_and_solves_at_zero_tension() {
             .build_model()
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let mut solver = StaticSolver::new(&model, sc.newton_settings()).unwrap();
-        let u = vec![0.0; model.n_tendons()];
+        let u = vec![0.0; model.n_actuators()];
         let eq = solver
             .solve(&model, &u, Start::Rest)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -50,7 +50,7 @@ fn guides_outside_the_mesh_are_refused_unless_extended() {
     assert_eq!(text.matches("outside = \"extend\"").count(), 4);
     let sc = Scenario::parse(&text, Some(&path)).unwrap();
     let (model, _) = sc.build_model().unwrap();
-    assert_eq!(model.n_tendons(), 4);
+    assert_eq!(model.n_actuators(), 4);
     let refused = text.replace("outside = \"extend\"\n", "");
     let err = Scenario::parse(&refused, Some(&path))
         .and_then(|sc| sc.build_model().map(|_| ()))

@@ -197,7 +197,7 @@ fn a_mesh_file_starts_from_its_own_linear_mesh_at_the_same_equilibrium() {
     assert_eq!(coarse.model.mesh.tets, model.mesh.tets);
     let mut bare = model.clone();
     bare.coarse = None;
-    let u = vec![0.0; model.n_tendons()];
+    let u = vec![0.0; model.n_actuators()];
     let eq_rest = StaticSolver::new(&bare, sc.newton_settings())
         .unwrap()
         .solve(&bare, &u, Start::Rest)

@@ -240,7 +240,7 @@ fn scenario_refine_applies_to_files_at_both_orders() {
         assert_eq!(c.build_mesh().unwrap().0.n_tets(), coarse.n_tets());
         // Fixed box, tendons and effector are in coordinates: the model builds.
         let (model, _) = sc.build_model().unwrap();
-        assert_eq!(model.n_tendons(), 4);
+        assert_eq!(model.n_actuators(), 4);
     }
     // A quadratic mesh refines isoparametrically: its mid-edge nodes become corners, so order
     // 1 after refining a quadratic mesh has the same corners as the refined linear one.

@@ -199,7 +199,7 @@ fn energy_residual_tangent_agree_with_finite_differences() {
             / kmax;
 
         // Tensions: ∂Π/∂u_k = L_k and ∂r/∂u_k = ∇L_k.
-        let lengths = model.tendon_lengths(&q, &mut s);
+        let lengths = model.actuator_values(&q, &mut s);
         let mut e_u: f64 = 0.0;
         for kt in 0..u.len() {
             let hu = 1e-6;
@@ -217,7 +217,7 @@ fn energy_residual_tangent_agree_with_finite_differences() {
                 .map(|(a, b)| (a - b) / (2.0 * hu))
                 .collect();
             let mut g = vec![0.0; n];
-            model.tendon_gradient_into(kt, &q, &mut g, &mut s);
+            model.actuator_gradient_into(kt, &q, &mut g, &mut s);
             e_u = e_u.max(diff_norm(&dr, &g) / norm(&g));
         }
         println!(

@@ -100,7 +100,7 @@ fn build(mesh: TetMesh, model: MaterialModel) -> Model {
         fixed,
         gravity: Vector3::zeros(),
         point_loads: vec![],
-        tendons: vec![],
+        actuators: vec![],
         effector,
     };
     Model::try_new(parts).unwrap()

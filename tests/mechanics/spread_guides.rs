@@ -59,21 +59,23 @@ fn model(extra: &str) -> Model {
 #[test]
 fn zero_radius_is_the_point_guide() {
     let (a, b) = (model(""), model(", guide_radius = 0.0"));
-    assert_eq!(a.tendons, b.tendons);
+    assert_eq!(a.actuators, b.actuators);
     assert!(
-        a.tendons[0].points[1..]
+        a.actuators[0].as_tendon().unwrap().points[1..]
             .iter()
             .all(|p| matches!(p, TendonPoint::Guide(_)))
     );
     let c = model(", guide_radius = 0.0015");
     assert!(
-        c.tendons[0].points[1..]
+        c.actuators[0].as_tendon().unwrap().points[1..]
             .iter()
             .all(|p| matches!(p, TendonPoint::Spread(_)))
     );
     // Same rest polyline (the patch's weighted mean is its centre), more coupled nodes.
     let rest = |m: &Model| -> Vec<_> {
-        m.tendons[0]
+        m.actuators[0]
+            .as_tendon()
+            .unwrap()
             .points
             .iter()
             .map(|p| p.position(&m.mesh.nodes))
@@ -82,7 +84,7 @@ fn zero_radius_is_the_point_guide() {
     for (p, q) in rest(&a).iter().zip(rest(&c)) {
         assert!((p - q).norm() < 1e-12, "{p:?} vs {q:?}");
     }
-    assert!(c.tendons[0].nodes().len() > a.tendons[0].nodes().len());
+    assert!(c.actuators[0].nodes().len() > a.actuators[0].nodes().len());
     assert!(c.pattern.nnz() > a.pattern.nnz());
 }
 
@@ -186,11 +188,11 @@ fn spread_guides_residual_tangent_and_tension_derivatives_agree_with_finite_diff
             .map(|(a, b)| (a - b) / (2.0 * hu))
             .collect();
         let mut g = vec![0.0; n];
-        model.tendon_gradient_into(0, &q, &mut g, &mut s);
+        model.actuator_gradient_into(0, &q, &mut g, &mut s);
         let e_u = diff_norm(&dr, &g) / norm(&g);
         println!(
             "{extra}: {n} free dofs, {} tendon nodes; r→K rel {e_k:.2e}, outside pattern {outside:.2e}; tendon part rel {e_kt:.2e}, outside {outside_t:.2e}; u-derivative {e_u:.2e}",
-            model.tendons[0].nodes().len()
+            model.actuators[0].nodes().len()
         );
         assert!(
             e_kt < TOL && outside_t < TOL,

@@ -79,8 +79,8 @@ fn gap_filling_with(kind: SolverKind) {
             p.index,
             p.residual
         );
-        let t = &model.tendons[0];
-        assert!(p.u[0] >= t.min_tension - 1e-9 && p.u[0] <= t.max_tension + 1e-9);
+        let t = &model.actuators[0];
+        assert!(p.u[0] >= t.lower() - 1e-9 && p.u[0] <= t.upper() + 1e-9);
     }
     let mut on_arc = 0;
     for p in &gap_points {
@@ -214,7 +214,7 @@ fn reference_with(kind: SolverKind) {
         run.summary.status_counts
     );
     let dir = temp_dir(&format!("regression-{}", kind.as_str()));
-    write_boundary_outputs(&dir, &run, model.n_tendons()).unwrap();
+    write_boundary_outputs(&dir, &run, model.n_actuators()).unwrap();
     for f in ["boundary.csv", "summary.json", "boundary.vtp"] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }

@@ -131,7 +131,7 @@ fn seeds_and_the_neighbour_pass_fix_the_fold_that_warm_starts_miss() {
     // The file round trip: `verify` against the cloud's own file.
     let dir = temp_dir("fold");
     let (model, _) = new.build_model().unwrap();
-    write_boundary_outputs(&dir, &after, model.n_tendons()).unwrap();
+    write_boundary_outputs(&dir, &after, model.n_actuators()).unwrap();
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["certificate"]["violations"], 0);
@@ -156,8 +156,8 @@ fn both_solvers_give_the_same_certified_boundary() {
     let dir = temp_dir("solvers");
     let (model, _) = sc.build_model().unwrap();
     let (a, b) = (dir.join("reduced"), dir.join("full"));
-    write_boundary_outputs(&a, &reduced, model.n_tendons()).unwrap();
-    write_boundary_outputs(&b, &full, model.n_tendons()).unwrap();
+    write_boundary_outputs(&a, &reduced, model.n_actuators()).unwrap();
+    write_boundary_outputs(&b, &full, model.n_actuators()).unwrap();
     let c = compare(
         &read_csv(&a.join("boundary.csv")).unwrap(),
         &read_csv(&b.join("boundary.csv")).unwrap(),
@@ -191,7 +191,7 @@ fn verify_catches_a_doctored_boundary_file() {
     let (model, _) = sc.build_model().unwrap();
     let b = dir.join("b");
     let good = run(&sc, SolverKind::Reduced, 1);
-    write_boundary_outputs(&b, &good, model.n_tendons()).unwrap();
+    write_boundary_outputs(&b, &good, model.n_actuators()).unwrap();
     let fw = dir.join("forward.csv");
     let f = run_forward(
         Some(&sc),
@@ -211,7 +211,7 @@ fn verify_catches_a_doctored_boundary_file() {
     row.p += away * 0.01;
     row.distance = (row.p - row.v).norm();
     let doctored = dir.join("doctored.csv");
-    softreach::workspace::boundary::write_csv(&doctored, &p, model.n_tendons()).unwrap();
+    softreach::workspace::boundary::write_csv(&doctored, &p, model.n_actuators()).unwrap();
     let (code, out) = verify(&[doctored.to_str().unwrap(), fw.to_str().unwrap(), "--json"]);
     assert_eq!(code, 1, "{out}");
     let js: serde_json::Value = serde_json::from_str(&out).unwrap();

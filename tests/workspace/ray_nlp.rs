@@ -265,13 +265,13 @@ fn assert_solved(r: &RayResult<RayState>, model: &Model, what: &str) {
         "{what}: equilibrium residual {:e}",
         r.residual
     );
-    for (k, t) in model.tendons.iter().enumerate() {
+    for (k, t) in model.actuators.iter().enumerate() {
         assert!(
-            (t.min_tension..=t.max_tension).contains(&r.u[k]),
+            (t.lower()..=t.upper()).contains(&r.u[k]),
             "{what}: u[{k}] = {} outside [{}, {}]",
             r.u[k],
-            t.min_tension,
-            t.max_tension
+            t.lower(),
+            t.upper()
         );
     }
     let p = model.effector_position(&r.q);
@@ -447,7 +447,7 @@ fn report_ray_timings() {
         }
         // Scaling: the same rays posed in metres and newtons.
         let settings = FullSpaceSettings {
-            scaling: Some(RayScaling::si(model.n_tendons())),
+            scaling: Some(RayScaling::si(model.n_actuators())),
             ..Default::default()
         };
         let mut si = FullSpaceRaySolver::new(&model, settings).unwrap();

@@ -47,7 +47,7 @@ fn check_derivatives(name: &str, u: &[f64], v: Vector3<f64>) {
     let nu = u.len();
     // Central differences of independently solved equilibria, step 1e-4 of the range.
     for k in 0..nu {
-        let hk = 1e-4 * model.tendons[k].max_tension;
+        let hk = 1e-4 * model.actuators[k].upper();
         let mut up = u.to_vec();
         let mut um = u.to_vec();
         up[k] += hk;
@@ -115,9 +115,9 @@ fn assert_solved<S>(r: &RayResult<S>, model: &Model, what: &str) {
         r.iterations
     );
     assert!(r.residual <= 1e-6, "{what}: residual {:e}", r.residual);
-    for (k, t) in model.tendons.iter().enumerate() {
+    for (k, t) in model.actuators.iter().enumerate() {
         assert!(
-            (t.min_tension..=t.max_tension).contains(&r.u[k]),
+            (t.lower()..=t.upper()).contains(&r.u[k]),
             "{what}: u {:?}",
             r.u
         );

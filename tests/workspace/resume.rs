@@ -72,8 +72,8 @@ fn check(sc: &Scenario, options: RunOptions, stop_after: usize, tol: f64) {
     ));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("boundary.csv");
-    write_csv(&csv, &first.points, model.n_tendons()).unwrap();
-    let back = read_points(&csv, model.n_tendons()).unwrap();
+    write_csv(&csv, &first.points, model.n_actuators()).unwrap();
+    let back = read_points(&csv, model.n_actuators()).unwrap();
     assert_eq!(back.len(), first.points.len());
     let resumed = run(sc, options, &back, usize::MAX);
     assert!(!resumed.summary.interrupted);
@@ -273,8 +273,8 @@ fn resuming_a_finished_run_with_copied_gap_points_keeps_every_row() {
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("boundary.csv");
     let (model, _) = sc.build_model().unwrap();
-    write_csv(&csv, &full.points, model.n_tendons()).unwrap();
-    let back = read_points(&csv, model.n_tendons()).unwrap();
+    write_csv(&csv, &full.points, model.n_actuators()).unwrap();
+    let back = read_points(&csv, model.n_actuators()).unwrap();
     let resumed = run(&sc, options, &back, usize::MAX);
     assert_eq!(resumed.points.len(), full.points.len());
     for (a, b) in resumed.points.iter().zip(&full.points) {

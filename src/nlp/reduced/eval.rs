@@ -167,7 +167,7 @@ impl<'m> ReducedEvaluator<'m> {
     pub fn new(model: &'m Model, newton: NewtonSettings) -> Result<Self> {
         newton.validate()?;
         let n = model.n_free;
-        let nu = model.n_tendons();
+        let nu = model.n_actuators();
         Ok(ReducedEvaluator {
             model,
             rtol: newton.rtol,
@@ -179,15 +179,11 @@ impl<'m> ReducedEvaluator<'m> {
             anchors: Arc::new(Vec::new()),
             history: Vec::new(),
             range: model
-                .tendons
+                .actuators
                 .iter()
                 .map(|t| {
-                    let r = t.max_tension - t.min_tension;
-                    if r > 0.0 {
-                        r
-                    } else {
-                        t.max_tension.abs().max(1.0)
-                    }
+                    let r = t.upper() - t.lower();
+                    if r > 0.0 { r } else { t.upper().abs().max(1.0) }
                 })
                 .collect(),
             u: vec![0.0; nu],
@@ -346,10 +342,10 @@ impl<'m> ReducedEvaluator<'m> {
     }
 
     fn check_u(&self, u: &[f64]) -> Result<()> {
-        if u.len() != self.model.n_tendons() {
+        if u.len() != self.model.n_actuators() {
             return Err(Error::InvalidArgument(format!(
                 "expected {} tensions, got {}",
-                self.model.n_tendons(),
+                self.model.n_actuators(),
                 u.len()
             )));
         }
@@ -636,7 +632,7 @@ impl<'m> ReducedEvaluator<'m> {
             if dk == 0.0 {
                 continue;
             }
-            model.tendon_hessian_vector_into(k, &self.q, &dir, &mut self.tmp, &mut self.hscratch);
+            model.actuator_hessian_vector_into(k, &self.q, &dir, &mut self.tmp, &mut self.hscratch);
             for (bi, ti) in b.iter_mut().zip(&self.tmp) {
                 *bi += 2.0 * dk * ti;
             }
@@ -666,7 +662,7 @@ impl<'m> ReducedEvaluator<'m> {
         let model = self.model;
         let mut q_next = self.q_trial.clone();
         for k in 0..nu {
-            model.tendon_gradient_into(k, &self.q_trial, &mut self.g, &mut self.scratch);
+            model.actuator_gradient_into(k, &self.q_trial, &mut self.g, &mut self.scratch);
             for (d, gi) in self.tmp.iter_mut().zip(&self.g) {
                 *d = -gi;
             }
@@ -816,9 +812,9 @@ impl<'m> ReducedEvaluator<'m> {
     pub fn sensitivities(&mut self) -> Result<&[Vec<f64>]> {
         if !self.sens {
             self.ensure_factored()?;
-            for k in 0..self.model.n_tendons() {
+            for k in 0..self.model.n_actuators() {
                 self.model
-                    .tendon_gradient_into(k, &self.q, &mut self.g, &mut self.scratch);
+                    .actuator_gradient_into(k, &self.q, &mut self.g, &mut self.scratch);
                 for (si, gi) in self.s[k].iter_mut().zip(&self.g) {
                     *si = -gi;
                 }
@@ -833,7 +829,7 @@ impl<'m> ReducedEvaluator<'m> {
     /// `J = dp_E/du` (3 × n_u, m/N) at the base point.
     pub fn effector_jacobian(&mut self) -> Result<DMatrix<f64>> {
         self.sensitivities()?;
-        let nu = self.model.n_tendons();
+        let nu = self.model.n_actuators();
         let mut j = DMatrix::zeros(3, nu);
         for &(i, d, w) in &self.selection {
             for k in 0..nu {
@@ -849,7 +845,7 @@ impl<'m> ReducedEvaluator<'m> {
         let j = self.effector_jacobian()?;
         // The adjoint needs the factor of K at the base (a rejected trial may have replaced it).
         self.ensure_factored()?;
-        let nu = self.model.n_tendons();
+        let nu = self.model.n_actuators();
         let w = self.effector() - v;
         // ∇φ = Jᵀ (p − v).
         let grad: Vec<f64> = (0..nu)
@@ -880,7 +876,7 @@ impl<'m> ReducedEvaluator<'m> {
         }
         for k in 0..nu {
             // B_k = ∇²L_k μ; adds S_aᵀ B_k at (a, k) and (k, a).
-            model.tendon_hessian_vector_into(
+            model.actuator_hessian_vector_into(
                 k,
                 &self.q,
                 &self.mu,

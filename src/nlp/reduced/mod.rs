@@ -116,7 +116,7 @@ pub struct ReducedRaySolver<'m> {
 impl<'m> ReducedRaySolver<'m> {
     /// Prepare a solver for `model`.
     pub fn new(model: &'m Model, settings: ReducedSettings) -> Result<Self> {
-        if model.n_tendons() == 0 {
+        if model.n_actuators() == 0 {
             return Err(Error::InvalidArgument(
                 "the reduced ray solver needs at least one tendon".into(),
             ));
@@ -133,24 +133,24 @@ impl<'m> ReducedRaySolver<'m> {
             )));
         }
         let ubar: Vec<f64> = model
-            .tendons
+            .actuators
             .iter()
             .map(|t| {
-                let m = t.max_tension.abs().max(t.min_tension.abs());
+                let m = t.upper().abs().max(t.lower().abs());
                 if m > 0.0 { m } else { 1.0 }
             })
             .collect();
         let lo = model
-            .tendons
+            .actuators
             .iter()
             .zip(&ubar)
-            .map(|(t, b)| t.min_tension / b)
+            .map(|(t, b)| t.lower() / b)
             .collect();
         let hi = model
-            .tendons
+            .actuators
             .iter()
             .zip(&ubar)
-            .map(|(t, b)| t.max_tension / b)
+            .map(|(t, b)| t.upper() / b)
             .collect();
         let size = model.size();
         let ipopt = match settings.method {
@@ -181,9 +181,9 @@ impl<'m> ReducedRaySolver<'m> {
     fn cold_u(&self) -> Vec<f64> {
         self.ev
             .model()
-            .tendons
+            .actuators
             .iter()
-            .map(|t| 0.5 * (t.min_tension + t.max_tension))
+            .map(|t| 0.5 * (t.lower() + t.upper()))
             .collect()
     }
 

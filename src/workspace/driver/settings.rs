@@ -54,9 +54,9 @@ pub fn resolve_settings(
         Some(c) => Vector3::from(c),
         None => {
             let u: Vec<f64> = model
-                .tendons
+                .actuators
                 .iter()
-                .map(|t| 0.5 * (t.min_tension + t.max_tension))
+                .map(|t| 0.5 * (t.lower() + t.upper()))
                 .collect();
             let mut s = StaticSolver::new(model, newton)?;
             let eq = s.solve(model, &u, Start::Rest)?;
@@ -110,7 +110,7 @@ pub fn resolve_settings(
         interior_tol: spec.interior_tol,
         max_residual: 1e-6,
         seed_nd: spec.seed_nd.unwrap_or_else(|| {
-            crate::workspace::seeds::default_seed_nd(model.n_tendons(), spec.n_z * spec.n_x)
+            crate::workspace::seeds::default_seed_nd(model.n_actuators(), spec.n_z * spec.n_x)
         }),
         neighbour_pass: spec.neighbour_pass,
         certificate_tol: 1e-6,
