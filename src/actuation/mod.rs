@@ -14,6 +14,7 @@
 //! block (a tendon's segment). [`Actuator::groups`] lists them once, for the stiffness pattern
 //! and scatter maps; the Hessian and its derivative are handed out group by group.
 
+pub mod cavity;
 pub mod tendon;
 
 use nalgebra::{Matrix3, Vector3};
