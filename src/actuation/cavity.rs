@@ -491,6 +491,125 @@ impl CavitySurface {
     }
 }
 
+/// A pressurized cavity as an actuator: `g = −V(q)` (m³), so a gauge pressure `u` (Pa) adds
+/// `−u V` to the total potential and pushes the wall outwards. The surface's faces point out of
+/// the cavity (into the surrounding solid), so that `V > 0` at rest.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cavity {
+    /// Name for reports.
+    pub name: String,
+    /// The cavity wall.
+    pub surface: CavitySurface,
+    /// Lower pressure bound (Pa).
+    pub min_pressure: f64,
+    /// Upper pressure bound (Pa), ≥ `min_pressure`.
+    pub max_pressure: f64,
+}
+
+impl Cavity {
+    /// A cavity on `faces` (3- or 6-node, node ids into `rest`), oriented so that its volume at
+    /// rest is positive (every face reversed when it is not). The wall must be closed and
+    /// consistently oriented, or its open rims must lie on fixed nodes (`fixed[node]`), so that
+    /// the missing lid adds a constant to V. The orientation of an open wall is taken with the
+    /// volume measured from the centroid of its rim. Errors name the cavity and, for an open
+    /// wall, its open edges.
+    pub fn new(
+        name: &str,
+        faces: Vec<Vec<usize>>,
+        (min_pressure, max_pressure): (f64, f64),
+        rest: &[Vector3<f64>],
+        fixed: &[bool],
+    ) -> Result<Cavity> {
+        let bad = |what: String| Err(Error::InvalidArgument(format!("cavity {name}: {what}")));
+        if faces.is_empty() {
+            return bad("no faces".into());
+        }
+        if !(min_pressure.is_finite() && max_pressure.is_finite() && min_pressure <= max_pressure) {
+            return bad(format!(
+                "pressure range [{min_pressure}, {max_pressure}] Pa must be finite with min <= max"
+            ));
+        }
+        let mut surface = match CavitySurface::new(faces) {
+            Ok(s) => s,
+            Err(e) => return bad(e.to_string()),
+        };
+        if let Some(&n) = surface
+            .nodes()
+            .iter()
+            .find(|&&n| n >= rest.len() || n >= fixed.len())
+        {
+            return bad(format!("node {n} is not a node of the mesh"));
+        }
+        let list = |edges: &[[usize; 2]]| {
+            let shown: Vec<String> = edges
+                .iter()
+                .take(8)
+                .map(|e| format!("{}-{}", e[0], e[1]))
+                .collect();
+            let more = edges.len().saturating_sub(8);
+            if more > 0 {
+                format!("{} and {more} more", shown.join(", "))
+            } else {
+                shown.join(", ")
+            }
+        };
+        let non_manifold = surface.non_manifold_edges();
+        if !non_manifold.is_empty() {
+            return bad(format!(
+                "its wall has edges shared by more than two faces (nodes {})",
+                list(&non_manifold)
+            ));
+        }
+        let mismatched = surface.mismatched_edges();
+        if !mismatched.is_empty() {
+            return bad(format!(
+                "its faces are not consistently oriented or do not match along edges (nodes {})",
+                list(&mismatched)
+            ));
+        }
+        let open = surface.open_edges();
+        let loose: Vec<[usize; 2]> = open
+            .iter()
+            .copied()
+            .filter(|e| !(fixed[e[0]] && fixed[e[1]]))
+            .collect();
+        if !loose.is_empty() {
+            return bad(format!(
+                "its wall is open, and the open edges (nodes {}) are not all on fixed nodes: close \
+                 the wall, or hold its rim",
+                list(&loose)
+            ));
+        }
+        // Measured from the rim's centroid (the origin for a closed wall, where V does not
+        // depend on it), so that an open wall's lid adds little.
+        let centre = if open.is_empty() {
+            Vector3::zeros()
+        } else {
+            let rim: Vec<usize> = open.iter().flatten().copied().collect();
+            rim.iter().map(|&n| rest[n]).sum::<Vector3<f64>>() / rim.len() as f64
+        };
+        let shifted: Vec<Vector3<f64>> = rest.iter().map(|p| p - centre).collect();
+        let v = surface.volume(&shifted);
+        if !(v.abs() > 0.0) {
+            return bad("its wall encloses no volume".into());
+        }
+        if v < 0.0 {
+            let flipped = surface
+                .faces()
+                .iter()
+                .map(|f| crate::mesh::faces::reversed(f))
+                .collect();
+            surface = CavitySurface::new(flipped)?;
+        }
+        Ok(Cavity {
+            name: name.to_string(),
+            surface,
+            min_pressure,
+            max_pressure,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     //! The tests print their numbers (`cargo test --release --lib actuation::cavity --

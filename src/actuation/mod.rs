@@ -4,19 +4,23 @@
 //!
 //! Kinds ([`Actuator`]):
 //! - a tendon (cable) routed through guide points embedded in the mesh ([`tendon`]):
-//!   `g = L(q)`, its length; `u` is its tension (N).
+//!   `g = L(q)`, its length; `u` is its tension (N);
+//! - a pressurized cavity ([`cavity`]): `g = −V(q)`, minus the volume its wall encloses; `u`
+//!   is its gauge pressure (Pa). The pressure is a follower load derived from this potential,
+//!   so its stiffness `−u ∇²V` is symmetric and enters the tangent exactly.
 //!
 //! Everything above this module — assembly, the static solver, both ray solvers, the forward
 //! method, symmetry detection, reports — uses actuators through [`Actuator`]'s methods only and
 //! never asks which kind one is, so a new kind is a new variant here.
 //!
 //! The derivatives come in *groups*: sets of nodes whose second derivative of `g` is one dense
-//! block (a tendon's segment). [`Actuator::groups`] lists them once, for the stiffness pattern
+//! block (a tendon's segment, a cavity's face). [`Actuator::groups`] lists them once, for the stiffness pattern
 //! and scatter maps; the Hessian and its derivative are handed out group by group.
 
 pub mod cavity;
 pub mod tendon;
 
+pub use cavity::{Cavity, CavitySurface};
 use nalgebra::{Matrix3, Vector3};
 pub use tendon::{Tendon, TendonPoint};
 
@@ -25,6 +29,8 @@ pub use tendon::{Tendon, TendonPoint};
 pub enum ActuatorKind {
     /// A tendon (cable): g = its length, u = its tension (N).
     Tendon,
+    /// A pressurized cavity: g = −(its volume), u = its gauge pressure (Pa).
+    Cavity,
 }
 
 impl ActuatorKind {
@@ -32,6 +38,7 @@ impl ActuatorKind {
     pub fn as_str(self) -> &'static str {
         match self {
             ActuatorKind::Tendon => "tendon",
+            ActuatorKind::Cavity => "cavity",
         }
     }
 
@@ -39,6 +46,7 @@ impl ActuatorKind {
     pub fn unit(self) -> &'static str {
         match self {
             ActuatorKind::Tendon => "N",
+            ActuatorKind::Cavity => "Pa",
         }
     }
 
@@ -46,6 +54,7 @@ impl ActuatorKind {
     pub fn input(self) -> &'static str {
         match self {
             ActuatorKind::Tendon => "tension",
+            ActuatorKind::Cavity => "pressure",
         }
     }
 }
@@ -55,6 +64,14 @@ impl ActuatorKind {
 pub enum Actuator {
     /// A tendon.
     Tendon(Tendon),
+    /// A pressurized cavity.
+    Cavity(Cavity),
+}
+
+impl From<Cavity> for Actuator {
+    fn from(c: Cavity) -> Actuator {
+        Actuator::Cavity(c)
+    }
 }
 
 impl From<Tendon> for Actuator {
@@ -68,6 +85,7 @@ impl Actuator {
     pub fn kind(&self) -> ActuatorKind {
         match self {
             Actuator::Tendon(_) => ActuatorKind::Tendon,
+            Actuator::Cavity(_) => ActuatorKind::Cavity,
         }
     }
 
@@ -75,6 +93,7 @@ impl Actuator {
     pub fn name(&self) -> &str {
         match self {
             Actuator::Tendon(t) => &t.name,
+            Actuator::Cavity(c) => &c.name,
         }
     }
 
@@ -82,6 +101,7 @@ impl Actuator {
     pub fn lower(&self) -> f64 {
         match self {
             Actuator::Tendon(t) => t.min_tension,
+            Actuator::Cavity(c) => c.min_pressure,
         }
     }
 
@@ -89,6 +109,7 @@ impl Actuator {
     pub fn upper(&self) -> f64 {
         match self {
             Actuator::Tendon(t) => t.max_tension,
+            Actuator::Cavity(c) => c.max_pressure,
         }
     }
 
@@ -96,21 +117,32 @@ impl Actuator {
     pub fn as_tendon(&self) -> Option<&Tendon> {
         match self {
             Actuator::Tendon(t) => Some(t),
+            Actuator::Cavity(_) => None,
         }
     }
 
-    /// `g(x)` at node positions `x` (a tendon's length, m).
+    /// The cavity, if this is one.
+    pub fn as_cavity(&self) -> Option<&Cavity> {
+        match self {
+            Actuator::Cavity(c) => Some(c),
+            Actuator::Tendon(_) => None,
+        }
+    }
+
+    /// `g(x)` at node positions `x` (a tendon's length in m, minus a cavity's volume in m³).
     pub fn value(&self, x: &[Vector3<f64>]) -> f64 {
         match self {
             Actuator::Tendon(t) => t.length(x),
+            Actuator::Cavity(c) => -c.surface.volume(x),
         }
     }
 
     /// Calls `f(node, ∂g/∂x_node)` for every node contribution (a node may appear several
     /// times; the caller sums).
-    pub fn for_each_gradient(&self, x: &[Vector3<f64>], f: impl FnMut(usize, Vector3<f64>)) {
+    pub fn for_each_gradient(&self, x: &[Vector3<f64>], mut f: impl FnMut(usize, Vector3<f64>)) {
         match self {
             Actuator::Tendon(t) => t.for_each_gradient(x, f),
+            Actuator::Cavity(c) => c.surface.for_each_gradient(x, |n, g| f(n, -g)),
         }
     }
 
@@ -118,6 +150,17 @@ impl Actuator {
     pub fn groups(&self) -> Vec<Vec<usize>> {
         match self {
             Actuator::Tendon(t) => t.coupled_node_sets(),
+            Actuator::Cavity(c) => c
+                .surface
+                .faces()
+                .iter()
+                .map(|f| {
+                    let mut v = f.clone();
+                    v.sort_unstable();
+                    v.dedup();
+                    v
+                })
+                .collect(),
         }
     }
 
@@ -127,10 +170,13 @@ impl Actuator {
         &self,
         group: usize,
         x: &[Vector3<f64>],
-        f: impl FnMut(usize, usize, Matrix3<f64>),
+        mut f: impl FnMut(usize, usize, Matrix3<f64>),
     ) {
         match self {
             Actuator::Tendon(t) => t.for_each_segment_hessian(group, x, f),
+            Actuator::Cavity(c) => c
+                .surface
+                .for_each_face_hessian(group, x, |a, b, h| f(a, b, -h)),
         }
     }
 
@@ -140,10 +186,11 @@ impl Actuator {
         &self,
         x: &[Vector3<f64>],
         dir: &[Vector3<f64>],
-        f: impl FnMut(usize, Vector3<f64>),
+        mut f: impl FnMut(usize, Vector3<f64>),
     ) {
         match self {
             Actuator::Tendon(t) => t.for_each_hessian_vector(x, dir, f),
+            Actuator::Cavity(c) => c.surface.for_each_hessian_vector(x, dir, |n, v| f(n, -v)),
         }
     }
 
@@ -155,10 +202,14 @@ impl Actuator {
         group: usize,
         x: &[Vector3<f64>],
         dir: &[Vector3<f64>],
-        f: impl FnMut(usize, usize, Matrix3<f64>),
+        mut f: impl FnMut(usize, usize, Matrix3<f64>),
     ) {
         match self {
             Actuator::Tendon(t) => t.for_each_segment_hessian_derivative(group, x, dir, f),
+            Actuator::Cavity(c) => {
+                c.surface
+                    .for_each_face_hessian_derivative(group, x, dir, |a, b, h| f(a, b, -h))
+            }
         }
     }
 
@@ -166,12 +217,14 @@ impl Actuator {
     pub fn nodes(&self) -> Vec<usize> {
         match self {
             Actuator::Tendon(t) => t.nodes(),
+            Actuator::Cavity(c) => c.surface.nodes(),
         }
     }
 
     /// Whether `other` is this actuator's image under the point map `map` (a mirror): same
     /// kind and bounds, and its geometry at rest (node positions `x`) is the image of this
-    /// one's within `tol` (m). For a tendon: its polyline, point by point.
+    /// one's within `tol` (m). For a tendon: its polyline, point by point; for a cavity: the
+    /// centroids of its faces, as a set.
     pub fn is_image(
         &self,
         other: &Actuator,
@@ -193,6 +246,21 @@ impl Actuator {
                         .zip(&b.points)
                         .all(|(p, o)| (map(&p.position(x)) - o.position(x)).norm() <= tol)
             }
+            (Actuator::Cavity(a), Actuator::Cavity(b)) => {
+                let centroids = |c: &Cavity| -> Vec<Vector3<f64>> {
+                    c.surface
+                        .faces()
+                        .iter()
+                        .map(|f| f.iter().map(|&n| x[n]).sum::<Vector3<f64>>() / f.len() as f64)
+                        .collect()
+                };
+                let (mine, theirs) = (centroids(a), centroids(b));
+                mine.len() == theirs.len()
+                    && mine
+                        .iter()
+                        .all(|p| theirs.iter().any(|o| (map(p) - o).norm() <= tol))
+            }
+            _ => false,
         }
     }
 }

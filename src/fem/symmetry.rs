@@ -298,7 +298,9 @@ mod tests {
         m.f_ext[i] += 1.0;
         assert!(symmetries(&m).is_empty());
         let mut m = model("scenarios/trunk-small.toml");
-        let crate::actuation::Actuator::Tendon(t) = &mut m.actuators[1];
+        let crate::actuation::Actuator::Tendon(t) = &mut m.actuators[1] else {
+            panic!("trunk-small's actuators are tendons")
+        };
         t.max_tension *= 2.0;
         assert!(symmetries(&m).is_empty());
     }

@@ -12,6 +12,7 @@
 //! into eight (uniform refinement, for mesh-convergence studies).
 
 pub mod contact;
+pub mod faces;
 pub mod generate;
 pub mod gmsh;
 pub mod locate;

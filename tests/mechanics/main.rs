@@ -12,6 +12,7 @@
 mod common;
 
 mod cantilever_beam_theory;
+mod cavity_model;
 mod coarse_start;
 mod corrector;
 mod full_circle;
