@@ -6,7 +6,7 @@ use super::{
     GuidePatch, Key, MAX_GENERATED_TETS, MAX_REFINE, OutsideGuides, RouteSpec, Scenario,
     SelfContactMode, patch_offsets,
 };
-use crate::actuation::{Actuator, Tendon, TendonPoint};
+use crate::actuation::{Actuator, Cavity, Tendon, TendonPoint};
 use crate::error::{Error, Result};
 use crate::fem::material::Material;
 use crate::fem::model::{ModelParts, PointLoad};
@@ -263,7 +263,7 @@ impl Scenario {
             &[Name("effector"), Name("point")],
             "effector",
         )?;
-        let mut tendons = Vec::new();
+        let mut actuators = Vec::new();
         for (i, t) in self.spec.tendon.iter().enumerate() {
             let pts: Vec<[f64; 3]> = match (&t.points, &t.route) {
                 (Some(p), _) => p.clone(),
@@ -345,12 +345,55 @@ impl Scenario {
                     ),
                 ));
             }
-            tendons.push(Actuator::from(Tendon {
+            actuators.push(Actuator::from(Tendon {
                 name: t.name.clone().unwrap_or_else(|| format!("t{}", i + 1)),
                 points,
                 min_tension: t.min_tension,
                 max_tension: t.max_tension,
             }));
+        }
+        // Cavities after the tendons, each the closed inner wall around its point.
+        for (i, c) in self.spec.cavity.iter().enumerate() {
+            let name = c.name.clone().unwrap_or_else(|| format!("c{}", i + 1));
+            let at = [Name("cavity"), Index(i), Name("inside")];
+            let p = Vector3::from(c.inside);
+            if locator.locate(&mesh, &p).is_ok() {
+                return Err(self.error_at(
+                    &at,
+                    format!(
+                        "cavity {name}: the point ({:.6}, {:.6}, {:.6}) m lies in the solid, not \
+                         in a cavity: give a point inside the hollow",
+                        p.x, p.y, p.z
+                    ),
+                ));
+            }
+            let components = crate::mesh::faces::boundary_component_count(&mesh);
+            let wall = match crate::mesh::faces::enclosing_component(&mesh, &p) {
+                Some(w) => w,
+                None => {
+                    return Err(self.error_at(
+                        &at,
+                        format!(
+                            "cavity {name}: no closed wall of the mesh encloses the point ({:.6}, \
+                             {:.6}, {:.6}) m (the mesh's boundary has {components} closed \
+                             part{}): the point lies outside the body",
+                            p.x,
+                            p.y,
+                            p.z,
+                            if components == 1 { "" } else { "s" }
+                        ),
+                    ));
+                }
+            };
+            let cavity = Cavity::new(
+                &name,
+                wall,
+                (c.min_pressure, c.max_pressure),
+                &mesh.nodes,
+                &fixed,
+            )
+            .map_err(|e| self.error_at(&[Name("cavity"), Index(i)], e.to_string()))?;
+            actuators.push(Actuator::from(cavity));
         }
         let parts = ModelParts {
             mesh,
@@ -358,7 +401,7 @@ impl Scenario {
             fixed,
             gravity: Vector3::from(self.spec.loads.gravity),
             point_loads,
-            actuators: tendons,
+            actuators,
             effector,
         };
         let mut model = Model::try_new(parts)?;

@@ -183,6 +183,22 @@ pub fn patch_offsets(a: f64, e1: Vector3<f64>, e2: Vector3<f64>) -> Vec<(Vector3
     out
 }
 
+/// `[[cavity]]`: a pressurized cavity of the mesh.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CavitySpec {
+    /// Name for reports. Default `c1`, `c2`, … in file order.
+    pub name: Option<String>,
+    /// A point inside the cavity (m): its wall is the closed inner boundary component of the
+    /// volume mesh that encloses this point.
+    pub inside: [f64; 3],
+    /// Lower gauge pressure bound (Pa). Default 0.
+    #[serde(default)]
+    pub min_pressure: f64,
+    /// Upper gauge pressure bound (Pa), ≥ `min_pressure`. Required.
+    pub max_pressure: f64,
+}
+
 /// `[[tendon]]`.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -370,6 +386,9 @@ pub struct ScenarioFile {
     /// `[[tendon]]`.
     #[serde(default)]
     pub tendon: Vec<TendonSpec>,
+    /// `[[cavity]]`: actuators after the tendons, in file order.
+    #[serde(default)]
+    pub cavity: Vec<CavitySpec>,
     /// `[solver]`.
     #[serde(default)]
     pub solver: SolverSpec,

@@ -49,7 +49,35 @@ impl Scenario {
         self.validate_effector()?;
         self.validate_solver()?;
         self.validate_rays()?;
-        self.validate_tendons()
+        self.validate_tendons()?;
+        self.validate_cavities()
+    }
+
+    /// `[[cavity]]`: a finite point and finite pressure bounds with min <= max.
+    fn validate_cavities(&self) -> Result<()> {
+        use Key::*;
+        for (i, c) in self.spec.cavity.iter().enumerate() {
+            let at = |k: &'static str| [Name("cavity"), Index(i), Name(k)];
+            if c.inside.iter().any(|v| !v.is_finite()) {
+                return Err(self.error_at(&at("inside"), "must be three finite coordinates (m)"));
+            }
+            if !c.min_pressure.is_finite() {
+                return Err(self.error_at(
+                    &at("min_pressure"),
+                    format!("must be a finite pressure (Pa), got {}", c.min_pressure),
+                ));
+            }
+            if !(c.max_pressure.is_finite() && c.max_pressure >= c.min_pressure) {
+                return Err(self.error_at(
+                    &at("max_pressure"),
+                    format!(
+                        "must be finite and >= min_pressure ({} Pa), got {}",
+                        c.min_pressure, c.max_pressure
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// `[material]`: the material law accepts the constants.

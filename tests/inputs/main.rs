@@ -12,6 +12,7 @@
 mod common;
 
 mod bad_input;
+mod cavity_scenario;
 mod cli_version;
 mod doc_links;
 mod docs_reference;
