@@ -509,16 +509,19 @@ pub struct Cavity {
 impl Cavity {
     /// A cavity on `faces` (3- or 6-node, node ids into `rest`), oriented so that its volume at
     /// rest is positive (every face reversed when it is not). The wall must be closed and
-    /// consistently oriented, or its open rims must lie on fixed nodes (`fixed[node]`), so that
-    /// the missing lid adds a constant to V. The orientation of an open wall is taken with the
-    /// volume measured from the centroid of its rim. Errors name the cavity and, for an open
-    /// wall, its open edges.
+    /// consistently oriented, or each of its open edges must lie on fully fixed nodes
+    /// (`fixed[node] == [true; 3]`) or in a plane through the origin across which its nodes are
+    /// held (`x_i = 0` at rest and component `i` fixed: a symmetry support), so that the
+    /// missing lid adds a constant to V (nothing, for a lid in a plane through the origin). The
+    /// orientation of an open wall is taken with the volume measured from the centroid of its
+    /// rim, or from the origin when every rim is held in such planes. Errors name the cavity
+    /// and, for an open wall, its open edges.
     pub fn new(
         name: &str,
         faces: Vec<Vec<usize>>,
         (min_pressure, max_pressure): (f64, f64),
         rest: &[Vector3<f64>],
-        fixed: &[bool],
+        fixed: &[[bool; 3]],
     ) -> Result<Cavity> {
         let bad = |what: String| Err(Error::InvalidArgument(format!("cavity {name}: {what}")));
         if faces.is_empty() {
@@ -568,21 +571,29 @@ impl Cavity {
             ));
         }
         let open = surface.open_edges();
+        let size = rest.iter().fold(0.0f64, |m, p| m.max(p.amax()));
+        let clamped = |n: usize| fixed[n] == [true; 3];
+        let in_held_plane = |e: &[usize; 2]| {
+            (0..3).any(|i| {
+                e.iter()
+                    .all(|&n| fixed[n][i] && rest[n][i].abs() <= 1e-9 * size.max(f64::MIN_POSITIVE))
+            })
+        };
         let loose: Vec<[usize; 2]> = open
             .iter()
             .copied()
-            .filter(|e| !(fixed[e[0]] && fixed[e[1]]))
+            .filter(|e| !((clamped(e[0]) && clamped(e[1])) || in_held_plane(e)))
             .collect();
         if !loose.is_empty() {
             return bad(format!(
-                "its wall is open, and the open edges (nodes {}) are not all on fixed nodes: close \
-                 the wall, or hold its rim",
+                "its wall is open, and the open edges (nodes {}) are neither on fixed nodes nor \
+                 held in a plane through the origin: close the wall, or hold its rim",
                 list(&loose)
             ));
         }
         // Measured from the rim's centroid (the origin for a closed wall, where V does not
         // depend on it), so that an open wall's lid adds little.
-        let centre = if open.is_empty() {
+        let centre = if open.is_empty() || open.iter().all(in_held_plane) {
             Vector3::zeros()
         } else {
             let rim: Vec<usize> = open.iter().flatten().copied().collect();

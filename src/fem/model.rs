@@ -38,8 +38,9 @@ pub struct ModelParts {
     pub mesh: TetMesh,
     /// The material.
     pub material: Material,
-    /// Per node: true if all three components are fixed.
-    pub fixed: Vec<bool>,
+    /// Per node and component (x, y, z): true where that displacement component is held at
+    /// zero (a clamp holds all three, a roller or symmetry support one).
+    pub fixed: Vec<[bool; 3]>,
     /// Gravitational acceleration (m/s²).
     pub gravity: Vector3<f64>,
     /// Point loads.
@@ -112,7 +113,8 @@ pub struct ModelScratch {
 impl FeModel {
     /// Build the model: dof map, loads, pattern and scatter maps.
     ///
-    /// Errors when no node is fixed (the problem would have rigid-body modes) or every node is.
+    /// Errors when no component is held (the problem would have rigid-body modes) or every one
+    /// is.
     pub fn try_new(parts: ModelParts) -> Result<FeModel> {
         let mesh = parts.mesh;
         let nn = mesh.n_nodes();
@@ -122,14 +124,14 @@ impl FeModel {
                 parts.fixed.len()
             )));
         }
-        let n_fixed = parts.fixed.iter().filter(|&&f| f).count();
+        let n_fixed = parts.fixed.iter().flatten().filter(|&&f| f).count();
         if n_fixed == 0 {
             return Err(Error::InvalidArgument(
                 "no node is fixed: enlarge [fixed] box so it contains the robot's base nodes"
                     .into(),
             ));
         }
-        if n_fixed == nn {
+        if n_fixed == 3 * nn {
             return Err(Error::InvalidArgument(
                 "every node is fixed: shrink [fixed] box to the robot's base only".into(),
             ));
@@ -137,8 +139,8 @@ impl FeModel {
         let mut dof_map = vec![NONE; 3 * nn];
         let mut n_free = 0usize;
         for node in 0..nn {
-            if !parts.fixed[node] {
-                for i in 0..3 {
+            for i in 0..3 {
+                if !parts.fixed[node][i] {
                     dof_map[3 * node + i] = n_free as u32;
                     n_free += 1;
                 }

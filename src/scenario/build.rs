@@ -214,12 +214,12 @@ impl Scenario {
                 ],
             },
         };
-        let fixed: Vec<bool> = mesh
+        let fixed: Vec<[bool; 3]> = mesh
             .nodes
             .iter()
-            .map(|p| (0..3).all(|i| p[i] >= bbox[0][i] - tol && p[i] <= bbox[1][i] + tol))
+            .map(|p| [(0..3).all(|i| p[i] >= bbox[0][i] - tol && p[i] <= bbox[1][i] + tol); 3])
             .collect();
-        let n_fixed = fixed.iter().filter(|&&f| f).count();
+        let n_fixed = fixed.iter().filter(|f| f[0]).count();
         if n_fixed == 0 {
             return Err(self.error_at(&[Name("fixed"), Name("box")], format!(
                 "no mesh node lies in the box; the mesh spans [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m",

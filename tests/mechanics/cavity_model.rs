@@ -53,7 +53,7 @@ fn hollow_cube(order: Order) -> TetMesh {
 
 fn model(order: Order) -> Model {
     let mesh = hollow_cube(order);
-    let fixed: Vec<bool> = mesh.nodes.iter().map(|p| p.x.abs() < 1e-12).collect();
+    let fixed: Vec<[bool; 3]> = mesh.nodes.iter().map(|p| [p.x.abs() < 1e-12; 3]).collect();
     let wall = enclosing_component(&mesh, &Vector3::new(0.015, 0.015, 0.015)).unwrap();
     assert_eq!(wall.len(), 12);
     let cavity = Cavity::new("c1", wall, (0.0, 1.0e4), &mesh.nodes, &fixed).unwrap();
@@ -251,7 +251,7 @@ fn pressure_at_rest_does_the_work_of_euler_s_identity() {
 #[test]
 fn cavity_walls_are_oriented_and_open_ones_refused() {
     let mesh = hollow_cube(Order::Quadratic);
-    let fixed: Vec<bool> = mesh.nodes.iter().map(|p| p.x.abs() < 1e-12).collect();
+    let fixed: Vec<[bool; 3]> = mesh.nodes.iter().map(|p| [p.x.abs() < 1e-12; 3]).collect();
     let wall = enclosing_component(&mesh, &Vector3::new(0.015, 0.015, 0.015)).unwrap();
     // Given inward, the wall is turned outward: V > 0 either way.
     let inward: Vec<Vec<usize>> = wall

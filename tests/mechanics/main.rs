@@ -24,3 +24,4 @@ mod model_derivatives;
 mod patch_test;
 mod spread_guides;
 mod tendon_arc;
+mod thick_sphere;

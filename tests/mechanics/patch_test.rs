@@ -84,13 +84,13 @@ fn irregular_mesh(order: Order) -> TetMesh {
 
 fn build(mesh: TetMesh, model: MaterialModel) -> Model {
     let n = mesh.n_nodes();
-    let mut fixed = vec![false; n];
+    let mut fixed = vec![[false; 3]; n];
     let origin = mesh
         .nodes
         .iter()
         .position(|p| p.norm() == 0.0)
         .expect("corner node at the origin");
-    fixed[origin] = true;
+    fixed[origin] = [true; 3];
     let effector = PointLocator::new(&mesh)
         .locate(&mesh, &Vector3::new(0.5, 0.4, 0.4))
         .unwrap();
