@@ -201,32 +201,61 @@ impl Scenario {
         let (lo, hi) = mesh.bounding_box();
         let size = (hi - lo).norm();
         let tol = 1e-9 * size;
+        // The clamp: `[fixed]`, else a generator's base face; none for a mesh file held by
+        // `[[support]]` alone.
         let bbox = match &self.spec.fixed {
-            Some(f) => f.bbox,
+            Some(f) => Some(f.bbox),
             None => match self.spec.mesh.generator.as_deref() {
-                Some("beam") => [
+                Some("beam") => Some([
                     [lo.x - tol, lo.y - tol, lo.z - tol],
                     [lo.x + tol, hi.y + tol, hi.z + tol],
-                ],
-                _ => [
+                ]),
+                Some(_) => Some([
                     [lo.x - tol, lo.y - tol, lo.z - tol],
                     [hi.x + tol, hi.y + tol, lo.z + tol],
-                ],
+                ]),
+                None => None,
             },
         };
-        let fixed: Vec<[bool; 3]> = mesh
+        let in_box = |p: &Vector3<f64>, b: &[[f64; 3]; 2]| {
+            (0..3).all(|i| p[i] >= b[0][i] - tol && p[i] <= b[1][i] + tol)
+        };
+        let mut fixed: Vec<[bool; 3]> = mesh
             .nodes
             .iter()
-            .map(|p| [(0..3).all(|i| p[i] >= bbox[0][i] - tol && p[i] <= bbox[1][i] + tol); 3])
+            .map(|p| [bbox.as_ref().is_some_and(|b| in_box(p, b)); 3])
             .collect();
         let n_fixed = fixed.iter().filter(|f| f[0]).count();
-        if n_fixed == 0 {
+        for (i, sup) in self.spec.support.iter().enumerate() {
+            let mut held = 0;
+            for (node, p) in mesh.nodes.iter().enumerate() {
+                let on = match (&sup.bbox, &sup.plane) {
+                    (Some(b), _) => in_box(p, b),
+                    (None, Some(pl)) => (p[pl.axis.index()] - pl.at).abs() <= tol,
+                    (None, None) => false,
+                };
+                if on {
+                    held += 1;
+                    for c in &sup.components {
+                        fixed[node][c.index()] = true;
+                    }
+                }
+            }
+            if held == 0 {
+                let key = if sup.bbox.is_some() { "box" } else { "plane" };
+                return Err(self.error_at(&[Name("support"), Index(i), Name(key)], format!(
+                    "no mesh node lies there; the mesh spans [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m",
+                    lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+                )));
+            }
+        }
+        if n_fixed == 0 && bbox.is_some() {
             return Err(self.error_at(&[Name("fixed"), Name("box")], format!(
                 "no mesh node lies in the box; the mesh spans [{:.6}, {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m",
                 lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
             )));
         }
-        if n_fixed == mesh.n_nodes() {
+        if n_fixed == mesh.n_nodes() || fixed.iter().all(|f| *f == [true; 3]) {
             return Err(self.error_at(
                 &[Name("fixed"), Name("box")],
                 "every node lies in the box: nothing could move; shrink it to the base",

@@ -97,6 +97,53 @@ pub struct FixedSpec {
     pub bbox: [[f64; 3]; 2],
 }
 
+/// A coordinate axis (`"x"`, `"y"`, `"z"`).
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    /// x.
+    X,
+    /// y.
+    Y,
+    /// z.
+    Z,
+}
+
+impl Axis {
+    /// 0, 1 or 2.
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
+}
+
+/// `[[support]] plane`: the plane `axis = at`.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    /// The plane's normal axis.
+    pub axis: Axis,
+    /// Its position on that axis (m).
+    pub at: f64,
+}
+
+/// `[[support]]`: hold chosen displacement components of the nodes in a box or on a plane
+/// (roller and symmetry supports, as SOFA's `PartialFixedConstraint`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SupportSpec {
+    /// `[[xmin, ymin, zmin], [xmax, ymax, zmax]]` (m); give this or `plane`.
+    #[serde(rename = "box")]
+    pub bbox: Option<[[f64; 3]; 2]>,
+    /// The nodes on a plane (within 1e-9 of the mesh size); give this or `box`.
+    pub plane: Option<PlaneSpec>,
+    /// The components held at zero displacement.
+    pub components: Vec<Axis>,
+}
+
 /// `[effector]`.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -380,6 +427,9 @@ pub struct ScenarioFile {
     pub loads: LoadsSpec,
     /// `[fixed]`; default for generators: the z = 0 face (trunk) or the x = 0 face (beam).
     pub fixed: Option<FixedSpec>,
+    /// `[[support]]`: partial supports, beside `[fixed]`.
+    #[serde(default)]
+    pub support: Vec<SupportSpec>,
     /// `[effector]`.
     #[serde(default)]
     pub effector: EffectorSpec,

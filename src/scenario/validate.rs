@@ -235,7 +235,45 @@ impl Scenario {
         use Key::*;
         let s = &self.spec;
         let mesh = &s.mesh;
-        if s.fixed.is_none() && mesh.file.is_some() {
+        for (i, sup) in s.support.iter().enumerate() {
+            let at = |k: &'static str| [Name("support"), Index(i), Name(k)];
+            match (&sup.bbox, &sup.plane) {
+                (Some(_), Some(_)) => {
+                    return Err(
+                        self.error_at(&at("plane"), "give either `box` or `plane`, not both")
+                    );
+                }
+                (None, None) => {
+                    return Err(self.error_at(
+                        &[Name("support"), Index(i)],
+                        "give `box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]` or `plane = { axis = \"x\", at = 0.0 }`",
+                    ));
+                }
+                (Some([lo, hi]), None) => {
+                    if lo.iter().chain(hi).any(|v| !v.is_finite()) || (0..3).any(|k| lo[k] > hi[k])
+                    {
+                        return Err(self.error_at(
+                            &at("box"),
+                            "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]] with finite min <= max",
+                        ));
+                    }
+                }
+                (None, Some(p)) => {
+                    if !p.at.is_finite() {
+                        return Err(
+                            self.error_at(&at("plane"), "`at` must be a finite position (m)")
+                        );
+                    }
+                }
+            }
+            if sup.components.is_empty() {
+                return Err(self.error_at(
+                    &at("components"),
+                    "name at least one of \"x\", \"y\", \"z\"",
+                ));
+            }
+        }
+        if s.fixed.is_none() && mesh.file.is_some() && s.support.is_empty() {
             // Reported at `mesh.file`, the reason the table is required.
             let mut e = self.error_at(&[Name("mesh"), Name("file")], "missing table [fixed]: a mesh file has no default support; give `box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]` around the nodes to fix");
             if let Error::Scenario { field, .. } = &mut e {

@@ -54,6 +54,14 @@ fn write_hollow_cube(path: &Path) {
 }
 
 fn scenario(d: &Path, inside: [f64; 3]) -> PathBuf {
+    scenario_with(
+        d,
+        inside,
+        "[fixed]\nbox = [[-1e-6, -1, -1], [1e-6, 1, 1]]\n",
+    )
+}
+
+fn scenario_with(d: &Path, inside: [f64; 3], supports: &str) -> PathBuf {
     write_hollow_cube(&d.join("hollow.vtk"));
     let text = format!(
         r#"
@@ -67,8 +75,7 @@ young = 1e5
 poisson = 0.3
 density = 0
 
-[fixed]
-box = [[-1e-6, -1, -1], [1e-6, 1, 1]]
+{supports}
 
 [effector]
 point = [0.025, 0.015, 0.015]
@@ -161,5 +168,71 @@ fn points_outside_a_hollow_are_refused_naming_the_key() {
             .unwrap_err()
             .to_string();
         assert!(e.contains("cavity[0].inside") && e.contains(want), "{e}");
+    }
+}
+
+/// Rollers on the three planes through the corner hold the cube without a clamp: each plane's
+/// nodes keep their normal component, and nothing else.
+#[test]
+fn rollers_hold_chosen_components_on_planes() {
+    let d = dir("rollers");
+    let rollers = "[[support]]\nplane = { axis = \"x\", at = 0.0 }\ncomponents = [\"x\"]\n\n\
+                   [[support]]\nplane = { axis = \"y\", at = 0.0 }\ncomponents = [\"y\"]\n\n\
+                   [[support]]\nplane = { axis = \"z\", at = 0.0 }\ncomponents = [\"z\"]\n";
+    let sc = Scenario::load(&scenario_with(&d, [0.015, 0.015, 0.015], rollers)).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    let on = |i: usize| {
+        model
+            .mesh
+            .nodes
+            .iter()
+            .filter(|p| p[i].abs() < 1e-12)
+            .count()
+    };
+    assert_eq!(
+        model.n_free,
+        3 * model.mesh.n_nodes() - on(0) - on(1) - on(2)
+    );
+    for (n, p) in model.mesh.nodes.iter().enumerate() {
+        for i in 0..3 {
+            let held = model.dof_map[3 * n + i] == softreach::fem::assembly::NONE;
+            assert_eq!(held, p[i].abs() < 1e-12, "node {n} component {i}");
+        }
+    }
+    // Pressurized, the cube swells away from the three planes.
+    let mut solver = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
+    let eq = solver.solve(&model, &[5e3], Start::Rest).unwrap();
+    assert!(eq.converged);
+    let tip = model.effector_position(&eq.q) - model.effector_rest();
+    assert!(tip.x > 0.0 && tip.y > 0.0 && tip.z > 0.0, "{tip:?}");
+    // Bad tables are refused naming the key.
+    for (bad, key, want) in [
+        (
+            "[[support]]\nplane = { axis = \"x\", at = 0.5 }\ncomponents = [\"x\"]\n",
+            "support[0].plane",
+            "no mesh node",
+        ),
+        (
+            "[[support]]\nplane = { axis = \"x\", at = 0.0 }\nbox = [[0, 0, 0], [1, 1, 1]]\ncomponents = [\"x\"]\n",
+            "support[0].plane",
+            "not both",
+        ),
+        (
+            "[[support]]\nplane = { axis = \"x\", at = 0.0 }\ncomponents = []\n",
+            "support[0].components",
+            "at least one",
+        ),
+        (
+            "[[support]]\nplane = { axis = \"x\", at = 0.0 }\ncomponents = [\"w\"]\n",
+            "support",
+            "unknown variant",
+        ),
+    ] {
+        let d = dir("bad-support");
+        let e = Scenario::load(&scenario_with(&d, [0.015, 0.015, 0.015], bad))
+            .and_then(|sc| sc.build_model().map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key) && e.contains(want), "{e}");
     }
 }
