@@ -51,11 +51,11 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Solve the static equilibrium at given tendon tensions.
+    /// Solve the static equilibrium at given actuator inputs.
     Solve {
         /// Scenario file (TOML).
         scenario: PathBuf,
-        /// Tensions in N, comma separated, one per tendon (default: all zero).
+        /// Inputs, comma separated, one per actuator: tensions (N), then pressures (Pa) (default: all zero).
         #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
         u: Option<Vec<f64>>,
         /// Print a JSON object instead of text.

@@ -45,6 +45,7 @@ if TYPE_CHECKING:  # numpy is imported on first use, not at import time
     import numpy.typing as npt
 
 __all__ = [
+    "Actuator",
     "Boundary",
     "Comparison",
     "EquilibriumError",
@@ -102,6 +103,18 @@ class Tendon(NamedTuple):
     name: str
     min_tension: float
     max_tension: float
+
+
+class Actuator(NamedTuple):
+    """An actuator of the scenario, in the order of ``u``: its kind (``"tendon"`` or
+    ``"cavity"``), name, input bounds and their unit (``"N"`` for a tendon's tension, ``"Pa"``
+    for a cavity's pressure)."""
+
+    kind: str
+    name: str
+    min: float
+    max: float
+    unit: str
 
 
 class Mesh:
@@ -458,8 +471,18 @@ class Scenario:
 
     @property
     def n_tendons(self) -> int:
-        """Number of tendons (the length of ``u``)."""
+        """Number of tendons (the first entries of ``u``)."""
         return len(self._native.tendons)
+
+    @property
+    def actuators(self) -> List[Actuator]:
+        """Every actuator, in the order of ``u``: the tendons, then the cavities."""
+        return [Actuator(*a) for a in self._native.actuators]
+
+    @property
+    def n_actuators(self) -> int:
+        """Number of actuators (the length of ``u``)."""
+        return len(self._native.actuators)
 
     def mesh(self) -> Mesh:
         """Mesh facts: nodes, tets, free DOFs, support, element quality, volume."""
@@ -472,7 +495,7 @@ class Scenario:
         Raises ``ValueError`` for a wrong ``u`` and :class:`EquilibriumError` when no
         equilibrium is found."""
         if u is None:
-            u = [0.0] * self.n_tendons
+            u = [0.0] * self.n_actuators
         return Solution(self._native.solve([float(x) for x in u]))
 
     def boundary(

@@ -106,7 +106,26 @@ impl NativeScenario {
         self.model
             .actuators
             .iter()
-            .map(|t| (t.name().to_string(), t.lower(), t.upper()))
+            .filter_map(|a| a.as_tendon())
+            .map(|t| (t.name.clone(), t.min_tension, t.max_tension))
+            .collect()
+    }
+
+    /// Every actuator in the order of u as (kind, name, min, max, unit).
+    #[getter]
+    fn actuators(&self) -> Vec<(String, String, f64, f64, String)> {
+        self.model
+            .actuators
+            .iter()
+            .map(|a| {
+                (
+                    a.kind().as_str().to_string(),
+                    a.name().to_string(),
+                    a.lower(),
+                    a.upper(),
+                    a.kind().unit().to_string(),
+                )
+            })
             .collect()
     }
 

@@ -246,3 +246,53 @@ def test_forward_marks_excluded_self_contact_points(cli, tmp_path):
     # Flagging only: nothing is checked, so nothing is marked.
     plain = softreach.Scenario.from_toml(text, base_dir=ROOT / "scenarios").forward(nd=9)
     assert not plain.excluded.any()
+
+
+def test_actuators_list_tendons_then_cavities(trunk, tmp_path):
+    assert trunk.n_actuators == 3
+    assert trunk.actuators[0] == softreach.Actuator("tendon", "t1", 0.0, 100.0, "N")
+    # A hollow cube: 3 x 3 x 3 cells of 6 tetrahedra, the middle cell removed.
+    n, h = 3, 0.01
+    idx = lambda i, j, k: (i * (n + 1) + j) * (n + 1) + k
+    pts = [(i * h, j * h, k * h) for i in range(n + 1) for j in range(n + 1) for k in range(n + 1)]
+    tets = []
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                if (i, j, k) == (1, 1, 1):
+                    continue
+                c = lambda a, b, d: idx(i + a, j + b, k + d)
+                ring = [c(1, 0, 0), c(1, 1, 0), c(0, 1, 0), c(0, 1, 1), c(0, 0, 1), c(1, 0, 1)]
+                for s in range(6):
+                    tets.append((c(0, 0, 0), ring[s], ring[(s + 1) % 6], c(1, 1, 1)))
+    lines = ["# vtk DataFile Version 2.0", "hollow", "ASCII", "DATASET UNSTRUCTURED_GRID",
+             f"POINTS {len(pts)} double"]
+    lines += [f"{x} {y} {z}" for x, y, z in pts]
+    lines += [f"CELLS {len(tets)} {5 * len(tets)}"] + ["4 %d %d %d %d" % t for t in tets]
+    lines += [f"CELL_TYPES {len(tets)}"] + ["10"] * len(tets)
+    (tmp_path / "hollow.vtk").write_text("\n".join(lines) + "\n")
+    toml = """
+[mesh]
+file = "hollow.vtk"
+order = 2
+[material]
+model = "neo-hookean"
+young = 1e5
+poisson = 0.3
+density = 0
+[fixed]
+box = [[-1e-6, -1, -1], [1e-6, 1, 1]]
+[effector]
+point = [0.025, 0.015, 0.015]
+[[cavity]]
+name = "chamber"
+inside = [0.015, 0.015, 0.015]
+max_pressure = 1e4
+"""
+    sc = softreach.Scenario.from_toml(toml, base_dir=tmp_path)
+    assert sc.n_tendons == 0 and sc.n_actuators == 1
+    assert sc.actuators == [softreach.Actuator("cavity", "chamber", 0.0, 1e4, "Pa")]
+    rest, inflated = sc.solve(), sc.solve([5e3])
+    assert inflated.effector[0] > rest.effector[0]
+    with pytest.raises(ValueError, match="cavity chamber"):
+        sc.solve([2e4])

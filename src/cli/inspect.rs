@@ -2,6 +2,7 @@
 
 use super::load;
 use serde_json::json;
+use softreach::actuation::ActuatorKind;
 use softreach::error::Error;
 use softreach::io::vtu::{CellField, PointField, write_vtu};
 use softreach::mesh::Order;
@@ -77,7 +78,16 @@ pub(crate) fn cmd_solve(
     };
     let p = model.effector_position(&eq.q);
     let d = p - model.effector_rest();
-    let lengths = model.actuator_values(&eq.q, &mut Default::default());
+    // g_k per actuator: a tendon's length, minus a cavity's volume.
+    let values = model.actuator_values(&eq.q, &mut Default::default());
+    let of_kind = |kind: ActuatorKind, sign: f64| -> Vec<f64> {
+        (model.actuators.iter().zip(&values))
+            .filter(|(a, _)| a.kind() == kind)
+            .map(|(_, &g)| sign * g)
+            .collect()
+    };
+    let lengths = of_kind(ActuatorKind::Tendon, 1.0);
+    let volumes = of_kind(ActuatorKind::Cavity, -1.0);
     let surface = softreach::mesh::contact::BoundarySurface::new(&model.mesh);
     let contact = model.self_contact(&surface, &eq.q);
     if contact.any() {
@@ -102,6 +112,7 @@ pub(crate) fn cmd_solve(
             "wall_seconds": wall,
             "free_dofs": model.n_free,
             "tendon_lengths": lengths,
+            "cavity_volumes": volumes,
             "self_contact": contact.any(),
             "self_intersecting_triangle_pairs": contact.intersecting_pairs,
             "effector_inside_body": contact.point_inside,
@@ -110,7 +121,22 @@ pub(crate) fn cmd_solve(
     } else {
         wln!(out, "scenario     {}", path.display());
         wln!(out, "free dofs    {}", model.n_free);
-        wln!(out, "tensions     {:?} N", u);
+        if volumes.is_empty() {
+            wln!(out, "tensions     {:?} N", u);
+        } else {
+            for (a, (uk, g)) in model.actuators.iter().zip(u.iter().zip(&values)) {
+                let (what, unit) = match a.kind() {
+                    ActuatorKind::Tendon => (format!("length {g:.6e} m"), "N"),
+                    ActuatorKind::Cavity => (format!("volume {:.6e} m^3", -g), "Pa"),
+                };
+                wln!(
+                    out,
+                    "{:<12} {} {uk} {unit}, {what}",
+                    a.kind().as_str(),
+                    a.name()
+                );
+            }
+        }
         wln!(
             out,
             "effector     ({:.6e}, {:.6e}, {:.6e}) m",
@@ -230,7 +256,14 @@ pub(crate) fn cmd_mesh(
             "reoriented": report.reoriented.len(),
             "dropped_nodes": report.dropped_nodes,
             "skipped_cells": report.skipped_cells,
-            "tendons": model.n_actuators(),
+            "tendons": model.actuators.iter().filter(|a| a.kind() == ActuatorKind::Tendon).count(),
+            "actuators": model.actuators.iter().map(|a| json!({
+                "kind": a.kind().as_str(),
+                "name": a.name(),
+                "min": a.lower(),
+                "max": a.upper(),
+                "unit": a.kind().unit(),
+            })).collect::<Vec<_>>(),
             "effector": [pe.x, pe.y, pe.z],
             "stiffness_nnz": model.pattern.nnz(),
         });
@@ -279,7 +312,20 @@ pub(crate) fn cmd_mesh(
             q.min_edge,
             q.max_edge
         );
-        wln!(out, "tendons       {}", model.n_actuators());
+        wln!(out, "actuators     {}", model.n_actuators());
+        for (k, a) in model.actuators.iter().enumerate() {
+            wln!(
+                out,
+                "  u{}          {} {}, {} {} .. {} {}",
+                k + 1,
+                a.kind().as_str(),
+                a.name(),
+                a.kind().input(),
+                a.lower(),
+                a.upper(),
+                a.kind().unit()
+            );
+        }
         wln!(
             out,
             "effector      ({:.6}, {:.6}, {:.6}) m",
