@@ -46,7 +46,7 @@ impl Symmetry {
         }
     }
 
-    /// A one-line description, e.g. `mirror y = 0, tendons 2 <-> 3`.
+    /// A one-line description, e.g. `mirror y = 0, actuators 2 <-> 3`.
     pub fn describe(&self) -> String {
         let swaps: Vec<String> = (0..self.actuators.len())
             .filter(|&k| self.actuators[k] > k)
@@ -55,7 +55,7 @@ impl Symmetry {
         if swaps.is_empty() {
             format!("mirror {}", self.plane())
         } else {
-            format!("mirror {}, tendons {}", self.plane(), swaps.join(", "))
+            format!("mirror {}, actuators {}", self.plane(), swaps.join(", "))
         }
     }
 
@@ -271,7 +271,7 @@ mod tests {
         );
         assert_eq!(s[0].signs, [1.0, -1.0, 1.0]);
         assert_eq!(s[0].actuators, vec![0, 2, 1]);
-        assert_eq!(s[0].describe(), "mirror y = 0, tendons 2 <-> 3");
+        assert_eq!(s[0].describe(), "mirror y = 0, actuators 2 <-> 3");
         // An involution: mirrored twice is the identity.
         let q: Vec<f64> = (0..m.n_free).map(|i| (i as f64).sin()).collect();
         assert_eq!(s[0].q(&s[0].q(&q)), q);

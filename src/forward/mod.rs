@@ -244,7 +244,7 @@ pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Resul
     let n_u = model.n_actuators();
     if n_u == 0 {
         return Err(Error::InvalidArgument(
-            "the scenario has no tendons: there is no tension to discretize".into(),
+            "the scenario has no actuators: there is no input to discretize".into(),
         ));
     }
     let lo: Vec<f64> = model.actuators.iter().map(|t| t.lower()).collect();

@@ -116,7 +116,7 @@ impl RayScaling {
         }
         if self.tension.len() != n_u {
             return Err(Error::InvalidArgument(format!(
-                "ray scaling: {} tension units for {n_u} tendons; give one per tendon",
+                "ray scaling: {} input units for {n_u} actuators; give one per actuator",
                 self.tension.len()
             )));
         }
@@ -244,7 +244,7 @@ impl<'m> RayNlp<'m> {
         let n_u = model.n_actuators();
         if n_u == 0 {
             return Err(Error::InvalidArgument(
-                "the ray problem needs at least one tendon; add a [[tendon]] to the scenario"
+                "the ray problem needs at least one actuator; add a [[tendon]] or a [[cavity]] to the scenario"
                     .into(),
             ));
         }

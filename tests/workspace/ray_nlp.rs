@@ -226,7 +226,7 @@ fn invalid_setups_are_rejected_with_a_fix() {
     let e = RayNlp::new(&model, RayScaling::si(0))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("at least one tendon"), "{e}");
+    assert!(e.contains("at least one actuator"), "{e}");
 
     let model = small_beam("neo-hookean", true);
     let mut bad = RayScaling::for_model(&model);
@@ -236,7 +236,7 @@ fn invalid_setups_are_rejected_with_a_fix() {
     let e = RayNlp::new(&model, RayScaling::si(3))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("3 tension units for 2 tendons"), "{e}");
+    assert!(e.contains("3 input units for 2 actuators"), "{e}");
 
     let mut nlp = RayNlp::new(&model, RayScaling::for_model(&model)).unwrap();
     let n = nlp.n_vars();

@@ -118,7 +118,7 @@ impl<'m> ReducedRaySolver<'m> {
     pub fn new(model: &'m Model, settings: ReducedSettings) -> Result<Self> {
         if model.n_actuators() == 0 {
             return Err(Error::InvalidArgument(
-                "the reduced ray solver needs at least one tendon".into(),
+                "the reduced ray solver needs at least one actuator".into(),
             ));
         }
         if !(settings.gtol > 0.0 && settings.acceptable_gtol >= settings.gtol) {
