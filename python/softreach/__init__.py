@@ -489,8 +489,9 @@ class Scenario:
         return Mesh(self._native.mesh())
 
     def solve(self, u: Optional[Sequence[float]] = None) -> Solution:
-        """The static equilibrium at tendon tensions ``u`` (N, one per tendon, within the
-        bounds; default all zero), solved by Newton's method from rest.
+        """The static equilibrium at actuator inputs ``u`` (one per actuator in the order of
+        :attr:`actuators`: tendon tensions in N, then cavity pressures in Pa, within the bounds;
+        default all zero), solved by Newton's method from rest.
 
         Raises ``ValueError`` for a wrong ``u`` and :class:`EquilibriumError` when no
         equilibrium is found."""
