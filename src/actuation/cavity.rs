@@ -793,27 +793,10 @@ mod tests {
     }
 
     fn grad_flat(s: &CavitySurface, x: &[Vector3<f64>]) -> Vec<f64> {
-        let mut g = vec![0.0; 3 * x.len()];
-        s.for_each_gradient(x, |n, v| {
-            for i in 0..3 {
-                g[3 * n + i] += v[i];
-            }
-        });
-        g
+        crate::actuation::testing::flat_gradient(x.len(), |f| s.for_each_gradient(x, f))
     }
 
-    /// A dense `n × n` matrix (`n` = 3 × node count) assembled from node-pair blocks.
-    fn dense(n: usize, each: impl FnOnce(&mut dyn FnMut(usize, usize, Matrix3<f64>))) -> Vec<f64> {
-        let mut h = vec![0.0; n * n];
-        each(&mut |a, b, m| {
-            for i in 0..3 {
-                for j in 0..3 {
-                    h[(3 * a + i) * n + 3 * b + j] += m[(i, j)];
-                }
-            }
-        });
-        h
-    }
+    use crate::actuation::testing::dense;
 
     fn along(x: &[Vector3<f64>], dir: &[Vector3<f64>], eps: f64) -> Vec<Vector3<f64>> {
         x.iter().zip(dir).map(|(p, d)| p + d * eps).collect()

@@ -264,3 +264,40 @@ impl Actuator {
         }
     }
 }
+
+/// Dense forms of node-by-node derivatives, for the kinds' derivative tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    use nalgebra::{Matrix3, Vector3};
+
+    /// A gradient handed out node by node (`each(f)` calls `f(node, ∂/∂x_node)`, a node
+    /// possibly several times) as a flat vector over `n_nodes` nodes.
+    pub(crate) fn flat_gradient(
+        n_nodes: usize,
+        each: impl FnOnce(&mut dyn FnMut(usize, Vector3<f64>)),
+    ) -> Vec<f64> {
+        let mut g = vec![0.0; 3 * n_nodes];
+        each(&mut |n, v| {
+            for i in 0..3 {
+                g[3 * n + i] += v[i];
+            }
+        });
+        g
+    }
+
+    /// A dense `n × n` matrix (`n` = 3 × node count) assembled from node-pair blocks.
+    pub(crate) fn dense(
+        n: usize,
+        each: impl FnOnce(&mut dyn FnMut(usize, usize, Matrix3<f64>)),
+    ) -> Vec<f64> {
+        let mut h = vec![0.0; n * n];
+        each(&mut |a, b, m| {
+            for i in 0..3 {
+                for j in 0..3 {
+                    h[(3 * a + i) * n + 3 * b + j] += m[(i, j)];
+                }
+            }
+        });
+        h
+    }
+}

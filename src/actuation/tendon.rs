@@ -595,26 +595,10 @@ mod spread_tests {
     }
 
     fn grad(t: &Tendon, x: &[Vector3<f64>]) -> Vec<f64> {
-        let mut g = vec![0.0; 3 * x.len()];
-        t.for_each_gradient(x, |n, v| {
-            for i in 0..3 {
-                g[3 * n + i] += v[i];
-            }
-        });
-        g
+        crate::actuation::testing::flat_gradient(x.len(), |f| t.for_each_gradient(x, f))
     }
 
-    fn dense(n: usize, each: impl FnOnce(&mut dyn FnMut(usize, usize, Matrix3<f64>))) -> Vec<f64> {
-        let mut h = vec![0.0; n * n];
-        each(&mut |a, b, m| {
-            for i in 0..3 {
-                for j in 0..3 {
-                    h[(3 * a + i) * n + 3 * b + j] += m[(i, j)];
-                }
-            }
-        });
-        h
-    }
+    use crate::actuation::testing::dense;
 
     fn moved(x: &[Vector3<f64>], dof: usize, h: f64) -> Vec<Vector3<f64>> {
         let mut y = x.to_vec();
