@@ -20,9 +20,9 @@
 //! O(h²) of the face. Intersections shallower than that can be missed or found spuriously, so
 //! the check reports a fold, not a graze.
 
-use crate::mesh::{EDGES, TetMesh};
+use crate::mesh::TetMesh;
+use crate::mesh::faces::boundary_faces;
 use nalgebra::Vector3;
-use std::collections::HashMap;
 
 /// The boundary of a tetrahedral mesh as flat triangles over its nodes.
 #[derive(Debug, Clone)]
@@ -54,51 +54,21 @@ impl SelfContact {
     }
 }
 
-/// Faces of a tetrahedron (local corners), outward for a positively oriented one.
-const FACES: [[usize; 3]; 4] = [[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]];
-
-fn edge_index(a: usize, b: usize) -> usize {
-    EDGES
-        .iter()
-        .position(|e| (e[0] == a && e[1] == b) || (e[0] == b && e[1] == a))
-        .expect("two distinct corners form an edge")
-}
-
 impl BoundarySurface {
     /// The boundary of `mesh`: faces of exactly one tetrahedron.
     pub fn new(mesh: &TetMesh) -> BoundarySurface {
-        let mut count: HashMap<[usize; 3], usize> = HashMap::new();
-        for t in &mesh.tets {
-            for f in FACES {
-                let mut key = [t[f[0]], t[f[1]], t[f[2]]];
-                key.sort_unstable();
-                *count.entry(key).or_insert(0) += 1;
-            }
-        }
-        let quadratic = !mesh.edge_nodes.is_empty();
         let mut triangles = Vec::new();
         let mut face_of = Vec::new();
-        let mut n_faces = 0;
-        for (e, t) in mesh.tets.iter().enumerate() {
-            for f in FACES {
-                let mut key = [t[f[0]], t[f[1]], t[f[2]]];
-                key.sort_unstable();
-                if count[&key] != 1 {
-                    continue;
+        for (i, f) in boundary_faces(mesh, |_| true).iter().enumerate() {
+            if let [p, q, r, pq, qr, rp] = f[..] {
+                // A quadratic face as four flat triangles on its corner and mid-edge nodes.
+                for tri in [[p, pq, rp], [q, qr, pq], [r, rp, qr], [pq, qr, rp]] {
+                    triangles.push(tri);
+                    face_of.push(i);
                 }
-                let [p, q, r] = [t[f[0]], t[f[1]], t[f[2]]];
-                if quadratic {
-                    let mid = |a: usize, b: usize| mesh.edge_nodes[e][edge_index(a, b)];
-                    let (pq, qr, rp) = (mid(f[0], f[1]), mid(f[1], f[2]), mid(f[2], f[0]));
-                    for tri in [[p, pq, rp], [q, qr, pq], [r, rp, qr], [pq, qr, rp]] {
-                        triangles.push(tri);
-                        face_of.push(n_faces);
-                    }
-                } else {
-                    triangles.push([p, q, r]);
-                    face_of.push(n_faces);
-                }
-                n_faces += 1;
+            } else {
+                triangles.push([f[0], f[1], f[2]]);
+                face_of.push(i);
             }
         }
         BoundarySurface {

@@ -396,10 +396,10 @@ impl Scenario {
                     ),
                 ));
             }
-            let components = crate::mesh::faces::boundary_component_count(&mesh);
             let wall = match crate::mesh::faces::enclosing_component(&mesh, &p) {
                 Some(w) => w,
                 None => {
+                    let components = crate::mesh::faces::boundary_component_count(&mesh);
                     return Err(self.error_at(
                         &at,
                         format!(

@@ -54,8 +54,9 @@ pub fn reach(
 /// (`settings.seed_nd` values per tendon, [`compute_seeds`]) that is closer to the target than
 /// the best answer by more than `settings.certificate_tol`, closest first (at most three), and
 /// keeps the closest answer whose equilibrium residual is within `settings.max_residual`
-/// ([`solve_seeded`]). (The full-space solver, tried from the same starts, failed from all of
-/// them on a target 1 m above the small trunk.)
+/// ([`solve_seeded`]). It uses the reduced solver: the full-space solver, tried from the
+/// earlier version's starts (rest and a 3^n_u tension grid), failed from all of them on a
+/// target 1 m above the small trunk.
 pub fn reach_with(
     model: &Model,
     target: Vector3<f64>,
