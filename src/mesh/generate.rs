@@ -77,7 +77,7 @@ impl Default for TrunkParams {
 
 /// Largest node count a generator will produce, to turn absurd inputs into an error instead of
 /// an allocation failure.
-const MAX_NODES: usize = 50_000_000;
+pub(super) const MAX_NODES: usize = 50_000_000;
 
 impl TrunkParams {
     /// Check the parameters; the message names the bad one and says what is allowed.
@@ -179,7 +179,7 @@ impl TrunkParams {
     }
 }
 
-fn positive(name: &str, v: f64) -> Result<(), String> {
+pub(super) fn positive(name: &str, v: f64) -> Result<(), String> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -190,24 +190,33 @@ fn positive(name: &str, v: f64) -> Result<(), String> {
 }
 
 /// The unit disk with `rings` concentric rings: ring `k` has `6k` nodes at radius `k / rings`,
-/// at angles `2π m / (6k)`, after the centre node. Triangles are counter-clockwise. Also, per
-/// node, its key `(ring, min(m, 6k − m))`, which a node shares only with its mirror image
-/// about `y = 0`.
+/// at angles `2π m / (6k)`, after the centre node (see [`ring_disk`]).
+fn unit_disk(rings: usize) -> Disk {
+    let layout: Vec<(usize, f64)> = (1..=rings)
+        .map(|k| (6 * k, k as f64 / rings as f64))
+        .collect();
+    ring_disk(&layout)
+}
+
+/// A disk of concentric rings around a centre node: ring `k` (1-based) has `layout[k-1].0`
+/// nodes (an even count) at radius `layout[k-1].1`, at angles `2π m / n`. Triangles are
+/// counter-clockwise. Also, per node, its key `(ring, min(m, n − m))`, which a node shares only
+/// with its mirror image about `y = 0`.
 ///
 /// The triangulation is mirror-symmetric about `y = 0`: each annulus is stitched on its upper
 /// half (angles 0 to π, both rings' nodes at 0 and π included, so no edge crosses the axis) and
 /// the triangles are mirrored; the lower half's node coordinates are the upper half's with `y`
 /// negated, so the symmetry is exact in floating point.
-fn unit_disk(rings: usize) -> Disk {
+pub(super) fn ring_disk(layout: &[(usize, f64)]) -> Disk {
     let mut pts = vec![[0.0, 0.0]];
     let mut keys = vec![(0, 0)];
     // mirror[i]: the node at i's mirror image.
     let mut mirror = vec![0];
-    let mut tris = Vec::with_capacity(6 * rings * rings);
+    let mut tris = Vec::new();
     let mut inner: Vec<usize> = vec![0];
-    for k in 1..=rings {
-        let n = 6 * k;
-        let r = k as f64 / rings as f64;
+    for (k, &(n, r)) in layout.iter().enumerate() {
+        let k = k + 1;
+        debug_assert!(n >= 2 && n % 2 == 0);
         let start = pts.len();
         for m in 0..n {
             // sin π is not 0 in floating point: the node at π is placed on the axis.
@@ -252,13 +261,13 @@ fn unit_disk(rings: usize) -> Disk {
     }
 }
 
-/// A triangulated unit disk ([`unit_disk`]).
-struct Disk {
-    points: Vec<[f64; 2]>,
+/// A triangulated disk ([`ring_disk`]).
+pub(super) struct Disk {
+    pub(super) points: Vec<[f64; 2]>,
     /// Counter-clockwise triangles.
-    triangles: Vec<[usize; 3]>,
-    /// Per node `(ring, min(m, 6 ring − m))`: the prism split's node order.
-    keys: Vec<(usize, usize)>,
+    pub(super) triangles: Vec<[usize; 3]>,
+    /// Per node `(ring, min(m, n − m))`: the prism split's node order.
+    pub(super) keys: Vec<(usize, usize)>,
 }
 
 /// Triangulate the strip between two chains of nodes (both ordered by angle, from a common
@@ -298,7 +307,7 @@ fn signed_volume6(p: &[[f64; 3]], t: &[usize; 4]) -> f64 {
 }
 
 /// Push `t` with positive orientation.
-fn push_oriented(nodes: &[[f64; 3]], tets: &mut Vec<[usize; 4]>, mut t: [usize; 4]) {
+pub(super) fn push_oriented(nodes: &[[f64; 3]], tets: &mut Vec<[usize; 4]>, mut t: [usize; 4]) {
     if signed_volume6(nodes, &t) < 0.0 {
         t.swap(2, 3);
     }

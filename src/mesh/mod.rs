@@ -11,6 +11,7 @@
 //! into a quadratic one with shared mid-edge nodes; [`refine::refine`] splits every element
 //! into eight (uniform refinement, for mesh-convergence studies).
 
+pub mod chambered;
 pub mod contact;
 pub mod faces;
 pub mod generate;

@@ -10,6 +10,7 @@ use crate::actuation::{Actuator, Cavity, Tendon, TendonPoint};
 use crate::error::{Error, Result};
 use crate::fem::material::Material;
 use crate::fem::model::{ModelParts, PointLoad};
+use crate::mesh::chambered::{ChamberedTrunkParams, chambered_trunk};
 use crate::mesh::generate::{self, TrunkParams};
 use crate::mesh::locate::{PointLocator, SpreadPoint};
 use crate::mesh::{MeshReport, Order, RawMesh, TetMesh, refine};
@@ -38,6 +39,24 @@ impl Scenario {
                 tip_radius: m.tip_radius.unwrap_or(d.tip_radius),
                 layers: m.layers.unwrap_or(d.layers),
                 rings: m.rings.unwrap_or(d.rings),
+            }
+        })
+    }
+
+    /// The three-chamber trunk's parameters when the mesh is the `"chambered-trunk"` generator.
+    pub fn chambered_trunk_params(&self) -> Option<ChamberedTrunkParams> {
+        let m = &self.spec.mesh;
+        (m.generator.as_deref() == Some("chambered-trunk")).then(|| {
+            let d = ChamberedTrunkParams::default();
+            ChamberedTrunkParams {
+                length: m.length.unwrap_or(d.length),
+                base_radius: m.base_radius.unwrap_or(d.base_radius),
+                tip_radius: m.tip_radius.unwrap_or(d.tip_radius),
+                layers: m.layers.unwrap_or(d.layers),
+                chamber_inner: m.chamber_inner.unwrap_or(d.chamber_inner),
+                chamber_outer: m.chamber_outer.unwrap_or(d.chamber_outer),
+                chamber_start: m.chamber_start.unwrap_or(d.chamber_start),
+                chamber_end: m.chamber_end.unwrap_or(d.chamber_end),
             }
         })
     }
@@ -71,18 +90,26 @@ impl Scenario {
         let raw: RawMesh = match m.generator.as_deref() {
             Some("trunk") => generate::trunk(&self.trunk_params().expect("trunk"))
                 .map_err(|e| self.error_at(&[Name("mesh")], e))?,
+            Some("chambered-trunk") => {
+                chambered_trunk(&self.chambered_trunk_params().expect("chambered-trunk"))
+                    .map_err(|e| self.error_at(&[Name("mesh")], e))?
+            }
             Some("beam") => generate::beam(m.size.expect("validated"), m.cells.expect("validated"))
                 .map_err(|e| self.error_at(&[Name("mesh")], e))?,
             _ => unreachable!("validated"),
         };
         let (mesh, report) = TetMesh::try_new(raw, 1.0, None)?;
         // New nodes (of refinement, then of elevation) on the trunk's lateral surface go onto
-        // the true cone; every other one stays at its edge's midpoint.
+        // the true cone (on the chambered trunk, onto the circles of the chamber walls too);
+        // every other one stays at its edge's midpoint.
         let trunk = self.trunk_params();
-        let place = |a: &Vector3<f64>, b: &Vector3<f64>, mid: Vector3<f64>| match &trunk {
-            Some(p) => p.surface_place(a, b, mid),
-            None => mid,
-        };
+        let chambered = self.chambered_trunk_params();
+        let place =
+            |a: &Vector3<f64>, b: &Vector3<f64>, mid: Vector3<f64>| match (&trunk, &chambered) {
+                (Some(p), _) => p.surface_place(a, b, mid),
+                (_, Some(p)) => p.surface_place(a, b, mid),
+                _ => mid,
+            };
         let mesh = self.refined(mesh, None, place)?;
         let mesh = match self.order() {
             Order::Linear => mesh,
@@ -472,6 +499,14 @@ impl Scenario {
                 }
                 m.layers = Some(layers);
                 m.rings = Some(1);
+            }
+            Some("chambered-trunk") => {
+                let p = self.chambered_trunk_params()?;
+                let layers = p.layers.div_ceil(2).max(3);
+                if layers == p.layers {
+                    return None;
+                }
+                m.layers = Some(layers);
             }
             Some("beam") => {
                 let cells = m.cells?;

@@ -10,23 +10,31 @@ use std::path::PathBuf;
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MeshSpec {
-    /// `"trunk"` or `"beam"`; omit when `file` is given.
+    /// `"trunk"`, `"chambered-trunk"` or `"beam"`; omit when `file` is given.
     pub generator: Option<String>,
     /// Mesh file (`.msh` Gmsh 2.2/4.1, `.vtk` legacy), relative to the scenario file.
     pub file: Option<PathBuf>,
     /// Factor applied to the file's coordinates to get metres (SOFA meshes are in mm: 0.001).
     /// Default 1.
     pub scale: Option<f64>,
-    /// trunk: length along +z (m). Default 0.195.
+    /// trunk, chambered-trunk: length along +z (m). Default 0.195.
     pub length: Option<f64>,
-    /// trunk: radius at z = 0 (m). Default 0.013.
+    /// trunk, chambered-trunk: radius at z = 0 (m). Default 0.013.
     pub base_radius: Option<f64>,
-    /// trunk: radius at z = length (m). Default 0.005.
+    /// trunk, chambered-trunk: radius at z = length (m). Default 0.005.
     pub tip_radius: Option<f64>,
-    /// trunk: element layers along z. Default 33.
+    /// trunk, chambered-trunk: element layers along z. Default 33 (trunk), 24 (chambered-trunk).
     pub layers: Option<usize>,
     /// trunk: node rings per cross-section. Default 2.
     pub rings: Option<usize>,
+    /// chambered-trunk: the chambers' inner wall as a fraction of the local radius. Default 0.35.
+    pub chamber_inner: Option<f64>,
+    /// chambered-trunk: the chambers' outer wall as a fraction of the local radius. Default 0.75.
+    pub chamber_outer: Option<f64>,
+    /// chambered-trunk: height of the chambers' floor (m). Default 0.01.
+    pub chamber_start: Option<f64>,
+    /// chambered-trunk: height of the chambers' roof (m). Default 0.175.
+    pub chamber_end: Option<f64>,
     /// beam: box size `[Lx, Ly, Lz]` (m).
     pub size: Option<[f64; 3]>,
     /// beam: cells `[nx, ny, nz]` (each hex is split into tetrahedra).

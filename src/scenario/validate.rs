@@ -30,6 +30,11 @@ impl Scenario {
                         .unwrap_or(usize::MAX),
                 )
             }
+            "chambered-trunk" => {
+                let p = self.chambered_trunk_params()?;
+                p.validate().ok()?;
+                Some(p.n_tets())
+            }
             "beam" => Some(m.cells.map_or(0, |c| {
                 c.iter()
                     .try_fold(6usize, |acc, &n| acc.checked_mul(n))
@@ -133,32 +138,76 @@ impl Scenario {
                 ));
             }
             (Some(g), None) => {
-                let trunk_keys = [
+                let shape_keys = [
                     ("length", mesh.length.is_some()),
                     ("base_radius", mesh.base_radius.is_some()),
                     ("tip_radius", mesh.tip_radius.is_some()),
                     ("layers", mesh.layers.is_some()),
-                    ("rings", mesh.rings.is_some()),
+                ];
+                let rings = [("rings", mesh.rings.is_some())];
+                let chamber_keys = [
+                    ("chamber_inner", mesh.chamber_inner.is_some()),
+                    ("chamber_outer", mesh.chamber_outer.is_some()),
+                    ("chamber_start", mesh.chamber_start.is_some()),
+                    ("chamber_end", mesh.chamber_end.is_some()),
                 ];
                 let beam_keys = [
                     ("size", mesh.size.is_some()),
                     ("cells", mesh.cells.is_some()),
                 ];
-                let (other, name) = match g.as_str() {
-                    "trunk" => (&beam_keys[..], "beam"),
-                    "beam" => (&trunk_keys[..], "trunk"),
+                // Keys of the other generators, with the generator they belong to.
+                let other: Vec<(&str, bool, &str)> = match g.as_str() {
+                    "trunk" => beam_keys
+                        .iter()
+                        .map(|&(k, s)| (k, s, "beam"))
+                        .chain(chamber_keys.iter().map(|&(k, s)| (k, s, "chambered-trunk")))
+                        .collect(),
+                    "chambered-trunk" => beam_keys
+                        .iter()
+                        .map(|&(k, s)| (k, s, "beam"))
+                        .chain(rings.iter().map(|&(k, s)| (k, s, "trunk")))
+                        .collect(),
+                    "beam" => shape_keys
+                        .iter()
+                        .chain(&rings)
+                        .map(|&(k, s)| (k, s, "trunk"))
+                        .chain(chamber_keys.iter().map(|&(k, s)| (k, s, "chambered-trunk")))
+                        .collect(),
                     _ => {
                         return Err(self.error_at(
                             &[Name("mesh"), Name("generator")],
-                            format!("unknown generator `{g}`: use \"trunk\" or \"beam\""),
+                            format!(
+                                "unknown generator `{g}`: use \"trunk\", \"chambered-trunk\" \
+                                 or \"beam\""
+                            ),
                         ));
                     }
                 };
-                if let Some((k, _)) = other.iter().find(|(_, set)| *set) {
+                if let Some((k, _, name)) = other.iter().find(|(_, set, _)| *set) {
                     return Err(self.error_at(
                         &[Name("mesh"), Name(k)],
                         format!("`{k}` belongs to generator \"{name}\", not \"{g}\""),
                     ));
+                }
+                if g == "chambered-trunk" {
+                    let p = self.chambered_trunk_params().expect("chambered-trunk");
+                    if let Err(e) = p.validate() {
+                        // The message starts with the parameter it is about.
+                        let key = [
+                            "chamber_inner",
+                            "chamber_outer",
+                            "chamber_start",
+                            "chamber_end",
+                            "layers",
+                            "length",
+                            "base_radius",
+                            "tip_radius",
+                        ]
+                        .into_iter()
+                        .find(|k| e.starts_with(k))
+                        .unwrap_or("generator");
+                        return Err(self.error_at(&[Name("mesh"), Name(key)], e));
+                    }
                 }
                 if mesh.scale.is_some() {
                     return Err(self.error_at(
@@ -181,6 +230,8 @@ impl Scenario {
                 if n > MAX_GENERATED_TETS {
                     let (key, what) = if g == "beam" {
                         ("cells", "6 nx ny nz")
+                    } else if g == "chambered-trunk" {
+                        ("layers", "216 per solid layer, 180 per chambered one")
                     } else if mesh.layers.is_some() {
                         ("layers", "18 rings² layers")
                     } else {
@@ -213,6 +264,10 @@ impl Scenario {
                     ("tip_radius", mesh.tip_radius.is_some()),
                     ("layers", mesh.layers.is_some()),
                     ("rings", mesh.rings.is_some()),
+                    ("chamber_inner", mesh.chamber_inner.is_some()),
+                    ("chamber_outer", mesh.chamber_outer.is_some()),
+                    ("chamber_start", mesh.chamber_start.is_some()),
+                    ("chamber_end", mesh.chamber_end.is_some()),
                     ("size", mesh.size.is_some()),
                     ("cells", mesh.cells.is_some()),
                 ] {

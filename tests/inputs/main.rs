@@ -13,6 +13,7 @@ mod common;
 
 mod bad_input;
 mod cavity_scenario;
+mod chambered_trunk;
 mod cli_version;
 mod doc_links;
 mod docs_reference;

@@ -1,0 +1,438 @@
+//! A built-in generator for a pneumatic trunk: the trunk's tapered solid with three closed
+//! chambers along most of its length, at 0°, 120° and 240°.
+//!
+//! The cross-section is the unit disk cut into 12 sectors of 30° by four rings (see
+//! [`ChamberedTrunkParams`]); a chamber is the annular sector between `chamber_inner` and
+//! `chamber_outer` (fractions of the local radius) spanning the two sectors around its angle.
+//! Between `chamber_start` and `chamber_end` the prisms over the chambers' cells are left out,
+//! so each chamber is a closed hollow whose wall is an inner boundary component of the mesh:
+//! side walls on the arcs and radii, a floor at `chamber_start` and a roof at `chamber_end`.
+//! A scenario pressurizes it with `[[cavity]] inside = ...` at a point of
+//! [`ChamberedTrunkParams::chamber_point`].
+
+use super::RawMesh;
+use super::generate::{MAX_NODES, positive, push_oriented, ring_disk};
+use nalgebra::Vector3;
+/// Number of chambers, at `0°, 120°, 240°`.
+pub const CHAMBERS: usize = 3;
+/// Angular width of each chamber (degrees): two of the cross-section's 12 sectors.
+pub const CHAMBER_WIDTH_DEG: f64 = 60.0;
+/// Sectors of the cross-section (nodes on each of its three outer rings).
+const SECTORS: usize = 12;
+
+/// Geometry and resolution of the three-chamber trunk.
+///
+/// The outer shape is [`super::generate::TrunkParams`]'s: a solid along +z from `z = 0` to
+/// `length` whose radius falls linearly from `base_radius` to `tip_radius`. Every
+/// cross-section is the unit disk scaled to the local radius `r(z)`, triangulated with a centre
+/// node and four rings: 6 nodes at `chamber_inner / 2`, then 12 each at `chamber_inner`,
+/// `chamber_outer` and 1 (the surface), at angles `30° m`. That gives 37 nodes and 72 triangles
+/// per section; the triangulation is mirror-symmetric about `y = 0` exactly (as the trunk's).
+///
+/// Chamber `k` (0, 1, 2) is centred on angle `120° k` and spans ±30° about it, from
+/// `chamber_inner r(z)` to `chamber_outer r(z)`, for `chamber_start <= z <= chamber_end`: the
+/// chambers taper with the trunk, so the walls keep their proportions. The wall between a
+/// chamber and the surface is `(1 − chamber_outer) r(z)` thick; the septum between two chambers
+/// spans 60°; the core inside the chambers has radius `chamber_inner r(z)`.
+///
+/// Layers: `layers` slabs in all, split between the solid base (`0..chamber_start`), the
+/// chambered part and the solid tip (`chamber_end..length`) in proportion to `∫ dz / r(z)` over
+/// each (at least one each), and graded within each part so that `dz ∝ r(z)` as in the trunk;
+/// `chamber_start` and `chamber_end` are section heights exactly. Each slab's prisms are split
+/// into 3 tetrahedra by the trunk's rule (conforming, mirror-symmetric).
+///
+/// With `[mesh] order = 2` the mid-edge nodes of an edge whose two ends lie at the same fraction
+/// of the local radius go onto that circle (scaled to the local radius at the midpoint's height):
+/// the outer surface, the chamber walls on arcs and the rings in between are round, not
+/// 12-gons. `[mesh] refine` refines the cross-section (each level halves every edge).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChamberedTrunkParams {
+    /// Length along +z (m), > 0.
+    pub length: f64,
+    /// Radius at `z = 0` (m), > 0.
+    pub base_radius: f64,
+    /// Radius at `z = length` (m), > 0.
+    pub tip_radius: f64,
+    /// Element layers along z, >= 3.
+    pub layers: usize,
+    /// Inner wall of the chambers, as a fraction of the local radius, in (0, chamber_outer).
+    pub chamber_inner: f64,
+    /// Outer wall of the chambers, as a fraction of the local radius, in (chamber_inner, 1).
+    pub chamber_outer: f64,
+    /// Height of the chambers' floor (m), in (0, chamber_end).
+    pub chamber_start: f64,
+    /// Height of the chambers' roof (m), in (chamber_start, length).
+    pub chamber_end: f64,
+}
+
+impl Default for ChamberedTrunkParams {
+    /// The paper trunk's outer shape (0.195 m, radius 0.013 → 0.005 m) with chambers from
+    /// 0.35 r to 0.75 r between z = 0.01 m and z = 0.175 m, on 24 layers.
+    fn default() -> Self {
+        Self {
+            length: 0.195,
+            base_radius: 0.013,
+            tip_radius: 0.005,
+            layers: 24,
+            chamber_inner: 0.35,
+            chamber_outer: 0.75,
+            chamber_start: 0.01,
+            chamber_end: 0.175,
+        }
+    }
+}
+
+impl ChamberedTrunkParams {
+    /// Check the parameters; the message names the bad one and says what is allowed.
+    pub fn validate(&self) -> Result<(), String> {
+        positive("length", self.length)?;
+        positive("base_radius", self.base_radius)?;
+        positive("tip_radius", self.tip_radius)?;
+        if self.layers < 3 {
+            return Err(format!(
+                "layers must be at least 3 (base, chambers, tip), got {}",
+                self.layers
+            ));
+        }
+        let (a, b) = (self.chamber_inner, self.chamber_outer);
+        if !(a.is_finite() && 0.0 < a && a < 1.0) {
+            return Err(format!(
+                "chamber_inner is a fraction of the local radius, 0 < chamber_inner < 1, got {a}"
+            ));
+        }
+        if !(b.is_finite() && a < b && b < 1.0) {
+            return Err(format!(
+                "chamber_outer is a fraction of the local radius, chamber_inner = {a} < \
+                 chamber_outer < 1, got {b}"
+            ));
+        }
+        let (z0, z1) = (self.chamber_start, self.chamber_end);
+        if !(z0.is_finite() && 0.0 < z0 && z0 < self.length) {
+            return Err(format!(
+                "chamber_start is a height (m), 0 < chamber_start < length = {}, got {z0}",
+                self.length
+            ));
+        }
+        if !(z1.is_finite() && z0 < z1 && z1 < self.length) {
+            return Err(format!(
+                "chamber_end is a height (m), chamber_start = {z0} < chamber_end < length = {}, \
+                 got {z1}",
+                self.length
+            ));
+        }
+        match self.layers.checked_add(1).and_then(|l| l.checked_mul(37)) {
+            Some(n) if n <= MAX_NODES => Ok(()),
+            _ => Err(format!(
+                "layers = {} gives more than {MAX_NODES} nodes; reduce it",
+                self.layers
+            )),
+        }
+    }
+
+    /// Total tetrahedron count: 216 per solid layer, 180 per chambered one.
+    pub fn n_tets(&self) -> usize {
+        let [n0, n1, n2] = self.part_layers();
+        3 * (72 * (n0 + n2) + 60 * n1)
+    }
+
+    /// Radius (m) at height `z` (m): linear from `base_radius` to `tip_radius`.
+    pub fn radius_at(&self, z: f64) -> f64 {
+        self.base_radius + (self.tip_radius - self.base_radius) * (z / self.length)
+    }
+
+    /// Angle (degrees) of chamber `k`'s centre line: `120 k`.
+    pub fn chamber_angle_deg(k: usize) -> f64 {
+        120.0 * k as f64
+    }
+
+    /// A point (m) inside chamber `k` (0, 1, 2) at height `z`: on its centre line, halfway
+    /// between its inner and outer walls. Use it as a cavity's `inside` point.
+    pub fn chamber_point(&self, k: usize, z: f64) -> [f64; 3] {
+        let rho = 0.5 * (self.chamber_inner + self.chamber_outer) * self.radius_at(z);
+        let a = Self::chamber_angle_deg(k).to_radians();
+        [rho * a.cos(), rho * a.sin(), z]
+    }
+
+    /// Layers of the solid base, the chambered part and the solid tip (sum `layers`), in
+    /// proportion to `∫ dz / r(z)` over each, at least one each.
+    pub fn part_layers(&self) -> [usize; 3] {
+        let s = |z: f64| self.stretch(z);
+        let w = [
+            s(self.chamber_start),
+            s(self.chamber_end) - s(self.chamber_start),
+            s(self.length) - s(self.chamber_end),
+        ];
+        let total: f64 = w.iter().sum();
+        let n = self.layers;
+        let mut k = w.map(|wi| ((wi / total * n as f64).round() as usize).max(1));
+        // Make the sum exact by adjusting the chambered part (the longest), keeping >= 1.
+        let sum: usize = k.iter().sum();
+        if sum > n {
+            k[1] = k[1].saturating_sub(sum - n).max(1);
+        } else {
+            k[1] += n - sum;
+        }
+        let sum: usize = k.iter().sum();
+        if sum > n {
+            // Only when the chambered part could not shrink further: take from the larger end.
+            let j = if k[0] >= k[2] { 0 } else { 2 };
+            k[j] -= sum - n;
+        }
+        k
+    }
+
+    /// `∫_0^z dz / r(z)`: the grading's measure of length.
+    fn stretch(&self, z: f64) -> f64 {
+        let (r0, r1, l) = (self.base_radius, self.tip_radius, self.length);
+        if (r1 - r0).abs() <= 1e-12 * r0 {
+            z / r0
+        } else {
+            l / (r1 - r0) * (self.radius_at(z) / r0).ln()
+        }
+    }
+
+    /// Heights (m) of the `layers + 1` cross-sections, from 0 to `length`, with
+    /// `chamber_start` and `chamber_end` among them exactly, graded `dz ∝ r(z)` in each part.
+    pub fn section_heights(&self) -> Vec<f64> {
+        let parts = self.part_layers();
+        let ends = [
+            (0.0, self.chamber_start),
+            (self.chamber_start, self.chamber_end),
+            (self.chamber_end, self.length),
+        ];
+        let mut z = vec![0.0];
+        for (&n, &(za, zb)) in parts.iter().zip(&ends) {
+            let (ra, rb) = (self.radius_at(za), self.radius_at(zb));
+            let log_ratio = (rb / ra).ln();
+            let denom = log_ratio.exp_m1();
+            for i in 1..=n {
+                z.push(if i == n {
+                    zb
+                } else if denom.abs() < 1e-14 {
+                    za + (zb - za) * i as f64 / n as f64
+                } else {
+                    za + (zb - za) * (log_ratio * i as f64 / n as f64).exp_m1() / denom
+                });
+            }
+        }
+        z
+    }
+
+    /// Where a new node of the edge `x_a`–`x_b` goes (`mid` is the straight midpoint): when
+    /// both ends lie at the same fraction `f` of the local radius, on the circle of radius
+    /// `f r(z)` at the midpoint's height and angle; otherwise at the midpoint.
+    pub fn surface_place(
+        &self,
+        xa: &Vector3<f64>,
+        xb: &Vector3<f64>,
+        mid: Vector3<f64>,
+    ) -> Vector3<f64> {
+        let fraction = |p: &Vector3<f64>| (p.x * p.x + p.y * p.y).sqrt() / self.radius_at(p.z);
+        let (fa, fb) = (fraction(xa), fraction(xb));
+        let rho = (mid.x * mid.x + mid.y * mid.y).sqrt();
+        if (fa - fb).abs() > 1e-9 || fa < 1e-9 || rho == 0.0 {
+            return mid;
+        }
+        let r = fa * self.radius_at(mid.z);
+        Vector3::new(mid.x * r / rho, mid.y * r / rho, mid.z)
+    }
+
+    /// The chamber (0, 1, 2) whose cell a cross-section triangle with centroid `c` (unit disk)
+    /// is, or None for a solid cell.
+    fn chamber_of(&self, c: [f64; 2]) -> Option<usize> {
+        let rho = (c[0] * c[0] + c[1] * c[1]).sqrt();
+        if rho <= self.chamber_inner || rho >= self.chamber_outer {
+            return None;
+        }
+        let angle = c[1].atan2(c[0]).to_degrees();
+        (0..CHAMBERS).find(|&k| {
+            let d = (angle - Self::chamber_angle_deg(k) + 540.0).rem_euclid(360.0) - 180.0;
+            d.abs() < 0.5 * CHAMBER_WIDTH_DEG
+        })
+    }
+}
+
+/// Generate the three-chamber trunk described by `p` (see [`ChamberedTrunkParams`]).
+///
+/// Errors: a parameter out of range; the message names it.
+pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
+    p.validate()?;
+    let a = p.chamber_inner;
+    let disk = ring_disk(&[
+        (6, 0.5 * a),
+        (SECTORS, a),
+        (SECTORS, p.chamber_outer),
+        (SECTORS, 1.0),
+    ]);
+    let nps = disk.points.len();
+    let chamber: Vec<Option<usize>> = disk
+        .triangles
+        .iter()
+        .map(|t| {
+            let c = t.iter().fold([0.0; 2], |s, &i| {
+                [
+                    s[0] + disk.points[i][0] / 3.0,
+                    s[1] + disk.points[i][1] / 3.0,
+                ]
+            });
+            p.chamber_of(c)
+        })
+        .collect();
+    debug_assert_eq!(chamber.iter().filter(|c| c.is_some()).count(), 4 * CHAMBERS);
+    let heights = p.section_heights();
+    let mut nodes = Vec::with_capacity(heights.len() * nps);
+    for &z in &heights {
+        let r = p.radius_at(z);
+        nodes.extend(disk.points.iter().map(|q| [r * q[0], r * q[1], z]));
+    }
+    let [n0, n1, _] = p.part_layers();
+    let mut tets = Vec::with_capacity(p.n_tets());
+    for layer in 0..heights.len() - 1 {
+        let hollow = layer >= n0 && layer < n0 + n1;
+        let (lo, hi) = (layer * nps, (layer + 1) * nps);
+        for (tri, ch) in disk.triangles.iter().zip(&chamber) {
+            if hollow && ch.is_some() {
+                continue;
+            }
+            let mut s = *tri;
+            s.sort_unstable_by_key(|&j| disk.keys[j]);
+            let [a, b, c] = s.map(|j| lo + j);
+            let [a1, b1, c1] = s.map(|j| hi + j);
+            push_oriented(&nodes, &mut tets, [a, b, c, c1]);
+            push_oriented(&nodes, &mut tets, [a, b, c1, b1]);
+            push_oriented(&nodes, &mut tets, [a, b1, c1, a1]);
+        }
+    }
+    log::debug!(
+        "chambered trunk mesh: {} nodes, {} tetrahedra ({} layers: {:?})",
+        nodes.len(),
+        tets.len(),
+        p.layers,
+        p.part_layers()
+    );
+    Ok(RawMesh {
+        nodes,
+        tets,
+        ..Default::default()
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::TetMesh;
+    use crate::mesh::faces::{boundary_component_count, enclosing_component};
+    use std::collections::HashMap;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn sections_include_the_chamber_ends_and_grade_with_the_radius() {
+        let p = ChamberedTrunkParams::default();
+        let z = p.section_heights();
+        assert_eq!(z.len(), p.layers + 1);
+        assert_eq!(z[0], 0.0);
+        assert_eq!(*z.last().unwrap(), p.length);
+        assert!(z.contains(&p.chamber_start) && z.contains(&p.chamber_end));
+        assert!(z.windows(2).all(|w| w[1] > w[0]));
+        // Within the chambered part, dz / r(z) is constant to first order.
+        let [n0, n1, _] = p.part_layers();
+        let ratio = |i: usize| (z[i + 1] - z[i]) / p.radius_at(0.5 * (z[i] + z[i + 1]));
+        let (first, last) = (ratio(n0), ratio(n0 + n1 - 1));
+        assert!((first / last - 1.0).abs() < 0.02, "{first} vs {last}");
+    }
+
+    #[test]
+    fn three_closed_chambers_of_the_right_volume() {
+        let p = ChamberedTrunkParams::default();
+        let raw = chambered_trunk(&p).unwrap();
+        assert_eq!(raw.tets.len(), p.n_tets());
+        let (mesh, report) = TetMesh::try_new(raw, 1.0, None).unwrap();
+        assert!(report.reoriented.is_empty(), "{report:?}");
+        // The outer boundary and three chamber walls.
+        assert_eq!(boundary_component_count(&mesh), 4);
+        let [n0, n1, _] = p.part_layers();
+        let z = p.section_heights();
+        let zm = 0.5 * (z[n0] + z[n0 + n1]);
+        let mut found = Vec::new();
+        for k in 0..CHAMBERS {
+            let x = p.chamber_point(k, zm);
+            let wall = enclosing_component(&mesh, &Vector3::from(x)).expect("a wall");
+            found.push(wall.len());
+            // Volume of the (polygonal) chamber: 4 triangles per layer of the quad cells.
+            let mut v = 0.0;
+            for f in &wall {
+                let [a, b, c] = [f[0], f[1], f[2]].map(|i| mesh.nodes[i]);
+                v += a.dot(&b.cross(&c)) / 6.0;
+            }
+            // Faces point out of the cavity (into the solid): Σ is the enclosed volume.
+            // Exact: the chamber is the union of frusta of two quads (corner polygon), area of
+            // the polygon section at unit radius × ∫ r(z)² dz between its ends.
+            let quad = |r0: f64, r1: f64| {
+                // Two 30° sectors of the annulus, with straight chords.
+                let s = (PI / 6.0).sin();
+                2.0 * 0.5 * s * (r1 * r1 - r0 * r0)
+            };
+            let area = quad(p.chamber_inner, p.chamber_outer);
+            let (z0, z1) = (p.chamber_start, p.chamber_end);
+            let (ra, rb) = (p.radius_at(z0), p.radius_at(z1));
+            let int_r2 = (z1 - z0) * (ra * ra + ra * rb + rb * rb) / 3.0;
+            let exact = area * int_r2;
+            assert!(
+                (v / exact - 1.0).abs() < 1e-9,
+                "chamber {k}: {v} vs {exact}"
+            );
+        }
+        // Mirror images: chambers 1 and 2 have the same number of faces.
+        assert_eq!(found[1], found[2]);
+    }
+
+    #[test]
+    fn mesh_is_exactly_mirror_symmetric() {
+        let p = ChamberedTrunkParams {
+            layers: 6,
+            ..Default::default()
+        };
+        let raw = chambered_trunk(&p).unwrap();
+        let key = |x: &[f64; 3]| x.map(|c| (c + 0.0).to_bits());
+        let index: HashMap<[u64; 3], usize> = raw
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (key(x), i))
+            .collect();
+        let image: Vec<usize> = raw
+            .nodes
+            .iter()
+            .map(|x| index[&key(&[x[0], -x[1], x[2]])])
+            .collect();
+        let mut tets: Vec<[usize; 4]> = raw
+            .tets
+            .iter()
+            .map(|t| {
+                let mut s = *t;
+                s.sort_unstable();
+                s
+            })
+            .collect();
+        tets.sort_unstable();
+        for t in &raw.tets {
+            let mut m = t.map(|i| image[i]);
+            m.sort_unstable();
+            assert!(tets.binary_search(&m).is_ok(), "{t:?} has no mirror image");
+        }
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let bad = |f: fn(&mut ChamberedTrunkParams)| {
+            let mut p = ChamberedTrunkParams::default();
+            f(&mut p);
+            chambered_trunk(&p).unwrap_err()
+        };
+        assert!(bad(|p| p.chamber_outer = 1.0).contains("chamber_outer"));
+        assert!(bad(|p| p.chamber_inner = 0.8).contains("chamber_inner"));
+        assert!(bad(|p| p.chamber_end = 0.3).contains("chamber_end"));
+        assert!(bad(|p| p.layers = 2).contains("layers"));
+    }
+}

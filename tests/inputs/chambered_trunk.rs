@@ -1,0 +1,106 @@
+//! The `"chambered-trunk"` generator in a scenario: three chambers found from points inside,
+//! their rest volumes against the closed-form volume of a tapered annular sector, the mirror
+//! symmetry the model detects, and the errors for bad chamber parameters.
+//!
+//! Source: the chamber is the annular sector a r(z) ≤ ρ ≤ b r(z), |θ − θ_k| ≤ 30°, for
+//! z0 ≤ z ≤ z1 with r linear in z, so V = (π/6)(b² − a²) ∫ r(z)² dz
+//! = (π/6)(b² − a²)(z1 − z0)(r0² + r0 r1 + r1²)/3 with r0 = r(z0), r1 = r(z1).
+//! Linear elements replace each 30° arc by its chord: V_lin = 2 · ½ sin 30° (b² − a²) ∫ r² dz.
+
+use softreach::scenario::Scenario;
+use softreach::statics::Start;
+use softreach::statics::StaticSolver;
+
+fn scenario(order: usize, extra: &str) -> String {
+    let r = |z: f64| 0.013 + (0.005 - 0.013) * z / 0.195;
+    let rho = 0.55 * r(0.09);
+    let mut s = format!(
+        "[mesh]\ngenerator = \"chambered-trunk\"\nlayers = 12\norder = {order}\n{extra}\n\
+         [material]\nmodel = \"neo-hookean\"\nyoung = 1.8e7\npoisson = 0.45\n\n\
+         [effector]\npoint = [0.0, 0.0, 0.195]\n"
+    );
+    for k in 0..3 {
+        let a = (120.0 * k as f64).to_radians();
+        s += &format!(
+            "\n[[cavity]]\nname = \"c{}\"\ninside = [{:.7}, {:.7}, 0.09]\nmax_pressure = 1e6\n",
+            k + 1,
+            rho * a.cos(),
+            rho * a.sin()
+        );
+    }
+    s
+}
+
+fn exact_volume(curved: bool) -> f64 {
+    let (a, b, z0, z1) = (0.35f64, 0.75f64, 0.01, 0.175);
+    let r = |z: f64| 0.013 + (0.005 - 0.013) * z / 0.195;
+    let (r0, r1) = (r(z0), r(z1));
+    let int_r2 = (z1 - z0) * (r0 * r0 + r0 * r1 + r1 * r1) / 3.0;
+    let section = if curved {
+        std::f64::consts::PI / 6.0 * (b * b - a * a)
+    } else {
+        (std::f64::consts::PI / 6.0).sin() * (b * b - a * a)
+    };
+    section * int_r2
+}
+
+#[test]
+fn chambers_have_the_tapered_sector_volume() {
+    for (order, curved, tol) in [(1, false, 1e-12), (2, true, 2e-4)] {
+        let sc = Scenario::parse(&scenario(order, ""), None).unwrap();
+        let (model, _) = sc.build_model().unwrap();
+        assert_eq!(model.n_actuators(), 3);
+        let q = vec![0.0; model.n_free];
+        let mut scratch = softreach::fem::model::ModelScratch::default();
+        let volumes: Vec<f64> = model
+            .actuator_values(&q, &mut scratch)
+            .iter()
+            .map(|g| -g)
+            .collect();
+        let exact = exact_volume(curved);
+        for (k, v) in volumes.iter().enumerate() {
+            assert!(
+                (v / exact - 1.0).abs() < tol,
+                "order {order}, chamber {}: {v:e} vs {exact:e}",
+                k + 1
+            );
+        }
+        // Chambers 2 and 3 are mirror images about y = 0 and the model knows it.
+        let found = softreach::fem::symmetry::symmetries(&model);
+        assert!(
+            found.iter().any(|s| s.describe().contains("2 <-> 3")),
+            "{:?}",
+            found.iter().map(|s| s.describe()).collect::<Vec<_>>()
+        );
+    }
+}
+
+#[test]
+fn pressure_in_one_chamber_bends_the_tip_away_from_it() {
+    let sc = Scenario::parse(&scenario(2, ""), None).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    let mut solver = StaticSolver::new(&model, sc.newton_settings()).unwrap();
+    let eq = solver.solve(&model, &[5e5, 0.0, 0.0], Start::Rest).unwrap();
+    assert!(eq.converged);
+    let p = model.effector_position(&eq.q);
+    // The pressurized side lengthens: the tip moves towards −x, in the plane y = 0.
+    assert!(p.x < -1e-4, "{p:?}");
+    assert!(p.y.abs() < 1e-9 * p.x.abs().max(1e-3), "{p:?}");
+}
+
+#[test]
+fn bad_chamber_parameters_name_their_key() {
+    for (extra, key, words) in [
+        ("chamber_outer = 1.2", "chamber_outer", "fraction"),
+        ("chamber_end = 0.3", "chamber_end", "height"),
+        ("layers = 2", "layers", "at least 3"),
+        ("rings = 3", "rings", "trunk"),
+    ] {
+        let text = scenario(2, extra).replace("layers = 12\n", "");
+        let err = Scenario::parse(&text, None).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("mesh.{key}")) && err.contains(words),
+            "{extra}: {err}"
+        );
+    }
+}
