@@ -25,9 +25,12 @@ const SECTORS: usize = 12;
 /// The outer shape is [`super::generate::TrunkParams`]'s: a solid along +z from `z = 0` to
 /// `length` whose radius falls linearly from `base_radius` to `tip_radius`. Every
 /// cross-section is the unit disk scaled to the local radius `r(z)`, triangulated with a centre
-/// node and four rings: 6 nodes at `chamber_inner / 2`, then 12 each at `chamber_inner`,
-/// `chamber_outer` and 1 (the surface), at angles `30° m`. That gives 37 nodes and 72 triangles
-/// per section; the triangulation is mirror-symmetric about `y = 0` exactly (as the trunk's).
+/// node and rings. With `subdivisions = 1`: 12 nodes each at `chamber_inner`, `chamber_outer`
+/// and 1 (the surface), at angles `30° m`, the core a fan of 12 triangles: 37 nodes and 60
+/// triangles per section. With `subdivisions = s`: core rings of `12 k` nodes at
+/// `chamber_inner k / s` (k = 1..s), then `s` rings of `12 s` nodes across the chambers and `s`
+/// across the outer wall: every cell split `s × s`. The triangulation is mirror-symmetric about
+/// `y = 0` exactly (as the trunk's).
 ///
 /// Chamber `k` (0, 1, 2) is centred on angle `120° k` and spans ±30° about it, from
 /// `chamber_inner r(z)` to `chamber_outer r(z)`, for `chamber_start <= z <= chamber_end`: the
@@ -56,6 +59,9 @@ pub struct ChamberedTrunkParams {
     pub tip_radius: f64,
     /// Element layers along z, >= 3.
     pub layers: usize,
+    /// In-plane subdivisions s, 1..=4: the cross-section has `12 s` sectors and `s` cells
+    /// across the core's radius, the chambers and the outer wall.
+    pub subdivisions: usize,
     /// Inner wall of the chambers, as a fraction of the local radius, in (0, chamber_outer).
     pub chamber_inner: f64,
     /// Outer wall of the chambers, as a fraction of the local radius, in (chamber_inner, 1).
@@ -75,6 +81,7 @@ impl Default for ChamberedTrunkParams {
             base_radius: 0.013,
             tip_radius: 0.005,
             layers: 24,
+            subdivisions: 1,
             chamber_inner: 0.35,
             chamber_outer: 0.75,
             chamber_start: 0.01,
@@ -93,6 +100,12 @@ impl ChamberedTrunkParams {
             return Err(format!(
                 "layers must be at least 3 (base, chambers, tip), got {}",
                 self.layers
+            ));
+        }
+        if !(1..=4).contains(&self.subdivisions) {
+            return Err(format!(
+                "subdivisions must be 1, 2, 3 or 4, got {}",
+                self.subdivisions
             ));
         }
         let (a, b) = (self.chamber_inner, self.chamber_outer);
@@ -121,7 +134,7 @@ impl ChamberedTrunkParams {
                 self.length
             ));
         }
-        match self.layers.checked_add(1).and_then(|l| l.checked_mul(37)) {
+        match self.layers.checked_add(1).and_then(|l| l.checked_mul(self.nodes_per_section())) {
             Some(n) if n <= MAX_NODES => Ok(()),
             _ => Err(format!(
                 "layers = {} gives more than {MAX_NODES} nodes; reduce it",
@@ -130,10 +143,17 @@ impl ChamberedTrunkParams {
         }
     }
 
-    /// Total tetrahedron count: 216 per solid layer, 180 per chambered one.
+    /// Nodes per cross-section: `1 + 6 s (s + 1) + 24 s²`.
+    pub fn nodes_per_section(&self) -> usize {
+        let s = self.subdivisions;
+        1 + 6 * s * (s + 1) + 24 * s * s
+    }
+
+    /// Total tetrahedron count: `180 s²` per solid layer, `144 s²` per chambered one.
     pub fn n_tets(&self) -> usize {
         let [n0, n1, n2] = self.part_layers();
-        3 * (72 * (n0 + n2) + 60 * n1)
+        let s2 = self.subdivisions * self.subdivisions;
+        3 * s2 * (60 * (n0 + n2) + 48 * n1)
     }
 
     /// Radius (m) at height `z` (m): linear from `base_radius` to `tip_radius`.
@@ -258,13 +278,28 @@ impl ChamberedTrunkParams {
 /// Errors: a parameter out of range; the message names it.
 pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
     p.validate()?;
-    let a = p.chamber_inner;
-    let disk = ring_disk(&[
-        (6, 0.5 * a),
-        (SECTORS, a),
-        (SECTORS, p.chamber_outer),
-        (SECTORS, 1.0),
-    ]);
+    let (a, b, n) = (p.chamber_inner, p.chamber_outer, p.subdivisions);
+    let sectors = SECTORS * n;
+    // The core: rings of 12, 24, ... nodes out to the chambers' inner wall (a fan of 12 for
+    // s = 1); then s cells across the chambers and s across the outer wall, 12 s nodes each.
+    let mut layout: Vec<(usize, f64)> = (1..=n)
+        .map(|k| (SECTORS * k, a * k as f64 / n as f64))
+        .collect();
+    for j in 1..=n {
+        layout.push((sectors, a + (b - a) * j as f64 / n as f64));
+    }
+    for j in 1..=n {
+        layout.push((
+            sectors,
+            if j == n {
+                1.0
+            } else {
+                b + (1.0 - b) * j as f64 / n as f64
+            },
+        ));
+    }
+    let disk = ring_disk(&layout);
+    debug_assert_eq!(disk.points.len(), p.nodes_per_section());
     let nps = disk.points.len();
     let chamber: Vec<Option<usize>> = disk
         .triangles
@@ -344,7 +379,16 @@ mod tests {
 
     #[test]
     fn three_closed_chambers_of_the_right_volume() {
-        let p = ChamberedTrunkParams::default();
+        for subdivisions in [1, 2, 3] {
+            three_chambers(ChamberedTrunkParams {
+                subdivisions,
+                layers: 12,
+                ..Default::default()
+            });
+        }
+    }
+
+    fn three_chambers(p: ChamberedTrunkParams) {
         let raw = chambered_trunk(&p).unwrap();
         assert_eq!(raw.tets.len(), p.n_tets());
         let (mesh, report) = TetMesh::try_new(raw, 1.0, None).unwrap();
@@ -369,9 +413,9 @@ mod tests {
             // Exact: the chamber is the union of frusta of two quads (corner polygon), area of
             // the polygon section at unit radius × ∫ r(z)² dz between its ends.
             let quad = |r0: f64, r1: f64| {
-                // Two 30° sectors of the annulus, with straight chords.
-                let s = (PI / 6.0).sin();
-                2.0 * 0.5 * s * (r1 * r1 - r0 * r0)
+                // 2 s sectors of 30° / s of the annulus, with straight chords.
+                let n = 2.0 * p.subdivisions as f64;
+                n * 0.5 * (PI / (3.0 * n)).sin() * (r1 * r1 - r0 * r0)
             };
             let area = quad(p.chamber_inner, p.chamber_outer);
             let (z0, z1) = (p.chamber_start, p.chamber_end);
@@ -389,10 +433,16 @@ mod tests {
 
     #[test]
     fn mesh_is_exactly_mirror_symmetric() {
-        let p = ChamberedTrunkParams {
-            layers: 6,
-            ..Default::default()
-        };
+        for subdivisions in [1, 2] {
+            mirror_symmetric(ChamberedTrunkParams {
+                layers: 6,
+                subdivisions,
+                ..Default::default()
+            });
+        }
+    }
+
+    fn mirror_symmetric(p: ChamberedTrunkParams) {
         let raw = chambered_trunk(&p).unwrap();
         let key = |x: &[f64; 3]| x.map(|c| (c + 0.0).to_bits());
         let index: HashMap<[u64; 3], usize> = raw
@@ -434,5 +484,6 @@ mod tests {
         assert!(bad(|p| p.chamber_inner = 0.8).contains("chamber_inner"));
         assert!(bad(|p| p.chamber_end = 0.3).contains("chamber_end"));
         assert!(bad(|p| p.layers = 2).contains("layers"));
+        assert!(bad(|p| p.subdivisions = 0).contains("subdivisions"));
     }
 }

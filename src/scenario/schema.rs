@@ -27,6 +27,8 @@ pub struct MeshSpec {
     pub layers: Option<usize>,
     /// trunk: node rings per cross-section. Default 2.
     pub rings: Option<usize>,
+    /// chambered-trunk: in-plane subdivisions of the cross-section, 1..=4. Default 1.
+    pub subdivisions: Option<usize>,
     /// chambered-trunk: the chambers' inner wall as a fraction of the local radius. Default 0.35.
     pub chamber_inner: Option<f64>,
     /// chambered-trunk: the chambers' outer wall as a fraction of the local radius. Default 0.75.

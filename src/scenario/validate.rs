@@ -146,6 +146,7 @@ impl Scenario {
                 ];
                 let rings = [("rings", mesh.rings.is_some())];
                 let chamber_keys = [
+                    ("subdivisions", mesh.subdivisions.is_some()),
                     ("chamber_inner", mesh.chamber_inner.is_some()),
                     ("chamber_outer", mesh.chamber_outer.is_some()),
                     ("chamber_start", mesh.chamber_start.is_some()),
@@ -194,6 +195,7 @@ impl Scenario {
                     if let Err(e) = p.validate() {
                         // The message starts with the parameter it is about.
                         let key = [
+                            "subdivisions",
                             "chamber_inner",
                             "chamber_outer",
                             "chamber_start",
@@ -231,7 +233,7 @@ impl Scenario {
                     let (key, what) = if g == "beam" {
                         ("cells", "6 nx ny nz")
                     } else if g == "chambered-trunk" {
-                        ("layers", "216 per solid layer, 180 per chambered one")
+                        ("layers", "180 s² per solid layer, 144 s² per chambered one")
                     } else if mesh.layers.is_some() {
                         ("layers", "18 rings² layers")
                     } else {
@@ -264,6 +266,7 @@ impl Scenario {
                     ("tip_radius", mesh.tip_radius.is_some()),
                     ("layers", mesh.layers.is_some()),
                     ("rings", mesh.rings.is_some()),
+                    ("subdivisions", mesh.subdivisions.is_some()),
                     ("chamber_inner", mesh.chamber_inner.is_some()),
                     ("chamber_outer", mesh.chamber_outer.is_some()),
                     ("chamber_start", mesh.chamber_start.is_some()),
