@@ -211,7 +211,7 @@ def certified(title, runs, note=None):
             fs = json.loads((f / "summary.json").read_text())
             bs = json.loads((b / "summary.json").read_text())
             rows.append(
-                f"| {label} | {chk['checked']} | {nd}^{bs['mesh']['tendons']} = {chk['against']} "
+                f"| {label} | {chk['checked']} | {nd}^{bs['mesh'].get('actuators', bs['mesh'].get('tendons'))} = {chk['against']} "
                 f"| {fs['failures']} | {len(chk['violating_rows'])} | {chk['worst']:.1e} | {fs['wall_seconds']:.0f} |"
             )
         head = [
@@ -384,6 +384,18 @@ BENCHES = {
             "Tip displacement along x (mm) at one tendon's tension, each a Newton solve from rest; "
             "errors against the Richardson-extrapolated value. The default mesh is the quadratic "
             "one with the fewest DOFs within 1 % at both 30 and 100 N.",
+        ),
+    ),
+    "pneumatic-convergence": (
+        True,
+        cargo_bench_text(
+            "Three-chamber trunk: mesh convergence",
+            "pneumatic_convergence",
+            [],
+            "Tip displacement (mm) with one chamber at half and at its full pressure bound, each a "
+            "Newton solve from rest; errors against the value extrapolated in the cross-section's "
+            "subdivisions s plus the layers' correction. The shipped mesh is the coarsest within "
+            "1 % at both pressures.",
         ),
     ),
     "solvers": (

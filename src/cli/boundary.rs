@@ -185,7 +185,7 @@ pub(crate) fn print_certificate(
             "seeds         {} equilibria ({}^{} grid{}) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
             s.seeding.seeds,
             s.seeding.n_d,
-            s.mesh.tendons,
+            s.mesh.actuators,
             if s.seeding.excluded > 0 {
                 format!(", {} excluded for self-contact", s.seeding.excluded)
             } else {

@@ -50,7 +50,21 @@ pub(crate) fn cmd_reach(
             a.closest[2]
         );
         wln!(out, "distance      {:.6e} m", a.distance);
-        wln!(out, "tensions      {:?} N", a.u);
+        if model
+            .actuators
+            .iter()
+            .all(|k| k.kind() == softreach::actuation::ActuatorKind::Tendon)
+        {
+            wln!(out, "tensions      {:?} N", a.u);
+        } else {
+            let inputs: Vec<String> = model
+                .actuators
+                .iter()
+                .zip(&a.u)
+                .map(|(k, v)| format!("{} {v} {}", k.name(), k.kind().unit()))
+                .collect();
+            wln!(out, "inputs        {}", inputs.join(", "));
+        }
         wln!(
             out,
             "solver        {} ({} starts, residual {:.1e}, {:.2} s)",

@@ -751,7 +751,7 @@ impl ForwardPoint {
 /// atomically. Failed points stay in the CSV (NaN position) and are left out of the `.vtp`.
 pub fn write_forward_outputs(dir: &Path, run: &ForwardRun) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let n_u = run.summary.mesh.tendons;
+    let n_u = run.summary.mesh.actuators;
     write_atomic(&dir.join("forward.csv"), |w| {
         writeln!(w, "{}", csv_header(n_u))?;
         for p in &run.points {

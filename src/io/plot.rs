@@ -421,7 +421,7 @@ where
             .build_cartesian_2d((x0 - 0.3)..(x1 + 0.3), (y0..y1).log_scale())?;
         chart
             .configure_mesh()
-            .x_desc("number of tendons n_u")
+            .x_desc("number of actuators n_u")
             .y_desc(ylabel)
             .x_labels((2 * (x1 - x0) as usize + 5).min(21))
             .x_label_formatter(&|x| {

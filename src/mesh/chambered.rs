@@ -134,7 +134,11 @@ impl ChamberedTrunkParams {
                 self.length
             ));
         }
-        match self.layers.checked_add(1).and_then(|l| l.checked_mul(self.nodes_per_section())) {
+        match self
+            .layers
+            .checked_add(1)
+            .and_then(|l| l.checked_mul(self.nodes_per_section()))
+        {
             Some(n) if n <= MAX_NODES => Ok(()),
             _ => Err(format!(
                 "layers = {} gives more than {MAX_NODES} nodes; reduce it",

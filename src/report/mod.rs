@@ -641,7 +641,7 @@ pub fn write_fig11(dir: &Path, reports: &[PathBuf]) -> Result<Vec<CostRow>> {
         });
     }
     if let Err(e) = crate::io::plot::cost_plot(
-        "Cost vs number of tendons (hollow: extrapolated)",
+        "Cost vs number of actuators (hollow: extrapolated)",
         &all,
         Some(&dir.join("fig11.png")),
         Some(&dir.join("fig11.svg")),
@@ -649,7 +649,7 @@ pub fn write_fig11(dir: &Path, reports: &[PathBuf]) -> Result<Vec<CostRow>> {
         log::warn!("fig11 plot not written: {e}");
     }
     let md = format!(
-        "# Cost vs number of tendons (the paper's Tables I–II, Fig. 11)\n\n![fig11](fig11.png)\n\n{}",
+        "# Cost vs number of actuators (the paper's Tables I–II, Fig. 11)\n\n![fig11](fig11.png)\n\n{}",
         tables_markdown(&rows)
     );
     write_atomic(&dir.join("costs.md"), |w| w.write_all(md.as_bytes()))?;

@@ -25,8 +25,25 @@ pub struct MeshSize {
     pub tets: usize,
     /// Free degrees of freedom.
     pub free_dofs: usize,
-    /// Tendons.
-    pub tendons: usize,
+    /// Actuators (tendons and cavities).
+    pub actuators: usize,
+    /// Each actuator's kind, name, unit and bounds, in input order (tendons first).
+    pub inputs: Vec<InputInfo>,
+}
+
+/// One actuator input, as written to `summary.json`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct InputInfo {
+    /// `"tendon"` or `"cavity"`.
+    pub kind: &'static str,
+    /// The actuator's name.
+    pub name: String,
+    /// `"N"` (a tension) or `"Pa"` (a gauge pressure).
+    pub unit: &'static str,
+    /// Lower bound.
+    pub min: f64,
+    /// Upper bound.
+    pub max: f64,
 }
 
 /// The size of `model`.
@@ -35,7 +52,18 @@ pub fn mesh_size(model: &Model) -> MeshSize {
         nodes: model.mesh.n_nodes(),
         tets: model.mesh.n_tets(),
         free_dofs: model.n_free,
-        tendons: model.n_actuators(),
+        actuators: model.n_actuators(),
+        inputs: model
+            .actuators
+            .iter()
+            .map(|a| InputInfo {
+                kind: a.kind().as_str(),
+                name: a.name().to_string(),
+                unit: a.kind().unit(),
+                min: a.lower(),
+                max: a.upper(),
+            })
+            .collect(),
     }
 }
 

@@ -392,7 +392,7 @@ pub fn read_points(path: &Path, n_u: usize) -> Result<Vec<BoundaryPoint>> {
             return Err(bad(
                 1,
                 format!(
-                    "header `{}` is not that of a {n_u}-tendon boundary.csv (`{}`)",
+                    "header `{}` is not that of a boundary.csv with {n_u} actuators (`{}`)",
                     h.trim(),
                     csv_header(n_u)
                 ),

@@ -124,7 +124,7 @@ pub fn compute_seeds(
     }
     seeds.wall_seconds = t0.elapsed().as_secs_f64();
     log::info!(
-        "seeds: {} equilibria of the {n_d}^{} tension grid in {:.2} s ({} without equilibrium, {} \
+        "seeds: {} equilibria of the {n_d}^{} input grid in {:.2} s ({} without equilibrium, {} \
          excluded for self-contact)",
         seeds.points.len(),
         model.n_actuators(),

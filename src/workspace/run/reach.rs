@@ -25,7 +25,7 @@ pub struct ReachAnswer {
     pub closest: [f64; 3],
     /// Its distance to the target (m).
     pub distance: f64,
-    /// Tensions that reach it (N).
+    /// Actuator inputs that reach it (N for tendons, Pa for cavities; tendons first).
     pub u: Vec<f64>,
     /// How the best solve ended (serialized as its word, [`Outcome::as_str`]).
     pub status: Outcome,
