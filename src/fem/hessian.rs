@@ -224,9 +224,10 @@ impl FeModel {
     /// `visit(e, el, Some((g, G, dA)))` with `dA = dA(F)[G]` the directional derivative of the
     /// material tangent at the displacements `d`; then `visit(e, el, None)` once the element's
     /// points are done, if any of them was visited (callers flush and clear their element
-    /// buffer there, so an element the direction does not reach costs nothing). The linear material's tangent is constant: nothing is visited, but
-    /// inversion still counts. Errors with [`Error::InvalidState`] naming the inverted elements
-    /// (det F ≤ 0).
+    /// buffer there, so an element the direction does not reach costs nothing). Each element
+    /// takes its own material ([`FeModel::element_material`]); the linear material's tangent is
+    /// constant: its elements are not visited, but their inversion still counts. Errors with
+    /// [`Error::InvalidState`] naming the inverted elements (det F ≤ 0).
     #[allow(non_snake_case)]
     fn for_each_tangent_derivative(
         &self,
@@ -235,8 +236,9 @@ impl FeModel {
         mut visit: impl FnMut(usize, &Element<'_>, Option<(usize, &Matrix3<f64>, &SMatrix<f64, 9, 9>)>),
     ) -> Result<()> {
         let mut bad = Vec::new();
-        let constant_tangent = self.material.model == MaterialModel::Linear;
         'elements: for (e, el) in self.elements.iter().enumerate() {
+            let material = self.element_material(e);
+            let constant_tangent = material.model == MaterialModel::Linear;
             let mut visited = false;
             for g in 0..el.weights.len() {
                 let F = el.deformation_gradient(g, d);
@@ -249,7 +251,7 @@ impl FeModel {
                 }
                 // G = Σ_a dir_a ⊗ ∇N_a, the same difference form as the displacement gradient.
                 let G = el.displacement_gradient(g, dir);
-                let Some(dA) = self.material.tangent_derivative(&F, &G) else {
+                let Some(dA) = material.tangent_derivative(&F, &G) else {
                     bad.push(e);
                     continue 'elements;
                 };

@@ -7,8 +7,9 @@
 //! Unknowns: `q ∈ R^{n_free}`, the displacements (m) of the free dofs (node-major,
 //! `3 node + component`, fixed nodes removed). Actuator inputs `u ∈ R^{n_u}` (a tendon's
 //! tension in N; [`crate::actuation`]). Total potential energy
-//! `Π(q; u) = Σ_e V_e W(F_e(q)) + Σ_k u_k g_k(q) − f_extᵀ q` (`g_k` a tendon's length `L_k`),
-//! whose gradient is the equilibrium residual
+//! `Π(q; u) = Σ_e V_e W_e(F_e(q)) + Σ_k u_k g_k(q) − f_extᵀ q` (`W_e` the strain energy of
+//! element `e`'s material, [`FeModel::element_material`]; `g_k` a tendon's length `L_k`, a
+//! cavity's `−V_k`), whose gradient is the equilibrium residual
 //! `r(q; u) = f_int(q) + Σ_k u_k ∇g_k(q) − f_ext` and whose Hessian is the tangent
 //! `K(q; u) = ∂f_int/∂q + Σ_k u_k ∇²g_k(q)` (symmetric: every load here is conservative).
 
@@ -31,13 +32,46 @@ pub struct PointLoad {
     pub force: Vector3<f64>,
 }
 
+/// Material regions: the elements whose material is not the model's default one.
+///
+/// Each element has one material: the default ([`ModelParts::material`], a scenario's
+/// `[material]`) or one of `regions` (a scenario's `[[material.region]]` tables). A model
+/// without regions (`ElementMaterials::default()`) is homogeneous and stores nothing per
+/// element.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ElementMaterials {
+    /// The regions' materials.
+    pub regions: Vec<Material>,
+    /// Per element: 0 for the default material, `k ≥ 1` for `regions[k − 1]`. Empty when
+    /// every element has the default material; otherwise one entry per element.
+    pub of_element: Vec<u32>,
+}
+
+impl ElementMaterials {
+    /// Elements of each material: index 0 the default one, `k` region `k` (`regions.len() + 1`
+    /// entries), for a mesh of `n_elements`.
+    pub fn counts(&self, n_elements: usize) -> Vec<usize> {
+        let mut c = vec![0; self.regions.len() + 1];
+        if self.of_element.is_empty() {
+            c[0] = n_elements;
+        } else {
+            for &k in &self.of_element {
+                c[k as usize] += 1;
+            }
+        }
+        c
+    }
+}
+
 /// Everything needed to build a [`FeModel`]; points are already located in the mesh.
 #[derive(Debug, Clone)]
 pub struct ModelParts {
     /// The mesh (m).
     pub mesh: TetMesh,
-    /// The material.
+    /// The default material: every element's, except those `element_materials` gives another.
     pub material: Material,
+    /// Material regions (`ElementMaterials::default()` for a homogeneous body).
+    pub element_materials: ElementMaterials,
     /// Per node and component (x, y, z): true where that displacement component is held at
     /// zero (a clamp holds all three, a roller or symmetry support one).
     pub fixed: Vec<[bool; 3]>,
@@ -56,8 +90,11 @@ pub struct ModelParts {
 pub struct FeModel {
     /// The mesh at rest (m).
     pub mesh: TetMesh,
-    /// The material.
+    /// The default material: every element's except those of `element_materials`' regions.
+    /// Code that evaluates an element takes [`FeModel::element_material`].
     pub material: Material,
+    /// Material regions (empty for a homogeneous body).
+    pub element_materials: ElementMaterials,
     /// Precomputed elements (linear or quadratic, per the mesh).
     pub elements: Elements,
     /// Free dof index of global dof `3 node + i`, or [`NONE`] when fixed.
@@ -114,10 +151,30 @@ impl FeModel {
     /// Build the model: dof map, loads, pattern and scatter maps.
     ///
     /// Errors when no component is held (the problem would have rigid-body modes) or every one
-    /// is.
+    /// is, and when `element_materials` does not fit the mesh (a per-element list of another
+    /// length, or an index past its regions).
     pub fn try_new(parts: ModelParts) -> Result<FeModel> {
         let mesh = parts.mesh;
         let nn = mesh.n_nodes();
+        let em = &parts.element_materials;
+        if !em.of_element.is_empty() && em.of_element.len() != mesh.n_tets() {
+            return Err(Error::InvalidArgument(format!(
+                "element materials: expected {} entries (one per element) or none, got {}",
+                mesh.n_tets(),
+                em.of_element.len()
+            )));
+        }
+        if let Some(e) = em
+            .of_element
+            .iter()
+            .position(|&k| k as usize > em.regions.len())
+        {
+            return Err(Error::InvalidArgument(format!(
+                "element materials: element {e} takes material {} but there are only {} regions",
+                em.of_element[e],
+                em.regions.len()
+            )));
+        }
         if parts.fixed.len() != nn {
             return Err(Error::InvalidArgument(format!(
                 "fixed flags: expected {nn} entries, got {}",
@@ -154,12 +211,12 @@ impl FeModel {
                 bad,
             )
         })?;
-        // External loads: gravity as the consistent load ∫ N_a ρ g dV, point loads spread by
-        // the shape functions at their rest position.
+        // External loads: gravity as the consistent load ∫ N_a ρ_e g dV (ρ_e the element's
+        // density), point loads spread by the shape functions at their rest position.
         let mut f_ext = vec![0.0; n_free];
-        let rho = parts.material.density;
         let mut lw = [0.0; MAX_NODES];
-        for el in elements.iter() {
+        for (e, el) in elements.iter().enumerate() {
+            let rho = material_of(&parts.material, &parts.element_materials, e).density;
             el.load_weights(&mut lw);
             for (a, &node) in el.nodes.iter().enumerate() {
                 add_node(&dof_map, &mut f_ext, node, &(parts.gravity * (rho * lw[a])));
@@ -212,6 +269,7 @@ impl FeModel {
         Ok(FeModel {
             mesh,
             material: parts.material,
+            element_materials: parts.element_materials,
             elements,
             dof_map,
             n_free,
@@ -226,6 +284,17 @@ impl FeModel {
             actuator_groups,
             actuator_scatter,
         })
+    }
+
+    /// The material of element `e`: its region's, or the default one.
+    #[inline]
+    pub fn element_material(&self, e: usize) -> &Material {
+        material_of(&self.material, &self.element_materials, e)
+    }
+
+    /// Whether every element has the default material.
+    pub fn is_homogeneous(&self) -> bool {
+        self.element_materials.of_element.is_empty()
     }
 
     /// Number of actuators (n_u).
@@ -330,10 +399,11 @@ impl FeModel {
     ) -> Option<f64> {
         self.update(q, s);
         let mut w = 0.0;
-        for el in self.elements.iter() {
+        for (e, el) in self.elements.iter().enumerate() {
+            let material = self.element_material(e);
             for (g, &wg) in el.weights.iter().enumerate() {
                 let H = el.displacement_gradient(g, &s.d);
-                w += wg * self.material.energy_density_grad(&H)?;
+                w += wg * material.energy_density_grad(&H)?;
             }
         }
         for (k, a) in self.actuators.iter().enumerate() {
@@ -433,10 +503,11 @@ impl FeModel {
             // The projected element matrix is the exact one plus Σ (A_proj − A) terms of its
             // projected points; it is formed only for elements that have such points.
             let mut element_projected = false;
+            let material = self.element_material(e);
             for g in 0..el.weights.len() {
                 let H = el.displacement_gradient(g, &s.d);
                 if tangent {
-                    let Some((_, P, A)) = self.material.evaluate_grad(&H) else {
+                    let Some((_, P, A)) = material.evaluate_grad(&H) else {
                         bad.push(e);
                         continue 'elements;
                     };
@@ -463,7 +534,7 @@ impl FeModel {
                         None => el.accumulate_matrix(g, &A, ke),
                     }
                 } else {
-                    let Some(P) = self.material.first_piola_grad(&H) else {
+                    let Some(P) = material.first_piola_grad(&H) else {
                         bad.push(e);
                         continue 'elements;
                     };
@@ -648,6 +719,15 @@ impl FeModel {
     }
 }
 
+/// Element `e`'s material: `regions`' when it assigns one, else `default`.
+#[inline]
+fn material_of<'a>(default: &'a Material, regions: &'a ElementMaterials, e: usize) -> &'a Material {
+    match regions.of_element.get(e) {
+        Some(&k) if k > 0 => &regions.regions[k as usize - 1],
+        _ => default,
+    }
+}
+
 fn add_node(dof_map: &[u32], v: &mut [f64], node: usize, f: &Vector3<f64>) {
     for i in 0..3 {
         let d = dof_map[3 * node + i];
@@ -670,12 +750,14 @@ pub fn von_mises_per_element(model: &FeModel, q: &[f64]) -> Vec<f64> {
     model
         .elements
         .iter()
-        .map(|el| {
+        .enumerate()
+        .map(|(e, el)| {
+            let material = model.element_material(e);
             let mut sum = 0.0;
             for (g, &w) in el.weights.iter().enumerate() {
                 let F = el.deformation_gradient(g, &d);
                 let J = F.determinant();
-                match model.material.first_piola(&F) {
+                match material.first_piola(&F) {
                     Some(P) if J > 0.0 => {
                         let s = P * F.transpose() / J;
                         let dev = s - Matrix3::identity() * (s.trace() / 3.0);

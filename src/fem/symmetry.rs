@@ -1,7 +1,8 @@
 //! Mirror symmetries of a model: the planes x = 0 and y = 0 (through the origin) about which
-//! the mesh, its fixed nodes, loads, material and tendons (up to a renumbering of the tendons)
-//! are their own mirror image. The generated trunk is symmetric about y = 0 with tendons 2 and
-//! 3 swapped (`mesh::generate`); a 4-tendon trunk about both planes.
+//! the mesh, its fixed nodes, loads, materials (each element's, when the body has material
+//! regions) and actuators (up to a renumbering of the actuators) are their own mirror image.
+//! The generated trunk is symmetric about y = 0 with tendons 2 and 3 swapped
+//! (`mesh::generate`); a 4-tendon trunk about both planes.
 //!
 //! For such a model, an equilibrium `(q, u)` has a mirror image `(M q, Π u)` that is again an
 //! equilibrium, and its effector sits at the mirrored point: the boundary driver copies the
@@ -113,9 +114,15 @@ fn mirror(model: &FeModel, axis: usize) -> Option<Symmetry> {
         v.sort_unstable();
         v
     };
-    let elements: std::collections::HashSet<Vec<usize>> =
-        (0..mesh.tets.len()).map(|e| node_set(e, &|n| n)).collect();
-    if !(0..mesh.tets.len()).all(|e| elements.contains(&node_set(e, &|n| node_map[n]))) {
+    let elements: HashMap<Vec<usize>, usize> = (0..mesh.tets.len())
+        .map(|e| (node_set(e, &|n| n), e))
+        .collect();
+    // ... each onto one of the same material (material regions must be mirror images too).
+    if !(0..mesh.tets.len()).all(|e| {
+        elements
+            .get(&node_set(e, &|n| node_map[n]))
+            .is_some_and(|&m| model.element_material(m) == model.element_material(e))
+    }) {
         return None;
     }
     // Free dofs: node n's component i goes to node m(n)'s component i, negated on the axis.

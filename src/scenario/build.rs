@@ -427,6 +427,7 @@ impl Scenario {
         let parts = ModelParts {
             mesh,
             material: self.material(),
+            element_materials: Default::default(),
             fixed,
             gravity: Vector3::from(self.spec.loads.gravity),
             point_loads,

@@ -63,6 +63,7 @@ fn model(order: Order) -> Model {
     let parts = ModelParts {
         mesh,
         material: Material::try_new(MaterialModel::NeoHookean, 1.0e5, 0.3, 0.0).unwrap(),
+        element_materials: Default::default(),
         fixed,
         gravity: Vector3::zeros(),
         point_loads: vec![],

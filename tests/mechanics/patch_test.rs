@@ -97,6 +97,7 @@ fn build(mesh: TetMesh, model: MaterialModel) -> Model {
     let parts = ModelParts {
         mesh,
         material: Material::try_new(model, 1.0e6, 0.3, 0.0).unwrap(),
+        element_materials: Default::default(),
         fixed,
         gravity: Vector3::zeros(),
         point_loads: vec![],

@@ -106,6 +106,7 @@ fn model(n: usize, m: usize, nu: f64) -> Model {
     let parts = ModelParts {
         mesh,
         material: Material::try_new(MaterialModel::Linear, E, nu, 0.0).unwrap(),
+        element_materials: Default::default(),
         fixed,
         gravity: Vector3::zeros(),
         point_loads: vec![],
