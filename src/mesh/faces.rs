@@ -19,7 +19,15 @@ fn edge_index(a: usize, b: usize) -> usize {
         .expect("two distinct corners form an edge")
 }
 
-/// Face `f` (0..4) of element `e` as a node list, outward from the element.
+/// The corners of face `f` (0..4, the face opposite corner `f`) of element `e`, in the
+/// order of [`element_face`]: counter-clockwise seen from outside the element.
+pub fn face_corners(mesh: &TetMesh, e: usize, f: usize) -> [usize; 3] {
+    let t = mesh.tets[e];
+    TET_FACES[f].map(|i| t[i])
+}
+
+/// Face `f` (0..4, the face opposite corner `f`) of element `e` as a node list, outward from
+/// the element.
 pub fn element_face(mesh: &TetMesh, e: usize, f: usize) -> Vec<usize> {
     let t = mesh.tets[e];
     let c = TET_FACES[f];

@@ -15,6 +15,7 @@ pub mod contact;
 pub mod faces;
 pub mod generate;
 pub mod gmsh;
+pub mod groups;
 pub mod locate;
 pub mod quality;
 pub mod refine;
@@ -38,6 +39,34 @@ pub struct RawMesh {
     pub edge_nodes: Vec<[usize; 6]>,
     /// Number of cells of other types that were skipped (triangles, lines, ...).
     pub skipped_cells: usize,
+}
+
+impl RawMesh {
+    /// Where [`TetMesh::try_new`] puts each node: its index in the validated mesh (the used
+    /// nodes, those of some tetrahedron, keep their order), or `usize::MAX` for a node no
+    /// tetrahedron uses (dropped). Indices out of range are ignored.
+    pub fn node_index(&self) -> Vec<usize> {
+        kept_nodes(self.nodes.len(), &self.tets, &self.edge_nodes)
+    }
+}
+
+/// The renumbering that drops the nodes of `0..n` no element uses and keeps the others' order:
+/// new index per old one, `usize::MAX` for the dropped.
+fn kept_nodes(n: usize, tets: &[[usize; 4]], edge_nodes: &[[usize; 6]]) -> Vec<usize> {
+    let mut new_index = vec![usize::MAX; n];
+    for &v in tets.iter().flatten().chain(edge_nodes.iter().flatten()) {
+        if let Some(slot) = new_index.get_mut(v) {
+            *slot = 0;
+        }
+    }
+    let mut next = 0;
+    for slot in new_index.iter_mut() {
+        if *slot == 0 {
+            *slot = next;
+            next += 1;
+        }
+    }
+    new_index
 }
 
 /// What validation changed, for reporting.
@@ -219,14 +248,10 @@ impl TetMesh {
             ));
         }
         // Drop unused nodes, keeping the order of the rest.
-        let mut new_index = vec![usize::MAX; n];
-        for &v in tets.iter().flatten().chain(edge_nodes.iter().flatten()) {
-            new_index[v] = 0;
-        }
+        let new_index = kept_nodes(n, &tets, &edge_nodes);
         let mut nodes = Vec::with_capacity(n);
-        for (i, slot) in new_index.iter_mut().enumerate() {
-            if *slot == 0 {
-                *slot = nodes.len();
+        for (i, &slot) in new_index.iter().enumerate() {
+            if slot != usize::MAX {
                 nodes.push(pts[i]);
             }
         }

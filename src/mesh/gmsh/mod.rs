@@ -1,15 +1,27 @@
 //! Reader for Gmsh `.msh` meshes: MSH 4.1 (ASCII or binary, either endianness) and MSH 2.2
 //! (ASCII).
 //!
-//! Only tetrahedra are kept, 4-node (Gmsh element type 4) or 10-node (type 11, second order,
-//! its mid-edge nodes translated to [`super::EDGES`] order); every other element (second-order
-//! triangles included) is counted in [`RawMesh::skipped_cells`]. A file must hold tetrahedra of
-//! one order only. Gmsh node tags may be sparse: they become 0-based indices in the
-//! order the nodes appear. Sections other than `$MeshFormat`, `$Nodes` and `$Elements` are
-//! skipped. The input is untrusted: every count is checked against the bytes that remain before
-//! anything is allocated from it, and every failure is an [`Error::MeshParse`] with the line
-//! (ASCII) or the byte offset (binary) where it happened.
+//! Tetrahedra are the mesh: 4-node (Gmsh element type 4) or 10-node (type 11, second order,
+//! its mid-edge nodes translated to [`super::EDGES`] order). A file must hold tetrahedra of one
+//! order only. Every other element is counted in [`RawMesh::skipped_cells`]; of those, the
+//! triangles (3-node type 2, 6-node type 9) that belong to a physical group are kept in
+//! [`PhysicalGroups::triangles`], beside the tetrahedra's physical groups and the
+//! `$PhysicalNames` ([`read_msh_with_groups`]; a cavity wall or a material region names
+//! them). Gmsh node tags may be sparse: they become 0-based indices in the order the nodes
+//! appear.
+//!
+//! Physical groups: in MSH 2.2 an element's first tag is its physical group (0 or no tag:
+//! none), and Gmsh writes an element once per physical group it belongs to, so repeated
+//! elements (the same nodes in the same order) are kept once with all their groups. In MSH 4.1
+//! an element has the physical groups of its entity, from `$Entities`. A negative physical tag
+//! counts as its absolute value.
+//!
+//! Sections other than `$MeshFormat`, `$PhysicalNames`, `$Entities`, `$Nodes` and `$Elements`
+//! are skipped. The input is untrusted: every count is checked against the bytes that remain
+//! before anything is allocated from it, and every failure is an [`Error::MeshParse`] with the
+//! line (ASCII) or the byte offset (binary) where it happened.
 
+use super::groups::{GroupTriangle, PhysicalGroups, PhysicalName, TagSets};
 use super::{EDGES, RawMesh};
 use crate::error::{Error, Result};
 use std::collections::HashMap;
@@ -20,6 +32,10 @@ use std::path::Path;
 const TET4: u64 = 4;
 /// Gmsh element type of the 10-node (second-order) tetrahedron.
 const TET10: u64 = 11;
+/// Gmsh element type of the 3-node triangle.
+const TRI3: u64 = 2;
+/// Gmsh element type of the 6-node (second-order) triangle.
+const TRI6: u64 = 9;
 
 /// Gmsh's edges of the tetrahedron, in the order of its nodes 4..9 (`MTetrahedron::edges_tetra`
 /// and the `MTetrahedron10` sketch in Gmsh's source: node 8 is on edge (3,2), node 9 on (3,1)).
@@ -46,8 +62,19 @@ const fn gmsh_slots() -> [usize; 6] {
     out
 }
 
-/// Tetrahedra as read, before the orders are checked: corners, mid-edge nodes of the
-/// quadratic ones, and the Gmsh tags of each kind for the mixed-order error.
+/// Where an element's physical groups come from: its own tags (MSH 2.2) or its entity's
+/// (MSH 4.1, resolved once `$Entities` is known).
+#[derive(Debug, Clone, Copy)]
+enum Groups {
+    /// An index into the reader's [`TagSets`].
+    Set(u32),
+    /// The 4.1 entity (its tag) the element sits on.
+    Entity(i32),
+}
+
+/// Tetrahedra and triangles as read, before the orders are checked: corners, mid-edge nodes of
+/// the quadratic ones, the Gmsh tags of each kind for the mixed-order error, and each
+/// element's physical groups.
 #[derive(Default)]
 struct Tets {
     tets: Vec<[usize; 4]>,
@@ -55,25 +82,84 @@ struct Tets {
     /// (read index, Gmsh tag) of the linear and of the quadratic tetrahedra.
     linear: Vec<(usize, u64)>,
     quadratic: Vec<(usize, u64)>,
+    /// Per tetrahedron: its physical groups.
+    groups: Vec<Groups>,
+    /// Triangles (Gmsh tag, node indices in Gmsh order, groups).
+    triangles: Vec<(u64, Vec<usize>, Groups)>,
+    /// The distinct sets of physical tags.
+    sets: TagSets,
+    /// MSH 2.2: the element of each node list read so far (tetrahedra and triangles), so that
+    /// an element repeated for another physical group is merged into the first.
+    seen: HashMap<Vec<usize>, Seen>,
+}
+
+/// A node list met before: a tetrahedron or a triangle, by index.
+#[derive(Debug, Clone, Copy)]
+enum Seen {
+    Tet(usize),
+    Triangle(usize),
 }
 
 impl Tets {
     /// Add a tetrahedron from its node indices in Gmsh order (4 or 10 of them).
-    fn push(&mut self, tag: u64, nodes: &[usize]) {
+    fn push(&mut self, tag: u64, nodes: &[usize], groups: Groups) {
+        if self.merge_repeat(nodes, groups).is_some() {
+            return;
+        }
         let e = self.tets.len();
         let corners = [nodes[0], nodes[1], nodes[2], nodes[3]];
         self.tets.push(corners);
+        self.groups.push(groups);
         if nodes.len() == 10 {
             self.edge_nodes.push(FROM_GMSH.map(|g| nodes[g]));
             self.quadratic.push((e, tag));
         } else {
             self.linear.push((e, tag));
         }
+        if matches!(groups, Groups::Set(_)) {
+            self.seen.insert(nodes.to_vec(), Seen::Tet(e));
+        }
     }
 
-    /// Into `mesh`, or the error for a file mixing linear and quadratic tetrahedra (naming the
-    /// elements of the less common order).
-    fn finish(self, mesh: &mut RawMesh, file: Option<&Path>) -> Result<()> {
+    /// Add a triangle from its node indices in Gmsh order (3 or 6 of them).
+    fn push_triangle(&mut self, tag: u64, nodes: &[usize], groups: Groups) {
+        if self.merge_repeat(nodes, groups).is_some() {
+            return;
+        }
+        if matches!(groups, Groups::Set(_)) {
+            self.seen
+                .insert(nodes.to_vec(), Seen::Triangle(self.triangles.len()));
+        }
+        self.triangles.push((tag, nodes.to_vec(), groups));
+    }
+
+    /// MSH 2.2: when `nodes` repeats an element read before (Gmsh writes an element once per
+    /// physical group), add `groups` to that element's and return it.
+    fn merge_repeat(&mut self, nodes: &[usize], groups: Groups) -> Option<Seen> {
+        let Groups::Set(new) = groups else {
+            return None;
+        };
+        let seen = *self.seen.get(nodes)?;
+        let slot = match seen {
+            Seen::Tet(e) => &mut self.groups[e],
+            Seen::Triangle(t) => &mut self.triangles[t].2,
+        };
+        if let Groups::Set(old) = *slot {
+            *slot = Groups::Set(self.sets.union(old, new));
+        }
+        Some(seen)
+    }
+
+    /// Into `mesh` and the physical groups, or the error for a file mixing linear and quadratic
+    /// tetrahedra (naming the elements of the less common order). `entities` maps a 4.1
+    /// entity (dimension, tag) to its physical tags.
+    fn finish(
+        mut self,
+        mesh: &mut RawMesh,
+        names: Vec<PhysicalName>,
+        entities: &HashMap<(u8, i32), Vec<i32>>,
+        file: Option<&Path>,
+    ) -> Result<PhysicalGroups> {
         if !self.linear.is_empty() && !self.quadratic.is_empty() {
             let (few, few_name, many_name) = if self.linear.len() <= self.quadratic.len() {
                 (&self.linear, "4-node (type 4)", "10-node (type 11)")
@@ -85,7 +171,10 @@ impl Tets {
             return Err(Error::mesh(
                 file.map(Path::to_path_buf),
                 format!(
-                    "the file mixes {} linear and {} quadratic tetrahedra; a mesh must be all                      one order: the {few_name} tetrahedra (Gmsh tags {}{more}) sit among                      {many_name} ones. Re-export the whole mesh at one order (e.g.                      `gmsh -3 -order 2`)",
+                    "the file mixes {} linear and {} quadratic tetrahedra; a mesh must be all \
+                     one order: the {few_name} tetrahedra (Gmsh tags {}{more}) sit among \
+                     {many_name} ones. Re-export the whole mesh at one order (e.g. \
+                     `gmsh -3 -order 2`)",
                     self.linear.len(),
                     self.quadratic.len(),
                     tags.join(", ")
@@ -93,9 +182,33 @@ impl Tets {
                 few.iter().map(|&(e, _)| e).collect(),
             ));
         }
+        let mut resolve = |dim: u8, g: Groups| match g {
+            Groups::Set(k) => k,
+            Groups::Entity(t) => entities
+                .get(&(dim, t))
+                .map_or(0, |tags| self.sets.intern(tags.clone())),
+        };
+        let tet_tags: Vec<u32> = self.groups.iter().map(|&g| resolve(3, g)).collect();
+        let raw_triangles = std::mem::take(&mut self.triangles);
+        let sets: Vec<u32> = raw_triangles.iter().map(|t| resolve(2, t.2)).collect();
+        let triangles = raw_triangles
+            .into_iter()
+            .zip(sets)
+            .filter(|&(_, k)| k != 0)
+            .map(|((element, nodes, _), k)| GroupTriangle {
+                element,
+                nodes,
+                tags: self.sets.get(k).to_vec(),
+            })
+            .collect();
         mesh.tets = self.tets;
         mesh.edge_nodes = self.edge_nodes;
-        Ok(())
+        Ok(PhysicalGroups {
+            names,
+            tag_sets: self.sets.into_sets(),
+            tet_tags,
+            triangles,
+        })
     }
 }
 
@@ -108,29 +221,73 @@ fn tet_nodes(element_type: u64) -> Option<usize> {
     }
 }
 
+/// Nodes of a Gmsh triangle type, or `None` for other types.
+fn triangle_nodes(element_type: u64) -> Option<usize> {
+    match element_type {
+        TRI3 => Some(3),
+        TRI6 => Some(6),
+        _ => None,
+    }
+}
+
 const SUPPORTED: &str = "supported are MSH 2.2 (ASCII) and MSH 4.1 (ASCII or binary); \
                          re-export the mesh with `gmsh -format msh41` (or `-format msh22`)";
 
-/// Parse a Gmsh `.msh` file held in `bytes`; `file` is only used in error messages.
+/// Parse a Gmsh `.msh` file held in `bytes`; `file` is only used in error messages. The
+/// tetrahedra only: [`read_msh_with_groups`] keeps the physical groups too.
 ///
 /// Formats: 4.1 ASCII and binary (the endianness is detected from the int `1` Gmsh writes after
 /// the format line; `size_t` may be 4 or 8 bytes as declared), and 2.2 ASCII. `$Nodes` must come
 /// before `$Elements`, as Gmsh writes them.
 ///
 /// Errors: anything that is not such a file, an unsupported version, truncation, counts that do
-/// not match the data, duplicate node tags, non-finite coordinates, a tetrahedron with other than
-/// 4 (type 4) or 10 (type 11) nodes or referencing a node tag that `$Nodes` does not define (the
-/// error names the element tag), in binary files element types whose node count is unknown, and
-/// ([`Error::Mesh`]) a file holding both 4-node and 10-node tetrahedra.
+/// not match the data, duplicate node tags, non-finite coordinates, a tetrahedron or triangle
+/// with other than its type's number of nodes or referencing a node tag that `$Nodes` does not
+/// define (the error names the element tag), in binary files element types whose node count is
+/// unknown, a malformed `$PhysicalNames` or `$Entities`, and ([`Error::Mesh`]) a file holding
+/// both 4-node and 10-node tetrahedra.
 pub fn read_msh(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
+    read_msh_with_groups(bytes, file).map(|(mesh, _)| mesh)
+}
+
+/// As [`read_msh`], with the file's physical groups: the names, each tetrahedron's groups (in
+/// the order of [`RawMesh::tets`]) and the triangles that belong to a group (see the
+/// [module documentation](self)).
+pub fn read_msh_with_groups(
+    bytes: &[u8],
+    file: Option<&Path>,
+) -> Result<(RawMesh, PhysicalGroups)> {
     let mut r = Reader::new(bytes, file);
     let version = r.mesh_format()?;
     let mut nodes = NodeTable::default();
     let mut mesh = RawMesh::default();
     let mut tets = Tets::default();
+    let mut names = Vec::new();
+    let mut entities = HashMap::new();
     let (mut seen_nodes, mut seen_elements) = (false, false);
+    let (mut seen_names, mut seen_entities) = (false, false);
     while let Some(header) = r.section_header()? {
         match header {
+            "$PhysicalNames" => {
+                if seen_names {
+                    return Err(r.err("a second $PhysicalNames section (only one is supported)"));
+                }
+                seen_names = true;
+                names = r.physical_names()?;
+                r.expect_line("$EndPhysicalNames")?;
+            }
+            "$Entities" if version == Version::V4 => {
+                if seen_entities {
+                    return Err(r.err("a second $Entities section (only one is supported)"));
+                }
+                seen_entities = true;
+                entities = if r.binary.is_some() {
+                    r.entities_v4_binary()?
+                } else {
+                    r.entities_v4_ascii()?
+                };
+                r.expect_line("$EndEntities")?;
+            }
             "$Nodes" => {
                 if seen_nodes {
                     return Err(r.err("a second $Nodes section (only one is supported)"));
@@ -164,10 +321,11 @@ pub fn read_msh(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
     if !seen_elements {
         return Err(r.err("the file has no $Elements section"));
     }
-    tets.finish(&mut mesh, file)?;
+    let groups = tets.finish(&mut mesh, names, &entities, file)?;
     mesh.nodes = nodes.coords;
     log::debug!(
-        "read msh: {} nodes, {} tetrahedra ({}), {} other elements skipped",
+        "read msh: {} nodes, {} tetrahedra ({}), {} other elements skipped ({} triangles in \
+         physical groups kept)",
         mesh.nodes.len(),
         mesh.tets.len(),
         if mesh.edge_nodes.is_empty() {
@@ -175,9 +333,10 @@ pub fn read_msh(bytes: &[u8], file: Option<&Path>) -> Result<RawMesh> {
         } else {
             "quadratic"
         },
-        mesh.skipped_cells
+        mesh.skipped_cells,
+        groups.triangles.len()
     );
-    Ok(mesh)
+    Ok((mesh, groups))
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -556,7 +715,7 @@ impl<'a> Reader<'a> {
         }
     }
 
-    /// Map the node tags of tetrahedron `element` to indices (in place, Gmsh order kept).
+    /// Map the node tags of element `element` to indices (in place, Gmsh order kept).
     fn tet(&self, table: &NodeTable, element: u64, tags: &[u64], out: &mut [usize]) -> Result<()> {
         for (slot, &tag) in out.iter_mut().zip(tags) {
             *slot = *table.index.get(&tag).ok_or_else(|| {
@@ -568,38 +727,174 @@ impl<'a> Reader<'a> {
         Ok(())
     }
 
-    /// Read a tetrahedron's `n` (4 or 10) node tags from the rest of an ASCII element line and
-    /// add it to `tets`.
-    fn tet_ascii(
+    /// Read a tetrahedron's (`n` = 4 or 10) or a triangle's (`n` = 3 or 6, `triangle`) node
+    /// tags from the rest of an ASCII element line and add it to `tets` with its physical
+    /// `groups`.
+    #[allow(clippy::too_many_arguments)]
+    fn cell_ascii(
         &self,
         table: &NodeTable,
         element: u64,
         n: usize,
+        triangle: bool,
         mut f: std::str::SplitAsciiWhitespace<'_>,
         tets: &mut Tets,
+        groups: Groups,
     ) -> Result<()> {
         let mut tags = [0; 10];
         for tag in &mut tags[..n] {
             *tag = f
                 .next()
                 .and_then(|t| t.parse::<u64>().ok())
-                .ok_or_else(|| self.tet_arity_error(element, n))?;
+                .ok_or_else(|| self.arity_error(element, n, triangle))?;
         }
         if f.next().is_some() {
-            return Err(self.tet_arity_error(element, n));
+            return Err(self.arity_error(element, n, triangle));
         }
         let mut nodes = [0; 10];
         self.tet(table, element, &tags[..n], &mut nodes[..n])?;
-        tets.push(element, &nodes[..n]);
+        if triangle {
+            tets.push_triangle(element, &nodes[..n], groups);
+        } else {
+            tets.push(element, &nodes[..n], groups);
+        }
         Ok(())
     }
 
-    fn tet_arity_error(&self, element: u64, n: usize) -> Error {
-        let ty = if n == 10 { TET10 } else { TET4 };
+    fn arity_error(&self, element: u64, n: usize, triangle: bool) -> Error {
+        let (kind, ty) = match (triangle, n) {
+            (true, 6) => ("triangle", TRI6),
+            (true, _) => ("triangle", TRI3),
+            (false, 10) => ("tetrahedron", TET10),
+            (false, _) => ("tetrahedron", TET4),
+        };
         self.err(format!(
-            "element {element} is a {n}-node tetrahedron (type {ty}) but does not list exactly \
+            "element {element} is a {n}-node {kind} (type {ty}) but does not list exactly \
              {n} integer node tags"
         ))
+    }
+
+    /// A physical tag as read (an int in Gmsh), by absolute value.
+    fn physical_tag(&self, v: i64) -> Result<i32> {
+        v.checked_abs()
+            .and_then(|a| i32::try_from(a).ok())
+            .ok_or_else(|| self.err(format!("physical tag {v} is out of range")))
+    }
+
+    /// `$PhysicalNames`: a count, then `dimension tag "name"` lines (ASCII in binary files too).
+    fn physical_names(&mut self) -> Result<Vec<PhysicalName>> {
+        let mut f = self.fields("the number of physical names")?;
+        let n = self.count(f.next(), "number of physical names")?;
+        self.no_more(f, "the number of physical names")?;
+        self.check_count(n, 6, "physical names")?;
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            let line = self.line("a physical name line `dimension tag \"name\"`")?;
+            let mut f = line.splitn(3, |c: char| c.is_ascii_whitespace());
+            let dim = self.uint(f.next(), "physical group dimension")?;
+            if dim > 3 {
+                return Err(self.err(format!(
+                    "physical group dimension must be 0 to 3, found {dim}"
+                )));
+            }
+            let tag = self.int(f.next(), "physical tag")?;
+            let tag = self.physical_tag(tag)?;
+            let rest = f.next().unwrap_or_default().trim();
+            let name = rest
+                .strip_prefix('"')
+                .and_then(|r| r.strip_suffix('"'))
+                .ok_or_else(|| {
+                    self.err(format!(
+                        "the physical name of group {tag} must be in double quotes, found `{}`",
+                        shorten(rest)
+                    ))
+                })?;
+            out.push(PhysicalName {
+                dim: dim as u8,
+                tag,
+                name: name.to_string(),
+            });
+        }
+        Ok(out)
+    }
+
+    /// MSH 4.1 ASCII `$Entities`: the physical tags of every surface and volume, by
+    /// (dimension, entity tag). One entity per line: its tag, a point (points) or a bounding
+    /// box (6 reals), its physical tags, and (curves, surfaces, volumes) its bounding entities.
+    fn entities_v4_ascii(&mut self) -> Result<HashMap<(u8, i32), Vec<i32>>> {
+        let names = [
+            "number of points",
+            "number of curves",
+            "number of surfaces",
+            "number of volumes",
+        ];
+        let counts = self.header4("the $Entities header", names)?;
+        let mut out = HashMap::new();
+        for (dim, &n) in counts.iter().enumerate() {
+            let n = usize::try_from(n).map_err(|_| self.err("too many entities"))?;
+            self.check_count(n, 2, "entities")?;
+            for _ in 0..n {
+                let mut f = self.fields("an entity line")?;
+                let tag = self.int(f.next(), "entity tag")?;
+                let tag = i32::try_from(tag)
+                    .map_err(|_| self.err(format!("entity tag {tag} is out of range")))?;
+                for _ in 0..if dim == 0 { 3 } else { 6 } {
+                    self.real(f.next(), "entity coordinate")?;
+                }
+                let np = self.count(f.next(), "number of physical tags")?;
+                let mut phys = Vec::with_capacity(np.min(64));
+                for _ in 0..np {
+                    let v = self.int(f.next(), "physical tag")?;
+                    phys.push(self.physical_tag(v)?);
+                }
+                if dim > 0 {
+                    let nb = self.count(f.next(), "number of bounding entities")?;
+                    for _ in 0..nb {
+                        self.int(f.next(), "bounding entity tag")?;
+                    }
+                }
+                self.no_more(f, "the entity")?;
+                if dim >= 2 && !phys.is_empty() {
+                    out.insert((dim as u8, tag), phys);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// MSH 4.1 binary `$Entities`: as the ASCII layout, in binary ints, doubles and size_t's.
+    fn entities_v4_binary(&mut self) -> Result<HashMap<(u8, i32), Vec<i32>>> {
+        let size_t = self.layout().size_t;
+        let mut counts = [0usize; 4];
+        for c in &mut counts {
+            *c = self.bin_count("the number of entities")?;
+        }
+        let mut out = HashMap::new();
+        for (dim, &n) in counts.iter().enumerate() {
+            let reals = if dim == 0 { 3 } else { 6 };
+            let record = 4 + 8 * reals + size_t * if dim == 0 { 1 } else { 2 };
+            self.check_count(n, record, "entities")?;
+            for _ in 0..n {
+                let tag = self.bin_i32("an entity tag")?;
+                self.take(8 * reals, "an entity's coordinates")?;
+                let np = self.bin_count("the number of physical tags")?;
+                self.check_count(np, 4, "physical tags")?;
+                let mut phys = Vec::with_capacity(np);
+                for _ in 0..np {
+                    let v = self.bin_i32("a physical tag")?;
+                    phys.push(self.physical_tag(v.into())?);
+                }
+                if dim > 0 {
+                    let nb = self.bin_count("the number of bounding entities")?;
+                    self.check_count(nb, 4, "bounding entities")?;
+                    self.take(4 * nb, "bounding entity tags")?;
+                }
+                if dim >= 2 && !phys.is_empty() {
+                    out.insert((dim as u8, tag), phys);
+                }
+            }
+        }
+        Ok(out)
     }
 
     fn point_ascii(&self, f: &mut std::str::SplitAsciiWhitespace<'_>) -> Result<[f64; 3]> {
@@ -643,12 +938,23 @@ impl<'a> Reader<'a> {
             let tag = self.uint(f.next(), "element tag")?;
             let element_type = self.uint(f.next(), "element type")?;
             let n_tags = self.uint(f.next(), "number of element tags")?;
-            for _ in 0..n_tags {
-                self.int(f.next(), "element tag value")?;
+            // The first tag is the physical group (0: none), the second the elementary entity.
+            let mut physical = 0;
+            for i in 0..n_tags {
+                let v = self.int(f.next(), "element tag value")?;
+                if i == 0 {
+                    physical = v;
+                }
             }
-            if let Some(nn) = tet_nodes(element_type) {
-                self.tet_ascii(table, tag, nn, f, tets)?;
-            } else {
+            let tri = triangle_nodes(element_type);
+            if let Some(nn) = tet_nodes(element_type).or(tri) {
+                let g = Groups::Set(match self.physical_tag(physical)? {
+                    0 => 0,
+                    p => tets.sets.intern(vec![p]),
+                });
+                self.cell_ascii(table, tag, nn, tri.is_some(), f, tets, g)?;
+            }
+            if tet_nodes(element_type).is_none() {
                 mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
             }
         }
@@ -786,16 +1092,22 @@ impl<'a> Reader<'a> {
         for _ in 0..blocks {
             let mut f = self.fields("an element block header")?;
             self.int(f.next(), "entity dimension")?;
-            self.int(f.next(), "entity tag")?;
+            let entity = self.int(f.next(), "entity tag")?;
+            let entity = i32::try_from(entity)
+                .map_err(|_| self.err(format!("entity tag {entity} is out of range")))?;
             let element_type = self.uint(f.next(), "element type")?;
             let n = self.uint(f.next(), "number of elements in the block")?;
             self.no_more(f, "the element block header")?;
+            let tri = triangle_nodes(element_type);
+            let kept = tet_nodes(element_type).or(tri);
             for _ in 0..n {
                 let mut f = self.fields("an element line `tag node-tags...`")?;
                 let tag = self.uint(f.next(), "element tag")?;
-                if let Some(nn) = tet_nodes(element_type) {
-                    self.tet_ascii(table, tag, nn, f, tets)?;
-                } else {
+                if let Some(nn) = kept {
+                    let g = Groups::Entity(entity);
+                    self.cell_ascii(table, tag, nn, tri.is_some(), f, tets, g)?;
+                }
+                if tet_nodes(element_type).is_none() {
                     mesh.skipped_cells = mesh.skipped_cells.saturating_add(1);
                 }
             }
@@ -830,7 +1142,7 @@ impl<'a> Reader<'a> {
         let mut read: u64 = 0;
         for _ in 0..blocks {
             self.bin_i32("an entity dimension")?;
-            self.bin_i32("an entity tag")?;
+            let entity = self.bin_i32("an entity tag")?;
             let element_type = self.bin_i32("an element type")?;
             let n = self.bin_count("the number of elements in a block")?;
             let per_element = u64::try_from(element_type)
@@ -844,7 +1156,10 @@ impl<'a> Reader<'a> {
                 })?;
             let record = size_t.saturating_mul(per_element.saturating_add(1));
             self.check_count(n, record, "elements in a block")?;
-            if let Some(nn) = u64::try_from(element_type).ok().and_then(tet_nodes) {
+            let ty = u64::try_from(element_type).ok();
+            let tet = ty.and_then(tet_nodes);
+            let triangle = ty.and_then(triangle_nodes);
+            if let Some(nn) = tet.or(triangle) {
                 for _ in 0..n {
                     let tag = self.bin_size("an element tag")?;
                     let mut tags = [0; 10];
@@ -853,7 +1168,14 @@ impl<'a> Reader<'a> {
                     }
                     let mut nodes = [0; 10];
                     self.tet(table, tag, &tags[..nn], &mut nodes[..nn])?;
-                    tets.push(tag, &nodes[..nn]);
+                    if tet.is_some() {
+                        tets.push(tag, &nodes[..nn], Groups::Entity(entity));
+                    } else {
+                        tets.push_triangle(tag, &nodes[..nn], Groups::Entity(entity));
+                    }
+                }
+                if triangle.is_some() {
+                    mesh.skipped_cells = mesh.skipped_cells.saturating_add(n);
                 }
             } else {
                 // `check_count` has bounded n * record by the file size.

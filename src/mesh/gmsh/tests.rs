@@ -605,3 +605,147 @@ fn rejects_quadratic_tetrahedra_with_the_wrong_node_count() {
         "{e}"
     );
 }
+
+fn groups_of(bytes: &[u8]) -> PhysicalGroups {
+    read_msh_with_groups(bytes, Some(Path::new("box.msh")))
+        .unwrap()
+        .1
+}
+
+/// The physical tags of each tetrahedron.
+fn tet_sets(g: &PhysicalGroups) -> Vec<Vec<i32>> {
+    g.tet_tags
+        .iter()
+        .map(|&k| g.tag_sets[k as usize].clone())
+        .collect()
+}
+
+#[test]
+fn fixtures_carry_their_physical_groups() {
+    // MSH 2.2: every element's first tag is 2; both triangles are kept with it.
+    let g = groups_of(MSH22);
+    let name = |dim, tag, name: &str| PhysicalName {
+        dim,
+        tag,
+        name: name.into(),
+    };
+    assert_eq!(g.names, vec![name(2, 1, "skin"), name(3, 2, "body")]);
+    assert_eq!(tet_sets(&g), vec![vec![2]; 5]);
+    assert_eq!(g.triangles.len(), 2);
+    assert_eq!(
+        (
+            g.triangles[0].element,
+            &g.triangles[0].nodes,
+            &g.triangles[0].tags
+        ),
+        (50, &vec![0, 1, 2], &vec![2])
+    );
+    assert_eq!(g.tag_of(3, "body"), Some(2));
+    assert_eq!(g.tag_of(2, "body"), None);
+    // MSH 4.1: the tetrahedra sit on volume 1 (physical 1, "body"); the triangles on a surface
+    // that $Entities does not list, so they belong to no group and are not kept.
+    for bytes in [MSH41, MSH41_LE, MSH41_BE4] {
+        let g = groups_of(bytes);
+        assert_eq!(g.names, vec![name(3, 1, "body")]);
+        assert_eq!(tet_sets(&g), vec![vec![1]; 5]);
+        assert!(g.triangles.is_empty());
+        assert_eq!(g.describe(3), "\"body\" (tag 1, 5 tetrahedra)");
+        assert_eq!(g.describe(2), "none");
+    }
+}
+
+#[test]
+fn msh22_elements_repeated_for_another_group_are_kept_once() {
+    // Gmsh writes an element once per physical group, under a new number each time.
+    let b = replace(MSH22, b"$Elements\n10\n", b"$Elements\n12\n");
+    let b = replace(
+        &b,
+        b"$EndElements",
+        b"90 4 2 5 1 3 1 100 56\n91 2 2 6 1 7 3 12\n$EndElements",
+    );
+    let (raw, g) = read_msh_with_groups(&b, None).unwrap();
+    assert_eq!(raw.tets, expected_box().tets);
+    assert_eq!(
+        tet_sets(&g),
+        vec![vec![2], vec![2], vec![2], vec![2], vec![2, 5]]
+    );
+    assert_eq!(g.triangles.len(), 2);
+    // The first copy's number stays, the tags merge.
+    assert_eq!(
+        (g.triangles[0].element, &g.triangles[0].tags),
+        (50, &vec![2, 6])
+    );
+    // Physical tag 0 is no group; such a triangle is not kept.
+    let b = replace(MSH22, b"51 2 2 2 1 7 12 1", b"51 2 2 0 1 7 12 1");
+    assert_eq!(groups_of(&b).triangles.len(), 1);
+}
+
+#[test]
+fn rejects_bad_groups_and_triangles() {
+    let e = message(&replace(MSH22, b"2 1 \"skin\"", b"2 1 skin"));
+    assert!(
+        e.contains("must be in double quotes") && e.contains("box.msh:6"),
+        "{e}"
+    );
+    let e = message(&replace(MSH22, b"2 1 \"skin\"", b"4 1 \"skin\""));
+    assert!(e.contains("dimension must be 0 to 3"), "{e}");
+    let e = message(&replace(
+        MSH22,
+        b"$PhysicalNames\n2\n",
+        b"$PhysicalNames\n99999\n",
+    ));
+    assert!(e.contains("declares 99999 physical names"), "{e}");
+    let e = message(&replace(MSH22, b"50 2 2 2 1 7 3 12", b"50 2 2 2 1 7 3"));
+    assert!(
+        e.contains("element 50 is a 3-node triangle (type 2)") && e.contains("exactly 3"),
+        "{e}"
+    );
+    let e = message(&replace(MSH22, b"50 2 2 2 1 7 3 12", b"50 2 2 2 1 7 3 999"));
+    assert!(e.contains("element 50 references node 999"), "{e}");
+    let e = message(&replace(MSH22, b"50 2 2 2 1", b"50 2 2 9999999999 1"));
+    assert!(e.contains("physical tag 9999999999 is out of range"), "{e}");
+    // $Entities: a volume line cut short, a count the file cannot hold, a second section.
+    let e = message(&replace(MSH41, b"1.25 2.5 3 1 1 0", b"1.25 2.5 3 1 1"));
+    assert!(e.contains("missing number of bounding entities"), "{e}");
+    let e = message(&replace(
+        MSH41,
+        b"$Entities\n1 1 0 1",
+        b"$Entities\n1 1 0 99999",
+    ));
+    assert!(e.contains("declares 99999 entities"), "{e}");
+    let e = message(&replace(
+        MSH41,
+        b"$EndEntities\n",
+        b"$EndEntities\n$Entities\n0 0 0 0\n$EndEntities\n",
+    ));
+    assert!(e.contains("a second $Entities"), "{e}");
+    let counts = le(&[1, 0, 0, 1]);
+    let e = message(&replace(
+        MSH41_LE,
+        &[b"$Entities\n".as_slice(), &counts].concat(),
+        &[b"$Entities\n".as_slice(), &le(&[1, 0, 0, 1 << 40])].concat(),
+    ));
+    assert!(e.contains("entities") && e.contains("byte offset"), "{e}");
+}
+
+#[test]
+fn msh41_triangles_take_their_surface_entitys_groups() {
+    // Give the fixture's surface entity 1 the physical tag 4 (named "skin").
+    let b = replace(MSH41, b"$Entities\n1 1 0 1\n", b"$Entities\n1 1 1 1\n");
+    let b = replace(
+        &b,
+        b"0 2 1 -1\n",
+        b"0 2 1 -1\n1 -0.5 0 0.125 1.25 2.5 0.125 1 -4 0\n",
+    );
+    let b = replace(&b, b"1\n3 1 \"body\"", b"2\n3 1 \"body\"\n2 4 \"skin\"");
+    let g = groups_of(&b);
+    assert_eq!(g.triangles.len(), 2);
+    // A negative physical tag counts as its absolute value.
+    assert!(g.triangles.iter().all(|t| t.tags == vec![4]));
+    assert_eq!(g.triangles[1].nodes, vec![0, 2, 3]);
+    assert_eq!(g.tag_of(2, "skin"), Some(4));
+    assert_eq!(g.describe(2), "\"skin\" (tag 4, 2 triangles)");
+    // The mesh itself is unchanged, and so are the skipped cells.
+    let raw = read(&b).unwrap();
+    assert_eq!(raw, expected_box());
+}
