@@ -223,6 +223,16 @@ pub(crate) fn cmd_mesh(
             .iter()
             .map(|t| radius_ratio(&mesh.nodes, t))
             .collect();
+        // Each element's material: 0 the default, k region k.
+        let material: Vec<f64> = (0..mesh.n_tets())
+            .map(|e| {
+                model
+                    .element_materials
+                    .of_element
+                    .get(e)
+                    .map_or(0.0, |&k| f64::from(k))
+            })
+            .collect();
         let fixed: Vec<f64> = (0..mesh.n_nodes())
             .map(|n| {
                 if model.dof_map[3 * n] == softreach::fem::assembly::NONE {
@@ -237,10 +247,41 @@ pub(crate) fn cmd_mesh(
             &mesh.nodes,
             mesh,
             &[PointField::Scalar("fixed", &fixed)],
-            &[CellField::Scalar("radius_ratio", &rr)],
+            &[
+                CellField::Scalar("radius_ratio", &rr),
+                CellField::Scalar("material", &material),
+            ],
         )?;
     }
     let pe = model.effector_rest();
+    // The default material, then each region's, with the elements that take it.
+    let counts = model.element_materials.counts(mesh.n_tets());
+    let materials: Vec<(String, String, softreach::fem::material::Material, usize)> =
+        std::iter::once((
+            "default".to_string(),
+            "[material]".to_string(),
+            model.material,
+        ))
+        .chain(
+            sc.region_names()
+                .into_iter()
+                .zip(&sc.spec.material.region)
+                .zip(&model.element_materials.regions)
+                .map(|((name, r), m)| {
+                    let region = match (&r.bbox, &r.volume) {
+                        (Some(b), _) => format!(
+                            "box ({}, {}, {}) .. ({}, {}, {}) m",
+                            b[0][0], b[0][1], b[0][2], b[1][0], b[1][1], b[1][2]
+                        ),
+                        (None, Some(g)) => format!("physical volume {g}"),
+                        (None, None) => String::new(),
+                    };
+                    (name, region, *m)
+                }),
+        )
+        .zip(counts)
+        .map(|((name, region, m), n)| (name, region, m, n))
+        .collect();
     if json {
         let js = json!({
             "scenario": path,
@@ -266,6 +307,15 @@ pub(crate) fn cmd_mesh(
             })).collect::<Vec<_>>(),
             "effector": [pe.x, pe.y, pe.z],
             "stiffness_nnz": model.pattern.nnz(),
+            "materials": materials.iter().map(|(name, region, m, n)| json!({
+                "name": name,
+                "region": region,
+                "model": m.model,
+                "young": m.young,
+                "poisson": m.poisson,
+                "density": m.density,
+                "elements": n,
+            })).collect::<Vec<_>>(),
         });
         wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
     } else {
@@ -312,6 +362,33 @@ pub(crate) fn cmd_mesh(
             q.min_edge,
             q.max_edge
         );
+        if materials.len() == 1 {
+            let m = &materials[0].2;
+            wln!(
+                out,
+                "material      {}, E {:e} Pa, nu {}, density {} kg/m^3",
+                material_name(m),
+                m.young,
+                m.poisson,
+                m.density
+            );
+        } else {
+            wln!(
+                out,
+                "materials     {} (each element takes the last region that contains it)",
+                materials.len()
+            );
+            for (name, region, m, n) in &materials {
+                wln!(
+                    out,
+                    "  {name:<11} {n} elements, {}, E {:e} Pa, nu {}, density {} kg/m^3: {region}",
+                    material_name(m),
+                    m.young,
+                    m.poisson,
+                    m.density
+                );
+            }
+        }
         wln!(out, "actuators     {}", model.n_actuators());
         for (k, a) in model.actuators.iter().enumerate() {
             wln!(
@@ -344,6 +421,16 @@ pub(crate) fn cmd_mesh(
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The material law's name as a scenario file spells it.
+fn material_name(m: &softreach::fem::material::Material) -> &'static str {
+    use softreach::fem::material::MaterialModel;
+    match m.model {
+        MaterialModel::Linear => "linear",
+        MaterialModel::Stvk => "stvk",
+        MaterialModel::NeoHookean => "neo-hookean",
+    }
 }
 
 /// What a solve's self-contact check found, in words.

@@ -3,14 +3,15 @@
 //! settings the solvers take from the file.
 
 use super::{
-    GuidePatch, Key, MAX_GENERATED_TETS, MAX_REFINE, OutsideGuides, RouteSpec, Scenario,
+    GroupSpec, GuidePatch, Key, MAX_GENERATED_TETS, MAX_REFINE, OutsideGuides, RouteSpec, Scenario,
     SelfContactMode, patch_offsets,
 };
 use crate::actuation::{Actuator, Cavity, Tendon, TendonPoint};
 use crate::error::{Error, Result};
 use crate::fem::material::Material;
-use crate::fem::model::{ModelParts, PointLoad};
+use crate::fem::model::{ElementMaterials, ModelParts, PointLoad};
 use crate::mesh::generate::{self, TrunkParams};
+use crate::mesh::groups::{MeshGroups, PhysicalGroups};
 use crate::mesh::locate::{PointLocator, SpreadPoint};
 use crate::mesh::{MeshReport, Order, RawMesh, TetMesh, refine};
 use crate::statics::Model;
@@ -44,6 +45,13 @@ impl Scenario {
 
     /// Build (or read) and validate the mesh.
     pub fn build_mesh(&self) -> Result<(TetMesh, MeshReport)> {
+        self.build_mesh_with_groups()
+            .map(|(mesh, report, _)| (mesh, report))
+    }
+
+    /// As [`build_mesh`](Self::build_mesh), with the physical groups of a Gmsh mesh file on
+    /// the built mesh (None for a VTK file or a generator).
+    pub fn build_mesh_with_groups(&self) -> Result<(TetMesh, MeshReport, Option<MeshGroups>)> {
         use Key::*;
         let m = &self.spec.mesh;
         if let Some(file) = &m.file {
@@ -57,16 +65,20 @@ impl Scenario {
                     ),
                 ));
             }
-            let raw = read_mesh_file(&path)?;
+            let (raw, groups) = read_mesh_file_with_groups(&path)?;
+            let node_index = groups.as_ref().map(|_| raw.node_index());
             let (mesh, report) = TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path))?;
+            let mut groups = groups
+                .zip(node_index)
+                .map(|(g, index)| MeshGroups::new(g, &index, &mesh));
             // A quadratic file is refined with its mid-edge nodes (they become corners), so
             // `order = 1` afterwards keeps the file's geometry at the new corners.
-            let mesh = self.refined(mesh, Some(&path), |_, _, mid| mid)?;
+            let mesh = self.refined(mesh, Some(&path), |_, _, mid| mid, groups.as_mut())?;
             let mesh = match self.order() {
                 Order::Linear => mesh.linear(),
                 Order::Quadratic => mesh.elevate(|_, _, mid| mid),
             };
-            return Ok((mesh, report));
+            return Ok((mesh, report, groups));
         }
         let raw: RawMesh = match m.generator.as_deref() {
             Some("trunk") => generate::trunk(&self.trunk_params().expect("trunk"))
@@ -83,22 +95,24 @@ impl Scenario {
             Some(p) => p.surface_place(a, b, mid),
             None => mid,
         };
-        let mesh = self.refined(mesh, None, place)?;
+        let mesh = self.refined(mesh, None, place, None)?;
         let mesh = match self.order() {
             Order::Linear => mesh,
             Order::Quadratic => mesh.elevate(place),
         };
-        Ok((mesh, report))
+        Ok((mesh, report, None))
     }
 
-    /// `mesh` after the `[mesh] refine` levels, new nodes of a linear mesh placed by `place`.
-    /// Errors at `mesh.refine` when the result would exceed [`MAX_GENERATED_TETS`]; refinement
-    /// errors (a child of zero or negative volume) name the file and the level.
+    /// `mesh` after the `[mesh] refine` levels, new nodes of a linear mesh placed by `place`,
+    /// and `groups` carried along. Errors at `mesh.refine` when the result would exceed
+    /// [`MAX_GENERATED_TETS`]; refinement errors (a child of zero or negative volume) name the
+    /// file and the level.
     fn refined(
         &self,
         mut mesh: TetMesh,
         file: Option<&Path>,
         place: impl Fn(&Vector3<f64>, &Vector3<f64>, Vector3<f64>) -> Vector3<f64>,
+        mut groups: Option<&mut MeshGroups>,
     ) -> Result<TetMesh> {
         let levels = self.refine();
         if levels == 0 {
@@ -111,7 +125,7 @@ impl Scenario {
             return Err(self.refine_too_large(n));
         }
         for level in 1..=levels {
-            mesh = refine::refine_with(&mesh, &place).map_err(|e| match e {
+            let fine = refine::refine_with(&mesh, &place).map_err(|e| match e {
                 Error::Mesh {
                     message,
                     element_ids,
@@ -131,6 +145,10 @@ impl Scenario {
                 },
                 other => other,
             })?;
+            if let Some(g) = groups.as_deref_mut() {
+                *g = g.refined(&mesh, &fine);
+            }
+            mesh = fine;
         }
         Ok(mesh)
     }
@@ -168,10 +186,177 @@ impl Scenario {
             .unwrap_or(Order::Quadratic)
     }
 
-    /// The material.
+    /// The default material, `[material]`'s.
     pub fn material(&self) -> Material {
         let m = &self.spec.material;
         Material::try_new(m.model, m.young, m.poisson, m.density).expect("validated at parse")
+    }
+
+    /// The material of `[[material.region]]` `i`: its keys, `[material]`'s where it leaves
+    /// one out; the law's message when it refuses them.
+    pub(super) fn region_material_checked(
+        &self,
+        i: usize,
+    ) -> std::result::Result<Material, String> {
+        let m = &self.spec.material;
+        let r = &m.region[i];
+        Material::try_new(
+            r.model.unwrap_or(m.model),
+            r.young.unwrap_or(m.young),
+            r.poisson.unwrap_or(m.poisson),
+            r.density.unwrap_or(m.density),
+        )
+    }
+
+    /// The materials of the `[[material.region]]` tables, in file order.
+    pub fn region_materials(&self) -> Vec<Material> {
+        (0..self.spec.material.region.len())
+            .map(|i| self.region_material_checked(i).expect("validated at parse"))
+            .collect()
+    }
+
+    /// The names of the `[[material.region]]` tables: `name`, or `r1`, `r2`, … in file order.
+    pub fn region_names(&self) -> Vec<String> {
+        self.spec
+            .material
+            .region
+            .iter()
+            .enumerate()
+            .map(|(i, r)| r.name.clone().unwrap_or_else(|| format!("r{}", i + 1)))
+            .collect()
+    }
+
+    /// Each element's material (see [`ElementMaterials`]): the last `[[material.region]]`
+    /// that contains it, else `[material]`. A region is a box holding the element's centroid
+    /// (the mean of its corners; bounds inclusive, `tol` m) or a Gmsh physical volume holding
+    /// the element.
+    ///
+    /// Errors at the region's key: a region that contains no element, `volume` on a mesh
+    /// without physical groups, a group the file does not have (listing those it has). A region
+    /// whose every element a later region takes is logged as a warning when `warn`.
+    fn element_materials(
+        &self,
+        mesh: &TetMesh,
+        groups: Option<&MeshGroups>,
+        tol: f64,
+        warn: bool,
+    ) -> Result<ElementMaterials> {
+        use Key::*;
+        let specs = &self.spec.material.region;
+        if specs.is_empty() {
+            return Ok(ElementMaterials::default());
+        }
+        let names = self.region_names();
+        let mut of_element = vec![0u32; mesh.n_tets()];
+        for (i, r) in specs.iter().enumerate() {
+            let name = &names[i];
+            let held: Vec<usize> = match (&r.bbox, &r.volume) {
+                (Some(b), _) => (0..mesh.n_tets())
+                    .filter(|&e| {
+                        let c: Vector3<f64> = mesh.tets[e]
+                            .iter()
+                            .map(|&n| mesh.nodes[n])
+                            .sum::<Vector3<f64>>()
+                            / 4.0;
+                        (0..3).all(|k| c[k] >= b[0][k] - tol && c[k] <= b[1][k] + tol)
+                    })
+                    .collect(),
+                (None, Some(g)) => {
+                    let at = [Name("material"), Name("region"), Index(i), Name("volume")];
+                    let groups = groups.ok_or_else(|| self.no_groups_error(&at, "volume"))?;
+                    let tag = self.group_tag(groups, g, 3, &at, &format!("region {name}"))?;
+                    (0..mesh.n_tets())
+                        .filter(|&e| groups.element_in(e, tag))
+                        .collect()
+                }
+                (None, None) => unreachable!("validated"),
+            };
+            if held.is_empty() {
+                let (key, what) = match &r.bbox {
+                    Some(_) => ("box", "no element's centroid lies in the box".to_string()),
+                    None => (
+                        "volume",
+                        "the physical volume holds no tetrahedra of the mesh".to_string(),
+                    ),
+                };
+                let (lo, hi) = mesh.bounding_box();
+                return Err(self.error_at(
+                    &[Name("material"), Name("region"), Index(i), Name(key)],
+                    format!(
+                        "region {name} contains no element: {what} (the mesh spans [{:.6}, \
+                         {:.6}, {:.6}] to [{:.6}, {:.6}, {:.6}] m)",
+                        lo.x, lo.y, lo.z, hi.x, hi.y, hi.z
+                    ),
+                ));
+            }
+            for e in held {
+                of_element[e] = i as u32 + 1;
+            }
+        }
+        let em = ElementMaterials {
+            regions: self.region_materials(),
+            of_element,
+        };
+        for (i, &n) in em.counts(mesh.n_tets()).iter().enumerate().skip(1) {
+            if n == 0 && warn {
+                log::warn!(
+                    "material region {}: every element it contains is taken by a later region, \
+                     so it has none",
+                    names[i - 1]
+                );
+            }
+        }
+        Ok(em)
+    }
+
+    /// The error for `key` (a physical group) on a mesh without physical groups.
+    fn no_groups_error(&self, at: &[Key<'_>], key: &str) -> Error {
+        let what = match &self.spec.mesh.file {
+            Some(_) => "the mesh file is not a Gmsh .msh file",
+            None => "the mesh is generated",
+        };
+        let instead = if key == "volume" {
+            "use `box` instead"
+        } else {
+            "use `inside = [x, y, z]` (a point in the hollow) instead"
+        };
+        self.error_at(
+            at,
+            format!(
+                "`{key}` names a physical group of a Gmsh mesh file, but {what}, which has \
+                 none: {instead}"
+            ),
+        )
+    }
+
+    /// The tag of the group `g` of dimension `dim` (2 surface, 3 volume), or the error at `at`
+    /// listing the groups of that dimension the file has. `who` names the asker.
+    fn group_tag(
+        &self,
+        groups: &MeshGroups,
+        g: &GroupSpec,
+        dim: u8,
+        at: &[Key<'_>],
+        who: &str,
+    ) -> Result<i32> {
+        let kind = if dim == 3 { "volume" } else { "surface" };
+        let known = |t: i32| {
+            groups.file.name_of(dim, t).is_some()
+                || groups.file.element_counts(dim).contains_key(&t)
+        };
+        let tag = match g {
+            GroupSpec::Name(n) => groups.file.tag_of(dim, n),
+            GroupSpec::Tag(t) => i32::try_from(*t).ok().filter(|&t| known(t)),
+        };
+        tag.ok_or_else(|| {
+            self.error_at(
+                at,
+                format!(
+                    "{who}: the mesh file has no physical {kind} {g}; its physical {kind}s: {}",
+                    groups.file.describe(dim)
+                ),
+            )
+        })
     }
 
     /// `[solver] self_contact` (default [`SelfContactMode::Flag`]).
@@ -194,13 +379,20 @@ impl Scenario {
         s
     }
 
-    /// Build the static model (mesh, supports, loads, tendons, effector).
+    /// Build the static model (mesh, materials, supports, loads, tendons, cavities, effector).
     pub fn build_model(&self) -> Result<(Model, MeshReport)> {
+        self.build_model_at(true)
+    }
+
+    /// [`build_model`](Self::build_model); `top` is false for the coarser levels it builds
+    /// for the coarse start, which do not repeat its warnings.
+    fn build_model_at(&self, top: bool) -> Result<(Model, MeshReport)> {
         use Key::*;
-        let (mesh, report) = self.build_mesh()?;
+        let (mesh, report, groups) = self.build_mesh_with_groups()?;
         let (lo, hi) = mesh.bounding_box();
         let size = (hi - lo).norm();
         let tol = 1e-9 * size;
+        let element_materials = self.element_materials(&mesh, groups.as_ref(), tol, top)?;
         // The clamp: `[fixed]`, else a generator's base face; none for a mesh file held by
         // `[[support]]` alone.
         let bbox = match &self.spec.fixed {
@@ -381,38 +573,13 @@ impl Scenario {
                 max_tension: t.max_tension,
             }));
         }
-        // Cavities after the tendons, each the closed inner wall around its point.
+        // Cavities after the tendons: the closed inner wall around a point, or a surface group.
         for (i, c) in self.spec.cavity.iter().enumerate() {
             let name = c.name.clone().unwrap_or_else(|| format!("c{}", i + 1));
-            let at = [Name("cavity"), Index(i), Name("inside")];
-            let p = Vector3::from(c.inside);
-            if locator.locate(&mesh, &p).is_ok() {
-                return Err(self.error_at(
-                    &at,
-                    format!(
-                        "cavity {name}: the point ({:.6}, {:.6}, {:.6}) m lies in the solid, not \
-                         in a cavity: give a point inside the hollow",
-                        p.x, p.y, p.z
-                    ),
-                ));
-            }
-            let wall = match crate::mesh::faces::enclosing_component(&mesh, &p) {
-                Some(w) => w,
-                None => {
-                    let components = crate::mesh::faces::boundary_component_count(&mesh);
-                    return Err(self.error_at(
-                        &at,
-                        format!(
-                            "cavity {name}: no closed wall of the mesh encloses the point ({:.6}, \
-                             {:.6}, {:.6}) m (the mesh's boundary has {components} closed \
-                             part{}): the point lies outside the body",
-                            p.x,
-                            p.y,
-                            p.z,
-                            if components == 1 { "" } else { "s" }
-                        ),
-                    ));
-                }
+            let wall = match (&c.inside, &c.surface) {
+                (Some(p), _) => self.cavity_wall_around(&mesh, &locator, &name, i, p)?,
+                (None, Some(g)) => self.cavity_wall_of(&mesh, groups.as_ref(), &name, i, g)?,
+                (None, None) => unreachable!("validated"),
             };
             let cavity = Cavity::new(
                 &name,
@@ -427,7 +594,7 @@ impl Scenario {
         let parts = ModelParts {
             mesh,
             material: self.material(),
-            element_materials: Default::default(),
+            element_materials,
             fixed,
             gravity: Vector3::from(self.spec.loads.gravity),
             point_loads,
@@ -440,7 +607,7 @@ impl Scenario {
             && let Some(coarse) = self.coarse_scenario()
         {
             // A coarse level is only a faster start: without one, solves start from rest.
-            match coarse.build_model() {
+            match coarse.build_model_at(false) {
                 Ok((c, _)) => {
                     if let Err(e) = model.set_coarse(c) {
                         log::debug!("no coarse start: {e}");
@@ -450,6 +617,88 @@ impl Scenario {
             }
         }
         Ok((model, report))
+    }
+
+    /// The wall of cavity `i` (named `name`) given by `inside = p`: the closed inner boundary
+    /// component of the mesh around the point.
+    fn cavity_wall_around(
+        &self,
+        mesh: &TetMesh,
+        locator: &PointLocator,
+        name: &str,
+        i: usize,
+        p: &[f64; 3],
+    ) -> Result<Vec<Vec<usize>>> {
+        use Key::*;
+        let at = [Name("cavity"), Index(i), Name("inside")];
+        let p = Vector3::from(*p);
+        if locator.locate(mesh, &p).is_ok() {
+            return Err(self.error_at(
+                &at,
+                format!(
+                    "cavity {name}: the point ({:.6}, {:.6}, {:.6}) m lies in the solid, not in \
+                     a cavity: give a point inside the hollow",
+                    p.x, p.y, p.z
+                ),
+            ));
+        }
+        match crate::mesh::faces::enclosing_component(mesh, &p) {
+            Some(w) => Ok(w),
+            None => {
+                let components = crate::mesh::faces::boundary_component_count(mesh);
+                Err(self.error_at(
+                    &at,
+                    format!(
+                        "cavity {name}: no closed wall of the mesh encloses the point ({:.6}, \
+                         {:.6}, {:.6}) m (the mesh's boundary has {components} closed part{}): \
+                         the point lies outside the body",
+                        p.x,
+                        p.y,
+                        p.z,
+                        if components == 1 { "" } else { "s" }
+                    ),
+                ))
+            }
+        }
+    }
+
+    /// The wall of cavity `i` (named `name`) given by `surface = g`: the faces of the mesh
+    /// that the group's triangles are (refined with the mesh, at the mesh's order).
+    fn cavity_wall_of(
+        &self,
+        mesh: &TetMesh,
+        groups: Option<&MeshGroups>,
+        name: &str,
+        i: usize,
+        g: &GroupSpec,
+    ) -> Result<Vec<Vec<usize>>> {
+        use Key::*;
+        let at = [Name("cavity"), Index(i), Name("surface")];
+        let groups = groups.ok_or_else(|| self.no_groups_error(&at, "surface"))?;
+        let who = format!("cavity {name}");
+        let tag = self.group_tag(groups, g, 2, &at, &who)?;
+        let label = match groups.file.name_of(2, tag) {
+            Some(n) => format!("physical surface \"{n}\" (tag {tag})"),
+            None => format!("physical surface tag {tag}"),
+        };
+        match groups.surface(tag) {
+            Ok(Some(faces)) => Ok(MeshGroups::face_nodes(mesh, faces)),
+            Ok(None) => Err(self.error_at(
+                &at,
+                format!(
+                    "{who}: the {label} has no triangles in the file (3-node type 2 or 6-node \
+                     type 9); its physical surfaces: {}",
+                    groups.file.describe(2)
+                ),
+            )),
+            Err(m) => Err(self.error_at(
+                &at,
+                format!(
+                    "{who}: the {label} is not a surface of the volume mesh: {}",
+                    m.describe()
+                ),
+            )),
+        }
     }
 
     /// The same scenario on the next coarser mesh: with `[mesh] refine = N > 0` the same
@@ -522,6 +771,11 @@ pub fn tip_centre(mesh: &TetMesh) -> [f64; 3] {
 
 /// Read a mesh file by extension: `.msh` (Gmsh) or `.vtk` (legacy VTK).
 pub fn read_mesh_file(path: &Path) -> Result<RawMesh> {
+    read_mesh_file_with_groups(path).map(|(mesh, _)| mesh)
+}
+
+/// As [`read_mesh_file`], with a Gmsh file's physical groups (None for a VTK file).
+pub fn read_mesh_file_with_groups(path: &Path) -> Result<(RawMesh, Option<PhysicalGroups>)> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     match path
         .extension()
@@ -529,8 +783,9 @@ pub fn read_mesh_file(path: &Path) -> Result<RawMesh> {
         .map(|e| e.to_ascii_lowercase())
         .as_deref()
     {
-        Some("msh") => crate::mesh::gmsh::read_msh(&bytes, Some(path)),
-        Some("vtk") => crate::mesh::vtk::read_vtk(&bytes, Some(path)),
+        Some("msh") => crate::mesh::gmsh::read_msh_with_groups(&bytes, Some(path))
+            .map(|(mesh, groups)| (mesh, Some(groups))),
+        Some("vtk") => crate::mesh::vtk::read_vtk(&bytes, Some(path)).map(|mesh| (mesh, None)),
         _ => Err(Error::mesh_parse(
             Some(path.to_path_buf()),
             None,

@@ -46,7 +46,8 @@ pub struct MeshSpec {
     pub refine: Option<i64>,
 }
 
-/// `[material]`.
+/// `[material]`: the default material, and `[[material.region]]` entries that give regions
+/// of the body another one.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSpec {
@@ -60,10 +61,82 @@ pub struct MaterialSpec {
     /// Density (kg/m³), ≥ 0. Default 0 (massless: gravity has no effect).
     #[serde(default)]
     pub density: f64,
+    /// `[[material.region]]`: regions with another material. Each element takes the material
+    /// of the last region that contains it, or this table's when none does.
+    #[serde(default)]
+    pub region: Vec<RegionSpec>,
 }
 
 fn default_model() -> MaterialModel {
     MaterialModel::NeoHookean
+}
+
+/// `[[material.region]]`: a region of the body and its material. The region is a box (the
+/// elements whose centroid lies in it) or a Gmsh physical volume; each material key left out
+/// takes `[material]`'s value.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    /// Name for reports. Default `r1`, `r2`, … in file order.
+    pub name: Option<String>,
+    /// Strain energy, as `[material] model`. Default `[material]`'s.
+    pub model: Option<MaterialModel>,
+    /// Young's modulus (Pa). Default `[material]`'s.
+    pub young: Option<f64>,
+    /// Poisson ratio. Default `[material]`'s.
+    pub poisson: Option<f64>,
+    /// Density (kg/m³). Default `[material]`'s.
+    pub density: Option<f64>,
+    /// `[[xmin, ymin, zmin], [xmax, ymax, zmax]]` (m): the elements whose centroid (the mean of
+    /// their corners) lies in the box (bounds inclusive, 1e-9 relative tolerance). Give this or
+    /// `volume`.
+    #[serde(rename = "box")]
+    pub bbox: Option<[[f64; 3]; 2]>,
+    /// A physical volume group of a Gmsh mesh file, by name or tag: its tetrahedra. Give this
+    /// or `box`.
+    pub volume: Option<GroupSpec>,
+}
+
+/// A Gmsh physical group, by its name (`"wall"`) or its tag (`7`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum GroupSpec {
+    /// By the name `$PhysicalNames` gives it.
+    Name(String),
+    /// By its tag.
+    Tag(i64),
+}
+
+impl std::fmt::Display for GroupSpec {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GroupSpec::Name(n) => write!(f, "\"{n}\""),
+            GroupSpec::Tag(t) => write!(f, "tag {t}"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for GroupSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = GroupSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a physical group's name (a string) or tag (an integer)")
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<GroupSpec, E> {
+                Ok(GroupSpec::Tag(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<GroupSpec, E> {
+                i64::try_from(v)
+                    .map(GroupSpec::Tag)
+                    .map_err(|_| E::custom(format!("physical tag {v} is out of range")))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<GroupSpec, E> {
+                Ok(GroupSpec::Name(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// `[[loads.point]]`: a dead force at an embedded point.
@@ -237,8 +310,11 @@ pub struct CavitySpec {
     /// Name for reports. Default `c1`, `c2`, … in file order.
     pub name: Option<String>,
     /// A point inside the cavity (m): its wall is the closed inner boundary component of the
-    /// volume mesh that encloses this point.
-    pub inside: [f64; 3],
+    /// volume mesh that encloses this point. Give this or `surface`.
+    pub inside: Option<[f64; 3]>,
+    /// A physical surface group of a Gmsh mesh file, by name or tag: its triangles, each a
+    /// face of the volume mesh, are the wall. Give this or `inside`.
+    pub surface: Option<GroupSpec>,
     /// Lower gauge pressure bound (Pa). Default 0.
     #[serde(default)]
     pub min_pressure: f64,

@@ -39,8 +39,9 @@ impl Scenario {
         }
     }
 
-    /// Check the parsed file, table by table in this order: `[material]`, `[mesh]`, `[fixed]`,
-    /// `[loads]`, `[effector]`, `[solver]`, `[rays]`, `[[tendon]]`. Returns the first error.
+    /// Check the parsed file, table by table in this order: `[material]` (with its regions),
+    /// `[mesh]`, `[fixed]`, `[loads]`, `[effector]`, `[solver]`, `[rays]`, `[[tendon]]`,
+    /// `[[cavity]]`. Returns the first error.
     pub(super) fn validate(&self) -> Result<()> {
         self.validate_material()?;
         self.validate_mesh()?;
@@ -53,13 +54,34 @@ impl Scenario {
         self.validate_cavities()
     }
 
-    /// `[[cavity]]`: a finite point and finite pressure bounds with min <= max.
+    /// `[[cavity]]`: either a finite point or a surface group, and finite pressure bounds with
+    /// min <= max.
     fn validate_cavities(&self) -> Result<()> {
         use Key::*;
         for (i, c) in self.spec.cavity.iter().enumerate() {
             let at = |k: &'static str| [Name("cavity"), Index(i), Name(k)];
-            if c.inside.iter().any(|v| !v.is_finite()) {
-                return Err(self.error_at(&at("inside"), "must be three finite coordinates (m)"));
+            match (&c.inside, &c.surface) {
+                (Some(_), Some(_)) => {
+                    return Err(self.error_at(
+                        &at("surface"),
+                        "give either `inside` or `surface`, not both",
+                    ));
+                }
+                (None, None) => {
+                    return Err(self.error_at(
+                        &[Name("cavity"), Index(i)],
+                        "give `inside = [x, y, z]` (a point in the hollow) or `surface = \"name\"` \
+                         (a physical surface of a Gmsh mesh file, by name or tag)",
+                    ));
+                }
+                (Some(p), None) => {
+                    if p.iter().any(|v| !v.is_finite()) {
+                        return Err(
+                            self.error_at(&at("inside"), "must be three finite coordinates (m)")
+                        );
+                    }
+                }
+                (None, Some(g)) => self.validate_group(g, &at("surface"))?,
             }
             if !c.min_pressure.is_finite() {
                 return Err(self.error_at(
@@ -80,20 +102,81 @@ impl Scenario {
         Ok(())
     }
 
-    /// `[material]`: the material law accepts the constants.
+    /// `[material]`: the material law accepts the constants; each `[[material.region]]` has
+    /// exactly one of `box` and `volume`, a valid one, and at least one material key, and its
+    /// material (the keys it leaves out taken from `[material]`) is accepted too.
     fn validate_material(&self) -> Result<()> {
         use Key::*;
         let s = &self.spec;
         let m = &s.material;
-        if let Err(msg) = Material::try_new(m.model, m.young, m.poisson, m.density) {
-            // Point at the key the message is about.
-            let field = ["young", "poisson", "density"]
+        // Point at the key a material's message is about.
+        let field_of = |msg: &str| {
+            ["young", "poisson", "density"]
                 .into_iter()
                 .find(|f| msg.contains(f))
-                .unwrap_or("model");
-            return Err(self.error_at(&[Name("material"), Name(field)], msg));
+                .unwrap_or("model")
+        };
+        if let Err(msg) = Material::try_new(m.model, m.young, m.poisson, m.density) {
+            return Err(self.error_at(&[Name("material"), Name(field_of(&msg))], msg));
+        }
+        for (i, r) in m.region.iter().enumerate() {
+            let at = |k: &'static str| [Name("material"), Name("region"), Index(i), Name(k)];
+            let whole = [Name("material"), Name("region"), Index(i)];
+            if r.model.is_none() && r.young.is_none() && r.poisson.is_none() && r.density.is_none()
+            {
+                return Err(self.error_at(
+                    &whole,
+                    "gives no material: set at least one of `model`, `young`, `poisson`, \
+                     `density` (the others are [material]'s)",
+                ));
+            }
+            // A key the region leaves out comes from [material], which passed above, so the
+            // key the message names is the region's own.
+            if let Err(msg) = self.region_material_checked(i) {
+                return Err(self.error_at(&at(field_of(&msg)), msg));
+            }
+            match (&r.bbox, &r.volume) {
+                (Some(_), Some(_)) => {
+                    return Err(
+                        self.error_at(&at("volume"), "give either `box` or `volume`, not both")
+                    );
+                }
+                (None, None) => {
+                    return Err(self.error_at(
+                        &whole,
+                        "give `box = [[xmin, ymin, zmin], [xmax, ymax, zmax]]` or `volume = \
+                         \"name\"` (a physical volume of a Gmsh mesh file, by name or tag)",
+                    ));
+                }
+                (Some([lo, hi]), None) => {
+                    if lo.iter().chain(hi).any(|v| !v.is_finite()) || (0..3).any(|k| lo[k] > hi[k])
+                    {
+                        return Err(self.error_at(
+                            &at("box"),
+                            "must be [[xmin, ymin, zmin], [xmax, ymax, zmax]] with finite min <= max",
+                        ));
+                    }
+                }
+                (None, Some(g)) => self.validate_group(g, &at("volume"))?,
+            }
         }
         Ok(())
+    }
+
+    /// A physical group reference: a non-empty name or a tag from 1 to 2³¹ − 1.
+    fn validate_group(&self, g: &super::GroupSpec, at: &[Key<'_>]) -> Result<()> {
+        match g {
+            super::GroupSpec::Name(n) if n.trim().is_empty() => Err(self.error_at(
+                at,
+                "the group name is empty: give the physical group's name or its tag",
+            )),
+            super::GroupSpec::Tag(t) if !(1..=i64::from(i32::MAX)).contains(t) => Err(self
+                .error_at(
+                    at,
+                    format!("a physical tag is a positive integer (Gmsh's int), got {t}"),
+                )),
+            _ => Ok(()),
+        }
     }
 
     /// `[mesh]`: order, refine, a generator or a file and only their keys, the size limit.

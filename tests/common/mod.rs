@@ -1,9 +1,11 @@
 //! Helpers shared by the test programs (`tests/inputs`, `tests/mechanics`, `tests/workspace`):
 //! the arc scenario of the boundary tests, the mechanics tests' cantilever (`beam`), the
-//! finite-difference helpers (`fd`) and the scenario-text helpers (`scenario_text`).
+//! finite-difference helpers (`fd`), the scenario-text helpers (`scenario_text`) and Gmsh files
+//! with physical groups (`msh`).
 
 pub mod beam;
 pub mod fd;
+pub mod msh;
 pub mod scenario_text;
 
 /// A beam bent by one tendon along its top: its tip sweeps an arc, so consecutive boundary
