@@ -423,14 +423,12 @@ pub(crate) fn cmd_mesh(
     Ok(ExitCode::SUCCESS)
 }
 
-/// The material law's name as a scenario file spells it.
-fn material_name(m: &softreach::fem::material::Material) -> &'static str {
-    use softreach::fem::material::MaterialModel;
-    match m.model {
-        MaterialModel::Linear => "linear",
-        MaterialModel::Stvk => "stvk",
-        MaterialModel::NeoHookean => "neo-hookean",
-    }
+/// The material law's name as a scenario file spells it (its serde name).
+fn material_name(m: &softreach::fem::material::Material) -> String {
+    serde_json::to_value(m.model)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
 }
 
 /// What a solve's self-contact check found, in words.
