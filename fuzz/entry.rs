@@ -33,9 +33,37 @@ pub fn scenario(data: &[u8]) {
     }
 }
 
-/// A Gmsh `.msh` file: read, then validate the mesh.
+/// A Gmsh `.msh` file: read it with its physical groups, validate the mesh, put the groups on
+/// it (matching the triangles to faces) and, on a small mesh, carry them through one level of
+/// refinement.
 pub fn gmsh(data: &[u8]) {
-    mesh(softreach::mesh::gmsh::read_msh(data, None));
+    use softreach::mesh::groups::MeshGroups;
+    let (raw, groups) = match softreach::mesh::gmsh::read_msh_with_groups(data, None) {
+        Ok(r) => r,
+        Err(e) => {
+            let _ = e.to_string();
+            return;
+        }
+    };
+    let index = raw.node_index();
+    match TetMesh::try_new(raw, 1.0, None) {
+        Ok((m, _)) => {
+            let _ = (m.volume(), m.bounding_box());
+            let g = MeshGroups::new(groups, &index, &m);
+            let _ = (g.file.describe(2), g.file.describe(3));
+            if m.n_tets() <= 100
+                && let Ok(fine) = softreach::mesh::refine::refine(&m)
+            {
+                let g = g.refined(&m, &fine);
+                let _ = (0..fine.n_tets())
+                    .map(|e| g.element_tags(e).len())
+                    .sum::<usize>();
+            }
+        }
+        Err(e) => {
+            let _ = e.to_string();
+        }
+    }
 }
 
 /// A legacy VTK file: read, then validate the mesh.

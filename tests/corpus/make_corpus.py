@@ -181,6 +181,18 @@ elhdr = (hdr + struct.pack("<QQQQ", 1, 1, 1, 1) + struct.pack("<iiiQ", 3, 1, 0, 
 write("gmsh", "bin-element-type-unknown.msh", elhdr + struct.pack("<QQQQ", 1, 1, 1, 1) + struct.pack("<iiiQ", 3, 1, 9999, 1))
 write("gmsh", "bin-element-type-negative.msh", elhdr + struct.pack("<QQQQ", 1, 1, 1, 1) + struct.pack("<iiiQ", 3, 1, -4, 1))
 write("gmsh", "bin-element-count-huge.msh", elhdr + struct.pack("<QQQQ", 1, 1, 1, 1) + struct.pack("<iiiQ", 3, 1, 4, 2**61))
+# Physical groups: repeated MSH 2.2 elements, grouped triangles (one no face), $Entities and
+# $PhysicalNames gone wrong.
+write("gmsh", "groups-22-repeated.msh", m22.replace(b"$Elements\n10\n", b"$Elements\n13\n").replace(
+    b"$EndElements", b"90 4 2 5 1 3 1 100 56\n91 2 2 6 1 7 3 12\n92 2 2 6 1 7 55 9\n$EndElements"))
+write("gmsh", "groups-41-surface.msh", m41.replace(b"$Entities\n1 1 0 1\n", b"$Entities\n1 1 1 1\n").replace(
+    b"0 2 1 -1\n", b"0 2 1 -1\n1 -0.5 0 0.125 1.25 2.5 0.125 2 -4 2147483647 0\n"))
+write("gmsh", "groups-41-entities-huge.msh", m41.replace(b"$Entities\n1 1 0 1", b"$Entities\n1 1 0 18446744073709551615"))
+write("gmsh", "groups-41-physical-huge.msh", m41.replace(b"1.25 2.5 3 1 1 0", b"1.25 2.5 3 18446744073709551615 1 0"))
+write("gmsh", "groups-bin-entities-huge.msh", b41.replace(
+    b"$Entities\n" + struct.pack("<QQQQ", 1, 0, 0, 1), b"$Entities\n" + struct.pack("<QQQQ", 1, 0, 0, 2**62)))
+write("gmsh", "groups-names-unquoted.msh", m22.replace(b'2 1 "skin"', b'2 1 skin'))
+write("gmsh", "groups-names-huge-tag.msh", m22.replace(b'2 1 "skin"', b'2 -9223372036854775808 "skin"'))
 
 # ---- vtk
 va = fixture("box_v2_ascii.vtk")

@@ -121,8 +121,11 @@ fn every_format_reads_the_same_groups() {
     }
 }
 
+/// A cavity wall's faces (sorted node lists), rest volume and volume gradient per node.
+type Wall = (BTreeSet<Vec<usize>>, f64, Vec<(usize, Vector3<f64>)>);
+
 /// Faces of cavity 0 as sets of sorted node lists, its rest volume and its volume gradient.
-fn wall(model: &Model) -> (BTreeSet<Vec<usize>>, f64, Vec<(usize, Vector3<f64>)>) {
+fn wall(model: &Model) -> Wall {
     let c = model.actuators[0].as_cavity().expect("a cavity");
     let faces = c
         .surface

@@ -68,8 +68,8 @@ const fn gmsh_slots() -> [usize; 6] {
 enum Groups {
     /// An index into the reader's [`TagSets`].
     Set(u32),
-    /// The 4.1 entity (its tag) the element sits on.
-    Entity(i32),
+    /// The 4.1 entity (its dimension and tag) the element sits on.
+    Entity(u8, i32),
 }
 
 /// Tetrahedra and triangles as read, before the orders are checked: corners, mid-edge nodes of
@@ -182,15 +182,15 @@ impl Tets {
                 few.iter().map(|&(e, _)| e).collect(),
             ));
         }
-        let mut resolve = |dim: u8, g: Groups| match g {
+        let mut resolve = |g: Groups| match g {
             Groups::Set(k) => k,
-            Groups::Entity(t) => entities
+            Groups::Entity(dim, t) => entities
                 .get(&(dim, t))
                 .map_or(0, |tags| self.sets.intern(tags.clone())),
         };
-        let tet_tags: Vec<u32> = self.groups.iter().map(|&g| resolve(3, g)).collect();
+        let tet_tags: Vec<u32> = self.groups.iter().map(|&g| resolve(g)).collect();
         let raw_triangles = std::mem::take(&mut self.triangles);
-        let sets: Vec<u32> = raw_triangles.iter().map(|t| resolve(2, t.2)).collect();
+        let sets: Vec<u32> = raw_triangles.iter().map(|t| resolve(t.2)).collect();
         let triangles = raw_triangles
             .into_iter()
             .zip(sets)
@@ -1091,7 +1091,8 @@ impl<'a> Reader<'a> {
         let mut read: u64 = 0;
         for _ in 0..blocks {
             let mut f = self.fields("an element block header")?;
-            self.int(f.next(), "entity dimension")?;
+            let dim = self.int(f.next(), "entity dimension")?;
+            let dim = u8::try_from(dim).unwrap_or(u8::MAX);
             let entity = self.int(f.next(), "entity tag")?;
             let entity = i32::try_from(entity)
                 .map_err(|_| self.err(format!("entity tag {entity} is out of range")))?;
@@ -1104,7 +1105,7 @@ impl<'a> Reader<'a> {
                 let mut f = self.fields("an element line `tag node-tags...`")?;
                 let tag = self.uint(f.next(), "element tag")?;
                 if let Some(nn) = kept {
-                    let g = Groups::Entity(entity);
+                    let g = Groups::Entity(dim, entity);
                     self.cell_ascii(table, tag, nn, tri.is_some(), f, tets, g)?;
                 }
                 if tet_nodes(element_type).is_none() {
@@ -1141,7 +1142,8 @@ impl<'a> Reader<'a> {
         self.check_count(blocks, size_t.saturating_add(12), "element blocks")?;
         let mut read: u64 = 0;
         for _ in 0..blocks {
-            self.bin_i32("an entity dimension")?;
+            let dim = self.bin_i32("an entity dimension")?;
+            let dim = u8::try_from(dim).unwrap_or(u8::MAX);
             let entity = self.bin_i32("an entity tag")?;
             let element_type = self.bin_i32("an element type")?;
             let n = self.bin_count("the number of elements in a block")?;
@@ -1169,9 +1171,9 @@ impl<'a> Reader<'a> {
                     let mut nodes = [0; 10];
                     self.tet(table, tag, &tags[..nn], &mut nodes[..nn])?;
                     if tet.is_some() {
-                        tets.push(tag, &nodes[..nn], Groups::Entity(entity));
+                        tets.push(tag, &nodes[..nn], Groups::Entity(dim, entity));
                     } else {
-                        tets.push_triangle(tag, &nodes[..nn], Groups::Entity(entity));
+                        tets.push_triangle(tag, &nodes[..nn], Groups::Entity(dim, entity));
                     }
                 }
                 if triangle.is_some() {
