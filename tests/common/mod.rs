@@ -1,10 +1,12 @@
 //! Helpers shared by the test programs (`tests/inputs`, `tests/mechanics`, `tests/workspace`):
 //! the arc scenario of the boundary tests, the mechanics tests' cantilever (`beam`), the
-//! finite-difference helpers (`fd`) and the scenario-text helpers (`scenario_text`).
+//! finite-difference helpers (`fd`), the scenario-text helpers (`scenario_text`) and the
+//! pressurized shells with their volume-controlled equilibria (`shells`).
 
 pub mod beam;
 pub mod fd;
 pub mod scenario_text;
+pub mod shells;
 
 /// A beam bent by one tendon along its top: its tip sweeps an arc, so consecutive boundary
 /// points jump across the arc's chord and the gap filling has work to do.

@@ -17,6 +17,7 @@ mod coarse_start;
 mod corrector;
 mod full_circle;
 mod heavy_elastica;
+mod inflated_sphere;
 mod mattiasson_large_deflection;
 mod mesh_refine;
 mod mirror_symmetry;

@@ -22,69 +22,22 @@
 //! 0.12 % / 0.32 % (inner / outer) at 6 × 3, 0.04 % / 0.00 % at 10 × 5 (spreads 0.4 %, 0.2 %);
 //! ν = 0.45: 0.87 % / 0.51 %, then 0.17 % / 0.05 % (spreads 0.8 %, 0.4 %).
 
+use crate::common::shells::octant_shell;
 use nalgebra::Vector3;
 use softreach::actuation::{Actuator, Cavity};
 use softreach::fem::material::{Material, MaterialModel};
 use softreach::fem::model::ModelParts;
 use softreach::mesh::faces::boundary_faces;
 use softreach::mesh::locate::PointLocator;
-use softreach::mesh::{RawMesh, TetMesh};
 use softreach::statics::{Model, NewtonSettings, Start, StaticSolver};
-use std::collections::HashMap;
 
 const A: f64 = 0.01;
 const B: f64 = 0.02;
 const E: f64 = 1.0e5;
 const P: f64 = 50.0;
 
-/// The octant shell, quadratic with curved faces.
-fn octant_shell(n: usize, m: usize) -> TetMesh {
-    // Grid points (i, j) of the spherical triangle, k = n − i − j.
-    let mut grid: HashMap<(usize, usize), usize> = HashMap::new();
-    let mut dirs: Vec<Vector3<f64>> = Vec::new();
-    for i in 0..=n {
-        for j in 0..=n - i {
-            let k = n - i - j;
-            grid.insert((i, j), dirs.len());
-            dirs.push(Vector3::new(i as f64, j as f64, k as f64).normalize());
-        }
-    }
-    let ng = dirs.len();
-    let radius = |l: usize| A + (B - A) * l as f64 / m as f64;
-    let mut raw = RawMesh::default();
-    for l in 0..=m {
-        for d in &dirs {
-            let p = d * radius(l);
-            raw.nodes.push([p.x, p.y, p.z]);
-        }
-    }
-    let mut tris: Vec<[usize; 3]> = Vec::new();
-    for i in 0..n {
-        for j in 0..n - i {
-            tris.push([grid[&(i, j)], grid[&(i + 1, j)], grid[&(i, j + 1)]]);
-            if i + j + 1 < n {
-                tris.push([grid[&(i + 1, j)], grid[&(i + 1, j + 1)], grid[&(i, j + 1)]]);
-            }
-        }
-    }
-    for l in 0..m {
-        for t in &tris {
-            let mut s = *t;
-            s.sort_unstable();
-            let (bot, top) = (|g: usize| l * ng + g, |g: usize| (l + 1) * ng + g);
-            let [i, j, k] = s;
-            raw.tets.push([bot(i), bot(j), bot(k), top(i)]);
-            raw.tets.push([bot(j), bot(k), top(i), top(j)]);
-            raw.tets.push([bot(k), top(i), top(j), top(k)]);
-        }
-    }
-    let (mesh, _) = TetMesh::try_new(raw, 1.0, None).unwrap();
-    // Mid-edge nodes on the sphere of the edge's mean radius.
-    mesh.elevate(|pa, pb, mid| mid.normalize() * (0.5 * (pa.norm() + pb.norm())))
-}
-
 fn model(n: usize, m: usize, nu: f64) -> Model {
-    let mesh = octant_shell(n, m);
+    let mesh = octant_shell(A, B, n, m);
     let tol = 1e-9 * B;
     let fixed: Vec<[bool; 3]> = mesh
         .nodes
