@@ -25,4 +25,5 @@ mod model_derivatives;
 mod patch_test;
 mod spread_guides;
 mod tendon_arc;
+mod thick_cylinder;
 mod thick_sphere;
