@@ -10,4 +10,4 @@ pub mod model;
 pub mod newton;
 
 pub use model::Model;
-pub use newton::{Equilibrium, NewtonSettings, Start, StaticSolver, TangentMode};
+pub use newton::{Equilibrium, LoadLimit, NewtonSettings, Start, StaticSolver, TangentMode};

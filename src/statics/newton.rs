@@ -784,6 +784,153 @@ impl StaticSolver {
     }
 }
 
+/// How far the equilibrium path towards given inputs goes: the answer of
+/// [`StaticSolver::load_limit`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadLimit {
+    /// The largest load fraction `s ∈ [0, 1]` at which an equilibrium was found, at the inputs
+    /// `s u` under the full dead load; 1 when the whole path was solved.
+    pub reached: f64,
+    /// The load fraction of the last step that failed, Newton's method from the equilibrium at
+    /// [`reached`](Self::reached): at most `reached (1 + tol)`, or at most `tol` when nothing
+    /// beyond `u = 0` was reached. None when the whole path was solved.
+    pub failed: Option<f64>,
+    /// Why that step failed.
+    pub why: Option<String>,
+    /// The equilibrium at `reached`: its `u` is the highest inputs reached
+    /// (`reached` times the requested ones).
+    pub equilibrium: Equilibrium,
+}
+
+impl LoadLimit {
+    /// Whether the whole path, up to the requested inputs, was solved.
+    pub fn complete(&self) -> bool {
+        self.failed.is_none()
+    }
+}
+
+/// Load steps [`StaticSolver::load_limit`] takes at most.
+const MAX_LIMIT_STEPS: usize = 1000;
+
+impl StaticSolver {
+    /// The highest inputs on the straight path from `u = 0` to `u` that are reached in
+    /// equilibrium, under the full dead load: where [`solve`](Self::solve) finds no
+    /// equilibrium at `u`, how far towards it one exists. A thin wall under pressure control
+    /// has a pressure maximum (a limit point): past it there is no equilibrium, and this
+    /// locates it.
+    ///
+    /// The equilibrium at `u = 0` (the dead loads alone) is solved from rest; from it the load
+    /// fraction `s` (inputs `s u`) is continued in steps, each solved by Newton's method from
+    /// the last equilibrium: a step that fails is halved, a step that converged in at most 5
+    /// iterations doubles the next one, and no step goes past the last failure (it is tried
+    /// again from the nearer equilibrium instead): a bisection of the failing step. The search
+    /// ends at `s = 1`, or when a failed step is shorter than `tol` times the last
+    /// equilibrium's fraction: then `reached` is an equilibrium at `reached · u` and Newton's
+    /// method found none at `failed ≤ reached (1 + tol)` from it. (A failure of Newton's method is not
+    /// a proof that no equilibrium exists; near a limit point the tangent turns singular and
+    /// the failures close in on it from below, so `reached` is a lower bound of the limit.)
+    ///
+    /// Errors: [`Error::NotConverged`] when there is no equilibrium even at `u = 0`, or after
+    /// 1000 steps; [`Error::InvalidArgument`] for a `tol` outside (0, 1) or a wrong `u`;
+    /// [`Error::Interrupted`] on a stop request.
+    pub fn load_limit(&mut self, model: &Model, u: &[f64], tol: f64) -> Result<LoadLimit> {
+        if !(tol > 0.0 && tol < 1.0) {
+            return Err(Error::InvalidArgument(format!(
+                "load limit: the tolerance must be in (0, 1), got {tol}"
+            )));
+        }
+        let zero = vec![0.0; u.len()];
+        let f0 = self.corr.factorizations();
+        let c0 = self.corr.counters.chord_steps;
+        let (p0, i0) = (self.projected_steps, self.inversion_limited);
+        let start = self.solve(model, &zero, Start::Rest)?;
+        let mut total_iters = start.iterations;
+        let (mut q, mut s, mut residual) = (start.q, 0.0f64, start.residual);
+        let (mut ds, mut steps) = (1.0f64, 1usize);
+        let mut failed: Option<(f64, String)> = None;
+        let mut attempts = 0usize;
+        while s < 1.0 {
+            attempts += 1;
+            if attempts > MAX_LIMIT_STEPS {
+                return Err(Error::NotConverged {
+                    message: format!(
+                        "the load limit search took {MAX_LIMIT_STEPS} steps and stopped at load \
+                         fraction {s:.6}"
+                    ),
+                    iterations: total_iters,
+                    residual,
+                });
+            }
+            // Never past the last failure: there the next try starts from a nearer state.
+            let s_try = (s + ds).min(failed.as_ref().map_or(1.0, |f| f.0));
+            let loads = Loads {
+                u: u.iter().map(|x| s_try * x).collect(),
+                ext: 1.0,
+            };
+            let mut q_try = q.clone();
+            match self.newton(model, &mut q_try, &loads)? {
+                StepOutcome::Converged {
+                    iterations,
+                    residual: r,
+                } => {
+                    total_iters += iterations;
+                    (q, s, residual) = (q_try, s_try, r);
+                    steps += 1;
+                    if failed.as_ref().is_some_and(|f| s >= f.0) {
+                        failed = None; // passed from nearer
+                    }
+                    if iterations <= 5 {
+                        ds *= 2.0;
+                    }
+                }
+                StepOutcome::Failed {
+                    iterations, why, ..
+                }
+                | StepOutcome::Collapsed {
+                    iterations, why, ..
+                } => {
+                    total_iters += iterations;
+                    log::debug!("load limit: no equilibrium at fraction {s_try:.6} ({why})");
+                    let close = if s > 0.0 {
+                        s_try - s <= tol * s
+                    } else {
+                        s_try <= tol
+                    };
+                    failed = Some((s_try, why));
+                    if close {
+                        break;
+                    }
+                    ds = 0.5 * (s_try - s);
+                }
+            }
+        }
+        let complete = s >= 1.0;
+        let (failed, why) = match failed {
+            Some((f, w)) if !complete => (Some(f), Some(w)),
+            _ => (None, None),
+        };
+        Ok(LoadLimit {
+            reached: s,
+            failed,
+            why,
+            equilibrium: Equilibrium {
+                q,
+                u: u.iter().map(|x| s * x).collect(),
+                converged: true,
+                iterations: total_iters,
+                residual,
+                load_steps: steps,
+                factorizations: self.corr.factorizations() - f0,
+                chord_steps: self.corr.counters.chord_steps - c0,
+                projected_steps: self.projected_steps - p0,
+                inversion_limited_steps: self.inversion_limited - i0,
+                coarse_iterations: start.coarse_iterations,
+                restarted_from_rest: false,
+            },
+        })
+    }
+}
+
 /// The relative residual at `q` under `loads`, the residual into `r`; None at an invalid state.
 /// A tendon segment shorter than this fraction of its rest length has collapsed: where Newton's
 /// method stalls with one, the solve ends with an error naming the tendon and the segment

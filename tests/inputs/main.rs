@@ -19,6 +19,7 @@ mod docs_reference;
 mod fuzz_corpus;
 mod imported_mesh;
 mod layers;
+mod limit_point;
 mod scenario_errors;
 mod scenarios;
 mod surface;
