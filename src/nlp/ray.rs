@@ -767,6 +767,9 @@ pub struct FullSpaceRaySolver<'m> {
     settings: FullSpaceSettings,
     r: Vec<f64>,
     scratch: crate::fem::model::ModelScratch,
+    /// The tangent at a solution and its factorization: the stability test of [`Self::result`].
+    tangent: Vec<f64>,
+    chol: crate::statics::linear::SparseCholesky,
 }
 
 impl<'m> FullSpaceRaySolver<'m> {
@@ -789,6 +792,8 @@ impl<'m> FullSpaceRaySolver<'m> {
             settings,
             r: vec![0.0; model.n_free],
             scratch: Default::default(),
+            tangent: vec![0.0; model.pattern.nnz()],
+            chol: model.cholesky()?,
         })
     }
 
@@ -828,16 +833,33 @@ impl<'m> FullSpaceRaySolver<'m> {
         self.ipopt.solve(&mut self.nlp)
     }
 
+    /// The ray's result from Ipopt's solution: its equilibrium residual recomputed, and its
+    /// stability tested. The equality constraints hold at every equilibrium, stable or not, and
+    /// past a limit point (a thin wall's pressure maximum) Ipopt can end on the unstable branch
+    /// beyond it, an equilibrium no input can hold (found on a neo-Hookean shell:
+    /// `tests/workspace/limit_point.rs`). An acceptable solution whose tangent stiffness K is
+    /// not positive definite (one factorization) is therefore reported as
+    /// [`Outcome::NoEquilibrium`].
     fn result(&mut self, v: Vector3<f64>, sol: &Solution) -> RayResult<RayState> {
         let state = RayState::from_solution(sol);
         let u = self.nlp.tensions(&sol.x);
         let q = self.nlp.displacements(&sol.x);
         let model = self.nlp.model();
+        let mut status = Outcome::from(sol.status);
+        let want_tangent = status.is_acceptable();
         let residual = if state.is_none() {
             f64::NAN
         } else {
-            match model.assemble_into(&q, &u, 1.0, &mut self.r, None, &mut self.scratch) {
+            let tangent = want_tangent.then_some(&mut self.tangent[..]);
+            match model.assemble_into(&q, &u, 1.0, &mut self.r, tangent, &mut self.scratch) {
                 Ok(scale) => {
+                    if want_tangent && !self.chol.factorize(&self.tangent) {
+                        log::debug!(
+                            "ray towards {v:?}: Ipopt's solution is an unstable equilibrium (its \
+                             tangent is not positive definite): no equilibrium"
+                        );
+                        status = Outcome::NoEquilibrium;
+                    }
                     let rn = norm(&self.r);
                     if rn == 0.0 {
                         0.0
@@ -855,7 +877,7 @@ impl<'m> FullSpaceRaySolver<'m> {
             u,
             q,
             distance: (p_e - v).norm(),
-            status: Outcome::from(sol.status),
+            status,
             iterations: sol.iterations,
             total_iterations: sol.iterations,
             residual,
@@ -935,19 +957,18 @@ impl FullSpaceRaySolver<'_> {
         let mut failed_warm = None;
         if let Some(state) = warm {
             let sol = self.run(Some(state))?;
-            let outcome = Outcome::from(sol.status);
-            if outcome.is_acceptable() || !self.settings.retry_cold {
-                let mut res = self.result(v, &sol);
+            let mut res = self.result(v, &sol);
+            if res.status.is_acceptable() || !self.settings.retry_cold {
                 res.start = RayStart::Warm;
                 res.wall_time = t0.elapsed();
                 return Ok(res);
             }
             log::warn!(
                 "ray towards {v:?}: warm start ended with {} after {} iterations; retrying cold",
-                sol.status.as_str(),
+                res.status.as_str(),
                 sol.iterations
             );
-            failed_warm = Some((outcome, sol.iterations));
+            failed_warm = Some((res.status, sol.iterations));
         }
         let sol = self.run(None)?;
         let mut res = self.result(v, &sol);

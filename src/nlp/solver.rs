@@ -113,8 +113,12 @@ pub enum Outcome {
     Converged,
     /// Stopped at a point that meets the looser "acceptable" tolerance only.
     Acceptable,
-    /// No equilibrium: the starting equilibrium could not be solved, or the solver found the
-    /// equilibrium constraints locally infeasible.
+    /// No equilibrium: the starting equilibrium could not be solved, the solver found the
+    /// equilibrium constraints locally infeasible, the reduced solver's steps towards the
+    /// optimum ran into inputs without equilibrium and could not get closer (the
+    /// optimum lies at a limit point, such as a thin wall's pressure maximum, which no
+    /// equilibrium reaches), or the full-space solver's solution is an unstable equilibrium
+    /// (its tangent stiffness is not positive definite, so no input holds it).
     NoEquilibrium,
     /// The iteration limit was reached.
     IterationLimit,

@@ -331,7 +331,8 @@ pub enum SelfContactMode {
 #[serde(deny_unknown_fields)]
 pub struct RaysSpec {
     /// Centre c of the sphere of radiating points (m). Default: the effector's equilibrium at
-    /// the middle of the tension box, a point inside the workspace.
+    /// the middle of the tension box, a point inside the workspace (where there is none, as
+    /// past a pressure maximum, at the highest inputs reached on the way there).
     pub center: Option<[f64; 3]>,
     /// Radius of the sphere (m); every radiating point must lie outside the reachable set.
     /// Default: twice the diagonal of the mesh's bounding box.

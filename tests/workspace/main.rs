@@ -16,6 +16,7 @@ mod boundary_job;
 mod certificate;
 mod forward;
 mod ipopt_bridge;
+mod limit_point;
 mod mirror_copies;
 mod ray_nlp;
 mod reduced_solver;

@@ -17,6 +17,14 @@
 //!
 //! Variables are scaled `t_k = u_k / ū_k` (ū_k the largest |bound|) and the objective by the
 //! robot's size L: `φ̂ = ½ ‖p_E − v‖² / L²`.
+//!
+//! Inputs without equilibrium (past a limit point, such as a thin wall's pressure maximum) are
+//! infeasible: a line-search trial there is rejected and the step shortened, and a cold start
+//! in the middle of the input box without equilibrium starts from the inputs nearest rest. A
+//! ray whose optimum would be the limit point itself (which no equilibrium reaches) ends as
+//! [`Outcome::NoEquilibrium`]. Such trials are costly: each is a failed safeguarded solve
+//! (load stepping from the base, then from rest); on a neo-Hookean shell octant of 90 free
+//! DOFs 5 of them took 31888 factorizations (`tests/workspace/limit_point.rs`).
 
 pub mod eval;
 
@@ -220,6 +228,8 @@ impl<'m> ReducedRaySolver<'m> {
     fn projected_newton(&mut self, v: Vector3<f64>) -> Result<(Outcome, usize)> {
         let n = self.ubar.len();
         let mut it = 0;
+        // Whether a trial of this ray had no equilibrium.
+        let mut lost = false;
         loop {
             crate::stop::check()?;
             // The gradient first (sensitivities only); the Hessian (an assembly of third
@@ -334,9 +344,13 @@ impl<'m> ReducedRaySolver<'m> {
                 // trunk rays: 5.25 vs 6.07 factorizations per solve), except a far one in the
                 // first attempts, which a shorter step serves better than a cold solve
                 // ([`SHORTER_BEFORE_REST`]).
+                let rejected = self.ev.counters.rejected_far;
                 let ok = self.ev.trial(&ut);
                 self.ev.set_rest_fallback(true);
-                if ok? {
+                let ok = ok?;
+                // Solved and found none (not merely rejected as far: see above).
+                lost |= !ok && self.ev.counters.rejected_far == rejected;
+                if ok {
                     let p = self.ev.trial_effector().expect("trial succeeded");
                     let phi = self.phi(p, v);
                     let slope: f64 = (0..n).map(|k| g[k] * (tt[k] - t[k])).sum();
@@ -356,8 +370,15 @@ impl<'m> ReducedRaySolver<'m> {
             }
             it += 1;
             if !accepted {
+                // A ray that ran into inputs without equilibrium and then could not get any
+                // closer (or had no step left: near a limit point the gradient grows without
+                // bound while the Newton steps vanish): the optimum lies where the equilibrium
+                // ends (at a limit point, which no equilibrium reaches), not at a point the
+                // solver can report.
                 let status = if pg <= self.settings.acceptable_gtol {
                     Outcome::Acceptable
+                } else if lost {
+                    Outcome::NoEquilibrium
                 } else {
                     Outcome::Failed(FailReason::Stalled)
                 };
@@ -432,10 +453,23 @@ impl<'m> ReducedRaySolver<'m> {
         }
     }
 
+    /// The inputs nearest rest: each actuator's bound nearest zero (zero inside its range).
+    fn rest_u(&self) -> Vec<f64> {
+        (self.ev.model().actuators.iter())
+            .map(|t| 0.0f64.clamp(t.lower(), t.upper()))
+            .collect()
+    }
+
     fn cold(&mut self, v: Vector3<f64>, start: RayStart) -> Result<RayResult<EquilibriumPoint>> {
         let u0 = self.cold_u();
         if !self.ev.set_base_from_rest(&u0)? {
-            return Ok(self.result(v, Outcome::NoEquilibrium, 0, start));
+            // No equilibrium in the middle of the input box (past a pressure maximum, say):
+            // start from the inputs nearest rest instead.
+            let u1 = self.rest_u();
+            if u1 == u0 || !self.ev.set_base_from_rest(&u1)? {
+                return Ok(self.result(v, Outcome::NoEquilibrium, 0, start));
+            }
+            log::debug!("reduced solver: no equilibrium at the cold start {u0:?}; from {u1:?}");
         }
         let (status, it) = self.optimize(v)?;
         Ok(self.result(v, status, it, start))

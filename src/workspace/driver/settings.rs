@@ -43,8 +43,9 @@ pub struct BoundarySettings {
 }
 
 /// Fill in the defaults of `[rays]` for `model` and check that the sphere lies outside the
-/// robot: the centre defaults to the effector's equilibrium at mid tensions and the radius to
-/// twice the mesh's bounding-box diagonal.
+/// robot: the centre defaults to the effector's equilibrium at mid tensions (where there is
+/// none, at the highest inputs reached on the way there, [`StaticSolver::load_limit`]) and the
+/// radius to twice the mesh's bounding-box diagonal.
 pub fn resolve_settings(
     model: &Model,
     spec: &crate::scenario::RaysSpec,
@@ -59,7 +60,21 @@ pub fn resolve_settings(
                 .map(|t| 0.5 * (t.lower() + t.upper()))
                 .collect();
             let mut s = StaticSolver::new(model, newton)?;
-            let eq = s.solve(model, &u, Start::Rest)?;
+            let eq = match s.solve(model, &u, Start::Rest) {
+                Ok(eq) => eq,
+                // None in the middle of the box (past a pressure maximum, say): the highest
+                // inputs reached on the way there.
+                Err(Error::NotConverged { message, .. }) => {
+                    let l = s.load_limit(model, &u, 1e-3)?;
+                    log::info!(
+                        "rays centre: no equilibrium at the middle inputs {u:?} ({message}); the \
+                         effector at {:.4} of them, the highest reached, instead",
+                        l.reached
+                    );
+                    l.equilibrium
+                }
+                Err(e) => return Err(e),
+            };
             model.effector_position(&eq.q)
         }
     };
