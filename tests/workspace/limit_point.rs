@@ -188,7 +188,7 @@ fn a_sweep_reports_no_point_past_the_maximum() {
     let seeds = Arc::new(seeds);
     let mut reduced = ReducedRaySolver::new(&model, ReducedSettings::default()).unwrap();
     let mut full = FullSpaceRaySolver::new(&model, FullSpaceSettings::default()).unwrap();
-    let mut check = |name: &str, points: &[BoundaryPoint], cert: ClosestPointCheck| {
+    let check = |name: &str, points: &[BoundaryPoint], cert: ClosestPointCheck| {
         let mut s = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
         let mut failed = 0;
         for p in points {
