@@ -2,7 +2,7 @@
 //! highest pressure reached in equilibrium, and [`StaticSolver::load_limit`] finds it.
 //!
 //! Model: the whole neo-Hookean shell A = 8 mm ≤ r ≤ B = 10 mm (E = 100 kPa, ν = 0.45; the
-//! octant mesh 3 × 1 mirrored into eight, `tests/common/shells.rs`), written as a quadratic
+//! octant mesh 2 × 1 mirrored into eight, `tests/common/shells.rs`), written as a quadratic
 //! legacy VTK file, held by three symmetry planes through its centre (`[[support]]`), its
 //! closed inner wall a `[[cavity]]` found from the centre. Its pressure–volume curve has a
 //! maximum (at p/μ ≈ 0.27, `tests/mechanics/inflated_sphere.rs`); the maximum of this very
@@ -24,7 +24,7 @@ const A: f64 = 0.008;
 const B: f64 = 0.010;
 
 fn scenario(d: &Path) -> PathBuf {
-    write_vtk(&full_shell(A, B, 3, 1), &d.join("shell.vtk"));
+    write_vtk(&full_shell(A, B, 2, 1), &d.join("shell.vtk"));
     let text = format!(
         r#"
 [mesh]
