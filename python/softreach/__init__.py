@@ -494,7 +494,9 @@ class Scenario:
         default all zero), solved by Newton's method from rest.
 
         Raises ``ValueError`` for a wrong ``u`` and :class:`EquilibriumError` when no
-        equilibrium is found."""
+        equilibrium is found; its message then gives the highest inputs reached in equilibrium
+        on the way from zero (as the command line's ``solve``: past a thin wall's pressure
+        maximum there is none)."""
         if u is None:
             u = [0.0] * self.n_actuators
         return Solution(self._native.solve([float(x) for x in u]))

@@ -12,7 +12,7 @@ use softreach::mesh::MeshReport;
 use softreach::mesh::quality::{quality_stats, radius_ratio};
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
-use softreach::statics::{Start, StaticSolver};
+use softreach::statics::{LOAD_LIMIT_TOL, StaticSolver};
 use softreach::workspace::job::{BoundaryJob, set_ray_counts};
 use softreach::workspace::run::{RunOptions, SolverKind};
 use std::path::PathBuf;
@@ -166,7 +166,9 @@ impl NativeScenario {
         Ok(d)
     }
 
-    /// The static equilibrium at tensions `u` (N), from rest.
+    /// The static equilibrium at tensions `u` (N), from rest; where there is none, the error
+    /// says how far the path from u = 0 went (`StaticSolver::solve_or_limit`, as the command
+    /// line's `solve`).
     fn solve<'py>(&self, py: Python<'py>, u: Vec<f64>) -> PyResult<Bound<'py, PyDict>> {
         self.check_tensions(&u)?;
         let model = &self.model;
@@ -174,7 +176,9 @@ impl NativeScenario {
         let (eq, wall) = uninterrupted(py, |_| {
             let mut solver = StaticSolver::new(model, newton)?;
             let t0 = Instant::now();
-            let eq = solver.solve(model, &u, Start::Rest)?;
+            let eq = solver
+                .solve_or_limit(model, &u, LOAD_LIMIT_TOL)
+                .map_err(|e| e.error)?;
             Ok((eq, t0.elapsed().as_secs_f64()))
         })?;
         let p = model.effector_position(&eq.q);

@@ -8,7 +8,7 @@ use softreach::io::vtu::{CellField, PointField, write_vtu};
 use softreach::mesh::Order;
 use softreach::mesh::quality::{quality_stats, radius_ratio};
 use softreach::statics::Model;
-use softreach::statics::{LoadLimit, Start, StaticSolver};
+use softreach::statics::{LOAD_LIMIT_TOL, StaticSolver, Unsolved};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
@@ -52,60 +52,38 @@ pub(crate) fn cmd_solve(
     }
     let mut solver = StaticSolver::new(&model, sc.newton_settings())?;
     let t0 = Instant::now();
-    let res = solver.solve(&model, &u, Start::Rest);
-    let eq = match res {
+    let eq = match solver.solve_or_limit(&model, &u, LOAD_LIMIT_TOL) {
         Ok(eq) => eq,
-        Err(Error::NotConverged {
-            message,
-            iterations,
-            residual,
-        }) => {
-            // How far towards u the path from u = 0 goes (past a pressure maximum, nowhere).
-            let limit = match solver.load_limit(&model, &u, LIMIT_TOL) {
-                Ok(l) => Some(l),
-                Err(Error::Interrupted) => return Err(Error::Interrupted),
-                Err(e) => {
-                    log::debug!("load limit search: {e}");
-                    None
-                }
-            };
-            match limit {
-                // The search's path reached u where the solve's did not.
-                Some(l) if l.complete() => l.equilibrium,
-                reached => {
-                    let wall = t0.elapsed().as_secs_f64();
-                    let message =
-                        format!("{message}; {}", reached_words(&model, &u, reached.as_ref()));
-                    if json {
-                        let highest = reached.as_ref().map(|l| {
-                            let p = model.effector_position(&l.equilibrium.q);
-                            let values =
-                                model.actuator_values(&l.equilibrium.q, &mut Default::default());
-                            json!({
-                                "fraction": l.reached,
-                                "u": l.equilibrium.u,
-                                "failed_fraction": l.failed,
-                                "tolerance": LIMIT_TOL,
-                                "residual": l.equilibrium.residual,
-                                "effector": [p.x, p.y, p.z],
-                                "cavity_volumes": cavity_volumes(&model, &values),
-                            })
-                        });
-                        let js = json!({
-                            "u": u, "converged": false, "iterations": iterations, "residual": residual,
-                            "wall_seconds": wall, "message": message, "highest_reached": highest,
-                        });
-                        wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
-                    }
-                    return Err(Error::NotConverged {
-                        message,
-                        iterations,
-                        residual,
-                    });
-                }
+        Err(Unsolved { error, limit }) => {
+            if json
+                && let Error::NotConverged {
+                    message,
+                    iterations,
+                    residual,
+                } = &error
+            {
+                let highest = limit.as_ref().map(|l| {
+                    let p = model.effector_position(&l.equilibrium.q);
+                    let values = model.actuator_values(&l.equilibrium.q, &mut Default::default());
+                    json!({
+                        "fraction": l.reached,
+                        "u": l.equilibrium.u,
+                        "failed_fraction": l.failed,
+                        "tolerance": l.tolerance,
+                        "residual": l.equilibrium.residual,
+                        "effector": [p.x, p.y, p.z],
+                        "cavity_volumes": cavity_volumes(&model, &values),
+                    })
+                });
+                let js = json!({
+                    "u": u, "converged": false, "iterations": iterations, "residual": residual,
+                    "wall_seconds": t0.elapsed().as_secs_f64(), "message": message,
+                    "highest_reached": highest,
+                });
+                wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
             }
+            return Err(error);
         }
-        Err(e) => return Err(e),
     };
     let wall = t0.elapsed().as_secs_f64();
     let p = model.effector_position(&eq.q);
@@ -210,10 +188,6 @@ pub(crate) fn cmd_solve(
     Ok(ExitCode::SUCCESS)
 }
 
-/// Relative tolerance of the load fraction a failed `solve` reports as reached
-/// ([`StaticSolver::load_limit`]).
-const LIMIT_TOL: f64 = 1e-3;
-
 /// `sign · g_k` of the actuators of `kind`, in order (`values` holds every g_k).
 fn of_kind(model: &Model, values: &[f64], kind: ActuatorKind, sign: f64) -> Vec<f64> {
     (model.actuators.iter().zip(values))
@@ -225,35 +199,6 @@ fn of_kind(model: &Model, values: &[f64], kind: ActuatorKind, sign: f64) -> Vec<
 /// Every cavity's volume (m³) from the actuators' g_k = −V.
 fn cavity_volumes(model: &Model, values: &[f64]) -> Vec<f64> {
     of_kind(model, values, ActuatorKind::Cavity, -1.0)
-}
-
-/// What the load limit search found, in words, for the error of a failed solve at `u`.
-fn reached_words(model: &Model, u: &[f64], reached: Option<&LoadLimit>) -> String {
-    let Some(l) = reached else {
-        return "no equilibrium was found even at zero actuator inputs (the dead loads alone)"
-            .into();
-    };
-    let inputs: Vec<String> = (model.actuators.iter().zip(&l.equilibrium.u))
-        .map(|(a, x)| format!("{} {x:.6e} {}", a.name(), a.kind().unit()))
-        .collect();
-    let mut words = format!(
-        "the highest input reached in equilibrium on the way from u = 0 is {:.4} of the one \
-         requested: {} (Newton's method from there found no equilibrium at {:.4} of it; the \
-         load fraction bisected to {} relative)",
-        l.reached,
-        inputs.join(", "),
-        l.failed.unwrap_or(1.0),
-        LIMIT_TOL
-    );
-    let pressurized =
-        (model.actuators.iter().zip(u)).any(|(a, &x)| a.kind() == ActuatorKind::Cavity && x > 0.0);
-    if pressurized {
-        words.push_str(
-            "; a thin wall under pressure control has a pressure maximum, past which no \
-             equilibrium exists",
-        );
-    }
-    words
 }
 
 /// Deformed mesh with displacement (m) and von Mises Cauchy stress (Pa) per element.

@@ -10,4 +10,7 @@ pub mod model;
 pub mod newton;
 
 pub use model::Model;
-pub use newton::{Equilibrium, LoadLimit, NewtonSettings, Start, StaticSolver, TangentMode};
+pub use newton::{
+    Equilibrium, LOAD_LIMIT_TOL, LoadLimit, NewtonSettings, Start, StaticSolver, TangentMode,
+    Unsolved,
+};

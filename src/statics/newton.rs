@@ -797,6 +797,8 @@ pub struct LoadLimit {
     pub failed: Option<f64>,
     /// Why that step failed.
     pub why: Option<String>,
+    /// The relative tolerance of the search on the load fraction.
+    pub tolerance: f64,
     /// The equilibrium at `reached`: its `u` is the highest inputs reached
     /// (`reached` times the requested ones).
     pub equilibrium: Equilibrium,
@@ -807,12 +809,101 @@ impl LoadLimit {
     pub fn complete(&self) -> bool {
         self.failed.is_none()
     }
+
+    /// What the search found, in words, for the error of a solve at the requested inputs `u`
+    /// of `model` (with a hint at the pressure maximum when a cavity is pressurized).
+    pub fn describe(&self, model: &Model, u: &[f64]) -> String {
+        let inputs: Vec<String> = (model.actuators.iter().zip(&self.equilibrium.u))
+            .map(|(a, x)| format!("{} {x:.6e} {}", a.name(), a.kind().unit()))
+            .collect();
+        let mut words = format!(
+            "the highest input reached in equilibrium on the way from u = 0 is {:.4} of the one \
+             requested: {} (Newton's method from there found no equilibrium at {:.4} of it; the \
+             load fraction bisected to {} relative)",
+            self.reached,
+            inputs.join(", "),
+            self.failed.unwrap_or(1.0),
+            self.tolerance
+        );
+        let pressurized = (model.actuators.iter().zip(u))
+            .any(|(a, &x)| a.kind() == crate::actuation::ActuatorKind::Cavity && x > 0.0);
+        if pressurized {
+            words.push_str(
+                "; a thin wall under pressure control has a pressure maximum, past which no \
+                 equilibrium exists",
+            );
+        }
+        words
+    }
 }
+
+/// A solve of [`StaticSolver::solve_or_limit`] that found no equilibrium: the error (its
+/// message saying how far the path from u = 0 went) and that search, None when it found no
+/// equilibrium even at u = 0 or did not run (another error).
+#[derive(Debug)]
+pub struct Unsolved {
+    /// The error.
+    pub error: Error,
+    /// The search for the highest inputs reached.
+    pub limit: Option<Box<LoadLimit>>,
+}
+
+/// The relative tolerance on the load fraction with which the command line's `solve` and
+/// Python's `Scenario.solve` search for the highest inputs reached
+/// ([`StaticSolver::solve_or_limit`]).
+pub const LOAD_LIMIT_TOL: f64 = 1e-3;
 
 /// Load steps [`StaticSolver::load_limit`] takes at most.
 const MAX_LIMIT_STEPS: usize = 1000;
 
 impl StaticSolver {
+    /// The equilibrium at `u` from rest ([`solve`](Self::solve)); where there is none, how far
+    /// the straight path from u = 0 goes ([`load_limit`](Self::load_limit) to `tol`): its
+    /// equilibrium when the search reaches `u` after all, else the solve's
+    /// [`Error::NotConverged`] with the search's finding ([`LoadLimit::describe`]) appended to
+    /// its message, and the search. The command line's `solve` and Python's `Scenario.solve`
+    /// report this error.
+    pub fn solve_or_limit(
+        &mut self,
+        model: &Model,
+        u: &[f64],
+        tol: f64,
+    ) -> std::result::Result<Equilibrium, Unsolved> {
+        let unsolved = |error| Unsolved { error, limit: None };
+        let (message, iterations, residual) = match self.solve(model, u, Start::Rest) {
+            Ok(eq) => return Ok(eq),
+            Err(Error::NotConverged {
+                message,
+                iterations,
+                residual,
+            }) => (message, iterations, residual),
+            Err(e) => return Err(unsolved(e)),
+        };
+        let limit = match self.load_limit(model, u, tol) {
+            Ok(l) if l.complete() => return Ok(l.equilibrium),
+            Ok(l) => Some(Box::new(l)),
+            Err(Error::Interrupted) => return Err(unsolved(Error::Interrupted)),
+            Err(e) => {
+                log::debug!("load limit search: {e}");
+                None
+            }
+        };
+        let words = match &limit {
+            Some(l) => l.describe(model, u),
+            None => "no equilibrium was found even at zero actuator inputs (the dead loads \
+                     alone)"
+                .into(),
+        };
+        Err(Unsolved {
+            error: Error::NotConverged {
+                message: format!("{message}; {words}"),
+                iterations,
+                residual,
+            },
+            limit,
+        })
+    }
+
     /// The highest inputs on the straight path from `u = 0` to `u` that are reached in
     /// equilibrium, under the full dead load: where [`solve`](Self::solve) finds no
     /// equilibrium at `u`, how far towards it one exists. A thin wall under pressure control
@@ -913,6 +1004,7 @@ impl StaticSolver {
             reached: s,
             failed,
             why,
+            tolerance: tol,
             equilibrium: Equilibrium {
                 q,
                 u: u.iter().map(|x| s * x).collect(),
