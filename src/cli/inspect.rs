@@ -8,7 +8,7 @@ use softreach::io::vtu::{CellField, PointField, write_vtu};
 use softreach::mesh::Order;
 use softreach::mesh::quality::{quality_stats, radius_ratio};
 use softreach::statics::Model;
-use softreach::statics::{Start, StaticSolver};
+use softreach::statics::{LOAD_LIMIT_TOL, StaticSolver, Unsolved};
 use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
@@ -52,42 +52,46 @@ pub(crate) fn cmd_solve(
     }
     let mut solver = StaticSolver::new(&model, sc.newton_settings())?;
     let t0 = Instant::now();
-    let res = solver.solve(&model, &u, Start::Rest);
-    let wall = t0.elapsed().as_secs_f64();
-    let eq = match res {
+    let eq = match solver.solve_or_limit(&model, &u, LOAD_LIMIT_TOL) {
         Ok(eq) => eq,
-        Err(Error::NotConverged {
-            message,
-            iterations,
-            residual,
-        }) => {
-            if json {
+        Err(Unsolved { error, limit }) => {
+            if json
+                && let Error::NotConverged {
+                    message,
+                    iterations,
+                    residual,
+                } = &error
+            {
+                let highest = limit.as_ref().map(|l| {
+                    let p = model.effector_position(&l.equilibrium.q);
+                    let values = model.actuator_values(&l.equilibrium.q, &mut Default::default());
+                    json!({
+                        "fraction": l.reached,
+                        "u": l.equilibrium.u,
+                        "failed_fraction": l.failed,
+                        "tolerance": l.tolerance,
+                        "residual": l.equilibrium.residual,
+                        "effector": [p.x, p.y, p.z],
+                        "cavity_volumes": cavity_volumes(&model, &values),
+                    })
+                });
                 let js = json!({
                     "u": u, "converged": false, "iterations": iterations, "residual": residual,
-                    "wall_seconds": wall, "message": message,
+                    "wall_seconds": t0.elapsed().as_secs_f64(), "message": message,
+                    "highest_reached": highest,
                 });
                 wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
             }
-            return Err(Error::NotConverged {
-                message,
-                iterations,
-                residual,
-            });
+            return Err(error);
         }
-        Err(e) => return Err(e),
     };
+    let wall = t0.elapsed().as_secs_f64();
     let p = model.effector_position(&eq.q);
     let d = p - model.effector_rest();
     // g_k per actuator: a tendon's length, minus a cavity's volume.
     let values = model.actuator_values(&eq.q, &mut Default::default());
-    let of_kind = |kind: ActuatorKind, sign: f64| -> Vec<f64> {
-        (model.actuators.iter().zip(&values))
-            .filter(|(a, _)| a.kind() == kind)
-            .map(|(_, &g)| sign * g)
-            .collect()
-    };
-    let lengths = of_kind(ActuatorKind::Tendon, 1.0);
-    let volumes = of_kind(ActuatorKind::Cavity, -1.0);
+    let lengths = of_kind(&model, &values, ActuatorKind::Tendon, 1.0);
+    let volumes = cavity_volumes(&model, &values);
     let surface = softreach::mesh::contact::BoundarySurface::new(&model.mesh);
     let contact = model.self_contact(&surface, &eq.q);
     if contact.any() {
@@ -182,6 +186,19 @@ pub(crate) fn cmd_solve(
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// `sign · g_k` of the actuators of `kind`, in order (`values` holds every g_k).
+fn of_kind(model: &Model, values: &[f64], kind: ActuatorKind, sign: f64) -> Vec<f64> {
+    (model.actuators.iter().zip(values))
+        .filter(|(a, _)| a.kind() == kind)
+        .map(|(_, &g)| sign * g)
+        .collect()
+}
+
+/// Every cavity's volume (m³) from the actuators' g_k = −V.
+fn cavity_volumes(model: &Model, values: &[f64]) -> Vec<f64> {
+    of_kind(model, values, ActuatorKind::Cavity, -1.0)
 }
 
 /// Deformed mesh with displacement (m) and von Mises Cauchy stress (Pa) per element.

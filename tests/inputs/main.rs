@@ -20,6 +20,7 @@ mod docs_reference;
 mod fuzz_corpus;
 mod imported_mesh;
 mod layers;
+mod limit_point;
 mod physical_groups;
 mod scenario_errors;
 mod scenarios;
