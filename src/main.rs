@@ -78,7 +78,7 @@ enum Command {
         /// Override [rays] n_x (number of great circles).
         #[arg(long)]
         n_x: Option<usize>,
-        /// Ray solver: reduced (equilibrium eliminated, projected Newton in the tensions;
+        /// Ray solver: reduced (equilibrium eliminated, projected Newton in the inputs;
         /// default) or full (the paper's (u, q) program through Ipopt).
         #[arg(long, default_value = "reduced")]
         solver: String,
@@ -133,7 +133,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Can the tip reach this point? The closest reachable point, its distance and tensions.
+    /// Can the tip reach this point? The closest reachable point, its distance and inputs.
     Reach {
         /// Scenario file (TOML).
         scenario: PathBuf,
@@ -180,7 +180,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Forward method: solve every tension vector of a grid (or random samples) and collect
+    /// Forward method: solve every input vector of a grid (or random samples) and collect
     /// the tip positions (forward.csv, forward.vtp, summary.json).
     Forward {
         /// Scenario file (TOML).
@@ -188,13 +188,13 @@ enum Command {
         /// Output folder.
         #[arg(short, long)]
         out: PathBuf,
-        /// Grid values per tendon, both bounds included (n_d^n_u points).
+        /// Grid values per actuator, both bounds included (n_d^n_u points).
         #[arg(long, default_value_t = 100, conflicts_with = "samples")]
         nd: usize,
-        /// Instead of the grid: this many uniform random tension vectors.
+        /// Instead of the grid: this many uniform random input vectors.
         #[arg(long)]
         samples: Option<usize>,
-        /// Seed of the random tensions.
+        /// Seed of the random inputs.
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Worker threads (default: one per core); the output does not depend on it.
@@ -221,7 +221,7 @@ enum Command {
         /// Use this forward.csv instead of computing one.
         #[arg(long)]
         forward: Option<PathBuf>,
-        /// Grid values per tendon of the cloud (default: largest with n_d^n_u <= 10000).
+        /// Grid values per actuator of the cloud (default: largest with n_d^n_u <= 10000).
         #[arg(long)]
         nd: Option<usize>,
         /// Override [rays] n_z for the boundary run.
