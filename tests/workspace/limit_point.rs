@@ -16,7 +16,9 @@
 //! - reduced solver: a target whose foot lies 0.5 mm below z* is reached (within 1e-6 m of
 //!   the foot) after line-search trials past p* failed and were backtracked; a target above z*
 //!   ends as `NoEquilibrium`, its last state an equilibrium below p*; with [0, 3 p*] the cold
-//!   start (the middle of the range, 1.5 p*) has no equilibrium and the ray still converges;
+//!   start (the middle of the range, 1.5 p*) has no equilibrium and the ray still converges,
+//!   and the rays' default centre (the pole at the middle inputs) is the pole at the highest
+//!   pressure reached, above its height at 0.99 p*;
 //! - full-space solver: a target with its foot halfway up is reached; for the target above z*
 //!   Ipopt ends at an unstable equilibrium, which is not reported as solved (without the
 //!   stability test of `FullSpaceRaySolver` this test fails, and in the sweep below the
@@ -138,6 +140,21 @@ fn the_reduced_solver_backtracks_from_trials_past_the_maximum() {
     eprintln!("wide range: {:?} u {:.3} p {:?}", r.status, r.u[0], r.p_e);
     assert_reachable(&wide, &r, p_max, "wide range");
     assert!((r.p_e - Vector3::new(0.0, 0.0, low.z)).norm() < 1e-6);
+    // There the rays' default centre is the pole at the highest pressure reached on the way
+    // to the middle: just below z*.
+    let centre = resolve_settings(&wide, &RaysSpec::default(), NewtonSettings::default())
+        .unwrap()
+        .center;
+    eprintln!("wide range: default centre {centre:?}");
+    assert!(centre.x.abs() < 1e-12 && centre.y.abs() < 1e-12);
+    // Above the pole's height at 0.99 p* (near the fold the height rises as the square root
+    // of p* − p: measured, 0.99 p* leaves the pole 18 % of its stroke below z*, the centre
+    // 3 %).
+    let mut s = StaticSolver::new(&wide, NewtonSettings::default()).unwrap();
+    let eq = s.solve(&wide, &[0.99 * p_max], Start::Rest).unwrap();
+    let z_99 = wide.effector_position(&eq.q).z;
+    eprintln!("pole at 0.99 p*: {z_99:.6} m, at p*: {z_top:.6} m");
+    assert!(centre.z <= z_top + 1e-9 && centre.z > z_99);
 }
 
 #[test]
