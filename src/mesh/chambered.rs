@@ -11,7 +11,7 @@
 //! [`ChamberedTrunkParams::chamber_point`].
 
 use super::RawMesh;
-use super::generate::{MAX_NODES, positive, push_oriented, ring_disk};
+use super::generate::{MAX_NODES, positive, push_prism, ring_disk};
 use nalgebra::Vector3;
 /// Number of chambers, at `0°, 120°, 240°`.
 pub const CHAMBERS: usize = 3;
@@ -334,13 +334,7 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
             if hollow && ch.is_some() {
                 continue;
             }
-            let mut s = *tri;
-            s.sort_unstable_by_key(|&j| disk.keys[j]);
-            let [a, b, c] = s.map(|j| lo + j);
-            let [a1, b1, c1] = s.map(|j| hi + j);
-            push_oriented(&nodes, &mut tets, [a, b, c, c1]);
-            push_oriented(&nodes, &mut tets, [a, b, c1, b1]);
-            push_oriented(&nodes, &mut tets, [a, b1, c1, a1]);
+            push_prism(&nodes, &mut tets, tri, &disk.keys, lo, hi);
         }
     }
     log::debug!(

@@ -306,8 +306,28 @@ fn signed_volume6(p: &[[f64; 3]], t: &[usize; 4]) -> f64 {
         + d(1, 2) * (d(2, 0) * d(3, 1) - d(2, 1) * d(3, 0))
 }
 
+/// Push the prism over the disk triangle `tri` between the sections whose first nodes are
+/// `lo` and `hi`, as 3 positively oriented tetrahedra: with `a < b < c` in the order of
+/// `keys`, `[a b c c'] [a b c' b'] [a b' c' a']` (see [`trunk`] for why neighbours agree).
+pub(super) fn push_prism(
+    nodes: &[[f64; 3]],
+    tets: &mut Vec<[usize; 4]>,
+    tri: &[usize; 3],
+    keys: &[(usize, usize)],
+    lo: usize,
+    hi: usize,
+) {
+    let mut s = *tri;
+    s.sort_unstable_by_key(|&j| keys[j]);
+    let [a, b, c] = s.map(|j| lo + j);
+    let [a1, b1, c1] = s.map(|j| hi + j);
+    push_oriented(nodes, tets, [a, b, c, c1]);
+    push_oriented(nodes, tets, [a, b, c1, b1]);
+    push_oriented(nodes, tets, [a, b1, c1, a1]);
+}
+
 /// Push `t` with positive orientation.
-pub(super) fn push_oriented(nodes: &[[f64; 3]], tets: &mut Vec<[usize; 4]>, mut t: [usize; 4]) {
+fn push_oriented(nodes: &[[f64; 3]], tets: &mut Vec<[usize; 4]>, mut t: [usize; 4]) {
     if signed_volume6(nodes, &t) < 0.0 {
         t.swap(2, 3);
     }
@@ -342,13 +362,7 @@ pub fn trunk(p: &TrunkParams) -> Result<RawMesh, String> {
     for layer in 0..p.layers {
         let (lo, hi) = (layer * nps, (layer + 1) * nps);
         for tri in &tris {
-            let mut s = *tri;
-            s.sort_unstable_by_key(|&j| keys[j]);
-            let [a, b, c] = s.map(|j| lo + j);
-            let [a1, b1, c1] = s.map(|j| hi + j);
-            push_oriented(&nodes, &mut tets, [a, b, c, c1]);
-            push_oriented(&nodes, &mut tets, [a, b, c1, b1]);
-            push_oriented(&nodes, &mut tets, [a, b1, c1, a1]);
+            push_prism(&nodes, &mut tets, tri, &keys, lo, hi);
         }
     }
     log::debug!(
