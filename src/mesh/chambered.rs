@@ -356,7 +356,6 @@ mod tests {
     use super::*;
     use crate::mesh::TetMesh;
     use crate::mesh::faces::{boundary_component_count, enclosing_component};
-    use std::collections::HashMap;
     use std::f64::consts::PI;
 
     #[test]
@@ -441,34 +440,8 @@ mod tests {
     }
 
     fn mirror_symmetric(p: ChamberedTrunkParams) {
-        let raw = chambered_trunk(&p).unwrap();
-        let key = |x: &[f64; 3]| x.map(|c| (c + 0.0).to_bits());
-        let index: HashMap<[u64; 3], usize> = raw
-            .nodes
-            .iter()
-            .enumerate()
-            .map(|(i, x)| (key(x), i))
-            .collect();
-        let image: Vec<usize> = raw
-            .nodes
-            .iter()
-            .map(|x| index[&key(&[x[0], -x[1], x[2]])])
-            .collect();
-        let mut tets: Vec<[usize; 4]> = raw
-            .tets
-            .iter()
-            .map(|t| {
-                let mut s = *t;
-                s.sort_unstable();
-                s
-            })
-            .collect();
-        tets.sort_unstable();
-        for t in &raw.tets {
-            let mut m = t.map(|i| image[i]);
-            m.sort_unstable();
-            assert!(tets.binary_search(&m).is_ok(), "{t:?} has no mirror image");
-        }
+        let what = format!("subdivisions {}", p.subdivisions);
+        crate::mesh::generate::tests::assert_mirror_symmetric(&chambered_trunk(&p).unwrap(), &what);
     }
 
     #[test]

@@ -452,11 +452,46 @@ pub fn beam(size: [f64; 3], cells: [usize; 3]) -> Result<RawMesh, String> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::mesh::TetMesh;
     use crate::mesh::quality::quality_stats;
     use std::collections::HashMap;
+
+    /// Every node's mirror image (y negated) is a node, bit for bit, and every tetrahedron's
+    /// mirror image is a tetrahedron; `what` names the mesh in the failure message.
+    pub(in crate::mesh) fn assert_mirror_symmetric(raw: &RawMesh, what: &str) {
+        let key = |x: &[f64; 3]| x.map(|c| (c + 0.0).to_bits());
+        let index: HashMap<[u64; 3], usize> = raw
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (key(x), i))
+            .collect();
+        assert_eq!(index.len(), raw.nodes.len(), "{what}: repeated nodes");
+        let mirror: Vec<usize> = raw
+            .nodes
+            .iter()
+            .map(|x| {
+                *index
+                    .get(&key(&[x[0], -x[1], x[2]]))
+                    .unwrap_or_else(|| panic!("{what}: no mirror of node {x:?}"))
+            })
+            .collect();
+        let sorted = |t: [usize; 4]| {
+            let mut t = t;
+            t.sort_unstable();
+            t
+        };
+        let tets: std::collections::HashSet<[usize; 4]> =
+            raw.tets.iter().map(|&t| sorted(t)).collect();
+        for t in &raw.tets {
+            assert!(
+                tets.contains(&sorted(t.map(|i| mirror[i]))),
+                "{what}: tetrahedron {t:?} has no mirror image"
+            );
+        }
+    }
 
     fn mesh(raw: RawMesh) -> TetMesh {
         let (m, report) = TetMesh::try_new(raw, 1.0, None).unwrap();
@@ -531,39 +566,7 @@ mod tests {
                 rings,
                 ..TrunkParams::default()
             };
-            let raw = trunk(&p).unwrap();
-            // Every node's mirror image (y negated) is a node, bit for bit.
-            let key = |x: &[f64; 3]| x.map(|c| (c + 0.0).to_bits());
-            let index: HashMap<[u64; 3], usize> = raw
-                .nodes
-                .iter()
-                .enumerate()
-                .map(|(i, x)| (key(x), i))
-                .collect();
-            assert_eq!(index.len(), raw.nodes.len());
-            let mirror: Vec<usize> = raw
-                .nodes
-                .iter()
-                .map(|x| {
-                    *index
-                        .get(&key(&[x[0], -x[1], x[2]]))
-                        .unwrap_or_else(|| panic!("{layers} x {rings}: no mirror of node {x:?}"))
-                })
-                .collect();
-            // Every tetrahedron's mirror image is a tetrahedron.
-            let sorted = |t: [usize; 4]| {
-                let mut t = t;
-                t.sort_unstable();
-                t
-            };
-            let tets: std::collections::HashSet<[usize; 4]> =
-                raw.tets.iter().map(|&t| sorted(t)).collect();
-            for t in &raw.tets {
-                assert!(
-                    tets.contains(&sorted(t.map(|i| mirror[i]))),
-                    "{layers} x {rings}: tetrahedron {t:?} has no mirror image"
-                );
-            }
+            assert_mirror_symmetric(&trunk(&p).unwrap(), &format!("{layers} x {rings}"));
         }
     }
 
