@@ -215,17 +215,13 @@ impl SurfaceMismatch {
         for (kind, why) in [
             (
                 TriangleMismatch::NotAFace,
-                "are not faces of any tetrahedron (match by corner nodes)",
+                ("is not a face", "are not faces"),
             ),
             (
                 TriangleMismatch::QuadraticOnLinear,
-                "are 6-node triangles, but the tetrahedra have 4 nodes",
+                ("is a 6-node triangle", "are 6-node triangles"),
             ),
-            (
-                TriangleMismatch::EdgeNodes,
-                "carry edge nodes that are not the mid-edge nodes of the tetrahedron face they \
-                 match",
-            ),
+            (TriangleMismatch::EdgeNodes, ("carries", "carry")),
         ] {
             let tags: Vec<u64> = self
                 .bad
@@ -242,8 +238,17 @@ impl SurfaceMismatch {
             } else {
                 String::new()
             };
+            let (one, many) = why;
+            let verb = if tags.len() == 1 { one } else { many };
+            let rest = match kind {
+                TriangleMismatch::NotAFace => " of any tetrahedron (match by corner nodes)",
+                TriangleMismatch::QuadraticOnLinear => ", but the tetrahedra have 4 nodes",
+                TriangleMismatch::EdgeNodes => {
+                    " edge nodes that are not the mid-edge nodes of the matching tetrahedron face"
+                }
+            };
             parts.push(format!(
-                "{} of its {} triangles {why} (Gmsh elements {}{more})",
+                "{} of its {} triangles {verb}{rest} (Gmsh elements {}{more})",
                 tags.len(),
                 self.total,
                 shown.join(", ")

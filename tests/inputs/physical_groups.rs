@@ -294,7 +294,7 @@ fn surface_errors_name_the_cavity_the_group_and_the_triangles() {
             e.contains("cavity[0].surface")
                 && e.contains("cavity c1")
                 && e.contains("physical surface \"bad\" (tag 9)")
-                && e.contains("1 of its 13 triangles are not faces of any tetrahedron")
+                && e.contains("1 of its 13 triangles is not a face of any tetrahedron")
                 && e.contains(&format!("Gmsh elements {stray_tag})")),
             "{format}: {e}"
         );
@@ -308,7 +308,7 @@ fn surface_errors_name_the_cavity_the_group_and_the_triangles() {
     let file = write(&d, "swapped", &q, "msh22");
     let e = error_of(&d, &file, 2, &cavity("surface = \"wall\""));
     assert!(
-        e.contains("1 of its 12 triangles carry edge nodes that are not the mid-edge nodes")
+        e.contains("1 of its 12 triangles carries edge nodes that are not the mid-edge nodes")
             && e.contains(&format!("Gmsh elements {tag})")),
         "{e}"
     );
