@@ -34,10 +34,10 @@
 //!   a region on the y > 0 side loses it.
 
 use crate::common::beam::Beam;
-use crate::common::fd::{diff_norm, residual};
+use crate::common::fd::{diff_norm, energy_gradient, residual, tangent};
 use nalgebra::Vector3;
 use softreach::fem::hessian::HessianScratch;
-use softreach::fem::model::{ModelScratch, norm};
+use softreach::fem::model::norm;
 use softreach::mesh::faces::boundary_faces;
 use softreach::scenario::Scenario;
 use softreach::statics::{Model, NewtonSettings, Start, StaticSolver};
@@ -304,22 +304,6 @@ fn smooth(n: usize, amp: f64, phase: f64) -> Vec<f64> {
         .collect()
 }
 
-fn tangent(model: &Model, q: &[f64], u: &[f64]) -> Vec<f64> {
-    let mut r = vec![0.0; model.n_free];
-    let mut k = vec![0.0; model.pattern.nnz()];
-    model
-        .assemble_into(
-            q,
-            u,
-            1.0,
-            &mut r,
-            Some(&mut k),
-            &mut ModelScratch::default(),
-        )
-        .unwrap();
-    k
-}
-
 #[test]
 fn derivatives_of_a_three_material_model_agree_with_finite_differences() {
     let u = [0.6, 0.4];
@@ -330,7 +314,6 @@ fn derivatives_of_a_three_material_model_agree_with_finite_differences() {
         assert_eq!(counts, vec![12, 6, 6], "P{order}");
         let n = model.n_free;
         let q = smooth(n, 1e-3, 0.0);
-        let mut s = ModelScratch::default();
         let r = residual(&model, &q, &u);
         // The regions matter: the homogeneous model's residual is far off.
         let mut plain = model.fe().clone();
@@ -343,15 +326,7 @@ fn derivatives_of_a_three_material_model_agree_with_finite_differences() {
         );
 
         let h = 1e-7;
-        let mut r_fd = vec![0.0; n];
-        for i in 0..n {
-            let (mut qp, mut qm) = (q.clone(), q.clone());
-            qp[i] += h;
-            qm[i] -= h;
-            let ep = model.energy(&qp, &u, 1.0, &mut s).unwrap();
-            let em = model.energy(&qm, &u, 1.0, &mut s).unwrap();
-            r_fd[i] = (ep - em) / (2.0 * h);
-        }
+        let r_fd = energy_gradient(&model, &q, &u, h);
         let e_r = diff_norm(&r_fd, &r) / norm(&r);
 
         let k = tangent(&model, &q, &u);

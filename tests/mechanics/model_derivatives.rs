@@ -33,7 +33,7 @@ use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 
 use crate::common::fd;
-use fd::{diff_norm, residual};
+use fd::{diff_norm, energy_gradient, residual};
 
 const MODELS: [(&str, MaterialModel); 3] = [
     ("linear", MaterialModel::Linear),
@@ -157,15 +157,7 @@ fn energy_residual_tangent_agree_with_finite_differences() {
         );
 
         // Energy → residual, every dof.
-        let mut r_fd = vec![0.0; n];
-        for i in 0..n {
-            let (mut qp, mut qm) = (q.clone(), q.clone());
-            qp[i] += h;
-            qm[i] -= h;
-            let ep = model.energy(&qp, &u, 1.0, &mut s).unwrap();
-            let em = model.energy(&qm, &u, 1.0, &mut s).unwrap();
-            r_fd[i] = (ep - em) / (2.0 * h);
-        }
+        let r_fd = energy_gradient(&model, &q, &u, h);
         let e_r = diff_norm(&r_fd, &r) / norm(&r);
         // Residual → tangent, full matrix (column j = ∂r/∂q_j).
         let mut k_fd = vec![0.0; n * n];
