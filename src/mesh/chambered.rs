@@ -445,6 +445,27 @@ mod tests {
     }
 
     #[test]
+    fn every_part_keeps_a_layer_and_the_layers_add_up() {
+        for layers in 3..40 {
+            for (start, end) in [(0.01, 0.175), (0.09, 0.1), (0.001, 0.194), (0.18, 0.19)] {
+                let p = ChamberedTrunkParams {
+                    layers,
+                    chamber_start: start,
+                    chamber_end: end,
+                    ..Default::default()
+                };
+                let k = p.part_layers();
+                assert_eq!(
+                    k.iter().sum::<usize>(),
+                    layers,
+                    "{layers}, {start}..{end}: {k:?}"
+                );
+                assert!(k.iter().all(|&n| n >= 1), "{layers}, {start}..{end}: {k:?}");
+            }
+        }
+    }
+
+    #[test]
     fn bad_parameters_are_named() {
         let bad = |f: fn(&mut ChamberedTrunkParams)| {
             let mut p = ChamberedTrunkParams::default();
