@@ -315,13 +315,7 @@ pub(crate) fn cmd_mesh(
             "dropped_nodes": report.dropped_nodes,
             "skipped_cells": report.skipped_cells,
             "tendons": model.actuators.iter().filter(|a| a.kind() == ActuatorKind::Tendon).count(),
-            "actuators": model.actuators.iter().map(|a| json!({
-                "kind": a.kind().as_str(),
-                "name": a.name(),
-                "min": a.lower(),
-                "max": a.upper(),
-                "unit": a.kind().unit(),
-            })).collect::<Vec<_>>(),
+            "actuators": softreach::statics::model::input_infos(&model),
             "effector": [pe.x, pe.y, pe.z],
             "stiffness_nnz": model.pattern.nnz(),
             "materials": materials.iter().map(|(name, region, m, n)| json!({

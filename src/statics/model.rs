@@ -53,18 +53,23 @@ pub fn mesh_size(model: &Model) -> MeshSize {
         tets: model.mesh.n_tets(),
         free_dofs: model.n_free,
         actuators: model.n_actuators(),
-        inputs: model
-            .actuators
-            .iter()
-            .map(|a| InputInfo {
-                kind: a.kind().as_str(),
-                name: a.name().to_string(),
-                unit: a.kind().unit(),
-                min: a.lower(),
-                max: a.upper(),
-            })
-            .collect(),
+        inputs: input_infos(model),
     }
+}
+
+/// Each actuator's kind, name, unit and bounds, in input order (tendons first).
+pub fn input_infos(model: &FeModel) -> Vec<InputInfo> {
+    model
+        .actuators
+        .iter()
+        .map(|a| InputInfo {
+            kind: a.kind().as_str(),
+            name: a.name().to_string(),
+            unit: a.kind().unit(),
+            min: a.lower(),
+            max: a.upper(),
+        })
+        .collect()
 }
 
 /// A finite-element model ready to be solved: the model, its shared factorization analysis and
