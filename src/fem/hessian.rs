@@ -225,8 +225,8 @@ impl FeModel {
     /// material tangent at the displacements `d`; then `visit(e, el, None)` once the element's
     /// points are done, if any of them was visited (callers flush and clear their element
     /// buffer there, so an element the direction does not reach costs nothing). Each element
-    /// takes its own material ([`FeModel::element_material`]); the linear material's tangent is
-    /// constant: its elements are not visited, but their inversion still counts. Errors with
+    /// takes its own material ([`FeModel::element_material`]); the linear material's tangent (without
+    /// fibres) is constant: its elements are not visited, but their inversion still counts. Errors with
     /// [`Error::InvalidState`] naming the inverted elements (det F ≤ 0).
     #[allow(non_snake_case)]
     fn for_each_tangent_derivative(
@@ -238,7 +238,8 @@ impl FeModel {
         let mut bad = Vec::new();
         'elements: for (e, el) in self.elements.iter().enumerate() {
             let material = self.element_material(e);
-            let constant_tangent = material.model == MaterialModel::Linear;
+            let constant_tangent =
+                material.model == MaterialModel::Linear && material.fibre.is_none();
             let mut visited = false;
             for g in 0..el.weights.len() {
                 let F = el.deformation_gradient(g, d);

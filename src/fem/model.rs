@@ -45,6 +45,46 @@ pub struct ElementMaterials {
     /// Per element: 0 for the default material, `k ≥ 1` for `regions[k − 1]`. Empty when
     /// every element has the default material; otherwise one entry per element.
     pub of_element: Vec<u32>,
+    /// Per element: the unit direction of its material's fibres ([`Material::fibre`]), for
+    /// fibres that turn through the body (hoops about an axis, [`hoop_directions`]). Empty
+    /// when every material's fibres keep their own direction; otherwise one entry per element,
+    /// which replaces the direction of the element's material's fibres (ignored for an
+    /// element whose material has none).
+    pub fibre_directions: Vec<Vector3<f64>>,
+}
+
+/// For each element of `mesh`, the circumferential direction about the line through `origin`
+/// along `axis` at the element's centroid (the mean of its corners): `axis × r` normalised,
+/// with `r` the centroid's offset from the line. Fibres along these directions are hoops
+/// wound about the axis. Errors with the elements whose centroid lies on the line (within
+/// `1e-9` of the mesh size), where the direction is undefined.
+pub fn hoop_directions(
+    mesh: &TetMesh,
+    axis: &Vector3<f64>,
+    origin: &Vector3<f64>,
+) -> std::result::Result<Vec<Vector3<f64>>, Vec<usize>> {
+    let t = axis.normalize();
+    let (lo, hi) = mesh.bounding_box();
+    let tol = 1e-9 * (hi - lo).norm();
+    let mut bad = Vec::new();
+    let dirs = (0..mesh.n_tets())
+        .map(|e| {
+            let c: Vector3<f64> = mesh.tets[e]
+                .iter()
+                .map(|&n| mesh.nodes[n])
+                .sum::<Vector3<f64>>()
+                / 4.0;
+            let h = t.cross(&(c - origin));
+            let n = h.norm();
+            if n > tol {
+                h / n
+            } else {
+                bad.push(e);
+                Vector3::x()
+            }
+        })
+        .collect();
+    if bad.is_empty() { Ok(dirs) } else { Err(bad) }
 }
 
 impl ElementMaterials {
@@ -175,6 +215,22 @@ impl FeModel {
                 em.regions.len()
             )));
         }
+        if !em.fibre_directions.is_empty() && em.fibre_directions.len() != mesh.n_tets() {
+            return Err(Error::InvalidArgument(format!(
+                "element materials: expected {} fibre directions (one per element) or none, got {}",
+                mesh.n_tets(),
+                em.fibre_directions.len()
+            )));
+        }
+        if let Some(e) = em
+            .fibre_directions
+            .iter()
+            .position(|a| !((a.norm() - 1.0).abs() < 1e-9))
+        {
+            return Err(Error::InvalidArgument(format!(
+                "element materials: element {e}'s fibre direction is not a unit vector"
+            )));
+        }
         if parts.fixed.len() != nn {
             return Err(Error::InvalidArgument(format!(
                 "fixed flags: expected {nn} entries, got {}",
@@ -286,15 +342,17 @@ impl FeModel {
         })
     }
 
-    /// The material of element `e`: its region's, or the default one.
+    /// The material of element `e`: its region's, or the default one, with its fibres along
+    /// the element's own direction when the model has one per element.
     #[inline]
-    pub fn element_material(&self, e: usize) -> &Material {
+    pub fn element_material(&self, e: usize) -> Material {
         material_of(&self.material, &self.element_materials, e)
     }
 
     /// Whether every element has the default material.
     pub fn is_homogeneous(&self) -> bool {
         self.element_materials.of_element.is_empty()
+            && self.element_materials.fibre_directions.is_empty()
     }
 
     /// Number of actuators (n_u).
@@ -719,12 +777,17 @@ impl FeModel {
     }
 }
 
-/// Element `e`'s material: `regions`' when it assigns one, else `default`.
+/// Element `e`'s material: `regions`' when it assigns one, else `default`; its fibres along
+/// `regions.fibre_directions[e]` when there is a list.
 #[inline]
-fn material_of<'a>(default: &'a Material, regions: &'a ElementMaterials, e: usize) -> &'a Material {
-    match regions.of_element.get(e) {
-        Some(&k) if k > 0 => &regions.regions[k as usize - 1],
-        _ => default,
+fn material_of(default: &Material, regions: &ElementMaterials, e: usize) -> Material {
+    let m = match regions.of_element.get(e) {
+        Some(&k) if k > 0 => regions.regions[k as usize - 1],
+        _ => *default,
+    };
+    match regions.fibre_directions.get(e) {
+        Some(&a) if m.fibre.is_some() => m.with_fibre_direction(a),
+        _ => m,
     }
 }
 

@@ -117,11 +117,19 @@ fn mirror(model: &FeModel, axis: usize) -> Option<Symmetry> {
     let elements: HashMap<Vec<usize>, usize> = (0..mesh.tets.len())
         .map(|e| (node_set(e, &|n| n), e))
         .collect();
-    // ... each onto one of the same material (material regions must be mirror images too).
+    // ... each onto one of the same material (material regions must be mirror images too, and
+    // fibres' directions too, up to sign).
     if !(0..mesh.tets.len()).all(|e| {
         elements
             .get(&node_set(e, &|n| node_map[n]))
-            .is_some_and(|&m| model.element_material(m) == model.element_material(e))
+            .is_some_and(|&m| {
+                let image = model.element_material(e);
+                let image = match image.fibre {
+                    Some(f) => image.with_fibre_direction(flip(&f.direction)),
+                    None => image,
+                };
+                model.element_material(m).same_as(&image)
+            })
     }) {
         return None;
     }

@@ -9,7 +9,7 @@ use super::{
 use crate::actuation::{Actuator, Cavity, Tendon, TendonPoint};
 use crate::error::{Error, Result};
 use crate::fem::material::Material;
-use crate::fem::model::{ElementMaterials, ModelParts, PointLoad};
+use crate::fem::model::{ElementMaterials, ModelParts, PointLoad, hoop_directions};
 use crate::mesh::chambered::{ChamberedTrunkParams, chambered_trunk};
 use crate::mesh::generate::{self, TrunkParams};
 use crate::mesh::groups::{MeshGroups, PhysicalGroups};
@@ -217,7 +217,19 @@ impl Scenario {
     /// The default material, `[material]`'s.
     pub fn material(&self) -> Material {
         let m = &self.spec.material;
-        Material::try_new(m.model, m.young, m.poisson, m.density).expect("validated at parse")
+        let base =
+            Material::try_new(m.model, m.young, m.poisson, m.density).expect("validated at parse");
+        with_fibres(base, m.fibres.as_ref())
+    }
+
+    /// The `fibres` table that applies to material `k` (0 `[material]`, `i + 1` region `i`):
+    /// the region's own, else `[material]`'s.
+    fn fibre_spec(&self, k: usize) -> Option<&super::FibreSpec> {
+        let m = &self.spec.material;
+        match k {
+            0 => m.fibres.as_ref(),
+            _ => m.region[k - 1].fibres.as_ref().or(m.fibres.as_ref()),
+        }
     }
 
     /// The material of `[[material.region]]` `i`: its keys, `[material]`'s where it leaves
@@ -234,6 +246,7 @@ impl Scenario {
             r.poisson.unwrap_or(m.poisson),
             r.density.unwrap_or(m.density),
         )
+        .map(|base| with_fibres(base, self.fibre_spec(i + 1)))
     }
 
     /// The materials of the `[[material.region]]` tables, in file order.
@@ -269,11 +282,94 @@ impl Scenario {
         tol: f64,
         warn: bool,
     ) -> Result<ElementMaterials> {
+        let specs = &self.spec.material.region;
+        let mut em = ElementMaterials::default();
+        if !specs.is_empty() {
+            em = ElementMaterials {
+                regions: self.region_materials(),
+                of_element: self.region_elements(mesh, groups, tol)?,
+                fibre_directions: Vec::new(),
+            };
+            let names = self.region_names();
+            for (i, &n) in em.counts(mesh.n_tets()).iter().enumerate().skip(1) {
+                if n == 0 && warn {
+                    log::warn!(
+                        "material region {}: every element it contains is taken by a later \
+                         region, so it has none",
+                        names[i - 1]
+                    );
+                }
+            }
+        }
+        em.fibre_directions = self.fibre_directions(mesh, &em.of_element)?;
+        Ok(em)
+    }
+
+    /// Per element, its fibres' direction when some material has `hoop` fibres (straight ones
+    /// along their `direction`, hoops circumferential at the element's centroid); empty when
+    /// no material has hoops. Errors at the `hoop` key with the elements whose centroid lies
+    /// on the axis.
+    fn fibre_directions(&self, mesh: &TetMesh, of_element: &[u32]) -> Result<Vec<Vector3<f64>>> {
+        use Key::*;
+        let n_materials = self.spec.material.region.len() + 1;
+        let hoops: Vec<Option<Vec<Vector3<f64>>>> = (0..n_materials)
+            .map(|k| match self.fibre_spec(k) {
+                Some(f) if f.stiffness > 0.0 && f.hoop.is_some() => {
+                    let axis = Vector3::from(f.hoop.expect("matched"));
+                    let origin = Vector3::from(f.origin.unwrap_or([0.0; 3]));
+                    hoop_directions(mesh, &axis, &origin)
+                        .map(Some)
+                        .map_err(|bad| {
+                            let at: Vec<Key<'_>> = match k {
+                                0 => vec![Name("material"), Name("fibres"), Name("hoop")],
+                                _ => vec![
+                                    Name("material"),
+                                    Name("region"),
+                                    Index(k - 1),
+                                    Name("fibres"),
+                                    Name("hoop"),
+                                ],
+                            };
+                            self.error_at(
+                                &at,
+                                format!(
+                                    "the hoops' axis runs through the centroid of {} element(s) \
+                                 (first: {:?}), where their direction is undefined: move \
+                                 `origin` or the axis off the element centres",
+                                    bad.len(),
+                                    &bad[..bad.len().min(8)]
+                                ),
+                            )
+                        })
+                }
+                _ => Ok(None),
+            })
+            .collect::<Result<_>>()?;
+        if hoops.iter().all(Option::is_none) {
+            return Ok(Vec::new());
+        }
+        Ok((0..mesh.n_tets())
+            .map(|e| {
+                let k = of_element.get(e).map_or(0, |&k| k as usize);
+                match (&hoops[k], self.fibre_spec(k).and_then(|f| f.direction)) {
+                    (Some(h), _) => h[e],
+                    (None, Some(d)) => Vector3::from(d).normalize(),
+                    (None, None) => Vector3::x(),
+                }
+            })
+            .collect())
+    }
+
+    /// Per element, the index of the last `[[material.region]]` holding it plus one (0 for
+    /// none). Errors at the region's key as [`Self::element_materials`] says.
+    fn region_elements(
+        &self,
+        mesh: &TetMesh,
+        groups: Option<&MeshGroups>,
+        tol: f64,
+    ) -> Result<Vec<u32>> {
         use Key::*;
         let specs = &self.spec.material.region;
-        if specs.is_empty() {
-            return Ok(ElementMaterials::default());
-        }
         let names = self.region_names();
         let mut of_element = vec![0u32; mesh.n_tets()];
         for (i, r) in specs.iter().enumerate() {
@@ -321,20 +417,7 @@ impl Scenario {
                 of_element[e] = i as u32 + 1;
             }
         }
-        let em = ElementMaterials {
-            regions: self.region_materials(),
-            of_element,
-        };
-        for (i, &n) in em.counts(mesh.n_tets()).iter().enumerate().skip(1) {
-            if n == 0 && warn {
-                log::warn!(
-                    "material region {}: every element it contains is taken by a later region, \
-                     so it has none",
-                    names[i - 1]
-                );
-            }
-        }
-        Ok(em)
+        Ok(of_element)
     }
 
     /// The error for `key` (a physical group) on a mesh without physical groups.
@@ -781,6 +864,19 @@ impl Scenario {
 
 /// Meshes with fewer free DOFs get no coarse level (their cold solves are cheap already).
 pub const COARSE_START_MIN_DOFS: usize = 1500;
+
+/// `base` with the fibres of `spec` (none for `stiffness = 0`); hoop fibres get their axis
+/// as a placeholder direction, which each element's own replaces.
+fn with_fibres(base: Material, spec: Option<&super::FibreSpec>) -> Material {
+    match spec {
+        Some(f) if f.stiffness > 0.0 => {
+            let d = f.direction.or(f.hoop).expect("validated");
+            base.with_fibre(f.stiffness, Vector3::from(d))
+                .expect("validated at parse")
+        }
+        _ => base,
+    }
+}
 
 /// Guide and anchor positions of a generated route: anchor at `z_start`, guides at
 /// `z_start + i (z_end − z_start) / guides`, i = 1..=guides, radius linear in z.

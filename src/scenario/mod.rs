@@ -13,10 +13,10 @@ mod build;
 
 pub use build::{COARSE_START_MIN_DOFS, read_mesh_file, route_points, tip_centre};
 pub use schema::{
-    Axis, CavitySpec, EffectorSpec, FixedSpec, GroupSpec, GuidePatch, LoadsSpec, MaterialSpec,
-    MeshSpec, OutsideGuides, PATCH_RINGS, PATCH_SAMPLES, PlaneSpec, PointLoadSpec, RaysSpec,
-    RegionSpec, RouteSpec, ScenarioFile, SelfContactMode, SolverSpec, SupportSpec, TendonSpec,
-    patch_offsets,
+    Axis, CavitySpec, EffectorSpec, FibreSpec, FixedSpec, GroupSpec, GuidePatch, LoadsSpec,
+    MaterialSpec, MeshSpec, OutsideGuides, PATCH_RINGS, PATCH_SAMPLES, PlaneSpec, PointLoadSpec,
+    RaysSpec, RegionSpec, RouteSpec, ScenarioFile, SelfContactMode, SolverSpec, SupportSpec,
+    TendonSpec, patch_offsets,
 };
 
 use crate::error::{Error, Location, Result};

@@ -71,6 +71,8 @@ pub struct MaterialSpec {
     /// Density (kg/m³), ≥ 0. Default 0 (massless: gravity has no effect).
     #[serde(default)]
     pub density: f64,
+    /// Reinforcing fibres that resist stretching only. Default none.
+    pub fibres: Option<FibreSpec>,
     /// `[[material.region]]`: regions with another material. Each element takes the material
     /// of the last region that contains it, or this table's when none does.
     #[serde(default)]
@@ -97,6 +99,8 @@ pub struct RegionSpec {
     pub poisson: Option<f64>,
     /// Density (kg/m³). Default `[material]`'s.
     pub density: Option<f64>,
+    /// Reinforcing fibres. Default `[material]`'s; `stiffness = 0` for none.
+    pub fibres: Option<FibreSpec>,
     /// `[[xmin, ymin, zmin], [xmax, ymax, zmax]]` (m): the elements whose centroid (the mean of
     /// their corners) lies in the box (bounds inclusive, 1e-9 relative tolerance). Give this or
     /// `volume`.
@@ -105,6 +109,23 @@ pub struct RegionSpec {
     /// A physical volume group of a Gmsh mesh file, by name or tag: its tetrahedra. Give this
     /// or `box`.
     pub volume: Option<GroupSpec>,
+}
+
+/// `fibres = { stiffness = k, hoop = [ax, ay, az] }` or `{ stiffness = k, direction = [dx, dy,
+/// dz] }`: a family of fibres that resist stretching only (`W_f = k/8 ⟨|F a|² − 1⟩²`), either
+/// straight along `direction` or wound as hoops about the line through `origin` along `hoop`
+/// (each element's fibres run circumferentially at its centroid).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FibreSpec {
+    /// The fibres' small-strain modulus along their direction (Pa), ≥ 0; 0 means no fibres.
+    pub stiffness: f64,
+    /// Straight fibres along this direction (non-zero). Give this or `hoop`.
+    pub direction: Option<[f64; 3]>,
+    /// Hoop fibres about this axis (non-zero). Give this or `direction`.
+    pub hoop: Option<[f64; 3]>,
+    /// A point on the hoops' axis (m). Default `[0, 0, 0]`; only with `hoop`.
+    pub origin: Option<[f64; 3]>,
 }
 
 /// A Gmsh physical group, by its name (`"wall"`) or its tag (`7`).

@@ -124,16 +124,26 @@ impl Scenario {
         if let Err(msg) = Material::try_new(m.model, m.young, m.poisson, m.density) {
             return Err(self.error_at(&[Name("material"), Name(field_of(&msg))], msg));
         }
+        if let Some(f) = &m.fibres {
+            self.validate_fibres(f, &[Name("material"), Name("fibres")])?;
+        }
         for (i, r) in m.region.iter().enumerate() {
             let at = |k: &'static str| [Name("material"), Name("region"), Index(i), Name(k)];
             let whole = [Name("material"), Name("region"), Index(i)];
-            if r.model.is_none() && r.young.is_none() && r.poisson.is_none() && r.density.is_none()
+            if r.model.is_none()
+                && r.young.is_none()
+                && r.poisson.is_none()
+                && r.density.is_none()
+                && r.fibres.is_none()
             {
                 return Err(self.error_at(
                     &whole,
                     "gives no material: set at least one of `model`, `young`, `poisson`, \
-                     `density` (the others are [material]'s)",
+                     `density`, `fibres` (the others are [material]'s)",
                 ));
+            }
+            if let Some(f) = &r.fibres {
+                self.validate_fibres(f, &at("fibres"))?;
             }
             // A key the region leaves out comes from [material], which passed above, so the
             // key the message names is the region's own.
@@ -163,6 +173,62 @@ impl Scenario {
                     }
                 }
                 (None, Some(g)) => self.validate_group(g, &at("volume"))?,
+            }
+        }
+        Ok(())
+    }
+
+    /// A `fibres` table: `stiffness` finite and >= 0, exactly one of `direction` and `hoop`,
+    /// non-zero and finite, `origin` finite and only with `hoop`.
+    fn validate_fibres(&self, f: &super::FibreSpec, at: &[Key<'_>]) -> Result<()> {
+        let key = |k: &'static str| {
+            let mut v = at.to_vec();
+            v.push(Key::Name(k));
+            v
+        };
+        if !(f.stiffness.is_finite() && f.stiffness >= 0.0) {
+            return Err(self.error_at(
+                &key("stiffness"),
+                format!(
+                    "must be finite and >= 0 (Pa; 0 for no fibres), got {}",
+                    f.stiffness
+                ),
+            ));
+        }
+        let nonzero = |v: &[f64; 3]| v.iter().all(|x| x.is_finite()) && v.iter().any(|&x| x != 0.0);
+        match (&f.direction, &f.hoop) {
+            (Some(_), Some(_)) => {
+                return Err(
+                    self.error_at(&key("hoop"), "give either `direction` or `hoop`, not both")
+                );
+            }
+            (None, None) => {
+                return Err(self.error_at(
+                    at,
+                    "give `direction = [dx, dy, dz]` (straight fibres) or `hoop = [ax, ay, az]` \
+                     (hoops about an axis through `origin`)",
+                ));
+            }
+            (Some(d), None) => {
+                if !nonzero(d) {
+                    return Err(
+                        self.error_at(&key("direction"), "must be a finite non-zero vector")
+                    );
+                }
+                if f.origin.is_some() {
+                    return Err(self.error_at(
+                        &key("origin"),
+                        "`origin` places the axis of `hoop` fibres; straight fibres have none",
+                    ));
+                }
+            }
+            (None, Some(h)) => {
+                if !nonzero(h) {
+                    return Err(self.error_at(&key("hoop"), "must be a finite non-zero vector"));
+                }
+                if f.origin.is_some_and(|o| o.iter().any(|x| !x.is_finite())) {
+                    return Err(self.error_at(&key("origin"), "must be finite"));
+                }
             }
         }
         Ok(())

@@ -14,6 +14,13 @@
 //! All three have zero energy and stress at `F = I` and the same small-strain tangent
 //! `A_ijkl = λ δ_ij δ_kl + μ (δ_ik δ_jl + δ_il δ_jk)` there.
 //!
+//! # Fibre reinforcement
+//! A material may carry a family of fibres ([`Fibre`]) that resist stretching only, added to
+//! any of the three: `W_f = k/8 ⟨I₄ − 1⟩²` with `I₄ = |F a|²` for the unit reference
+//! direction `a` and the fibres' small-strain modulus `k` (see the `fibre` module source for
+//! the stress, tangent and its derivative). It makes the material transversely isotropic in
+//! tension along `a`; a fibre under compression buckles and carries nothing.
+//!
 //! # `H`-based and `F`-based entry points
 //! The primary API takes `H` ([`Material::energy_density_grad`], [`Material::first_piola_grad`],
 //! [`Material::tangent_grad`], [`Material::evaluate_grad`],
@@ -43,6 +50,7 @@
 //!
 //! Everything here works on stack-allocated nalgebra types; nothing allocates.
 
+mod fibre;
 mod linear;
 mod neo_hookean;
 mod projection;
@@ -50,7 +58,7 @@ mod stvk;
 
 pub use projection::project_psd;
 
-use nalgebra::{Matrix3, SMatrix};
+use nalgebra::{Matrix3, SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// 9×9 matrix holding a fourth-order tensor in the layout described in the module docs.
@@ -80,6 +88,20 @@ pub struct Material {
     pub poisson: f64,
     /// Mass density `ρ` (kg/m³), finite and ≥ 0; used for gravity loads only.
     pub density: f64,
+    /// Reinforcing fibres, if any ([`Material::with_fibre`]).
+    pub fibre: Option<Fibre>,
+}
+
+/// A family of reinforcing fibres that resist stretching only (module docs, *Fibre
+/// reinforcement*): `W_f = k/8 ⟨|F a|² − 1⟩²`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fibre {
+    /// The fibres' small-strain modulus along their direction `k` (Pa), finite and > 0.
+    pub stiffness: f64,
+    /// The unit fibre direction `a` in the reference configuration. A model whose fibres
+    /// change direction from element to element (hoops about an axis) stores each element's
+    /// in [`crate::fem::model::ElementMaterials::fibre_directions`].
+    pub direction: Vector3<f64>,
 }
 
 /// Flattened position `3 i + j` of tensor entry `T_ij` (`i`, `j` in `0..3`) in 9-vectors and
@@ -165,7 +187,63 @@ impl Material {
             young,
             poisson,
             density,
+            fibre: None,
         })
+    }
+
+    /// The same material reinforced by fibres of modulus `stiffness` (Pa, finite and > 0)
+    /// along `direction` (finite, non-zero; normalised here). The message names the field.
+    pub fn with_fibre(
+        self,
+        stiffness: f64,
+        direction: Vector3<f64>,
+    ) -> std::result::Result<Self, String> {
+        if !(stiffness.is_finite() && stiffness > 0.0) {
+            return Err(format!(
+                "fibre stiffness must be finite and > 0 (Pa), got {stiffness}"
+            ));
+        }
+        let n = direction.norm();
+        if !(n.is_finite() && n > 0.0) {
+            return Err(format!(
+                "fibre direction must be a finite non-zero vector, got [{}, {}, {}]",
+                direction.x, direction.y, direction.z
+            ));
+        }
+        Ok(Self {
+            fibre: Some(Fibre {
+                stiffness,
+                direction: direction / n,
+            }),
+            ..self
+        })
+    }
+
+    /// This material with its fibres (if any) along `direction` (unit) instead.
+    pub fn with_fibre_direction(self, direction: Vector3<f64>) -> Self {
+        Self {
+            fibre: self.fibre.map(|f| Fibre { direction, ..f }),
+            ..self
+        }
+    }
+
+    /// Whether `other` is the same material, counting fibres along `a` and `−a` (which store
+    /// the same energy) as equal, and directions within `1e-9` as equal.
+    pub fn same_as(&self, other: &Material) -> bool {
+        let fibres_match = match (&self.fibre, &other.fibre) {
+            (None, None) => true,
+            (Some(a), Some(b)) => {
+                a.stiffness == b.stiffness
+                    && ((a.direction - b.direction).norm() < 1e-9
+                        || (a.direction + b.direction).norm() < 1e-9)
+            }
+            _ => false,
+        };
+        self.model == other.model
+            && self.young == other.young
+            && self.poisson == other.poisson
+            && self.density == other.density
+            && fibres_match
     }
 
     /// Lamé parameters `(μ, λ)` in Pa: `μ = E / (2 (1 + ν))`, `λ = E ν / ((1 + ν)(1 − 2ν))`.
@@ -186,7 +264,9 @@ impl Material {
             MaterialModel::Linear => linear::energy(mu, lambda, H),
             MaterialModel::Stvk => stvk::energy(mu, lambda, H),
             MaterialModel::NeoHookean => neo_hookean::energy(mu, lambda, H, jm1),
-        };
+        } + self
+            .fibre
+            .map_or(0.0, |f| fibre::energy(f.stiffness, &f.direction, H));
         W.is_finite().then_some(W)
     }
 
@@ -200,6 +280,10 @@ impl Material {
             MaterialModel::Linear => linear::first_piola(mu, lambda, H),
             MaterialModel::Stvk => stvk::first_piola(mu, lambda, H),
             MaterialModel::NeoHookean => neo_hookean::first_piola(mu, lambda, H, jm1),
+        };
+        let P = match self.fibre {
+            Some(f) => P + fibre::first_piola(f.stiffness, &f.direction, H),
+            None => P,
         };
         all_finite(&P).then_some(P)
     }
@@ -227,13 +311,20 @@ impl Material {
             MaterialModel::Stvk => stvk::evaluate(mu, lambda, H),
             MaterialModel::NeoHookean => neo_hookean::evaluate(mu, lambda, H, jm1),
         };
+        let (W, P, A) = match self.fibre {
+            Some(f) => {
+                let (w, p, a) = fibre::evaluate(f.stiffness, &f.direction, H);
+                (W + w, P + p, A + a)
+            }
+            None => (W, P, A),
+        };
         (W.is_finite() && all_finite(&P) && all_finite(&A)).then_some((W, P, A))
     }
 
     /// Directional derivative of the tangent at `H = F − I` along `dH`,
     /// `dA = d/dt A(H + t dH)|_{t=0}` (Pa per unit `dH`), in the same 9×9 layout:
     /// `dA[(I, J)] = Σ_K ∂³W/∂H_I ∂H_J ∂H_K dH_K`. Symmetric, linear in `dH`, and zero for
-    /// `Linear`. Used for the exact Hessian of `λᵀ f_int(q)`. `None` if `det F ≤ 0` or
+    /// `Linear` without fibres. Used for the exact Hessian of `λᵀ f_int(q)`. `None` if `det F ≤ 0` or
     /// non-finite.
     #[allow(non_snake_case)]
     pub fn tangent_derivative_grad(
@@ -247,6 +338,10 @@ impl Material {
             MaterialModel::Linear => Mat9::zeros(),
             MaterialModel::Stvk => stvk::tangent_derivative(mu, lambda, H, dH),
             MaterialModel::NeoHookean => neo_hookean::tangent_derivative(mu, lambda, H, dH, jm1),
+        };
+        let dA = match self.fibre {
+            Some(f) => dA + fibre::tangent_derivative(f.stiffness, &f.direction, H, dH),
+            None => dA,
         };
         all_finite(&dA).then_some(dA)
     }
@@ -284,7 +379,7 @@ impl Material {
 
     /// Directional derivative of the tangent, `dA = d/dt A(F + t H)|_{t=0}` (Pa per unit `H`),
     /// in the same 9×9 layout: `dA[(I, J)] = Σ_K ∂³W/∂F_I ∂F_J ∂F_K H_K`. Symmetric, linear in
-    /// `H`, and zero for `Linear`. Used for the exact Hessian of `λᵀ f_int(q)`.
+    /// `H`, and zero for `Linear` without fibres. Used for the exact Hessian of `λᵀ f_int(q)`.
     /// `None` if `det F ≤ 0`. Here `H` is the direction, not the displacement gradient;
     /// wrapper for [`Self::tangent_derivative_grad`]`(F − I, H)`.
     #[allow(non_snake_case)]
