@@ -252,7 +252,7 @@ impl FeModel {
                 }
                 // G = Σ_a dir_a ⊗ ∇N_a, the same difference form as the displacement gradient.
                 let G = el.displacement_gradient(g, dir);
-                let Some(dA) = material.tangent_derivative(&F, &G) else {
+                let Some(dA) = self.point_material(e, g).tangent_derivative(&F, &G) else {
                     bad.push(e);
                     continue 'elements;
                 };

@@ -45,46 +45,6 @@ pub struct ElementMaterials {
     /// Per element: 0 for the default material, `k ≥ 1` for `regions[k − 1]`. Empty when
     /// every element has the default material; otherwise one entry per element.
     pub of_element: Vec<u32>,
-    /// Per element: the unit direction of its material's fibres ([`Material::fibre`]), for
-    /// fibres that turn through the body (hoops about an axis, [`hoop_directions`]). Empty
-    /// when every material's fibres keep their own direction; otherwise one entry per element,
-    /// which replaces the direction of the element's material's fibres (ignored for an
-    /// element whose material has none).
-    pub fibre_directions: Vec<Vector3<f64>>,
-}
-
-/// For each element of `mesh`, the circumferential direction about the line through `origin`
-/// along `axis` at the element's centroid (the mean of its corners): `axis × r` normalised,
-/// with `r` the centroid's offset from the line. Fibres along these directions are hoops
-/// wound about the axis. Errors with the elements whose centroid lies on the line (within
-/// `1e-9` of the mesh size), where the direction is undefined.
-pub fn hoop_directions(
-    mesh: &TetMesh,
-    axis: &Vector3<f64>,
-    origin: &Vector3<f64>,
-) -> std::result::Result<Vec<Vector3<f64>>, Vec<usize>> {
-    let t = axis.normalize();
-    let (lo, hi) = mesh.bounding_box();
-    let tol = 1e-9 * (hi - lo).norm();
-    let mut bad = Vec::new();
-    let dirs = (0..mesh.n_tets())
-        .map(|e| {
-            let c: Vector3<f64> = mesh.tets[e]
-                .iter()
-                .map(|&n| mesh.nodes[n])
-                .sum::<Vector3<f64>>()
-                / 4.0;
-            let h = t.cross(&(c - origin));
-            let n = h.norm();
-            if n > tol {
-                h / n
-            } else {
-                bad.push(e);
-                Vector3::x()
-            }
-        })
-        .collect();
-    if bad.is_empty() { Ok(dirs) } else { Err(bad) }
 }
 
 impl ElementMaterials {
@@ -137,6 +97,9 @@ pub struct FeModel {
     pub element_materials: ElementMaterials,
     /// Precomputed elements (linear or quadratic, per the mesh).
     pub elements: Elements,
+    /// Per quadrature point (element-major, `n_qp` per element): the direction of hoop fibres
+    /// there ([`FeModel::point_material`]). Empty when no material has hoops.
+    pub point_fibres: Vec<Vector3<f64>>,
     /// Free dof index of global dof `3 node + i`, or [`NONE`] when fixed.
     pub dof_map: Vec<u32>,
     /// Number of free dofs.
@@ -215,22 +178,6 @@ impl FeModel {
                 em.regions.len()
             )));
         }
-        if !em.fibre_directions.is_empty() && em.fibre_directions.len() != mesh.n_tets() {
-            return Err(Error::InvalidArgument(format!(
-                "element materials: expected {} fibre directions (one per element) or none, got {}",
-                mesh.n_tets(),
-                em.fibre_directions.len()
-            )));
-        }
-        if let Some(e) = em
-            .fibre_directions
-            .iter()
-            .position(|a| !((a.norm() - 1.0).abs() < 1e-9))
-        {
-            return Err(Error::InvalidArgument(format!(
-                "element materials: element {e}'s fibre direction is not a unit vector"
-            )));
-        }
         if parts.fixed.len() != nn {
             return Err(Error::InvalidArgument(format!(
                 "fixed flags: expected {nn} entries, got {}",
@@ -267,6 +214,8 @@ impl FeModel {
                 bad,
             )
         })?;
+        let point_fibres =
+            hoop_fibre_directions(&mesh, &elements, &parts.material, &parts.element_materials)?;
         // External loads: gravity as the consistent load ∫ N_a ρ_e g dV (ρ_e the element's
         // density), point loads spread by the shape functions at their rest position.
         let mut f_ext = vec![0.0; n_free];
@@ -327,6 +276,7 @@ impl FeModel {
             material: parts.material,
             element_materials: parts.element_materials,
             elements,
+            point_fibres,
             dof_map,
             n_free,
             f_ext,
@@ -342,17 +292,27 @@ impl FeModel {
         })
     }
 
-    /// The material of element `e`: its region's, or the default one, with its fibres along
-    /// the element's own direction when the model has one per element.
+    /// The material of element `e`: its region's, or the default one. Hoop fibres take
+    /// their direction per quadrature point: evaluate [`FeModel::point_material`].
     #[inline]
-    pub fn element_material(&self, e: usize) -> Material {
+    pub fn element_material(&self, e: usize) -> &Material {
         material_of(&self.material, &self.element_materials, e)
+    }
+
+    /// The material at quadrature point `g` of element `e`: [`FeModel::element_material`]
+    /// with hoop fibres turned to their direction at that point.
+    #[inline]
+    pub fn point_material(&self, e: usize, g: usize) -> Material {
+        let m = *self.element_material(e);
+        match self.point_fibres.get(e * self.elements.n_qp + g) {
+            Some(&a) if m.has_hoops() => m.with_fibre_direction(a),
+            _ => m,
+        }
     }
 
     /// Whether every element has the default material.
     pub fn is_homogeneous(&self) -> bool {
         self.element_materials.of_element.is_empty()
-            && self.element_materials.fibre_directions.is_empty()
     }
 
     /// Number of actuators (n_u).
@@ -458,10 +418,9 @@ impl FeModel {
         self.update(q, s);
         let mut w = 0.0;
         for (e, el) in self.elements.iter().enumerate() {
-            let material = self.element_material(e);
             for (g, &wg) in el.weights.iter().enumerate() {
                 let H = el.displacement_gradient(g, &s.d);
-                w += wg * material.energy_density_grad(&H)?;
+                w += wg * self.point_material(e, g).energy_density_grad(&H)?;
             }
         }
         for (k, a) in self.actuators.iter().enumerate() {
@@ -561,8 +520,8 @@ impl FeModel {
             // The projected element matrix is the exact one plus Σ (A_proj − A) terms of its
             // projected points; it is formed only for elements that have such points.
             let mut element_projected = false;
-            let material = self.element_material(e);
             for g in 0..el.weights.len() {
+                let material = self.point_material(e, g);
                 let H = el.displacement_gradient(g, &s.d);
                 if tangent {
                     let Some((_, P, A)) = material.evaluate_grad(&H) else {
@@ -777,17 +736,62 @@ impl FeModel {
     }
 }
 
-/// Element `e`'s material: `regions`' when it assigns one, else `default`; its fibres along
-/// `regions.fibre_directions[e]` when there is a list.
+/// Element `e`'s material: `regions`' when it assigns one, else `default`.
 #[inline]
-fn material_of(default: &Material, regions: &ElementMaterials, e: usize) -> Material {
-    let m = match regions.of_element.get(e) {
-        Some(&k) if k > 0 => regions.regions[k as usize - 1],
-        _ => *default,
-    };
-    match regions.fibre_directions.get(e) {
-        Some(&a) if m.fibre.is_some() => m.with_fibre_direction(a),
-        _ => m,
+fn material_of<'a>(default: &'a Material, regions: &'a ElementMaterials, e: usize) -> &'a Material {
+    match regions.of_element.get(e) {
+        Some(&k) if k > 0 => &regions.regions[k as usize - 1],
+        _ => default,
+    }
+}
+
+/// Per quadrature point (element-major), the direction of hoop fibres there, when some
+/// material has hoops (each point's from its element's material; other points get `x`);
+/// empty otherwise. Errors naming the elements with a quadrature point on a hoop axis.
+fn hoop_fibre_directions(
+    mesh: &TetMesh,
+    elements: &Elements,
+    default: &Material,
+    regions: &ElementMaterials,
+) -> Result<Vec<Vector3<f64>>> {
+    if !default.has_hoops() && !regions.regions.iter().any(Material::has_hoops) {
+        return Ok(Vec::new());
+    }
+    let (lo, hi) = mesh.bounding_box();
+    let tol = 1e-9 * (hi - lo).norm();
+    let mut out = Vec::with_capacity(elements.len() * elements.n_qp);
+    let mut bad = Vec::new();
+    for (e, el) in elements.iter().enumerate() {
+        let m = material_of(default, regions, e);
+        for g in 0..el.weights.len() {
+            let x: Vector3<f64> = el
+                .nodes
+                .iter()
+                .zip(el.shape(g))
+                .map(|(&n, &w)| mesh.nodes[n] * w)
+                .sum();
+            match m.fibre.and_then(|f| f.hoop) {
+                Some(h) => match h.direction_at(&x, tol) {
+                    Some(a) => out.push(a),
+                    None => {
+                        bad.push(e);
+                        out.push(Vector3::x());
+                    }
+                },
+                None => out.push(m.fibre.map_or(Vector3::x(), |f| f.direction)),
+            }
+        }
+    }
+    bad.dedup();
+    if bad.is_empty() {
+        Ok(out)
+    } else {
+        Err(Error::mesh(
+            None,
+            "a quadrature point lies on the axis of hoop fibres, where their direction is \
+             undefined: move the axis (`hoop`, `origin`) off the elements' interiors",
+            bad,
+        ))
     }
 }
 
@@ -815,9 +819,9 @@ pub fn von_mises_per_element(model: &FeModel, q: &[f64]) -> Vec<f64> {
         .iter()
         .enumerate()
         .map(|(e, el)| {
-            let material = model.element_material(e);
             let mut sum = 0.0;
             for (g, &w) in el.weights.iter().enumerate() {
+                let material = model.point_material(e, g);
                 let F = el.deformation_gradient(g, &d);
                 let J = F.determinant();
                 match material.first_piola(&F) {

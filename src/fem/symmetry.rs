@@ -123,12 +123,9 @@ fn mirror(model: &FeModel, axis: usize) -> Option<Symmetry> {
         elements
             .get(&node_set(e, &|n| node_map[n]))
             .is_some_and(|&m| {
-                let image = model.element_material(e);
-                let image = match image.fibre {
-                    Some(f) => image.with_fibre_direction(flip(&f.direction)),
-                    None => image,
-                };
-                model.element_material(m).same_as(&image)
+                model
+                    .element_material(m)
+                    .same_as(&model.element_material(e).mirrored(signs))
             })
     }) {
         return None;

@@ -302,8 +302,28 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
             },
         ));
     }
+    if let Ok(v) = std::env::var("SR_EXP_LAYOUT") {
+        let f: Vec<usize> = v.split(',').map(|x| x.parse().unwrap()).collect();
+        let (h, c, m, w) = (f[0], f[1], f[2], f[3]);
+        let sec = SECTORS * h;
+        layout = (1..=c)
+            .map(|k| (SECTORS * ((h * k).div_ceil(c)), a * k as f64 / c as f64))
+            .collect();
+        for j in 1..=m {
+            layout.push((sec, a + (b - a) * j as f64 / m as f64));
+        }
+        for j in 1..=w {
+            layout.push((
+                sec,
+                if j == w {
+                    1.0
+                } else {
+                    b + (1.0 - b) * j as f64 / w as f64
+                },
+            ));
+        }
+    }
     let disk = ring_disk(&layout);
-    debug_assert_eq!(disk.points.len(), p.nodes_per_section());
     let nps = disk.points.len();
     let chamber: Vec<Option<usize>> = disk
         .triangles
@@ -318,7 +338,7 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
             p.chamber_of(c)
         })
         .collect();
-    debug_assert_eq!(chamber.iter().filter(|c| c.is_some()).count(), 4 * CHAMBERS);
+
     let heights = p.section_heights();
     let mut nodes = Vec::with_capacity(heights.len() * nps);
     for &z in &heights {

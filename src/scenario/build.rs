@@ -9,7 +9,7 @@ use super::{
 use crate::actuation::{Actuator, Cavity, Tendon, TendonPoint};
 use crate::error::{Error, Result};
 use crate::fem::material::Material;
-use crate::fem::model::{ElementMaterials, ModelParts, PointLoad, hoop_directions};
+use crate::fem::model::{ElementMaterials, ModelParts, PointLoad};
 use crate::mesh::chambered::{ChamberedTrunkParams, chambered_trunk};
 use crate::mesh::generate::{self, TrunkParams};
 use crate::mesh::groups::{MeshGroups, PhysicalGroups};
@@ -288,7 +288,6 @@ impl Scenario {
             em = ElementMaterials {
                 regions: self.region_materials(),
                 of_element: self.region_elements(mesh, groups, tol)?,
-                fibre_directions: Vec::new(),
             };
             let names = self.region_names();
             for (i, &n) in em.counts(mesh.n_tets()).iter().enumerate().skip(1) {
@@ -301,63 +300,7 @@ impl Scenario {
                 }
             }
         }
-        em.fibre_directions = self.fibre_directions(mesh, &em.of_element)?;
         Ok(em)
-    }
-
-    /// Per element, its fibres' direction when some material has `hoop` fibres (straight ones
-    /// along their `direction`, hoops circumferential at the element's centroid); empty when
-    /// no material has hoops. Errors at the `hoop` key with the elements whose centroid lies
-    /// on the axis.
-    fn fibre_directions(&self, mesh: &TetMesh, of_element: &[u32]) -> Result<Vec<Vector3<f64>>> {
-        use Key::*;
-        let n_materials = self.spec.material.region.len() + 1;
-        let hoops: Vec<Option<Vec<Vector3<f64>>>> = (0..n_materials)
-            .map(|k| match self.fibre_spec(k) {
-                Some(f) if f.stiffness > 0.0 && f.hoop.is_some() => {
-                    let axis = Vector3::from(f.hoop.expect("matched"));
-                    let origin = Vector3::from(f.origin.unwrap_or([0.0; 3]));
-                    hoop_directions(mesh, &axis, &origin)
-                        .map(Some)
-                        .map_err(|bad| {
-                            let at: Vec<Key<'_>> = match k {
-                                0 => vec![Name("material"), Name("fibres"), Name("hoop")],
-                                _ => vec![
-                                    Name("material"),
-                                    Name("region"),
-                                    Index(k - 1),
-                                    Name("fibres"),
-                                    Name("hoop"),
-                                ],
-                            };
-                            self.error_at(
-                                &at,
-                                format!(
-                                    "the hoops' axis runs through the centroid of {} element(s) \
-                                 (first: {:?}), where their direction is undefined: move \
-                                 `origin` or the axis off the element centres",
-                                    bad.len(),
-                                    &bad[..bad.len().min(8)]
-                                ),
-                            )
-                        })
-                }
-                _ => Ok(None),
-            })
-            .collect::<Result<_>>()?;
-        if hoops.iter().all(Option::is_none) {
-            return Ok(Vec::new());
-        }
-        Ok((0..mesh.n_tets())
-            .map(|e| {
-                let k = of_element.get(e).map_or(0, |&k| k as usize);
-                match (&hoops[k], self.fibre_spec(k).and_then(|f| f.direction)) {
-                    (Some(h), _) => h[e],
-                    (None, Some(d)) => Vector3::from(d).normalize(),
-                    (None, None) => Vector3::x(),
-                }
-            })
-            .collect())
     }
 
     /// Per element, the index of the last `[[material.region]]` holding it plus one (0 for
@@ -865,15 +808,19 @@ impl Scenario {
 /// Meshes with fewer free DOFs get no coarse level (their cold solves are cheap already).
 pub const COARSE_START_MIN_DOFS: usize = 1500;
 
-/// `base` with the fibres of `spec` (none for `stiffness = 0`); hoop fibres get their axis
-/// as a placeholder direction, which each element's own replaces.
+/// `base` with the fibres of `spec` (none for `stiffness = 0`): straight, or hoops.
 fn with_fibres(base: Material, spec: Option<&super::FibreSpec>) -> Material {
     match spec {
-        Some(f) if f.stiffness > 0.0 => {
-            let d = f.direction.or(f.hoop).expect("validated");
-            base.with_fibre(f.stiffness, Vector3::from(d))
-                .expect("validated at parse")
+        Some(f) if f.stiffness > 0.0 => match (f.direction, f.hoop) {
+            (Some(d), _) => base.with_fibre(f.stiffness, Vector3::from(d)),
+            (None, Some(h)) => base.with_hoop_fibre(
+                f.stiffness,
+                Vector3::from(h),
+                Vector3::from(f.origin.unwrap_or([0.0; 3])),
+            ),
+            (None, None) => unreachable!("validated"),
         }
+        .expect("validated at parse"),
         _ => base,
     }
 }

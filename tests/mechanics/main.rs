@@ -15,6 +15,7 @@ mod cantilever_beam_theory;
 mod cavity_model;
 mod coarse_start;
 mod corrector;
+mod fibres;
 mod full_circle;
 mod heavy_elastica;
 mod inflated_sphere;

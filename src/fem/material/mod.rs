@@ -98,10 +98,31 @@ pub struct Material {
 pub struct Fibre {
     /// The fibres' small-strain modulus along their direction `k` (Pa), finite and > 0.
     pub stiffness: f64,
-    /// The unit fibre direction `a` in the reference configuration. A model whose fibres
-    /// change direction from element to element (hoops about an axis) stores each element's
-    /// in [`crate::fem::model::ElementMaterials::fibre_directions`].
+    /// The unit fibre direction `a` in the reference configuration, at the point evaluated.
+    /// For hoops it is set per quadrature point ([`Material::at_point`]).
     pub direction: Vector3<f64>,
+    /// Hoops: the fibres run circumferentially about this axis, so their direction changes
+    /// from point to point. `None` for straight fibres.
+    pub hoop: Option<Hoop>,
+}
+
+/// The axis of hoop fibres: the line through `origin` along the unit vector `axis`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hoop {
+    /// Unit direction of the axis.
+    pub axis: Vector3<f64>,
+    /// A point on the axis (m).
+    pub origin: Vector3<f64>,
+}
+
+impl Hoop {
+    /// The circumferential direction at the reference point `x`: `axis × (x − origin)`
+    /// normalised; `None` on the axis (within `tol` m).
+    pub fn direction_at(&self, x: &Vector3<f64>, tol: f64) -> Option<Vector3<f64>> {
+        let h = self.axis.cross(&(x - self.origin));
+        let n = h.norm();
+        (n > tol).then(|| h / n)
+    }
 }
 
 /// Flattened position `3 i + j` of tensor entry `T_ij` (`i`, `j` in `0..3`) in 9-vectors and
@@ -214,12 +235,55 @@ impl Material {
             fibre: Some(Fibre {
                 stiffness,
                 direction: direction / n,
+                hoop: None,
             }),
             ..self
         })
     }
 
-    /// This material with its fibres (if any) along `direction` (unit) instead.
+    /// The same material reinforced by hoop fibres of modulus `stiffness` (Pa, finite and
+    /// > 0), wound about the line through `origin` along `axis` (finite, non-zero). Each
+    /// quadrature point takes its own circumferential direction ([`Material::at_point`]).
+    pub fn with_hoop_fibre(
+        self,
+        stiffness: f64,
+        axis: Vector3<f64>,
+        origin: Vector3<f64>,
+    ) -> std::result::Result<Self, String> {
+        let m = self.with_fibre(stiffness, axis)?;
+        if !origin.iter().all(|v| v.is_finite()) {
+            return Err("fibre origin must be finite".into());
+        }
+        let f = m.fibre.expect("set above");
+        Ok(Self {
+            fibre: Some(Fibre {
+                hoop: Some(Hoop {
+                    axis: f.direction,
+                    origin,
+                }),
+                ..f
+            }),
+            ..m
+        })
+    }
+
+    /// This material as it acts at the reference point `x`: hoop fibres take their
+    /// circumferential direction there; `None` when `x` lies on their axis (within `tol` m),
+    /// where it is undefined. Other materials are returned as they are.
+    pub fn at_point(&self, x: &Vector3<f64>, tol: f64) -> Option<Self> {
+        match self.fibre {
+            Some(f @ Fibre { hoop: Some(h), .. }) => Some(Self {
+                fibre: Some(Fibre {
+                    direction: h.direction_at(x, tol)?,
+                    ..f
+                }),
+                ..*self
+            }),
+            _ => Some(*self),
+        }
+    }
+
+    /// This material with its fibres (if any) along `direction` (unit) at the point evaluated.
     pub fn with_fibre_direction(self, direction: Vector3<f64>) -> Self {
         Self {
             fibre: self.fibre.map(|f| Fibre { direction, ..f }),
@@ -227,15 +291,47 @@ impl Material {
         }
     }
 
-    /// Whether `other` is the same material, counting fibres along `a` and `−a` (which store
-    /// the same energy) as equal, and directions within `1e-9` as equal.
+    /// Whether any fibres of this material are hoops.
+    pub fn has_hoops(&self) -> bool {
+        self.fibre.is_some_and(|f| f.hoop.is_some())
+    }
+
+    /// The mirror image of this material under the point map `x ↦ diag(signs) x`: fibre
+    /// directions, hoop axes and origins mapped.
+    pub fn mirrored(&self, signs: [f64; 3]) -> Self {
+        let s = Vector3::from(signs);
+        Self {
+            fibre: self.fibre.map(|f| Fibre {
+                direction: f.direction.component_mul(&s),
+                hoop: f.hoop.map(|h| Hoop {
+                    axis: h.axis.component_mul(&s),
+                    origin: h.origin.component_mul(&s),
+                }),
+                ..f
+            }),
+            ..*self
+        }
+    }
+
+    /// Whether `other` is the same material, counting fibres (and hoop axes) along `a` and
+    /// `−a`, which store the same energy, as equal, and vectors within `1e-9` as equal.
     pub fn same_as(&self, other: &Material) -> bool {
+        let parallel =
+            |a: &Vector3<f64>, b: &Vector3<f64>| (a - b).norm() < 1e-9 || (a + b).norm() < 1e-9;
         let fibres_match = match (&self.fibre, &other.fibre) {
             (None, None) => true,
             (Some(a), Some(b)) => {
                 a.stiffness == b.stiffness
-                    && ((a.direction - b.direction).norm() < 1e-9
-                        || (a.direction + b.direction).norm() < 1e-9)
+                    && match (&a.hoop, &b.hoop) {
+                        (None, None) => parallel(&a.direction, &b.direction),
+                        // The same line: parallel axes, and each origin on the other's line.
+                        (Some(ha), Some(hb)) => {
+                            parallel(&ha.axis, &hb.axis)
+                                && ha.axis.cross(&(hb.origin - ha.origin)).norm()
+                                    <= 1e-9 * (1.0 + ha.origin.norm() + hb.origin.norm())
+                        }
+                        _ => false,
+                    }
             }
             _ => false,
         };

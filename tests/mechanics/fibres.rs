@@ -1,0 +1,330 @@
+//! Fibre-reinforced materials (`[material] fibres`) against closed forms, finite differences
+//! and mirror symmetry.
+//!
+//! - **A bar stretched along its fibres** (beam generator, 0.1 × 0.01 × 0.01 m, cells
+//!   10 × 2 × 2, the x = 0 face held in x only at three points... see `held_bar`; linear
+//!   material, ν = 0, E = 1e6 Pa; fibres k = 4e6 Pa): with ν = 0 a uniform end traction σ
+//!   gives the uniform strain ε = σ / (E + k) when the fibres run along the bar (they add their
+//!   modulus in parallel), σ / E when they run across it (no lateral strain, so they are not
+//!   stretched) and σ / E under compression (fibres carry none). The traction is small
+//!   (ε ≈ 1e-6) so that the fibres' geometric nonlinearity, O(ε), stays below the tolerance
+//!   of 1e-5 relative. Measured: 2.4e-7 along the fibres (the O(ε) geometric term, ε = 2e-7),
+//!   below 1e-13 in the other three cases, P1 and P2.
+//! - **Derivatives**: the `material_regions` beam with hoop fibres about an axis along x (a
+//!   neo-Hookean default with hoops, an StVK region with straight fibres, a linear region
+//!   without): energy → residual, residual → tangent and tangent × λ → the third-derivative
+//!   term by central differences, P1 and P2, 1e-7 relative as for the other materials; measured
+//!   2.6e-11..3.9e-10, the fibres moving the residual by 0.58 (P1) and 0.63 (P2) relative.
+//! - **Mirror symmetry**: hoops about the trunk's axis keep its mirror about y = 0; hoops about
+//!   a parallel axis off the plane y = 0 lose it.
+
+use crate::common::fd::{diff_norm, energy_gradient, residual, tangent};
+use softreach::fem::hessian::HessianScratch;
+use softreach::fem::model::norm;
+use softreach::mesh::faces::boundary_faces;
+use softreach::scenario::Scenario;
+use softreach::statics::{Model, NewtonSettings, Start, StaticSolver};
+
+const L: f64 = 0.1;
+const B: f64 = 0.01;
+const E: f64 = 1e6;
+const K: f64 = 4e6;
+
+/// The bar with fibres `fibres` (a TOML inline table or empty), its x = 0 face clamped (with
+/// ν = 0 the clamp constrains nothing the exact solution moves).
+fn bar(order: usize, fibres: &str) -> Model {
+    let fibres = if fibres.is_empty() {
+        String::new()
+    } else {
+        format!("fibres = {fibres}\n")
+    };
+    let text = format!(
+        r#"
+[mesh]
+generator = "beam"
+order = {order}
+size = [{L}, {B}, {B}]
+cells = [10, 2, 2]
+
+[material]
+model = "linear"
+young = {E}
+poisson = 0.0
+{fibres}
+[fixed]
+box = [[0.0, 0.0, 0.0], [0.0, {B}, {B}]]
+"#
+    );
+    Scenario::parse(&text, None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .build_model()
+        .unwrap()
+        .0
+}
+
+/// The strain along x of the bar under the end traction `sigma` (Pa) on x = L: the mean of
+/// u_x / x over the nodes with x > 0, and its worst relative spread.
+fn stretch(model: Model, sigma: f64) -> (f64, f64) {
+    let mut fe = model.fe().clone();
+    fe.f_ext.iter_mut().for_each(|v| *v = 0.0);
+    let mesh = fe.mesh.clone();
+    for face in boundary_faces(&mesh, |_| true) {
+        if !face[..3]
+            .iter()
+            .all(|&n| (mesh.nodes[n].x - L).abs() < 1e-12)
+        {
+            continue;
+        }
+        let [a, b, c] = [0, 1, 2].map(|k| mesh.nodes[face[k]]);
+        let share = sigma * (b - a).cross(&(c - a)).norm() / 2.0 / 3.0;
+        let loaded = if face.len() == 6 {
+            &face[3..]
+        } else {
+            &face[..3]
+        };
+        for &n in loaded {
+            let dof = fe.dof_map[3 * n];
+            fe.f_ext[dof as usize] += share;
+        }
+    }
+    let model = Model::from(fe);
+    let mut solver = StaticSolver::new(&model, NewtonSettings::default()).unwrap();
+    let eq = solver.solve(&model, &[], Start::Rest).unwrap();
+    let d = model.fe().displacements(&eq.q);
+    let strains: Vec<f64> = model
+        .mesh
+        .nodes
+        .iter()
+        .zip(&d)
+        .filter(|(p, _)| p.x > 1e-9)
+        .map(|(p, u)| u.x / p.x)
+        .collect();
+    let mean = strains.iter().sum::<f64>() / strains.len() as f64;
+    let spread = strains
+        .iter()
+        .map(|s| (s / mean - 1.0).abs())
+        .fold(0.0, f64::max);
+    (mean, spread)
+}
+
+#[test]
+fn fibres_stiffen_a_bar_only_along_them_and_only_in_tension() {
+    let sigma = 1.0; // Pa: ε ≈ 1e-6
+    for order in [1, 2] {
+        let cases = [
+            ("none", "", sigma, sigma / E),
+            (
+                "along",
+                &format!("{{ stiffness = {K}, direction = [1.0, 0.0, 0.0] }}")[..],
+                sigma,
+                sigma / (E + K),
+            ),
+            (
+                "across",
+                &format!("{{ stiffness = {K}, direction = [0.0, 1.0, 0.0] }}")[..],
+                sigma,
+                sigma / E,
+            ),
+            (
+                "along, compressed",
+                &format!("{{ stiffness = {K}, direction = [1.0, 0.0, 0.0] }}")[..],
+                -sigma,
+                -sigma / E,
+            ),
+        ];
+        for (what, fibres, s, want) in cases {
+            let (eps, spread) = stretch(bar(order, fibres), s);
+            let err = (eps / want - 1.0).abs();
+            println!(
+                "P{order} fibres {what}: strain {eps:.6e} (closed form {want:.6e}), error {err:.1e}, spread {spread:.1e}"
+            );
+            assert!(
+                err < 1e-5,
+                "P{order} fibres {what}: strain {eps:e}, want {want:e}"
+            );
+            assert!(spread < 1e-5, "P{order} fibres {what}: spread {spread:e}");
+        }
+    }
+}
+
+fn fibred_model(order: usize) -> Model {
+    let text = format!(
+        r#"
+[mesh]
+generator = "beam"
+order = {order}
+size = [0.08, 0.02, 0.02]
+cells = [4, 1, 1]
+
+[material]
+model = "neo-hookean"
+young = 1e5
+poisson = 0.3
+density = 1000.0
+fibres = {{ stiffness = 1e6, hoop = [1.0, 0.0, 0.0], origin = [0.0, 0.013, 0.007] }}
+
+[[material.region]]
+model = "stvk"
+young = 3e5
+fibres = {{ stiffness = 5e5, direction = [1.0, 1.0, 0.0] }}
+box = [[0.02, -1, -1], [0.04, 1, 1]]
+
+[[material.region]]
+model = "linear"
+fibres = {{ stiffness = 0, direction = [1.0, 0.0, 0.0] }}
+box = [[0.06, -1, -1], [0.08, 1, 1]]
+
+[loads]
+gravity = [0.0, 0.0, -9.81]
+
+[fixed]
+box = [[0.0, 0.0, 0.0], [0.0, 0.02, 0.02]]
+
+[[tendon]]
+points = [[0.0, 0.01, 0.017], [0.02, 0.01, 0.017], [0.04, 0.01, 0.017], [0.06, 0.01, 0.017], [0.08, 0.01, 0.017]]
+max_tension = 2.0
+"#
+    );
+    Scenario::parse(&text, None)
+        .unwrap_or_else(|e| panic!("{e}"))
+        .build_model()
+        .unwrap()
+        .0
+}
+
+fn smooth(n: usize, amp: f64, phase: f64) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 + phase;
+            amp * ((1.3 * t).sin() + 0.5 * (0.37 * t + 1.0).cos())
+        })
+        .collect()
+}
+
+#[test]
+fn derivatives_with_hoop_and_straight_fibres_agree_with_finite_differences() {
+    let u = [0.6];
+    let tol = 1e-7;
+    for order in [1, 2] {
+        let model = fibred_model(order);
+        assert!(model.material.has_hoops());
+        assert!(model.element_materials.regions[1].fibre.is_none());
+        let n = model.n_free;
+        let q = smooth(n, 1e-3, 0.0);
+        let r = residual(&model, &q, &u);
+        // The fibres matter: without them the residual is far off.
+        let mut plain = model.fe().clone();
+        plain.material.fibre = None;
+        plain.element_materials.regions[0].fibre = None;
+        plain.point_fibres.clear();
+        let plain = Model::from(plain);
+        let off = diff_norm(&residual(&plain, &q, &u), &r) / norm(&r);
+        assert!(
+            off > 1e-2,
+            "P{order}: the fibres change the residual by {off:e} only"
+        );
+
+        let h = 1e-7;
+        let e_r = diff_norm(&energy_gradient(&model, &q, &u, h), &r) / norm(&r);
+        let k = tangent(&model, &q, &u);
+        let (mut diff2, mut exact2) = (0.0, 0.0);
+        for j in 0..n {
+            let (mut qp, mut qm) = (q.clone(), q.clone());
+            qp[j] += h;
+            qm[j] -= h;
+            let (rp, rm) = (residual(&model, &qp, &u), residual(&model, &qm, &u));
+            for i in 0..n {
+                let ex = model.pattern.slot(i, j).map_or(0.0, |p| k[p]);
+                diff2 += ((rp[i] - rm[i]) / (2.0 * h) - ex).powi(2);
+                exact2 += ex * ex;
+            }
+        }
+        let e_k = diff2.sqrt() / exact2.sqrt();
+        let lambda = smooth(n, 1.0, 3.0);
+        let mut hv = vec![0.0; model.pattern.nnz()];
+        model
+            .residual_hessian_into(&q, &u, &lambda, &mut hv, &mut HessianScratch::default())
+            .unwrap();
+        let (mut diff2, mut exact2) = (0.0, 0.0);
+        for j in 0..n {
+            let column = |sign: f64| {
+                let mut qp = q.clone();
+                qp[j] += sign * h;
+                let k = tangent(&model, &qp, &u);
+                let mut y = vec![0.0; n];
+                model.pattern.sym_mul_add(&k, &lambda, &mut y);
+                y
+            };
+            let (yp, ym) = (column(1.0), column(-1.0));
+            for i in 0..n {
+                let ex = model.pattern.slot(i, j).map_or(0.0, |p| hv[p]);
+                diff2 += ((yp[i] - ym[i]) / (2.0 * h) - ex).powi(2);
+                exact2 += ex * ex;
+            }
+        }
+        let e_h = diff2.sqrt() / exact2.sqrt();
+        println!(
+            "P{order} fibres: E→r {e_r:.2e}, r→K {e_k:.2e}, Kλ→∇²(λᵀr) {e_h:.2e}; fibres move r by {off:.2e}"
+        );
+        assert!(e_r < tol, "P{order}: energy → residual {e_r:e}");
+        assert!(e_k < tol, "P{order}: residual → tangent {e_k:e}");
+        assert!(e_h < tol, "P{order}: tangent → third derivative {e_h:e}");
+    }
+}
+
+#[test]
+fn hoops_about_the_axis_keep_the_mirror_and_hoops_off_the_plane_lose_it() {
+    let base = std::fs::read_to_string("scenarios/trunk-small.toml").unwrap();
+    let with = |origin: &str| {
+        let text = base.replacen(
+            "[material]\n",
+            &format!(
+                "[material]\nfibres = {{ stiffness = 1e8, hoop = [0.0, 0.0, 1.0], origin = {origin} }}\n"
+            ),
+            1,
+        );
+        assert_ne!(text, base);
+        let (model, _) = Scenario::parse(&text, None).unwrap().build_model().unwrap();
+        assert!(model.material.has_hoops());
+        softreach::fem::symmetry::symmetries(&model)
+    };
+    let on_axis = with("[0.0, 0.0, 0.0]");
+    assert_eq!(on_axis.len(), 1, "{on_axis:?}");
+    assert_eq!(on_axis[0].plane(), "y = 0");
+    // Moved along x (in the mirror plane): still symmetric.
+    assert_eq!(with("[0.0004, 0.0, 0.0]").len(), 1);
+    // Moved along y: the mirror image's hoops run about another line.
+    assert!(with("[0.0, 0.0004, 0.0]").is_empty());
+}
+
+#[test]
+fn bad_fibre_tables_are_named() {
+    let base = std::fs::read_to_string("scenarios/trunk-small.toml").unwrap();
+    let err = |fibres: &str| {
+        let text = base.replacen(
+            "[material]\n",
+            &format!("[material]\nfibres = {fibres}\n"),
+            1,
+        );
+        Scenario::parse(&text, None)
+            .and_then(|s| s.build_model().map(|_| ()))
+            .unwrap_err()
+            .to_string()
+    };
+    let e = err("{ stiffness = -1, hoop = [0.0, 0.0, 1.0] }");
+    assert!(
+        e.contains("material.fibres.stiffness") && e.contains(">= 0"),
+        "{e}"
+    );
+    let e = err("{ stiffness = 1e8 }");
+    assert!(e.contains("material.fibres") && e.contains("hoop"), "{e}");
+    let e = err("{ stiffness = 1e8, hoop = [0.0, 0.0, 1.0], direction = [1.0, 0.0, 0.0] }");
+    assert!(e.contains("not both"), "{e}");
+    let e = err("{ stiffness = 1e8, hoop = [0.0, 0.0, 0.0] }");
+    assert!(
+        e.contains("material.fibres.hoop") && e.contains("non-zero"),
+        "{e}"
+    );
+    let e = err("{ stiffness = 1e8, direction = [1.0, 0.0, 0.0], origin = [0.0, 0.0, 0.0] }");
+    assert!(e.contains("material.fibres.origin"), "{e}");
+}
