@@ -393,9 +393,9 @@ BENCHES = {
             "pneumatic_convergence",
             [],
             "Tip displacement (mm) with one chamber at half and at its full pressure bound, each a "
-            "Newton solve from rest; errors against the value extrapolated in the cross-section's "
-            "subdivisions s plus the layers' correction. The shipped mesh is the coarsest within "
-            "1 % at both pressures.",
+            "Newton solve from rest; errors against the value extrapolated in the cells across the "
+            "chambers (m = 2, 3, 4) plus one-step corrections for the rest of the cross-section "
+            "and the layers.",
         ),
     ),
     "solvers": (

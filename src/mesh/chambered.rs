@@ -29,7 +29,9 @@ const SECTORS: usize = 12;
 /// and 1 (the surface), at angles `30° m`, the core a fan of 12 triangles: 37 nodes and 60
 /// triangles per section. With `subdivisions = s`: core rings of `12 k` nodes at
 /// `chamber_inner k / s` (k = 1..s), then `s` rings of `12 s` nodes across the chambers and `s`
-/// across the outer wall: every cell split `s × s`. The triangulation is mirror-symmetric about
+/// across the outer wall: every cell split `s × s`. `chamber_cells = m` and `wall_cells = w`
+/// set the rings across the chambers and the wall apart from `s` (the chambers' radial span
+/// converges slowest: their walls bend under pressure and their corners are re-entrant). The triangulation is mirror-symmetric about
 /// `y = 0` exactly (as the trunk's).
 ///
 /// Chamber `k` (0, 1, 2) is centred on angle `120° k` and spans ±30° about it, from
@@ -60,8 +62,14 @@ pub struct ChamberedTrunkParams {
     /// Element layers along z, >= 3.
     pub layers: usize,
     /// In-plane subdivisions s, 1..=4: the cross-section has `12 s` sectors and `s` cells
-    /// across the core's radius, the chambers and the outer wall.
+    /// across the core's radius (and, unless given, across the chambers and the outer wall).
     pub subdivisions: usize,
+    /// Cells across the chambers' radial span (the septa's length), 1..=8. `None`: `s`.
+    #[serde(default)]
+    pub chamber_cells: Option<usize>,
+    /// Cells across the outer wall's thickness, 1..=8. `None`: `s`.
+    #[serde(default)]
+    pub wall_cells: Option<usize>,
     /// Inner wall of the chambers, as a fraction of the local radius, in (0, chamber_outer).
     pub chamber_inner: f64,
     /// Outer wall of the chambers, as a fraction of the local radius, in (chamber_inner, 1).
@@ -82,6 +90,8 @@ impl Default for ChamberedTrunkParams {
             tip_radius: 0.005,
             layers: 24,
             subdivisions: 1,
+            chamber_cells: None,
+            wall_cells: None,
             chamber_inner: 0.35,
             chamber_outer: 0.75,
             chamber_start: 0.01,
@@ -107,6 +117,16 @@ impl ChamberedTrunkParams {
                 "subdivisions must be 1, 2, 3 or 4, got {}",
                 self.subdivisions
             ));
+        }
+        for (name, v) in [
+            ("chamber_cells", self.chamber_cells),
+            ("wall_cells", self.wall_cells),
+        ] {
+            if let Some(n) = v
+                && !(1..=8).contains(&n)
+            {
+                return Err(format!("{name} must be 1 to 8, got {n}"));
+            }
         }
         let (a, b) = (self.chamber_inner, self.chamber_outer);
         if !(a.is_finite() && 0.0 < a && a < 1.0) {
@@ -147,17 +167,31 @@ impl ChamberedTrunkParams {
         }
     }
 
-    /// Nodes per cross-section: `1 + 6 s (s + 1) + 24 s²`.
-    pub fn nodes_per_section(&self) -> usize {
-        let s = self.subdivisions;
-        1 + 6 * s * (s + 1) + 24 * s * s
+    /// Cells across the chambers (`chamber_cells`, default `subdivisions`).
+    pub fn chamber_cells(&self) -> usize {
+        self.chamber_cells.unwrap_or(self.subdivisions)
     }
 
-    /// Total tetrahedron count: `180 s²` per solid layer, `144 s²` per chambered one.
+    /// Cells across the outer wall (`wall_cells`, default `subdivisions`).
+    pub fn wall_cells(&self) -> usize {
+        self.wall_cells.unwrap_or(self.subdivisions)
+    }
+
+    /// Nodes per cross-section: `1 + 6 s (s + 1) + 12 s (m + w)` (m chamber cells, w wall
+    /// cells; `1 + 6 s (s + 1) + 24 s²` when both are s).
+    pub fn nodes_per_section(&self) -> usize {
+        let s = self.subdivisions;
+        1 + 6 * s * (s + 1) + 12 * s * (self.chamber_cells() + self.wall_cells())
+    }
+
+    /// Total tetrahedron count: `3 (12 s² + 24 s (m + w))` per solid layer, `36 s m` fewer per
+    /// chambered one (`180 s²` and `144 s²` when m = w = s).
     pub fn n_tets(&self) -> usize {
         let [n0, n1, n2] = self.part_layers();
-        let s2 = self.subdivisions * self.subdivisions;
-        3 * s2 * (60 * (n0 + n2) + 48 * n1)
+        let s = self.subdivisions;
+        let (m, w) = (self.chamber_cells(), self.wall_cells());
+        let solid = 12 * s * s + 24 * s * (m + w);
+        3 * (solid * (n0 + n1 + n2) - 12 * s * m * n1)
     }
 
     /// Radius (m) at height `z` (m): linear from `base_radius` to `tip_radius`.
@@ -285,45 +319,26 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
     let (a, b, n) = (p.chamber_inner, p.chamber_outer, p.subdivisions);
     let sectors = SECTORS * n;
     // The core: rings of 12, 24, ... nodes out to the chambers' inner wall (a fan of 12 for
-    // s = 1); then s cells across the chambers and s across the outer wall, 12 s nodes each.
+    // s = 1); then m cells across the chambers and w across the outer wall, 12 s nodes each.
     let mut layout: Vec<(usize, f64)> = (1..=n)
         .map(|k| (SECTORS * k, a * k as f64 / n as f64))
         .collect();
-    for j in 1..=n {
-        layout.push((sectors, a + (b - a) * j as f64 / n as f64));
+    let (m, w) = (p.chamber_cells(), p.wall_cells());
+    for j in 1..=m {
+        layout.push((sectors, a + (b - a) * j as f64 / m as f64));
     }
-    for j in 1..=n {
+    for j in 1..=w {
         layout.push((
             sectors,
-            if j == n {
+            if j == w {
                 1.0
             } else {
-                b + (1.0 - b) * j as f64 / n as f64
+                b + (1.0 - b) * j as f64 / w as f64
             },
         ));
     }
-    if let Ok(v) = std::env::var("SR_EXP_LAYOUT") {
-        let f: Vec<usize> = v.split(',').map(|x| x.parse().unwrap()).collect();
-        let (h, c, m, w) = (f[0], f[1], f[2], f[3]);
-        let sec = SECTORS * h;
-        layout = (1..=c)
-            .map(|k| (SECTORS * ((h * k).div_ceil(c)), a * k as f64 / c as f64))
-            .collect();
-        for j in 1..=m {
-            layout.push((sec, a + (b - a) * j as f64 / m as f64));
-        }
-        for j in 1..=w {
-            layout.push((
-                sec,
-                if j == w {
-                    1.0
-                } else {
-                    b + (1.0 - b) * j as f64 / w as f64
-                },
-            ));
-        }
-    }
     let disk = ring_disk(&layout);
+    debug_assert_eq!(disk.points.len(), p.nodes_per_section());
     let nps = disk.points.len();
     let chamber: Vec<Option<usize>> = disk
         .triangles
@@ -338,7 +353,10 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
             p.chamber_of(c)
         })
         .collect();
-
+    debug_assert_eq!(
+        chamber.iter().filter(|c| c.is_some()).count(),
+        4 * n * m * CHAMBERS
+    );
     let heights = p.section_heights();
     let mut nodes = Vec::with_capacity(heights.len() * nps);
     for &z in &heights {

@@ -55,6 +55,8 @@ impl Scenario {
                 tip_radius: m.tip_radius.unwrap_or(d.tip_radius),
                 layers: m.layers.unwrap_or(d.layers),
                 subdivisions: m.subdivisions.unwrap_or(d.subdivisions),
+                chamber_cells: m.chamber_cells,
+                wall_cells: m.wall_cells,
                 chamber_inner: m.chamber_inner.unwrap_or(d.chamber_inner),
                 chamber_outer: m.chamber_outer.unwrap_or(d.chamber_outer),
                 chamber_start: m.chamber_start.unwrap_or(d.chamber_start),

@@ -29,6 +29,10 @@ pub struct MeshSpec {
     pub rings: Option<usize>,
     /// chambered-trunk: in-plane subdivisions of the cross-section, 1..=4. Default 1.
     pub subdivisions: Option<usize>,
+    /// chambered-trunk: cells across the chambers' radial span, 1..=8. Default `subdivisions`.
+    pub chamber_cells: Option<usize>,
+    /// chambered-trunk: cells across the outer wall, 1..=8. Default `subdivisions`.
+    pub wall_cells: Option<usize>,
     /// chambered-trunk: the chambers' inner wall as a fraction of the local radius. Default 0.35.
     pub chamber_inner: Option<f64>,
     /// chambered-trunk: the chambers' outer wall as a fraction of the local radius. Default 0.75.

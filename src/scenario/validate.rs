@@ -296,6 +296,8 @@ impl Scenario {
                 let rings = [("rings", mesh.rings.is_some())];
                 let chamber_keys = [
                     ("subdivisions", mesh.subdivisions.is_some()),
+                    ("chamber_cells", mesh.chamber_cells.is_some()),
+                    ("wall_cells", mesh.wall_cells.is_some()),
                     ("chamber_inner", mesh.chamber_inner.is_some()),
                     ("chamber_outer", mesh.chamber_outer.is_some()),
                     ("chamber_start", mesh.chamber_start.is_some()),
@@ -345,6 +347,8 @@ impl Scenario {
                         // The message starts with the parameter it is about.
                         let key = [
                             "subdivisions",
+                            "chamber_cells",
+                            "wall_cells",
                             "chamber_inner",
                             "chamber_outer",
                             "chamber_start",
@@ -416,6 +420,8 @@ impl Scenario {
                     ("layers", mesh.layers.is_some()),
                     ("rings", mesh.rings.is_some()),
                     ("subdivisions", mesh.subdivisions.is_some()),
+                    ("chamber_cells", mesh.chamber_cells.is_some()),
+                    ("wall_cells", mesh.wall_cells.is_some()),
                     ("chamber_inner", mesh.chamber_inner.is_some()),
                     ("chamber_outer", mesh.chamber_outer.is_some()),
                     ("chamber_start", mesh.chamber_start.is_some()),
