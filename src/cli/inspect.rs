@@ -325,6 +325,17 @@ pub(crate) fn cmd_mesh(
                 "young": m.young,
                 "poisson": m.poisson,
                 "density": m.density,
+                "fibres": m.fibre.map(|f| match f.hoop {
+                    Some(h) => json!({
+                        "stiffness": f.stiffness,
+                        "hoop": [h.axis.x, h.axis.y, h.axis.z],
+                        "origin": [h.origin.x, h.origin.y, h.origin.z],
+                    }),
+                    None => json!({
+                        "stiffness": f.stiffness,
+                        "direction": [f.direction.x, f.direction.y, f.direction.z],
+                    }),
+                }),
                 "elements": n,
             })).collect::<Vec<_>>(),
         });
@@ -377,11 +388,12 @@ pub(crate) fn cmd_mesh(
             let m = &materials[0].2;
             wln!(
                 out,
-                "material      {}, E {:e} Pa, nu {}, density {} kg/m^3",
+                "material      {}, E {:e} Pa, nu {}, density {} kg/m^3{}",
                 material_name(m),
                 m.young,
                 m.poisson,
-                m.density
+                m.density,
+                fibre_text(m)
             );
         } else {
             wln!(
@@ -392,11 +404,12 @@ pub(crate) fn cmd_mesh(
             for (name, region, m, n) in &materials {
                 wln!(
                     out,
-                    "  {name:<11} {n} elements, {}, E {:e} Pa, nu {}, density {} kg/m^3: {region}",
+                    "  {name:<11} {n} elements, {}, E {:e} Pa, nu {}, density {} kg/m^3{}: {region}",
                     material_name(m),
                     m.young,
                     m.poisson,
-                    m.density
+                    m.density,
+                    fibre_text(m)
                 );
             }
         }
@@ -462,4 +475,21 @@ fn contact_warning(c: &softreach::mesh::contact::SelfContact) -> String {
         "{}: the equilibrium is unphysical (the model has no contact forces)",
         parts.join("; ")
     )
+}
+
+/// `", fibres ..."` for a fibre-reinforced material, else empty.
+fn fibre_text(m: &softreach::fem::material::Material) -> String {
+    match m.fibre {
+        None => String::new(),
+        Some(f) => match f.hoop {
+            Some(h) => format!(
+                ", hoop fibres k {:e} Pa about ({}, {}, {}) through ({}, {}, {}) m",
+                f.stiffness, h.axis.x, h.axis.y, h.axis.z, h.origin.x, h.origin.y, h.origin.z
+            ),
+            None => format!(
+                ", fibres k {:e} Pa along ({}, {}, {})",
+                f.stiffness, f.direction.x, f.direction.y, f.direction.z
+            ),
+        },
+    }
 }
