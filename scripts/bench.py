@@ -398,6 +398,20 @@ BENCHES = {
             "and the layers.",
         ),
     ),
+    "pneumatic-sweep": (
+        True,
+        boundary(
+            "Three-chamber trunk against the tendon trunk on as many DOFs: a 12 × 3 sweep each",
+            [
+                ("pneumatic-12x3", "scenarios/pneumatic-3-chambers.toml", ["--n-z", "12", "--n-x", "3"]),
+                ("tendon-fine-12x3", "benches/scenarios/trunk-3-tendons-fine.toml", ["--n-z", "12", "--n-x", "3"]),
+                ("hybrid-12x3", "scenarios/hybrid-chambers-tendons.toml", ["--n-z", "12", "--n-x", "3"]),
+            ],
+            "The reduced solver, 2 threads, one after the other in one run. The three-chamber "
+            "trunk has 74 889 free DOFs, the tendon trunk's fine mesh 75 438, the hybrid robot "
+            "(six actuators) the chambered trunk's mesh.",
+        ),
+    ),
     "solvers": (
         True,
         solvers(

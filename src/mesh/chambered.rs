@@ -421,11 +421,28 @@ mod tests {
                 ..Default::default()
             });
         }
+        // Cells across the chambers and the wall apart from the sectors (the shipped
+        // pneumatic trunk's 2, 3, 2 among them).
+        for (s, m, w) in [(2, 3, 2), (1, 2, 1), (2, 1, 3)] {
+            let p = ChamberedTrunkParams {
+                subdivisions: s,
+                chamber_cells: Some(m),
+                wall_cells: Some(w),
+                layers: 12,
+                ..Default::default()
+            };
+            assert_eq!(
+                p.nodes_per_section(),
+                1 + 6 * s * (s + 1) + 12 * s * (m + w)
+            );
+            three_chambers(p);
+        }
     }
 
     fn three_chambers(p: ChamberedTrunkParams) {
         let raw = chambered_trunk(&p).unwrap();
         assert_eq!(raw.tets.len(), p.n_tets());
+        assert_eq!(raw.nodes.len(), (p.layers + 1) * p.nodes_per_section());
         let (mesh, report) = TetMesh::try_new(raw, 1.0, None).unwrap();
         assert!(report.reoriented.is_empty(), "{report:?}");
         // The outer boundary and three chamber walls.
@@ -475,6 +492,13 @@ mod tests {
                 ..Default::default()
             });
         }
+        mirror_symmetric(ChamberedTrunkParams {
+            layers: 6,
+            subdivisions: 2,
+            chamber_cells: Some(3),
+            wall_cells: Some(2),
+            ..Default::default()
+        });
     }
 
     fn mirror_symmetric(p: ChamberedTrunkParams) {
@@ -515,5 +539,7 @@ mod tests {
         assert!(bad(|p| p.chamber_end = 0.3).contains("chamber_end"));
         assert!(bad(|p| p.layers = 2).contains("layers"));
         assert!(bad(|p| p.subdivisions = 0).contains("subdivisions"));
+        assert!(bad(|p| p.chamber_cells = Some(0)).starts_with("chamber_cells"));
+        assert!(bad(|p| p.wall_cells = Some(9)).starts_with("wall_cells"));
     }
 }
