@@ -242,7 +242,7 @@ impl Material {
     }
 
     /// The same material reinforced by hoop fibres of modulus `stiffness` (Pa, finite and
-    /// > 0), wound about the line through `origin` along `axis` (finite, non-zero). Each
+    /// positive), wound about the line through `origin` along `axis` (finite, non-zero). Each
     /// quadrature point takes its own circumferential direction ([`Material::at_point`]).
     pub fn with_hoop_fibre(
         self,
