@@ -191,10 +191,14 @@ enum Command {
         /// Grid values per actuator, both bounds included (n_d^n_u points).
         #[arg(long, default_value_t = 100, conflicts_with = "samples")]
         nd: usize,
-        /// Instead of the grid: this many uniform random input vectors.
+        /// Instead of the grid: this many input vectors, drawn by --sequence.
         #[arg(long)]
         samples: Option<usize>,
-        /// Seed of the random inputs.
+        /// How the --samples vectors are drawn: random (uniform, the default), sobol
+        /// (Owen-scrambled Sobol, at most 2^16 points) or halton (scrambled Halton).
+        #[arg(long, value_parser = ["random", "sobol", "halton"])]
+        sequence: Option<String>,
+        /// Seed of the random inputs, or of the Sobol or Halton scrambling.
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Worker threads (default: one per core); the output does not depend on it.
@@ -349,12 +353,24 @@ fn main() -> ExitCode {
             out: dir,
             nd,
             samples,
+            sequence,
             seed,
             threads,
             resume,
-        } => cmd_forward(
-            &mut out, &scenario, &dir, nd, samples, seed, threads, resume,
-        ),
+        } => (|| {
+            let sequence = match (&sequence, samples) {
+                (Some(_), None) => {
+                    return Err(Error::Usage(
+                        "--sequence chooses how the --samples input vectors are drawn: give --samples N with it (the --nd grid has no sequence)".into(),
+                    ));
+                }
+                (Some(s), Some(_)) => s.parse()?,
+                (None, _) => softreach::forward::sequence::Sequence::Random,
+            };
+            cmd_forward(
+                &mut out, &scenario, &dir, nd, samples, sequence, seed, threads, resume,
+            )
+        })(),
         Command::Report {
             scenario,
             out: dir,

@@ -15,6 +15,7 @@ pub(crate) fn cmd_forward(
     dir: &Path,
     nd: usize,
     samples: Option<usize>,
+    sequence: softreach::forward::sequence::Sequence,
     seed: u64,
     threads: Option<usize>,
     resume: bool,
@@ -24,7 +25,7 @@ pub(crate) fn cmd_forward(
     };
     let (sc, model, _) = load(path)?;
     let tensions = match samples {
-        Some(count) => TensionSet::Samples { count, seed },
+        Some(count) => TensionSet::samples(sequence, count, seed),
         None => TensionSet::Grid { n_d: nd },
     };
     let mut settings = ForwardSettings::for_scenario(tensions, &sc);
@@ -73,6 +74,26 @@ pub(crate) fn cmd_forward(
     .write(&state_file)?;
     wln!(out, "scenario      {}", path.display());
     wln!(out, "free dofs     {}", model.n_free);
+    let sm = &s.sampling;
+    let (n, seed) = (sm.samples.unwrap_or(0), sm.seed.unwrap_or(0));
+    wln!(
+        out,
+        "inputs        {}",
+        match sm.kind {
+            "grid" => format!(
+                "a grid of {} values per actuator ({} vectors)",
+                sm.nd.unwrap_or(0),
+                s.planned_points
+            ),
+            "random" => format!("{n} uniform random vectors, seed {seed}"),
+            "sobol" =>
+                format!("the first {n} points of the Owen-scrambled Sobol sequence, seed {seed}"),
+            "halton" => format!(
+                "the first {n} points of the Halton sequence with random digit permutations, seed {seed}"
+            ),
+            other => format!("{other} ({} vectors)", s.planned_points),
+        }
+    );
     wln!(
         out,
         "points        {} ({} converged, {} failed){}",

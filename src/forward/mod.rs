@@ -4,8 +4,9 @@
 //!
 //! - Tensions ([`TensionSet`]): a grid of `n_d` evenly spaced values per tendon over
 //!   `[min_tension, max_tension]`, both bounds included (`n_d^n_u` points; the paper's
-//!   `n_d = 100` on `[0, 100]` N is a step of 100/99 ≈ 1.01 N), or `M` uniform random tension
-//!   vectors from a seed.
+//!   `n_d = 100` on `[0, 100]` N is a step of 100/99 ≈ 1.01 N), or `M` input vectors from a
+//!   seed: uniform random ones, or the first `M` points of a scrambled Sobol or Halton
+//!   sequence ([`sequence`]) mapped affinely onto the box.
 //! - Continuation: the grid is walked in serpentine (boustrophedon) order, so consecutive
 //!   points differ by one step of one tendon. Each point starts from a predictor extrapolated
 //!   from the walk's last equilibria (quadratic along a straight stretch of the walk) and is
@@ -20,6 +21,7 @@
 //! sample index.
 
 pub mod chord;
+pub mod sequence;
 
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
@@ -56,6 +58,105 @@ pub enum TensionSet {
         /// Seed of the generator.
         seed: u64,
     },
+    /// The first `count` points of the Owen-scrambled Sobol sequence of `seed`
+    /// ([`sequence::sobol_point`]) mapped affinely onto the box of bounds: `lo + (hi − lo) s`.
+    Sobol {
+        /// Number of points (1 to 2^16).
+        count: usize,
+        /// Seed of the scramble: two seeds give independent sequences.
+        seed: u64,
+    },
+    /// The first `count` points of the Halton sequence with random digit permutations drawn
+    /// from `seed` ([`sequence::Halton`]), mapped onto the box of bounds likewise.
+    Halton {
+        /// Number of points (≥ 1).
+        count: usize,
+        /// Seed of the digit permutations.
+        seed: u64,
+    },
+    /// Given input vectors, row-major `(count, n_u)`, each inside the box of bounds (the
+    /// sweep's Sobol seeds, [`crate::workspace::seeds`]). Indexed in the given order.
+    Points {
+        /// The inputs.
+        u: Vec<f64>,
+    },
+}
+
+impl TensionSet {
+    /// `count` vectors of `sequence` from `seed`: [`TensionSet::Samples`] for
+    /// [`Sequence::Random`](sequence::Sequence::Random), else the Sobol or Halton set.
+    pub fn samples(sequence: sequence::Sequence, count: usize, seed: u64) -> Self {
+        use sequence::Sequence;
+        match sequence {
+            Sequence::Random => TensionSet::Samples { count, seed },
+            Sequence::Sobol => TensionSet::Sobol { count, seed },
+            Sequence::Halton => TensionSet::Halton { count, seed },
+        }
+    }
+
+    /// How the set was drawn, for `summary.json`'s `sampling`.
+    pub fn sampling(&self) -> Sampling {
+        let none = Sampling {
+            kind: "",
+            nd: None,
+            samples: None,
+            seed: None,
+            scrambling: None,
+        };
+        match *self {
+            TensionSet::Grid { n_d } => Sampling {
+                kind: "grid",
+                nd: Some(n_d),
+                ..none
+            },
+            TensionSet::Samples { count, seed } => Sampling {
+                kind: "random",
+                samples: Some(count),
+                seed: Some(seed),
+                ..none
+            },
+            TensionSet::Sobol { count, seed } => Sampling {
+                kind: "sobol",
+                samples: Some(count),
+                seed: Some(seed),
+                scrambling: Some("owen"),
+                ..none
+            },
+            TensionSet::Halton { count, seed } => Sampling {
+                kind: "halton",
+                samples: Some(count),
+                seed: Some(seed),
+                scrambling: Some("random digit permutations"),
+                ..none
+            },
+            TensionSet::Points { ref u } => Sampling {
+                kind: "points",
+                samples: Some(u.len()),
+                ..none
+            },
+        }
+    }
+}
+
+/// How the input vectors of a forward run were chosen (`summary.json`'s `sampling`): `{"kind":
+/// "grid", "nd": N}`, or `{"kind": "random" | "sobol" | "halton", "samples": N, "seed": S}`
+/// (with `"scrambling"` for the quasi-random sequences).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sampling {
+    /// `grid`, `random`, `sobol`, `halton` or `points`.
+    pub kind: &'static str,
+    /// Grid values per actuator (grids only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub nd: Option<usize>,
+    /// Input vectors (all but grids; for `points`, the number of coordinates given).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// The seed (random, Sobol and Halton).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// The sequence's scrambling: `owen` (Sobol) or `random digit permutations` (Halton).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scrambling: Option<&'static str>,
 }
 
 /// Settings of a forward run (documented defaults in [`ForwardSettings::new`]).
@@ -137,10 +238,21 @@ impl ForwardSettings {
                     "--nd must be at least 2 (both tension bounds are grid values), got {n_d}"
                 )));
             }
-            TensionSet::Samples { count: 0, .. } => {
+            TensionSet::Samples { count: 0, .. }
+            | TensionSet::Sobol { count: 0, .. }
+            | TensionSet::Halton { count: 0, .. } => {
                 return Err(Error::InvalidArgument(
                     "--samples must be at least 1".into(),
                 ));
+            }
+            TensionSet::Sobol { count, .. } if count > sequence::SOBOL_MAX_POINTS => {
+                return Err(Error::InvalidArgument(format!(
+                    "--sequence sobol takes at most --samples {} (2^16, the length of the Sobol sequence used), got {count}; use --sequence halton for more",
+                    sequence::SOBOL_MAX_POINTS
+                )));
+            }
+            TensionSet::Points { ref u } if u.is_empty() => {
+                return Err(Error::InvalidArgument("no input vectors to solve".into()));
             }
             _ => {}
         }
@@ -290,38 +402,89 @@ pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Resul
                 let s = (splitmix64(&mut state) >> 11) as f64 / (1u64 << 53) as f64;
                 u.push(lo[k] + (hi[k] - lo[k]) * s);
             }
-            // Visit the samples cell by cell along a serpentine walk of a coarse grid with
-            // about one sample per cell, so consecutive samples are close.
-            let m = ((count as f64).powf(1.0 / n_u as f64).ceil() as usize).max(1);
-            let mut cell = vec![0usize; n_u];
-            let mut keyed: Vec<(usize, usize)> = (0..count)
-                .map(|i| {
-                    for k in 0..n_u {
-                        let span = hi[k] - lo[k];
-                        let s = if span > 0.0 {
-                            (u[i * n_u + k] - lo[k]) / span
-                        } else {
-                            0.0
-                        };
-                        cell[k] = ((s * m as f64) as usize).min(m - 1);
-                    }
-                    (serpentine_position(&cell, m), i)
+            Ok(sample_walk(u, n_u, &lo, &hi, limit))
+        }
+        TensionSet::Sobol { count, seed } | TensionSet::Halton { count, seed } => {
+            if count > MAX_POINTS {
+                return Err(too_many(format!("{count}")));
+            }
+            let kind = if matches!(tensions, TensionSet::Sobol { .. }) {
+                sequence::Sequence::Sobol
+            } else {
+                sequence::Sequence::Halton
+            };
+            let unit = sequence::unit_points(kind, count, n_u, seed)?;
+            let u = unit
+                .iter()
+                .enumerate()
+                .map(|(j, s)| {
+                    let k = j % n_u;
+                    lo[k] + (hi[k] - lo[k]) * s
                 })
                 .collect();
-            keyed.sort_unstable();
-            keyed.truncate(limit.map_or(count, |l| l.min(count)));
-            let walk: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
-            let u = walk
-                .iter()
-                .flat_map(|&i| u[i * n_u..(i + 1) * n_u].iter().copied())
-                .collect();
-            Ok(Plan {
-                n_u,
-                u,
-                walk,
-                planned: count,
-            })
+            Ok(sample_walk(u, n_u, &lo, &hi, limit))
         }
+        TensionSet::Points { ref u } => {
+            if u.is_empty() || u.len() % n_u != 0 {
+                return Err(Error::InvalidArgument(format!(
+                    "{} input coordinates are no whole number of vectors of {n_u} inputs",
+                    u.len()
+                )));
+            }
+            if u.len() / n_u > MAX_POINTS {
+                return Err(too_many(format!("{}", u.len() / n_u)));
+            }
+            if let Some((j, v)) = u
+                .iter()
+                .enumerate()
+                .find(|&(j, v)| !(*v >= lo[j % n_u] && *v <= hi[j % n_u]))
+            {
+                return Err(Error::InvalidArgument(format!(
+                    "input {} of vector {} is {v}, outside its bounds [{}, {}]",
+                    j % n_u + 1,
+                    j / n_u,
+                    lo[j % n_u],
+                    hi[j % n_u]
+                )));
+            }
+            Ok(sample_walk(u.clone(), n_u, &lo, &hi, limit))
+        }
+    }
+}
+
+/// The plan of scattered input vectors `u` (row-major, indexed in order): visit them cell by
+/// cell along a serpentine walk of a coarse grid with about one vector per cell, so that
+/// consecutive vectors are close; `limit` keeps the first of the walk.
+fn sample_walk(u: Vec<f64>, n_u: usize, lo: &[f64], hi: &[f64], limit: Option<usize>) -> Plan {
+    let count = u.len() / n_u;
+    let m = ((count as f64).powf(1.0 / n_u as f64).ceil() as usize).max(1);
+    let mut cell = vec![0usize; n_u];
+    let mut keyed: Vec<(usize, usize)> = (0..count)
+        .map(|i| {
+            for k in 0..n_u {
+                let span = hi[k] - lo[k];
+                let s = if span > 0.0 {
+                    (u[i * n_u + k] - lo[k]) / span
+                } else {
+                    0.0
+                };
+                cell[k] = ((s * m as f64) as usize).min(m - 1);
+            }
+            (serpentine_position(&cell, m), i)
+        })
+        .collect();
+    keyed.sort_unstable();
+    keyed.truncate(limit.map_or(count, |l| l.min(count)));
+    let walk: Vec<usize> = keyed.into_iter().map(|(_, i)| i).collect();
+    let u = walk
+        .iter()
+        .flat_map(|&i| u[i * n_u..(i + 1) * n_u].iter().copied())
+        .collect();
+    Plan {
+        n_u,
+        u,
+        walk,
+        planned: count,
     }
 }
 
@@ -362,6 +525,9 @@ pub struct ForwardSummary {
     pub mesh: MeshSize,
     /// The settings.
     pub settings: ForwardSettings,
+    /// How the input vectors were chosen: the grid's `nd`, or the sequence, its size and its
+    /// seed.
+    pub sampling: Sampling,
     /// Tension vectors of the whole set (`n_d^n_u` for a grid).
     pub planned_points: usize,
     /// Points solved (fewer than planned when `limit` cut the walk: a subgrid).
@@ -686,6 +852,7 @@ pub fn resume_forward(
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         mesh: mesh_size(model),
         settings: settings.clone(),
+        sampling: settings.tensions.sampling(),
         planned_points: planned,
         points: n,
         converged: n - failed.len(),

@@ -24,5 +24,6 @@ mod limit_point;
 mod physical_groups;
 mod scenario_errors;
 mod scenarios;
+mod sequences;
 mod surface;
 mod viewer;
