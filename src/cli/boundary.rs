@@ -177,15 +177,23 @@ pub(crate) fn print_certificate(
     s: &softreach::workspace::run::BoundarySummary,
 ) -> bool {
     let c = &s.counters;
-    if s.interrupted && s.seeding.n_d == 0 && s.seeding.seeds == 0 && s.operations.total == 0 {
+    if s.interrupted && s.seeding.planned == 0 && s.seeding.seeds == 0 && s.operations.total == 0 {
         wln!(out, "seeds         none (stopped before they were solved)");
     } else {
+        let layout = match s.seeding.kind {
+            softreach::scenario::SeedKind::Grid => {
+                format!("{}^{} grid", s.seeding.n_d, s.mesh.actuators)
+            }
+            softreach::scenario::SeedKind::Sobol => format!(
+                "{} Sobol points and {} corners",
+                s.seeding.count,
+                s.mesh.actuators + 1
+            ),
+        };
         wln!(
             out,
-            "seeds         {} equilibria ({}^{} grid{}) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
+            "seeds         {} equilibria ({layout}{}) in {:.2} s; {} re-solves from seeds ({} won, {:.2} s)",
             s.seeding.seeds,
-            s.seeding.n_d,
-            s.mesh.actuators,
             if s.seeding.excluded > 0 {
                 format!(", {} excluded for self-contact", s.seeding.excluded)
             } else {

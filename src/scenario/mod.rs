@@ -15,8 +15,8 @@ pub use build::{COARSE_START_MIN_DOFS, read_mesh_file, route_points, tip_centre}
 pub use schema::{
     Axis, CavitySpec, EffectorSpec, FibreSpec, FixedSpec, GroupSpec, GuidePatch, LoadsSpec,
     MaterialSpec, MeshSpec, OutsideGuides, PATCH_RINGS, PATCH_SAMPLES, PlaneSpec, PointLoadSpec,
-    RaysSpec, RegionSpec, RouteSpec, ScenarioFile, SelfContactMode, SolverSpec, SupportSpec,
-    TendonSpec, patch_offsets,
+    RaysSpec, RegionSpec, RouteSpec, ScenarioFile, SeedKind, SelfContactMode, SolverSpec,
+    SupportSpec, TendonSpec, patch_offsets,
 };
 
 use crate::error::{Error, Location, Result};
@@ -34,6 +34,9 @@ pub const MAX_RAYS: usize = 1_000_000;
 
 /// Most seeds of a sweep, `seed_nd^n_u` (each keeps an equilibrium in memory).
 pub const MAX_SEEDS: usize = 100_000;
+/// Most Sobol points among a sweep's seeds, `seed_count` (`[rays] seeds = "sobol"`): the
+/// length of the Sobol sequence used ([`crate::forward::sequence::SOBOL_MAX_POINTS`]).
+pub const MAX_SEED_COUNT: usize = crate::forward::sequence::SOBOL_MAX_POINTS;
 /// Most gap-filling points per gap, `gap_samples`.
 pub const MAX_GAP_SAMPLES: usize = 10_000;
 /// Most levels of `[mesh] refine` (each multiplies the elements by 8).

@@ -437,6 +437,20 @@ pub enum SelfContactMode {
     Exclude,
 }
 
+/// `[rays] seeds`: how the seeds of a sweep are placed in the input box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SeedKind {
+    /// A `seed_nd^n_u` grid, its vertices included ([`RaysSpec::seed_nd`]).
+    #[default]
+    Grid,
+    /// The first `seed_count` points of the Owen-scrambled Sobol sequence of seed 0, plus the
+    /// all-minimum corner and the n_u corners with one input at its maximum and the others at
+    /// their minimum ([`RaysSpec::seed_count`]): a budget that grows linearly, not
+    /// exponentially, with the number of actuators.
+    Sobol,
+}
+
 /// `[rays]`: the radiating points of the boundary sweep (Algorithm 1).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -469,6 +483,13 @@ pub struct RaysSpec {
     /// from that seed. 0 turns seeding off. Default: the largest grid with at most one point
     /// per 100 rays, at least 2 (the vertices): about a tenth of the sweep's cost.
     pub seed_nd: Option<usize>,
+    /// Where the seeds sit: `"grid"` (default, the `seed_nd` grid) or `"sobol"` (Sobol points
+    /// and n_u + 1 corners, [`SeedKind::Sobol`]).
+    pub seeds: Option<SeedKind>,
+    /// With `seeds = "sobol"`: Sobol points among the seeds (besides the n_u + 1 corners).
+    /// Default: the number of points of the default seed grid, at least 2 n_u + 1 and at most
+    /// 256 ([`crate::workspace::seeds::default_seed_count`]).
+    pub seed_count: Option<usize>,
     /// After the sweep and after gap filling, solve again every point whose target is closer
     /// to another point found (or a seed) than to its own solution, in rounds until none
     /// improves. Default true.
@@ -517,6 +538,8 @@ impl Default for RaysSpec {
             gap_samples: default_gap_samples(),
             interior_tol: None,
             seed_nd: None,
+            seeds: None,
+            seed_count: None,
             neighbour_pass: default_neighbour_pass(),
             point_tol: None,
             mirror: default_mirror(),

@@ -2,7 +2,10 @@
 //! every value finite and in range, no key that contradicts another, a generated mesh within
 //! [`MAX_GENERATED_TETS`]. The first failing check is the error, at the key it is about.
 
-use super::{Key, MAX_GAP_SAMPLES, MAX_GENERATED_TETS, MAX_RAYS, MAX_REFINE, MAX_SEEDS, Scenario};
+use super::{
+    Key, MAX_GAP_SAMPLES, MAX_GENERATED_TETS, MAX_RAYS, MAX_REFINE, MAX_SEED_COUNT, MAX_SEEDS,
+    Scenario,
+};
 use crate::error::{Error, Result};
 use crate::fem::material::Material;
 use crate::mesh::Order;
@@ -608,6 +611,41 @@ impl Scenario {
                     r.gap_samples
                 ),
             ));
+        }
+        let sobol = r.seeds == Some(super::SeedKind::Sobol);
+        if let Some(c) = r.seed_count {
+            if !sobol {
+                return Err(self.error_at(
+                    &[Name("rays"), Name("seed_count")],
+                    "is the number of Sobol seeds: it needs seeds = \"sobol\" (the seed grid of seeds = \"grid\" is set by seed_nd)",
+                ));
+            }
+            if c == 0 || c > MAX_SEED_COUNT {
+                return Err(self.error_at(
+                    &[Name("rays"), Name("seed_count")],
+                    format!(
+                        "must be between 1 and {MAX_SEED_COUNT} Sobol points, got {c} (no seeds at all: seeds = \"grid\" with seed_nd = 0)"
+                    ),
+                ));
+            }
+        }
+        if sobol {
+            if r.seed_nd.is_some() {
+                return Err(self.error_at(
+                    &[Name("rays"), Name("seed_nd")],
+                    "sets the seed grid of seeds = \"grid\"; with seeds = \"sobol\" give seed_count instead",
+                ));
+            }
+            let n_u = s.tendon.len() + s.cavity.len();
+            let most = crate::forward::sequence::SOBOL_MAX_DIMENSIONS;
+            if n_u > most {
+                return Err(self.error_at(
+                    &[Name("rays"), Name("seeds")],
+                    format!(
+                        "the Sobol sequence has at most {most} dimensions and the scenario has {n_u} actuators: use seeds = \"grid\""
+                    ),
+                ));
+            }
         }
         if let Some(n_d) = r.seed_nd {
             let points = n_d.checked_pow(s.tendon.len() as u32);

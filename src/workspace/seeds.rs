@@ -1,5 +1,7 @@
 //! Seeds of the ray sweep: equilibria at every vertex of the tension box and on a coarse
-//! tension grid, solved by the forward method before the sweep, with their states kept.
+//! tension grid (or, with `[rays] seeds = "sobol"`, at Sobol points of the box and at its
+//! n_u + 1 corners nearest the all-minimum one), solved by the forward method before the
+//! sweep, with their states kept.
 //!
 //! Warm starts chain each ray from its neighbour, so a ray follows the optimum it was handed;
 //! where the workspace folds, the closest point to the next target can sit on another vertex
@@ -8,8 +10,10 @@
 //! again from the seed and the better result kept ([`solve_seeded`]).
 
 use crate::error::Result;
+use crate::forward::sequence::{Sequence, unit_points};
 use crate::forward::{ForwardSettings, TensionSet, resume_forward};
 use crate::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
+use crate::scenario::SeedKind;
 use crate::statics::Model;
 use crate::statics::NewtonSettings;
 use nalgebra::Vector3;
@@ -22,6 +26,32 @@ const SEED_BLOCK: usize = 64;
 
 /// Seeds tried per ray, closest first, while they still beat the best solution.
 const MAX_SEED_TRIES: usize = 3;
+
+/// Points of the seeding walk per forward block with Sobol seeds (fixed, so that the seeds do
+/// not depend on the thread count): scattered points gain little from continuation, and short
+/// blocks spread the solves over the threads.
+const SOBOL_SEED_BLOCK: usize = 4;
+
+/// The scramble seed of the Sobol seeds' sequence. `forward --sequence sobol` defaults to seed
+/// 1, so its cloud is independent of a sweep's Sobol seeds.
+pub const SOBOL_SEEDS_SCRAMBLE: u64 = 0;
+
+/// Which seeds a sweep solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeedPlan {
+    /// The `n_d^n_u` grid over the input box, vertices included (`n_d = 0`: no seeds).
+    Grid {
+        /// Values per actuator.
+        n_d: usize,
+    },
+    /// The all-minimum corner, the n_u corners with one input at its maximum and the others
+    /// at their minimum, then the first `count` points of the Owen-scrambled Sobol sequence of
+    /// seed [`SOBOL_SEEDS_SCRAMBLE`] mapped onto the box ([`sobol_seed_inputs`]).
+    Sobol {
+        /// Sobol points (≥ 1).
+        count: usize,
+    },
+}
 
 /// One equilibrium of the seeding grid.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,8 +66,14 @@ pub struct Seed {
 /// The seeds of a sweep.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Seeds {
-    /// Grid values per tendon (0: no seeding).
+    /// Grid values per tendon (0: no grid; always 0 with Sobol seeds).
     pub n_d: usize,
+    /// Grid or Sobol seeds.
+    pub kind: SeedKind,
+    /// Sobol points among the inputs solved (Sobol seeds; 0 for a grid).
+    pub count: usize,
+    /// Input vectors solved: `n_d^n_u`, or `count + n_u + 1` (0 without seeding).
+    pub planned: usize,
     /// The converged grid points.
     pub points: Vec<Seed>,
     /// Grid points without equilibrium (left out).
@@ -74,11 +110,43 @@ pub fn default_seed_nd(n_u: usize, n_rays: usize) -> usize {
     n_d
 }
 
+/// Default number of Sobol seeds (`[rays] seed_count` with `seeds = "sobol"`): the number of
+/// points of the default seed grid ([`default_seed_nd`]`^n_u`), but at least `2 n_u + 1` and
+/// at most 256 (the cap wins from 128 actuators on). With the n_u + 1 corners the sweep then solves at most 256 + n_u + 1 seeds
+/// where the default grid of 9 actuators would solve 2^9 = 512.
+pub fn default_seed_count(n_u: usize, n_rays: usize) -> usize {
+    let grid = default_seed_nd(n_u, n_rays)
+        .checked_pow(n_u as u32)
+        .unwrap_or(usize::MAX);
+    // The cap wins where 2 n_u + 1 passes it (128 actuators or more).
+    grid.max(2 * n_u + 1).min(256)
+}
+
+/// The input vectors of Sobol seeds (row-major `(count + n_u + 1, n_u)`, `lo` and `hi` the
+/// inputs' bounds): the all-minimum corner; the n_u corners with input k at its maximum and
+/// the others at their minimum (boundary points of a cable robot gather there: one cable
+/// pulling); then the first `count` points of the Owen-scrambled Sobol sequence of seed
+/// [`SOBOL_SEEDS_SCRAMBLE`], `lo + (hi − lo) s`.
+pub fn sobol_seed_inputs(lo: &[f64], hi: &[f64], count: usize) -> Result<Vec<f64>> {
+    let n_u = lo.len();
+    let mut u = Vec::with_capacity((count + n_u + 1) * n_u);
+    u.extend_from_slice(lo);
+    for k in 0..n_u {
+        u.extend((0..n_u).map(|j| if j == k { hi[j] } else { lo[j] }));
+    }
+    let unit = unit_points(Sequence::Sobol, count, n_u, SOBOL_SEEDS_SCRAMBLE)?;
+    u.extend(unit.iter().enumerate().map(|(j, s)| {
+        let k = j % n_u;
+        lo[k] + (hi[k] - lo[k]) * s
+    }));
+    Ok(u)
+}
+
 /// Solve the equilibria of the `n_d^n_u` grid over the tension box (vertices included) by the
 /// forward method in `threads` threads, keeping their states. `n_d = 0` gives no seeds.
 /// [`Error::Interrupted`](crate::Error::Interrupted) when `stop` is set before they are all
 /// solved. With `exclude_self_contact`, equilibria in which the body passes through itself
-/// are left out (counted in [`Seeds::excluded`]).
+/// are left out (counted in [`Seeds::excluded`]). [`compute_seed_plan`] of a grid.
 pub fn compute_seeds(
     model: &Model,
     n_d: usize,
@@ -87,19 +155,52 @@ pub fn compute_seeds(
     stop: &std::sync::atomic::AtomicBool,
     exclude_self_contact: bool,
 ) -> Result<Seeds> {
-    if n_d == 0 || model.n_actuators() == 0 {
+    compute_seed_plan(
+        model,
+        SeedPlan::Grid { n_d },
+        newton,
+        threads,
+        stop,
+        exclude_self_contact,
+    )
+}
+
+/// Solve the equilibria of the seeds of `plan` by the forward method in `threads` threads,
+/// keeping their states (see [`compute_seeds`]). The seeds do not depend on `threads`.
+pub fn compute_seed_plan(
+    model: &Model,
+    plan: SeedPlan,
+    newton: NewtonSettings,
+    threads: usize,
+    stop: &std::sync::atomic::AtomicBool,
+    exclude_self_contact: bool,
+) -> Result<Seeds> {
+    let n_u = model.n_actuators();
+    if n_u == 0 || matches!(plan, SeedPlan::Grid { n_d: 0 }) {
         return Ok(Seeds::default());
     }
     let t0 = Instant::now();
-    let mut settings = ForwardSettings::new(TensionSet::Grid { n_d }, newton);
-    // Vertex-only grids: one block per pair, so the few costly solves spread over the threads.
-    let points = n_d
-        .checked_pow(model.n_actuators() as u32)
-        .unwrap_or(usize::MAX);
-    settings.block_len = if points <= SEED_BLOCK {
-        n_d
-    } else {
-        SEED_BLOCK
+    let (mut settings, planned) = match plan {
+        SeedPlan::Grid { n_d } => {
+            let mut settings = ForwardSettings::new(TensionSet::Grid { n_d }, newton);
+            // Vertex-only grids: one block per pair, so the few costly solves spread over the
+            // threads.
+            let points = n_d.checked_pow(n_u as u32).unwrap_or(usize::MAX);
+            settings.block_len = if points <= SEED_BLOCK {
+                n_d
+            } else {
+                SEED_BLOCK
+            };
+            (settings, points)
+        }
+        SeedPlan::Sobol { count } => {
+            let lo: Vec<f64> = model.actuators.iter().map(|a| a.lower()).collect();
+            let hi: Vec<f64> = model.actuators.iter().map(|a| a.upper()).collect();
+            let u = sobol_seed_inputs(&lo, &hi, count)?;
+            let mut settings = ForwardSettings::new(TensionSet::Points { u }, newton);
+            settings.block_len = SOBOL_SEED_BLOCK;
+            (settings, count + n_u + 1)
+        }
     };
     settings.threads = Some(threads.max(1));
     settings.keep_states = true;
@@ -108,9 +209,18 @@ pub fn compute_seeds(
     if run.summary.interrupted {
         return Err(crate::Error::Interrupted);
     }
-    let mut seeds = Seeds {
-        n_d,
-        ..Seeds::default()
+    let mut seeds = match plan {
+        SeedPlan::Grid { n_d } => Seeds {
+            n_d,
+            planned,
+            ..Seeds::default()
+        },
+        SeedPlan::Sobol { count } => Seeds {
+            kind: SeedKind::Sobol,
+            count,
+            planned,
+            ..Seeds::default()
+        },
     };
     for (p, q) in run.points.into_iter().zip(run.states) {
         match q {
@@ -123,11 +233,14 @@ pub fn compute_seeds(
         }
     }
     seeds.wall_seconds = t0.elapsed().as_secs_f64();
+    let what = match plan {
+        SeedPlan::Grid { n_d } => format!("the {n_d}^{n_u} input grid"),
+        SeedPlan::Sobol { count } => format!("{count} Sobol points and {} corners", n_u + 1),
+    };
     log::info!(
-        "seeds: {} equilibria of the {n_d}^{} input grid in {:.2} s ({} without equilibrium, {} \
-         excluded for self-contact)",
+        "seeds: {} equilibria of {what} in {:.2} s ({} without equilibrium, {} excluded for \
+         self-contact)",
         seeds.points.len(),
-        model.n_actuators(),
         seeds.wall_seconds,
         seeds.failed,
         seeds.excluded
@@ -230,6 +343,29 @@ mod tests {
         assert_eq!(default_seed_nd(3, 36), 2);
         assert_eq!(default_seed_nd(1, 864), 8);
         assert_eq!(default_seed_nd(2, 2500), 5);
+    }
+
+    #[test]
+    fn default_sobol_count_follows_the_grid_within_its_bounds() {
+        assert_eq!(default_seed_count(3, 864), 8); // the 2^3 vertices
+        assert_eq!(default_seed_count(2, 864), 5); // 4 < 2 * 2 + 1
+        assert_eq!(default_seed_count(6, 864), 64);
+        assert_eq!(default_seed_count(9, 864), 256); // not 512
+        assert_eq!(default_seed_count(1, 864), 8);
+        assert_eq!(default_seed_count(200, 864), 256); // 2^200 overflows: the cap
+    }
+
+    #[test]
+    fn sobol_seeds_start_with_the_corners() {
+        let u = sobol_seed_inputs(&[0.0, 1.0], &[10.0, 3.0], 4).unwrap();
+        assert_eq!(u.len(), (4 + 3) * 2);
+        assert_eq!(&u[..6], &[0.0, 1.0, 10.0, 1.0, 0.0, 3.0]);
+        for p in u[6..].chunks(2) {
+            assert!(
+                (0.0..10.0).contains(&p[0]) && (1.0..3.0).contains(&p[1]),
+                "{p:?}"
+            );
+        }
     }
 
     #[test]

@@ -820,6 +820,47 @@ fn zero_or_too_many_rays() {
         let e = error(&text);
         check_scenario(&e, &text, line, "rays.seed_nd", &parts);
     }
+    // Sobol seeds: seed_count belongs to them, and counts at least one point; seed_nd is the
+    // grid's.
+    for (line, field, parts) in [
+        (
+            "seed_count = 4",
+            "rays.seed_count",
+            vec!["needs seeds = \"sobol\""],
+        ),
+        (
+            "seeds = \"grid\"\nseed_count = 4",
+            "rays.seed_count",
+            vec!["needs seeds = \"sobol\""],
+        ),
+        (
+            "seeds = \"sobol\"\nseed_count = 0",
+            "rays.seed_count",
+            vec!["between 1 and 65536", "got 0"],
+        ),
+        (
+            "seeds = \"sobol\"\nseed_count = 70000",
+            "rays.seed_count",
+            vec!["between 1 and 65536", "got 70000"],
+        ),
+        (
+            "seeds = \"sobol\"\nseed_nd = 3",
+            "rays.seed_nd",
+            vec!["give seed_count instead"],
+        ),
+    ] {
+        let text = add("rays", line);
+        let e = error(&text);
+        let key_line = line.lines().last().unwrap();
+        check_scenario(&e, &text, key_line, field, &parts);
+    }
+    let line = "seeds = \"halton\"";
+    let text = add("rays", line);
+    let e = error(&text);
+    assert!(
+        e.to_string().contains("rays.seeds") && e.to_string().contains("`grid` or `sobol`"),
+        "{e}"
+    );
     for line in ["point_tol = -1e-7", "point_tol = nan", "point_tol = inf"] {
         let text = add("rays", line);
         let e = error(&text);

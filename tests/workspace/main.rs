@@ -23,4 +23,5 @@ mod reduced_solver;
 mod resume;
 mod self_contact;
 mod shards;
+mod sobol_seeds;
 mod stop;

@@ -1,8 +1,10 @@
 //! The sweep's settings: the scenario's `[rays]` with its defaults resolved for a model.
 
 use crate::error::{Error, Result};
+use crate::scenario::SeedKind;
 use crate::statics::Model;
 use crate::statics::{Start, StaticSolver};
+use crate::workspace::seeds::SeedPlan;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -26,8 +28,18 @@ pub struct BoundarySettings {
     pub interior_tol: Option<f64>,
     /// Largest acceptable relative equilibrium residual of a solution. Default 1e-6.
     pub max_residual: f64,
-    /// Seed grid values per tendon (0: no seeds); see [`crate::scenario::RaysSpec::seed_nd`].
+    /// Seed grid values per tendon (0: no grid seeds; always 0 with Sobol seeds); see
+    /// [`crate::scenario::RaysSpec::seed_nd`].
     pub seed_nd: usize,
+    /// Where the seeds sit: the `seed_nd` grid or Sobol points and corners
+    /// ([`crate::scenario::SeedKind`]). Left out of the JSON (and so of the resume
+    /// fingerprint) for the grid, as before this setting existed.
+    #[serde(skip_serializing_if = "is_grid")]
+    pub seeds: SeedKind,
+    /// Sobol points among the seeds with `seeds = "sobol"` (besides the n_u + 1 corners); 0
+    /// for the grid. See [`crate::scenario::RaysSpec::seed_count`].
+    #[serde(skip_serializing_if = "is_zero")]
+    pub seed_count: usize,
     /// Run the neighbour pass after the sweep and after gap filling.
     pub neighbour_pass: bool,
     /// Tolerance of the optimality certificate and of the re-solve triggers (m): a point or
@@ -40,6 +52,26 @@ pub struct BoundarySettings {
     /// [`PointLabel::Excluded`](crate::workspace::boundary::PointLabel::Excluded)); `[solver] self_contact = "exclude"`
     /// ([`crate::scenario::SelfContactMode`]). Default false: they are only flagged.
     pub exclude_self_contact: bool,
+}
+
+fn is_grid(k: &SeedKind) -> bool {
+    *k == SeedKind::Grid
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+impl BoundarySettings {
+    /// The seeds the sweep solves before its rays.
+    pub fn seed_plan(&self) -> SeedPlan {
+        match self.seeds {
+            SeedKind::Grid => SeedPlan::Grid { n_d: self.seed_nd },
+            SeedKind::Sobol => SeedPlan::Sobol {
+                count: self.seed_count,
+            },
+        }
+    }
 }
 
 /// Fill in the defaults of `[rays]` for `model` and check that the sphere lies outside the
@@ -115,6 +147,7 @@ pub fn resolve_settings(
             ),
         ));
     }
+    let seeds = spec.seeds.unwrap_or_default();
     Ok(BoundarySettings {
         center,
         radius,
@@ -124,9 +157,22 @@ pub fn resolve_settings(
         gap_samples: spec.gap_samples,
         interior_tol: spec.interior_tol,
         max_residual: 1e-6,
-        seed_nd: spec.seed_nd.unwrap_or_else(|| {
-            crate::workspace::seeds::default_seed_nd(model.n_actuators(), spec.n_z * spec.n_x)
-        }),
+        seed_nd: match seeds {
+            SeedKind::Grid => spec.seed_nd.unwrap_or_else(|| {
+                crate::workspace::seeds::default_seed_nd(model.n_actuators(), spec.n_z * spec.n_x)
+            }),
+            SeedKind::Sobol => 0,
+        },
+        seeds,
+        seed_count: match seeds {
+            SeedKind::Grid => 0,
+            SeedKind::Sobol => spec.seed_count.unwrap_or_else(|| {
+                crate::workspace::seeds::default_seed_count(
+                    model.n_actuators(),
+                    spec.n_z * spec.n_x,
+                )
+            }),
+        },
         neighbour_pass: spec.neighbour_pass,
         certificate_tol: 1e-6,
         mirror: spec.mirror,

@@ -24,7 +24,7 @@ use super::driver::{
     resolve_settings,
 };
 pub use super::output::write_boundary_outputs;
-use super::seeds::{Seeds, compute_seeds};
+use super::seeds::{Seeds, compute_seed_plan};
 use crate::error::{Error, Result};
 use crate::nlp::ipopt::kkt::{self, KktCounters};
 use crate::nlp::ray::FullSpaceRaySolver;
@@ -106,8 +106,14 @@ pub struct BoundarySummary {
 /// What the seeding step did.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct SeedingSummary {
-    /// Grid values per tendon (0: off).
+    /// `grid` or `sobol` (`[rays] seeds`).
+    pub kind: crate::scenario::SeedKind,
+    /// Grid values per tendon (0: off, or Sobol seeds).
     pub n_d: usize,
+    /// Sobol points among the seeds' inputs (Sobol seeds; 0 for a grid).
+    pub count: usize,
+    /// Input vectors solved: `n_d^n_u`, or the Sobol points and the n_u + 1 corners.
+    pub planned: usize,
     /// Seeds kept (converged grid points).
     pub seeds: usize,
     /// Grid points without equilibrium.
@@ -122,7 +128,10 @@ pub struct SeedingSummary {
 impl From<&Seeds> for SeedingSummary {
     fn from(s: &Seeds) -> Self {
         SeedingSummary {
+            kind: s.kind,
             n_d: s.n_d,
+            count: s.count,
+            planned: s.planned,
             seeds: s.points.len(),
             failed: s.failed,
             excluded: s.excluded,
@@ -256,9 +265,9 @@ fn resume_watched(
     };
     // Stopped while seeding: no seeds, and the driver below stops before its first solve.
     let seeds = Arc::new(
-        unless_stopped(compute_seeds(
+        unless_stopped(compute_seed_plan(
             model,
-            settings.seed_nd,
+            settings.seed_plan(),
             scenario.newton_settings(),
             seed_threads,
             stop,

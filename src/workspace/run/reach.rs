@@ -6,7 +6,7 @@ use crate::nlp::solver::{Outcome, RaySolver};
 use crate::scenario::RaysSpec;
 use crate::statics::Model;
 use crate::workspace::driver::{BoundarySettings, resolve_settings};
-use crate::workspace::seeds::{acceptable, compute_seeds, solve_seeded};
+use crate::workspace::seeds::{acceptable, compute_seed_plan, solve_seeded};
 use nalgebra::Vector3;
 use serde::Serialize;
 use std::sync::atomic::AtomicBool;
@@ -50,9 +50,9 @@ pub fn reach(
 }
 
 /// Can the tip reach `target`? Solves eq. 4 with the reduced ray solver as the sweep solves a
-/// ray: from the cold start, then again from every seed of the sweep's grid
-/// (`settings.seed_nd` values per tendon, [`compute_seeds`]) that is closer to the target than
-/// the best answer by more than `settings.certificate_tol`, closest first (at most three), and
+/// ray: from the cold start, then again from every seed of the sweep (`settings.seed_plan()`,
+/// [`compute_seed_plan`]: the `seed_nd` grid or the Sobol seeds) that is closer to the target
+/// than the best answer by more than `settings.certificate_tol`, closest first (at most three), and
 /// keeps the closest answer whose equilibrium residual is within `settings.max_residual`
 /// ([`solve_seeded`]). It uses the reduced solver: the full-space solver, tried from the
 /// earlier version's starts (rest and a 3^n_u tension grid), failed from all of them on a
@@ -66,9 +66,9 @@ pub fn reach_with(
 ) -> Result<ReachAnswer> {
     let t0 = Instant::now();
     let never = AtomicBool::new(false);
-    let seeds = compute_seeds(
+    let seeds = compute_seed_plan(
         model,
-        settings.seed_nd,
+        settings.seed_plan(),
         newton.clone(),
         crate::cores(),
         &never,

@@ -12,7 +12,7 @@ use crate::scenario::Scenario;
 use crate::statics::Model;
 use crate::workspace::boundary::BoundaryPoint;
 use crate::workspace::driver::{BoundaryDriver, BoundarySettings};
-use crate::workspace::seeds::compute_seeds;
+use crate::workspace::seeds::compute_seed_plan;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -78,9 +78,9 @@ fn shard_sweep<S: RaySolver>(
 ) -> Result<BoundaryRun> {
     // Every shard solves the same seeds (they do not depend on the thread count).
     let seeds = crate::stop::watching(stop, || {
-        unless_stopped(compute_seeds(
+        unless_stopped(compute_seed_plan(
             model,
-            settings.seed_nd,
+            settings.seed_plan(),
             scenario.newton_settings(),
             options.threads,
             stop,
