@@ -25,5 +25,6 @@ mod multi_section;
 mod physical_groups;
 mod scenario_errors;
 mod scenarios;
+mod sequences;
 mod surface;
 mod viewer;
