@@ -1,7 +1,8 @@
 //! Helpers of the finite-difference checks of the model (`model_derivatives`, `spread_guides`,
-//! `material_regions`).
+//! `material_regions`, `fibres`).
 
-use softreach::fem::model::ModelScratch;
+use softreach::fem::hessian::HessianScratch;
+use softreach::fem::model::{ModelScratch, norm};
 use softreach::statics::Model;
 
 /// The residual r(q; u) under the full dead load.
@@ -52,4 +53,80 @@ pub fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
         .map(|(x, y)| (x - y).powi(2))
         .sum::<f64>()
         .sqrt()
+}
+
+/// A smooth, deterministic test vector of length `n`: `amp (sin 1.3 t + ½ cos(0.37 t + 1))`,
+/// `t = i + phase`.
+pub fn smooth(n: usize, amp: f64, phase: f64) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 + phase;
+            amp * ((1.3 * t).sin() + 0.5 * (0.37 * t + 1.0).cos())
+        })
+        .collect()
+}
+
+/// Relative errors of the model's derivatives at `(q, u)` against central differences of step
+/// `h`, every dof: energy → residual, residual → tangent, and tangent × `lambda` → the
+/// third-derivative term ∇²(λᵀ r) (`Model::residual_hessian_into`). Each is ‖FD − exact‖ /
+/// ‖exact‖ over the whole vector or matrix.
+pub struct DerivativeErrors {
+    /// Energy → residual.
+    pub residual: f64,
+    /// Residual → tangent.
+    pub tangent: f64,
+    /// Tangent × λ → ∇²(λᵀ r).
+    pub third: f64,
+}
+
+pub fn derivative_errors(
+    model: &Model,
+    q: &[f64],
+    u: &[f64],
+    lambda: &[f64],
+    h: f64,
+) -> DerivativeErrors {
+    let n = model.n_free;
+    let r = residual(model, q, u);
+    let e_r = diff_norm(&energy_gradient(model, q, u, h), &r) / norm(&r);
+    let k = tangent(model, q, u);
+    let (mut diff2, mut exact2) = (0.0, 0.0);
+    for j in 0..n {
+        let (mut qp, mut qm) = (q.to_vec(), q.to_vec());
+        qp[j] += h;
+        qm[j] -= h;
+        let (rp, rm) = (residual(model, &qp, u), residual(model, &qm, u));
+        for i in 0..n {
+            let ex = model.pattern.slot(i, j).map_or(0.0, |p| k[p]);
+            diff2 += ((rp[i] - rm[i]) / (2.0 * h) - ex).powi(2);
+            exact2 += ex * ex;
+        }
+    }
+    let e_k = diff2.sqrt() / exact2.sqrt();
+    let mut hv = vec![0.0; model.pattern.nnz()];
+    model
+        .residual_hessian_into(q, u, lambda, &mut hv, &mut HessianScratch::default())
+        .unwrap();
+    let (mut diff2, mut exact2) = (0.0, 0.0);
+    for j in 0..n {
+        let column = |sign: f64| {
+            let mut qp = q.to_vec();
+            qp[j] += sign * h;
+            let k = tangent(model, &qp, u);
+            let mut y = vec![0.0; n];
+            model.pattern.sym_mul_add(&k, lambda, &mut y);
+            y
+        };
+        let (yp, ym) = (column(1.0), column(-1.0));
+        for i in 0..n {
+            let ex = model.pattern.slot(i, j).map_or(0.0, |p| hv[p]);
+            diff2 += ((yp[i] - ym[i]) / (2.0 * h) - ex).powi(2);
+            exact2 += ex * ex;
+        }
+    }
+    DerivativeErrors {
+        residual: e_r,
+        tangent: e_k,
+        third: diff2.sqrt() / exact2.sqrt(),
+    }
 }

@@ -18,8 +18,7 @@
 //! - **Mirror symmetry**: hoops about the trunk's axis keep its mirror about y = 0; hoops about
 //!   a parallel axis off the plane y = 0 lose it.
 
-use crate::common::fd::{diff_norm, energy_gradient, residual, tangent};
-use softreach::fem::hessian::HessianScratch;
+use crate::common::fd::{DerivativeErrors, derivative_errors, diff_norm, residual, smooth};
 use softreach::fem::model::norm;
 use softreach::mesh::faces::boundary_faces;
 use softreach::scenario::Scenario;
@@ -192,15 +191,6 @@ max_tension = 2.0
         .0
 }
 
-fn smooth(n: usize, amp: f64, phase: f64) -> Vec<f64> {
-    (0..n)
-        .map(|i| {
-            let t = i as f64 + phase;
-            amp * ((1.3 * t).sin() + 0.5 * (0.37 * t + 1.0).cos())
-        })
-        .collect()
-}
-
 #[test]
 fn derivatives_with_hoop_and_straight_fibres_agree_with_finite_differences() {
     let u = [0.6];
@@ -224,45 +214,12 @@ fn derivatives_with_hoop_and_straight_fibres_agree_with_finite_differences() {
             "P{order}: the fibres change the residual by {off:e} only"
         );
 
-        let h = 1e-7;
-        let e_r = diff_norm(&energy_gradient(&model, &q, &u, h), &r) / norm(&r);
-        let k = tangent(&model, &q, &u);
-        let (mut diff2, mut exact2) = (0.0, 0.0);
-        for j in 0..n {
-            let (mut qp, mut qm) = (q.clone(), q.clone());
-            qp[j] += h;
-            qm[j] -= h;
-            let (rp, rm) = (residual(&model, &qp, &u), residual(&model, &qm, &u));
-            for i in 0..n {
-                let ex = model.pattern.slot(i, j).map_or(0.0, |p| k[p]);
-                diff2 += ((rp[i] - rm[i]) / (2.0 * h) - ex).powi(2);
-                exact2 += ex * ex;
-            }
-        }
-        let e_k = diff2.sqrt() / exact2.sqrt();
         let lambda = smooth(n, 1.0, 3.0);
-        let mut hv = vec![0.0; model.pattern.nnz()];
-        model
-            .residual_hessian_into(&q, &u, &lambda, &mut hv, &mut HessianScratch::default())
-            .unwrap();
-        let (mut diff2, mut exact2) = (0.0, 0.0);
-        for j in 0..n {
-            let column = |sign: f64| {
-                let mut qp = q.clone();
-                qp[j] += sign * h;
-                let k = tangent(&model, &qp, &u);
-                let mut y = vec![0.0; n];
-                model.pattern.sym_mul_add(&k, &lambda, &mut y);
-                y
-            };
-            let (yp, ym) = (column(1.0), column(-1.0));
-            for i in 0..n {
-                let ex = model.pattern.slot(i, j).map_or(0.0, |p| hv[p]);
-                diff2 += ((yp[i] - ym[i]) / (2.0 * h) - ex).powi(2);
-                exact2 += ex * ex;
-            }
-        }
-        let e_h = diff2.sqrt() / exact2.sqrt();
+        let DerivativeErrors {
+            residual: e_r,
+            tangent: e_k,
+            third: e_h,
+        } = derivative_errors(&model, &q, &u, &lambda, 1e-7);
         println!(
             "P{order} fibres: E→r {e_r:.2e}, r→K {e_k:.2e}, Kλ→∇²(λᵀr) {e_h:.2e}; fibres move r by {off:.2e}"
         );

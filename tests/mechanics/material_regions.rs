@@ -34,9 +34,8 @@
 //!   a region on the y > 0 side loses it.
 
 use crate::common::beam::Beam;
-use crate::common::fd::{diff_norm, energy_gradient, residual, tangent};
+use crate::common::fd::{DerivativeErrors, derivative_errors, diff_norm, residual, smooth};
 use nalgebra::Vector3;
-use softreach::fem::hessian::HessianScratch;
 use softreach::fem::model::norm;
 use softreach::mesh::faces::boundary_faces;
 use softreach::scenario::Scenario;
@@ -295,15 +294,6 @@ max_tension = 2.0
         .0
 }
 
-fn smooth(n: usize, amp: f64, phase: f64) -> Vec<f64> {
-    (0..n)
-        .map(|i| {
-            let t = i as f64 + phase;
-            amp * ((1.3 * t).sin() + 0.5 * (0.37 * t + 1.0).cos())
-        })
-        .collect()
-}
-
 #[test]
 fn derivatives_of_a_three_material_model_agree_with_finite_differences() {
     let u = [0.6, 0.4];
@@ -325,49 +315,12 @@ fn derivatives_of_a_three_material_model_agree_with_finite_differences() {
             "P{order}: the regions change the residual by {off:e} only"
         );
 
-        let h = 1e-7;
-        let r_fd = energy_gradient(&model, &q, &u, h);
-        let e_r = diff_norm(&r_fd, &r) / norm(&r);
-
-        let k = tangent(&model, &q, &u);
-        let (mut diff2, mut exact2) = (0.0, 0.0);
-        for j in 0..n {
-            let (mut qp, mut qm) = (q.clone(), q.clone());
-            qp[j] += h;
-            qm[j] -= h;
-            let (rp, rm) = (residual(&model, &qp, &u), residual(&model, &qm, &u));
-            for i in 0..n {
-                let ex = model.pattern.slot(i, j).map_or(0.0, |p| k[p]);
-                diff2 += ((rp[i] - rm[i]) / (2.0 * h) - ex).powi(2);
-                exact2 += ex * ex;
-            }
-        }
-        let e_k = diff2.sqrt() / exact2.sqrt();
-
-        // The third derivative: ∇²(λᵀ r) against differences of K λ.
         let lambda = smooth(n, 1.0, 3.0);
-        let mut hv = vec![0.0; model.pattern.nnz()];
-        model
-            .residual_hessian_into(&q, &u, &lambda, &mut hv, &mut HessianScratch::default())
-            .unwrap();
-        let (mut diff2, mut exact2) = (0.0, 0.0);
-        for j in 0..n {
-            let column = |sign: f64| {
-                let mut qp = q.clone();
-                qp[j] += sign * h;
-                let k = tangent(&model, &qp, &u);
-                let mut y = vec![0.0; n];
-                model.pattern.sym_mul_add(&k, &lambda, &mut y);
-                y
-            };
-            let (yp, ym) = (column(1.0), column(-1.0));
-            for i in 0..n {
-                let ex = model.pattern.slot(i, j).map_or(0.0, |p| hv[p]);
-                diff2 += ((yp[i] - ym[i]) / (2.0 * h) - ex).powi(2);
-                exact2 += ex * ex;
-            }
-        }
-        let e_h = diff2.sqrt() / exact2.sqrt();
+        let DerivativeErrors {
+            residual: e_r,
+            tangent: e_k,
+            third: e_h,
+        } = derivative_errors(&model, &q, &u, &lambda, 1e-7);
         println!(
             "P{order} three materials: E→r {e_r:.2e}, r→K {e_k:.2e}, Kλ→∇²(λᵀr) {e_h:.2e}; regions move r by {off:.2e}"
         );
