@@ -566,10 +566,13 @@ class Scenario:
         seed: int = 1,
         threads: Optional[int] = None,
         progress: bool = False,
+        sequence: Optional[str] = None,
     ) -> ForwardCloud:
-        """The forward method: the equilibria of ``nd`` evenly spaced tensions per tendon
-        (both bounds included, ``nd ** n_u`` points) or of ``samples`` uniform random tension
-        vectors (from ``seed``), solved in ``threads`` threads (default: all cores).
+        """The forward method: the equilibria of ``nd`` evenly spaced inputs per actuator
+        (both bounds included, ``nd ** n_u`` points) or of ``samples`` input vectors from
+        ``seed``: uniform random (``sequence="random"``, the default), or the first points of
+        the Owen-scrambled Sobol sequence (``"sobol"``) or a scrambled Halton sequence
+        (``"halton"``), solved in ``threads`` threads (default: all cores).
 
         Ctrl-C stops the run after the blocks in flight; ``KeyboardInterrupt`` is raised with
         the finished blocks' equilibria as ``exc.partial`` (a :class:`ForwardCloud` whose
@@ -581,6 +584,7 @@ class Scenario:
                 _count("seed", seed),
                 _count("threads", threads),
                 bool(progress),
+                None if sequence is None else str(sequence),
             )
         except KeyboardInterrupt as e:
             partial = getattr(e, "partial", None)

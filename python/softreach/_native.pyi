@@ -41,6 +41,7 @@ class NativeScenario:
         seed: int = 1,
         threads: Optional[int] = None,
         progress: bool = False,
+        sequence: Optional[str] = None,
     ) -> Dict[str, Any]: ...
     def reach(self, target: List[float], tol: float = 1e-4) -> Dict[str, Any]: ...
 

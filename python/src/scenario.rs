@@ -290,8 +290,11 @@ impl NativeScenario {
         }
     }
 
-    /// The forward method: equilibria of a tension grid or of random samples.
-    #[pyo3(signature = (nd=None, samples=None, seed=1, threads=None, progress=false))]
+    /// The forward method: equilibria of an input grid (`nd`) or of `samples` input vectors,
+    /// uniform random (`sequence="random"`), or the first points of a scrambled Sobol or
+    /// Halton sequence (`"sobol"`, `"halton"`) of `seed`.
+    #[pyo3(signature = (nd=None, samples=None, seed=1, threads=None, progress=false, sequence=None))]
+    #[allow(clippy::too_many_arguments)]
     fn forward<'py>(
         &self,
         py: Python<'py>,
@@ -300,12 +303,27 @@ impl NativeScenario {
         seed: u64,
         threads: Option<usize>,
         progress: bool,
+        sequence: Option<&str>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let sequence = match sequence {
+            None => None,
+            Some(name) => Some(
+                name.parse::<softreach::forward::sequence::Sequence>()
+                    .map_err(|e| {
+                        PyValueError::new_err(e.to_string().replace("--sequence", "sequence"))
+                    })?,
+            ),
+        };
         let tensions = match (nd, samples) {
             (Some(_), Some(_)) => {
                 return Err(PyValueError::new_err("give nd or samples, not both"));
             }
-            (_, Some(count)) => TensionSet::Samples { count, seed },
+            (_, Some(count)) => TensionSet::samples(sequence.unwrap_or_default(), count, seed),
+            (Some(_), None) if sequence.is_some() => {
+                return Err(PyValueError::new_err(
+                    "sequence applies to samples, not to the nd grid",
+                ));
+            }
             (Some(n_d), None) => TensionSet::Grid { n_d },
             (None, None) => {
                 return Err(PyValueError::new_err(

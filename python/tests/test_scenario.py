@@ -167,6 +167,23 @@ def test_forward_grid_and_samples(trunk):
     assert ((s1.tensions >= 0) & (s1.tensions <= 100)).all()
 
 
+def test_forward_quasi_random_sequences(trunk):
+    a = trunk.forward(samples=16, sequence="sobol", seed=5, threads=2)
+    b = trunk.forward(samples=16, sequence="sobol", seed=5, threads=1)
+    c = trunk.forward(samples=16, sequence="sobol", seed=6)
+    assert len(a) == 16 and a.converged.all()
+    np.testing.assert_array_equal(a.tensions, b.tensions)
+    assert not np.array_equal(a.tensions, c.tensions)
+    assert a.summary["sampling"]["kind"] == "sobol" and a.summary["sampling"]["seed"] == 5
+    # Owen-scrambled Sobol points are stratified: each of the 16 intervals of width 1/16 of
+    # one tension's range holds exactly one of the first 16 points.
+    for k in range(3):
+        cells = np.floor(a.tensions[:, k] / 100.0 * 16).astype(int)
+        assert sorted(cells) == list(range(16)), cells
+    h = trunk.forward(samples=8, sequence="halton")
+    assert h.summary["sampling"]["kind"] == "halton"
+
+
 @pytest.mark.parametrize(
     "kw, words",
     [
@@ -178,6 +195,8 @@ def test_forward_grid_and_samples(trunk):
         (dict(nd=-2), "nd must be at least 0"),
         (dict(samples=4, seed=-1), "seed must be at least 0"),
         (dict(nd="3"), "nd must be an integer"),
+        (dict(samples=4, sequence="lattice"), "sequence must be random, sobol or halton"),
+        (dict(nd=3, sequence="sobol"), "sequence applies to samples"),
     ],
 )
 def test_forward_rejects_bad_arguments(trunk, kw, words):
