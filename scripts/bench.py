@@ -412,6 +412,20 @@ BENCHES = {
             "(six actuators) the chambered trunk's mesh.",
         ),
     ),
+    "multi-section": (
+        True,
+        boundary(
+            "Multi-section trunks: 864 rays at 3, 6 and 9 tendons on one mesh",
+            [
+                ("sections-1", "scenarios/trunk-3-tendons.toml", []),
+                ("sections-2", "scenarios/trunk-2-sections.toml", []),
+                ("sections-3", "scenarios/trunk-3-sections.toml", []),
+                ("sections-3-sobol", "benches/scenarios/trunk-3-sections-sobol.toml", []),
+            ],
+            "The reduced solver, 2 threads, one after the other in one run, the mesh-converged "
+            "trunk mesh (12 078 free DOFs) for all. Time per solved point = wall / rows.",
+        ),
+    ),
     "solvers": (
         True,
         solvers(
