@@ -220,6 +220,16 @@ pub fn unit_points(sequence: Sequence, count: usize, d: usize, seed: u64) -> Res
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn the_scenario_layer_knows_the_sequence_limits() {
+        assert_eq!(super::SOBOL_MAX_POINTS, crate::scenario::MAX_SEED_COUNT);
+        assert_eq!(
+            super::SOBOL_MAX_DIMENSIONS,
+            crate::scenario::MAX_SOBOL_ACTUATORS
+        );
+    }
+
     use super::*;
 
     #[test]

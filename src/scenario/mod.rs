@@ -35,8 +35,12 @@ pub const MAX_RAYS: usize = 1_000_000;
 /// Most seeds of a sweep, `seed_nd^n_u` (each keeps an equilibrium in memory).
 pub const MAX_SEEDS: usize = 100_000;
 /// Most Sobol points among a sweep's seeds, `seed_count` (`[rays] seeds = "sobol"`): the
-/// length of the Sobol sequence used ([`crate::forward::sequence::SOBOL_MAX_POINTS`]).
-pub const MAX_SEED_COUNT: usize = crate::forward::sequence::SOBOL_MAX_POINTS;
+/// length of the Sobol sequence used (`forward::sequence::SOBOL_MAX_POINTS`, tested equal;
+/// written out here because the scenario layer sits below `forward`).
+pub const MAX_SEED_COUNT: usize = 1 << 16;
+/// Most actuators of a sweep with Sobol seeds: the Sobol sequence's dimensions
+/// (`forward::sequence::SOBOL_MAX_DIMENSIONS`, tested equal).
+pub const MAX_SOBOL_ACTUATORS: usize = 256;
 /// Most gap-filling points per gap, `gap_samples`.
 pub const MAX_GAP_SAMPLES: usize = 10_000;
 /// Most levels of `[mesh] refine` (each multiplies the elements by 8).

@@ -637,7 +637,7 @@ impl Scenario {
                 ));
             }
             let n_u = s.tendon.len() + s.cavity.len();
-            let most = crate::forward::sequence::SOBOL_MAX_DIMENSIONS;
+            let most = super::MAX_SOBOL_ACTUATORS;
             if n_u > most {
                 return Err(self.error_at(
                     &[Name("rays"), Name("seeds")],
