@@ -79,6 +79,17 @@ pub struct DerivativeErrors {
     pub third: f64,
 }
 
+impl DerivativeErrors {
+    /// Prints the three errors after `what` and asserts each is below `tol`.
+    pub fn assert_below(&self, tol: f64, what: &str) {
+        let (r, k, h) = (self.residual, self.tangent, self.third);
+        println!("{what}: E→r {r:.2e}, r→K {k:.2e}, Kλ→∇²(λᵀr) {h:.2e}");
+        assert!(r < tol, "{what}: energy → residual {r:e}");
+        assert!(k < tol, "{what}: residual → tangent {k:e}");
+        assert!(h < tol, "{what}: tangent → third derivative {h:e}");
+    }
+}
+
 pub fn derivative_errors(
     model: &Model,
     q: &[f64],

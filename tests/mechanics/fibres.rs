@@ -18,7 +18,7 @@
 //! - **Mirror symmetry**: hoops about the trunk's axis keep its mirror about y = 0; hoops about
 //!   a parallel axis off the plane y = 0 lose it.
 
-use crate::common::fd::{DerivativeErrors, derivative_errors, diff_norm, residual, smooth};
+use crate::common::fd::{derivative_errors, diff_norm, residual, smooth};
 use softreach::fem::model::norm;
 use softreach::mesh::faces::boundary_faces;
 use softreach::scenario::Scenario;
@@ -215,17 +215,10 @@ fn derivatives_with_hoop_and_straight_fibres_agree_with_finite_differences() {
         );
 
         let lambda = smooth(n, 1.0, 3.0);
-        let DerivativeErrors {
-            residual: e_r,
-            tangent: e_k,
-            third: e_h,
-        } = derivative_errors(&model, &q, &u, &lambda, 1e-7);
-        println!(
-            "P{order} fibres: E→r {e_r:.2e}, r→K {e_k:.2e}, Kλ→∇²(λᵀr) {e_h:.2e}; fibres move r by {off:.2e}"
+        derivative_errors(&model, &q, &u, &lambda, 1e-7).assert_below(
+            tol,
+            &format!("P{order} fibres (fibres move r by {off:.2e})"),
         );
-        assert!(e_r < tol, "P{order}: energy → residual {e_r:e}");
-        assert!(e_k < tol, "P{order}: residual → tangent {e_k:e}");
-        assert!(e_h < tol, "P{order}: tangent → third derivative {e_h:e}");
     }
 }
 

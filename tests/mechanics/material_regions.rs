@@ -34,7 +34,7 @@
 //!   a region on the y > 0 side loses it.
 
 use crate::common::beam::Beam;
-use crate::common::fd::{DerivativeErrors, derivative_errors, diff_norm, residual, smooth};
+use crate::common::fd::{derivative_errors, diff_norm, residual, smooth};
 use nalgebra::Vector3;
 use softreach::fem::model::norm;
 use softreach::mesh::faces::boundary_faces;
@@ -316,17 +316,10 @@ fn derivatives_of_a_three_material_model_agree_with_finite_differences() {
         );
 
         let lambda = smooth(n, 1.0, 3.0);
-        let DerivativeErrors {
-            residual: e_r,
-            tangent: e_k,
-            third: e_h,
-        } = derivative_errors(&model, &q, &u, &lambda, 1e-7);
-        println!(
-            "P{order} three materials: E→r {e_r:.2e}, r→K {e_k:.2e}, Kλ→∇²(λᵀr) {e_h:.2e}; regions move r by {off:.2e}"
+        derivative_errors(&model, &q, &u, &lambda, 1e-7).assert_below(
+            tol,
+            &format!("P{order} three materials (regions move r by {off:.2e})"),
         );
-        assert!(e_r < tol, "P{order}: energy → residual {e_r:e}");
-        assert!(e_k < tol, "P{order}: residual → tangent {e_k:e}");
-        assert!(e_h < tol, "P{order}: tangent → third derivative {e_h:e}");
     }
 }
 
