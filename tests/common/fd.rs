@@ -46,6 +46,13 @@ pub fn energy_gradient(model: &Model, q: &[f64], u: &[f64], h: f64) -> Vec<f64> 
         .collect()
 }
 
+/// How far `other` (the same model with one ingredient taken out) moves the residual at
+/// `(q, u)`: ‖r_other − r‖ / ‖r‖. A check that the ingredient matters in a derivative test.
+pub fn residual_change(model: &Model, other: &Model, q: &[f64], u: &[f64]) -> f64 {
+    let r = residual(model, q, u);
+    diff_norm(&residual(other, q, u), &r) / norm(&r)
+}
+
 /// ‖a − b‖.
 pub fn diff_norm(a: &[f64], b: &[f64]) -> f64 {
     a.iter()

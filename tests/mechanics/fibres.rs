@@ -18,8 +18,7 @@
 //! - **Mirror symmetry**: hoops about the trunk's axis keep its mirror about y = 0; hoops about
 //!   a parallel axis off the plane y = 0 lose it.
 
-use crate::common::fd::{derivative_errors, diff_norm, residual, smooth};
-use softreach::fem::model::norm;
+use crate::common::fd::{derivative_errors, residual_change, smooth};
 use softreach::mesh::faces::boundary_faces;
 use softreach::scenario::Scenario;
 use softreach::statics::{Model, NewtonSettings, Start, StaticSolver};
@@ -201,14 +200,13 @@ fn derivatives_with_hoop_and_straight_fibres_agree_with_finite_differences() {
         assert!(model.element_materials.regions[1].fibre.is_none());
         let n = model.n_free;
         let q = smooth(n, 1e-3, 0.0);
-        let r = residual(&model, &q, &u);
         // The fibres matter: without them the residual is far off.
         let mut plain = model.fe().clone();
         plain.material.fibre = None;
         plain.element_materials.regions[0].fibre = None;
         plain.point_fibres.clear();
         let plain = Model::from(plain);
-        let off = diff_norm(&residual(&plain, &q, &u), &r) / norm(&r);
+        let off = residual_change(&model, &plain, &q, &u);
         assert!(
             off > 1e-2,
             "P{order}: the fibres change the residual by {off:e} only"

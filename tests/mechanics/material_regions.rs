@@ -34,9 +34,8 @@
 //!   a region on the y > 0 side loses it.
 
 use crate::common::beam::Beam;
-use crate::common::fd::{derivative_errors, diff_norm, residual, smooth};
+use crate::common::fd::{derivative_errors, residual_change, smooth};
 use nalgebra::Vector3;
-use softreach::fem::model::norm;
 use softreach::mesh::faces::boundary_faces;
 use softreach::scenario::Scenario;
 use softreach::statics::{Model, NewtonSettings, Start, StaticSolver};
@@ -304,12 +303,11 @@ fn derivatives_of_a_three_material_model_agree_with_finite_differences() {
         assert_eq!(counts, vec![12, 6, 6], "P{order}");
         let n = model.n_free;
         let q = smooth(n, 1e-3, 0.0);
-        let r = residual(&model, &q, &u);
         // The regions matter: the homogeneous model's residual is far off.
         let mut plain = model.fe().clone();
         plain.element_materials = Default::default();
         let plain = Model::from(plain);
-        let off = diff_norm(&residual(&plain, &q, &u), &r) / norm(&r);
+        let off = residual_change(&model, &plain, &q, &u);
         assert!(
             off > 1e-2,
             "P{order}: the regions change the residual by {off:e} only"
