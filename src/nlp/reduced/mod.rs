@@ -8,9 +8,10 @@
 //! [`eval`]). Two methods solve the small problem ([`ReducedMethod`]):
 //! - [`ReducedMethod::ProjectedNewton`] (default): Bertsekas' projected Newton method with an
 //!   ε-active set, the free block of the exact Hessian made positive definite by taking the
-//!   absolute values of its eigenvalues, and an Armijo search along the projection arc. Bounds
-//!   become active in one step, so a ray whose optimum has tensions at their bounds (most of
-//!   them) costs a handful of equilibria;
+//!   absolute values of its eigenvalues, the step on the free inputs the exact minimizer of
+//!   that quadratic model over the input box ([`boxqp`]), and an Armijo search along it.
+//!   Bounds become active in one step, so a ray whose optimum has tensions at their bounds
+//!   (most of them) costs a handful of equilibria;
 //! - [`ReducedMethod::Ipopt`]: the same problem through the Ipopt bridge (n_u variables, no
 //!   constraints, exact dense Hessian), for comparison. An interior-point method approaches
 //!   active bounds only as its barrier parameter falls, which costs equilibria.
@@ -26,6 +27,7 @@
 //! (load stepping from the base, then from rest); on a neo-Hookean shell octant of 90 free
 //! DOFs 5 of them took 31888 factorizations (`tests/workspace/limit_point.rs`).
 
+pub mod boxqp;
 pub mod eval;
 
 use std::time::Instant;
@@ -93,6 +95,10 @@ pub struct ReducedSettings {
     pub ipopt: IpoptOptions,
     /// Retry from the cold start when a warm solve does not end acceptably. Default true.
     pub retry_cold: bool,
+    /// Projected Newton's step minimizes the quadratic model over the input box exactly
+    /// ([`boxqp::box_qp`]) instead of clamping the free Newton step onto it. Default true;
+    /// false is the plain Bertsekas step, for comparison.
+    pub box_step: bool,
 }
 
 impl Default for ReducedSettings {
@@ -106,6 +112,7 @@ impl Default for ReducedSettings {
             xtol: 1e-7,
             ipopt: IpoptOptions::default(),
             retry_cold: true,
+            box_step: true,
         }
     }
 }
@@ -286,11 +293,30 @@ impl<'m> ReducedRaySolver<'m> {
                 let gf = DVector::from_fn(m, |a, _| g[free[a]]);
                 let eig = hff.symmetric_eigen();
                 newton_step = eig.eigenvalues.iter().all(|&lam| lam > floor);
-                let mut coef = eig.eigenvectors.transpose() * gf;
-                for (c, lam) in coef.iter_mut().zip(eig.eigenvalues.iter()) {
-                    *c /= lam.abs().max(floor);
-                }
-                let df = -(&eig.eigenvectors * coef);
+                // The model's minimizer over the box ([`boxqp`]) with the free block made
+                // positive definite; the unconstrained modified Newton step when the box QP
+                // is off or fails (then the projection clamps it).
+                let boxed = if self.settings.box_step {
+                    let lam = eig.eigenvalues.map(|l| l.abs().max(floor));
+                    let mm = &eig.eigenvectors
+                        * DMatrix::from_diagonal(&lam)
+                        * eig.eigenvectors.transpose();
+                    let mm = (&mm + mm.transpose()) * 0.5;
+                    let lo_d: Vec<f64> =
+                        free.iter().map(|&k| (self.lo[k] - t[k]).min(0.0)).collect();
+                    let hi_d: Vec<f64> =
+                        free.iter().map(|&k| (self.hi[k] - t[k]).max(0.0)).collect();
+                    boxqp::box_qp(&mm, &gf, &lo_d, &hi_d)
+                } else {
+                    None
+                };
+                let df = boxed.unwrap_or_else(|| {
+                    let mut coef = eig.eigenvectors.transpose() * &gf;
+                    for (c, lam) in coef.iter_mut().zip(eig.eigenvalues.iter()) {
+                        *c /= lam.abs().max(floor);
+                    }
+                    -(&eig.eigenvectors * coef)
+                });
                 for (a, &k) in free.iter().enumerate() {
                     d[k] = df[a];
                 }
