@@ -10,6 +10,7 @@
 //! again from the seed and the better result kept ([`solve_seeded`]).
 
 use crate::error::Result;
+use crate::fem::symmetry::Symmetry;
 use crate::forward::sequence::{Sequence, unit_points};
 use crate::forward::{ForwardSettings, TensionSet, resume_forward};
 use crate::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
@@ -17,6 +18,7 @@ use crate::scenario::SeedKind;
 use crate::statics::Model;
 use crate::statics::NewtonSettings;
 use nalgebra::Vector3;
+use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -83,6 +85,9 @@ pub struct Seeds {
     pub excluded: usize,
     /// Wall time of the forward run (s).
     pub wall_seconds: f64,
+    /// Seeds copied from their mirror image instead of solved
+    /// ([`compute_seed_plan_mirrored`]).
+    pub mirrored: usize,
 }
 
 impl Seeds {
@@ -175,9 +180,48 @@ pub fn compute_seed_plan(
     stop: &std::sync::atomic::AtomicBool,
     exclude_self_contact: bool,
 ) -> Result<Seeds> {
+    compute_seed_plan_mirrored(
+        model,
+        plan,
+        newton,
+        threads,
+        stop,
+        exclude_self_contact,
+        &[],
+    )
+}
+
+/// [`compute_seed_plan`] for a model with mirror symmetries ([`crate::fem::symmetry`]): of
+/// two seeds whose inputs are mirror images (`Π u`, the inputs of mirror-image actuators
+/// swapped), only the first is solved and the second is its mirror image `(Π u, M q)` with the
+/// mirrored tip, as the sweep copies mirror-image rays. The seeds are the same, in the same
+/// order, as without the symmetries (to the equilibrium tolerance: each solve follows its own
+/// continuation path); [`Seeds::mirrored`] counts the copies.
+/// The 2^9 vertices of the three-section trunk (t2 ↔ t3, t4 ↔ t6, t8 ↔ t9 about y = 0) are 288
+/// solves instead of 512; the 2^3 of the three-tendon trunk 6 instead of 8.
+pub fn compute_seed_plan_mirrored(
+    model: &Model,
+    plan: SeedPlan,
+    newton: NewtonSettings,
+    threads: usize,
+    stop: &std::sync::atomic::AtomicBool,
+    exclude_self_contact: bool,
+    symmetries: &[Symmetry],
+) -> Result<Seeds> {
     let n_u = model.n_actuators();
     if n_u == 0 || matches!(plan, SeedPlan::Grid { n_d: 0 }) {
         return Ok(Seeds::default());
+    }
+    if !symmetries.is_empty() {
+        return mirrored_seeds(
+            model,
+            plan,
+            newton,
+            threads,
+            stop,
+            exclude_self_contact,
+            symmetries,
+        );
     }
     let t0 = Instant::now();
     let (mut settings, planned) = match plan {
@@ -209,7 +253,18 @@ pub fn compute_seed_plan(
     if run.summary.interrupted {
         return Err(crate::Error::Interrupted);
     }
-    let mut seeds = match plan {
+    let mut seeds = empty_seeds(plan, planned);
+    for (p, q) in run.points.into_iter().zip(run.states) {
+        seeds.add(p.converged, p.excluded, p.u, q, p.p);
+    }
+    seeds.wall_seconds = t0.elapsed().as_secs_f64();
+    log_seeds(&seeds, plan, n_u);
+    Ok(seeds)
+}
+
+/// The seeds of `plan` before any is solved.
+fn empty_seeds(plan: SeedPlan, planned: usize) -> Seeds {
+    match plan {
         SeedPlan::Grid { n_d } => Seeds {
             n_d,
             planned,
@@ -221,31 +276,150 @@ pub fn compute_seed_plan(
             planned,
             ..Seeds::default()
         },
-    };
-    for (p, q) in run.points.into_iter().zip(run.states) {
-        match q {
-            Some(_) if p.excluded => seeds.excluded += 1,
-            Some(q) if p.converged => seeds.points.push(Seed {
-                point: EquilibriumPoint { u: p.u, q },
-                p: p.p,
-            }),
-            _ => seeds.failed += 1,
+    }
+}
+
+/// Every input vector of `plan` in the seeds' order (row-major): the grid in index order
+/// (last input fastest), or [`sobol_seed_inputs`].
+fn plan_inputs(model: &Model, plan: SeedPlan) -> Result<Vec<f64>> {
+    let n_u = model.n_actuators();
+    let lo: Vec<f64> = model.actuators.iter().map(|a| a.lower()).collect();
+    let hi: Vec<f64> = model.actuators.iter().map(|a| a.upper()).collect();
+    match plan {
+        SeedPlan::Sobol { count } => sobol_seed_inputs(&lo, &hi, count),
+        SeedPlan::Grid { n_d } => {
+            let total = n_d.checked_pow(n_u as u32).ok_or_else(|| {
+                crate::Error::InvalidArgument(format!("{n_d}^{n_u} seeds are too many"))
+            })?;
+            let mut u = Vec::with_capacity(total * n_u);
+            let mut digits = vec![0usize; n_u];
+            for w in 0..total {
+                let mut r = w;
+                for k in (0..n_u).rev() {
+                    digits[k] = r % n_d;
+                    r /= n_d;
+                }
+                // The forward method's grid values, to the bit.
+                u.extend(
+                    digits
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &i)| lo[k] + (hi[k] - lo[k]) * i as f64 / (n_d - 1) as f64),
+                );
+            }
+            Ok(u)
         }
     }
+}
+
+/// [`compute_seed_plan_mirrored`] with symmetries: solve one of each mirror pair.
+fn mirrored_seeds(
+    model: &Model,
+    plan: SeedPlan,
+    newton: NewtonSettings,
+    threads: usize,
+    stop: &std::sync::atomic::AtomicBool,
+    exclude_self_contact: bool,
+    symmetries: &[Symmetry],
+) -> Result<Seeds> {
+    let t0 = Instant::now();
+    let n_u = model.n_actuators();
+    let inputs = plan_inputs(model, plan)?;
+    let count = inputs.len() / n_u;
+    let key = |u: &[f64]| u.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+    let mut index: HashMap<Vec<u64>, usize> = HashMap::with_capacity(count);
+    // source[i]: seed i is the image under symmetry s of the earlier seed j.
+    let mut source: Vec<Option<(usize, usize)>> = vec![None; count];
+    for i in 0..count {
+        let u = &inputs[i * n_u..(i + 1) * n_u];
+        source[i] = symmetries.iter().enumerate().find_map(|(s, sym)| {
+            index
+                .get(&key(&sym.u(u)))
+                .map(|&j| (j, s))
+                .filter(|&(j, _)| j < i)
+        });
+        index.entry(key(u)).or_insert(i);
+    }
+    let solved: Vec<usize> = (0..count).filter(|&i| source[i].is_none()).collect();
+    let u: Vec<f64> = solved
+        .iter()
+        .flat_map(|&i| inputs[i * n_u..(i + 1) * n_u].iter().copied())
+        .collect();
+    let mut settings = ForwardSettings::new(TensionSet::Points { u }, newton);
+    // The solved vertices of a 2-value grid are scattered like Sobol points (a continuation
+    // step across the whole range seldom converges: 14 of the 512 vertices of a 9-tendon trunk
+    // did); short blocks spread them over the threads.
+    settings.block_len = match plan {
+        SeedPlan::Grid { n_d } if n_d > 2 => SEED_BLOCK,
+        _ => SOBOL_SEED_BLOCK,
+    };
+    settings.threads = Some(threads.max(1));
+    settings.keep_states = true;
+    settings.exclude_self_contact = exclude_self_contact;
+    let run = resume_forward(None, model, &settings, &[], stop, &|_, _| {})?;
+    if run.summary.interrupted {
+        return Err(crate::Error::Interrupted);
+    }
+    // Every seed's (converged, excluded, u, q, p), the solved ones first.
+    type Solved = (bool, bool, Vec<f64>, Option<Vec<f64>>, Vector3<f64>);
+    let mut all: Vec<Option<Solved>> = vec![None; count];
+    for ((p, q), &i) in run.points.into_iter().zip(run.states).zip(&solved) {
+        all[i] = Some((p.converged, p.excluded, p.u, q, p.p));
+    }
+    let mut seeds = empty_seeds(plan, count);
+    for i in 0..count {
+        let (converged, excluded, u, q, p) = match source[i] {
+            None => all[i].clone().expect("solved"),
+            Some((j, s)) => {
+                let sym = &symmetries[s];
+                let (c, e, u, q, p) = all[j].as_ref().expect("earlier seed");
+                seeds.mirrored += 1;
+                (*c, *e, sym.u(u), q.as_ref().map(|q| sym.q(q)), sym.point(p))
+            }
+        };
+        seeds.add(converged, excluded, u.clone(), q.clone(), p);
+        all[i] = Some((converged, excluded, u, q, p));
+    }
     seeds.wall_seconds = t0.elapsed().as_secs_f64();
+    log_seeds(&seeds, plan, n_u);
+    Ok(seeds)
+}
+
+impl Seeds {
+    /// Record one solved seed input.
+    fn add(
+        &mut self,
+        converged: bool,
+        excluded: bool,
+        u: Vec<f64>,
+        q: Option<Vec<f64>>,
+        p: Vector3<f64>,
+    ) {
+        match q {
+            Some(_) if excluded => self.excluded += 1,
+            Some(q) if converged => self.points.push(Seed {
+                point: EquilibriumPoint { u, q },
+                p,
+            }),
+            _ => self.failed += 1,
+        }
+    }
+}
+
+fn log_seeds(seeds: &Seeds, plan: SeedPlan, n_u: usize) {
     let what = match plan {
         SeedPlan::Grid { n_d } => format!("the {n_d}^{n_u} input grid"),
         SeedPlan::Sobol { count } => format!("{count} Sobol points and {} corners", n_u + 1),
     };
     log::info!(
-        "seeds: {} equilibria of {what} in {:.2} s ({} without equilibrium, {} excluded for \
-         self-contact)",
+        "seeds: {} equilibria of {what} in {:.2} s ({} of them mirror images, {} without \
+         equilibrium, {} excluded for self-contact)",
         seeds.points.len(),
         seeds.wall_seconds,
+        seeds.mirrored,
         seeds.failed,
         seeds.excluded
     );
-    Ok(seeds)
 }
 
 impl Seeds {

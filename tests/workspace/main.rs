@@ -17,6 +17,7 @@ mod certificate;
 mod forward;
 mod ipopt_bridge;
 mod limit_point;
+mod many_actuators;
 mod mirror_copies;
 mod ray_nlp;
 mod reduced_solver;

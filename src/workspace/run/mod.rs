@@ -24,7 +24,7 @@ use super::driver::{
     resolve_settings,
 };
 pub use super::output::write_boundary_outputs;
-use super::seeds::{Seeds, compute_seed_plan};
+use super::seeds::{Seeds, compute_seed_plan_mirrored};
 use crate::error::{Error, Result};
 use crate::nlp::ipopt::kkt::{self, KktCounters};
 use crate::nlp::ray::FullSpaceRaySolver;
@@ -123,6 +123,8 @@ pub struct SeedingSummary {
     pub excluded: usize,
     /// Wall time of the forward run (s).
     pub seconds: f64,
+    /// Seeds copied from their mirror image instead of solved (with `[rays] mirror`).
+    pub mirrored: usize,
 }
 
 impl From<&Seeds> for SeedingSummary {
@@ -136,6 +138,7 @@ impl From<&Seeds> for SeedingSummary {
             failed: s.failed,
             excluded: s.excluded,
             seconds: s.wall_seconds,
+            mirrored: s.mirrored,
         }
     }
 }
@@ -263,23 +266,24 @@ fn resume_watched(
         SolverKind::Full => crate::cores(),
         SolverKind::Reduced => options.threads,
     };
+    let symmetries = if settings.mirror {
+        crate::fem::symmetry::symmetries(model)
+    } else {
+        Vec::new()
+    };
     // Stopped while seeding: no seeds, and the driver below stops before its first solve.
     let seeds = Arc::new(
-        unless_stopped(compute_seed_plan(
+        unless_stopped(compute_seed_plan_mirrored(
             model,
             settings.seed_plan(),
             scenario.newton_settings(),
             seed_threads,
             stop,
             settings.exclude_self_contact,
+            &symmetries,
         ))?
         .unwrap_or_default(),
     );
-    let symmetries = if settings.mirror {
-        crate::fem::symmetry::symmetries(model)
-    } else {
-        Vec::new()
-    };
     match kind {
         SolverKind::Full => {
             let kkt_before = kkt::counters();

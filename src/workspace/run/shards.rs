@@ -12,7 +12,7 @@ use crate::scenario::Scenario;
 use crate::statics::Model;
 use crate::workspace::boundary::BoundaryPoint;
 use crate::workspace::driver::{BoundaryDriver, BoundarySettings};
-use crate::workspace::seeds::compute_seed_plan;
+use crate::workspace::seeds::compute_seed_plan_mirrored;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -76,15 +76,22 @@ fn shard_sweep<S: RaySolver>(
     progress: &mut impl FnMut(usize, usize, &BoundaryPoint),
     t0: Instant,
 ) -> Result<BoundaryRun> {
-    // Every shard solves the same seeds (they do not depend on the thread count).
+    // Every shard solves the same seeds (they do not depend on the thread count), one of each
+    // mirror pair as in an unsharded run (shards solve every ray, but seeds are not rays).
+    let symmetries = if settings.mirror {
+        crate::fem::symmetry::symmetries(model)
+    } else {
+        Vec::new()
+    };
     let seeds = crate::stop::watching(stop, || {
-        unless_stopped(compute_seed_plan(
+        unless_stopped(compute_seed_plan_mirrored(
             model,
             settings.seed_plan(),
             scenario.newton_settings(),
             options.threads,
             stop,
             settings.exclude_self_contact,
+            &symmetries,
         ))
     })?
     .unwrap_or_default();
