@@ -83,3 +83,54 @@ fn a_short_tendon_bends_the_tip_less_and_to_its_side() {
     );
     assert!(short.norm() < long.norm());
 }
+
+/// `scenarios/sofa-trunk-8-cables.toml` is `sofa-trunk-soft.toml` with the tutorial's four
+/// short cables added: the same mesh, material, loads and long cables, so with the short
+/// cables slack its equilibria are the soft trunk's (tips within 1e-9 m); each short cable runs
+/// through its long cable's pulled end and first 10 guide points, and pulls the tip less than
+/// its long cable at the same tension.
+#[test]
+fn the_eight_cable_sofa_trunk_is_the_soft_trunk_with_short_cables() {
+    // The soft trunk's own solver settings (hybrid tangent, 100 iterations per load step).
+    let load = |name: &str| {
+        let sc = Scenario::load(Path::new(&format!("scenarios/{name}.toml"))).unwrap();
+        let m = sc.build_model().unwrap().0;
+        (m, sc.newton_settings())
+    };
+    let tip = |(m, s): &(Model, NewtonSettings), u: &[f64]| {
+        let mut solver = StaticSolver::new(m, s.clone()).unwrap();
+        let eq = solver.solve(m, u, Start::Rest).unwrap();
+        assert!(eq.converged, "{u:?}");
+        m.effector_position(&eq.q)
+    };
+    let soft = load("sofa-trunk-soft");
+    let eight = load("sofa-trunk-8-cables");
+    assert_eq!(eight.0.n_actuators(), 8);
+    assert_eq!(eight.0.n_free, soft.0.n_free, "same mesh and supports");
+    let u4 = [0.15, 0.0, 0.0, 0.1];
+    let p4 = tip(&soft, &u4);
+    let mut u = vec![0.0; 8];
+    u[..4].copy_from_slice(&u4);
+    let d = (tip(&eight, &u) - p4).norm();
+    println!("short cables slack: tips differ by {d:.2e} m");
+    assert!(d < 1e-9, "{d:e} m");
+    let rest = tip(&eight, &[0.0; 8]);
+    // c90 (long) and c90s (short) alone at the same tension.
+    let mut long = vec![0.0; 8];
+    long[0] = 0.1;
+    let mut short = vec![0.0; 8];
+    short[4] = 0.1;
+    let dl = (tip(&eight, &long) - rest).norm();
+    let ds = (tip(&eight, &short) - rest).norm();
+    println!(
+        "0.1 N moves the tip {:.1} mm on c90, {:.1} mm on c90s",
+        dl * 1e3,
+        ds * 1e3
+    );
+    assert!(ds > 1e-3 && ds < dl, "short {ds:e} m, long {dl:e} m");
+    let names: Vec<&str> = eight.0.actuators.iter().map(|a| a.name()).collect();
+    assert_eq!(
+        names,
+        ["c90", "c180", "c270", "c0", "c90s", "c180s", "c270s", "c0s"]
+    );
+}
