@@ -242,9 +242,14 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
             let note = if full_paper_grid {
                 format!("measured: the full {PAPER_ND}^{n_u} grid on {threads} threads")
             } else {
+                // The walk's first points vary the last two inputs only.
+                let held = match n_u {
+                    0..=2 => String::new(),
+                    3 => " (input 1 at its lower bound)".to_string(),
+                    _ => format!(" (inputs 1..{} at their lower bounds)", n_u - 2),
+                };
                 format!(
-                    "{points} points of the {PAPER_ND}^{n_u} serpentine walk measured on {threads} threads (tendons 1..{} at their lower bound), time scaled by {paper_ops:.0e} / {points}",
-                    n_u.saturating_sub(2)
+                    "{points} points of the {PAPER_ND}^{n_u} serpentine walk measured on {threads} threads{held}, time scaled by {paper_ops:.0e} / {points}"
                 )
             };
             MethodCost::scaled(paper_ops, points, wall, note)
