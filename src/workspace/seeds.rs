@@ -212,47 +212,43 @@ pub fn compute_seed_plan_mirrored(
     if n_u == 0 || matches!(plan, SeedPlan::Grid { n_d: 0 }) {
         return Ok(Seeds::default());
     }
+    // The forward method over the given inputs, keeping the states.
+    let solve = |tensions: TensionSet, block_len: usize| -> Result<crate::forward::ForwardRun> {
+        let mut settings = ForwardSettings::new(tensions, newton.clone());
+        settings.block_len = block_len;
+        settings.threads = Some(threads.max(1));
+        settings.keep_states = true;
+        settings.exclude_self_contact = exclude_self_contact;
+        let run = resume_forward(None, model, &settings, &[], stop, &|_, _| {})?;
+        if run.summary.interrupted {
+            return Err(crate::Error::Interrupted);
+        }
+        Ok(run)
+    };
     if !symmetries.is_empty() {
-        return mirrored_seeds(
-            model,
-            plan,
-            newton,
-            threads,
-            stop,
-            exclude_self_contact,
-            symmetries,
-        );
+        return mirrored_seeds(model, plan, symmetries, &solve);
     }
     let t0 = Instant::now();
-    let (mut settings, planned) = match plan {
+    let (run, planned) = match plan {
         SeedPlan::Grid { n_d } => {
-            let mut settings = ForwardSettings::new(TensionSet::Grid { n_d }, newton);
             // Vertex-only grids: one block per pair, so the few costly solves spread over the
             // threads.
             let points = n_d.checked_pow(n_u as u32).unwrap_or(usize::MAX);
-            settings.block_len = if points <= SEED_BLOCK {
+            let block = if points <= SEED_BLOCK {
                 n_d
             } else {
                 SEED_BLOCK
             };
-            (settings, points)
+            (solve(TensionSet::Grid { n_d }, block)?, points)
         }
         SeedPlan::Sobol { count } => {
-            let lo: Vec<f64> = model.actuators.iter().map(|a| a.lower()).collect();
-            let hi: Vec<f64> = model.actuators.iter().map(|a| a.upper()).collect();
-            let u = sobol_seed_inputs(&lo, &hi, count)?;
-            let mut settings = ForwardSettings::new(TensionSet::Points { u }, newton);
-            settings.block_len = SOBOL_SEED_BLOCK;
-            (settings, count + n_u + 1)
+            let u = plan_inputs(model, plan)?;
+            (
+                solve(TensionSet::Points { u }, SOBOL_SEED_BLOCK)?,
+                count + n_u + 1,
+            )
         }
     };
-    settings.threads = Some(threads.max(1));
-    settings.keep_states = true;
-    settings.exclude_self_contact = exclude_self_contact;
-    let run = resume_forward(None, model, &settings, &[], stop, &|_, _| {})?;
-    if run.summary.interrupted {
-        return Err(crate::Error::Interrupted);
-    }
     let mut seeds = empty_seeds(plan, planned);
     for (p, q) in run.points.into_iter().zip(run.states) {
         seeds.add(p.converged, p.excluded, p.u, q, p.p);
@@ -316,11 +312,8 @@ fn plan_inputs(model: &Model, plan: SeedPlan) -> Result<Vec<f64>> {
 fn mirrored_seeds(
     model: &Model,
     plan: SeedPlan,
-    newton: NewtonSettings,
-    threads: usize,
-    stop: &std::sync::atomic::AtomicBool,
-    exclude_self_contact: bool,
     symmetries: &[Symmetry],
+    solve: &dyn Fn(TensionSet, usize) -> Result<crate::forward::ForwardRun>,
 ) -> Result<Seeds> {
     let t0 = Instant::now();
     let n_u = model.n_actuators();
@@ -345,21 +338,14 @@ fn mirrored_seeds(
         .iter()
         .flat_map(|&i| inputs[i * n_u..(i + 1) * n_u].iter().copied())
         .collect();
-    let mut settings = ForwardSettings::new(TensionSet::Points { u }, newton);
     // The solved vertices of a 2-value grid are scattered like Sobol points (a continuation
     // step across the whole range seldom converges: 14 of the 512 vertices of a 9-tendon trunk
     // did); short blocks spread them over the threads.
-    settings.block_len = match plan {
+    let block = match plan {
         SeedPlan::Grid { n_d } if n_d > 2 => SEED_BLOCK,
         _ => SOBOL_SEED_BLOCK,
     };
-    settings.threads = Some(threads.max(1));
-    settings.keep_states = true;
-    settings.exclude_self_contact = exclude_self_contact;
-    let run = resume_forward(None, model, &settings, &[], stop, &|_, _| {})?;
-    if run.summary.interrupted {
-        return Err(crate::Error::Interrupted);
-    }
+    let run = solve(TensionSet::Points { u }, block)?;
     // Every seed's (converged, excluded, u, q, p), the solved ones first.
     type Solved = (bool, bool, Vec<f64>, Option<Vec<f64>>, Vector3<f64>);
     let mut all: Vec<Option<Solved>> = vec![None; count];
