@@ -284,24 +284,11 @@ fn plan_inputs(model: &Model, plan: SeedPlan) -> Result<Vec<f64>> {
     match plan {
         SeedPlan::Sobol { count } => sobol_seed_inputs(&lo, &hi, count),
         SeedPlan::Grid { n_d } => {
-            let total = n_d.checked_pow(n_u as u32).ok_or_else(|| {
-                crate::Error::InvalidArgument(format!("{n_d}^{n_u} seeds are too many"))
-            })?;
-            let mut u = Vec::with_capacity(total * n_u);
-            let mut digits = vec![0usize; n_u];
-            for w in 0..total {
-                let mut r = w;
-                for k in (0..n_u).rev() {
-                    digits[k] = r % n_d;
-                    r /= n_d;
-                }
-                // The forward method's grid values, to the bit.
-                u.extend(
-                    digits
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &i)| lo[k] + (hi[k] - lo[k]) * i as f64 / (n_d - 1) as f64),
-                );
+            // The forward method's own grid (its values to the bit), put back in index order.
+            let walk = crate::forward::plan(model, &TensionSet::Grid { n_d }, None)?;
+            let mut u = vec![0.0; walk.u.len()];
+            for (w, &i) in walk.walk.iter().enumerate() {
+                u[i * n_u..(i + 1) * n_u].copy_from_slice(walk.tensions(w));
             }
             Ok(u)
         }
