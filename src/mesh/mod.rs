@@ -18,6 +18,7 @@ pub mod generate;
 pub mod gmsh;
 pub mod groups;
 pub mod locate;
+pub mod mirror;
 pub mod quality;
 pub mod refine;
 pub mod shape;

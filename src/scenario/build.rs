@@ -14,6 +14,7 @@ use crate::mesh::chambered::{ChamberedTrunkParams, chambered_trunk};
 use crate::mesh::generate::{self, TrunkParams};
 use crate::mesh::groups::{MeshGroups, PhysicalGroups};
 use crate::mesh::locate::{PointLocator, SpreadPoint};
+use crate::mesh::mirror::{self, MirrorPlane};
 use crate::mesh::{MeshReport, Order, RawMesh, TetMesh, refine};
 use crate::statics::Model;
 use nalgebra::Vector3;
@@ -88,6 +89,20 @@ impl Scenario {
                 ));
             }
             let (raw, groups) = read_mesh_file_with_groups(&path)?;
+            let (raw, groups) = match m.mirror.as_deref().and_then(MirrorPlane::parse) {
+                Some(plane) => {
+                    let (raw, groups, report) =
+                        mirror::mirror_half(&raw, groups.as_ref(), plane, Some(&path))?;
+                    log::info!(
+                        "mirrored {} about {} = 0: {} nodes on the plane shared by the halves",
+                        path.display(),
+                        plane.name(),
+                        report.shared_nodes
+                    );
+                    (raw, groups)
+                }
+                None => (raw, groups),
+            };
             let node_index = groups.as_ref().map(|_| raw.node_index());
             let (mesh, report) = TetMesh::try_new(raw, m.scale.unwrap_or(1.0), Some(&path))?;
             let mut groups = groups

@@ -58,6 +58,10 @@ pub struct MeshSpec {
     /// mid-edge nodes become corners, curved edges stay curved) and then, with `order = 1`,
     /// keeps its corners. For a convergence study: the same scenario at `refine = 0, 1, 2`.
     pub refine: Option<i64>,
+    /// Mesh files: `"x"`, `"y"` or `"z"`: the file is half of the robot, on one side of that
+    /// coordinate plane through the origin; reflect it and join the halves on the plane
+    /// ([`crate::mesh::mirror`]), so the mesh is exactly mirror-symmetric. Default: none.
+    pub mirror: Option<String>,
 }
 
 /// `[material]`: the default material, and `[[material.region]]` entries that give regions

@@ -373,6 +373,12 @@ impl Scenario {
                         "`scale` applies to mesh files only",
                     ));
                 }
+                if mesh.mirror.is_some() {
+                    return Err(self.error_at(
+                        &[Name("mesh"), Name("mirror")],
+                        "`mirror` applies to mesh files only (the generated meshes are whole)",
+                    ));
+                }
                 if g == "beam" && (mesh.size.is_none() || mesh.cells.is_none()) {
                     return Err(self.error_at(
                         &[Name("mesh")],
@@ -410,6 +416,19 @@ impl Scenario {
                 }
             }
             (None, Some(_)) => {
+                if let Some(m) = mesh
+                    .mirror
+                    .as_deref()
+                    .filter(|m| crate::mesh::mirror::MirrorPlane::parse(m).is_none())
+                {
+                    return Err(self.error_at(
+                        &[Name("mesh"), Name("mirror")],
+                        format!(
+                            "unknown mirror plane `{m}`: use \"x\", \"y\" or \"z\" (the \
+                             coordinate plane through the origin to reflect the half about)"
+                        ),
+                    ));
+                }
                 if let Some(scale) = mesh.scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
                     return Err(self.error_at(
                         &[Name("mesh"), Name("scale")],

@@ -21,6 +21,7 @@ mod fuzz_corpus;
 mod imported_mesh;
 mod layers;
 mod limit_point;
+mod mirrored_mesh;
 mod multi_section;
 mod physical_groups;
 mod scenario_errors;
