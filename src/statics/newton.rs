@@ -136,6 +136,15 @@ pub enum Start<'a> {
     },
 }
 
+/// A [`StaticSolver`]'s work counters at the start of a solve.
+#[derive(Debug, Clone, Copy)]
+struct WorkMark {
+    factorizations: usize,
+    chord_steps: usize,
+    projected_steps: usize,
+    inversion_limited: usize,
+}
+
 /// A solved (or failed) equilibrium.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Equilibrium {
@@ -250,6 +259,43 @@ impl StaticSolver {
         self.corr.factorizations()
     }
 
+    /// The work counters now, to report one solve's own work ([`equilibrium`](Self::equilibrium)).
+    fn work_mark(&self) -> WorkMark {
+        WorkMark {
+            factorizations: self.corr.factorizations(),
+            chord_steps: self.corr.counters.chord_steps,
+            projected_steps: self.projected_steps,
+            inversion_limited: self.inversion_limited,
+        }
+    }
+
+    /// A converged equilibrium at `u` reached from rest or a warm start (no coarse levels),
+    /// with the work done since `mark`.
+    fn equilibrium(
+        &self,
+        mark: WorkMark,
+        u: &[f64],
+        q: Vec<f64>,
+        residual: f64,
+        iterations: usize,
+        load_steps: usize,
+    ) -> Equilibrium {
+        Equilibrium {
+            q,
+            u: u.to_vec(),
+            converged: true,
+            iterations,
+            residual,
+            load_steps,
+            factorizations: self.corr.factorizations() - mark.factorizations,
+            chord_steps: self.corr.counters.chord_steps - mark.chord_steps,
+            projected_steps: self.projected_steps - mark.projected_steps,
+            inversion_limited_steps: self.inversion_limited - mark.inversion_limited,
+            coarse_iterations: 0,
+            restarted_from_rest: false,
+        }
+    }
+
     /// Solve equilibrium at tensions `u` (N) under the full dead load.
     pub fn solve(&mut self, model: &Model, u: &[f64], start: Start<'_>) -> Result<Equilibrium> {
         if u.len() != model.n_actuators() {
@@ -265,9 +311,7 @@ impl StaticSolver {
                 bad + 1
             )));
         }
-        let f0 = self.corr.factorizations();
-        let c0 = self.corr.counters.chord_steps;
-        let (p0, i0) = (self.projected_steps, self.inversion_limited);
+        let mark = self.work_mark();
         let target = Loads {
             u: u.to_vec(),
             ext: 1.0,
@@ -284,20 +328,7 @@ impl StaticSolver {
                 };
                 match self.continuation(model, q, &from, &target, &mut total_iters) {
                     Ok((q, residual, steps)) => {
-                        return Ok(Equilibrium {
-                            q,
-                            u: u.to_vec(),
-                            converged: true,
-                            iterations: total_iters,
-                            residual,
-                            load_steps: steps,
-                            factorizations: self.corr.factorizations() - f0,
-                            chord_steps: self.corr.counters.chord_steps - c0,
-                            projected_steps: self.projected_steps - p0,
-                            inversion_limited_steps: self.inversion_limited - i0,
-                            coarse_iterations: 0,
-                            restarted_from_rest: false,
-                        });
+                        return Ok(self.equilibrium(mark, u, q, residual, total_iters, steps));
                     }
                     Err(Error::Interrupted) => return Err(Error::Interrupted),
                     Err(e) => log::debug!("warm start failed ({e}); retrying from rest"),
@@ -308,18 +339,9 @@ impl StaticSolver {
             self.solve_from_coarse(model, u, &target, &mut total_iters)?
         {
             return Ok(Equilibrium {
-                q,
-                u: u.to_vec(),
-                converged: true,
-                iterations: total_iters,
-                residual,
-                load_steps: 1,
-                factorizations: self.corr.factorizations() - f0,
-                chord_steps: self.corr.counters.chord_steps - c0,
-                projected_steps: self.projected_steps - p0,
-                inversion_limited_steps: self.inversion_limited - i0,
                 coarse_iterations,
                 restarted_from_rest: matches!(start, Start::From { .. }),
+                ..self.equilibrium(mark, u, q, residual, total_iters, 1)
             });
         }
         let rest = Loads {
@@ -330,18 +352,8 @@ impl StaticSolver {
         let (q, residual, steps) =
             self.continuation(model, &q0, &rest, &target, &mut total_iters)?;
         Ok(Equilibrium {
-            q,
-            u: u.to_vec(),
-            converged: true,
-            iterations: total_iters,
-            residual,
-            load_steps: steps,
-            factorizations: self.corr.factorizations() - f0,
-            chord_steps: self.corr.counters.chord_steps - c0,
-            projected_steps: self.projected_steps - p0,
-            inversion_limited_steps: self.inversion_limited - i0,
-            coarse_iterations: 0,
             restarted_from_rest: matches!(start, Start::From { .. }),
+            ..self.equilibrium(mark, u, q, residual, total_iters, steps)
         })
     }
 
@@ -931,9 +943,7 @@ impl StaticSolver {
             )));
         }
         let zero = vec![0.0; u.len()];
-        let f0 = self.corr.factorizations();
-        let c0 = self.corr.counters.chord_steps;
-        let (p0, i0) = (self.projected_steps, self.inversion_limited);
+        let mark = self.work_mark();
         let start = self.solve(model, &zero, Start::Rest)?;
         let mut total_iters = start.iterations;
         let (mut q, mut s, mut residual) = (start.q, 0.0f64, start.residual);
@@ -996,6 +1006,7 @@ impl StaticSolver {
             }
         }
         let complete = s >= 1.0;
+        let reached_u: Vec<f64> = u.iter().map(|x| s * x).collect();
         let (failed, why) = match failed {
             Some((f, w)) if !complete => (Some(f), Some(w)),
             _ => (None, None),
@@ -1006,18 +1017,8 @@ impl StaticSolver {
             why,
             tolerance: tol,
             equilibrium: Equilibrium {
-                q,
-                u: u.iter().map(|x| s * x).collect(),
-                converged: true,
-                iterations: total_iters,
-                residual,
-                load_steps: steps,
-                factorizations: self.corr.factorizations() - f0,
-                chord_steps: self.corr.counters.chord_steps - c0,
-                projected_steps: self.projected_steps - p0,
-                inversion_limited_steps: self.inversion_limited - i0,
                 coarse_iterations: start.coarse_iterations,
-                restarted_from_rest: false,
+                ..self.equilibrium(mark, &reached_u, q, residual, total_iters, steps)
             },
         })
     }
