@@ -242,17 +242,18 @@ impl FeModel {
                 material.model == MaterialModel::Linear && material.fibre.is_none();
             let mut visited = false;
             for g in 0..el.weights.len() {
-                let F = el.deformation_gradient(g, d);
                 if constant_tangent {
-                    if !(F.determinant() > 0.0) {
+                    if !(el.deformation_gradient(g, d).determinant() > 0.0) {
                         bad.push(e);
                         continue 'elements;
                     }
                     continue;
                 }
-                // G = Σ_a dir_a ⊗ ∇N_a, the same difference form as the displacement gradient.
+                // The material takes H = ∇u itself (forming F = I + H first would round tiny
+                // strains to an absolute 1e-16); G = Σ_a dir_a ⊗ ∇N_a, in the same form.
+                let H = el.displacement_gradient(g, d);
                 let G = el.displacement_gradient(g, dir);
-                let Some(dA) = self.point_material(e, g).tangent_derivative(&F, &G) else {
+                let Some(dA) = self.point_material(e, g).tangent_derivative_grad(&H, &G) else {
                     bad.push(e);
                     continue 'elements;
                 };
