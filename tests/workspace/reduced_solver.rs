@@ -5,7 +5,7 @@
 use nalgebra::Vector3;
 use softreach::nlp::ray::{FullSpaceRaySolver, FullSpaceSettings};
 use softreach::nlp::reduced::{ReducedEvaluator, ReducedMethod, ReducedRaySolver, ReducedSettings};
-use softreach::nlp::solver::{EquilibriumPoint, RayResult, RaySolver};
+use softreach::nlp::solver::{EquilibriumPoint, Outcome, RayResult, RaySolver};
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
@@ -453,4 +453,49 @@ fn a_walk_along_an_edge_bends_its_predictor_with_the_paths_curvature() {
     let b = ev.counters;
     assert!(ev.trial(&[90.0, 40.19, 10.0]).unwrap());
     assert_eq!(ev.counters.curved - b.curved, 0);
+}
+
+/// The coarse three-chamber trunk of `benches/scenarios` (hoop fibres, 9 117 free DOFs).
+fn coarse_chambers() -> Model {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("benches/scenarios/pneumatic-3-chambers-coarse.toml");
+    Scenario::load(&path).unwrap().build_model().unwrap().0
+}
+
+#[test]
+fn a_minimizer_on_a_kink_of_phi_ends_the_ray_instead_of_cycling() {
+    // Ray 9 of the 864-ray sweep of the coarse three-chamber trunk: its optimum (c1 empty, c3
+    // full, c2 near 0.03 of its range) sits where hoop fibres go slack, so φ has a kink there:
+    // the projected gradient stays near 1e-4 while the steps cross the kink back and forth.
+    // Without the flat-φ stop the ray took 100 iterations, and as many again from the cold
+    // start.
+    let model = coarse_chambers();
+    let v = Vector3::new(
+        2.795781802376022e-1,
+        2.806314308839947e-1,
+        2.0216307972845213e-1,
+    );
+    let mut red = ReducedRaySolver::new(&model, ReducedSettings::default()).unwrap();
+    let r = red.solve_ray(v, None).unwrap();
+    eprintln!(
+        "{:?} after {} iterations, u {:?}",
+        r.status, r.iterations, r.u
+    );
+    assert_eq!(
+        r.status,
+        Outcome::Acceptable,
+        "the ray does not meet the kink"
+    );
+    assert!(r.iterations <= 20, "{} iterations", r.iterations);
+    // A minimizer: moving the one free pressure either way, or filling c1 a little, takes
+    // the tip farther from v (φ from independent solves from rest).
+    let f = |u: &[f64]| phi(&model, u, v);
+    let best = f(&r.u);
+    let span = model.actuators[1].upper();
+    for du in [[0.0, 1e-3, 0.0], [0.0, -1e-3, 0.0], [1e-3, 0.0, 0.0]] {
+        let u: Vec<f64> = (0..3)
+            .map(|k| (r.u[k] + du[k] * span).clamp(0.0, model.actuators[k].upper()))
+            .collect();
+        assert!(f(&u) >= best * (1.0 - 1e-9), "{du:?}: {} < {best}", f(&u));
+    }
 }

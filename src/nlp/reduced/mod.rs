@@ -59,6 +59,14 @@ use crate::statics::NewtonSettings;
 /// | 3, every trial the corrector cannot solve rejected | 546 | 1013 |
 const SHORTER_BEFORE_REST: usize = 3;
 
+/// Relative decrease of φ below which a projected Newton iteration counts as flat. Ten times
+/// the line search's allowance for φ's round-off (1e-10 φ): a distance known to 5e-10 of
+/// itself, far below any tolerance of a boundary point.
+pub const FLAT: f64 = 1e-9;
+
+/// Flat iterations in a row after which projected Newton stops ([`FLAT`]).
+pub const FLAT_ITERATIONS: usize = 3;
+
 /// How the small problem in u is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ReducedMethod {
@@ -232,11 +240,20 @@ impl<'m> ReducedRaySolver<'m> {
         Ok((gs, hs))
     }
 
+    /// Projected Newton on the scaled tensions from the evaluator's base point. Ends
+    /// [`Outcome::Converged`] at a small projected gradient or step, [`Outcome::Acceptable`]
+    /// when φ stops falling (by more than [`FLAT`] of itself over [`FLAT_ITERATIONS`]
+    /// iterations: a minimizer on a kink of φ) or when no step is accepted with a projected
+    /// gradient within `acceptable_gtol`.
     fn projected_newton(&mut self, v: Vector3<f64>) -> Result<(Outcome, usize)> {
         let n = self.ubar.len();
         let mut it = 0;
         // Whether a trial of this ray had no equilibrium.
         let mut lost = false;
+        // The smallest φ accepted so far, and for how many iterations in a row it has not
+        // fallen by more than `FLAT` of itself.
+        let mut best_phi = f64::INFINITY;
+        let mut flat = 0;
         loop {
             crate::stop::check()?;
             // The gradient first (sensitivities only); the Hessian (an assembly of third
@@ -357,6 +374,7 @@ impl<'m> ReducedRaySolver<'m> {
             );
             let mut alpha = 1.0;
             let mut accepted = false;
+            let mut accepted_phi = phi0;
             for attempt in 0..40 {
                 self.ev.set_rest_fallback(attempt >= SHORTER_BEFORE_REST);
                 let tt: Vec<f64> = (0..n).map(|k| clamp(k, t[k] + alpha * d[k])).collect();
@@ -385,6 +403,7 @@ impl<'m> ReducedRaySolver<'m> {
                     if phi <= phi0 + 1e-4 * slope + 1e-10 * phi0 {
                         self.ev.accept();
                         accepted = true;
+                        accepted_phi = phi;
                         break;
                     }
                     alpha *= 0.5;
@@ -395,6 +414,26 @@ impl<'m> ReducedRaySolver<'m> {
                 }
             }
             it += 1;
+            // φ has a kink where a fibre goes slack (its stiffness switches off), and at a
+            // minimizer on a kink the projected gradient stays large while the steps, accepted
+            // within φ's round-off, go back and forth across it: measured on the coarse
+            // three-chamber trunk, 100 such iterations and as many again from the cold start,
+            // φ constant to 2e-10. Stop when φ no longer falls.
+            if accepted {
+                if accepted_phi < best_phi * (1.0 - FLAT) {
+                    flat = 0;
+                } else {
+                    flat += 1;
+                }
+                best_phi = best_phi.min(accepted_phi);
+                if flat >= FLAT_ITERATIONS {
+                    log::trace!(
+                        "projected Newton {it}: phi unchanged to {FLAT:e} of itself over \
+                         {FLAT_ITERATIONS} iterations (pg {pg:.3e}): stopped"
+                    );
+                    return Ok((Outcome::Acceptable, it));
+                }
+            }
             if !accepted {
                 // A ray that ran into inputs without equilibrium and then could not get any
                 // closer (or had no step left: near a limit point the gradient grows without
