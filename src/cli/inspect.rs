@@ -299,9 +299,14 @@ pub(crate) fn cmd_mesh(
         .zip(counts)
         .map(|((name, region, m), n)| (name, region, m, n))
         .collect();
+    let symmetries: Vec<String> = softreach::fem::symmetry::symmetries(&model)
+        .iter()
+        .map(|s| s.describe())
+        .collect();
     if json {
         let js = json!({
             "scenario": path,
+            "symmetries": symmetries,
             "nodes": mesh.n_nodes(),
             "tets": mesh.n_tets(),
             "order": order.degree(),
@@ -434,6 +439,18 @@ pub(crate) fn cmd_mesh(
             pe.y,
             pe.z
         );
+        if symmetries.is_empty() {
+            wln!(
+                out,
+                "symmetry      none about x = 0 or y = 0 (a boundary sweep solves every ray)"
+            );
+        } else {
+            wln!(
+                out,
+                "symmetry      {} (a boundary sweep copies mirrored rays)",
+                symmetries.join("; ")
+            );
+        }
         if !report.reoriented.is_empty() || report.dropped_nodes > 0 || report.skipped_cells > 0 {
             wln!(
                 out,

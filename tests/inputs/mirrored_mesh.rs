@@ -105,6 +105,30 @@ fn a_mirrored_half_is_the_whole_body_and_exactly_symmetric() {
             found.contains(&"mirror x = 0, actuators 1 <-> 2".to_string()),
             "{label}: {found:?}"
         );
+        // `softreach mesh` says so, in text and in JSON.
+        let path = d.join(format!("{name}.toml"));
+        let run = |json: bool| {
+            let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_softreach"));
+            cmd.arg("mesh").arg(&path);
+            if json {
+                cmd.arg("--json");
+            }
+            let out = cmd.output().unwrap();
+            assert!(out.status.success(), "{label}: {out:?}");
+            String::from_utf8(out.stdout).unwrap()
+        };
+        assert!(
+            run(false).contains(
+                "symmetry      mirror x = 0, actuators 1 <-> 2 (a boundary sweep copies mirrored rays)"
+            ),
+            "{label}"
+        );
+        let js: serde_json::Value = serde_json::from_str(&run(true)).unwrap();
+        assert_eq!(
+            js["symmetries"],
+            serde_json::json!(["mirror x = 0, actuators 1 <-> 2"]),
+            "{label}"
+        );
         // The left hole's pressure moves the effector as the right one's does, mirrored.
         let mut solver = StaticSolver::new(&model, sc.newton_settings()).unwrap();
         let mut tip = |u: [f64; 2]| {
@@ -125,6 +149,24 @@ fn a_mirrored_half_is_the_whole_body_and_exactly_symmetric() {
         );
         assert!(both.x.abs() < 1e-10 * scale, "{label}: {both:?}");
     }
+}
+
+#[test]
+fn the_half_alone_has_no_mirror_symmetry() {
+    let d = dir("alone");
+    let half = msh::hollow_cube(false);
+    let text = scenario_text("alone.msh", "", 2, "");
+    let path = write(&d, "alone", &half, "msh41", &text);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_softreach"))
+        .arg("mesh")
+        .arg(&path)
+        .output()
+        .unwrap();
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("symmetry      none about x = 0 or y = 0"),
+        "{text}"
+    );
 }
 
 #[test]
