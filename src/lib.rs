@@ -1,24 +1,27 @@
-//! # softreach — reachable workspace of tendon-driven soft robots
+//! # softreach — reachable workspace of soft robots driven by cables and pressurized cavities
 //!
 //! A soft robot is modelled by static finite elements on tetrahedra: quadratic (10-node) ones by
 //! default, linear (4-node) ones with `[mesh] order = 1` ([`fem::element`]). Its unknowns are the
-//! displacements `q ∈ R^{n_free}` (m) of the free nodes; its tendons pull with tensions
-//! `u ∈ R^{n_u}` (N) bounded by `[min_tension, max_tension]`. Equilibrium is the stationarity of
-//! the total potential energy
+//! displacements `q ∈ R^{n_free}` (m) of the free nodes; its actuators act with inputs
+//! `u ∈ R^{n_u}` in a box: a tendon's tension (N), a cavity's gauge pressure (Pa), the tendons
+//! first and then the cavities, each in file order. Equilibrium is the stationarity of the total
+//! potential energy
 //!
-//! `Π(q; u) = Σ_e ∫_e W(F(q)) dV + Σ_k u_k L_k(q) − f_extᵀ q` (each element's integral by
+//! `Π(q; u) = Σ_e ∫_e W(F(q)) dV + Σ_k u_k g_k(q) − f_extᵀ q` (each element's integral by
 //! its quadrature rule),
 //!
-//! i.e. `r(q; u) = f_int(q) + Σ_k u_k ∇L_k(q) − f_ext = 0` (the paper's `K_N(q) = Hᵀ(q) u + F`),
-//! where `W` is the strain-energy density ([`fem::material`]), `L_k` the length of tendon `k`
-//! through guide points embedded in the mesh ([`actuation`]) and `f_ext` gravity plus dead point
-//! loads. The effector position is `p_E(q) = p_E⁰ + C q`.
+//! i.e. `r(q; u) = f_int(q) + Σ_k u_k ∇g_k(q) − f_ext = 0` (the paper's `K_N(q) = Hᵀ(q) u + F`),
+//! where `W` is the strain-energy density ([`fem::material`]), `g_k` the actuator's measure
+//! ([`actuation`]): a tendon's length `L_k` through guide points embedded in the mesh, or minus
+//! the enclosed volume `V_k` of a cavity's deformed surface (a follower pressure load that comes
+//! from a potential, so its stiffness `−u_k ∇²V_k` is symmetric and exact in the tangent), and
+//! `f_ext` gravity plus dead point loads. The effector position is `p_E(q) = p_E⁰ + C q`.
 //!
 //! The workspace boundary is found, ray by ray, by solving
 //! `min_{u, q} ‖p_E(q) − v‖²  s.t.  r(q; u) = 0, u ∈ U` with Ipopt ([`nlp`]).
 //! Each ray promises `p = argmin ‖p_E − v‖` over the whole workspace; warm starts alone can stop
 //! at a local optimum where the workspace folds, so the sweep is seeded with equilibria of a
-//! coarse tension grid and checked against its own points ([`workspace::seeds`],
+//! coarse grid of inputs and checked against its own points ([`workspace::seeds`],
 //! [`workspace::driver`]), and every run carries a per-ray certificate
 //! ([`workspace::certificate`]): no point found and no seed is closer to a target than its
 //! solution.

@@ -42,7 +42,7 @@ const VERSION: &str = concat!(
 #[command(
     name = "softreach",
     version = VERSION,
-    about = "Reachable workspace of tendon-driven soft robots (static FEM)"
+    about = "Reachable workspace of soft robots driven by cables and pressurized cavities (static FEM)"
 )]
 struct Cli {
     #[command(subcommand)]

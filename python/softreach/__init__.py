@@ -1,7 +1,9 @@
-"""softreach: the reachable workspace of tendon-driven soft robots, from Python.
+"""softreach: the reachable workspace of soft robots driven by cables and pressurized cavities,
+from Python.
 
 The same library as the ``softreach`` command line (static finite elements on tetrahedra,
-tendon actuation, the workspace boundary by one optimization per ray), with results as numpy
+tendons and pressurized cavities as actuators, the workspace boundary by one optimization per
+ray), with results as numpy
 arrays. Units are those of the scenario files: m, N, Pa, kg/m^3, s.
 
 >>> import softreach
