@@ -412,6 +412,22 @@ BENCHES = {
             "(six actuators) the chambered trunk's mesh.",
         ),
     ),
+    "cavity-coarse": (
+        True,
+        boundary(
+            "Three-chamber and hybrid trunks on their coarsest cross-section, and a tendon trunk of as many DOFs: 864 rays each",
+            [
+                ("pneumatic-coarse", "benches/scenarios/pneumatic-3-chambers-coarse.toml", []),
+                ("hybrid-coarse", "benches/scenarios/hybrid-chambers-tendons-coarse.toml", []),
+                ("tendon-9k", "benches/scenarios/trunk-3-tendons-9k.toml", []),
+            ],
+            "The reduced solver, 2 threads, one after the other in one run. The chambered meshes "
+            "have 9 117 free DOFs (12 layers, one cell across core, chambers and wall; not "
+            "converged), the tendon trunk's 9 150. The issue's targets: the three-chamber sweep "
+            "within 1.5x the tendon trunk's wall, the hybrid robot's time per row within 2x the "
+            "three-chamber robot's.",
+        ),
+    ),
     "multi-section": (
         True,
         boundary(
