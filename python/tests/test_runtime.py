@@ -3,7 +3,8 @@ Ctrl-C raises KeyboardInterrupt with the finished rows kept and resumable, progr
 terminal and nowhere else; and the stubs and docstrings cover the API.
 
 Inputs: scenarios/trunk-small.toml. The interruption runs in a child Python process that
-sends itself SIGINT one second into a 48 x 6 sweep in one thread (several seconds of work);
+sends itself SIGINT one second into a 144 x 18 sweep in one thread (4.0 s of work on the
+2-core machine, measured by the CLI; a 48 x 6 sweep took 1.0 s there, too close to the signal);
 the resumed run is compared with an uninterrupted one (the continued chains start from
 rebuilt states, so values agree to the solvers' tolerance: 1e-6 m).
 """
@@ -34,7 +35,7 @@ signal.signal(signal.SIGINT, signal.default_int_handler)
 sc = softreach.Scenario.load(sys.argv[1])
 threading.Timer(float(sys.argv[3]), lambda: os.kill(os.getpid(), signal.SIGINT)).start()
 try:
-    b = sc.boundary(n_z=48, n_x=6, threads=1, out_dir=sys.argv[2], progress=False)
+    b = sc.boundary(n_z=144, n_x=18, threads=1, out_dir=sys.argv[2], progress=False)
     print(json.dumps({"finished": len(b)}))
 except KeyboardInterrupt as e:
     p = e.partial
@@ -54,7 +55,7 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes(trunk, tmp_path):
     assert "interrupted" in res, f"the run finished before the signal: {res}"
     assert res["flag"] is True and res["summary"] is True and res["out_dir"] == str(out)
     kept = res["interrupted"]
-    assert 0 < kept < 288
+    assert kept > 0
     state = json.loads((out / "resume.json").read_text())
     assert state["complete"] is False and state["rows"] == kept
     assert "resume=True" in state["resume"]
@@ -62,16 +63,17 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes(trunk, tmp_path):
     # Other settings are refused; the same ones continue the run.
     with pytest.raises(ValueError, match="changed since the run"):
         trunk.boundary(n_z=40, n_x=6, threads=1, out_dir=out, resume=True, progress=False)
-    resumed = trunk.boundary(n_z=48, n_x=6, threads=2, out_dir=out, resume=True,
+    resumed = trunk.boundary(n_z=144, n_x=18, threads=2, out_dir=out, resume=True,
                              progress=False)
     assert not resumed.interrupted and resumed.summary["resumed_rows"] == kept
     assert json.loads((out / "resume.json").read_text())["complete"] is True
-    whole = trunk.boundary(n_z=48, n_x=6, threads=2, progress=False)
+    whole = trunk.boundary(n_z=144, n_x=18, threads=2, progress=False)
+    assert kept < len(whole)
     assert len(resumed) == len(whole)
     np.testing.assert_array_equal(resumed.labels, whole.labels)
     np.testing.assert_allclose(resumed.points, whole.points, atol=1e-6)
     with pytest.raises(ValueError, match="nothing to resume"):
-        trunk.boundary(n_z=48, n_x=6, out_dir=out, resume=True, progress=False)
+        trunk.boundary(n_z=144, n_x=18, out_dir=out, resume=True, progress=False)
 
 
 def test_ctrl_c_during_a_solve_in_memory_raises_keyboard_interrupt():
@@ -82,7 +84,8 @@ def test_ctrl_c_during_a_solve_in_memory_raises_keyboard_interrupt():
     )
     assert r.returncode == 0, r.stderr
     res = json.loads(r.stdout)
-    assert 0 < res["interrupted"] < 288 and res["out_dir"] is None
+    assert "interrupted" in res, f"the run finished before the signal: {res}"
+    assert res["interrupted"] > 0 and res["out_dir"] is None
 
 
 def test_the_gil_is_released_during_a_boundary_run(trunk):
@@ -99,12 +102,13 @@ def test_the_gil_is_released_during_a_boundary_run(trunk):
     t.start()
     t0 = time.perf_counter()
     try:
-        trunk.boundary(n_z=24, n_x=4, threads=1, progress=False)
+        trunk.boundary(n_z=96, n_x=12, threads=1, progress=False)
     finally:
         done.set()
         t.join()
     wall = time.perf_counter() - t0
-    # With the GIL held the counter could not run at all during the sweep (seconds long);
+    # With the GIL held the counter could not run at all during the sweep (2.4 s on the 2-core
+    # machine by the CLI; a 24 x 4 sweep had become too short, 0.48 s);
     # released, it ticks about once per millisecond (at least 50 per second on a busy machine).
     assert wall > 0.5
     assert ticks > 50 * wall, (ticks, wall)
