@@ -86,7 +86,7 @@ pub fn mirror_half(
     let a = plane.axis();
     let err = |msg: String| Error::mesh(file.map(Path::to_path_buf), msg, vec![]);
     // Only the nodes some element uses count: a file may carry stray points.
-    let used = used_nodes(raw);
+    let used: Vec<bool> = raw.node_index().iter().map(|&i| i != usize::MAX).collect();
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for (p, _) in raw.nodes.iter().zip(&used).filter(|(_, u)| **u) {
         for k in 0..3 {
@@ -110,23 +110,18 @@ pub fn mirror_half(
         .count();
     if !below.is_empty() && above > 0 {
         // Name the node farthest on the side with fewer nodes.
-        let (side, far) = if below.len() <= above {
+        let (side, far, count) = if below.len() <= above {
             let i = *below
                 .iter()
                 .min_by(|&&i, &&j| raw.nodes[i][a].total_cmp(&raw.nodes[j][a]))
                 .expect("non-empty");
-            ("negative", i)
+            ("negative", i, below.len())
         } else {
             let i = (0..raw.nodes.len())
                 .filter(|&i| used[i])
                 .max_by(|&i, &j| raw.nodes[i][a].total_cmp(&raw.nodes[j][a]))
                 .expect("non-empty");
-            ("positive", i)
-        };
-        let count = if side == "negative" {
-            below.len()
-        } else {
-            above
+            ("positive", i, above)
         };
         return Err(err(format!(
             "[mesh] mirror = \"{n}\": the mesh must lie on one side of the plane {n} = 0, but \
@@ -221,21 +216,6 @@ pub fn mirror_half(
             half_nodes: used.iter().filter(|&&u| u).count(),
         },
     ))
-}
-
-fn used_nodes(raw: &RawMesh) -> Vec<bool> {
-    let mut used = vec![false; raw.nodes.len()];
-    for &v in raw
-        .tets
-        .iter()
-        .flatten()
-        .chain(raw.edge_nodes.iter().flatten())
-    {
-        if let Some(u) = used.get_mut(v) {
-            *u = true;
-        }
-    }
-    used
 }
 
 #[cfg(test)]
