@@ -3,8 +3,7 @@ from Python.
 
 The same library as the ``softreach`` command line (static finite elements on tetrahedra,
 tendons and pressurized cavities as actuators, the workspace boundary by one optimization per
-ray), with results as numpy
-arrays. Units are those of the scenario files: m, N, Pa, kg/m^3, s.
+ray), with results as numpy arrays. Units are those of the scenario files: m, N, Pa, kg/m^3, s.
 
 >>> import softreach
 >>> sc = softreach.Scenario.load("scenarios/trunk-small.toml")
