@@ -11,11 +11,14 @@ use softreach::statics::Model;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::path::Path;
 
-fn scenario_model(name: &str) -> Model {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name);
+/// The model of the scenario file at `path`, relative to the repository root.
+fn model_at(path: &str) -> Model {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
     Scenario::load(&path).unwrap().build_model().unwrap().0
+}
+
+fn scenario_model(name: &str) -> Model {
+    model_at(&format!("scenarios/{name}"))
 }
 
 fn tight() -> NewtonSettings {
@@ -455,13 +458,6 @@ fn a_walk_along_an_edge_bends_its_predictor_with_the_paths_curvature() {
     assert_eq!(ev.counters.curved - b.curved, 0);
 }
 
-/// The coarse three-chamber trunk of `benches/scenarios` (hoop fibres, 9 117 free DOFs).
-fn coarse_chambers() -> Model {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("benches/scenarios/pneumatic-3-chambers-coarse.toml");
-    Scenario::load(&path).unwrap().build_model().unwrap().0
-}
-
 #[test]
 fn a_minimizer_on_a_kink_of_phi_ends_the_ray_instead_of_cycling() {
     // Ray 9 of the 864-ray sweep of the coarse three-chamber trunk: its optimum (c1 empty, c3
@@ -469,7 +465,8 @@ fn a_minimizer_on_a_kink_of_phi_ends_the_ray_instead_of_cycling() {
     // the projected gradient stays near 1e-4 while the steps cross the kink back and forth.
     // Without the flat-φ stop the ray took 100 iterations, and as many again from the cold
     // start.
-    let model = coarse_chambers();
+    // The coarse three-chamber trunk (hoop fibres, 9 117 free DOFs).
+    let model = model_at("benches/scenarios/pneumatic-3-chambers-coarse.toml");
     let v = Vector3::new(
         2.795781802376022e-1,
         2.806314308839947e-1,
