@@ -11,7 +11,10 @@
 //!
 //! When that fails (Newton stalls, an inverted element, no tangent factorizes), the point is
 //! solved by [`StaticSolver::solve`] from the walk's previous equilibrium, which itself falls
-//! back to load stepping from rest.
+//! back to load stepping from rest. A model with a coarser level solves a point far in
+//! tension from the previous one (a step of more than a quarter of some input's range, as
+//! between the vertices of the input box or scattered Sobol points) from rest through that
+//! level straight away, without chord steps first.
 
 use crate::error::Result;
 use crate::statics::Model;
@@ -144,7 +147,7 @@ impl ChordSolver {
     /// exit the solution (some iterate when the point failed). `previous` is the walk's last
     /// equilibrium `(q, u)`, the fallback's warm start; None solves from rest directly, and
     /// so does a model with a coarser level ([`Model::set_coarse`]) when some tension is more
-    /// than a quarter of its range away from `previous`.
+    /// than a quarter of its range away from `previous` (without trying chord steps first).
     pub fn solve(
         &mut self,
         model: &Model,
@@ -152,18 +155,12 @@ impl ChordSolver {
         q: &mut [f64],
         previous: Option<(&[f64], &[f64])>,
     ) -> PointOutcome {
-        if previous.is_some() {
-            match self.walk(model, u, q) {
-                Ok(out) => return out,
-                Err(iters) => {
-                    self.counters.iterations += iters;
-                    log::debug!("chord failed at u = {u:?} after {iters} iterations; Newton");
-                }
-            }
-        }
         // A model with a coarser level solves a far point from rest through that level
         // faster than by continuation along the long path from the previous point (the 2³
-        // seed grid of the 3-tendon trunk: 100 N between neighbours).
+        // seed grid of the 3-tendon trunk: 100 N between neighbours), and faster than chord
+        // steps from the previous point, which seldom converge across such a step and cost up
+        // to `max_refreshes` factorizations before they give up (the 2^9 vertices of the
+        // 9-tendon trunk: 36 of 512 converged that way).
         let far = |u0: &[f64]| {
             model.coarse.is_some()
                 && model
@@ -173,6 +170,17 @@ impl ChordSolver {
                     .zip(u0)
                     .any(|((t, a), b)| (a - b).abs() > FAR_STEP * (t.upper() - t.lower()))
         };
+        if let Some((_, u0)) = previous
+            && !far(u0)
+        {
+            match self.walk(model, u, q) {
+                Ok(out) => return out,
+                Err(iters) => {
+                    self.counters.iterations += iters;
+                    log::debug!("chord failed at u = {u:?} after {iters} iterations; Newton");
+                }
+            }
+        }
         let start = match previous {
             Some((q0, u0)) if !far(u0) => Start::From { q: q0, u: u0 },
             _ => Start::Rest,

@@ -185,6 +185,49 @@ fn far_fallbacks_of_the_reduced_solver_start_from_rest_through_the_coarse_levels
     assert!((p - p_exact).norm() < 1e-8, "{p:?} vs {p_exact:?}");
 }
 
+/// The forward method over the vertices of the tension box (as the sweep's seeds are solved):
+/// each step to the next vertex is a whole tension range, so with a coarse level every point
+/// is solved from rest through it, with no chord steps from the previous vertex tried first
+/// (the run's iterations are the points' own), and every tip is the one solved from rest
+/// alone.
+#[test]
+fn forward_steps_across_the_tension_range_go_straight_to_the_coarse_start() {
+    use softreach::forward::chord::SolveKind;
+    use softreach::forward::{ForwardSettings, TensionSet, run_forward};
+    let sc = trunk(12, 2, true);
+    let (model, _) = sc.build_model().unwrap();
+    let vertices: Vec<[f64; 3]> = vec![
+        [0.0, 0.0, 0.0],
+        [100.0, 0.0, 0.0],
+        [100.0, 100.0, 0.0],
+        [0.0, 100.0, 0.0],
+        [0.0, 100.0, 100.0],
+        [100.0, 0.0, 100.0],
+    ];
+    let u: Vec<f64> = vertices.iter().flatten().copied().collect();
+    let mut settings = ForwardSettings::new(TensionSet::Points { u }, sc.newton_settings());
+    settings.block_len = vertices.len();
+    settings.threads = Some(1);
+    let run = run_forward(None, &model, &settings).unwrap();
+    assert_eq!(run.summary.blocks, 1, "one walk through every vertex");
+    let own: usize = run.points.iter().map(|p| p.iterations).sum();
+    assert_eq!(
+        run.summary.counters.iterations, own,
+        "linear solves beyond the points' own: chord steps tried and abandoned"
+    );
+    assert_eq!(run.points.len(), vertices.len());
+    for p in &run.points {
+        let u = &p.u;
+        assert!(p.converged, "{u:?}");
+        assert_eq!(p.solver, SolveKind::Rest, "{u:?}");
+        let exact = StaticSolver::new(&model, sc.newton_settings())
+            .unwrap()
+            .solve(&model, u, Start::Rest)
+            .unwrap();
+        let tip = model.effector_position(&exact.q);
+        assert!((p.p - tip).norm() < 1e-8, "{u:?}: {:?} vs {tip:?}", p.p);
+    }
+}
 /// The soft SOFA trunk (a mesh file, quadratic): hanging under its own weight from rest, with
 /// and without the start from its own mesh at order 1. The same equilibrium, and the order-1
 /// start leaves fewer quadratic iterations.
