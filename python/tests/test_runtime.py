@@ -239,9 +239,10 @@ except KeyboardInterrupt as e:
 
 
 def test_ctrl_c_during_forward_keeps_the_finished_blocks(trunk):
-    # The walk is cut into blocks of 500 points; time one block here (nd = 8: 512 points) and
-    # send the signal three blocks into the 16^3 = 4096-point run (9 blocks in one thread), so
-    # some blocks are done and most are not whatever the machine's load.
+    # A walk of 16^3 = 4096 points is cut into 9 blocks of at most 500; time about one
+    # block's work here (nd = 8: 512 points in one thread) and send the signal three blocks
+    # into the 4096-point run (one thread), so some blocks are done and most are not whatever
+    # the machine's load.
     t0 = time.perf_counter()
     trunk.forward(nd=8, threads=1)
     block = time.perf_counter() - t0

@@ -159,13 +159,25 @@ pub struct Sampling {
     pub scrambling: Option<&'static str>,
 }
 
+/// The longest block of the walk that [`ForwardSettings::block_len_for`] chooses.
+pub const MAX_BLOCK: usize = 500;
+
+/// The number of blocks that [`ForwardSettings::block_len_for`] cuts a walk of up to
+/// `MIN_BLOCKS × MAX_BLOCK` points into (longer walks get blocks of [`MAX_BLOCK`] points), so
+/// that a run of a few hundred points spreads over the cores (a walk of 256 points in one
+/// block of 500 ran on one core of two). Each block starts from rest, which costs a few chord
+/// points' worth of work per block.
+pub const MIN_BLOCKS: usize = 8;
+
 /// Settings of a forward run (documented defaults in [`ForwardSettings::new`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ForwardSettings {
     /// The tension vectors.
     pub tensions: TensionSet,
     /// Points per block of the walk (each block starts from rest). Fixed independently of the
-    /// thread count so that the output does not depend on it. Default 500.
+    /// thread count so that the output does not depend on it. Default 0: chosen from the
+    /// walk's length ([`ForwardSettings::block_len_for`]), at most [`MAX_BLOCK`] points and
+    /// at least [`MIN_BLOCKS`] blocks.
     pub block_len: usize,
     /// Worker threads; None = one per core. Does not change the output.
     #[serde(skip)]
@@ -219,7 +231,7 @@ impl ForwardSettings {
     pub fn new(tensions: TensionSet, newton: NewtonSettings) -> Self {
         ForwardSettings {
             tensions,
-            block_len: 500,
+            block_len: 0,
             threads: None,
             limit: None,
             predictor_order: 2,
@@ -227,6 +239,17 @@ impl ForwardSettings {
             newton,
             keep_states: false,
             exclude_self_contact: false,
+        }
+    }
+
+    /// The block length for a walk of `points` points: [`ForwardSettings::block_len`] when
+    /// it is set (> 0); else `⌈points / MIN_BLOCKS⌉`, at most [`MAX_BLOCK`] (and at least 1).
+    /// It depends on the walk only, never on the thread count.
+    pub fn block_len_for(&self, points: usize) -> usize {
+        if self.block_len > 0 {
+            self.block_len
+        } else {
+            points.div_ceil(MIN_BLOCKS).clamp(1, MAX_BLOCK)
         }
     }
 
@@ -255,11 +278,6 @@ impl ForwardSettings {
                 return Err(Error::InvalidArgument("no input vectors to solve".into()));
             }
             _ => {}
-        }
-        if self.block_len == 0 {
-            return Err(Error::InvalidArgument(
-                "block length must be at least 1".into(),
-            ));
         }
         if self.threads == Some(0) {
             return Err(Error::InvalidArgument(
@@ -745,9 +763,10 @@ pub fn resume_forward(
         .num_threads(threads)
         .build()
         .map_err(|e| Error::InvalidArgument(format!("cannot start {threads} threads: {e}")))?;
+    let block_len = settings.block_len_for(walk.len());
     let blocks: Vec<std::ops::Range<usize>> = (0..walk.len())
-        .step_by(settings.block_len)
-        .map(|a| a..(a + settings.block_len).min(walk.len()))
+        .step_by(block_len)
+        .map(|a| a..(a + block_len).min(walk.len()))
         .collect();
     log::info!(
         "forward: {} of {planned} tension vectors, {} blocks on {threads} threads, {} free dofs",
@@ -851,7 +870,10 @@ pub fn resume_forward(
         scenario: scenario.and_then(|s| s.path.clone()),
         tool_version: env!("CARGO_PKG_VERSION").to_string(),
         mesh: mesh_size(model),
-        settings: settings.clone(),
+        settings: ForwardSettings {
+            block_len,
+            ..settings.clone()
+        },
         sampling: settings.tensions.sampling(),
         planned_points: planned,
         points: n,
