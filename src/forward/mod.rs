@@ -182,9 +182,15 @@ pub struct ForwardSettings {
     /// Worker threads; None = one per core. Does not change the output.
     #[serde(skip)]
     pub threads: Option<usize>,
-    /// Solve only the first `limit` points of the walk (a contiguous subgrid at the full
+    /// Solve only `limit` points of the walk: its first ones (a contiguous subgrid at the full
     /// resolution, used to time grids too large to run). None = all.
     pub limit: Option<usize>,
+    /// With `limit` on a grid: the `limit` points as this many stretches of the walk, of equal
+    /// length (to one point), starting at evenly spaced positions along it, each its own block
+    /// from rest (a timing sample of the whole walk rather than of its first corner, where
+    /// the first inputs stay at their lower bounds). Default 1: the walk's first `limit`
+    /// points.
+    pub segments: usize,
     /// Order of the predictor's extrapolation along the walk: 0 (previous equilibrium),
     /// 1 (linear) or 2 (quadratic). Default 2.
     pub predictor_order: usize,
@@ -234,6 +240,7 @@ impl ForwardSettings {
             block_len: 0,
             threads: None,
             limit: None,
+            segments: 1,
             predictor_order: 2,
             chord: ChordSettings::default(),
             newton,
@@ -284,6 +291,18 @@ impl ForwardSettings {
                 "--threads must be at least 1".into(),
             ));
         }
+        if self.segments == 0 {
+            return Err(Error::InvalidArgument(
+                "the number of stretches of the walk must be at least 1".into(),
+            ));
+        }
+        if self.segments > 1
+            && !(self.limit.is_some() && matches!(self.tensions, TensionSet::Grid { .. }))
+        {
+            return Err(Error::InvalidArgument(
+                "stretches of the walk need a grid and a point limit".into(),
+            ));
+        }
         if self.limit == Some(0) {
             return Err(Error::InvalidArgument(
                 "the point limit must be at least 1".into(),
@@ -309,8 +328,12 @@ pub struct Plan {
     pub u: Vec<f64>,
     /// Output (grid or sample) index of each visited point.
     pub walk: Vec<usize>,
-    /// Points of the whole set (`n_d^n_u` for a grid), of which the walk may be a prefix.
+    /// Points of the whole set (`n_d^n_u` for a grid), of which the walk may be a prefix
+    /// (or stretches, see `starts`).
     pub planned: usize,
+    /// Visiting positions where a stretch of the walk begins: `[0]` for a whole walk or its
+    /// prefix; blocks of the run never span the start of a stretch.
+    pub starts: Vec<usize>,
 }
 
 impl Plan {
@@ -371,6 +394,19 @@ fn splitmix64(state: &mut u64) -> u64 {
 /// Build the tension vectors and the walk for `model`'s tendons; `limit` keeps only the first
 /// points of the walk (a grid too large to solve can still be timed on a prefix).
 pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Result<Plan> {
+    plan_stretches(model, tensions, limit, 1)
+}
+
+/// [`plan`] with the `limit` points of a grid taken as `segments` stretches of the walk
+/// ([`ForwardSettings::segments`]): stretch j starts at walk position `⌊j · n_d^n_u /
+/// segments⌋` and has `⌊limit / segments⌋` points (the first `limit mod segments` one more).
+/// Sample sets and `segments = 1` take the walk's first `limit` points.
+pub fn plan_stretches(
+    model: &Model,
+    tensions: &TensionSet,
+    limit: Option<usize>,
+    segments: usize,
+) -> Result<Plan> {
     let n_u = model.n_actuators();
     if n_u == 0 {
         return Err(Error::InvalidArgument(
@@ -394,19 +430,37 @@ pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Resul
                 return Err(too_many(format!("{len} of the {n_d}^{n_u}")));
             }
             let value = |k: usize, i: usize| lo[k] + (hi[k] - lo[k]) * i as f64 / (n_d - 1) as f64;
+            // The stretches (start, length) along the walk: one prefix unless the limit cuts
+            // the walk into several.
+            let stretches: Vec<(usize, usize)> = if segments > 1 && len < total {
+                let k = segments.min(len);
+                (0..k)
+                    .map(|j| {
+                        let start = (j as u128 * total as u128 / k as u128) as usize;
+                        (start, len / k + usize::from(j < len % k))
+                    })
+                    .collect()
+            } else {
+                vec![(0, len)]
+            };
             let mut u = Vec::with_capacity(len * n_u);
             let mut walk = Vec::with_capacity(len);
+            let mut starts = Vec::with_capacity(stretches.len());
             let mut digits = vec![0usize; n_u];
-            for w in 0..len {
-                serpentine_digits(w, n_u, n_d, &mut digits);
-                walk.push(digits.iter().fold(0usize, |a, &d| a * n_d + d));
-                u.extend(digits.iter().enumerate().map(|(k, &i)| value(k, i)));
+            for (start, n) in stretches {
+                starts.push(walk.len());
+                for w in start..start + n {
+                    serpentine_digits(w, n_u, n_d, &mut digits);
+                    walk.push(digits.iter().fold(0usize, |a, &d| a * n_d + d));
+                    u.extend(digits.iter().enumerate().map(|(k, &i)| value(k, i)));
+                }
             }
             Ok(Plan {
                 n_u,
                 u,
                 walk,
                 planned: total,
+                starts,
             })
         }
         TensionSet::Samples { count, seed } => {
@@ -503,6 +557,7 @@ fn sample_walk(u: Vec<f64>, n_u: usize, lo: &[f64], hi: &[f64], limit: Option<us
         u,
         walk,
         planned: count,
+        starts: vec![0],
     }
 }
 
@@ -755,7 +810,7 @@ pub fn resume_forward(
 ) -> Result<ForwardRun> {
     settings.validate()?;
     let t0 = Instant::now();
-    let plan = plan(model, &settings.tensions, settings.limit)?;
+    let plan = plan_stretches(model, &settings.tensions, settings.limit, settings.segments)?;
     let planned = plan.planned;
     let walk = &plan.walk;
     let threads = settings.threads.unwrap_or_else(crate::cores);
@@ -764,10 +819,12 @@ pub fn resume_forward(
         .build()
         .map_err(|e| Error::InvalidArgument(format!("cannot start {threads} threads: {e}")))?;
     let block_len = settings.block_len_for(walk.len());
-    let blocks: Vec<std::ops::Range<usize>> = (0..walk.len())
-        .step_by(block_len)
-        .map(|a| a..(a + block_len).min(walk.len()))
-        .collect();
+    // Blocks of at most `block_len` points within each stretch of the walk.
+    let mut blocks: Vec<std::ops::Range<usize>> = Vec::new();
+    for (j, &a) in plan.starts.iter().enumerate() {
+        let b = plan.starts.get(j + 1).copied().unwrap_or(walk.len());
+        blocks.extend((a..b).step_by(block_len).map(|c| c..(c + block_len).min(b)));
+    }
     log::info!(
         "forward: {} of {planned} tension vectors, {} blocks on {threads} threads, {} free dofs",
         walk.len(),

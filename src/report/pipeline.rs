@@ -31,6 +31,11 @@ use std::sync::atomic::AtomicBool;
 pub const PAPER_ND: usize = 100;
 /// The paper's sweep: 72 × 12 rays.
 pub const PAPER_RAYS: usize = 864;
+/// Stretches of the n_d = 100 walk that a report times when it does not solve the whole grid
+/// ([`ForwardSettings::segments`]): spread evenly along the walk, so the sample sees the
+/// tension box's far corners too and not only its first, where all inputs but the last two
+/// stay at their lower bounds and each step is cheap.
+pub const TIMING_STRETCHES: usize = 8;
 
 /// Options of a report (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -45,8 +50,8 @@ pub struct ReportOptions {
     pub n_z: Option<usize>,
     /// Override `[rays] n_x` for a boundary run.
     pub n_x: Option<usize>,
-    /// Points of the n_d = 100 walk timed when the cloud is not that grid; 0 skips the timing.
-    /// Default 10000 (a 100 × 100 slab, the other tendons at their lower bound).
+    /// Points of the n_d = 100 walk timed when the cloud is not that grid, in
+    /// [`TIMING_STRETCHES`] stretches spread along the walk; 0 skips the timing. Default 10000.
     pub timing_points: usize,
     /// Worker threads of the forward runs; None = one per core.
     pub threads: Option<usize>,
@@ -226,6 +231,10 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
                 );
                 s.threads = opts.threads;
                 s.limit = Some(opts.timing_points);
+                // Stretches spread over the whole walk, each as long as the whole grid's
+                // blocks allow (its first point from rest, as the grid's blocks start).
+                s.segments = TIMING_STRETCHES;
+                s.block_len = crate::forward::MAX_BLOCK;
                 let run = run_forward(Some(scenario), &model, &s)?;
                 write_forward_outputs(&dir.join("forward-timing"), &run)?;
                 ran_timing = true;
@@ -239,8 +248,16 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
             let points = v["points"].as_u64().unwrap_or(0) as usize;
             let threads = v["threads"].as_u64().unwrap_or(0);
             let wall = f64_at(v, &["wall_seconds"]);
+            let stretches = v
+                .pointer("/settings/segments")
+                .and_then(Value::as_u64)
+                .unwrap_or(1);
             let note = if full_paper_grid {
                 format!("measured: the full {PAPER_ND}^{n_u} grid on {threads} threads")
+            } else if stretches > 1 {
+                format!(
+                    "{points} points of the {PAPER_ND}^{n_u} serpentine walk, in {stretches} stretches spread evenly along it (each from rest), measured on {threads} threads, time scaled by {paper_ops:.0e} / {points}"
+                )
             } else {
                 // The walk's first points vary the last two inputs only.
                 let held = match n_u {

@@ -7,6 +7,8 @@
 //!   converged to the relative residual 1e-9).
 //! - The output does not depend on the thread count (bitwise-identical `forward.csv`).
 //! - Points without equilibrium are recorded (converged = false), not dropped.
+//! - A timing sample of a grid too large to solve is stretches spread along its walk, each its
+//!   own block from rest, of the grid's own points.
 //! - Agreement on `scenarios/trunk-small.toml` (684 free DOFs, quadratic tetrahedra, 3
 //!   tendons): the boundary of a 12 × 3 sweep encloses an 11^3 cloud along every ray direction
 //!   (tolerance 1e-6 m beyond the ray problem's slack), no cloud point is closer to a ray's
@@ -227,6 +229,13 @@ fn forward_and_optimization_agree_on_trunk_small() {
     let c = &r.costs;
     assert_eq!(c.forward.operations, 1e6);
     assert!(c.forward.extrapolated && c.forward.measured_operations == 500);
+    assert!(
+        c.forward
+            .note
+            .contains("in 8 stretches spread evenly along it"),
+        "{}",
+        c.forward.note
+    );
     // The solves of the 36-ray sweep (the mirror copies among its rays are not solves),
     // scaled to the paper's 864 rays.
     let o = &c.optimization;
@@ -336,4 +345,82 @@ fn interrupted_run_resumes_to_the_same_points() {
     for (a, b) in resumed.points.iter().zip(&full.points) {
         assert_eq!(a.csv_row(), b.csv_row());
     }
+}
+
+/// A timing sample of a grid too large to solve (the report's Table II): `limit` points as
+/// stretches spread evenly along the serpentine walk, each its own block from rest. The
+/// stretch j starts at walk position ⌊j · n_d^n_u / k⌋ (here 100³ / 8 = 125 000 apart, so
+/// the first tension runs through the whole range, not only its lower bound), consecutive
+/// points of a stretch are one grid step of one tension apart, and the points are the grid's
+/// own (the equilibrium of each is the one solved from rest, to 1e-7 m).
+#[test]
+fn a_timing_sample_is_stretches_spread_along_the_whole_walk() {
+    use softreach::forward::{plan_stretches, serpentine_digits};
+    let (sc, model) = small();
+    let grid = TensionSet::Grid { n_d: 100 };
+    let p = plan_stretches(&model, &grid, Some(44), 8).unwrap();
+    assert_eq!(p.len(), 44);
+    assert_eq!(p.planned, 1_000_000);
+    // 44 = 8 × 5 + 4: the first four stretches have 6 points, the others 5.
+    assert_eq!(p.starts, vec![0, 6, 12, 18, 24, 29, 34, 39]);
+    let mut digits = [0usize; 3];
+    for (j, &a) in p.starts.iter().enumerate() {
+        let b = p.starts.get(j + 1).copied().unwrap_or(p.len());
+        for (w, pos) in (a..b).zip(j * 125_000..) {
+            serpentine_digits(pos, 3, 100, &mut digits);
+            assert_eq!(p.walk[w], digits[0] * 10_000 + digits[1] * 100 + digits[2]);
+            for (k, &d) in digits.iter().enumerate() {
+                assert!((p.tensions(w)[k] - 100.0 * d as f64 / 99.0).abs() < 1e-12);
+            }
+            if w > a {
+                let steps: Vec<f64> = (0..3)
+                    .map(|k| (p.tensions(w)[k] - p.tensions(w - 1)[k]).abs())
+                    .collect();
+                let moved = steps.iter().filter(|&&s| s > 0.0).count();
+                assert_eq!(moved, 1, "one tension moves: {steps:?}");
+                assert!(
+                    steps
+                        .iter()
+                        .all(|&s| s == 0.0 || (s - 100.0 / 99.0).abs() < 1e-9)
+                );
+            }
+        }
+    }
+    // The last stretch starts 7/8 of the way along: its first tension near 87.5 % of 100 N.
+    assert!(p.tensions(39)[0] > 85.0, "{:?}", p.tensions(39));
+    // Without stretches the limit is the walk's first points: the first tension stays at 0.
+    let prefix = plan_stretches(&model, &grid, Some(44), 1).unwrap();
+    assert_eq!(prefix.starts, vec![0]);
+    assert!((0..44).all(|w| prefix.tensions(w)[0] == 0.0));
+
+    // Solved: one block per stretch, the grid's own equilibria.
+    let mut s = ForwardSettings::new(grid.clone(), sc.newton_settings());
+    s.limit = Some(16);
+    s.segments = 4;
+    s.block_len = 500;
+    s.threads = Some(1);
+    let run = run_forward(Some(&sc), &model, &s).unwrap();
+    assert_eq!(run.summary.blocks, 4);
+    assert_eq!((run.points.len(), run.summary.failures), (16, 0));
+    let rest: Vec<_> = run
+        .points
+        .iter()
+        .filter(|p| p.solver == SolveKind::Rest)
+        .collect();
+    assert_eq!(rest.len(), 4, "each stretch starts from rest");
+    for p in [rest[0], rest[3], &run.points[7]] {
+        let eq = StaticSolver::new(&model, sc.newton_settings())
+            .unwrap()
+            .solve(&model, &p.u, Start::Rest)
+            .unwrap();
+        let tip = model.effector_position(&eq.q);
+        assert!((p.p - tip).norm() < 1e-7, "{:?}: {:?} vs {tip:?}", p.u, p.p);
+    }
+    // Stretches need a grid and a limit.
+    let mut bad = s.clone();
+    bad.limit = None;
+    assert!(run_forward(Some(&sc), &model, &bad).is_err());
+    bad.limit = Some(16);
+    bad.segments = 0;
+    assert!(run_forward(Some(&sc), &model, &bad).is_err());
 }
