@@ -176,8 +176,8 @@ pub struct ForwardSettings {
     pub tensions: TensionSet,
     /// Points per block of the walk (each block starts from rest). Fixed independently of the
     /// thread count so that the output does not depend on it. Default 0: chosen from the
-    /// walk's length ([`ForwardSettings::block_len_for`]), at most [`MAX_BLOCK`] points and
-    /// at least [`MIN_BLOCKS`] blocks.
+    /// walk's length ([`ForwardSettings::block_len_for`]): [`MIN_BLOCKS`] blocks, of at most
+    /// [`MAX_BLOCK`] points.
     pub block_len: usize,
     /// Worker threads; None = one per core. Does not change the output.
     #[serde(skip)]
@@ -190,7 +190,7 @@ pub struct ForwardSettings {
     /// from rest (a timing sample of the whole walk rather than of its first corner, where
     /// the first inputs stay at their lower bounds). Default 1: the walk's first `limit`
     /// points.
-    pub segments: usize,
+    pub stretches: usize,
     /// Order of the predictor's extrapolation along the walk: 0 (previous equilibrium),
     /// 1 (linear) or 2 (quadratic). Default 2.
     pub predictor_order: usize,
@@ -240,7 +240,7 @@ impl ForwardSettings {
             block_len: 0,
             threads: None,
             limit: None,
-            segments: 1,
+            stretches: 1,
             predictor_order: 2,
             chord: ChordSettings::default(),
             newton,
@@ -291,12 +291,12 @@ impl ForwardSettings {
                 "--threads must be at least 1".into(),
             ));
         }
-        if self.segments == 0 {
+        if self.stretches == 0 {
             return Err(Error::InvalidArgument(
                 "the number of stretches of the walk must be at least 1".into(),
             ));
         }
-        if self.segments > 1
+        if self.stretches > 1
             && !(self.limit.is_some() && matches!(self.tensions, TensionSet::Grid { .. }))
         {
             return Err(Error::InvalidArgument(
@@ -397,15 +397,15 @@ pub fn plan(model: &Model, tensions: &TensionSet, limit: Option<usize>) -> Resul
     plan_stretches(model, tensions, limit, 1)
 }
 
-/// [`plan`] with the `limit` points of a grid taken as `segments` stretches of the walk
-/// ([`ForwardSettings::segments`]): stretch j starts at walk position `⌊j · n_d^n_u /
-/// segments⌋` and has `⌊limit / segments⌋` points (the first `limit mod segments` one more).
-/// Sample sets and `segments = 1` take the walk's first `limit` points.
+/// [`plan`] with the `limit` points of a grid taken as `k = stretches` stretches of the walk
+/// ([`ForwardSettings::stretches`]): stretch j starts at walk position `⌊j · n_d^n_u / k⌋`
+/// and has `⌊limit / k⌋` points (the first `limit mod k` stretches one more). Sample sets and
+/// `stretches = 1` take the walk's first `limit` points.
 pub fn plan_stretches(
     model: &Model,
     tensions: &TensionSet,
     limit: Option<usize>,
-    segments: usize,
+    stretches: usize,
 ) -> Result<Plan> {
     let n_u = model.n_actuators();
     if n_u == 0 {
@@ -432,8 +432,8 @@ pub fn plan_stretches(
             let value = |k: usize, i: usize| lo[k] + (hi[k] - lo[k]) * i as f64 / (n_d - 1) as f64;
             // The stretches (start, length) along the walk: one prefix unless the limit cuts
             // the walk into several.
-            let stretches: Vec<(usize, usize)> = if segments > 1 && len < total {
-                let k = segments.min(len);
+            let spans: Vec<(usize, usize)> = if stretches > 1 && len < total {
+                let k = stretches.min(len);
                 (0..k)
                     .map(|j| {
                         let start = (j as u128 * total as u128 / k as u128) as usize;
@@ -445,9 +445,9 @@ pub fn plan_stretches(
             };
             let mut u = Vec::with_capacity(len * n_u);
             let mut walk = Vec::with_capacity(len);
-            let mut starts = Vec::with_capacity(stretches.len());
+            let mut starts = Vec::with_capacity(spans.len());
             let mut digits = vec![0usize; n_u];
-            for (start, n) in stretches {
+            for (start, n) in spans {
                 starts.push(walk.len());
                 for w in start..start + n {
                     serpentine_digits(w, n_u, n_d, &mut digits);
@@ -810,7 +810,12 @@ pub fn resume_forward(
 ) -> Result<ForwardRun> {
     settings.validate()?;
     let t0 = Instant::now();
-    let plan = plan_stretches(model, &settings.tensions, settings.limit, settings.segments)?;
+    let plan = plan_stretches(
+        model,
+        &settings.tensions,
+        settings.limit,
+        settings.stretches,
+    )?;
     let planned = plan.planned;
     let walk = &plan.walk;
     let threads = settings.threads.unwrap_or_else(crate::cores);

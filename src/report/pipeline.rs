@@ -32,7 +32,7 @@ pub const PAPER_ND: usize = 100;
 /// The paper's sweep: 72 × 12 rays.
 pub const PAPER_RAYS: usize = 864;
 /// Stretches of the n_d = 100 walk that a report times when it does not solve the whole grid
-/// ([`ForwardSettings::segments`]): spread evenly along the walk, so the sample sees the
+/// ([`ForwardSettings::stretches`]): spread evenly along the walk, so the sample sees the
 /// tension box's far corners too and not only its first, where all inputs but the last two
 /// stay at their lower bounds and each step is cheap.
 pub const TIMING_STRETCHES: usize = 8;
@@ -233,7 +233,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
                 s.limit = Some(opts.timing_points);
                 // Stretches spread over the whole walk, each as long as the whole grid's
                 // blocks allow (its first point from rest, as the grid's blocks start).
-                s.segments = TIMING_STRETCHES;
+                s.stretches = TIMING_STRETCHES;
                 s.block_len = crate::forward::MAX_BLOCK;
                 let run = run_forward(Some(scenario), &model, &s)?;
                 write_forward_outputs(&dir.join("forward-timing"), &run)?;
@@ -249,7 +249,7 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
             let threads = v["threads"].as_u64().unwrap_or(0);
             let wall = f64_at(v, &["wall_seconds"]);
             let stretches = v
-                .pointer("/settings/segments")
+                .pointer("/settings/stretches")
                 .and_then(Value::as_u64)
                 .unwrap_or(1);
             let note = if full_paper_grid {

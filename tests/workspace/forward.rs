@@ -396,7 +396,7 @@ fn a_timing_sample_is_stretches_spread_along_the_whole_walk() {
     // Solved: one block per stretch, the grid's own equilibria.
     let mut s = ForwardSettings::new(grid.clone(), sc.newton_settings());
     s.limit = Some(16);
-    s.segments = 4;
+    s.stretches = 4;
     s.block_len = 500;
     s.threads = Some(1);
     let run = run_forward(Some(&sc), &model, &s).unwrap();
@@ -421,6 +421,6 @@ fn a_timing_sample_is_stretches_spread_along_the_whole_walk() {
     bad.limit = None;
     assert!(run_forward(Some(&sc), &model, &bad).is_err());
     bad.limit = Some(16);
-    bad.segments = 0;
+    bad.stretches = 0;
     assert!(run_forward(Some(&sc), &model, &bad).is_err());
 }
