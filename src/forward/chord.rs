@@ -170,9 +170,9 @@ impl ChordSolver {
                     .zip(u0)
                     .any(|((t, a), b)| (a - b).abs() > FAR_STEP * (t.upper() - t.lower()))
         };
-        if let Some((_, u0)) = previous
-            && !far(u0)
-        {
+        // The previous equilibrium as a start, unless it is far.
+        let near = previous.filter(|&(_, u0)| !far(u0));
+        if near.is_some() {
             match self.walk(model, u, q) {
                 Ok(out) => return out,
                 Err(iters) => {
@@ -181,9 +181,9 @@ impl ChordSolver {
                 }
             }
         }
-        let start = match previous {
-            Some((q0, u0)) if !far(u0) => Start::From { q: q0, u: u0 },
-            _ => Start::Rest,
+        let start = match near {
+            Some((q0, u0)) => Start::From { q: q0, u: u0 },
+            None => Start::Rest,
         };
         match self.fallback.solve(model, u, start) {
             Ok(eq) => {
