@@ -35,10 +35,15 @@ pub(crate) fn cmd_forward(
         "{:?} {:?} {}",
         settings.tensions, settings.newton, settings.block_len
     );
-    let fingerprint = softreach::workspace::run::inputs_fingerprint(&sc, &[key.as_bytes()])?;
+    let (fingerprint, inputs) =
+        softreach::workspace::run::inputs_fingerprints(&sc, &[key.as_bytes()])?;
     let state_file = dir.join("resume.json");
     let previous = if resume {
-        softreach::workspace::job::ResumeState::check(&state_file, &fingerprint)?;
+        softreach::workspace::job::ResumeState::check_inputs(
+            &state_file,
+            &fingerprint,
+            Some(&inputs),
+        )?;
         read_forward_csv(&dir.join("forward.csv"))?
     } else {
         Vec::new()
@@ -63,6 +68,7 @@ pub(crate) fn cmd_forward(
     let s = &run.summary;
     softreach::workspace::job::ResumeState {
         fingerprint,
+        inputs: Some(inputs),
         rows: s.points,
         complete: !s.interrupted,
         resume: format!(

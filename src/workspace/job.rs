@@ -35,7 +35,9 @@
 
 use super::boundary::{BoundaryPoint, CsvPoint, PointLabel, read_points, write_csv};
 use super::output::write_boundary_outputs;
-use super::run::{BoundaryRun, RunOptions, boundary_settings, resume_tallied, run_fingerprint};
+use super::run::{
+    BoundaryRun, InputParts, RunOptions, boundary_settings, resume_tallied, run_fingerprints,
+};
 use super::surface::{Surface, SurfaceStats};
 use crate::error::{Error, Result};
 use crate::io::atomic::write_atomic;
@@ -93,9 +95,13 @@ pub fn csv_points(points: &[BoundaryPoint]) -> Vec<CsvPoint> {
 /// `resume.json`: what a later `--resume` (or `resume=True`) checks before continuing a run.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct ResumeState {
-    /// Fingerprint of the inputs ([`run_fingerprint`], or
+    /// Fingerprint of the inputs ([`run_fingerprint`](super::run::run_fingerprint), or
     /// [`inputs_fingerprint`](super::run::inputs_fingerprint) for forward runs).
     pub fingerprint: String,
+    /// The fingerprint's parts, so that a refused resume can say what changed (absent from
+    /// files written by older versions).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<InputParts>,
     /// Rows written so far.
     pub rows: usize,
     /// True once the run finished (nothing left to resume).
@@ -119,6 +125,17 @@ impl ResumeState {
     /// Check that `file` describes an unfinished run with this `fingerprint`, i.e. that the
     /// rows in its folder may be continued. The errors say what to do instead.
     pub fn check(file: &Path, fingerprint: &str) -> Result<ResumeState> {
+        Self::check_inputs(file, fingerprint, None)
+    }
+
+    /// [`check`](Self::check) that, when the fingerprints differ and both runs recorded their
+    /// parts ([`InputParts`]), names what changed: the scenario file, the mesh file, the run's
+    /// settings or the softreach version.
+    pub fn check_inputs(
+        file: &Path,
+        fingerprint: &str,
+        inputs: Option<&InputParts>,
+    ) -> Result<ResumeState> {
         let folder = file.parent().unwrap_or(Path::new("."));
         let text = std::fs::read_to_string(file).map_err(|e| {
             Error::InvalidArgument(format!(
@@ -136,8 +153,20 @@ impl ResumeState {
             )));
         }
         if state.fingerprint != fingerprint {
+            let changes = match (&state.inputs, inputs) {
+                (Some(then), Some(now)) => then.changes(now),
+                _ => Vec::new(),
+            };
+            let what = if changes.is_empty() {
+                "its scenario, its mesh, its [rays] settings, its solver or the softreach \
+                 version changed"
+                    .to_string()
+            } else {
+                changes.join("; ")
+            };
             return Err(Error::InvalidArgument(format!(
-                "cannot resume: the scenario, its mesh, the [rays] settings or the solver changed since the run in {} started (fingerprint {} vs {fingerprint}); start a new run in another folder",
+                "cannot resume the run in {}: {what}; start a new run in another folder \
+                 (fingerprint {} in its resume.json, {fingerprint} now)",
                 folder.display(),
                 state.fingerprint
             )));
@@ -172,7 +201,7 @@ pub struct BoundaryOutcome {
     pub run: BoundaryRun,
     /// The surface over the points, when they form a full sweep (not when interrupted).
     pub surface: Option<Surface>,
-    /// The inputs' fingerprint ([`run_fingerprint`]).
+    /// The inputs' fingerprint ([`run_fingerprint`](super::run::run_fingerprint)).
     pub fingerprint: String,
     /// Rows put back from the earlier run when resuming (0 otherwise).
     pub resumed_rows: usize,
@@ -271,11 +300,12 @@ impl<'a> BoundaryJob<'a> {
             settings.radius,
             model.n_free
         );
-        let fingerprint = run_fingerprint(sc, &settings, self.options)?;
+        let (fingerprint, inputs) = run_fingerprints(sc, &settings, self.options)?;
         let n_u = model.n_actuators();
         let files = self.out_dir.as_deref().map(|dir| Files {
             dir,
             fingerprint: &fingerprint,
+            inputs: &inputs,
             command: self.resume_command.clone().unwrap_or_else(|| {
                 let scenario = sc
                     .path
@@ -290,7 +320,7 @@ impl<'a> BoundaryJob<'a> {
         });
         let previous = match (&files, self.resume) {
             (Some(f), true) => {
-                ResumeState::check(&f.state_file(), &fingerprint)?;
+                ResumeState::check_inputs(&f.state_file(), &fingerprint, Some(&inputs))?;
                 let rows = read_points(&f.dir.join("boundary.csv"), n_u)?;
                 log::info!("resuming: {} rows already done", rows.len());
                 rows
@@ -377,6 +407,7 @@ impl<'a> BoundaryJob<'a> {
 struct Files<'p> {
     dir: &'p Path,
     fingerprint: &'p str,
+    inputs: &'p InputParts,
     command: String,
     n_u: usize,
 }
@@ -389,6 +420,7 @@ impl Files<'_> {
     fn save_state(&self, rows: usize, complete: bool) -> Result<()> {
         ResumeState {
             fingerprint: self.fingerprint.to_string(),
+            inputs: Some(self.inputs.clone()),
             rows,
             complete,
             resume: self.command.clone(),
@@ -430,6 +462,7 @@ mod tests {
         assert!(e.to_string().contains("is missing"), "{e}");
         let mut st = ResumeState {
             fingerprint: "abc".into(),
+            inputs: None,
             rows: 7,
             complete: false,
             resume: "softreach boundary x -o y --resume".into(),
@@ -442,6 +475,70 @@ mod tests {
         st.write(&file).unwrap();
         let e = ResumeState::check(&file, "abc").unwrap_err();
         assert!(e.to_string().contains("nothing to resume"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_refused_resume_names_what_changed() {
+        let dir = std::env::temp_dir().join(format!("softreach-job-parts-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("resume.json");
+        let then = InputParts {
+            scenario: "1".into(),
+            mesh: None,
+            settings: "2".into(),
+            version: "0.8.0".into(),
+        };
+        ResumeState {
+            fingerprint: "abc".into(),
+            inputs: Some(then.clone()),
+            rows: 3,
+            complete: false,
+            resume: "softreach boundary x -o y --resume".into(),
+        }
+        .write(&file)
+        .unwrap();
+        // Only the version differs: the message says so, with both versions.
+        let now = InputParts {
+            version: "0.9.0".into(),
+            ..then.clone()
+        };
+        let e = ResumeState::check_inputs(&file, "abd", Some(&now))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("started by softreach 0.8.0 and this is 0.9.0"),
+            "{e}"
+        );
+        assert!(
+            !e.contains("scenario file") && !e.contains("settings"),
+            "{e}"
+        );
+        // The scenario and the settings: both named, the version not.
+        let now = InputParts {
+            scenario: "9".into(),
+            settings: "8".into(),
+            ..then.clone()
+        };
+        let e = ResumeState::check_inputs(&file, "abd", Some(&now))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("its scenario file changed"), "{e}");
+        assert!(e.contains("its settings changed"), "{e}");
+        assert!(!e.contains("softreach 0.8.0"), "{e}");
+        // A file without parts (an older version's): the general message.
+        let old = r#"{"fingerprint": "abc", "rows": 3, "complete": false, "resume": "x"}"#;
+        std::fs::write(&file, old).unwrap();
+        let e = ResumeState::check_inputs(&file, "abd", Some(&now))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the softreach version changed"), "{e}");
+        assert_eq!(
+            ResumeState::check_inputs(&file, "abc", Some(&now))
+                .unwrap()
+                .rows,
+            3
+        );
         std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -79,7 +79,17 @@ fn stopped_job_resumes_from_its_folder_to_the_uninterrupted_rows() {
         .resume(true)
         .run(&AtomicBool::new(false), |_| {})
         .unwrap_err();
-    assert!(err.to_string().contains("changed since the run"), "{err}");
+    // The ray count is a setting: named as such, the scenario file not.
+    let why = err.to_string();
+    assert!(
+        why.contains("cannot resume") && why.contains("its settings changed"),
+        "{why}"
+    );
+    assert!(!why.contains("scenario file"), "{why}");
+    assert_eq!(
+        state.inputs.as_ref().map(|i| i.version.as_str()),
+        Some(env!("CARGO_PKG_VERSION"))
+    );
 
     let resumed = BoundaryJob::new(&sc, &model, OPTIONS)
         .out_dir(&dir)

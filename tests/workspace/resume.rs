@@ -225,7 +225,13 @@ fn cli_interrupt_and_resume() {
         .output()
         .unwrap();
     assert_eq!(other.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&other.stderr).contains("changed"));
+    // It names what changed: the settings (--n-z), not the scenario file or the version.
+    let why = String::from_utf8_lossy(&other.stderr);
+    assert!(why.contains("its settings changed"), "{why}");
+    assert!(
+        !why.contains("scenario file") && !why.contains("started by"),
+        "{why}"
+    );
     let done = Command::new(exe)
         .args(args(&["--resume"]))
         .output()

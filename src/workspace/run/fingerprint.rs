@@ -14,6 +14,16 @@ pub fn run_fingerprint(
     settings: &BoundarySettings,
     options: impl Into<RunOptions>,
 ) -> Result<String> {
+    run_fingerprints(scenario, settings, options).map(|(f, _)| f)
+}
+
+/// [`run_fingerprint`] and its parts ([`InputParts`]), which `resume.json` keeps so that a
+/// refused resume can say what changed.
+pub fn run_fingerprints(
+    scenario: &Scenario,
+    settings: &BoundarySettings,
+    options: impl Into<RunOptions>,
+) -> Result<(String, InputParts)> {
     let options = options.into();
     let settings = serde_json::to_string(settings).map_err(|e| {
         Error::internal(
@@ -25,23 +35,90 @@ pub fn run_fingerprint(
         SolverKind::Full => format!("full/{}", options.kkt.as_str()),
         SolverKind::Reduced => "reduced".into(),
     };
-    inputs_fingerprint(scenario, &[settings.as_bytes(), solver.as_bytes()])
+    inputs_fingerprints(scenario, &[settings.as_bytes(), solver.as_bytes()])
 }
 
 /// A fingerprint (16 hex digits, FNV-1a 64) of a scenario's text, its mesh file's bytes, the
 /// tool version and `extra` (the run's settings): what `--resume` compares.
 pub fn inputs_fingerprint(scenario: &Scenario, extra: &[&[u8]]) -> Result<String> {
-    let mut h = Fnv::default();
-    h.add(scenario.source().as_bytes());
-    if let Some(file) = &scenario.spec.mesh.file {
-        let path = scenario.base_dir().join(file);
-        h.add(&std::fs::read(&path).map_err(|e| Error::io(&path, e))?);
-    }
+    inputs_fingerprints(scenario, extra).map(|(f, _)| f)
+}
+
+/// [`inputs_fingerprint`] and its parts ([`InputParts`]).
+pub fn inputs_fingerprints(scenario: &Scenario, extra: &[&[u8]]) -> Result<(String, InputParts)> {
+    let mut all = Fnv::default();
+    let text = scenario.source().as_bytes();
+    all.add(text);
+    let mesh = match &scenario.spec.mesh.file {
+        Some(file) => {
+            let path = scenario.base_dir().join(file);
+            let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+            all.add(&bytes);
+            Some(Fnv::of(&[&bytes]))
+        }
+        None => None,
+    };
     for e in extra {
-        h.add(e);
+        all.add(e);
     }
-    h.add(env!("CARGO_PKG_VERSION").as_bytes());
-    Ok(format!("{:016x}", h.0))
+    let version = env!("CARGO_PKG_VERSION");
+    all.add(version.as_bytes());
+    let parts = InputParts {
+        scenario: Fnv::of(&[text]),
+        mesh,
+        settings: Fnv::of(extra),
+        version: version.to_string(),
+    };
+    Ok((all.hex(), parts))
+}
+
+/// The parts of a run's fingerprint, each hashed on its own (16 hex digits, FNV-1a 64) but
+/// the tool version, kept as text: what `resume.json` records beside the fingerprint, so that
+/// a refused resume names what changed ([`InputParts::changes`]).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct InputParts {
+    /// The scenario file's text.
+    pub scenario: String,
+    /// The mesh file's bytes (None for a generated mesh).
+    pub mesh: Option<String>,
+    /// The run's resolved settings: `[rays]` and the solver of a boundary run, the inputs,
+    /// Newton settings and block length of a forward run.
+    pub settings: String,
+    /// The softreach version that started the run.
+    pub version: String,
+}
+
+impl InputParts {
+    /// What differs between the run that wrote `self` and a run with inputs `now`, in plain
+    /// words (empty when nothing does).
+    pub fn changes(&self, now: &InputParts) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.scenario != now.scenario {
+            out.push("its scenario file changed".to_string());
+        }
+        match (&self.mesh, &now.mesh) {
+            (Some(a), Some(b)) if a != b => out.push("its mesh file changed".into()),
+            (None, Some(_)) | (Some(_), None) => {
+                out.push("its mesh is now read from another source".into())
+            }
+            _ => {}
+        }
+        if self.settings != now.settings {
+            out.push(
+                "its settings changed (the [rays] settings or the solver; for a forward run, \
+                 its options)"
+                    .into(),
+            );
+        }
+        if self.version != now.version {
+            out.push(format!(
+                "it was started by softreach {} and this is {} (another version may solve the \
+                 same inputs to other rows)",
+                self.version, now.version
+            ));
+        }
+        out
+    }
 }
 
 struct Fnv(u64);
@@ -53,6 +130,19 @@ impl Default for Fnv {
 }
 
 impl Fnv {
+    /// The hash of `parts`, as 16 hex digits.
+    fn of(parts: &[&[u8]]) -> String {
+        let mut h = Fnv::default();
+        for p in parts {
+            h.add(p);
+        }
+        h.hex()
+    }
+
+    fn hex(&self) -> String {
+        format!("{:016x}", self.0)
+    }
+
     fn add(&mut self, bytes: &[u8]) {
         // Length first, so that concatenations of different parts cannot collide trivially.
         for b in (bytes.len() as u64).to_le_bytes().iter().chain(bytes) {

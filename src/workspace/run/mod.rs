@@ -11,7 +11,9 @@ mod options;
 mod reach;
 mod shards;
 
-pub use fingerprint::{inputs_fingerprint, run_fingerprint};
+pub use fingerprint::{
+    InputParts, inputs_fingerprint, inputs_fingerprints, run_fingerprint, run_fingerprints,
+};
 pub use options::{RunOptions, SolverKind};
 pub use reach::{ReachAnswer, reach, reach_with};
 pub use shards::{merge_shards, run_boundary_shard};
