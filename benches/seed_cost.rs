@@ -72,7 +72,12 @@ fn main() {
     println!("\n1. fine-mesh work per vertex, by coarse level");
     println!(
         "{:>26} {:>12} {:>14} {:>14} {:>16} {:>10}",
-        "coarse level", "coarse DOFs", "fine Newton it", "fine factors", "coarse Newton it", "wall s"
+        "coarse level",
+        "coarse DOFs",
+        "fine Newton it",
+        "fine factors",
+        "coarse Newton it",
+        "wall s"
     );
     let variants: [(&str, Option<(usize, usize)>); 3] = [
         ("default (17 x 1, 9 x 1)", None),
@@ -82,7 +87,8 @@ fn main() {
     for (label, mesh) in variants {
         let mut m = sc.build_model().expect("model").0;
         if let Some((layers, rings)) = mesh {
-            m.set_coarse(trunk(&sc, layers, rings)).expect("coarse level");
+            m.set_coarse(trunk(&sc, layers, rings))
+                .expect("coarse level");
         }
         let coarse_dofs = m.coarse.as_ref().map_or(0, |c| c.model.n_free);
         let mut solver = StaticSolver::new(&m, newton.clone()).expect("solver");
@@ -109,7 +115,10 @@ fn main() {
     }
 
     // 2. The coarse levels' tips against the fine tip.
-    let level = model.coarse.clone().expect("the scenario has a coarse level");
+    let level = model
+        .coarse
+        .clone()
+        .expect("the scenario has a coarse level");
     let lower = level.model.coarse.clone();
     let mut fine = StaticSolver::new(&model, newton.clone()).expect("solver");
     let mut coarse = StaticSolver::new(&level.model, newton.clone()).expect("solver");
@@ -126,9 +135,12 @@ fn main() {
         let pf = model.effector_position(&fine.solve(&model, &u, Start::Rest).expect("fine").q);
         t_fine += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let pc = level
-            .model
-            .effector_position(&coarse.solve(&level.model, &u, Start::Rest).expect("coarse").q);
+        let pc = level.model.effector_position(
+            &coarse
+                .solve(&level.model, &u, Start::Rest)
+                .expect("coarse")
+                .q,
+        );
         t_coarse += t.elapsed().as_secs_f64();
         let mut errs = vec![(pc - pf).norm()];
         if let (Some(l), Some(s)) = (lower.as_ref(), coarser.as_mut()) {
