@@ -61,7 +61,7 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes(trunk, tmp_path):
     assert "resume=True" in state["resume"]
     assert len((out / "boundary.csv").read_text().splitlines()) == 1 + kept
     # Other settings are refused; the same ones continue the run.
-    with pytest.raises(ValueError, match="changed since the run"):
+    with pytest.raises(ValueError, match="its settings changed"):
         trunk.boundary(n_z=40, n_x=6, threads=1, out_dir=out, resume=True, progress=False)
     resumed = trunk.boundary(n_z=144, n_x=18, threads=2, out_dir=out, resume=True,
                              progress=False)
