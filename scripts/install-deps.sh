@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Install the Debian packages softreach needs, if any is missing. Safe to run repeatedly.
 #   coinor-libipopt-dev  Ipopt 3.11 + MUMPS (linked through ipopt-sys)
+#   libmetis-dev         METIS 5: nested-dissection ordering of the tangent (-lmetis)
 #   cmake, libclang-dev  ipopt-sys builds a small C++ shim and runs bindgen
 #   pkg-config           build.rs asks it for Ipopt's version
 #   g++                  the shim is C++
@@ -15,7 +16,7 @@
 #                        dependencies (numpy; pytest and matplotlib for tests and the example)
 #                        come from PyPI through pip
 set -euo pipefail
-pkgs=(coinor-libipopt-dev cmake libclang-dev pkg-config g++ libopenblas0-serial fonts-dejavu-core chromium
+pkgs=(coinor-libipopt-dev libmetis-dev cmake libclang-dev pkg-config g++ libopenblas0-serial fonts-dejavu-core chromium
   python3 python3-venv python3-pip)
 missing=()
 for p in "${pkgs[@]}"; do

@@ -44,8 +44,9 @@
 
 // `!(x > 0.0)` is how this crate rejects NaN together with non-positive values.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
-// Unsafe code lives in two places only: the Ipopt bridge and its structured KKT solver
-// (`nlp::ipopt`, FFI), and the stop flags' thread-local registry (`stop::requested`).
+// Unsafe code lives in three places only: the Ipopt bridge and its structured KKT solver
+// (`nlp::ipopt`, FFI), METIS's nested dissection (`statics::ordering`, FFI), and the stop
+// flags' thread-local registry (`stop::requested`).
 #![deny(unsafe_code)]
 
 pub mod actuation;

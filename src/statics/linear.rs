@@ -1,8 +1,8 @@
 //! Sparse symmetric factorization on faer: the fill-reducing ordering and symbolic analysis are
 //! done once per pattern; each numeric factorization reuses the same buffers.
 //!
-//! The matrix is handed to faer already in the fill-reducing order: the AMD permutation is
-//! computed once, the permuted lower triangle's pattern is built once with a map from every
+//! The matrix is handed to faer already in the fill-reducing order: the permutation (AMD, or
+//! nested dissection where that fills less: [`CholeskyAnalysis::for_groups`]) is computed once, the permuted lower triangle's pattern is built once with a map from every
 //! slot of the caller's pattern to its permuted slot, and each factorization gathers the values
 //! through that map. faer would otherwise permute the whole matrix (sorting it column by column)
 //! at every factorization; on the default trunk (12078 free DOFs) that was about a tenth of a
@@ -38,6 +38,30 @@ pub struct CholeskyAnalysis {
     slot_map: Vec<usize>,
     /// `perm[new] = old`: the fill-reducing order.
     perm: Vec<usize>,
+    /// Where the order came from.
+    ordering: Ordering,
+}
+
+/// The fill-reducing ordering of a [`CholeskyAnalysis`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ordering {
+    /// faer's approximate minimum degree.
+    Amd,
+    /// METIS's nested dissection ([`crate::statics::ordering`]).
+    NestedDissection,
+    /// An order given by the caller ([`CholeskyAnalysis::with_permutation`]).
+    Given,
+}
+
+impl Ordering {
+    /// The ordering's name, as logs and reports print it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Ordering::Amd => "AMD",
+            Ordering::NestedDissection => "nested dissection (METIS)",
+            Ordering::Given => "given",
+        }
+    }
 }
 
 impl std::fmt::Debug for CholeskyAnalysis {
@@ -45,6 +69,7 @@ impl std::fmt::Debug for CholeskyAnalysis {
         f.debug_struct("CholeskyAnalysis")
             .field("n", &self.perm.len())
             .field("factor_nnz", &self.symbolic.len_val())
+            .field("ordering", &self.ordering)
             .finish()
     }
 }
@@ -106,6 +131,65 @@ impl CholeskyAnalysis {
             None => ((0..n).collect(), (0..n).collect()),
         };
         drop(amd);
+        Self::build(pattern, perm, inv, Ordering::Amd)
+    }
+
+    /// The analysis of `pattern` with the better of two orderings: AMD, and nested
+    /// dissection on the graph of the groups `group[i]` of unknowns (the mesh node of each
+    /// dof; [`crate::statics::ordering`]). Nested dissection is kept when its factor has at
+    /// most [`ND_GAIN`](crate::statics::ordering::ND_GAIN) of AMD's values.
+    pub fn for_groups(pattern: &Pattern, group: &[usize]) -> Result<Self> {
+        let amd = Self::new(pattern)?;
+        let Some(perm) = crate::statics::ordering::nested_dissection(pattern, group) else {
+            return Ok(amd);
+        };
+        let mut nd = Self::with_permutation(pattern, perm)?;
+        nd.ordering = Ordering::NestedDissection;
+        let (a, b) = (amd.factor_nnz(), nd.factor_nnz());
+        let keep_nd = (b as f64) <= crate::statics::ordering::ND_GAIN * a as f64;
+        log::debug!(
+            "factor of {} unknowns: {} values with AMD, {} with nested dissection; {}",
+            pattern.n,
+            a,
+            b,
+            if keep_nd {
+                "nested dissection kept"
+            } else {
+                "AMD kept"
+            }
+        );
+        Ok(if keep_nd { nd } else { amd })
+    }
+
+    /// Symbolic analysis of `pattern` in the order `perm` (`perm[new] = old`, a permutation
+    /// of `0..pattern.n`).
+    pub fn with_permutation(pattern: &Pattern, perm: Vec<usize>) -> Result<Self> {
+        let n = pattern.n;
+        let mut inv = vec![usize::MAX; n];
+        if perm.len() != n {
+            return Err(Error::InvalidArgument(format!(
+                "an ordering of {} unknowns for a matrix of {n}",
+                perm.len()
+            )));
+        }
+        for (new, &old) in perm.iter().enumerate() {
+            if old >= n || inv[old] != usize::MAX {
+                return Err(Error::InvalidArgument(format!(
+                    "the ordering is not a permutation (unknown {old} at {new})"
+                )));
+            }
+            inv[old] = new;
+        }
+        Self::build(pattern, perm, inv, Ordering::Given)
+    }
+
+    fn build(
+        pattern: &Pattern,
+        perm: Vec<usize>,
+        inv: Vec<usize>,
+        ordering: Ordering,
+    ) -> Result<Self> {
+        let n = pattern.n;
         // The permuted lower triangle: entry (i, j), i >= j, of the caller's matrix is entry
         // (max, min) of (inv[i], inv[j]) of the permuted one.
         let nnz = pattern.row_idx.len();
@@ -150,7 +234,13 @@ impl CholeskyAnalysis {
             row_idx,
             slot_map,
             perm,
+            ordering,
         })
+    }
+
+    /// The fill-reducing ordering in use.
+    pub fn ordering(&self) -> Ordering {
+        self.ordering
     }
 
     /// Dimension of the matrix.

@@ -8,6 +8,8 @@ pub mod corrector;
 pub mod linear;
 pub mod model;
 pub mod newton;
+#[allow(unsafe_code)] // FFI: METIS_NodeND.
+pub mod ordering;
 
 pub use model::Model;
 pub use newton::{

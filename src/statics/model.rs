@@ -139,7 +139,14 @@ impl Model {
         let analysis = match self.analysis.get() {
             Some(a) => a.clone(),
             None => {
-                let a = Arc::new(CholeskyAnalysis::new(&self.fe.pattern)?);
+                // The node of each free dof: nested dissection runs on the node graph.
+                let mut node = vec![0usize; self.fe.n_free];
+                for (slot, &d) in self.fe.dof_map.iter().enumerate() {
+                    if d != u32::MAX {
+                        node[d as usize] = slot / 3;
+                    }
+                }
+                let a = Arc::new(CholeskyAnalysis::for_groups(&self.fe.pattern, &node)?);
                 // Two threads may both analyse; the first to finish is kept.
                 let _ = self.analysis.set(a.clone());
                 self.analysis.get().cloned().unwrap_or(a)

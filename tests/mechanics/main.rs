@@ -24,6 +24,7 @@ mod mattiasson_large_deflection;
 mod mesh_refine;
 mod mirror_symmetry;
 mod model_derivatives;
+mod orderings;
 mod patch_test;
 mod spread_guides;
 mod tendon_arc;
