@@ -53,14 +53,8 @@ fn main() -> Result<(), softreach::Error> {
     let t = Instant::now();
     let amd = Arc::new(CholeskyAnalysis::new(pattern)?);
     let amd_s = t.elapsed().as_secs_f64();
-    let mut node = vec![0usize; n];
-    for (slot, &d) in model.dof_map.iter().enumerate() {
-        if d != u32::MAX {
-            node[d as usize] = slot / 3;
-        }
-    }
     let t = Instant::now();
-    let perm = nested_dissection(pattern, &node).ok_or_else(|| {
+    let perm = nested_dissection(pattern, &model.dof_nodes()).ok_or_else(|| {
         softreach::Error::LinearSolver("METIS found no nested-dissection order".into())
     })?;
     let nd = Arc::new(CholeskyAnalysis::with_permutation(pattern, perm)?);

@@ -697,6 +697,17 @@ impl FeModel {
         p
     }
 
+    /// The mesh node of each free dof, (n_free,) (the inverse of [`FeModel::dof_map`]).
+    pub fn dof_nodes(&self) -> Vec<usize> {
+        let mut node = vec![0usize; self.n_free];
+        for (slot, &d) in self.dof_map.iter().enumerate() {
+            if d != NONE {
+                node[d as usize] = slot / 3;
+            }
+        }
+        node
+    }
+
     /// Effector rest position p_E^(0) (m).
     pub fn effector_rest(&self) -> Vector3<f64> {
         self.effector.position(&self.mesh.nodes)

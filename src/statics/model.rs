@@ -139,13 +139,8 @@ impl Model {
         let analysis = match self.analysis.get() {
             Some(a) => a.clone(),
             None => {
-                // The node of each free dof: nested dissection runs on the node graph.
-                let mut node = vec![0usize; self.fe.n_free];
-                for (slot, &d) in self.fe.dof_map.iter().enumerate() {
-                    if d != u32::MAX {
-                        node[d as usize] = slot / 3;
-                    }
-                }
+                // Nested dissection runs on the graph of the dofs' nodes.
+                let node = self.fe.dof_nodes();
                 let a = Arc::new(CholeskyAnalysis::for_groups(&self.fe.pattern, &node)?);
                 // Two threads may both analyse; the first to finish is kept.
                 let _ = self.analysis.set(a.clone());

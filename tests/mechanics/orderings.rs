@@ -24,17 +24,6 @@ fn model(path: &str) -> Model {
         .0
 }
 
-/// The node of each free dof.
-fn nodes(model: &Model) -> Vec<usize> {
-    let mut node = vec![0usize; model.n_free];
-    for (slot, &d) in model.dof_map.iter().enumerate() {
-        if d != u32::MAX {
-            node[d as usize] = slot / 3;
-        }
-    }
-    node
-}
-
 /// The tangent at rest (gravity only; positive definite).
 fn tangent_at_rest(model: &Model) -> Vec<f64> {
     let n = model.n_free;
@@ -79,8 +68,8 @@ fn nested_dissection_is_kept_on_the_chambered_trunk_and_solves_the_same_systems(
         amd.factor_nnz()
     );
     // The same order as nested_dissection on the node graph gives.
-    let nd =
-        CholeskyAnalysis::with_permutation(p, nested_dissection(p, &nodes(&m)).unwrap()).unwrap();
+    let nd = CholeskyAnalysis::with_permutation(p, nested_dissection(p, &m.dof_nodes()).unwrap())
+        .unwrap();
     assert_eq!(nd.factor_nnz(), kept.factor_nnz());
     // K x = b with both factors: the same x to round-off, and a small residual.
     let k = tangent_at_rest(&m);
