@@ -84,6 +84,10 @@ pub fn nested_dissection(pattern: &Pattern, group: &[usize]) -> Option<Vec<usize
     let mut options = [0i32; METIS_NOPTIONS];
     let mut perm = vec![0i32; m];
     let mut iperm = vec![0i32; m];
+    // One call at a time: two threads may analyse the same model at once
+    // (`Model::cholesky`), and METIS's thread safety depends on how GKlib was built.
+    static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one = METIS.lock().unwrap_or_else(|e| e.into_inner());
     // SAFETY: the arrays have the lengths METIS_NodeND reads and writes (xadj m + 1, adjncy
     // xadj[m], perm and iperm m, options METIS_NOPTIONS); vwgt may be null.
     let rc = unsafe {
