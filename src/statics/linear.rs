@@ -2,9 +2,10 @@
 //! done once per pattern; each numeric factorization reuses the same buffers.
 //!
 //! The matrix is handed to faer already in the fill-reducing order: the permutation (AMD, or
-//! nested dissection where that fills less: [`CholeskyAnalysis::for_groups`]) is computed once, the permuted lower triangle's pattern is built once with a map from every
-//! slot of the caller's pattern to its permuted slot, and each factorization gathers the values
-//! through that map. faer would otherwise permute the whole matrix (sorting it column by column)
+//! nested dissection where that fills less: [`CholeskyAnalysis::for_groups`]) is computed
+//! once, the permuted lower triangle's pattern is built once with a map from every slot of the
+//! caller's pattern to its permuted slot, and each factorization gathers the values through
+//! that map. faer would otherwise permute the whole matrix (sorting it column by column)
 //! at every factorization; on the default trunk (12078 free DOFs) that was about a tenth of a
 //! factorization's time.
 
