@@ -23,12 +23,9 @@ use softreach::statics::{Model, Start, StaticSolver};
 use std::path::Path;
 use std::time::Instant;
 
-fn arg(name: &str) -> Option<String> {
-    let args: Vec<String> = std::env::args().collect();
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1).cloned())
-}
+#[allow(dead_code)]
+mod common;
+use common::arg;
 
 /// The vertex of the box with bit k of `g` choosing input k's upper bound.
 fn vertex(model: &Model, g: usize) -> Vec<f64> {

@@ -5,7 +5,6 @@
 //! `cargo run --release --example factor_orderings -- SCENARIO` (default
 //! `scenarios/pneumatic-3-chambers.toml`).
 
-use softreach::fem::model::ModelScratch;
 use softreach::scenario::Scenario;
 use softreach::statics::linear::{CholeskyAnalysis, SparseCholesky};
 use softreach::statics::ordering::nested_dissection;
@@ -38,17 +37,7 @@ fn main() -> Result<(), softreach::Error> {
     let n = model.n_free;
     let pattern = &model.pattern;
     // The tangent at rest (gravity only), positive definite.
-    let mut k = vec![0.0; pattern.row_idx.len()];
-    let mut r = vec![0.0; n];
-    let (q, u) = (vec![0.0; n], vec![0.0; model.n_actuators()]);
-    model.assemble_into(
-        &q,
-        &u,
-        1.0,
-        &mut r,
-        Some(&mut k),
-        &mut ModelScratch::default(),
-    )?;
+    let k = model.tangent_at_rest()?;
 
     let t = Instant::now();
     let amd = Arc::new(CholeskyAnalysis::new(pattern)?);

@@ -33,25 +33,12 @@ pub fn median(v: &[f64]) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median wall time of one numeric Cholesky factorization of the tangent at rest (faer).
+/// Median wall time of one numeric Cholesky factorization of the tangent at rest (faer), in
+/// the model's own ordering ([`Model::cholesky`]: AMD, or nested dissection where it fills
+/// less), as the solvers factorize it.
 pub fn factorization_seconds(model: &Model, reps: usize) -> f64 {
-    use softreach::fem::model::ModelScratch;
-    use softreach::statics::linear::SparseCholesky;
-    let q = vec![0.0; model.n_free];
-    let u = vec![0.0; model.n_actuators()];
-    let mut r = vec![0.0; model.n_free];
-    let mut k = vec![0.0; model.pattern.nnz()];
-    model
-        .assemble_into(
-            &q,
-            &u,
-            1.0,
-            &mut r,
-            Some(&mut k),
-            &mut ModelScratch::default(),
-        )
-        .expect("assembly at rest");
-    let mut chol = SparseCholesky::new(&model.pattern).expect("symbolic analysis");
+    let k = model.tangent_at_rest().expect("assembly at rest");
+    let mut chol = model.cholesky().expect("symbolic analysis");
     let times: Vec<f64> = (0..reps)
         .map(|_| {
             let t = Instant::now();

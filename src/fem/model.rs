@@ -697,6 +697,22 @@ impl FeModel {
         p
     }
 
+    /// The tangent's values (the lower triangle, in the slots of [`FeModel::pattern`]) at rest:
+    /// q = 0, every input 0, the dead load applied.
+    pub fn tangent_at_rest(&self) -> Result<Vec<f64>> {
+        let mut k = vec![0.0; self.pattern.nnz()];
+        let mut r = vec![0.0; self.n_free];
+        self.assemble_into(
+            &vec![0.0; self.n_free],
+            &vec![0.0; self.n_actuators()],
+            1.0,
+            &mut r,
+            Some(&mut k),
+            &mut ModelScratch::default(),
+        )?;
+        Ok(k)
+    }
+
     /// The mesh node of each free dof, (n_free,) (the inverse of [`FeModel::dof_map`]).
     pub fn dof_nodes(&self) -> Vec<usize> {
         let mut node = vec![0usize; self.n_free];

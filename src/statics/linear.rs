@@ -593,7 +593,6 @@ mod tests {
     /// numeric factor, and solves exactly as a workspace with an analysis of its own.
     #[test]
     fn a_models_workspaces_share_one_analysis() {
-        use crate::fem::model::ModelScratch;
         use std::sync::Arc;
         let path =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/beam-small.toml");
@@ -607,20 +606,7 @@ mod tests {
         assert!(Arc::ptr_eq(a.analysis(), b.analysis()));
         assert!(!Arc::ptr_eq(a.analysis(), own.analysis()));
         let n = model.n_free;
-        let mut r = vec![0.0; n];
-        let mut k = vec![0.0; model.pattern.nnz()];
-        let q = vec![0.0; n];
-        let u = vec![0.0; model.n_actuators()];
-        model
-            .assemble_into(
-                &q,
-                &u,
-                1.0,
-                &mut r,
-                Some(&mut k),
-                &mut ModelScratch::default(),
-            )
-            .unwrap();
+        let k = model.tangent_at_rest().unwrap();
         assert!(a.factorize(&k) && own.factorize(&k));
         // The factor is not shared: b has none yet.
         assert!(b.solve_in_place(&mut vec![1.0; n]).is_err());

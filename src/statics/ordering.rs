@@ -53,7 +53,7 @@ pub fn nested_dissection(pattern: &Pattern, group: &[usize]) -> Option<Vec<usize
     if group.len() != n || n == 0 {
         return None;
     }
-    // Dense group ids, in order of first appearance.
+    // Dense group ids, in increasing order of the given ids.
     let mut ids: Vec<usize> = group.to_vec();
     ids.sort_unstable();
     ids.dedup();

@@ -8,7 +8,6 @@
 //! - A given order must be a permutation.
 
 use softreach::fem::assembly::Pattern;
-use softreach::fem::model::ModelScratch;
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
 use softreach::statics::linear::{CholeskyAnalysis, Ordering, SparseCholesky};
@@ -22,24 +21,6 @@ fn model(path: &str) -> Model {
         .build_model()
         .unwrap()
         .0
-}
-
-/// The tangent at rest (gravity only; positive definite).
-fn tangent_at_rest(model: &Model) -> Vec<f64> {
-    let n = model.n_free;
-    let mut k = vec![0.0; model.pattern.row_idx.len()];
-    let mut r = vec![0.0; n];
-    model
-        .assemble_into(
-            &vec![0.0; n],
-            &vec![0.0; model.n_actuators()],
-            1.0,
-            &mut r,
-            Some(&mut k),
-            &mut ModelScratch::default(),
-        )
-        .unwrap();
-    k
 }
 
 fn solve(analysis: Arc<CholeskyAnalysis>, k: &[f64], b: &[f64]) -> Vec<f64> {
@@ -72,7 +53,7 @@ fn nested_dissection_is_kept_on_the_chambered_trunk_and_solves_the_same_systems(
         .unwrap();
     assert_eq!(nd.factor_nnz(), kept.factor_nnz());
     // K x = b with both factors: the same x to round-off, and a small residual.
-    let k = tangent_at_rest(&m);
+    let k = m.tangent_at_rest().unwrap();
     let b: Vec<f64> = (0..m.n_free)
         .map(|i| ((i * 7919) % 1009) as f64 / 1009.0 - 0.5)
         .collect();
