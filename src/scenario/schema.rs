@@ -120,9 +120,10 @@ pub struct RegionSpec {
 }
 
 /// `fibres = { stiffness = k, hoop = [ax, ay, az] }` or `{ stiffness = k, direction = [dx, dy,
-/// dz] }`: a family of fibres that resist stretching only (`W_f = k/8 ⟨|F a|² − 1⟩²`), either
-/// straight along `direction` or wound as hoops about the line through `origin` along `hoop`
-/// (each element's fibres run circumferentially at its centroid).
+/// dz] }`: a family of fibres that resist stretching only (`W_f = k/8 ⟨|F a|² − 1⟩²` once
+/// taut, taking up load smoothly over fibre strains from 0 to `transition`), either straight
+/// along `direction` or wound as hoops about the line through `origin` along `hoop` (each
+/// quadrature point's fibres run circumferentially there).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct FibreSpec {
@@ -134,6 +135,9 @@ pub struct FibreSpec {
     pub hoop: Option<[f64; 3]>,
     /// A point on the hoops' axis (m). Default `[0, 0, 0]`; only with `hoop`.
     pub origin: Option<[f64; 3]>,
+    /// The fibre strain over which the fibres take up load, ≥ 0 and < 1. Default
+    /// [`crate::fem::material::FIBRE_TRANSITION`] (1e-3); 0 for fibres that engage sharply.
+    pub transition: Option<f64>,
 }
 
 /// A Gmsh physical group, by its name (`"wall"`) or its tag (`7`).

@@ -198,6 +198,17 @@ impl Scenario {
                 ),
             ));
         }
+        if let Some(t) = f.transition
+            && !(t.is_finite() && (0.0..1.0).contains(&t))
+        {
+            return Err(self.error_at(
+                &key("transition"),
+                format!(
+                    "must be a fibre strain >= 0 and < 1 (0 for fibres that engage sharply), \
+                     got {t}"
+                ),
+            ));
+        }
         let nonzero = |v: &[f64; 3]| v.iter().all(|x| x.is_finite()) && v.iter().any(|&x| x != 0.0);
         match (&f.direction, &f.hoop) {
             (Some(_), Some(_)) => {

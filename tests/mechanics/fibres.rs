@@ -113,19 +113,19 @@ fn fibres_stiffen_a_bar_only_along_them_and_only_in_tension() {
             ("none", "", sigma, sigma / E),
             (
                 "along",
-                &format!("{{ stiffness = {K}, direction = [1.0, 0.0, 0.0] }}")[..],
+                &format!("{{ stiffness = {K}, direction = [1.0, 0.0, 0.0], transition = 0.0 }}")[..],
                 sigma,
                 sigma / (E + K),
             ),
             (
                 "across",
-                &format!("{{ stiffness = {K}, direction = [0.0, 1.0, 0.0] }}")[..],
+                &format!("{{ stiffness = {K}, direction = [0.0, 1.0, 0.0], transition = 0.0 }}")[..],
                 sigma,
                 sigma / E,
             ),
             (
                 "along, compressed",
-                &format!("{{ stiffness = {K}, direction = [1.0, 0.0, 0.0] }}")[..],
+                &format!("{{ stiffness = {K}, direction = [1.0, 0.0, 0.0], transition = 0.0 }}")[..],
                 -sigma,
                 -sigma / E,
             ),
@@ -145,7 +145,9 @@ fn fibres_stiffen_a_bar_only_along_them_and_only_in_tension() {
     }
 }
 
-fn fibred_model(order: usize) -> Model {
+/// A beam with hoop fibres, a region of straight ones and a region without, whose fibres take
+/// up load over fibre strains from 0 to `transition`.
+fn fibred_model(order: usize, transition: f64) -> Model {
     let text = format!(
         r#"
 [mesh]
@@ -159,12 +161,12 @@ model = "neo-hookean"
 young = 1e5
 poisson = 0.3
 density = 1000.0
-fibres = {{ stiffness = 1e6, hoop = [1.0, 0.0, 0.0], origin = [0.0, 0.013, 0.007] }}
+fibres = {{ stiffness = 1e6, hoop = [1.0, 0.0, 0.0], origin = [0.0, 0.013, 0.007], transition = {transition} }}
 
 [[material.region]]
 model = "stvk"
 young = 3e5
-fibres = {{ stiffness = 5e5, direction = [1.0, 1.0, 0.0] }}
+fibres = {{ stiffness = 5e5, direction = [1.0, 1.0, 0.0], transition = {transition} }}
 box = [[0.02, -1, -1], [0.04, 1, 1]]
 
 [[material.region]]
@@ -190,12 +192,17 @@ max_tension = 2.0
         .0
 }
 
+/// Central differences of step 1e-7 against the exact residual, tangent and third-derivative
+/// term, with the sharp law (whose tangent jumps at zero fibre strain, where no quadrature
+/// point of this state lies) and with a transition of 5 % strain (wide enough that the
+/// differences resolve it; the default 0.1 % has `h‴` up to 4000 and its jumps, which a
+/// difference straddling the window's ends smears; the material tests check it pointwise).
 #[test]
 fn derivatives_with_hoop_and_straight_fibres_agree_with_finite_differences() {
     let u = [0.6];
     let tol = 1e-7;
-    for order in [1, 2] {
-        let model = fibred_model(order);
+    for (order, transition) in [(1, 0.0), (2, 0.0), (1, 0.05), (2, 0.05)] {
+        let model = fibred_model(order, transition);
         assert!(model.material.has_hoops());
         assert!(model.element_materials.regions[1].fibre.is_none());
         let n = model.n_free;
@@ -209,13 +216,13 @@ fn derivatives_with_hoop_and_straight_fibres_agree_with_finite_differences() {
         let off = residual_change(&model, &plain, &q, &u);
         assert!(
             off > 1e-2,
-            "P{order}: the fibres change the residual by {off:e} only"
+            "P{order}, transition {transition}: the fibres change the residual by {off:e} only"
         );
 
         let lambda = smooth(n, 1.0, 3.0);
         derivative_errors(&model, &q, &u, &lambda, 1e-7).assert_below(
             tol,
-            &format!("P{order} fibres (fibres move r by {off:.2e})"),
+            &format!("P{order} fibres, transition {transition} (fibres move r by {off:.2e})"),
         );
     }
 }
@@ -275,4 +282,13 @@ fn bad_fibre_tables_are_named() {
     );
     let e = err("{ stiffness = 1e8, direction = [1.0, 0.0, 0.0], origin = [0.0, 0.0, 0.0] }");
     assert!(e.contains("material.fibres.origin"), "{e}");
+    for bad in ["-0.001", "1.0", "nan"] {
+        let e = err(&format!(
+            "{{ stiffness = 1e8, hoop = [0.0, 0.0, 1.0], transition = {bad} }}"
+        ));
+        assert!(
+            e.contains("material.fibres.transition") && e.contains(">= 0 and < 1"),
+            "{e}"
+        );
+    }
 }

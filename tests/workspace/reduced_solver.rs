@@ -458,20 +458,44 @@ fn a_walk_along_an_edge_bends_its_predictor_with_the_paths_curvature() {
     assert_eq!(ev.counters.curved - b.curved, 0);
 }
 
-#[test]
-fn a_minimizer_on_a_kink_of_phi_ends_the_ray_instead_of_cycling() {
-    // Ray 9 of the 864-ray sweep of the coarse three-chamber trunk: its optimum (c1 empty, c3
-    // full, c2 near 0.03 of its range) sits where hoop fibres go slack, so φ has a kink there:
-    // the projected gradient stays near 1e-4 while the steps cross the kink back and forth.
-    // Without the flat-φ stop the ray took 100 iterations, and as many again from the cold
-    // start.
-    // The coarse three-chamber trunk (hoop fibres, 9 117 free DOFs).
-    let model = model_at("benches/scenarios/pneumatic-3-chambers-coarse.toml");
-    let v = Vector3::new(
+/// The coarse three-chamber trunk (hoop fibres, 9 117 free DOFs), its fibres taking up load
+/// over fibre strains from 0 to `transition` (0: sharply).
+fn coarse_chambers(transition: f64) -> Model {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("benches/scenarios/pneumatic-3-chambers-coarse.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let line = "fibres = { stiffness = 1.8e8, hoop = [0.0, 0.0, 1.0] }";
+    assert!(text.contains(line), "the scenario's fibres line changed");
+    let text = text.replace(
+        line,
+        &format!(
+            "fibres = {{ stiffness = 1.8e8, hoop = [0.0, 0.0, 1.0], transition = {transition} }}"
+        ),
+    );
+    Scenario::parse(&text, Some(&path))
+        .unwrap()
+        .build_model()
+        .unwrap()
+        .0
+}
+
+/// Ray 9 of the 864-ray sweep of the coarse three-chamber trunk: its optimum (c1 empty, c3
+/// full, c2 near 0.03 of its range) is where hoop fibres go slack.
+fn kink_ray() -> Vector3<f64> {
+    Vector3::new(
         2.795781802376022e-1,
         2.806314308839947e-1,
         2.0216307972845213e-1,
-    );
+    )
+}
+
+#[test]
+fn a_minimizer_on_a_kink_of_phi_ends_the_ray_instead_of_cycling() {
+    // With fibres that engage sharply φ has a kink at ray 9's optimum: the projected gradient
+    // stays near 1e-4 while the steps cross the kink back and forth. Without the flat-φ stop
+    // the ray took 100 iterations, and as many again from the cold start.
+    let model = coarse_chambers(0.0);
+    let v = kink_ray();
     let mut red = ReducedRaySolver::new(&model, ReducedSettings::default()).unwrap();
     let r = red.solve_ray(v, None).unwrap();
     eprintln!(
@@ -495,4 +519,28 @@ fn a_minimizer_on_a_kink_of_phi_ends_the_ray_instead_of_cycling() {
             .collect();
         assert!(f(&u) >= best * (1.0 - 1e-9), "{du:?}: {} < {best}", f(&u));
     }
+}
+
+#[test]
+fn fibres_that_take_up_load_smoothly_leave_no_kink_at_that_ray() {
+    // The same ray with the default transition (fibre strains 0 to 0.1 %): φ is twice
+    // continuously differentiable, projected Newton converges by its gradient test, in fewer
+    // iterations, and the optimum moves by far less than the mesh's error.
+    let smooth = model_at("benches/scenarios/pneumatic-3-chambers-coarse.toml");
+    let sharp = coarse_chambers(0.0);
+    let v = kink_ray();
+    let mut red = ReducedRaySolver::new(&smooth, ReducedSettings::default()).unwrap();
+    let r = red.solve_ray(v, None).unwrap();
+    let mut red0 = ReducedRaySolver::new(&sharp, ReducedSettings::default()).unwrap();
+    let r0 = red0.solve_ray(v, None).unwrap();
+    eprintln!(
+        "smooth: {:?} after {} iterations, u {:?}; sharp: {:?} after {}",
+        r.status, r.iterations, r.u, r0.status, r0.iterations
+    );
+    assert_eq!(r.status, Outcome::Converged);
+    assert_eq!(r0.status, Outcome::Acceptable);
+    assert!(r.iterations < r0.iterations);
+    let d = (tip(&smooth, &r.u) - v).norm();
+    let d0 = (tip(&sharp, &r0.u) - v).norm();
+    assert!((d - d0).abs() < 1e-4 * d0, "distance {d} against {d0}");
 }

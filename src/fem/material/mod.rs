@@ -16,10 +16,13 @@
 //!
 //! # Fibre reinforcement
 //! A material may carry a family of fibres ([`Fibre`]) that resist stretching only, added to
-//! any of the three: `W_f = k/8 ⟨I₄ − 1⟩²` with `I₄ = |F a|²` for the unit reference
-//! direction `a` and the fibres' small-strain modulus `k` (see the `fibre` module source for
-//! the stress, tangent and its derivative). It makes the material transversely isotropic in
-//! tension along `a`; a fibre under compression buckles and carries nothing.
+//! any of the three: `W_f = k/8 (I₄ − 1)²` (up to a constant) for taut fibres, with
+//! `I₄ = |F a|²` for the unit reference direction `a` and the fibres' small-strain modulus `k`.
+//! It makes the material transversely isotropic in tension along `a`; a fibre under
+//! compression buckles and carries nothing, and between the two the fibres take up load
+//! smoothly over fibre strains from 0 to [`Fibre::transition`], so that the energy is twice
+//! continuously differentiable (see the `fibre` module source for the law, the stress, the
+//! tangent and its derivative).
 //!
 //! # `H`-based and `F`-based entry points
 //! The primary API takes `H` ([`Material::energy_density_grad`], [`Material::first_piola_grad`],
@@ -92,12 +95,27 @@ pub struct Material {
     pub fibre: Option<Fibre>,
 }
 
+/// The default [`Fibre::transition`]: fibres take up load over fibre strains from 0 to 0.1 %.
+///
+/// Chosen on the coarse three-chamber trunk's 864-ray sweep (docs/pneumatic.md, *Fibres that
+/// take up load smoothly*): against the sharp law (`transition` 0) it removes every row that
+/// ended on a kink of the distance and a third of the factorizations, and it moves the
+/// boundary by far less than the mesh's error.
+pub const FIBRE_TRANSITION: f64 = 1e-3;
+
 /// A family of reinforcing fibres that resist stretching only (module docs, *Fibre
-/// reinforcement*): `W_f = k/8 ⟨|F a|² − 1⟩²`.
+/// reinforcement*): `W_f = k/8 h(|F a|² − 1)`, `h(x) = x²` (up to a constant) once the fibres
+/// are taut, 0 while they are slack, and a smooth transition between.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fibre {
     /// The fibres' small-strain modulus along their direction `k` (Pa), finite and > 0.
     pub stiffness: f64,
+    /// The fibre strain `ε_t` over which the fibres take up load (finite, ≥ 0; default
+    /// [`FIBRE_TRANSITION`]): slack below zero strain, taut above `ε_t`, with an energy that
+    /// is twice continuously differentiable across both ends (the `fibre` module source has the
+    /// law). 0 gives the sharp law `k/8 ⟨|F a|² − 1⟩²`, whose tangent jumps where a fibre goes
+    /// slack.
+    pub transition: f64,
     /// The unit fibre direction `a` in the reference configuration, at the point evaluated.
     /// For hoops it is set per quadrature point ([`Material::at_point`]).
     pub direction: Vector3<f64>,
@@ -234,11 +252,31 @@ impl Material {
         Ok(Self {
             fibre: Some(Fibre {
                 stiffness,
+                transition: FIBRE_TRANSITION,
                 direction: direction / n,
                 hoop: None,
             }),
             ..self
         })
+    }
+
+    /// The same material with its fibres taking up load over fibre strains from 0 to
+    /// `transition` ([`Fibre::transition`]; finite, ≥ 0 and < 1; 0 for the sharp law). Errors
+    /// when the material has no fibres. The message names the field.
+    pub fn with_fibre_transition(self, transition: f64) -> std::result::Result<Self, String> {
+        if !(transition.is_finite() && (0.0..1.0).contains(&transition)) {
+            return Err(format!(
+                "fibre transition must be a strain >= 0 and < 1 (0 for fibres that engage \
+                 sharply), got {transition}"
+            ));
+        }
+        match self.fibre {
+            Some(f) => Ok(Self {
+                fibre: Some(Fibre { transition, ..f }),
+                ..self
+            }),
+            None => Err("fibre transition given for a material without fibres".into()),
+        }
     }
 
     /// The same material reinforced by hoop fibres of modulus `stiffness` (Pa, finite and
@@ -322,6 +360,7 @@ impl Material {
             (None, None) => true,
             (Some(a), Some(b)) => {
                 a.stiffness == b.stiffness
+                    && a.transition == b.transition
                     && match (&a.hoop, &b.hoop) {
                         (None, None) => parallel(&a.direction, &b.direction),
                         // The same line: parallel axes, and each origin on the other's line.
@@ -360,9 +399,7 @@ impl Material {
             MaterialModel::Linear => linear::energy(mu, lambda, H),
             MaterialModel::Stvk => stvk::energy(mu, lambda, H),
             MaterialModel::NeoHookean => neo_hookean::energy(mu, lambda, H, jm1),
-        } + self
-            .fibre
-            .map_or(0.0, |f| fibre::energy(f.stiffness, &f.direction, H));
+        } + self.fibre.map_or(0.0, |f| fibre::energy(&f, H));
         W.is_finite().then_some(W)
     }
 
@@ -378,7 +415,7 @@ impl Material {
             MaterialModel::NeoHookean => neo_hookean::first_piola(mu, lambda, H, jm1),
         };
         let P = match self.fibre {
-            Some(f) => P + fibre::first_piola(f.stiffness, &f.direction, H),
+            Some(f) => P + fibre::first_piola(&f, H),
             None => P,
         };
         all_finite(&P).then_some(P)
@@ -409,7 +446,7 @@ impl Material {
         };
         let (W, P, A) = match self.fibre {
             Some(f) => {
-                let (w, p, a) = fibre::evaluate(f.stiffness, &f.direction, H);
+                let (w, p, a) = fibre::evaluate(&f, H);
                 (W + w, P + p, A + a)
             }
             None => (W, P, A),
@@ -436,7 +473,7 @@ impl Material {
             MaterialModel::NeoHookean => neo_hookean::tangent_derivative(mu, lambda, H, dH, jm1),
         };
         let dA = match self.fibre {
-            Some(f) => dA + fibre::tangent_derivative(f.stiffness, &f.direction, H, dH),
+            Some(f) => dA + fibre::tangent_derivative(&f, H, dH),
             None => dA,
         };
         all_finite(&dA).then_some(dA)

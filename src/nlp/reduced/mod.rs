@@ -414,11 +414,12 @@ impl<'m> ReducedRaySolver<'m> {
                 }
             }
             it += 1;
-            // φ has a kink where a fibre goes slack (its stiffness switches off), and at a
-            // minimizer on a kink the projected gradient stays large while the steps, accepted
-            // within φ's round-off, go back and forth across it: measured on the coarse
-            // three-chamber trunk, 100 such iterations and as many again from the cold start,
-            // φ constant to 2e-10. Stop when φ no longer falls.
+            // φ has a kink where a material law's tangent jumps (fibres that engage sharply,
+            // `transition = 0`), and at a minimizer on a kink the projected gradient stays large
+            // while the steps, accepted within φ's round-off, go back and forth across it:
+            // measured on the coarse three-chamber trunk with sharp fibres, 100 such iterations
+            // and as many again from the cold start, φ constant to 2e-10. Stop when φ no
+            // longer falls.
             if accepted {
                 if accepted_phi < best_phi * (1.0 - FLAT) {
                     flat = 0;
