@@ -123,13 +123,22 @@ pub(crate) fn cmd_forward(
         s.factorizations,
         s.solved_by
     );
-    wln!(
-        out,
-        "wall time     {:.2} s ({:.2} ms per point) on {} threads",
-        s.wall_seconds,
-        1e3 * s.seconds_per_point,
-        s.threads
-    );
+    if s.points > 0 {
+        wln!(
+            out,
+            "wall time     {:.2} s ({:.2} ms per point) on {} threads",
+            s.wall_seconds,
+            1e3 * s.seconds_per_point,
+            s.threads
+        );
+    } else {
+        wln!(
+            out,
+            "wall time     {:.2} s on {} threads, no block finished",
+            s.wall_seconds,
+            s.threads
+        );
+    }
     wln!(
         out,
         "wrote         {}/{{forward.csv, forward.vtp, summary.json}}",
