@@ -98,9 +98,10 @@ pub struct Material {
 /// The default [`Fibre::transition`]: fibres take up load over fibre strains from 0 to 0.1 %.
 ///
 /// Chosen on the coarse three-chamber trunk's 864-ray sweep (docs/pneumatic.md, *Fibres that
-/// take up load smoothly*): against the sharp law (`transition` 0) it removes every row that
-/// ended on a kink of the distance and a third of the factorizations, and it moves the
-/// boundary by far less than the mesh's error.
+/// take up load smoothly*): against the sharp law (`transition` 0) it removes all 38 rows
+/// that ended on a kink of the distance, 39 % of the equilibria and 18 % of the
+/// factorizations, and it moves no row's distance by more than 48 µm, far less than the
+/// mesh's error.
 pub const FIBRE_TRANSITION: f64 = 1e-3;
 
 /// A family of reinforcing fibres that resist stretching only (module docs, *Fibre
@@ -110,7 +111,7 @@ pub const FIBRE_TRANSITION: f64 = 1e-3;
 pub struct Fibre {
     /// The fibres' small-strain modulus along their direction `k` (Pa), finite and > 0.
     pub stiffness: f64,
-    /// The fibre strain `ε_t` over which the fibres take up load (finite, ≥ 0; default
+    /// The fibre strain `ε_t` over which the fibres take up load (finite, ≥ 0, < 1; default
     /// [`FIBRE_TRANSITION`]): slack below zero strain, taut above `ε_t`, with an energy that
     /// is twice continuously differentiable across both ends (the `fibre` module source has the
     /// law). 0 gives the sharp law `k/8 ⟨|F a|² − 1⟩²`, whose tangent jumps where a fibre goes
