@@ -204,6 +204,28 @@ fn verify_catches_a_doctored_boundary_file() {
     let (code, out) = verify(&[boundary.to_str().unwrap(), fw.to_str().unwrap()]);
     assert_eq!(code, 0, "{out}");
     assert!(out.contains("every ray holds"), "{out}");
+    assert!(!out.contains("different models"), "{out}");
+    // A cloud whose summary names another mesh: said, and the check still runs.
+    let other = dir.join("other");
+    std::fs::create_dir_all(&other).unwrap();
+    std::fs::copy(&fw, other.join("forward.csv")).unwrap();
+    let mut summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let dofs = summary["mesh"]["free_dofs"].as_u64().unwrap();
+    summary["mesh"]["free_dofs"] = serde_json::json!(dofs + 3);
+    std::fs::write(other.join("summary.json"), summary.to_string()).unwrap();
+    let other_fw = other.join("forward.csv");
+    let (code, out) = verify(&[boundary.to_str().unwrap(), other_fw.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("come from different models"), "{out}");
+    assert!(out.contains(&format!("{} free dofs", dofs + 3)), "{out}");
+    let (_, out) = verify(&[
+        boundary.to_str().unwrap(),
+        other_fw.to_str().unwrap(),
+        "--json",
+    ]);
+    let js: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(js["models_differ"], true);
     // Doctor row 5: its point 1 cm farther from its target (still a plausible number).
     let mut p = good.points.clone();
     let row = &mut p[5];
@@ -216,6 +238,7 @@ fn verify_catches_a_doctored_boundary_file() {
     assert_eq!(code, 1, "{out}");
     let js: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(js["passed"], false);
+    assert_eq!(js["models_differ"], false);
     assert_eq!(js["check"]["violating_rows"], serde_json::json!([5]));
     assert!(js["check"]["worst"].as_f64().unwrap() < -5e-3, "{out}");
     // `report` runs the same test and fails on it; the certified file passes.
