@@ -147,7 +147,7 @@ pub(crate) fn cmd_verify(
 ) -> Result<ExitCode, Error> {
     check_tol(tol)?;
     let c = softreach::workspace::certificate::verify_files(boundary, cloud, tol)?;
-    let differ = models_differ(boundary, cloud);
+    let differ = softreach::workspace::certificate::models_differ(boundary, cloud);
     if json {
         let js = json!({
             "boundary": boundary,
@@ -158,8 +158,12 @@ pub(crate) fn cmd_verify(
         });
         wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
     } else {
-        if let Some(note) = &differ {
-            wln!(out, "{note}");
+        if let Some((b, c)) = &differ {
+            wln!(
+                out,
+                "note          the boundary and the cloud come from different models (their \
+                 summary.json files): {b} against {c}; the check compares tip positions only"
+            );
         }
         wln!(
             out,
@@ -199,50 +203,5 @@ pub(crate) fn cmd_verify(
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
-    })
-}
-
-/// The model a result file came from, as its folder's `summary.json` describes it: the
-/// mesh's size and the actuators' kinds, names and ranges (`None` when there is no
-/// readable summary beside the file, as for a hand-made CSV).
-fn model_of(csv: &Path) -> Option<(serde_json::Value, String)> {
-    let summary = csv.with_file_name("summary.json");
-    let js: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&summary).ok()?).ok()?;
-    let mesh = js.get("mesh")?;
-    let key = json!({
-        "nodes": mesh.get("nodes"),
-        "tets": mesh.get("tets"),
-        "free_dofs": mesh.get("free_dofs"),
-        "inputs": mesh.get("inputs"),
-    });
-    let inputs = mesh
-        .get("inputs")
-        .and_then(|v| v.as_array())
-        .map_or(0, |a| a.len());
-    let text = format!(
-        "{} ({} free dofs, {} actuators)",
-        js.get("scenario")
-            .and_then(|v| v.as_str())
-            .unwrap_or("an unnamed scenario"),
-        mesh.get("free_dofs").map_or("?".into(), |v| v.to_string()),
-        inputs
-    );
-    Some((key, text))
-}
-
-/// A note when the boundary and the cloud come from different models (their summaries'
-/// meshes or actuators differ). Comparing two robots can be deliberate (one workspace inside
-/// another), so this is said, not refused: the check compares tip positions only. The
-/// summaries do not record the material, so two runs of one mesh with different materials
-/// are not told apart.
-fn models_differ(boundary: &Path, cloud: &Path) -> Option<String> {
-    let (a, ta) = model_of(boundary)?;
-    let (b, tb) = model_of(cloud)?;
-    (a != b).then(|| {
-        format!(
-            "note          the boundary and the cloud come from different models (their \
-             summary.json files): {ta} against {tb}; the check compares tip positions only"
-        )
     })
 }

@@ -19,6 +19,7 @@ use crate::forward::{
 use crate::nlp::ipopt::kkt::KktSolver;
 use crate::scenario::Scenario;
 use crate::workspace::boundary::read_csv;
+use crate::workspace::certificate::summary_beside;
 use crate::workspace::run::{
     RunOptions, SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
 };
@@ -108,10 +109,6 @@ pub struct ReportRun {
 fn read_json(path: &Path) -> Option<Value> {
     let text = std::fs::read_to_string(path).ok()?;
     serde_json::from_str(&text).ok()
-}
-
-fn summary_beside(file: &Path) -> Option<Value> {
-    read_json(&file.with_file_name("summary.json"))
 }
 
 fn f64_at(v: &Value, path: &[&str]) -> Option<f64> {

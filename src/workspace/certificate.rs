@@ -160,6 +160,52 @@ pub fn verify_files(boundary: &Path, cloud: &Path, tol: f64) -> Result<ClosestPo
     Ok(closest_point_check(&promises, &points, tol))
 }
 
+/// The `summary.json` beside a result file (`None` when there is none or it is not JSON, as
+/// for a hand-made CSV).
+pub(crate) fn summary_beside(file: &Path) -> Option<serde_json::Value> {
+    let text = std::fs::read_to_string(file.with_file_name("summary.json")).ok()?;
+    serde_json::from_str(&text).ok()
+}
+
+/// The model a result file came from, as the `summary.json` beside it describes it: the
+/// mesh's size and the actuators' kinds, names and ranges, and a line naming it.
+fn model_of(file: &Path) -> Option<(serde_json::Value, String)> {
+    let js = summary_beside(file)?;
+    let mesh = js.get("mesh")?;
+    let key = serde_json::json!({
+        "nodes": mesh.get("nodes"),
+        "tets": mesh.get("tets"),
+        "free_dofs": mesh.get("free_dofs"),
+        "inputs": mesh.get("inputs"),
+    });
+    let actuators = mesh
+        .get("inputs")
+        .and_then(|v| v.as_array())
+        .map_or(0, |a| a.len());
+    let text = format!(
+        "{} ({} free dofs, {actuators} actuators)",
+        js.get("scenario")
+            .and_then(|v| v.as_str())
+            .unwrap_or("an unnamed scenario"),
+        mesh.get("free_dofs").map_or("?".into(), |v| v.to_string()),
+    );
+    Some((key, text))
+}
+
+/// Whether a boundary file and a cloud file come from different models: `Some` with a line
+/// naming each (scenario, free DOFs, actuators) when the `summary.json` files beside them
+/// describe different meshes or actuators, `None` when they agree or either has no summary.
+///
+/// Checking one robot's boundary against another's cloud can be deliberate (one workspace
+/// inside another), so `verify` says this and checks anyway: the test compares tip positions
+/// only. The summaries do not record the material, so two runs of one mesh with different
+/// materials are not told apart.
+pub fn models_differ(boundary: &Path, cloud: &Path) -> Option<(String, String)> {
+    let (a, ta) = model_of(boundary)?;
+    let (b, tb) = model_of(cloud)?;
+    (a != b).then_some((ta, tb))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
