@@ -8,7 +8,7 @@ use super::{
 };
 use crate::actuation::{Actuator, Cavity, Tendon, TendonPoint};
 use crate::error::{Error, Result};
-use crate::fem::material::{FIBRE_TRANSITION, Material};
+use crate::fem::material::Material;
 use crate::fem::model::{ElementMaterials, ModelParts, PointLoad};
 use crate::mesh::chambered::{ChamberedTrunkParams, chambered_trunk};
 use crate::mesh::generate::{self, TrunkParams};
@@ -837,7 +837,10 @@ fn with_fibres(base: Material, spec: Option<&super::FibreSpec>) -> Material {
             ),
             (None, None) => unreachable!("validated"),
         }
-        .and_then(|m| m.with_fibre_transition(f.transition.unwrap_or(FIBRE_TRANSITION)))
+        .and_then(|m| match f.transition {
+            Some(t) => m.with_fibre_transition(t),
+            None => Ok(m),
+        })
         .expect("validated at parse"),
         _ => base,
     }
