@@ -463,20 +463,10 @@ fn a_walk_along_an_edge_bends_its_predictor_with_the_paths_curvature() {
 fn coarse_chambers(transition: f64) -> Model {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("benches/scenarios/pneumatic-3-chambers-coarse.toml");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let line = "fibres = { stiffness = 1.8e8, hoop = [0.0, 0.0, 1.0] }";
-    assert!(text.contains(line), "the scenario's fibres line changed");
-    let text = text.replace(
-        line,
-        &format!(
-            "fibres = {{ stiffness = 1.8e8, hoop = [0.0, 0.0, 1.0], transition = {transition} }}"
-        ),
-    );
-    Scenario::parse(&text, Some(&path))
-        .unwrap()
-        .build_model()
-        .unwrap()
-        .0
+    let mut scenario = Scenario::load(&path).unwrap();
+    let fibres = scenario.spec.material.fibres.as_mut();
+    fibres.expect("the coarse trunk has fibres").transition = Some(transition);
+    scenario.build_model().unwrap().0
 }
 
 /// Ray 9 of the 864-ray sweep of the coarse three-chamber trunk: its optimum (c1 empty, c3
