@@ -363,7 +363,7 @@ class ForwardCloud:
         excluded: bool (N,), True where the equilibrium passes through the body itself and the
         scenario leaves such points out (``[solver] self_contact = "exclude"``);
         summary: dict as in the CLI's ``summary.json``;
-        interrupted: whether Ctrl-C stopped the run (then only the finished blocks are here).
+        interrupted: whether Ctrl-C stopped the run (then only the points finished before it are here).
     """
 
     def __init__(self, d: Dict[str, Any]):
@@ -575,8 +575,8 @@ class Scenario:
         the Owen-scrambled Sobol sequence (``"sobol"``) or a scrambled Halton sequence
         (``"halton"``), solved in ``threads`` threads (default: all cores).
 
-        Ctrl-C stops the run after the blocks in flight; ``KeyboardInterrupt`` is raised with
-        the finished blocks' equilibria as ``exc.partial`` (a :class:`ForwardCloud` whose
+        Ctrl-C stops the run within one point's solve per thread; ``KeyboardInterrupt`` is
+        raised with every equilibrium finished before it as ``exc.partial`` (a :class:`ForwardCloud` whose
         ``interrupted`` is True)."""
         try:
             d = self._native.forward(

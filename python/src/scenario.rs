@@ -360,7 +360,7 @@ impl NativeScenario {
         })?;
         let d = forward_dict(py, &run, model.n_actuators())?;
         match signal {
-            // The finished blocks are kept: the caller raises KeyboardInterrupt with them.
+            // The finished points are kept: the caller raises KeyboardInterrupt with them.
             Some(sig) => {
                 sig.value(py).setattr("partial", d)?;
                 Err(sig)

@@ -20,9 +20,8 @@ pub(crate) fn cmd_forward(
     threads: Option<usize>,
     resume: bool,
 ) -> Result<ExitCode, Error> {
-    use softreach::forward::{
-        ForwardSettings, TensionSet, read_forward_csv, resume_forward, write_forward_outputs,
-    };
+    use softreach::forward::job::ForwardJob;
+    use softreach::forward::{ForwardSettings, TensionSet};
     let (sc, model, _) = load(path)?;
     let tensions = match samples {
         Some(count) => TensionSet::samples(sequence, count, seed),
@@ -30,54 +29,18 @@ pub(crate) fn cmd_forward(
     };
     let mut settings = ForwardSettings::for_scenario(tensions, &sc);
     settings.threads = threads;
-    // Everything but the thread count determines the rows.
-    let key = format!(
-        "{:?} {:?} {}",
-        settings.tensions, settings.newton, settings.block_len
-    );
-    let (fingerprint, inputs) =
-        softreach::workspace::run::inputs_fingerprints(&sc, &[key.as_bytes()])?;
-    let state_file = dir.join("resume.json");
-    let previous = if resume {
-        softreach::workspace::job::ResumeState::check_inputs(
-            &state_file,
-            &fingerprint,
-            Some(&inputs),
-        )?;
-        read_forward_csv(&dir.join("forward.csv"))?
-    } else {
-        Vec::new()
-    };
-    let progress = std::sync::Mutex::new(softreach::io::progress::Progress::new("forward"));
-    let run = resume_forward(
-        Some(&sc),
-        &model,
-        &settings,
-        &previous,
-        &STOP,
-        &|done, total| {
-            if let Ok(mut p) = progress.lock() {
-                p.update(done, total, 0);
-            }
-        },
-    )?;
-    if let Ok(mut p) = progress.lock() {
-        p.finish();
-    }
-    write_forward_outputs(dir, &run)?;
-    let s = &run.summary;
-    softreach::workspace::job::ResumeState {
-        fingerprint,
-        inputs: Some(inputs),
-        rows: s.points,
-        complete: !s.interrupted,
-        resume: format!(
+    let mut progress = softreach::io::progress::Progress::new("forward");
+    let run = ForwardJob::new(&sc, &model, settings)
+        .out_dir(dir)
+        .resume(resume)
+        .resume_command(format!(
             "softreach forward {} -o {} --resume (with the same options)",
             path.display(),
             dir.display()
-        ),
-    }
-    .write(&state_file)?;
+        ))
+        .run(&STOP, |done, total| progress.update(done, total, 0))?;
+    progress.finish();
+    let s = &run.summary;
     wln!(out, "scenario      {}", path.display());
     wln!(out, "free dofs     {}", model.n_free);
     let sm = &s.sampling;
@@ -115,6 +78,14 @@ pub(crate) fn cmd_forward(
             String::new()
         }
     );
+    if s.kept > 0 {
+        wln!(
+            out,
+            "resumed       {} points kept from the interrupted run, {} solved now",
+            s.kept,
+            s.points - s.kept
+        );
+    }
     wln!(
         out,
         "work          {} linear solves ({:.2} per point), {} factorizations, solved by {:?}",
@@ -123,7 +94,7 @@ pub(crate) fn cmd_forward(
         s.factorizations,
         s.solved_by
     );
-    if s.points > 0 {
+    if s.points > s.kept {
         wln!(
             out,
             "wall time     {:.2} s ({:.2} ms per point) on {} threads",
@@ -134,7 +105,7 @@ pub(crate) fn cmd_forward(
     } else {
         wln!(
             out,
-            "wall time     {:.2} s on {} threads, no block finished",
+            "wall time     {:.2} s on {} threads, no point finished",
             s.wall_seconds,
             s.threads
         );
@@ -146,7 +117,7 @@ pub(crate) fn cmd_forward(
     );
     if s.interrupted {
         eprintln!(
-            "interrupted: {} of {} points done (whole blocks) and saved in {}; continue with the same command plus --resume",
+            "interrupted: {} of {} points done and saved in {}; continue with the same command plus --resume",
             s.points,
             s.planned_points,
             dir.display()

@@ -16,11 +16,15 @@
 //!   length fixed independently of the number of threads; each block starts from rest with its
 //!   own solver and blocks run on a rayon pool. Every number written depends only on the block's
 //!   own walk, so the output files are identical whatever the thread count.
+//! - Interruption: a stopped run keeps every point finished before the stop;
+//!   [`resume_forward`] solves the rest, and [`job::ForwardJob`] keeps a run's finished points
+//!   on disk as it goes, so that even a killed run resumes.
 //!
 //! Rows are written in grid order: index `Σ_k i_k n_d^{n_u−1−k}` (tendon 1 slowest), or the
 //! sample index.
 
 pub mod chord;
+pub mod job;
 pub mod sequence;
 
 use crate::error::{Error, Result};
@@ -36,7 +40,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::Instant;
 
 /// Largest number of tension vectors one run accepts.
@@ -589,8 +593,8 @@ pub struct ForwardPoint {
 pub struct ForwardSummary {
     /// The scenario file.
     pub scenario: Option<PathBuf>,
-    /// True when the run was stopped before every block was solved (the points of the
-    /// finished blocks are kept; `forward --resume` solves the rest).
+    /// True when the run was stopped before every point was solved (the points finished
+    /// before the stop are kept; `forward --resume` solves the rest).
     pub interrupted: bool,
     /// softreach version.
     pub tool_version: String,
@@ -618,7 +622,8 @@ pub struct ForwardSummary {
     pub solved_by: std::collections::BTreeMap<String, usize>,
     /// Work counters over all points.
     pub counters: SolveCounters,
-    /// Linear solves (Newton or chord iterations) per point.
+    /// Linear solves (Newton or chord iterations) per point solved by this run (the kept
+    /// points of a resumed run are not counted).
     pub mean_iterations: f64,
     /// Numeric factorizations in total.
     pub factorizations: usize,
@@ -626,9 +631,12 @@ pub struct ForwardSummary {
     pub threads: usize,
     /// Blocks of the walk.
     pub blocks: usize,
+    /// Points kept as they were from the interrupted run this one resumed (0 for a fresh
+    /// run); the work counters count the other points only.
+    pub kept: usize,
     /// Wall time of the solves (s), set-up of the plan included.
     pub wall_seconds: f64,
-    /// Wall time per point (s).
+    /// Wall time per point solved by this run (s).
     pub seconds_per_point: f64,
 }
 
@@ -681,42 +689,61 @@ fn predict(hist: &VecDeque<(Vec<f64>, Vec<f64>)>, u: &[f64], order: usize, q: &m
     }
 }
 
-/// Logs progress every 5 % of the points.
-/// A solved block's points, work and (with [`ForwardSettings::keep_states`]) equilibria, or
-/// None when it was abandoned (stop requested).
-type BlockResult = Option<(Vec<ForwardPoint>, SolveCounters, Vec<Option<Vec<f64>>>)>;
-
-struct Progress<'a> {
-    done: AtomicUsize,
-    total: usize,
-    t0: Instant,
-    on_point: &'a (dyn Fn(usize, usize) + Sync),
+/// A stretch of the walk solved from rest (a block, or the part of a block an interrupted run
+/// left unsolved): its points in walk order, its work, and (with
+/// [`ForwardSettings::keep_states`]) its equilibria. `finished` is false when the stop came
+/// first: the points are then the stretch's finished prefix.
+struct Stretch {
+    points: Vec<ForwardPoint>,
+    counters: SolveCounters,
+    states: Vec<Option<Vec<f64>>>,
+    finished: bool,
 }
 
-impl Progress<'_> {
-    fn tick(&self) {
-        let d = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        (self.on_point)(d, self.total);
-        if d * 20 / self.total != (d - 1) * 20 / self.total {
-            log::info!(
-                "forward: {d}/{} points ({}%), {:.1} s",
-                self.total,
-                d * 100 / self.total,
-                self.t0.elapsed().as_secs_f64()
-            );
+/// A unit of a run's work: points kept from the interrupted run being resumed, or a stretch
+/// of the walk to solve from rest.
+enum Unit {
+    Kept(Vec<ForwardPoint>),
+    Solve(std::ops::Range<usize>),
+}
+
+/// Cut every block of the walk into the runs of points that `have` holds (kept as they are)
+/// and the runs it lacks (each solved from rest).
+fn units(
+    blocks: &[std::ops::Range<usize>],
+    walk: &[usize],
+    have: &std::collections::HashMap<usize, &ForwardPoint>,
+) -> Vec<Unit> {
+    let mut out = Vec::new();
+    for b in blocks {
+        let mut w = b.start;
+        while w < b.end {
+            let kept = have.contains_key(&walk[w]);
+            let mut e = w + 1;
+            while e < b.end && have.contains_key(&walk[e]) == kept {
+                e += 1;
+            }
+            out.push(if kept {
+                Unit::Kept(walk[w..e].iter().map(|i| have[i].clone()).collect())
+            } else {
+                Unit::Solve(w..e)
+            });
+            w = e;
         }
     }
+    out
 }
 
-/// Solve one block of the walk. Run with the run's stop flag watched ([`crate::stop`]): a
-/// point solved while it is set is not an answer, and the block is abandoned.
+/// Solve one stretch of the walk from rest, sending every finished point to `sink`. Run with
+/// the run's stop flag watched ([`crate::stop`]): a point solved while it is set is not an
+/// answer, and the stretch ends with the points finished before it.
 fn run_block(
     model: &Model,
     settings: &ForwardSettings,
     plan: &Plan,
     block: std::ops::Range<usize>,
-    progress: &Progress<'_>,
-) -> Result<BlockResult> {
+    sink: &std::sync::mpsc::Sender<ForwardPoint>,
+) -> Result<Stretch> {
     let mut solver = ChordSolver::new(model, settings.newton.clone(), settings.chord.clone())?;
     let mut hist: VecDeque<(Vec<f64>, Vec<f64>)> = VecDeque::with_capacity(4);
     let mut q = vec![0.0; model.n_free];
@@ -725,9 +752,11 @@ fn run_block(
     let surface = settings
         .exclude_self_contact
         .then(|| crate::mesh::contact::BoundarySurface::new(&model.mesh));
+    let mut finished = true;
     for w in block {
         if crate::stop::requested() {
-            return Ok(None); // abandoned: a resumed run solves the whole block again
+            finished = false;
+            break;
         }
         let idx = plan.walk[w];
         let u = plan.tensions(w);
@@ -739,7 +768,8 @@ fn run_block(
         let prev = hist.front().map(|(u0, q0)| (q0.as_slice(), u0.as_slice()));
         let o = solver.solve(model, u, &mut q, prev);
         if crate::stop::requested() {
-            return Ok(None); // the solve may have been cut short
+            finished = false; // the solve may have been cut short: not an answer
+            break;
         }
         let converged = o.kind != SolveKind::Failed;
         if settings.keep_states {
@@ -764,7 +794,7 @@ fn run_block(
             && surface
                 .as_ref()
                 .is_some_and(|s| model.self_contact(s, &q).any());
-        out.push(ForwardPoint {
+        let point = ForwardPoint {
             index: idx,
             u: u.to_vec(),
             p,
@@ -773,10 +803,17 @@ fn run_block(
             residual: o.residual,
             solver: o.kind,
             excluded,
-        });
-        progress.tick();
+        };
+        // The receiver is gone only when the caller's thread unwound; nothing to tell then.
+        let _ = sink.send(point.clone());
+        out.push(point);
     }
-    Ok(Some((out, solver.counters, states)))
+    Ok(Stretch {
+        points: out,
+        counters: solver.counters,
+        states,
+        finished,
+    })
 }
 
 /// Run the forward method on `model`.
@@ -795,11 +832,17 @@ pub fn run_forward(
     )
 }
 
-/// [`run_forward`], resumable and interruptible: the blocks whose points are all in
-/// `previous` (rows of an interrupted run with the same settings) are kept as they are, only
-/// the others are solved. When `stop` becomes true, blocks in flight are abandoned and the
-/// run returns the finished blocks with `summary.interrupted` set. `on_point(done, total)` is
-/// called after every solved point (from the worker threads).
+/// [`run_forward`], resumable and interruptible: the points in `previous` (rows of an
+/// interrupted run with the same settings) are kept as they are, only the others are solved.
+/// When `stop` becomes true, the run ends within one point's solve per thread and returns
+/// every point finished so far with `summary.interrupted` set. `on_point(done, total)` is
+/// called after every solved point, on the calling thread.
+///
+/// The walk's blocks do not depend on what was kept: the part of a block the interrupted run
+/// left unsolved starts from rest at its first missing point, where an uninterrupted run
+/// would have continued from its predecessor. The rows it gives are the same equilibria to
+/// the solver's tolerance, not to the digit (a run interrupted only between whole blocks
+/// resumes to the digit).
 pub fn resume_forward(
     scenario: Option<&Scenario>,
     model: &Model,
@@ -807,6 +850,27 @@ pub fn resume_forward(
     previous: &[ForwardPoint],
     stop: &std::sync::atomic::AtomicBool,
     on_point: &(dyn Fn(usize, usize) + Sync),
+) -> Result<ForwardRun> {
+    resume_forward_each(
+        scenario,
+        model,
+        settings,
+        previous,
+        stop,
+        &mut |_, done, total| on_point(done, total),
+    )
+}
+
+/// [`resume_forward`] that hands every solved point to `on_point(point, done, total)` as soon
+/// as it is solved (on the calling thread, in the order the points finish), so a caller can
+/// save the run's work as it goes ([`job::ForwardJob`] checkpoints `forward.csv` this way).
+pub fn resume_forward_each(
+    scenario: Option<&Scenario>,
+    model: &Model,
+    settings: &ForwardSettings,
+    previous: &[ForwardPoint],
+    stop: &std::sync::atomic::AtomicBool,
+    on_point: &mut dyn FnMut(&ForwardPoint, usize, usize),
 ) -> Result<ForwardRun> {
     settings.validate()?;
     let t0 = Instant::now();
@@ -836,61 +900,76 @@ pub fn resume_forward(
         blocks.len(),
         model.n_free
     );
-    // Blocks already solved by the interrupted run being resumed.
+    // Points already solved by the interrupted run being resumed.
     let mut have: std::collections::HashMap<usize, &ForwardPoint> =
         std::collections::HashMap::with_capacity(previous.len());
     for p in previous {
         have.insert(p.index, p);
     }
-    let kept: Vec<Option<Vec<ForwardPoint>>> = blocks
+    let units = units(&blocks, walk, &have);
+    let kept: usize = units
         .iter()
-        .map(|b| {
-            walk[b.clone()]
-                .iter()
-                .map(|i| have.get(i).map(|&p| p.clone()))
-                .collect::<Option<Vec<_>>>()
+        .map(|u| match u {
+            Unit::Kept(p) => p.len(),
+            Unit::Solve(_) => 0,
         })
-        .collect();
-    let done0: usize = kept.iter().flatten().map(Vec::len).sum();
-    let progress = Progress {
-        done: AtomicUsize::new(done0),
-        total: walk.len(),
-        t0,
-        on_point,
-    };
+        .sum();
+    let restarts = units
+        .iter()
+        .filter(|u| matches!(u, Unit::Solve(r) if !blocks.iter().any(|b| b.start == r.start)))
+        .count();
+    if kept > 0 {
+        log::info!(
+            "forward: {kept} points kept from the interrupted run, {} to solve ({restarts} \
+             of them start a block's unsolved part from rest)",
+            walk.len() - kept
+        );
+    }
     // The workers watch `halt`, which this thread sets within one poll of `stop` or of a
     // flag it watches itself (see `crate::stop`), so a caller's Ctrl-C reaches the pool.
     let halt = std::sync::atomic::AtomicBool::new(false);
-    let solve_all = || -> Vec<Result<BlockResult>> {
+    let solve_all = |sink: &std::sync::mpsc::Sender<ForwardPoint>| -> Vec<Result<Stretch>> {
         pool.install(|| {
-            blocks
+            units
                 .par_iter()
-                .zip(&kept)
-                .map(|(b, k)| match k {
-                    Some(points) => {
-                        Ok(Some((points.clone(), SolveCounters::default(), Vec::new())))
-                    }
-                    None => crate::stop::watching(&halt, || {
-                        run_block(model, settings, &plan, b.clone(), &progress)
+                .map(|u| match u {
+                    Unit::Kept(points) => Ok(Stretch {
+                        points: points.clone(),
+                        counters: SolveCounters::default(),
+                        states: Vec::new(),
+                        finished: true,
+                    }),
+                    Unit::Solve(r) => crate::stop::watching(&halt, || {
+                        run_block(model, settings, &plan, r.clone(), sink)
                     }),
                 })
                 .collect()
         })
     };
-    let results: Vec<Result<BlockResult>> = std::thread::scope(|scope| {
-        let (tx, rx) = std::sync::mpsc::channel::<()>();
-        let worker = scope.spawn(move || {
-            let r = solve_all();
-            let _ = tx.send(());
-            r
-        });
+    let total = walk.len();
+    let results: Vec<Result<Stretch>> = std::thread::scope(|scope| {
+        let (tx, rx) = std::sync::mpsc::channel::<ForwardPoint>();
+        let worker = scope.spawn(move || solve_all(&tx));
+        let mut done = kept;
         loop {
             if stop.load(Ordering::Relaxed) || crate::stop::requested() {
                 halt.store(true, Ordering::Relaxed);
             }
             match rx.recv_timeout(crate::stop::POLL) {
+                Ok(p) => {
+                    done += 1;
+                    if done * 20 / total != (done - 1) * 20 / total {
+                        log::info!(
+                            "forward: {done}/{total} points ({}%), {:.1} s",
+                            done * 100 / total,
+                            t0.elapsed().as_secs_f64()
+                        );
+                    }
+                    on_point(&p, done, total);
+                }
                 Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
-                _ => break,
+                // Every sender is gone: the workers are done.
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
             }
         }
         worker
@@ -901,14 +980,15 @@ pub fn resume_forward(
     let mut counters = SolveCounters::default();
     let mut interrupted = false;
     for r in results {
-        match r? {
-            Some((p, c, q)) => {
-                let q = q.into_iter().map(Some).chain(std::iter::repeat(None));
-                rows.extend(p.into_iter().zip(q).map(|(p, q)| (p, q.flatten())));
-                counters.add(&c);
-            }
-            None => interrupted = true,
-        }
+        let s = r?;
+        let q = s
+            .states
+            .into_iter()
+            .map(Some)
+            .chain(std::iter::repeat(None));
+        rows.extend(s.points.into_iter().zip(q).map(|(p, q)| (p, q.flatten())));
+        counters.add(&s.counters);
+        interrupted |= !s.finished;
     }
     rows.sort_unstable_by_key(|(p, _)| p.index);
     let (points, states): (Vec<ForwardPoint>, Vec<Option<Vec<f64>>>) = rows.into_iter().unzip();
@@ -945,13 +1025,14 @@ pub fn resume_forward(
         failed_indices: failed.iter().take(1000).copied().collect(),
         solved_by,
         counters,
-        mean_iterations: counters.iterations as f64 / n.max(1) as f64,
+        mean_iterations: counters.iterations as f64 / (n - kept).max(1) as f64,
         factorizations: counters.factorizations,
         threads,
         blocks: blocks.len(),
+        kept,
         interrupted,
         wall_seconds: wall,
-        seconds_per_point: wall / n.max(1) as f64,
+        seconds_per_point: wall / (n - kept).max(1) as f64,
     };
     log::info!(
         "forward: {n} points in {wall:.2} s ({} failed, {} factorizations, {:.2} iterations per point)",
@@ -998,18 +1079,24 @@ impl ForwardPoint {
     }
 }
 
+/// Write `points` (in the order given: index order for a whole run) as `forward.csv` at
+/// `path`, atomically: a reader sees the old file or the new one, never half of one.
+pub fn write_forward_csv(path: &Path, points: &[ForwardPoint], n_u: usize) -> Result<()> {
+    write_atomic(path, |w| {
+        writeln!(w, "{}", csv_header(n_u))?;
+        for p in points {
+            writeln!(w, "{}", p.csv_row())?;
+        }
+        Ok(())
+    })
+}
+
 /// Write `forward.csv`, `forward.vtp` and `summary.json` into `dir` (created if needed), each
 /// atomically. Failed points stay in the CSV (NaN position) and are left out of the `.vtp`.
 pub fn write_forward_outputs(dir: &Path, run: &ForwardRun) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let n_u = run.summary.mesh.actuators;
-    write_atomic(&dir.join("forward.csv"), |w| {
-        writeln!(w, "{}", csv_header(n_u))?;
-        for p in &run.points {
-            writeln!(w, "{}", p.csv_row())?;
-        }
-        Ok(())
-    })?;
+    write_forward_csv(&dir.join("forward.csv"), &run.points, n_u)?;
     // The workspace points: converged and not excluded.
     let ok: Vec<&ForwardPoint> = run
         .points

@@ -20,7 +20,8 @@
 use nalgebra::Vector3;
 use softreach::forward::chord::SolveKind;
 use softreach::forward::{
-    ForwardSettings, TensionSet, plan, read_forward_csv, run_forward, write_forward_outputs,
+    ForwardPoint, ForwardSettings, TensionSet, plan, read_forward_csv, run_forward,
+    write_forward_outputs,
 };
 use softreach::report::pipeline::{ReportOptions, default_nd, run_report};
 use softreach::report::{enclosure, write_fig11};
@@ -311,6 +312,103 @@ fn cli_forward_writes_outputs_and_rejects_bad_input() {
     std::fs::remove_dir_all(dir).ok();
 }
 
+/// A forward run killed outright (SIGKILL: no chance to save anything at the end) keeps the
+/// points of its last checkpoint: `forward.csv` holds them, `resume.json` says the run is
+/// unfinished, and `--resume` completes it to the rows of an uninterrupted run. A second
+/// resume is refused: the run is complete.
+#[test]
+fn a_killed_forward_run_resumes_from_its_last_checkpoint() {
+    use std::process::{Command, Stdio};
+    let exe = env!("CARGO_BIN_EXE_softreach");
+    let dir = temp_dir("killed");
+    let args = |extra: &[&str]| {
+        let mut a: Vec<String> = [
+            "forward",
+            "scenarios/trunk-small.toml",
+            "--nd",
+            "12",
+            "--threads",
+            "2",
+            "-o",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.push(dir.display().to_string());
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let mut child = Command::new(exe)
+        .args(args(&[]))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // The first checkpoint with points in it comes 5 s after the start.
+    let csv = dir.join("forward.csv");
+    let t0 = std::time::Instant::now();
+    let rows_on_disk =
+        || std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count().saturating_sub(1));
+    while rows_on_disk() == 0 && t0.elapsed().as_secs() < 120 {
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    if child.try_wait().unwrap().is_some() {
+        eprintln!("the run finished before a checkpoint (a very fast machine): nothing to test");
+        return;
+    }
+    let status = Command::new("kill")
+        .args(["-KILL", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait().unwrap();
+    let kept = read_forward_csv(&csv).unwrap();
+    assert!((1..1728).contains(&kept.len()), "{} rows", kept.len());
+    let state = std::fs::read_to_string(dir.join("resume.json")).unwrap();
+    assert!(state.contains("\"complete\": false"), "{state}");
+    assert!(
+        !dir.join("summary.json").exists(),
+        "the run never reached its end"
+    );
+    let done = Command::new(exe)
+        .args(args(&["--resume"]))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&done.stdout);
+    assert_eq!(
+        done.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let line = format!(
+        "resumed       {} points kept from the interrupted run",
+        kept.len()
+    );
+    assert!(stdout.contains(&line), "{stdout}");
+    let resumed = read_forward_csv(&csv).unwrap();
+    let (sc, model) = small();
+    let full = run_forward(
+        Some(&sc),
+        &model,
+        &ForwardSettings::for_scenario(TensionSet::Grid { n_d: 12 }, &sc),
+    )
+    .unwrap();
+    assert_eq!(resumed.len(), full.points.len());
+    same_rows(&kept, &resumed, &full.points);
+    let again = Command::new(exe)
+        .args(args(&["--resume"]))
+        .output()
+        .unwrap();
+    assert_eq!(again.status.code(), Some(2));
+    let why = String::from_utf8_lossy(&again.stderr);
+    assert!(why.contains("nothing to resume"), "{why}");
+    std::fs::remove_dir_all(dir).ok();
+}
+
 #[test]
 #[ignore = "long: an 11^3 trunk-small forward grid, whole and interrupted then resumed"]
 fn interrupted_run_resumes_to_the_same_points() {
@@ -329,8 +427,9 @@ fn interrupted_run_resumes_to_the_same_points() {
     })
     .unwrap();
     assert!(first.summary.interrupted);
-    // Whole blocks only: 2 blocks of 200 finished before the stop at point 450.
-    assert_eq!(first.points.len(), 400);
+    // Every point finished before the stop is kept, the third block's first 50 and more.
+    let n = first.points.len();
+    assert!((450..1331).contains(&n), "{n} points kept");
     let resumed = softreach::forward::resume_forward(
         Some(&sc),
         &model,
@@ -341,10 +440,34 @@ fn interrupted_run_resumes_to_the_same_points() {
     )
     .unwrap();
     assert!(!resumed.summary.interrupted);
+    assert_eq!(resumed.summary.kept, n);
     assert_eq!(resumed.points.len(), full.points.len());
-    for (a, b) in resumed.points.iter().zip(&full.points) {
-        assert_eq!(a.csv_row(), b.csv_row());
+    same_rows(&first.points, &resumed.points, &full.points);
+}
+
+/// The rows of a run resumed from `kept` against an uninterrupted run's `full`: the same
+/// inputs and outcomes everywhere, the kept rows to the digit, and the tips of the rows solved
+/// again within 1e-7 m (the part of a block that the stop cut off starts from rest, where the
+/// uninterrupted run continued from the previous point; the blocks the stop did not reach
+/// are solved exactly as before).
+pub fn same_rows(kept: &[ForwardPoint], resumed: &[ForwardPoint], full: &[ForwardPoint]) {
+    let kept: std::collections::HashSet<usize> = kept.iter().map(|p| p.index).collect();
+    let mut worst = 0.0f64;
+    let mut differ = 0;
+    for (a, b) in resumed.iter().zip(full) {
+        assert_eq!((a.index, &a.u, a.converged), (b.index, &b.u, b.converged));
+        if kept.contains(&a.index) {
+            assert_eq!(a.csv_row(), b.csv_row());
+        } else if a.csv_row() != b.csv_row() {
+            differ += 1;
+            worst = worst.max((a.p - b.p).norm());
+        }
     }
+    assert!(worst <= 1e-7, "a tip moved by {worst:e} m");
+    eprintln!(
+        "{} rows kept, {differ} of the others differ from the uninterrupted run's, by at most {worst:.2e} m",
+        kept.len()
+    );
 }
 
 /// A timing sample of a grid too large to solve (the report's Table II): `limit` points as

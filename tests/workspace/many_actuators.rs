@@ -286,8 +286,9 @@ fn mirrored_seeds_are_the_seeds_solved_one_by_one() {
 }
 
 /// A forward run over Sobol inputs of the 9 tendons, interrupted and resumed, gives the rows of
-/// an uninterrupted run, to the digit: whole blocks are kept (16 points each, one thread), the
-/// rest solved again in the same order.
+/// an uninterrupted run: every point finished before the stop is kept to the digit, the rest
+/// of the stopped block starts again from rest (tips within 1e-7 m), and the blocks the stop
+/// did not reach (16 points each, one thread) are solved exactly as before.
 #[test]
 fn an_interrupted_sobol_forward_run_resumes_to_the_same_rows() {
     use softreach::forward::resume_forward;
@@ -310,8 +311,8 @@ fn an_interrupted_sobol_forward_run_resumes_to_the_same_rows() {
     })
     .unwrap();
     assert!(first.summary.interrupted);
-    // Whole blocks only: two blocks of 16 finished when the stop came at point 40.
-    assert_eq!(first.points.len(), 32);
+    let n = first.points.len();
+    assert!((40..96).contains(&n), "{n} points kept");
     let resumed = resume_forward(
         Some(&sc),
         &model,
@@ -322,8 +323,7 @@ fn an_interrupted_sobol_forward_run_resumes_to_the_same_rows() {
     )
     .unwrap();
     assert!(!resumed.summary.interrupted);
+    assert_eq!(resumed.summary.kept, n);
     assert_eq!(resumed.points.len(), 96);
-    for (a, b) in resumed.points.iter().zip(&full.points) {
-        assert_eq!(a.csv_row(), b.csv_row());
-    }
+    crate::forward::same_rows(&first.points, &resumed.points, &full.points);
 }

@@ -1,0 +1,202 @@
+//! The life of a forward run with an output folder, for the CLI and for library users alike:
+//! the fingerprint of its inputs, checkpoints of the finished points every few seconds, the
+//! resume state, progress, interruption by a flag, and the output files at the end.
+//!
+//! [`resume_forward_each`] solves; a [`ForwardJob`] wraps it in what a long run needs:
+//!
+//! ```no_run
+//! use softreach::forward::job::ForwardJob;
+//! use softreach::forward::{ForwardSettings, TensionSet};
+//! use softreach::scenario::Scenario;
+//! use std::path::Path;
+//! use std::sync::atomic::AtomicBool;
+//!
+//! let scenario = Scenario::load(Path::new("scenarios/trunk-small.toml"))?;
+//! let (model, _) = scenario.build_model()?;
+//! let settings = ForwardSettings::for_scenario(TensionSet::Grid { n_d: 5 }, &scenario);
+//! let stop = AtomicBool::new(false); // set it (e.g. from a signal handler) to stop early
+//! let run = ForwardJob::new(&scenario, &model, settings)
+//!     .out_dir("out/trunk-small-cloud") // checkpoints, resume.json, the output files
+//!     .run(&stop, |done, total| eprintln!("{done}/{total} points"))?;
+//! println!("{} points, interrupted: {}", run.points.len(), run.summary.interrupted);
+//! # Ok::<(), softreach::Error>(())
+//! ```
+//!
+//! The folder holds `forward.csv`, rewritten atomically with every point finished so far at
+//! most every [`ForwardJob::checkpoint_every`] (so a killed run keeps all but its last few
+//! seconds of work), `resume.json` ([`ResumeState`]) and, at the end, every file of
+//! [`write_forward_outputs`]. `resume(true)` continues the unfinished run in the folder: its
+//! finished points are kept and only the others are solved (see [`resume_forward`] on how
+//! the rows of a resumed run compare with an uninterrupted one's). It is refused when the
+//! scenario, its mesh, the input set, the solver settings or the softreach version changed,
+//! or when that run is complete.
+
+#[cfg(doc)]
+use super::resume_forward;
+use super::{
+    ForwardPoint, ForwardRun, ForwardSettings, read_forward_csv, resume_forward_each,
+    write_forward_csv, write_forward_outputs,
+};
+use crate::error::{Error, Result};
+use crate::scenario::Scenario;
+use crate::statics::Model;
+use crate::workspace::job::{CHECKPOINT_EVERY, ResumeState};
+use crate::workspace::run::{InputParts, inputs_fingerprints};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+/// The fingerprint of a forward run's inputs and its parts: the scenario, its mesh file, the
+/// input set, the Newton settings and the block length (the thread count does not change the
+/// rows, so it is left out).
+pub fn forward_fingerprints(
+    scenario: &Scenario,
+    settings: &ForwardSettings,
+) -> Result<(String, InputParts)> {
+    let key = format!(
+        "{:?} {:?} {}",
+        settings.tensions, settings.newton, settings.block_len
+    );
+    inputs_fingerprints(scenario, &[key.as_bytes()])
+}
+
+/// A forward run with its checkpoints, resume state and output files; see the module docs.
+pub struct ForwardJob<'a> {
+    scenario: &'a Scenario,
+    model: &'a Model,
+    settings: ForwardSettings,
+    out_dir: Option<PathBuf>,
+    resume: bool,
+    checkpoint_every: Duration,
+    resume_command: Option<String>,
+}
+
+impl<'a> ForwardJob<'a> {
+    /// A run of `settings` on `model`, built from `scenario`; in memory until
+    /// [`out_dir`](Self::out_dir) is given.
+    pub fn new(scenario: &'a Scenario, model: &'a Model, settings: ForwardSettings) -> Self {
+        ForwardJob {
+            scenario,
+            model,
+            settings,
+            out_dir: None,
+            resume: false,
+            checkpoint_every: CHECKPOINT_EVERY,
+            resume_command: None,
+        }
+    }
+
+    /// Keep checkpoints, `resume.json` and the output files in `dir` (created if needed).
+    pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Self {
+        self.out_dir = Some(dir.into());
+        self
+    }
+
+    /// Continue the unfinished run in the output folder instead of starting afresh.
+    pub fn resume(mut self, resume: bool) -> Self {
+        self.resume = resume;
+        self
+    }
+
+    /// Write the finished points at most this often (default [`CHECKPOINT_EVERY`]).
+    pub fn checkpoint_every(mut self, every: Duration) -> Self {
+        self.checkpoint_every = every;
+        self
+    }
+
+    /// The command `resume.json` records for continuing the run (for people reading it).
+    pub fn resume_command(mut self, command: impl Into<String>) -> Self {
+        self.resume_command = Some(command.into());
+        self
+    }
+
+    /// Run until every point is solved or `stop` is set; `progress(done, total)` after every
+    /// solved point. With an output folder, the finished points are in its `forward.csv`
+    /// whatever happens: at the end with every output file, before then as a checkpoint.
+    pub fn run(
+        self,
+        stop: &AtomicBool,
+        mut progress: impl FnMut(usize, usize),
+    ) -> Result<ForwardRun> {
+        let (sc, model) = (self.scenario, self.model);
+        self.settings.validate()?;
+        let Some(dir) = self.out_dir.as_deref() else {
+            if self.resume {
+                return Err(Error::InvalidArgument(
+                    "resume needs the output folder of the run to continue".into(),
+                ));
+            }
+            return resume_forward_each(
+                Some(sc),
+                model,
+                &self.settings,
+                &[],
+                stop,
+                &mut |_, d, t| progress(d, t),
+            );
+        };
+        let (fingerprint, inputs) = forward_fingerprints(sc, &self.settings)?;
+        let state = |rows: usize, complete: bool| ResumeState {
+            fingerprint: fingerprint.clone(),
+            inputs: Some(inputs.clone()),
+            rows,
+            complete,
+            resume: self.resume_command.clone().unwrap_or_else(|| {
+                let scenario = sc
+                    .path
+                    .as_deref()
+                    .map_or("SCENARIO".into(), |p| p.display().to_string());
+                format!(
+                    "softreach forward {scenario} -o {} --resume (with the same options)",
+                    dir.display()
+                )
+            }),
+        };
+        let state_file = dir.join("resume.json");
+        let csv = dir.join("forward.csv");
+        let previous = if self.resume {
+            ResumeState::check_inputs(&state_file, &fingerprint, Some(&inputs))?;
+            let rows = read_forward_csv(&csv)?;
+            log::info!("resuming: {} points already done", rows.len());
+            rows
+        } else {
+            Vec::new()
+        };
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        let n_u = model.n_actuators();
+        let mut rows: Vec<ForwardPoint> = previous.clone();
+        let checkpoint = |rows: &mut Vec<ForwardPoint>| -> Result<()> {
+            rows.sort_unstable_by_key(|p| p.index);
+            write_forward_csv(&csv, rows, n_u)?;
+            state(rows.len(), false).write(&state_file)
+        };
+        // The folder says from the start that its run is unfinished.
+        checkpoint(&mut rows)?;
+        let mut last_save = Instant::now();
+        let mut save_error = None;
+        let run = resume_forward_each(
+            Some(sc),
+            model,
+            &self.settings,
+            &previous,
+            stop,
+            &mut |p, done, total| {
+                rows.push(p.clone());
+                progress(done, total);
+                if save_error.is_none() && last_save.elapsed() >= self.checkpoint_every {
+                    last_save = Instant::now();
+                    if let Err(e) = checkpoint(&mut rows) {
+                        save_error = Some(e);
+                    }
+                }
+            },
+        )?;
+        if let Some(e) = save_error {
+            return Err(e);
+        }
+        // The outputs first, then the state that says whether they are complete.
+        write_forward_outputs(dir, &run)?;
+        state(run.points.len(), !run.summary.interrupted).write(&state_file)?;
+        Ok(run)
+    }
+}
