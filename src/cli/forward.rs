@@ -149,6 +149,9 @@ pub(crate) fn cmd_report(
         r.forward_file.display(),
         if run.ran_forward { "computed" } else { "read" }
     );
+    for n in &r.notes {
+        wln!(out, "note          {n}");
+    }
     wln!(
         out,
         "points        {} boundary ({} failed), {} cloud ({} failed)",

@@ -151,6 +151,38 @@ pub struct ModelScratch {
 }
 
 impl FeModel {
+    /// A fingerprint of the model's mechanics, 16 hex digits (FNV-1a 64): the mesh at rest
+    /// (nodes, corners, mid-edge nodes), every element's material, the supports (which dofs are
+    /// free), the dead load, gravity, the actuators (kind, name, bounds, guide points or cavity
+    /// faces) and the end effector. Two models with one fingerprint solve to the same
+    /// equilibria; `summary.json` records it (`mesh.model`), so a check of one run's results
+    /// against another's can tell when they come from different robots, materials included.
+    /// It is computed from the built model, not the scenario's text: reformatting a file does
+    /// not change it.
+    pub fn fingerprint(&self) -> String {
+        let mut h = crate::io::fnv::Fnv::default();
+        let m = &self.mesh;
+        h.add_f64s(m.nodes.iter().flat_map(|x| [x.x, x.y, x.z]));
+        h.add_usizes(m.tets.iter().flatten().copied());
+        h.add_usizes(m.edge_nodes.iter().flatten().copied());
+        h.add(format!("{:?}", self.material).as_bytes());
+        h.add(format!("{:?}", self.element_materials.regions).as_bytes());
+        h.add_usizes(
+            self.element_materials
+                .of_element
+                .iter()
+                .map(|&k| k as usize),
+        );
+        h.add_usizes(self.dof_map.iter().map(|&d| d as usize));
+        h.add_f64s(self.f_ext.iter().copied());
+        h.add_f64s([self.gravity.x, self.gravity.y, self.gravity.z]);
+        for a in &self.actuators {
+            h.add(format!("{a:?}").as_bytes());
+        }
+        h.add(format!("{:?}", self.effector).as_bytes());
+        h.hex()
+    }
+
     /// Build the model: dof map, loads, pattern and scatter maps.
     ///
     /// Errors when no component is held (the problem would have rigid-body modes) or every one

@@ -2,6 +2,7 @@
 //! plots, atomic file replacement.
 
 pub mod atomic;
+pub(crate) mod fnv;
 pub mod plot;
 pub mod progress;
 pub mod surface;

@@ -286,6 +286,11 @@ pub struct Report {
     /// Volume of the convex hull of the converged forward cloud (m³; None when it is flat).
     #[serde(default)]
     pub cloud_hull_volume: Option<f64>,
+    /// Notes on the inputs: a boundary or cloud file whose `summary.json` describes another
+    /// model than the scenario's (another mesh, actuators or model fingerprint). The checks
+    /// still run, on tip positions alone.
+    #[serde(default)]
+    pub notes: Vec<String>,
 }
 
 fn fmt_secs(s: Option<f64>, extrapolated: bool) -> String {
@@ -458,6 +463,9 @@ fn markdown(r: &Report) -> String {
         r.cloud_points,
         r.cloud_failures
     );
+    for n in &r.notes {
+        let _ = writeln!(s, "**Note:** {n}\n");
+    }
     let _ = writeln!(s, "![overlay](overlay.png)\n");
     let e = &r.enclosure;
     let _ = writeln!(s, "## Enclosure\n");

@@ -19,7 +19,7 @@ use crate::forward::{
 use crate::nlp::ipopt::kkt::KktSolver;
 use crate::scenario::Scenario;
 use crate::workspace::boundary::read_csv;
-use crate::workspace::certificate::summary_beside;
+use crate::workspace::certificate::{differs_from_model, summary_beside};
 use crate::workspace::run::{
     RunOptions, SolverKind, boundary_settings, run_boundary_with, write_boundary_outputs,
 };
@@ -373,7 +373,24 @@ pub fn run_report(scenario: &Scenario, dir: &Path, opts: &ReportOptions) -> Resu
         .ok()
         .map(|s| s.stats);
     let cloud_hull_volume = crate::workspace::surface::convex_hull(&cloud).map(|h| h.volume);
+    // Files computed from another model than the scenario's: said, and checked anyway.
+    let scenario_name = scenario
+        .path
+        .as_ref()
+        .map_or("the scenario".into(), |p| p.display().to_string());
+    let notes: Vec<String> = [("boundary", &boundary_file), ("cloud", &forward_file)]
+        .into_iter()
+        .filter_map(|(what, file)| {
+            differs_from_model(file, &model).map(|theirs| {
+                format!(
+                    "the {what} {} comes from another model than {scenario_name}: {theirs}",
+                    file.display()
+                )
+            })
+        })
+        .collect();
     let report = Report {
+        notes,
         scenario: scenario.path.clone(),
         boundary_file,
         forward_file,

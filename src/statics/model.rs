@@ -29,6 +29,9 @@ pub struct MeshSize {
     pub actuators: usize,
     /// Each actuator's kind, name, unit and bounds, in input order (tendons first).
     pub inputs: Vec<InputInfo>,
+    /// The fingerprint of the model's mechanics ([`FeModel::fingerprint`]): tells two models
+    /// of one mesh size apart, for instance two materials.
+    pub model: String,
 }
 
 /// One actuator input, as written to `summary.json`.
@@ -54,6 +57,7 @@ pub fn mesh_size(model: &Model) -> MeshSize {
         free_dofs: model.n_free,
         actuators: model.n_actuators(),
         inputs: input_infos(model),
+        model: model.fingerprint(),
     }
 }
 

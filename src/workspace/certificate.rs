@@ -168,8 +168,11 @@ pub(crate) fn summary_beside(file: &Path) -> Option<serde_json::Value> {
 }
 
 /// The model a result file came from, as the `summary.json` beside it describes it: the
-/// mesh's size and the actuators' kinds, names and ranges, and a line naming it.
-fn model_of(file: &Path) -> Option<(serde_json::Value, String)> {
+/// mesh's size, the actuators' kinds, names and ranges, the model's fingerprint when the
+/// summary has one (`mesh.model`, [`FeModel::fingerprint`]), and a line naming it.
+///
+/// [`FeModel::fingerprint`]: crate::fem::model::FeModel::fingerprint
+fn model_of(file: &Path) -> Option<(serde_json::Value, Option<String>, String)> {
     let js = summary_beside(file)?;
     let mesh = js.get("mesh")?;
     let key = serde_json::json!({
@@ -178,32 +181,62 @@ fn model_of(file: &Path) -> Option<(serde_json::Value, String)> {
         "free_dofs": mesh.get("free_dofs"),
         "inputs": mesh.get("inputs"),
     });
+    let fingerprint = mesh
+        .get("model")
+        .and_then(|v| v.as_str())
+        .map(str::to_string);
     let actuators = mesh
         .get("inputs")
         .and_then(|v| v.as_array())
         .map_or(0, |a| a.len());
     let text = format!(
-        "{} ({} free dofs, {actuators} actuators)",
+        "{} ({} free dofs, {actuators} actuators{})",
         js.get("scenario")
             .and_then(|v| v.as_str())
             .unwrap_or("an unnamed scenario"),
         mesh.get("free_dofs").map_or("?".into(), |v| v.to_string()),
+        fingerprint
+            .as_deref()
+            .map_or(String::new(), |f| format!(", model {f}")),
     );
-    Some((key, text))
+    Some((key, fingerprint, text))
 }
 
 /// Whether a boundary file and a cloud file come from different models: `Some` with a line
-/// naming each (scenario, free DOFs, actuators) when the `summary.json` files beside them
-/// describe different meshes or actuators, `None` when they agree or either has no summary.
+/// naming each (scenario, free DOFs, actuators, model fingerprint) when the `summary.json`
+/// files beside them describe different meshes or actuators, or, when both record the
+/// model's fingerprint ([`FeModel::fingerprint`]), different models of one mesh (another
+/// material, supports, loads or actuator geometry); `None` when they agree or either has no
+/// summary.
 ///
 /// Checking one robot's boundary against another's cloud can be deliberate (one workspace
 /// inside another), so `verify` says this and checks anyway: the test compares tip positions
-/// only. The summaries do not record the material, so two runs of one mesh with different
-/// materials are not told apart.
+/// only. Summaries written before the fingerprint was recorded are compared by mesh and
+/// actuators alone.
+///
+/// [`FeModel::fingerprint`]: crate::fem::model::FeModel::fingerprint
 pub fn models_differ(boundary: &Path, cloud: &Path) -> Option<(String, String)> {
-    let (a, ta) = model_of(boundary)?;
-    let (b, tb) = model_of(cloud)?;
-    (a != b).then_some((ta, tb))
+    let (a, fa, ta) = model_of(boundary)?;
+    let (b, fb, tb) = model_of(cloud)?;
+    let other_model = matches!((&fa, &fb), (Some(x), Some(y)) if x != y);
+    (a != b || other_model).then_some((ta, tb))
+}
+
+/// Whether a result file comes from another model than `model`: `Some` with a line naming
+/// the file's model when the `summary.json` beside it describes another mesh size or
+/// actuators than `model`'s, or records another fingerprint; `None` when they agree or the
+/// file has no summary (a hand-made CSV).
+pub fn differs_from_model(file: &Path, model: &crate::statics::Model) -> Option<String> {
+    let (key, fingerprint, text) = model_of(file)?;
+    let size = crate::statics::model::mesh_size(model);
+    let mine = serde_json::json!({
+        "nodes": size.nodes,
+        "tets": size.tets,
+        "free_dofs": size.free_dofs,
+        "inputs": size.inputs,
+    });
+    let other_model = fingerprint.is_some_and(|f| f != size.model);
+    (key != mine || other_model).then_some(text)
 }
 
 #[cfg(test)]

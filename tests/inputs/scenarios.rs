@@ -63,3 +63,31 @@ fn guides_outside_the_mesh_are_refused_unless_extended() {
         "{err}"
     );
 }
+
+/// The model fingerprint (`mesh.model` in `summary.json`) follows the mechanics and nothing
+/// else: the same for the file loaded twice and for other `[rays]` and `[solver]` settings;
+/// another for another material, gravity or tendon bound.
+#[test]
+fn the_model_fingerprint_follows_the_mechanics_only() {
+    let path = std::path::Path::new("scenarios/trunk-small.toml");
+    let fp = |sc: &Scenario| sc.build_model().unwrap().0.fingerprint();
+    let base = Scenario::load(path).unwrap();
+    let f0 = fp(&base);
+    assert_eq!(f0.len(), 16);
+    assert_eq!(fp(&Scenario::load(path).unwrap()), f0);
+    let mut rays = base.clone();
+    rays.spec.rays.n_z += 4;
+    rays.spec.solver.rtol = Some(1e-8);
+    assert_eq!(fp(&rays), f0, "rays and solver settings are not the model");
+    let mut soft = base.clone();
+    soft.spec.material.young *= 0.5;
+    let mut heavy = base.clone();
+    heavy.spec.loads.gravity = [0.0, 0.0, -19.62];
+    let mut bound = base.clone();
+    bound.spec.tendon[0].max_tension += 1.0;
+    let others = [fp(&soft), fp(&heavy), fp(&bound)];
+    for (i, f) in others.iter().enumerate() {
+        assert_ne!(f, &f0, "change {i}");
+        assert!(others[..i].iter().all(|g| g != f), "change {i}");
+    }
+}

@@ -226,6 +226,51 @@ fn verify_catches_a_doctored_boundary_file() {
     ]);
     let js: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(js["models_differ"], true);
+    // A cloud of the same mesh and actuators with another material: only the model's
+    // fingerprint tells them apart. Said by verify and by report, which checks anyway.
+    let mut stiff = sc.clone();
+    stiff.spec.material.young *= 2.0;
+    let (stiff_model, _) = stiff.build_model().unwrap();
+    assert_ne!(stiff_model.fingerprint(), model.fingerprint());
+    let stiff_dir = dir.join("stiff");
+    let f = run_forward(
+        Some(&stiff),
+        &stiff_model,
+        &ForwardSettings::new(TensionSet::Grid { n_d: 3 }, stiff.newton_settings()),
+    )
+    .unwrap();
+    softreach::forward::write_forward_outputs(&stiff_dir, &f).unwrap();
+    let stiff_fw = stiff_dir.join("forward.csv");
+    assert!(softreach::workspace::certificate::models_differ(&boundary, &stiff_fw).is_some());
+    assert!(softreach::workspace::certificate::models_differ(&boundary, &fw).is_none());
+    let (code, out) = verify(&[boundary.to_str().unwrap(), stiff_fw.to_str().unwrap()]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("come from different models"), "{out}");
+    assert!(
+        out.contains(&format!("model {}", stiff_model.fingerprint())),
+        "{out}"
+    );
+    let report = |cloud: &Path, name: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_softreach"))
+            .args(["report", "scenarios/trunk-small.toml", "-o"])
+            .arg(dir.join(name))
+            .arg("--boundary")
+            .arg(&boundary)
+            .arg("--forward")
+            .arg(cloud)
+            .args(["--timing-points", "0"])
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    let text = report(&stiff_fw, "report-stiff");
+    assert!(
+        text.contains("note          the cloud") && text.contains("comes from another model"),
+        "{text}"
+    );
+    let md = std::fs::read_to_string(dir.join("report-stiff/report.md")).unwrap();
+    assert!(md.contains("**Note:** the cloud"), "{md}");
+    assert!(!report(&fw, "report-same").contains("note "));
     // Doctor row 5: its point 1 cm farther from its target (still a plausible number).
     let mut p = good.points.clone();
     let row = &mut p[5];

@@ -2,6 +2,7 @@
 
 use super::{RunOptions, SolverKind};
 use crate::error::{Error, Result};
+use crate::io::fnv::Fnv;
 use crate::scenario::Scenario;
 use crate::workspace::driver::BoundarySettings;
 
@@ -118,36 +119,5 @@ impl InputParts {
             ));
         }
         out
-    }
-}
-
-struct Fnv(u64);
-
-impl Default for Fnv {
-    fn default() -> Self {
-        Fnv(0xcbf2_9ce4_8422_2325)
-    }
-}
-
-impl Fnv {
-    /// The hash of `parts`, as 16 hex digits.
-    fn of(parts: &[&[u8]]) -> String {
-        let mut h = Fnv::default();
-        for p in parts {
-            h.add(p);
-        }
-        h.hex()
-    }
-
-    fn hex(&self) -> String {
-        format!("{:016x}", self.0)
-    }
-
-    fn add(&mut self, bytes: &[u8]) {
-        // Length first, so that concatenations of different parts cannot collide trivially.
-        for b in (bytes.len() as u64).to_le_bytes().iter().chain(bytes) {
-            self.0 ^= *b as u64;
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
     }
 }
