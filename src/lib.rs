@@ -64,6 +64,25 @@ pub mod workspace;
 
 pub use error::{Error, Result};
 
+/// The revision of the numbers softreach computes from unchanged inputs. Raised by every
+/// change that moves the equilibria, boundaries or clouds a run writes (a material law, an
+/// element, a default tolerance), including changes between releases, so that `--resume`
+/// never joins the rows of two revisions into one result: it is part of every resume
+/// fingerprint ([`version_key`]).
+///
+/// - 1: up to and including 0.9.0.
+/// - 2: fibres take up load smoothly (`[material.fibres] transition`, default 0.1 %).
+pub const MODEL_REVISION: u32 = 2;
+
+/// The version a run's resume fingerprint records: the package version and
+/// [`MODEL_REVISION`], e.g. `0.9.0, model revision 2`.
+pub fn version_key() -> String {
+    format!(
+        "{}, model revision {MODEL_REVISION}",
+        env!("CARGO_PKG_VERSION")
+    )
+}
+
 /// Worker threads to use when the caller does not say: one per core (1 if unknown).
 pub fn cores() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())

@@ -40,7 +40,8 @@ pub fn run_fingerprints(
 }
 
 /// A fingerprint (16 hex digits, FNV-1a 64) of a scenario's text, its mesh file's bytes, the
-/// tool version and `extra` (the run's settings): what `--resume` compares.
+/// tool version with its model revision ([`crate::version_key`]) and `extra` (the run's
+/// settings): what `--resume` compares.
 pub fn inputs_fingerprint(scenario: &Scenario, extra: &[&[u8]]) -> Result<String> {
     inputs_fingerprints(scenario, extra).map(|(f, _)| f)
 }
@@ -62,13 +63,13 @@ pub fn inputs_fingerprints(scenario: &Scenario, extra: &[&[u8]]) -> Result<(Stri
     for e in extra {
         all.add(e);
     }
-    let version = env!("CARGO_PKG_VERSION");
+    let version = crate::version_key();
     all.add(version.as_bytes());
     let parts = InputParts {
         scenario: Fnv::of(&[text]),
         mesh,
         settings: Fnv::of(extra),
-        version: version.to_string(),
+        version,
     };
     Ok((all.hex(), parts))
 }
@@ -85,7 +86,8 @@ pub struct InputParts {
     /// The run's resolved settings: `[rays]` and the solver of a boundary run, the inputs,
     /// Newton settings and block length of a forward run.
     pub settings: String,
-    /// The softreach version that started the run.
+    /// The softreach version that started the run, with its model revision
+    /// ([`crate::version_key`]).
     pub version: String,
 }
 
@@ -119,5 +121,31 @@ impl InputParts {
             ));
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run started before the model revision was recorded (its `resume.json` says `0.9.0`)
+    /// is not resumed by a build whose numbers may differ, and the refusal says why.
+    #[test]
+    fn another_model_revision_is_another_version() {
+        let parts = |version: &str| InputParts {
+            scenario: "a".into(),
+            mesh: None,
+            settings: "s".into(),
+            version: version.into(),
+        };
+        let now = parts(&crate::version_key());
+        assert!(
+            now.version
+                .ends_with(&format!("model revision {}", crate::MODEL_REVISION))
+        );
+        let why = parts("0.9.0").changes(&now);
+        assert_eq!(why.len(), 1, "{why:?}");
+        assert!(why[0].contains("started by softreach 0.9.0 and this is 0.9.0, model revision"));
+        assert!(now.changes(&now).is_empty());
     }
 }
