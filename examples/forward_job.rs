@@ -4,9 +4,9 @@
 //!
 //! `cargo run --release --example forward_job [-- OUT_DIR]` (default `out/forward-job`).
 
-use softreach::forward::job::ForwardJob;
 use softreach::forward::{ForwardSettings, TensionSet, read_forward_csv};
 use softreach::scenario::Scenario;
+use softreach::workspace::forward_job::ForwardJob;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 

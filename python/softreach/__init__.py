@@ -568,6 +568,8 @@ class Scenario:
         threads: Optional[int] = None,
         progress: bool = False,
         sequence: Optional[str] = None,
+        out_dir: Optional[PathLike] = None,
+        resume: bool = False,
     ) -> ForwardCloud:
         """The forward method: the equilibria of ``nd`` evenly spaced inputs per actuator
         (both bounds included, ``nd ** n_u`` points) or of ``samples`` input vectors from
@@ -575,9 +577,17 @@ class Scenario:
         the Owen-scrambled Sobol sequence (``"sobol"``) or a scrambled Halton sequence
         (``"halton"``), solved in ``threads`` threads (default: all cores).
 
+        ``out_dir``: a folder for ``forward.csv`` (rewritten with the finished points every
+        5 s, so even a killed run keeps its work), ``resume.json``, ``summary.json`` and
+        ``forward.vtp``, as the CLI writes them. None: the run stays in memory. ``resume``:
+        continue the unfinished run in ``out_dir``, keeping every point it finished (refused
+        when the scenario, its mesh, the inputs or the solver settings changed, or the run is
+        complete).
+
         Ctrl-C stops the run within one point's solve per thread; ``KeyboardInterrupt`` is
-        raised with every equilibrium finished before it as ``exc.partial`` (a :class:`ForwardCloud` whose
-        ``interrupted`` is True)."""
+        raised with every equilibrium finished before it as ``exc.partial`` (a
+        :class:`ForwardCloud` whose ``interrupted`` is True; saved in ``out_dir`` when
+        given)."""
         try:
             d = self._native.forward(
                 _count("nd", nd),
@@ -586,6 +596,8 @@ class Scenario:
                 _count("threads", threads),
                 bool(progress),
                 None if sequence is None else str(sequence),
+                None if out_dir is None else os.fspath(out_dir),
+                bool(resume),
             )
         except KeyboardInterrupt as e:
             partial = getattr(e, "partial", None)

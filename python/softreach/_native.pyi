@@ -42,6 +42,8 @@ class NativeScenario:
         threads: Optional[int] = None,
         progress: bool = False,
         sequence: Optional[str] = None,
+        out_dir: Optional[str] = None,
+        resume: bool = False,
     ) -> Dict[str, Any]: ...
     def reach(self, target: List[float], tol: float = 1e-4) -> Dict[str, Any]: ...
 

@@ -6,13 +6,14 @@ use crate::{interruptible, to_py, uninterrupted};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use softreach::forward::{ForwardSettings, TensionSet, resume_forward};
+use softreach::forward::{ForwardSettings, TensionSet};
 use softreach::io::progress::Progress;
 use softreach::mesh::MeshReport;
 use softreach::mesh::quality::{quality_stats, radius_ratio};
 use softreach::scenario::Scenario;
 use softreach::statics::Model;
 use softreach::statics::{LOAD_LIMIT_TOL, StaticSolver};
+use softreach::workspace::forward_job::ForwardJob;
 use softreach::workspace::job::{BoundaryJob, set_ray_counts};
 use softreach::workspace::run::{RunOptions, SolverKind};
 use std::path::PathBuf;
@@ -293,7 +294,8 @@ impl NativeScenario {
     /// The forward method: equilibria of an input grid (`nd`) or of `samples` input vectors,
     /// uniform random (`sequence="random"`), or the first points of a scrambled Sobol or
     /// Halton sequence (`"sobol"`, `"halton"`) of `seed`.
-    #[pyo3(signature = (nd=None, samples=None, seed=1, threads=None, progress=false, sequence=None))]
+    #[pyo3(signature = (nd=None, samples=None, seed=1, threads=None, progress=false, sequence=None,
+        out_dir=None, resume=false))]
     #[allow(clippy::too_many_arguments)]
     fn forward<'py>(
         &self,
@@ -304,6 +306,8 @@ impl NativeScenario {
         threads: Option<usize>,
         progress: bool,
         sequence: Option<&str>,
+        out_dir: Option<PathBuf>,
+        resume: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
         let sequence = match sequence {
             None => None,
@@ -346,14 +350,20 @@ impl NativeScenario {
         })?;
         let (sc, model) = (&self.scenario, &self.model);
         let (run, signal) = interruptible(py, |stop| {
-            let bar = show(progress)
-                .then(|| std::sync::Mutex::new(Progress::with_terminal("forward", true)));
-            let run = resume_forward(Some(sc), model, &settings, &[], stop, &|done, total| {
-                if let Some(Ok(mut b)) = bar.as_ref().map(|b| b.lock()) {
+            let mut bar = show(progress).then(|| Progress::with_terminal("forward", true));
+            let mut job = ForwardJob::new(sc, model, settings.clone()).resume(resume);
+            if let Some(dir) = &out_dir {
+                job = job.out_dir(dir).resume_command(format!(
+                    "scenario.forward(..., out_dir={:?}, resume=True) with the same arguments",
+                    dir.display().to_string()
+                ));
+            }
+            let run = job.run(stop, |done, total| {
+                if let Some(b) = bar.as_mut() {
                     b.update(done, total, 0);
                 }
             })?;
-            if let Some(Ok(mut b)) = bar.as_ref().map(|b| b.lock()) {
+            if let Some(b) = bar.as_mut() {
                 b.finish();
             }
             Ok(run)

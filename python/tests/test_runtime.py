@@ -238,11 +238,10 @@ except KeyboardInterrupt as e:
 """
 
 
-def test_ctrl_c_during_forward_keeps_the_finished_blocks(trunk):
-    # A walk of 16^3 = 4096 points is cut into 9 blocks of at most 500; time about one
-    # block's work here (nd = 8: 512 points in one thread) and send the signal three blocks
-    # into the 4096-point run (one thread), so some blocks are done and most are not whatever
-    # the machine's load.
+def test_ctrl_c_during_forward_keeps_every_finished_point(trunk):
+    # A walk of 16^3 = 4096 points (one thread); time the work of 512 points here (nd = 8)
+    # and send the signal after three times that, so some points are done and most are not
+    # whatever the machine's load.
     t0 = time.perf_counter()
     trunk.forward(nd=8, threads=1)
     block = time.perf_counter() - t0
@@ -254,10 +253,11 @@ def test_ctrl_c_during_forward_keeps_the_finished_blocks(trunk):
     res = json.loads(r.stdout)
     assert "interrupted" in res, f"the run finished before the signal: {res}"
     kept = res["interrupted"]
-    assert 0 < kept < 16 ** 3 and kept % 500 == 0, kept
+    # Every point finished before the signal, not whole blocks only.
+    assert 0 < kept < 16 ** 3, kept
     assert res["flag"] is True and res["rows"] == kept and res["converged"] == kept
-    # The kept rows are the grid's own: each block starts from rest, so they equal an
-    # uninterrupted run's rows at the same indices.
+    # The kept rows are the grid's own: each block starts from rest and the stop only cuts
+    # it short, so they equal an uninterrupted run's rows at the same indices.
     whole = trunk.forward(nd=16, threads=1)
     assert not whole.interrupted and len(whole) == 16 ** 3
     at = {int(i): k for k, i in enumerate(whole.index)}

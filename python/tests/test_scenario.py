@@ -167,6 +167,25 @@ def test_forward_grid_and_samples(trunk):
     assert ((s1.tensions >= 0) & (s1.tensions <= 100)).all()
 
 
+def test_forward_with_a_folder_writes_the_cli_files_and_refuses_a_second_resume(trunk, tmp_path):
+    f = trunk.forward(nd=3, threads=2, out_dir=tmp_path)
+    assert len(f) == 27 and not f.interrupted
+    for name in ["forward.csv", "forward.vtp", "summary.json", "resume.json"]:
+        assert (tmp_path / name).is_file(), name
+    assert len((tmp_path / "forward.csv").read_text().splitlines()) == 1 + 27
+    state = json.loads((tmp_path / "resume.json").read_text())
+    assert state["complete"] is True and state["rows"] == 27
+    assert "out_dir=" in state["resume"]
+    assert f.summary["mesh"]["model"] == json.loads(
+        (tmp_path / "summary.json").read_text())["mesh"]["model"]
+    with pytest.raises(ValueError, match="nothing to resume"):
+        trunk.forward(nd=3, out_dir=tmp_path, resume=True)
+    with pytest.raises(ValueError, match="is missing"):
+        trunk.forward(nd=3, out_dir=tmp_path / "never-run", resume=True)
+    with pytest.raises(ValueError, match="output folder"):
+        trunk.forward(nd=3, resume=True)
+
+
 def test_forward_quasi_random_sequences(trunk):
     a = trunk.forward(samples=16, sequence="sobol", seed=5, threads=2)
     b = trunk.forward(samples=16, sequence="sobol", seed=5, threads=1)

@@ -20,8 +20,8 @@ pub(crate) fn cmd_forward(
     threads: Option<usize>,
     resume: bool,
 ) -> Result<ExitCode, Error> {
-    use softreach::forward::job::ForwardJob;
     use softreach::forward::{ForwardSettings, TensionSet};
+    use softreach::workspace::forward_job::ForwardJob;
     let (sc, model, _) = load(path)?;
     let tensions = match samples {
         Some(count) => TensionSet::samples(sequence, count, seed),

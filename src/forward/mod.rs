@@ -17,14 +17,14 @@
 //!   own solver and blocks run on a rayon pool. Every number written depends only on the block's
 //!   own walk, so the output files are identical whatever the thread count.
 //! - Interruption: a stopped run keeps every point finished before the stop;
-//!   [`resume_forward`] solves the rest, and [`job::ForwardJob`] keeps a run's finished points
-//!   on disk as it goes, so that even a killed run resumes.
+//!   [`resume_forward`] solves the rest, and
+//!   [`ForwardJob`](crate::workspace::forward_job::ForwardJob) keeps a run's finished
+//!   points on disk as it goes, so that even a killed run resumes.
 //!
 //! Rows are written in grid order: index `Σ_k i_k n_d^{n_u−1−k}` (tendon 1 slowest), or the
 //! sample index.
 
 pub mod chord;
-pub mod job;
 pub mod sequence;
 
 use crate::error::{Error, Result};
@@ -863,7 +863,7 @@ pub fn resume_forward(
 
 /// [`resume_forward`] that hands every solved point to `on_point(point, done, total)` as soon
 /// as it is solved (on the calling thread, in the order the points finish), so a caller can
-/// save the run's work as it goes ([`job::ForwardJob`] checkpoints `forward.csv` this way).
+/// save the run's work as it goes ([`ForwardJob`](crate::workspace::forward_job::ForwardJob) checkpoints `forward.csv` this way).
 pub fn resume_forward_each(
     scenario: Option<&Scenario>,
     model: &Model,

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 /// The layers, lowest first. A module may use modules of lower layers only.
 const LAYERS: &[&[&str]] = &[
     &["error", "Error", "Result"],
-    &["stop", "cores"],
+    &["stop", "cores", "version_key", "MODEL_REVISION"],
     &["mesh"],
     &["actuation", "io"],
     &["fem"],

@@ -87,8 +87,8 @@ fn stopped_job_resumes_from_its_folder_to_the_uninterrupted_rows() {
     );
     assert!(!why.contains("scenario file"), "{why}");
     assert_eq!(
-        state.inputs.as_ref().map(|i| i.version.as_str()),
-        Some(env!("CARGO_PKG_VERSION"))
+        state.inputs.as_ref().map(|i| i.version.clone()),
+        Some(softreach::version_key())
     );
 
     let resumed = BoundaryJob::new(&sc, &model, OPTIONS)

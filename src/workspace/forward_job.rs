@@ -2,10 +2,11 @@
 //! the fingerprint of its inputs, checkpoints of the finished points every few seconds, the
 //! resume state, progress, interruption by a flag, and the output files at the end.
 //!
-//! [`resume_forward_each`] solves; a [`ForwardJob`] wraps it in what a long run needs:
+//! [`resume_forward_each`] solves; a [`ForwardJob`] wraps it in what a long run needs, as
+//! [`BoundaryJob`](super::job::BoundaryJob) does for a boundary run:
 //!
 //! ```no_run
-//! use softreach::forward::job::ForwardJob;
+//! use softreach::workspace::forward_job::ForwardJob;
 //! use softreach::forward::{ForwardSettings, TensionSet};
 //! use softreach::scenario::Scenario;
 //! use std::path::Path;
@@ -26,22 +27,20 @@
 //! most every [`ForwardJob::checkpoint_every`] (so a killed run keeps all but its last few
 //! seconds of work), `resume.json` ([`ResumeState`]) and, at the end, every file of
 //! [`write_forward_outputs`]. `resume(true)` continues the unfinished run in the folder: its
-//! finished points are kept and only the others are solved (see [`resume_forward`] on how
-//! the rows of a resumed run compare with an uninterrupted one's). It is refused when the
-//! scenario, its mesh, the input set, the solver settings or the softreach version changed,
-//! or when that run is complete.
+//! finished points are kept and only the others are solved (see
+//! [`resume_forward`](crate::forward::resume_forward) on how the rows of a resumed run
+//! compare with an uninterrupted one's). It is refused when the scenario, its mesh, the input
+//! set, the solver settings or the softreach version changed, or when that run is complete.
 
-#[cfg(doc)]
-use super::resume_forward;
-use super::{
+use super::job::{CHECKPOINT_EVERY, ResumeState};
+use super::run::{InputParts, inputs_fingerprints};
+use crate::error::{Error, Result};
+use crate::forward::{
     ForwardPoint, ForwardRun, ForwardSettings, read_forward_csv, resume_forward_each,
     write_forward_csv, write_forward_outputs,
 };
-use crate::error::{Error, Result};
 use crate::scenario::Scenario;
 use crate::statics::Model;
-use crate::workspace::job::{CHECKPOINT_EVERY, ResumeState};
-use crate::workspace::run::{InputParts, inputs_fingerprints};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
