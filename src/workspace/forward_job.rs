@@ -32,7 +32,9 @@
 //! compare with an uninterrupted one's). It is refused when the scenario, its mesh, the input
 //! set, the solver settings or the softreach version changed, or when that run is complete.
 
+#[cfg(doc)]
 use super::job::{CHECKPOINT_EVERY, ResumeState};
+use super::job::{FolderOptions, folder_setters};
 use super::run::{InputParts, inputs_fingerprints};
 use crate::error::{Error, Result};
 use crate::forward::{
@@ -41,9 +43,8 @@ use crate::forward::{
 };
 use crate::scenario::Scenario;
 use crate::statics::Model;
-use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// The fingerprint of a forward run's inputs and its parts: the scenario, its mesh file, the
 /// input set, the Newton settings and the block length (the thread count does not change the
@@ -64,10 +65,7 @@ pub struct ForwardJob<'a> {
     scenario: &'a Scenario,
     model: &'a Model,
     settings: ForwardSettings,
-    out_dir: Option<PathBuf>,
-    resume: bool,
-    checkpoint_every: Duration,
-    resume_command: Option<String>,
+    folder: FolderOptions,
 }
 
 impl<'a> ForwardJob<'a> {
@@ -78,36 +76,11 @@ impl<'a> ForwardJob<'a> {
             scenario,
             model,
             settings,
-            out_dir: None,
-            resume: false,
-            checkpoint_every: CHECKPOINT_EVERY,
-            resume_command: None,
+            folder: FolderOptions::default(),
         }
     }
 
-    /// Keep checkpoints, `resume.json` and the output files in `dir` (created if needed).
-    pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Self {
-        self.out_dir = Some(dir.into());
-        self
-    }
-
-    /// Continue the unfinished run in the output folder instead of starting afresh.
-    pub fn resume(mut self, resume: bool) -> Self {
-        self.resume = resume;
-        self
-    }
-
-    /// Write the finished points at most this often (default [`CHECKPOINT_EVERY`]).
-    pub fn checkpoint_every(mut self, every: Duration) -> Self {
-        self.checkpoint_every = every;
-        self
-    }
-
-    /// The command `resume.json` records for continuing the run (for people reading it).
-    pub fn resume_command(mut self, command: impl Into<String>) -> Self {
-        self.resume_command = Some(command.into());
-        self
-    }
+    folder_setters!("points");
 
     /// Run until every point is solved or `stop` is set; `progress(done, total)` after every
     /// solved point. With an output folder, the finished points are in its `forward.csv`
@@ -119,12 +92,8 @@ impl<'a> ForwardJob<'a> {
     ) -> Result<ForwardRun> {
         let (sc, model) = (self.scenario, self.model);
         self.settings.validate()?;
-        let Some(dir) = self.out_dir.as_deref() else {
-            if self.resume {
-                return Err(Error::InvalidArgument(
-                    "resume needs the output folder of the run to continue".into(),
-                ));
-            }
+        let (fingerprint, inputs) = forward_fingerprints(sc, &self.settings)?;
+        let Some(files) = self.folder.files(sc, "forward", &fingerprint, &inputs)? else {
             return resume_forward_each(
                 Some(sc),
                 model,
@@ -134,27 +103,10 @@ impl<'a> ForwardJob<'a> {
                 &mut |_, d, t| progress(d, t),
             );
         };
-        let (fingerprint, inputs) = forward_fingerprints(sc, &self.settings)?;
-        let state = |rows: usize, complete: bool| ResumeState {
-            fingerprint: fingerprint.clone(),
-            inputs: Some(inputs.clone()),
-            rows,
-            complete,
-            resume: self.resume_command.clone().unwrap_or_else(|| {
-                let scenario = sc
-                    .path
-                    .as_deref()
-                    .map_or("SCENARIO".into(), |p| p.display().to_string());
-                format!(
-                    "softreach forward {scenario} -o {} --resume (with the same options)",
-                    dir.display()
-                )
-            }),
-        };
-        let state_file = dir.join("resume.json");
+        let dir = files.dir;
         let csv = dir.join("forward.csv");
-        let previous = if self.resume {
-            ResumeState::check_inputs(&state_file, &fingerprint, Some(&inputs))?;
+        let previous = if self.folder.resume {
+            files.check_resume()?;
             let rows = read_forward_csv(&csv)?;
             log::info!("resuming: {} points already done", rows.len());
             rows
@@ -167,7 +119,7 @@ impl<'a> ForwardJob<'a> {
         let checkpoint = |rows: &mut Vec<ForwardPoint>| -> Result<()> {
             rows.sort_unstable_by_key(|p| p.index);
             write_forward_csv(&csv, rows, n_u)?;
-            state(rows.len(), false).write(&state_file)
+            files.save_state(rows.len(), false)
         };
         // The folder says from the start that its run is unfinished.
         checkpoint(&mut rows)?;
@@ -182,7 +134,7 @@ impl<'a> ForwardJob<'a> {
             &mut |p, done, total| {
                 rows.push(p.clone());
                 progress(done, total);
-                if save_error.is_none() && last_save.elapsed() >= self.checkpoint_every {
+                if save_error.is_none() && last_save.elapsed() >= self.folder.checkpoint_every {
                     last_save = Instant::now();
                     if let Err(e) = checkpoint(&mut rows) {
                         save_error = Some(e);
@@ -195,7 +147,7 @@ impl<'a> ForwardJob<'a> {
         }
         // The outputs first, then the state that says whether they are complete.
         write_forward_outputs(dir, &run)?;
-        state(run.points.len(), !run.summary.interrupted).write(&state_file)?;
+        files.save_state(run.points.len(), !run.summary.interrupted)?;
         Ok(run)
     }
 }

@@ -233,10 +233,7 @@ pub struct BoundaryJob<'a> {
     scenario: &'a Scenario,
     model: &'a Model,
     options: RunOptions,
-    out_dir: Option<PathBuf>,
-    resume: bool,
-    checkpoint_every: Duration,
-    resume_command: Option<String>,
+    folder: FolderOptions,
 }
 
 impl<'a> BoundaryJob<'a> {
@@ -247,36 +244,11 @@ impl<'a> BoundaryJob<'a> {
             scenario,
             model,
             options,
-            out_dir: None,
-            resume: false,
-            checkpoint_every: CHECKPOINT_EVERY,
-            resume_command: None,
+            folder: FolderOptions::default(),
         }
     }
 
-    /// Keep checkpoints, `resume.json` and the output files in `dir` (created if needed).
-    pub fn out_dir(mut self, dir: impl Into<PathBuf>) -> Self {
-        self.out_dir = Some(dir.into());
-        self
-    }
-
-    /// Continue the unfinished run in the output folder instead of starting a new one.
-    pub fn resume(mut self, resume: bool) -> Self {
-        self.resume = resume;
-        self
-    }
-
-    /// Write the finished rows at most this often (default [`CHECKPOINT_EVERY`]).
-    pub fn checkpoint_every(mut self, every: Duration) -> Self {
-        self.checkpoint_every = every;
-        self
-    }
-
-    /// The command `resume.json` names for continuing the run (default: the CLI's).
-    pub fn resume_command(mut self, command: impl Into<String>) -> Self {
-        self.resume_command = Some(command.into());
-        self
-    }
+    folder_setters!("rows");
 
     /// Run: check the inputs (and the resume state), solve until done or until `stop` is set,
     /// calling `progress` after every recorded solve, then write the outputs. An interrupted
@@ -302,42 +274,26 @@ impl<'a> BoundaryJob<'a> {
         );
         let (fingerprint, inputs) = run_fingerprints(sc, &settings, self.options)?;
         let n_u = model.n_actuators();
-        let files = self.out_dir.as_deref().map(|dir| Files {
-            dir,
-            fingerprint: &fingerprint,
-            inputs: &inputs,
-            command: self.resume_command.clone().unwrap_or_else(|| {
-                let scenario = sc
-                    .path
-                    .as_deref()
-                    .map_or("SCENARIO".into(), |p| p.display().to_string());
-                format!(
-                    "softreach boundary {scenario} -o {} --resume (with the same options)",
-                    dir.display()
-                )
-            }),
-            n_u,
-        });
-        let previous = match (&files, self.resume) {
-            (Some(f), true) => {
-                ResumeState::check_inputs(&f.state_file(), &fingerprint, Some(&inputs))?;
+        let files = self.folder.files(sc, "boundary", &fingerprint, &inputs)?;
+        let previous = match &files {
+            Some(f) if self.folder.resume => {
+                f.check_resume()?;
                 let rows = read_points(&f.dir.join("boundary.csv"), n_u)?;
                 log::info!("resuming: {} rows already done", rows.len());
                 rows
             }
-            (None, true) => {
-                return Err(Error::InvalidArgument(
-                    "resume needs the output folder of the run to continue".into(),
-                ));
-            }
-            (_, false) => Vec::new(),
+            _ => Vec::new(),
         };
         if let Some(f) = &files {
             std::fs::create_dir_all(f.dir).map_err(|e| Error::io(f.dir, e))?;
         }
         let mut rows = previous.clone();
+        let checkpoint = |f: &RunFiles<'_>, rows: &[BoundaryPoint]| -> Result<()> {
+            write_csv(&f.dir.join("boundary.csv"), rows, n_u)?;
+            f.save_state(rows.len(), false)
+        };
         if let Some(f) = &files {
-            f.checkpoint(&rows)?;
+            checkpoint(f, &rows)?;
         }
         let mut failed = rows
             .iter()
@@ -372,10 +328,10 @@ impl<'a> BoundaryJob<'a> {
                 });
                 if let Some(f) = &files
                     && save_error.is_none()
-                    && last_save.elapsed() >= self.checkpoint_every
+                    && last_save.elapsed() >= self.folder.checkpoint_every
                 {
                     last_save = Instant::now();
-                    if let Err(e) = f.checkpoint(&rows) {
+                    if let Err(e) = checkpoint(f, &rows) {
                         save_error = Some(e);
                     }
                 }
@@ -398,26 +354,127 @@ impl<'a> BoundaryJob<'a> {
             surface,
             fingerprint,
             resumed_rows: previous.len(),
-            out_dir: self.out_dir,
+            out_dir: self.folder.out_dir,
         })
     }
 }
 
-/// The files of a run with an output folder.
-struct Files<'p> {
-    dir: &'p Path,
+/// The builder methods that set a job's [`FolderOptions`] (its `folder` field), the same on
+/// every job; `$what` names what its checkpoints hold.
+macro_rules! folder_setters {
+    ($what:literal) => {
+        /// Keep checkpoints, `resume.json` and the output files in `dir` (created if needed).
+        pub fn out_dir(mut self, dir: impl Into<std::path::PathBuf>) -> Self {
+            self.folder.out_dir = Some(dir.into());
+            self
+        }
+
+        /// Continue the unfinished run in the output folder instead of starting a new one.
+        pub fn resume(mut self, resume: bool) -> Self {
+            self.folder.resume = resume;
+            self
+        }
+
+        #[doc = concat!("Write the finished ", $what, " at most this often (default ")]
+        /// [`CHECKPOINT_EVERY`](crate::workspace::job::CHECKPOINT_EVERY)).
+        pub fn checkpoint_every(mut self, every: std::time::Duration) -> Self {
+            self.folder.checkpoint_every = every;
+            self
+        }
+
+        /// The command `resume.json` names for continuing the run (default: the CLI's).
+        pub fn resume_command(mut self, command: impl Into<String>) -> Self {
+            self.folder.resume_command = Some(command.into());
+            self
+        }
+    };
+}
+pub(crate) use folder_setters;
+
+/// Where and how a run keeps its files: the part of [`BoundaryJob`] and
+/// [`ForwardJob`](super::forward_job::ForwardJob) that their builders set alike.
+#[derive(Debug, Clone)]
+pub(crate) struct FolderOptions {
+    /// The output folder; None keeps the run in memory.
+    pub(crate) out_dir: Option<PathBuf>,
+    /// Continue the unfinished run in the folder.
+    pub(crate) resume: bool,
+    /// How often the finished rows are written.
+    pub(crate) checkpoint_every: Duration,
+    /// The command `resume.json` names; None: the CLI's.
+    pub(crate) resume_command: Option<String>,
+}
+
+impl Default for FolderOptions {
+    fn default() -> Self {
+        FolderOptions {
+            out_dir: None,
+            resume: false,
+            checkpoint_every: CHECKPOINT_EVERY,
+            resume_command: None,
+        }
+    }
+}
+
+impl FolderOptions {
+    /// The files of a run of `scenario` by the CLI command `command` (`boundary`, `forward`)
+    /// with these inputs: None without a folder, an error when resuming without one.
+    pub(crate) fn files<'p>(
+        &'p self,
+        scenario: &Scenario,
+        command: &str,
+        fingerprint: &'p str,
+        inputs: &'p InputParts,
+    ) -> Result<Option<RunFiles<'p>>> {
+        let Some(dir) = self.out_dir.as_deref() else {
+            if self.resume {
+                return Err(Error::InvalidArgument(
+                    "resume needs the output folder of the run to continue".into(),
+                ));
+            }
+            return Ok(None);
+        };
+        let command = self.resume_command.clone().unwrap_or_else(|| {
+            let scenario = scenario
+                .path
+                .as_deref()
+                .map_or("SCENARIO".into(), |p| p.display().to_string());
+            format!(
+                "softreach {command} {scenario} -o {} --resume (with the same options)",
+                dir.display()
+            )
+        });
+        Ok(Some(RunFiles {
+            dir,
+            fingerprint,
+            inputs,
+            command,
+        }))
+    }
+}
+
+/// The files of a run with an output folder: its resume state, checked and written.
+pub(crate) struct RunFiles<'p> {
+    /// The folder.
+    pub(crate) dir: &'p Path,
     fingerprint: &'p str,
     inputs: &'p InputParts,
     command: String,
-    n_u: usize,
 }
 
-impl Files<'_> {
+impl RunFiles<'_> {
     fn state_file(&self) -> PathBuf {
         self.dir.join("resume.json")
     }
 
-    fn save_state(&self, rows: usize, complete: bool) -> Result<()> {
+    /// Check that the folder holds an unfinished run of these inputs
+    /// ([`ResumeState::check_inputs`]).
+    pub(crate) fn check_resume(&self) -> Result<ResumeState> {
+        ResumeState::check_inputs(&self.state_file(), self.fingerprint, Some(self.inputs))
+    }
+
+    /// Write `resume.json`: `rows` done, `complete` or not.
+    pub(crate) fn save_state(&self, rows: usize, complete: bool) -> Result<()> {
         ResumeState {
             fingerprint: self.fingerprint.to_string(),
             inputs: Some(self.inputs.clone()),
@@ -426,11 +483,6 @@ impl Files<'_> {
             resume: self.command.clone(),
         }
         .write(&self.state_file())
-    }
-
-    fn checkpoint(&self, rows: &[BoundaryPoint]) -> Result<()> {
-        write_csv(&self.dir.join("boundary.csv"), rows, self.n_u)?;
-        self.save_state(rows.len(), false)
     }
 }
 
