@@ -863,7 +863,9 @@ pub fn resume_forward(
 
 /// [`resume_forward`] that hands every solved point to `on_point(point, done, total)` as soon
 /// as it is solved (on the calling thread, in the order the points finish), so a caller can
-/// save the run's work as it goes ([`ForwardJob`](crate::workspace::forward_job::ForwardJob) checkpoints `forward.csv` this way).
+/// save the run's work as it goes
+/// ([`ForwardJob`](crate::workspace::forward_job::ForwardJob) checkpoints `forward.csv` this
+/// way).
 pub fn resume_forward_each(
     scenario: Option<&Scenario>,
     model: &Model,
