@@ -175,12 +175,7 @@ pub(crate) fn summary_beside(file: &Path) -> Option<serde_json::Value> {
 fn model_of(file: &Path) -> Option<(serde_json::Value, Option<String>, String)> {
     let js = summary_beside(file)?;
     let mesh = js.get("mesh")?;
-    let key = serde_json::json!({
-        "nodes": mesh.get("nodes"),
-        "tets": mesh.get("tets"),
-        "free_dofs": mesh.get("free_dofs"),
-        "inputs": mesh.get("inputs"),
-    });
+    let key = mesh_key(mesh);
     let fingerprint = mesh
         .get("model")
         .and_then(|v| v.as_str())
@@ -200,6 +195,17 @@ fn model_of(file: &Path) -> Option<(serde_json::Value, Option<String>, String)> 
             .map_or(String::new(), |f| format!(", model {f}")),
     );
     Some((key, fingerprint, text))
+}
+
+/// What two summaries' `mesh` entries ([`MeshSize`](crate::statics::model::MeshSize) as
+/// JSON) must share to describe one mesh: its size and its actuators' kinds, names and ranges.
+fn mesh_key(mesh: &serde_json::Value) -> serde_json::Value {
+    serde_json::json!({
+        "nodes": mesh.get("nodes"),
+        "tets": mesh.get("tets"),
+        "free_dofs": mesh.get("free_dofs"),
+        "inputs": mesh.get("inputs"),
+    })
 }
 
 /// Whether a boundary file and a cloud file come from different models: `Some` with a line
@@ -229,12 +235,7 @@ pub fn models_differ(boundary: &Path, cloud: &Path) -> Option<(String, String)> 
 pub fn differs_from_model(file: &Path, model: &crate::statics::Model) -> Option<String> {
     let (key, fingerprint, text) = model_of(file)?;
     let size = crate::statics::model::mesh_size(model);
-    let mine = serde_json::json!({
-        "nodes": size.nodes,
-        "tets": size.tets,
-        "free_dofs": size.free_dofs,
-        "inputs": size.inputs,
-    });
+    let mine = mesh_key(&serde_json::to_value(&size).ok()?);
     let other_model = fingerprint.is_some_and(|f| f != size.model);
     (key != mine || other_model).then_some(text)
 }
