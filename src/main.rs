@@ -28,20 +28,22 @@ use cli::checks::{cmd_compare, cmd_reach, cmd_verify};
 use cli::forward::{cmd_fig11, cmd_forward, cmd_report};
 use cli::inspect::{cmd_mesh, cmd_solve};
 
-/// What `softreach --version` prints after the name: this package's version and the Ipopt
-/// version it was built against (from `pkg-config --modversion ipopt` in build.rs; Ipopt 3.11
-/// has no run-time version call, see vendor-notes.md).
-const VERSION: &str = concat!(
-    env!("CARGO_PKG_VERSION"),
-    " (Ipopt ",
-    env!("SOFTREACH_IPOPT_VERSION"),
-    ")"
-);
+/// What `softreach --version` prints after the name: this package's version, the model
+/// revision ([`softreach::MODEL_REVISION`], which `--resume` checks) and the Ipopt version it
+/// was built against (from `pkg-config --modversion ipopt` in build.rs; Ipopt 3.11 has no
+/// run-time version call, see vendor-notes.md), e.g. `0.9.0, model revision 2 (Ipopt 3.11.9)`.
+static VERSION: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+    format!(
+        "{} (Ipopt {})",
+        softreach::version_key(),
+        env!("SOFTREACH_IPOPT_VERSION")
+    )
+});
 
 #[derive(Parser)]
 #[command(
     name = "softreach",
-    version = VERSION,
+    version = VERSION.as_str(),
     about = "Reachable workspace of soft robots driven by cables and pressurized cavities (static FEM)"
 )]
 struct Cli {

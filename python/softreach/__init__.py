@@ -67,6 +67,9 @@ __all__ = [
 __version__: str = _native.versions()[0]
 #: Ipopt's version, as recorded when the extension was built.
 ipopt_version: str = _native.versions()[1]
+#: The revision of the numbers the library computes from unchanged inputs (raised by every
+#: change that moves equilibria or boundaries; ``--resume`` refuses to mix two revisions).
+model_revision: int = _native.versions()[2]
 
 PathLike = Union[str, "os.PathLike[str]"]
 

@@ -155,12 +155,14 @@ fn structured_kkt_active() -> bool {
     softreach::nlp::ipopt::kkt::active()
 }
 
-/// The softreach library version this extension was built from, and Ipopt's.
+/// The softreach library version this extension was built from, Ipopt's, and the model
+/// revision (`softreach::MODEL_REVISION`).
 #[pyfunction]
-fn versions() -> (String, String) {
+fn versions() -> (String, String, u32) {
     (
         env!("CARGO_PKG_VERSION").to_string(),
         softreach::nlp::ipopt::ipopt_version(),
+        softreach::MODEL_REVISION,
     )
 }
 

@@ -263,3 +263,16 @@ def test_ctrl_c_during_forward_keeps_every_finished_point(trunk):
     at = {int(i): k for k, i in enumerate(whole.index)}
     rows = [at[i] for i in res["index"]]
     np.testing.assert_allclose(np.array(res["points"]), whole.points[rows], atol=1e-12)
+
+
+def test_the_versions_match_the_cli(cli):
+    """The extension and the CLI built from one checkout report one version, one Ipopt and one
+    model revision (a stale extension beside a rebuilt CLI fails here)."""
+    out = cli("--version")
+    assert out.returncode == 0, out.stderr
+    expected = (
+        f"softreach {softreach.__version__}, model revision {softreach.model_revision} "
+        f"(Ipopt {softreach.ipopt_version})"
+    )
+    assert out.stdout.strip() == expected
+    assert isinstance(softreach.model_revision, int) and softreach.model_revision >= 2

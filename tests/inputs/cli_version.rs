@@ -1,7 +1,8 @@
-//! `softreach --version`: the package version and the Ipopt version the binary was built
-//! against, on one line, and the package version has its entry in `CHANGELOG.md`.
+//! `softreach --version`: the package version, the model revision and the Ipopt version the
+//! binary was built against, on one line, and the package version has its entry in
+//! `CHANGELOG.md`.
 //!
-//! Reference: `Cargo.toml` (`version`, seen here as `CARGO_PKG_VERSION`), build.rs (Ipopt's
+//! Reference: `Cargo.toml` (`version`, seen here as `CARGO_PKG_VERSION`), `MODEL_REVISION`, build.rs (Ipopt's
 //! version from `pkg-config --modversion ipopt`, read back through
 //! `softreach::nlp::ipopt::ipopt_version`) and the changelog's `## [x.y.z] - date` headings.
 
@@ -21,7 +22,11 @@ fn version_names_softreach_and_ipopt() {
     assert!(ipopt.starts_with("3."), "Ipopt version {ipopt:?}");
     assert_eq!(
         text,
-        format!("softreach {} (Ipopt {ipopt})\n", env!("CARGO_PKG_VERSION"))
+        format!(
+            "softreach {}, model revision {} (Ipopt {ipopt})\n",
+            env!("CARGO_PKG_VERSION"),
+            softreach::MODEL_REVISION
+        )
     );
     // `-V` is the same.
     let short = Command::new(env!("CARGO_BIN_EXE_softreach"))
