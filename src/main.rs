@@ -167,14 +167,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Check a boundary ray by ray against a point cloud: no cloud point may be closer to a
+    /// Check a boundary ray by ray against point clouds: no cloud point may be closer to a
     /// ray's target than the ray's boundary point. Exit 0 when none is, 1 when some are, 2 on
     /// bad input.
     Verify {
         /// boundary.csv (needs the vx,vy,vz and px,py,pz columns).
         boundary: PathBuf,
-        /// The cloud: forward.csv, another boundary.csv, or any CSV with px,py,pz.
-        cloud: PathBuf,
+        /// The clouds, checked as one: forward.csv files, other boundary.csv files, or any CSV
+        /// with px,py,pz (for instance the clouds of a sub-workspace: the same robot with some
+        /// actuators held at zero).
+        #[arg(required = true, num_args = 1..)]
+        clouds: Vec<PathBuf>,
         /// A cloud point beats a ray when it is closer to the target by more than this (m).
         #[arg(long, default_value_t = 1e-6)]
         tol: f64,
@@ -341,10 +344,10 @@ fn main() -> ExitCode {
         Command::Compare { a, b, tol, json } => cmd_compare(&mut out, &a, &b, tol, json),
         Command::Verify {
             boundary,
-            cloud,
+            clouds,
             tol,
             json,
-        } => cmd_verify(&mut out, &boundary, &cloud, tol, json),
+        } => cmd_verify(&mut out, &boundary, &clouds, tol, json),
         Command::Surface {
             csv,
             out: dir,

@@ -59,9 +59,11 @@ __all__ = [
     "SolverError",
     "Surface",
     "Tendon",
+    "Verification",
     "compare",
     "read_boundary",
     "structured_kkt_active",
+    "verify",
 ]
 
 __version__: str = _native.versions()[0]
@@ -617,6 +619,79 @@ class Scenario:
     def __repr__(self) -> str:
         where = self.path or "<string>"
         return f"Scenario({where!r}, {self.n_tendons} tendons)"
+
+
+class Verification:
+    """A boundary checked ray by ray against clouds (see :func:`verify`): no cloud point may be
+    closer to a ray's target than the ray's boundary point.
+
+    Attributes:
+        passed: no row is beaten; checked: rows checked; against: cloud points (finite);
+        beaten: rows beaten, a cloud point closer to their target by more than ``tol`` (m);
+        worst: the smallest margin (m), worst_row: its row;
+        violating_rows, violating_rays: the beaten rows (at most 50, worst first) and their rays;
+        rows: int64 (checked,), each checked row's index in the boundary;
+        margins: float64 (checked,), per checked row the nearest cloud point's distance to its
+        target minus the boundary point's (m; negative where a cloud point is closer);
+        tol (m).
+    """
+
+    def __init__(self, d: Dict[str, Any]):
+        c = d["check"]
+        self.checked: int = c["checked"]
+        self.against: int = c["against"]
+        self.beaten: int = c["violations"]
+        self.worst: float = c["worst"]
+        self.worst_row: Optional[int] = c["worst_row"]
+        self.violating_rows: List[int] = c["violating_rows"]
+        self.violating_rays: List[int] = c["violating_rays"]
+        self.tol: float = c["tol"]
+        self.passed: bool = self.beaten == 0
+        self.rows: np.ndarray = d["rows"]
+        self.margins: np.ndarray = d["margins"]
+
+    def __repr__(self) -> str:
+        verdict = "every ray holds" if self.passed else f"{self.beaten} rows beaten"
+        return (
+            f"Verification({self.checked} rows against {self.against} points: {verdict}, "
+            f"worst margin {self.worst:.3e} m)"
+        )
+
+
+def verify(
+    boundary: Union[Boundary, PathLike],
+    *clouds: Union[Boundary, ForwardCloud, "npt.ArrayLike", PathLike],
+    tol: float = 1e-6,
+) -> Verification:
+    """Check a boundary (object or ``boundary.csv`` path) ray by ray against the union of one
+    or more clouds, as ``softreach verify`` does: a row is beaten when some cloud point is
+    closer to its target than its boundary point by more than ``tol`` (m).
+
+    A cloud is a :class:`ForwardCloud` (its converged points, those left out for self-contact
+    excepted), a :class:`Boundary` (its solved rows), an (n, 3) array of tip positions (m), or
+    the path of a ``forward.csv``, ``boundary.csv`` or any CSV with ``px,py,pz`` columns.
+    """
+    if not (tol >= 0.0 and tol != float("inf")):
+        raise ValueError("tol must be a finite length >= 0 in m")
+    if not clouds:
+        raise ValueError("verify needs at least one cloud to check the boundary against")
+    np = _np()
+
+    def cloud(x: Any) -> Any:
+        if isinstance(x, ForwardCloud):
+            keep = np.asarray(x.converged, dtype=bool) & ~np.asarray(x.excluded, dtype=bool)
+            return np.ascontiguousarray(x.points[keep], dtype=np.float64).reshape(-1, 3)
+        if isinstance(x, Boundary):
+            return x._native
+        if isinstance(x, (str, os.PathLike)):
+            return os.fspath(x)
+        a = np.ascontiguousarray(x, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise ValueError(f"a cloud array must have shape (n, 3), got {a.shape}")
+        return a
+
+    b = boundary._native if isinstance(boundary, Boundary) else os.fspath(boundary)
+    return Verification(_native.verify(b, [cloud(c) for c in clouds], float(tol)))
 
 
 def read_boundary(path: PathLike) -> Boundary:

@@ -1,8 +1,10 @@
-//! A boundary (computed or read from `boundary.csv`) as numpy arrays, its surface, and the
-//! comparison of two boundaries.
+//! A boundary (computed or read from `boundary.csv`) as numpy arrays, its surface, the
+//! comparison of two boundaries, and the per-ray test of a boundary against clouds.
 
 use crate::arrays::{rows, to_python, vec3s, vector};
 use crate::to_py;
+use nalgebra::Vector3;
+use numpy::PyReadonlyArray2;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -196,4 +198,89 @@ pub(crate) fn compare<'py>(
     let (a, b) = (side(a)?, side(b)?);
     let c = softreach::workspace::boundary::compare(&a, &b).map_err(to_py)?;
     to_python(py, &c)
+}
+
+/// The points of one cloud of a check: a boundary object (its solved rows), a path of a
+/// `forward.csv`, `boundary.csv` or any CSV with `px,py,pz` (its usable rows), or an (n, 3)
+/// float64 array of tip positions (m).
+fn cloud_points(obj: &Bound<'_, PyAny>) -> PyResult<Vec<Vector3<f64>>> {
+    if let Ok(b) = obj.cast::<NativeBoundary>() {
+        return Ok(softreach::workspace::certificate::cloud_from_csv(
+            &b.get().csv_points(),
+        ));
+    }
+    if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f64>>() {
+        let a = a.as_array();
+        if a.ncols() != 3 {
+            return Err(PyValueError::new_err(format!(
+                "a cloud array must have shape (n, 3), got (n, {})",
+                a.ncols()
+            )));
+        }
+        return Ok(a
+            .rows()
+            .into_iter()
+            .map(|r| Vector3::new(r[0], r[1], r[2]))
+            .collect());
+    }
+    let path: PathBuf = obj.extract().map_err(|_| {
+        PyValueError::new_err(
+            "a cloud is a Boundary, a ForwardCloud, an (n, 3) array of points or the path of a CSV file",
+        )
+    })?;
+    softreach::workspace::certificate::cloud_from_file(&path).map_err(to_py)
+}
+
+/// The per-ray test of a boundary (object or `boundary.csv` path) against the union of
+/// `clouds`, as `softreach verify` runs it: the summary's fields, and per checked row its
+/// index (`rows`) and margin (`margins`, m).
+#[pyfunction]
+pub(crate) fn verify<'py>(
+    py: Python<'py>,
+    boundary: &Bound<'py, PyAny>,
+    clouds: Vec<Bound<'py, PyAny>>,
+    tol: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use softreach::workspace::certificate::{
+        ClosestPointCheck, closest_point_margins, promises_from_csv, promises_from_file,
+    };
+    let promises = if let Ok(b) = boundary.cast::<NativeBoundary>() {
+        promises_from_csv(&b.get().csv_points()).map_err(to_py)?
+    } else {
+        let path: PathBuf = boundary.extract().map_err(|_| {
+            PyValueError::new_err("the boundary is a Boundary object or the path of a boundary.csv")
+        })?;
+        promises_from_file(&path).map_err(to_py)?
+    };
+    if promises.is_empty() {
+        return Err(PyValueError::new_err(
+            "the boundary has no boundary or interior rows to check",
+        ));
+    }
+    if clouds.is_empty() {
+        return Err(PyValueError::new_err(
+            "verify needs at least one cloud to check the boundary against",
+        ));
+    }
+    let mut points = Vec::new();
+    for c in &clouds {
+        points.extend(cloud_points(c)?);
+    }
+    if !points.iter().any(|w| w.iter().all(|c| c.is_finite())) {
+        return Err(PyValueError::new_err("the clouds have no finite points"));
+    }
+    let margins = crate::uninterrupted(py, |_| Ok(closest_point_margins(&promises, &points)))?;
+    let against = points
+        .iter()
+        .filter(|w| w.iter().all(|c| c.is_finite()))
+        .count();
+    let check = ClosestPointCheck::from_margins(&promises, &margins, against, tol);
+    let d = PyDict::new(py);
+    d.set_item("check", to_python(py, &check)?)?;
+    d.set_item(
+        "rows",
+        vector(py, promises.iter().map(|p| p.row as i64).collect()),
+    )?;
+    d.set_item("margins", vector(py, margins))?;
+    Ok(d)
 }

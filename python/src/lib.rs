@@ -182,6 +182,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<boundary::NativeBoundary>()?;
     m.add_function(wrap_pyfunction!(boundary::read_boundary, m)?)?;
     m.add_function(wrap_pyfunction!(boundary::compare, m)?)?;
+    m.add_function(wrap_pyfunction!(boundary::verify, m)?)?;
     m.add_function(wrap_pyfunction!(structured_kkt_active, m)?)?;
     m.add_function(wrap_pyfunction!(versions, m)?)?;
     m.add_function(wrap_pyfunction!(cores, m)?)?;

@@ -1,5 +1,5 @@
 """Boundary runs from Python: arrays, summary, surface and files, equal to the CLI's run on
-trunk-small; read_boundary, compare and to_csv; bad arguments (issue 14).
+trunk-small; read_boundary, compare, verify and to_csv; bad arguments (issue 14).
 
 Inputs: scenarios/trunk-small.toml with small ray grids (12 x 3, 24 x 4). Checks: shapes and
 dtypes; the rows equal the CLI's boundary.csv column for column (same library and settings; the
@@ -205,3 +205,61 @@ def test_mirror_copies_match_a_run_that_solves_every_ray(small_boundary, trunk):
     assert every.summary["operations"]["ray_copies"] == 0
     assert len(every) == len(b) and (every.labels == b.labels).all()
     assert np.abs(every.points - b.points).max() < 1e-6
+
+
+def test_verify_checks_every_row_against_clouds_as_the_cli_does(small_boundary, trunk, cli, tmp_path):
+    """softreach.verify against an independent forward cloud (object and file) gives the CLI's
+    numbers; a point moved 1 mm towards one row's target beats exactly that row by 1 mm."""
+    cloud = trunk.forward(nd=4, threads=2, out_dir=tmp_path / "fw")
+    small_boundary.to_csv(tmp_path / "b.csv")
+    v = softreach.verify(small_boundary, cloud)
+    assert v.passed and v.beaten == 0, v
+    assert v.checked == int((small_boundary.labels == "boundary").sum() + (small_boundary.labels == "interior").sum())
+    assert v.against == int(cloud.converged.sum())
+    assert v.rows.dtype == np.int64 and v.margins.shape == (v.checked,)
+    assert v.worst == pytest.approx(v.margins.min(), abs=0.0)
+    out = cli("verify", tmp_path / "b.csv", tmp_path / "fw" / "forward.csv", "--json")
+    assert out.returncode == 0, out.stderr
+    js = json.loads(out.stdout)
+    assert js["check"]["worst"] == v.worst and js["check"]["against"] == v.against
+    assert js["cloud"] == str(tmp_path / "fw" / "forward.csv")
+    # The same numbers from the files, and from the cloud's points as an array.
+    from_files = softreach.verify(tmp_path / "b.csv", tmp_path / "fw" / "forward.csv")
+    assert from_files.worst == v.worst and (from_files.margins == v.margins).all()
+    # One row's point moved 1 mm towards its target, as a second cloud: that row only is beaten.
+    row = int(v.rows[7])
+    p = small_boundary.points[row]
+    t = small_boundary.targets[row]
+    closer = p + 1e-3 * (t - p) / np.linalg.norm(t - p)
+    w = softreach.verify(small_boundary, cloud, closer[None, :])
+    # (Every other row's margin is above -1 mm: its boundary point is reachable, so the moved
+    # point is at most 1 mm nearer its target than that point is.)
+    assert not w.passed and w.violating_rows[0] == row and w.worst_row == row
+    assert w.margins[7] == pytest.approx(-1e-3, rel=1e-9) and w.against == v.against + 1
+    two = cli("verify", tmp_path / "b.csv", tmp_path / "fw" / "forward.csv", tmp_path / "b.csv", "--json")
+    assert two.returncode == 0, two.stderr
+    js = json.loads(two.stdout)
+    assert "cloud" not in js and len(js["clouds"]) == 2
+    assert js["check"]["against"] == v.against + int((small_boundary.labels == "boundary").sum() + (small_boundary.labels == "interior").sum())
+
+
+def test_verify_rejects_bad_input(small_boundary, tmp_path):
+    with pytest.raises(ValueError, match="at least one cloud"):
+        softreach.verify(small_boundary)
+    with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
+        softreach.verify(small_boundary, np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="tol"):
+        softreach.verify(small_boundary, np.zeros((1, 3)), tol=-1.0)
+    with pytest.raises(ValueError, match="a cloud is"):
+        softreach._native.verify(small_boundary._native, [3], 1e-6)
+    with pytest.raises(FileNotFoundError):
+        softreach.verify(small_boundary, tmp_path / "none.csv")
+    (tmp_path / "empty.csv").write_text("px,py,pz\n")
+    with pytest.raises(ValueError, match="empty.csv:2: no data rows"):
+        softreach.verify(small_boundary, tmp_path / "empty.csv")
+    # A cloud without a usable point checks nothing: refused, never passed.
+    (tmp_path / "failed.csv").write_text("px,py,pz,converged\nnan,nan,nan,false\n")
+    with pytest.raises(ValueError, match="failed.csv: no converged points"):
+        softreach.verify(small_boundary, tmp_path / "failed.csv")
+    with pytest.raises(ValueError, match="no finite points"):
+        softreach.verify(small_boundary, np.full((2, 3), np.nan))

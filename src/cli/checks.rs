@@ -4,7 +4,7 @@ use super::load;
 use serde_json::json;
 use softreach::error::Error;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 pub(crate) fn cmd_reach(
@@ -141,33 +141,51 @@ pub(crate) fn cmd_compare(
 pub(crate) fn cmd_verify(
     out: &mut String,
     boundary: &Path,
-    cloud: &Path,
+    clouds: &[PathBuf],
     tol: f64,
     json: bool,
 ) -> Result<ExitCode, Error> {
     check_tol(tol)?;
-    let c = softreach::workspace::certificate::verify_files(boundary, cloud, tol)?;
-    let differ = softreach::workspace::certificate::models_differ(boundary, cloud);
+    let c = softreach::workspace::certificate::verify_files_all(boundary, clouds, tol)?;
+    let differ: Vec<(&PathBuf, (String, String))> = clouds
+        .iter()
+        .filter_map(|f| {
+            softreach::workspace::certificate::models_differ(boundary, f).map(|d| (f, d))
+        })
+        .collect();
     if json {
-        let js = json!({
+        let mut js = json!({
             "boundary": boundary,
-            "cloud": cloud,
+            "clouds": clouds,
             "passed": c.passes(),
             "check": c,
-            "models_differ": differ.is_some(),
+            "models_differ": !differ.is_empty(),
         });
+        if let [one] = clouds {
+            js["cloud"] = json!(one);
+        }
         wln!(out, "{}", serde_json::to_string_pretty(&js).expect("json"));
     } else {
-        if let Some((b, c)) = &differ {
+        for (f, (b, c)) in &differ {
+            let which = if clouds.len() > 1 {
+                format!("the cloud {}", f.display())
+            } else {
+                "the cloud".to_string()
+            };
             wln!(
                 out,
-                "note          the boundary and the cloud come from different models (their \
+                "note          the boundary and {which} come from different models (their \
                  summary.json files): {b} against {c}; the check compares tip positions only"
             );
         }
+        let files = if clouds.len() > 1 {
+            format!(" (from {} files)", clouds.len())
+        } else {
+            String::new()
+        };
         wln!(
             out,
-            "checked       {} boundary rows against {} cloud points",
+            "checked       {} boundary rows against {} cloud points{files}",
             c.checked,
             c.against
         );

@@ -66,49 +66,80 @@ impl ClosestPointCheck {
     }
 }
 
-/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for every promise, and the summary against
-/// `tol` (m). Non-finite cloud points are ignored.
+/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for each promise, in the promises' order: the
+/// margin by which row i holds (negative when some cloud point is closer to its target than
+/// its boundary point). Non-finite cloud points are ignored; an empty cloud gives +∞.
+pub fn closest_point_margins(promises: &[Promise], cloud: &[Vector3<f64>]) -> Vec<f64> {
+    let cloud: Vec<&Vector3<f64>> = cloud
+        .iter()
+        .filter(|w| w.iter().all(|c| c.is_finite()))
+        .collect();
+    promises
+        .iter()
+        .map(|p| {
+            let nearest = cloud
+                .iter()
+                .map(|w| (*w - p.v).norm_squared())
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+            nearest - p.d
+        })
+        .collect()
+}
+
+/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for every promise
+/// ([`closest_point_margins`]), and the summary against `tol` (m). Non-finite cloud points
+/// are ignored.
 pub fn closest_point_check(
     promises: &[Promise],
     cloud: &[Vector3<f64>],
     tol: f64,
 ) -> ClosestPointCheck {
-    let cloud: Vec<&Vector3<f64>> = cloud
+    let against = cloud
         .iter()
         .filter(|w| w.iter().all(|c| c.is_finite()))
-        .collect();
-    let mut beaten: Vec<(f64, usize, usize)> = Vec::new();
-    let mut worst = f64::INFINITY;
-    let mut worst_row = None;
-    for p in promises {
-        let nearest = cloud
-            .iter()
-            .map(|w| (*w - p.v).norm_squared())
-            .fold(f64::INFINITY, f64::min)
-            .sqrt();
-        let c = nearest - p.d;
-        if c < worst {
-            worst = c;
-            worst_row = Some(p.row);
+        .count();
+    let margins = closest_point_margins(promises, cloud);
+    ClosestPointCheck::from_margins(promises, &margins, against, tol)
+}
+
+impl ClosestPointCheck {
+    /// The summary against `tol` (m) of the margins of `promises`
+    /// ([`closest_point_margins`], one per promise) over a cloud of `against` points.
+    pub fn from_margins(
+        promises: &[Promise],
+        margins: &[f64],
+        against: usize,
+        tol: f64,
+    ) -> ClosestPointCheck {
+        debug_assert_eq!(promises.len(), margins.len(), "one margin per promise");
+        let mut beaten: Vec<(f64, usize, usize)> = Vec::new();
+        let mut worst = f64::INFINITY;
+        let mut worst_row = None;
+        for (p, &c) in promises.iter().zip(margins) {
+            if c < worst {
+                worst = c;
+                worst_row = Some(p.row);
+            }
+            if c < -tol {
+                beaten.push((c, p.row, p.ray));
+            }
         }
-        if c < -tol {
-            beaten.push((c, p.row, p.ray));
+        beaten.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        let mut rays: Vec<usize> = beaten.iter().map(|b| b.2).collect();
+        rays.sort_unstable();
+        rays.dedup();
+        rays.truncate(MAX_LISTED);
+        ClosestPointCheck {
+            tol,
+            checked: promises.len(),
+            against,
+            violations: beaten.len(),
+            worst: if promises.is_empty() { 0.0 } else { worst },
+            worst_row,
+            violating_rows: beaten.iter().take(MAX_LISTED).map(|b| b.1).collect(),
+            violating_rays: rays,
         }
-    }
-    beaten.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let mut rays: Vec<usize> = beaten.iter().map(|b| b.2).collect();
-    rays.sort_unstable();
-    rays.dedup();
-    rays.truncate(MAX_LISTED);
-    ClosestPointCheck {
-        tol,
-        checked: promises.len(),
-        against: cloud.len(),
-        violations: beaten.len(),
-        worst: if promises.is_empty() { 0.0 } else { worst },
-        worst_row,
-        violating_rows: beaten.iter().take(MAX_LISTED).map(|b| b.1).collect(),
-        violating_rays: rays,
     }
 }
 
@@ -142,6 +173,12 @@ pub fn cloud_from_csv(rows: &[CsvPoint]) -> Vec<Vector3<f64>> {
 /// The per-ray test of `boundary` (a `boundary.csv`) against `cloud` (a `forward.csv`, another
 /// boundary, or any CSV with `px,py,pz`), tolerance `tol` (m): what `softreach verify` runs.
 pub fn verify_files(boundary: &Path, cloud: &Path, tol: f64) -> Result<ClosestPointCheck> {
+    verify_files_all(boundary, &[cloud], tol)
+}
+
+/// The promises of a `boundary.csv` file: its `boundary` and `interior` rows
+/// ([`promises_from_csv`]); an error names the file when it has none or lacks the targets.
+pub fn promises_from_file(boundary: &Path) -> Result<Vec<Promise>> {
     let promises = promises_from_csv(&read_csv(boundary)?)
         .map_err(|e| Error::InvalidArgument(format!("{}: {e}", boundary.display())))?;
     if promises.is_empty() {
@@ -150,12 +187,41 @@ pub fn verify_files(boundary: &Path, cloud: &Path, tol: f64) -> Result<ClosestPo
             boundary.display()
         )));
     }
-    let points = cloud_from_csv(&read_csv(cloud)?);
+    Ok(promises)
+}
+
+/// The usable points of a cloud file ([`cloud_from_csv`]) with finite coordinates; an error
+/// names the file when it has none.
+pub fn cloud_from_file(cloud: &Path) -> Result<Vec<Vector3<f64>>> {
+    let mut points = cloud_from_csv(&read_csv(cloud)?);
+    points.retain(|w| w.iter().all(|c| c.is_finite()));
     if points.is_empty() {
         return Err(Error::InvalidArgument(format!(
             "{}: no converged points",
             cloud.display()
         )));
+    }
+    Ok(points)
+}
+
+/// The per-ray test of `boundary` against the union of the points of `clouds` (each a
+/// `forward.csv`, another boundary, or any CSV with `px,py,pz`), tolerance `tol` (m): what
+/// `softreach verify BOUNDARY CLOUD...` runs. Every cloud file must have usable points (an
+/// empty one is an error that names it, most likely a failed or wrong run).
+pub fn verify_files_all<P: AsRef<Path>>(
+    boundary: &Path,
+    clouds: &[P],
+    tol: f64,
+) -> Result<ClosestPointCheck> {
+    let promises = promises_from_file(boundary)?;
+    if clouds.is_empty() {
+        return Err(Error::InvalidArgument(
+            "no cloud to check the boundary against".into(),
+        ));
+    }
+    let mut points = Vec::new();
+    for c in clouds {
+        points.extend(cloud_from_file(c.as_ref())?);
     }
     Ok(closest_point_check(&promises, &points, tol))
 }

@@ -302,6 +302,56 @@ fn verify_catches_a_doctored_boundary_file() {
         assert_eq!(out.status.code(), Some(code), "{text}");
         assert!(text.contains(&format!("per ray       {verdict}")), "{text}");
     }
+    // Several clouds are checked as one: the forward cloud and the boundary itself pass with
+    // their points summed; a third, hand-made cloud holding row 5's point moved 1 mm towards
+    // its target beats row 5 by 1 mm; a cloud without a usable point is refused by name.
+    let (code, out) = verify(&[
+        boundary.to_str().unwrap(),
+        fw.to_str().unwrap(),
+        boundary.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{out}");
+    let js: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let promises = softreach::workspace::certificate::promises_from_file(&boundary).unwrap();
+    let n_cloud = softreach::workspace::certificate::cloud_from_file(&fw)
+        .unwrap()
+        .len();
+    assert_eq!(
+        js["check"]["against"].as_u64().unwrap() as usize,
+        n_cloud + promises.len()
+    );
+    assert_eq!(js["clouds"].as_array().unwrap().len(), 2);
+    assert!(js.get("cloud").is_none(), "{out}");
+    let r5 = &good.points[5];
+    let nearer = r5.p + (r5.v - r5.p).normalize() * 1e-3;
+    let hand = dir.join("hand.csv");
+    std::fs::write(
+        &hand,
+        format!("px,py,pz\n{:e},{:e},{:e}\n", nearer.x, nearer.y, nearer.z),
+    )
+    .unwrap();
+    let (code, out) = verify(&[
+        boundary.to_str().unwrap(),
+        fw.to_str().unwrap(),
+        hand.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{out}");
+    assert!(out.contains("(from 2 files)"), "{out}");
+    assert!(out.contains("at row 5"), "{out}");
+    let c = softreach::workspace::certificate::verify_files_all(&boundary, &[&fw, &hand], 1e-6)
+        .unwrap();
+    assert!((c.worst + 1e-3).abs() < 1e-9, "{c:?}");
+    assert_eq!(c.violating_rows.first(), Some(&5));
+    let failed = dir.join("failed.csv");
+    std::fs::write(&failed, "px,py,pz,converged\nnan,nan,nan,false\n").unwrap();
+    let (code, out) = verify(&[
+        boundary.to_str().unwrap(),
+        fw.to_str().unwrap(),
+        failed.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{out}");
+    assert!(out.contains("failed.csv: no converged points"), "{out}");
     // Bad input: a missing file, a cloud without points, a boundary without targets.
     let (code, out) = verify(&[dir.join("nope.csv").to_str().unwrap(), fw.to_str().unwrap()]);
     assert_eq!(code, 2, "{out}");
