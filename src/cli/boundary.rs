@@ -10,6 +10,40 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// The command that resumes this boundary run: the scenario, the folder and every option that
+/// changes the rows (not `--threads`, which does not), e.g. `softreach boundary
+/// scenarios/trunk-small.toml -o out --n-z 24 --solver full --resume`.
+fn boundary_resume_command(
+    path: &Path,
+    dir: &Path,
+    (n_z, n_x): (Option<usize>, Option<usize>),
+    (solver, kkt): (&str, &str),
+    mirror: bool,
+) -> String {
+    use super::shell_word;
+    let mut cmd = format!(
+        "softreach boundary {} -o {}",
+        shell_word(&path.display().to_string()),
+        shell_word(&dir.display().to_string())
+    );
+    if let Some(n) = n_z {
+        cmd += &format!(" --n-z {n}");
+    }
+    if let Some(n) = n_x {
+        cmd += &format!(" --n-x {n}");
+    }
+    if solver != "reduced" {
+        cmd += &format!(" --solver {}", shell_word(solver));
+    }
+    if kkt != "structured" {
+        cmd += &format!(" --kkt {}", shell_word(kkt));
+    }
+    if !mirror {
+        cmd += " --no-mirror";
+    }
+    cmd + " --resume"
+}
+
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn cmd_boundary(
     out: &mut String,
@@ -35,14 +69,11 @@ pub(crate) fn cmd_boundary(
     sc.spec.rays.mirror &= mirror;
     let (model, _) = sc.build_model()?;
     let mut progress = Progress::new("boundary");
+    let resume_command = boundary_resume_command(path, dir, (n_z, n_x), (solver, kkt), mirror);
     let outcome = BoundaryJob::new(&sc, &model, options)
         .out_dir(dir)
         .resume(resume)
-        .resume_command(format!(
-            "softreach boundary {} -o {} --resume",
-            path.display(),
-            dir.display()
-        ))
+        .resume_command(resume_command.clone())
         .run(&STOP, |p| {
             progress.update_solves(p.done, p.planned, p.failed, p.solved, p.left)
         })?;
@@ -137,12 +168,10 @@ pub(crate) fn cmd_boundary(
     }
     Ok(finish(out, dir, s, surface.as_ref(), interrupted, || {
         eprintln!(
-            "interrupted: {} of {} planned solves done and saved in {}; continue with\n  softreach boundary {} -o {} --resume",
+            "interrupted: {} of {} planned solves done and saved in {}; continue with\n  {resume_command}",
             run.points.len(),
             outcome.planned(),
             dir.display(),
-            path.display(),
-            dir.display()
         )
     }))
 }

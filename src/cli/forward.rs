@@ -29,15 +29,24 @@ pub(crate) fn cmd_forward(
     };
     let mut settings = ForwardSettings::for_scenario(tensions, &sc);
     settings.threads = threads;
+    // Every option that changes the points (not --threads, which does not).
+    let resume_command = format!(
+        "softreach forward {} -o {} {} --resume",
+        super::shell_word(&path.display().to_string()),
+        super::shell_word(&dir.display().to_string()),
+        match samples {
+            Some(n) => format!(
+                "--samples {n} --sequence {} --seed {seed}",
+                sequence.as_str()
+            ),
+            None => format!("--nd {nd}"),
+        }
+    );
     let mut progress = softreach::io::progress::Progress::new("forward");
     let run = ForwardJob::new(&sc, &model, settings)
         .out_dir(dir)
         .resume(resume)
-        .resume_command(format!(
-            "softreach forward {} -o {} --resume (with the same options)",
-            path.display(),
-            dir.display()
-        ))
+        .resume_command(resume_command.clone())
         .run(&STOP, |done, total| progress.update(done, total, 0))?;
     progress.finish();
     let s = &run.summary;
@@ -117,7 +126,7 @@ pub(crate) fn cmd_forward(
     );
     if s.interrupted {
         eprintln!(
-            "interrupted: {} of {} points done and saved in {}; continue with the same command plus --resume",
+            "interrupted: {} of {} points done and saved in {}; continue with\n  {resume_command}",
             s.points,
             s.planned_points,
             dir.display()

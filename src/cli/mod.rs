@@ -18,3 +18,18 @@ pub(crate) fn load(path: &Path) -> Result<(Scenario, Model, softreach::mesh::Mes
     let (model, report) = sc.build_model()?;
     Ok((sc, model, report))
 }
+
+/// `word` as one word of a POSIX shell command line: as it is when it holds only characters
+/// no shell treats specially, else in single quotes (a `'` inside written `'\''`). For the
+/// resume commands the CLI prints and stores, which a user pastes.
+pub(crate) fn shell_word(word: &str) -> String {
+    let plain = !word.is_empty()
+        && word
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-./,:=+@%".contains(c));
+    if plain {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
+}

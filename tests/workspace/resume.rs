@@ -214,9 +214,15 @@ fn cli_interrupt_and_resume() {
         return;
     }
     assert_eq!(out.status.code(), Some(130), "{stderr}");
-    assert!(stderr.contains("--resume"), "{stderr}");
+    // The hint and resume.json give the whole command, with the options that change the rows.
+    let command = format!(
+        "softreach boundary scenarios/trunk-small.toml -o {} --n-z 24 --n-x 3 --solver full --resume",
+        dir.display()
+    );
+    assert!(stderr.contains(&command), "{stderr}");
     let state = std::fs::read_to_string(dir.join("resume.json")).unwrap();
     assert!(state.contains("\"complete\": false"), "{state}");
+    assert!(state.contains(&command), "{state}");
     let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     assert!(summary.contains("\"interrupted\": true"));
     // Other settings: refused, nothing changed.
@@ -303,4 +309,58 @@ fn resuming_a_finished_run_with_copied_gap_points_keeps_every_row() {
         "{err}"
     );
     std::fs::remove_dir_all(dir).ok();
+}
+
+/// The resume command a run stores in `resume.json` is one a user can paste: run through a
+/// shell, it continues the same run (a complete one is refused as complete, not for other
+/// settings), the folder's name quoted although it holds a space and a quote. Boundary and
+/// forward runs alike.
+#[test]
+fn the_stored_resume_command_is_the_runs_own() {
+    use std::process::Command;
+    let exe = env!("CARGO_BIN_EXE_softreach");
+    let root = std::env::temp_dir().join(format!("softreach-resume-cmd-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let dir = root.join("run 'one'");
+    let runs: [(&str, &[&str]); 3] = [
+        ("boundary", &["--n-z", "8", "--n-x", "2", "--no-mirror"]),
+        ("forward", &["--nd", "2"]),
+        (
+            "forward",
+            &["--samples", "5", "--sequence", "halton", "--seed", "3"],
+        ),
+    ];
+    for (command, options) in runs {
+        let _ = std::fs::remove_dir_all(&dir);
+        let out = Command::new(exe)
+            .args([command, "scenarios/trunk-small.toml", "-o"])
+            .arg(&dir)
+            .args(options)
+            .args(["--threads", "1"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        let state: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("resume.json")).unwrap())
+                .unwrap();
+        let stored = state["resume"].as_str().unwrap();
+        assert!(
+            stored.starts_with(&format!("softreach {command} ")),
+            "{stored}"
+        );
+        assert!(stored.contains(&options.join(" ")), "{stored}");
+        assert!(stored.contains("run '\\''one'\\'''"), "{stored}");
+        let again = Command::new("sh")
+            .arg("-c")
+            .arg(stored.replacen("softreach", exe, 1))
+            .output()
+            .unwrap();
+        assert_eq!(again.status.code(), Some(2), "{again:?}");
+        let why = String::from_utf8_lossy(&again.stderr);
+        assert!(
+            why.contains("complete") && !why.contains("changed"),
+            "{stored}: {why}"
+        );
+    }
+    std::fs::remove_dir_all(&root).ok();
 }
