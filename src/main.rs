@@ -209,6 +209,12 @@ enum Command {
         /// Worker threads (default: one per core); the output does not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// On a model with a coarser level, solve a point from rest through that level when
+        /// its step from the previous point of the walk is more than this fraction of some
+        /// input's range (0: every point; 1: none). 0 can pay for scattered samples on a
+        /// large mesh.
+        #[arg(long, default_value_t = softreach::forward::chord::FAR_STEP)]
+        far_step: f64,
         /// Continue the interrupted run in the output folder (same options): the finished
         /// blocks are kept, the rest is solved.
         #[arg(long)]
@@ -361,6 +367,7 @@ fn main() -> ExitCode {
             sequence,
             seed,
             threads,
+            far_step,
             resume,
         } => (|| {
             let sequence = match (&sequence, samples) {
@@ -373,7 +380,13 @@ fn main() -> ExitCode {
                 (None, _) => softreach::forward::sequence::Sequence::Random,
             };
             cmd_forward(
-                &mut out, &scenario, &dir, nd, samples, sequence, seed, threads, resume,
+                &mut out,
+                &scenario,
+                &dir,
+                (nd, samples, sequence, seed),
+                threads,
+                far_step,
+                resume,
             )
         })(),
         Command::Report {

@@ -8,16 +8,18 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn cmd_forward(
     out: &mut String,
     path: &Path,
     dir: &Path,
-    nd: usize,
-    samples: Option<usize>,
-    sequence: softreach::forward::sequence::Sequence,
-    seed: u64,
+    (nd, samples, sequence, seed): (
+        usize,
+        Option<usize>,
+        softreach::forward::sequence::Sequence,
+        u64,
+    ),
     threads: Option<usize>,
+    far_step: f64,
     resume: bool,
 ) -> Result<ExitCode, Error> {
     use softreach::forward::{ForwardSettings, TensionSet};
@@ -29,6 +31,7 @@ pub(crate) fn cmd_forward(
     };
     let mut settings = ForwardSettings::for_scenario(tensions, &sc);
     settings.threads = threads;
+    settings.chord.far_step = far_step;
     // Every option that changes the points (not --threads, which does not).
     let resume_command = format!(
         "softreach forward {} -o {} {} --resume",
@@ -40,6 +43,10 @@ pub(crate) fn cmd_forward(
                 sequence.as_str()
             ),
             None => format!("--nd {nd}"),
+        } + &if far_step == softreach::forward::chord::FAR_STEP {
+            String::new()
+        } else {
+            format!(" --far-step {far_step}")
         }
     );
     let mut progress = softreach::io::progress::Progress::new("forward");

@@ -22,9 +22,9 @@ use crate::statics::corrector::{ChordRule, Corrector, CorrectorCounters, Progres
 use crate::statics::{NewtonSettings, Start, StaticSolver};
 use serde::Serialize;
 
-/// A tension step larger than this fraction of a tendon's range is "far" (see
-/// [`ChordSolver::solve`]).
-const FAR_STEP: f64 = 0.25;
+/// The default [`ChordSettings::far_step`]: a step of more than a quarter of some input's
+/// range is far.
+pub const FAR_STEP: f64 = 0.25;
 
 /// Settings of the walk's corrector (documented defaults in [`Default`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -32,17 +32,41 @@ pub struct ChordSettings {
     /// Newton steps (tangent refreshes) allowed per point after the chord steps with the last
     /// point's factor, before falling back to the static solver. Default 4.
     pub max_refreshes: usize,
+    /// On a model with a coarser level, a point whose step from the walk's previous point is
+    /// more than this fraction of some input's range is solved from rest through that level,
+    /// without chord steps first ([`ChordSolver::solve`]). Default [`FAR_STEP`] (0.25); 0
+    /// sends every point of the walk but repeats there (`softreach forward --far-step 0`),
+    /// which can pay on a large mesh with scattered inputs, where continuation across their
+    /// steps costs more Newton steps than the coarse level's start (measured in
+    /// docs/pneumatic.md for the hybrid robot's Sobol cloud). Left out of the settings' JSON
+    /// (and so of resume fingerprints) at its default, so that runs begun before it existed
+    /// still resume.
+    #[serde(skip_serializing_if = "is_default_far_step")]
+    pub far_step: f64,
+}
+
+fn is_default_far_step(f: &f64) -> bool {
+    *f == FAR_STEP
 }
 
 impl Default for ChordSettings {
     fn default() -> Self {
-        ChordSettings { max_refreshes: 4 }
+        ChordSettings {
+            max_refreshes: 4,
+            far_step: FAR_STEP,
+        }
     }
 }
 
 impl ChordSettings {
-    /// Check the settings (every value is valid today).
+    /// Check the settings: `far_step` is a fraction in [0, ∞).
     pub fn validate(&self) -> Result<()> {
+        if !(self.far_step >= 0.0) {
+            return Err(crate::Error::InvalidArgument(format!(
+                "the far step (--far-step) must be a fraction >= 0 of the inputs' ranges, got {}",
+                self.far_step
+            )));
+        }
         Ok(())
     }
 }
@@ -163,12 +187,9 @@ impl ChordSolver {
         // 9-tendon trunk: 36 of 512 converged that way).
         let far = |u0: &[f64]| {
             model.coarse.is_some()
-                && model
-                    .actuators
-                    .iter()
-                    .zip(u)
-                    .zip(u0)
-                    .any(|((t, a), b)| (a - b).abs() > FAR_STEP * (t.upper() - t.lower()))
+                && model.actuators.iter().zip(u).zip(u0).any(|((t, a), b)| {
+                    (a - b).abs() > self.settings.far_step * (t.upper() - t.lower())
+                })
         };
         // The previous equilibrium as a start, unless it is far.
         let near = previous.filter(|&(_, u0)| !far(u0));

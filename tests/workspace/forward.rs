@@ -547,3 +547,53 @@ fn a_timing_sample_is_stretches_spread_along_the_whole_walk() {
     bad.stretches = 0;
     assert!(run_forward(Some(&sc), &model, &bad).is_err());
 }
+
+/// `ChordSettings::far_step` = 0 (`forward --far-step 0`) sends every point of the walk to the
+/// coarse level's start from rest; the equilibria are the default walk's (chord steps between
+/// grid neighbours a quarter of the range apart, or Newton steps from the previous point) to
+/// the solver's tolerance. At its default the
+/// field stays out of the settings' JSON, so resume fingerprints of runs begun before it
+/// existed do not change.
+#[test]
+fn far_step_zero_starts_every_point_from_the_coarse_level_to_the_same_equilibria() {
+    let sc = Scenario::load(Path::new("scenarios/trunk-3-tendons.toml")).unwrap();
+    let (model, _) = sc.build_model().unwrap();
+    assert!(model.coarse.is_some(), "the test needs a coarse level");
+    let mut walk = ForwardSettings::for_scenario(TensionSet::Grid { n_d: 5 }, &sc);
+    walk.limit = Some(12);
+    walk.block_len = 12;
+    let json = serde_json::to_value(&walk).unwrap();
+    assert!(json["chord"].get("far_step").is_none(), "{json}");
+    let mut rest = walk.clone();
+    rest.chord.far_step = 0.0;
+    assert_eq!(
+        serde_json::to_value(&rest).unwrap()["chord"]["far_step"],
+        0.0
+    );
+    let a = run_forward(Some(&sc), &model, &walk).unwrap();
+    let b = run_forward(Some(&sc), &model, &rest).unwrap();
+    // The default walk continues from each previous point (chord or Newton steps).
+    assert!(
+        a.summary.solved_by.get("rest").copied().unwrap_or(0) < 12,
+        "{:?}",
+        a.summary.solved_by
+    );
+    assert_eq!(b.summary.solved_by.len(), 1, "{:?}", b.summary.solved_by);
+    assert_eq!(b.summary.solved_by.get("rest"), Some(&12));
+    let worst = a
+        .points
+        .iter()
+        .zip(&b.points)
+        .map(|(x, y)| {
+            assert_eq!(x.index, y.index);
+            assert!(x.converged && y.converged);
+            (x.p - y.p).norm()
+        })
+        .fold(0.0, f64::max);
+    println!("default walk against every point from rest: tips within {worst:.2e} m");
+    assert!(worst < 1e-8, "{worst:e}");
+    let mut bad = walk.clone();
+    bad.chord.far_step = -1.0;
+    let err = run_forward(Some(&sc), &model, &bad).unwrap_err();
+    assert!(err.to_string().contains("--far-step"), "{err}");
+}

@@ -327,7 +327,16 @@ fn the_stored_resume_command_is_the_runs_own() {
         ("forward", &["--nd", "2"]),
         (
             "forward",
-            &["--samples", "5", "--sequence", "halton", "--seed", "3"],
+            &[
+                "--samples",
+                "5",
+                "--sequence",
+                "halton",
+                "--seed",
+                "3",
+                "--far-step",
+                "0",
+            ],
         ),
     ];
     for (command, options) in runs {
