@@ -575,6 +575,7 @@ class Scenario:
         sequence: Optional[str] = None,
         out_dir: Optional[PathLike] = None,
         resume: bool = False,
+        far_step: Optional[float] = None,
     ) -> ForwardCloud:
         """The forward method: the equilibria of ``nd`` evenly spaced inputs per actuator
         (both bounds included, ``nd ** n_u`` points) or of ``samples`` input vectors from
@@ -588,6 +589,12 @@ class Scenario:
         continue the unfinished run in ``out_dir``, keeping every point it finished (refused
         when the scenario, its mesh, the inputs or the solver settings changed, or the run is
         complete).
+
+        ``far_step``: on a model with a coarser level, a point more than this fraction of some
+        input's range away from the walk's previous point is solved from rest through that
+        level (default 0.25, as ``softreach forward --far-step``); 0 solves every point that
+        way, which can pay for scattered samples on a large mesh. The equilibria are the same
+        to the solver's tolerance.
 
         Ctrl-C stops the run within one point's solve per thread; ``KeyboardInterrupt`` is
         raised with every equilibrium finished before it as ``exc.partial`` (a
@@ -603,6 +610,7 @@ class Scenario:
                 None if sequence is None else str(sequence),
                 None if out_dir is None else os.fspath(out_dir),
                 bool(resume),
+                None if far_step is None else float(far_step),
             )
         except KeyboardInterrupt as e:
             partial = getattr(e, "partial", None)

@@ -44,6 +44,7 @@ class NativeScenario:
         sequence: Optional[str] = None,
         out_dir: Optional[str] = None,
         resume: bool = False,
+        far_step: Optional[float] = None,
     ) -> Dict[str, Any]: ...
     def reach(self, target: List[float], tol: float = 1e-4) -> Dict[str, Any]: ...
 

@@ -295,7 +295,7 @@ impl NativeScenario {
     /// uniform random (`sequence="random"`), or the first points of a scrambled Sobol or
     /// Halton sequence (`"sobol"`, `"halton"`) of `seed`.
     #[pyo3(signature = (nd=None, samples=None, seed=1, threads=None, progress=false, sequence=None,
-        out_dir=None, resume=false))]
+        out_dir=None, resume=false, far_step=None))]
     #[allow(clippy::too_many_arguments)]
     fn forward<'py>(
         &self,
@@ -308,6 +308,7 @@ impl NativeScenario {
         sequence: Option<&str>,
         out_dir: Option<PathBuf>,
         resume: bool,
+        far_step: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let sequence = match sequence {
             None => None,
@@ -340,12 +341,16 @@ impl NativeScenario {
         }
         let mut settings = ForwardSettings::for_scenario(tensions, &self.scenario);
         settings.threads = threads;
+        if let Some(f) = far_step {
+            settings.chord.far_step = f;
+        }
         settings.validate().map_err(|e| {
             // The library names the CLI's flags; in Python they are arguments.
             let msg = e
                 .to_string()
                 .replace("--nd", "nd")
-                .replace("--samples", "samples");
+                .replace("--samples", "samples")
+                .replace("--far-step", "far_step");
             PyValueError::new_err(msg)
         })?;
         let (sc, model) = (&self.scenario, &self.model);

@@ -203,6 +203,16 @@ def test_forward_quasi_random_sequences(trunk):
     assert h.summary["sampling"]["kind"] == "halton"
 
 
+def test_forward_far_step_is_recorded_and_changes_no_point_without_a_coarse_level(trunk):
+    """trunk-small is too small for a coarse level, so every point continues as before; the
+    summary records the setting (left out at its default)."""
+    a = trunk.forward(nd=3)
+    b = trunk.forward(nd=3, far_step=0.0)
+    assert (a.points == b.points).all()
+    assert "far_step" not in a.summary["settings"]["chord"]
+    assert b.summary["settings"]["chord"]["far_step"] == 0.0
+
+
 @pytest.mark.parametrize(
     "kw, words",
     [
@@ -216,6 +226,7 @@ def test_forward_quasi_random_sequences(trunk):
         (dict(nd="3"), "nd must be an integer"),
         (dict(samples=4, sequence="lattice"), "sequence must be random, sobol or halton"),
         (dict(nd=3, sequence="sobol"), "sequence applies to samples"),
+        (dict(nd=3, far_step=-1.0), "far step \\(far_step\\) must be a fraction >= 0"),
     ],
 )
 def test_forward_rejects_bad_arguments(trunk, kw, words):
