@@ -12,9 +12,9 @@
 //! When that fails (Newton stalls, an inverted element, no tangent factorizes), the point is
 //! solved by [`StaticSolver::solve`] from the walk's previous equilibrium, which itself falls
 //! back to load stepping from rest. A model with a coarser level solves a point far in
-//! tension from the previous one (a step of more than a quarter of some input's range, as
-//! between the vertices of the input box or scattered Sobol points) from rest through that
-//! level straight away, without chord steps first.
+//! tension from the previous one (a step of more than [`ChordSettings::far_step`], by default
+//! a quarter, of some input's range, as between the vertices of the input box or scattered
+//! Sobol points) from rest through that level straight away, without chord steps first.
 
 use crate::error::Result;
 use crate::statics::Model;
