@@ -242,21 +242,23 @@ pub(crate) fn verify<'py>(
     tol: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     use softreach::workspace::certificate::{
-        ClosestPointCheck, closest_point_margins, promises_from_csv, promises_from_file,
+        closest_point_check_with_margins, promises_from_csv, promises_from_file,
     };
     let promises = if let Ok(b) = boundary.cast::<NativeBoundary>() {
-        promises_from_csv(&b.get().csv_points()).map_err(to_py)?
+        let promises = promises_from_csv(&b.get().csv_points()).map_err(to_py)?;
+        if promises.is_empty() {
+            return Err(PyValueError::new_err(
+                "the boundary has no boundary or interior rows to check",
+            ));
+        }
+        promises
     } else {
+        // The file's reader refuses a file without such rows, naming it.
         let path: PathBuf = boundary.extract().map_err(|_| {
             PyValueError::new_err("the boundary is a Boundary object or the path of a boundary.csv")
         })?;
         promises_from_file(&path).map_err(to_py)?
     };
-    if promises.is_empty() {
-        return Err(PyValueError::new_err(
-            "the boundary has no boundary or interior rows to check",
-        ));
-    }
     if clouds.is_empty() {
         return Err(PyValueError::new_err(
             "verify needs at least one cloud to check the boundary against",
@@ -266,15 +268,12 @@ pub(crate) fn verify<'py>(
     for c in &clouds {
         points.extend(cloud_points(c)?);
     }
-    if !points.iter().any(|w| w.iter().all(|c| c.is_finite())) {
+    let (check, margins) = crate::uninterrupted(py, |_| {
+        Ok(closest_point_check_with_margins(&promises, &points, tol))
+    })?;
+    if check.against == 0 {
         return Err(PyValueError::new_err("the clouds have no finite points"));
     }
-    let margins = crate::uninterrupted(py, |_| Ok(closest_point_margins(&promises, &points)))?;
-    let against = points
-        .iter()
-        .filter(|w| w.iter().all(|c| c.is_finite()))
-        .count();
-    let check = ClosestPointCheck::from_margins(&promises, &margins, against, tol);
     let d = PyDict::new(py);
     d.set_item("check", to_python(py, &check)?)?;
     d.set_item(

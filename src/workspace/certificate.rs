@@ -64,49 +64,10 @@ impl ClosestPointCheck {
     pub fn passes(&self) -> bool {
         self.violations == 0
     }
-}
 
-/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for each promise, in the promises' order: the
-/// margin by which row i holds (negative when some cloud point is closer to its target than
-/// its boundary point). Non-finite cloud points are ignored; an empty cloud gives +∞.
-pub fn closest_point_margins(promises: &[Promise], cloud: &[Vector3<f64>]) -> Vec<f64> {
-    let cloud: Vec<&Vector3<f64>> = cloud
-        .iter()
-        .filter(|w| w.iter().all(|c| c.is_finite()))
-        .collect();
-    promises
-        .iter()
-        .map(|p| {
-            let nearest = cloud
-                .iter()
-                .map(|w| (*w - p.v).norm_squared())
-                .fold(f64::INFINITY, f64::min)
-                .sqrt();
-            nearest - p.d
-        })
-        .collect()
-}
-
-/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for every promise
-/// ([`closest_point_margins`]), and the summary against `tol` (m). Non-finite cloud points
-/// are ignored.
-pub fn closest_point_check(
-    promises: &[Promise],
-    cloud: &[Vector3<f64>],
-    tol: f64,
-) -> ClosestPointCheck {
-    let against = cloud
-        .iter()
-        .filter(|w| w.iter().all(|c| c.is_finite()))
-        .count();
-    let margins = closest_point_margins(promises, cloud);
-    ClosestPointCheck::from_margins(promises, &margins, against, tol)
-}
-
-impl ClosestPointCheck {
     /// The summary against `tol` (m) of the margins of `promises`
     /// ([`closest_point_margins`], one per promise) over a cloud of `against` points.
-    pub fn from_margins(
+    fn from_margins(
         promises: &[Promise],
         margins: &[f64],
         against: usize,
@@ -141,6 +102,60 @@ impl ClosestPointCheck {
             violating_rays: rays,
         }
     }
+}
+
+/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for each promise, in the promises' order: the
+/// margin by which row i holds (negative when some cloud point is closer to its target than
+/// its boundary point). Non-finite cloud points are ignored; an empty cloud gives +∞.
+pub fn closest_point_margins(promises: &[Promise], cloud: &[Vector3<f64>]) -> Vec<f64> {
+    margins_against(promises, &finite_points(cloud))
+}
+
+/// c_i = min over `cloud` of ‖w − v_i‖ − d_i for every promise
+/// ([`closest_point_margins`]), and the summary against `tol` (m). Non-finite cloud points
+/// are ignored.
+pub fn closest_point_check(
+    promises: &[Promise],
+    cloud: &[Vector3<f64>],
+    tol: f64,
+) -> ClosestPointCheck {
+    closest_point_check_with_margins(promises, cloud, tol).0
+}
+
+/// [`closest_point_check`] and the margins it summarizes ([`closest_point_margins`]), from
+/// one pass over the cloud.
+pub fn closest_point_check_with_margins(
+    promises: &[Promise],
+    cloud: &[Vector3<f64>],
+    tol: f64,
+) -> (ClosestPointCheck, Vec<f64>) {
+    let cloud = finite_points(cloud);
+    let margins = margins_against(promises, &cloud);
+    let check = ClosestPointCheck::from_margins(promises, &margins, cloud.len(), tol);
+    (check, margins)
+}
+
+/// The points of `cloud` whose coordinates are all finite.
+fn finite_points(cloud: &[Vector3<f64>]) -> Vec<&Vector3<f64>> {
+    cloud
+        .iter()
+        .filter(|w| w.iter().all(|c| c.is_finite()))
+        .collect()
+}
+
+/// The margin of each promise against `cloud` (finite points).
+fn margins_against(promises: &[Promise], cloud: &[&Vector3<f64>]) -> Vec<f64> {
+    promises
+        .iter()
+        .map(|p| {
+            let nearest = cloud
+                .iter()
+                .map(|w| (*w - p.v).norm_squared())
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+            nearest - p.d
+        })
+        .collect()
 }
 
 /// The promises of a boundary file's rows: every row labelled `boundary` or `interior`
