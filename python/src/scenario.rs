@@ -252,10 +252,25 @@ impl NativeScenario {
             };
             let mut job = BoundaryJob::new(&sc, model, options).resume(resume);
             if let Some(dir) = &out_dir {
-                job = job.out_dir(dir).resume_command(format!(
-                    "scenario.boundary(..., out_dir={:?}, resume=True) with the same settings",
-                    dir.display().to_string()
-                ));
+                let mut args = Vec::new();
+                if let Some(n) = n_z {
+                    args.push(format!("n_z={n}"));
+                }
+                if let Some(n) = n_x {
+                    args.push(format!("n_x={n}"));
+                }
+                if solver != "reduced" {
+                    args.push(format!("solver={}", py_str(solver)));
+                }
+                if kkt != "structured" {
+                    args.push(format!("kkt={}", py_str(kkt)));
+                }
+                if !mirror {
+                    args.push("mirror=False".into());
+                }
+                job = job
+                    .out_dir(dir)
+                    .resume_command(resume_call("boundary", args, dir));
             }
             let mut last = (0, 0, 0);
             let outcome = job.run(stop, |p| {
@@ -310,6 +325,7 @@ impl NativeScenario {
         resume: bool,
         far_step: Option<f64>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let sequence_name = sequence;
         let sequence = match sequence {
             None => None,
             Some(name) => Some(
@@ -358,10 +374,23 @@ impl NativeScenario {
             let mut bar = show(progress).then(|| Progress::with_terminal("forward", true));
             let mut job = ForwardJob::new(sc, model, settings.clone()).resume(resume);
             if let Some(dir) = &out_dir {
-                job = job.out_dir(dir).resume_command(format!(
-                    "scenario.forward(..., out_dir={:?}, resume=True) with the same arguments",
-                    dir.display().to_string()
-                ));
+                let mut args = Vec::new();
+                if let Some(n) = nd {
+                    args.push(format!("nd={n}"));
+                }
+                if let Some(n) = samples {
+                    args.push(format!("samples={n}"));
+                    if let Some(name) = sequence_name {
+                        args.push(format!("sequence={}", py_str(name)));
+                    }
+                    args.push(format!("seed={seed}"));
+                }
+                if let Some(f) = far_step {
+                    args.push(format!("far_step={f:?}"));
+                }
+                job = job
+                    .out_dir(dir)
+                    .resume_command(resume_call("forward", args, dir));
             }
             let run = job.run(stop, |done, total| {
                 if let Some(b) = bar.as_mut() {
@@ -410,6 +439,36 @@ impl NativeScenario {
         })?;
         to_python(py, &answer)
     }
+}
+
+/// The call that resumes a run in `dir`: `scenario.METHOD(ARGS, out_dir='DIR', resume=True)`,
+/// with the arguments that decide its rows (`threads` and `progress` do not; the caller's
+/// scenario object is `scenario`), stored in `resume.json` and printed on an interrupt.
+fn resume_call(method: &str, mut args: Vec<String>, dir: &std::path::Path) -> String {
+    args.push(format!("out_dir={}", py_str(&dir.display().to_string())));
+    args.push("resume=True".into());
+    format!("scenario.{method}({})", args.join(", "))
+}
+
+/// A Python string literal of `s` (single-quoted, as Python's `repr` writes it for text
+/// without quotes), so that a stored call can be pasted or `eval`ed.
+fn py_str(s: &str) -> String {
+    let mut out = String::from("'");
+    for c in s.chars() {
+        match c {
+            '\\' => out.push_str("\\\\"),
+            '\'' => out.push_str("\\'"),
+            '\n' => out.push_str("\\n"),
+            '\r' => out.push_str("\\r"),
+            '\t' => out.push_str("\\t"),
+            c if (c as u32) < 0x20 || c as u32 == 0x7f => {
+                out.push_str(&format!("\\x{:02x}", c as u32))
+            }
+            c => out.push(c),
+        }
+    }
+    out.push('\'');
+    out
 }
 
 /// The progress callback is called at most this often (and once more at the end).

@@ -58,13 +58,14 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes(trunk, tmp_path):
     assert kept > 0
     state = json.loads((out / "resume.json").read_text())
     assert state["complete"] is False and state["rows"] == kept
-    assert "resume=True" in state["resume"]
+    # The stored call is the run's own: evaluated with the scenario it continues the run.
+    assert state["resume"] == (
+        f"scenario.boundary(n_z=144, n_x=18, out_dir={str(out)!r}, resume=True)")
     assert len((out / "boundary.csv").read_text().splitlines()) == 1 + kept
     # Other settings are refused; the same ones continue the run.
     with pytest.raises(ValueError, match="its settings changed"):
         trunk.boundary(n_z=40, n_x=6, threads=1, out_dir=out, resume=True, progress=False)
-    resumed = trunk.boundary(n_z=144, n_x=18, threads=2, out_dir=out, resume=True,
-                             progress=False)
+    resumed = eval(state["resume"], {"scenario": trunk})
     assert not resumed.interrupted and resumed.summary["resumed_rows"] == kept
     assert json.loads((out / "resume.json").read_text())["complete"] is True
     whole = trunk.boundary(n_z=144, n_x=18, threads=2, progress=False)

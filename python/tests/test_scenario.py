@@ -175,7 +175,7 @@ def test_forward_with_a_folder_writes_the_cli_files_and_refuses_a_second_resume(
     assert len((tmp_path / "forward.csv").read_text().splitlines()) == 1 + 27
     state = json.loads((tmp_path / "resume.json").read_text())
     assert state["complete"] is True and state["rows"] == 27
-    assert "out_dir=" in state["resume"]
+    assert state["resume"] == f"scenario.forward(nd=3, out_dir={str(tmp_path)!r}, resume=True)"
     assert f.summary["mesh"]["model"] == json.loads(
         (tmp_path / "summary.json").read_text())["mesh"]["model"]
     with pytest.raises(ValueError, match="nothing to resume"):
@@ -201,6 +201,20 @@ def test_forward_quasi_random_sequences(trunk):
         assert sorted(cells) == list(range(16)), cells
     h = trunk.forward(samples=8, sequence="halton")
     assert h.summary["sampling"]["kind"] == "halton"
+
+
+def test_forward_resume_call_names_every_argument_that_decides_the_points(trunk, tmp_path):
+    """The call stored in resume.json, run afresh (resume=False) in another folder, gives the
+    same inputs as the run it was stored by, for a folder whose name needs quoting."""
+    out = tmp_path / "run 'one'"
+    a = trunk.forward(samples=9, sequence="halton", seed=4, far_step=0.0, threads=2,
+                      out_dir=out)
+    call = json.loads((out / "resume.json").read_text())["resume"]
+    assert call.startswith("scenario.forward(samples=9, sequence='halton', seed=4, far_step=0.0,")
+    again = eval(call.replace("resume=True", "resume=False").replace(
+        repr(str(out)), repr(str(tmp_path / "again"))), {"scenario": trunk})
+    np.testing.assert_array_equal(a.tensions, again.tensions)
+    assert a.summary["settings"] == again.summary["settings"]
 
 
 def test_forward_far_step_is_recorded_and_changes_no_point_without_a_coarse_level(trunk):
