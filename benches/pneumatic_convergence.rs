@@ -2,20 +2,28 @@
 //!
 //! For each mesh (layers along the length; in the cross-section `subdivisions` s, which sets
 //! the 12 s sectors and the core's rings, `chamber_cells` m across the chambers and
-//! `wall_cells` w across the outer wall) it prints the free DOFs and the tip displacement at
-//! one chamber's pressure, u = (p, 0, 0) for p at half and at the full pressure bound (each a
-//! Newton solve from rest, timed), and the chamber's volume.
+//! `wall_cells` w across the outer wall; the default `grading = "chambers"` unless the row
+//! says `radius`) it prints the free DOFs and the tip displacement at one chamber's pressure,
+//! u = (p, 0, 0) for p at half and at the full pressure bound (each a Newton solve from rest,
+//! timed), and the chamber's volume.
 //!
-//! The chambers' radial span converges slowest, so the extrapolation is done in m: from
-//! m = 2, 3, 4 at s = w = 2 and 24 layers (cell size h ∝ 1/m) the observed order q solves
-//! `(d2 − d3) / (d3 − d4) = (2^−q − 3^−q) / (3^−q − 4^−q)` and the extrapolated value is
-//! `d4 + (d4 − d3) / ((4/3)^q − 1)`. Two one-step corrections are added: the rest of the
-//! cross-section (s = w = 3 against s = w = 2, at m = 4) and the length (48 against 24 layers,
-//! at the shipped cross-section). Errors of every mesh are against that value.
+//! The extrapolated value is the sum of three parts:
+//! - in m, the cells across the chambers (they converge slowest): from m = 3, 4, 5 at
+//!   s = w = 2 and 24 layers (cell size h ∝ 1/m) the observed order q solves
+//!   `(d3 − d4) / (d4 − d5) = (3^−q − 4^−q) / (4^−q − 5^−q)` and the value is
+//!   `d5 + (d5 − d4) 5^−q / (4^−q − 5^−q)`;
+//! - in the layers: from 12, 24 and 48 layers at the shipped cross-section, order
+//!   `log2((d12 − d24) / (d24 − d48))`, the change from 24 layers to the limit;
+//! - the rest of the cross-section: s = w = 3 against s = w = 2 at m = 5, one step and so a
+//!   lower bound on its part.
 //!
-//! Run: `cargo bench --bench pneumatic_convergence` (about half an hour on 2 cores; the
-//! s = 3 and 48-layer meshes dominate). `-- --quick` runs the shipped mesh and m = 2 only.
+//! Errors of every mesh are against that value.
+//!
+//! Run: `cargo bench --bench pneumatic_convergence` (about a quarter of an hour on 2 cores;
+//! the s = 3 and 48-layer meshes dominate). `-- --quick` runs the shipped mesh and its earlier
+//! layout only.
 
+use softreach::mesh::chambered::Grading;
 use softreach::scenario::Scenario;
 use softreach::statics::{NewtonSettings, Start, StaticSolver};
 use std::path::Path;
@@ -29,11 +37,16 @@ struct Mesh {
     s: usize,
     m: usize,
     w: usize,
+    grading: Grading,
 }
 
 impl Mesh {
     fn label(&self) -> String {
-        format!("{}x s{} m{} w{}", self.layers, self.s, self.m, self.w)
+        let g = match self.grading {
+            Grading::Chambers => "",
+            Grading::Radius => " radius",
+        };
+        format!("{}x s{} m{} w{}{g}", self.layers, self.s, self.m, self.w)
     }
 }
 
@@ -51,6 +64,7 @@ fn solve(mesh: Mesh, pressures: &[f64]) -> Row {
     sc.spec.mesh.subdivisions = Some(mesh.s);
     sc.spec.mesh.chamber_cells = Some(mesh.m);
     sc.spec.mesh.wall_cells = Some(mesh.w);
+    sc.spec.mesh.grading = Some(mesh.grading);
     let (model, _) = sc.build_model().expect("model");
     let mut solver = StaticSolver::new(&model, NewtonSettings::default()).expect("solver");
     let rest = model.effector_position(&vec![0.0; model.n_free]);
@@ -83,13 +97,14 @@ fn solve(mesh: Mesh, pressures: &[f64]) -> Row {
     row
 }
 
-/// The observed order q of three values at h = 1/2, 1/3, 1/4 (bisection on the ratio
-/// equation).
-fn order(d2: f64, d3: f64, d4: f64) -> Option<f64> {
-    let ratio = (d2 - d3) / (d3 - d4);
-    let g = |q: f64| (2f64.powf(-q) - 3f64.powf(-q)) / (3f64.powf(-q) - 4f64.powf(-q)) - ratio;
+/// The observed order q of three values at cell sizes `h` (decreasing), by bisection on
+/// `(d0 − d1) / (d1 − d2) = (h0^q − h1^q) / (h1^q − h2^q)`; None when the values do not
+/// converge monotonically.
+fn order(d: [f64; 3], h: [f64; 3]) -> Option<f64> {
+    let ratio = (d[0] - d[1]) / (d[1] - d[2]);
+    let g = |q: f64| (h[0].powf(q) - h[1].powf(q)) / (h[1].powf(q) - h[2].powf(q)) - ratio;
     let (mut lo, mut hi) = (0.05, 12.0);
-    if g(lo) * g(hi) > 0.0 {
+    if !ratio.is_finite() || g(lo) * g(hi) > 0.0 {
         return None;
     }
     for _ in 0..100 {
@@ -103,6 +118,11 @@ fn order(d2: f64, d3: f64, d4: f64) -> Option<f64> {
     Some(0.5 * (lo + hi))
 }
 
+/// The limit of values `d` at cell sizes `h` converging at order `q`, from the last two.
+fn limit(d: [f64; 3], h: [f64; 3], q: f64) -> f64 {
+    d[2] + (d[2] - d[1]) * h[2].powf(q) / (h[1].powf(q) - h[2].powf(q))
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let sc = Scenario::load(Path::new(SCENARIO)).expect("scenario");
@@ -114,15 +134,38 @@ fn main() {
         s: d.s,
         m: d.m,
         w: d.w,
+        grading: d.grading,
     };
-    let mesh = |layers, s, m, w| Mesh { layers, s, m, w };
-    let mut meshes = vec![shipped, mesh(24, 2, 2, 2)];
+    let mesh = |layers, s, m, w| Mesh {
+        layers,
+        s,
+        m,
+        w,
+        grading: Grading::Chambers,
+    };
+    let earlier = Mesh {
+        grading: Grading::Radius,
+        ..shipped
+    };
+    let mut meshes = vec![shipped, earlier];
+    let (half, double) = (
+        Mesh {
+            layers: shipped.layers.div_ceil(2),
+            ..shipped
+        },
+        Mesh {
+            layers: 2 * shipped.layers,
+            ..shipped
+        },
+    );
     if !quick {
         meshes.extend([
             mesh(24, 2, 3, 2),
             mesh(24, 2, 4, 2),
-            mesh(24, 3, 4, 3),
-            mesh(2 * shipped.layers, shipped.s, shipped.m, shipped.w),
+            mesh(24, 2, 5, 2),
+            mesh(24, 3, 5, 3),
+            half,
+            double,
         ]);
     }
     let mut unique: Vec<Mesh> = Vec::new();
@@ -137,36 +180,40 @@ fn main() {
     );
     let find = |m: Mesh| rows.iter().find(|r| r.mesh == m);
     let mut exact = vec![None; pressures.len()];
-    if let (Some(a), Some(b), Some(c), Some(fine), Some(long)) = (
-        find(mesh(24, 2, 2, 2)),
+    if let (Some(a), Some(b), Some(c), Some(fine), Some(short), Some(base), Some(long)) = (
         find(mesh(24, 2, 3, 2)),
         find(mesh(24, 2, 4, 2)),
-        find(mesh(24, 3, 4, 3)),
-        find(mesh(2 * shipped.layers, shipped.s, shipped.m, shipped.w)),
+        find(mesh(24, 2, 5, 2)),
+        find(mesh(24, 3, 5, 3)),
+        find(half),
+        find(shipped),
+        find(double),
     ) {
-        let base = find(shipped).expect("shipped mesh");
         for (k, p) in pressures.iter().enumerate() {
-            let (d2, d3, d4) = (a.d[k], b.d[k], c.d[k]);
-            match order(d2, d3, d4) {
-                Some(q) => {
-                    let e = d4 + (d4 - d3) / ((4.0f64 / 3.0).powf(q) - 1.0);
+            let dm = [a.d[k], b.d[k], c.d[k]];
+            let hm = [1.0 / 3.0, 0.25, 0.2];
+            let dl = [short.d[k], base.d[k], long.d[k]];
+            let hl = [2.0, 1.0, 0.5];
+            match (order(dm, hm), order(dl, hl)) {
+                (Some(q), Some(ql)) => {
+                    let e = limit(dm, hm, q);
+                    let layers = limit(dl, hl, ql) - base.d[k];
                     let section = fine.d[k] - c.d[k];
-                    let layers = long.d[k] - base.d[k];
+                    let total = e + layers + section;
                     println!(
-                        "p = {p:.3e} Pa: m = 2/3/4 (24 layers, s = w = 2): observed order {q:.2}, extrapolated {e:.4} mm; + section (s = w = 3 - 2 at m = 4) {section:+.4} mm; + layers ({} - {}) {layers:+.4} mm = {:.4} mm",
-                        long.mesh.layers,
-                        base.mesh.layers,
-                        e + section + layers
+                        "p = {p:.3e} Pa: m = 3/4/5 (24 layers, s = w = 2): observed order {q:.2}, extrapolated {e:.4} mm; + layers ({}/{}/{}: order {ql:.2}, {} to the limit) {layers:+.4} mm; + section (s = w = 3 - 2 at m = 5) {section:+.4} mm = {total:.4} mm",
+                        short.mesh.layers, base.mesh.layers, long.mesh.layers, base.mesh.layers,
                     );
-                    exact[k] = Some(e + section + layers);
+                    exact[k] = Some(total);
                 }
-                None => println!(
-                    "p = {p:.3e} Pa: m = 2/3/4: {d2:.4}, {d3:.4}, {d4:.4} mm do not converge monotonically; no extrapolation"
+                _ => println!(
+                    "p = {p:.3e} Pa: m = 3/4/5: {:.4}, {:.4}, {:.4} mm; layers: {:.4}, {:.4}, {:.4} mm: not monotone, no extrapolation",
+                    dm[0], dm[1], dm[2], dl[0], dl[1], dl[2]
                 ),
             }
         }
     }
-    print!("{:<16} {:>9}", "mesh", "free_dofs");
+    print!("{:<22} {:>9}", "mesh", "free_dofs");
     for p in &pressures {
         print!(
             " {:>12} {:>8} {:>10} {:>7}",
@@ -179,7 +226,7 @@ fn main() {
     println!();
     for r in &rows {
         let tag = if r.mesh == shipped { " (shipped)" } else { "" };
-        print!("{:<16} {:>9}", r.mesh.label(), r.dofs);
+        print!("{:<22} {:>9}", r.mesh.label(), r.dofs);
         for (k, e) in exact.iter().enumerate() {
             let err = e.map_or("-".to_string(), |e| {
                 format!("{:+.2}%", 100.0 * (r.d[k] / e - 1.0))
@@ -199,6 +246,7 @@ struct ChamberedDefaults {
     s: usize,
     m: usize,
     w: usize,
+    grading: Grading,
 }
 
 impl ChamberedDefaults {
@@ -211,6 +259,7 @@ impl ChamberedDefaults {
             s: p.subdivisions,
             m: p.chamber_cells(),
             w: p.wall_cells(),
+            grading: p.grading,
         }
     }
 }

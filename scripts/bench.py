@@ -393,9 +393,11 @@ BENCHES = {
             "pneumatic_convergence",
             [],
             "Tip displacement (mm) with one chamber at half and at its full pressure bound, each a "
-            "Newton solve from rest; errors against the value extrapolated in the cells across the "
-            "chambers (m = 2, 3, 4) plus one-step corrections for the rest of the cross-section "
-            "and the layers.",
+            "Newton solve from rest; meshes graded towards the chambers (`grading = \"chambers\"`, "
+            "the default) unless marked `radius` (the earlier layout); errors against the value "
+            "extrapolated in the cells across the chambers (m = 3, 4, 5), plus the layers' "
+            "extrapolated change (12, 24, 48 layers) and a one-step correction for the rest of the "
+            "cross-section.",
         ),
     ),
     "pneumatic-sweep": (

@@ -72,7 +72,9 @@ pub use error::{Error, Result};
 ///
 /// - 1: up to and including 0.9.0.
 /// - 2: fibres take up load smoothly (`[material.fibres] transition`, default 0.1 %).
-pub const MODEL_REVISION: u32 = 2;
+/// - 3: the generated three-chamber trunk's layers and rings cluster towards its chambers'
+///   floor, roof and walls (`[mesh] grading = "chambers"`, the default).
+pub const MODEL_REVISION: u32 = 3;
 
 /// The version a run's resume fingerprint records: the package version and
 /// [`MODEL_REVISION`], e.g. `0.9.0, model revision 2`.

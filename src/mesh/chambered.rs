@@ -41,10 +41,14 @@ const SECTORS: usize = 12;
 /// spans 60°; the core inside the chambers has radius `chamber_inner r(z)`.
 ///
 /// Layers: `layers` slabs in all, split between the solid base (`0..chamber_start`), the
-/// chambered part and the solid tip (`chamber_end..length`) in proportion to `∫ dz / r(z)` over
-/// each (at least one each), and graded within each part so that `dz ∝ r(z)` as in the trunk;
-/// `chamber_start` and `chamber_end` are section heights exactly. Each slab's prisms are split
-/// into 3 tetrahedra by the trunk's rule (conforming, mirror-symmetric).
+/// chambered part and the solid tip (`chamber_end..length`), and graded within each part so
+/// that `dz ∝ r(z)` as in the trunk; `chamber_start` and `chamber_end` are section heights
+/// exactly. How the layers and rings are spread is [`Grading`]: by default
+/// ([`Grading::Chambers`]) the base takes a sixth of the layers, the tip a twelfth, and the
+/// layers of the chambered part and the rings across the chambers and the wall cluster
+/// towards the chambers' floor, roof and walls, where the strain is singular
+/// ([`ChamberedTrunkParams::section_heights`]). Each slab's prisms are split into 3
+/// tetrahedra by the trunk's rule (conforming, mirror-symmetric).
 ///
 /// With `[mesh] order = 2` the mid-edge nodes of an edge whose two ends lie at the same fraction
 /// of the local radius go onto that circle (scaled to the local radius at the midpoint's height):
@@ -78,6 +82,44 @@ pub struct ChamberedTrunkParams {
     pub chamber_start: f64,
     /// Height of the chambers' roof (m), in (chamber_start, length).
     pub chamber_end: f64,
+    /// How layers and rings are spread. Default [`Grading::Chambers`].
+    #[serde(default)]
+    pub grading: Grading,
+}
+
+/// How the three-chamber trunk's layers and cross-section rings are spread (`[mesh] grading`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Grading {
+    /// `"chambers"` (the default): the base takes `max(1, round(layers / 6))` layers, the tip
+    /// `max(1, round(layers / 12))`, the chambered part the rest; within the chambered part
+    /// and across the chambers' and the wall's radial spans the cells shrink towards both
+    /// ends, by the map `t ↦ t − b sin(2πt) / (2π)` with `b =` [`END_CLUSTERING`] of the even
+    /// spacing (end cells `(1 − b) / (1 + b)`, a ninth, of the middle ones). The chambers'
+    /// floor, roof and walls carry the strain's singular edges; on the shipped mesh this
+    /// takes the tip at full pressure 1.4 % further than `"radius"` on as many DOFs, closer
+    /// to the converged value (docs/pneumatic.md, "Mesh convergence").
+    #[default]
+    Chambers,
+    /// `"radius"`: the layers split between base, chambers and tip in proportion to
+    /// `∫ dz / r(z)` over each (at least one each), evenly spaced rings: the layout before
+    /// grading existed, kept for the benchmarks measured on it.
+    Radius,
+}
+
+/// The clustering `b` of [`Grading::Chambers`]: end cells are `(1 − b) / (1 + b)` of the
+/// middle ones. Measured on the shipped mesh: 0.5 and 0.9 move the tip at full pressure
+/// 0.2 % less and 0.05 % more than 0.8 (docs/notes/2026-12-25-graded-chambers.md).
+pub const END_CLUSTERING: f64 = 0.8;
+
+/// `t ↦ t − b sin(2πt) / (2π)` on [0, 1]: fixed ends and middle, slope `1 − b` at the ends
+/// and `1 + b` in the middle.
+fn cluster_ends(t: f64, b: f64) -> f64 {
+    if t <= 0.0 || t >= 1.0 {
+        return t;
+    }
+    let tau = 2.0 * std::f64::consts::PI;
+    t - b * (tau * t).sin() / tau
 }
 
 impl Default for ChamberedTrunkParams {
@@ -96,6 +138,7 @@ impl Default for ChamberedTrunkParams {
             chamber_outer: 0.75,
             chamber_start: 0.01,
             chamber_end: 0.175,
+            grading: Grading::Chambers,
         }
     }
 }
@@ -212,9 +255,15 @@ impl ChamberedTrunkParams {
         [rho * a.cos(), rho * a.sin(), z]
     }
 
-    /// Layers of the solid base, the chambered part and the solid tip (sum `layers`), in
-    /// proportion to `∫ dz / r(z)` over each, at least one each.
+    /// Layers of the solid base, the chambered part and the solid tip (sum `layers`, at least
+    /// one each): see [`Grading`].
     pub fn part_layers(&self) -> [usize; 3] {
+        let n = self.layers;
+        if self.grading == Grading::Chambers {
+            let share = |d: usize| ((n as f64 / d as f64).round() as usize).max(1);
+            let (base, tip) = (share(6), share(12));
+            return [base, n - base - tip, tip];
+        }
         let s = |z: f64| self.stretch(z);
         let w = [
             s(self.chamber_start),
@@ -222,7 +271,6 @@ impl ChamberedTrunkParams {
             s(self.length) - s(self.chamber_end),
         ];
         let total: f64 = w.iter().sum();
-        let n = self.layers;
         let mut k = w.map(|wi| ((wi / total * n as f64).round() as usize).max(1));
         // Make the sum exact by adjusting the chambered part (the longest), keeping >= 1.
         let sum: usize = k.iter().sum();
@@ -251,7 +299,10 @@ impl ChamberedTrunkParams {
     }
 
     /// Heights (m) of the `layers + 1` cross-sections, from 0 to `length`, with
-    /// `chamber_start` and `chamber_end` among them exactly, graded `dz ∝ r(z)` in each part.
+    /// `chamber_start` and `chamber_end` among them exactly, graded `dz ∝ r(z)` in each part;
+    /// with [`Grading::Chambers`] the chambered part's sections are clustered towards its
+    /// ends: section `i` of `n` sits at the fraction `t − b sin(2πt) / (2π)`, `t = i / n`, of
+    /// the part's `∫ dz / r` measure.
     pub fn section_heights(&self) -> Vec<f64> {
         let parts = self.part_layers();
         let ends = [
@@ -264,13 +315,20 @@ impl ChamberedTrunkParams {
             let (ra, rb) = (self.radius_at(za), self.radius_at(zb));
             let log_ratio = (rb / ra).ln();
             let denom = log_ratio.exp_m1();
+            let clustered = self.grading == Grading::Chambers && za == self.chamber_start;
             for i in 1..=n {
+                let t = i as f64 / n as f64;
+                let t = if clustered {
+                    cluster_ends(t, END_CLUSTERING)
+                } else {
+                    t
+                };
                 z.push(if i == n {
                     zb
                 } else if denom.abs() < 1e-14 {
-                    za + (zb - za) * i as f64 / n as f64
+                    za + (zb - za) * t
                 } else {
-                    za + (zb - za) * (log_ratio * i as f64 / n as f64).exp_m1() / denom
+                    za + (zb - za) * (log_ratio * t).exp_m1() / denom
                 });
             }
         }
@@ -323,9 +381,18 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
     let mut layout: Vec<(usize, f64)> = (1..=n)
         .map(|k| (SECTORS * k, a * k as f64 / n as f64))
         .collect();
+    // With the default grading the rings across the chambers and the wall cluster towards
+    // the chambers' walls and the surface.
     let (m, w) = (p.chamber_cells(), p.wall_cells());
+    let spread = |j: usize, cells: usize| {
+        let t = j as f64 / cells as f64;
+        match p.grading {
+            Grading::Chambers => cluster_ends(t, END_CLUSTERING),
+            Grading::Radius => t,
+        }
+    };
     for j in 1..=m {
-        layout.push((sectors, a + (b - a) * j as f64 / m as f64));
+        layout.push((sectors, a + (b - a) * spread(j, m)));
     }
     for j in 1..=w {
         layout.push((
@@ -333,7 +400,7 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
             if j == w {
                 1.0
             } else {
-                b + (1.0 - b) * j as f64 / w as f64
+                b + (1.0 - b) * spread(j, w)
             },
         ));
     }
@@ -398,7 +465,10 @@ mod tests {
 
     #[test]
     fn sections_include_the_chamber_ends_and_grade_with_the_radius() {
-        let p = ChamberedTrunkParams::default();
+        let p = ChamberedTrunkParams {
+            grading: Grading::Radius,
+            ..Default::default()
+        };
         let z = p.section_heights();
         assert_eq!(z.len(), p.layers + 1);
         assert_eq!(z[0], 0.0);
@@ -410,6 +480,65 @@ mod tests {
         let ratio = |i: usize| (z[i + 1] - z[i]) / p.radius_at(0.5 * (z[i] + z[i + 1]));
         let (first, last) = (ratio(n0), ratio(n0 + n1 - 1));
         assert!((first / last - 1.0).abs() < 0.02, "{first} vs {last}");
+    }
+
+    #[test]
+    fn the_default_grading_clusters_layers_and_rings_towards_the_chambers_ends_and_walls() {
+        let p = ChamberedTrunkParams {
+            subdivisions: 2,
+            chamber_cells: Some(3),
+            wall_cells: Some(3),
+            ..Default::default()
+        };
+        assert_eq!(p.grading, Grading::Chambers);
+        // 24 layers: a sixth in the base, a twelfth in the tip.
+        assert_eq!(p.part_layers(), [4, 18, 2]);
+        let z = p.section_heights();
+        assert_eq!(z.len(), 25);
+        assert!(z.contains(&p.chamber_start) && z.contains(&p.chamber_end));
+        assert!(z.windows(2).all(|w| w[1] > w[0]));
+        // In the chambered part, the layers' ∫ dz / r measure follows the slope of the map:
+        // 1 − b at the ends, 1 + b in the middle (to first order in the layer's size).
+        let measure = |i: usize| (z[i + 1] - z[i]) / p.radius_at(0.5 * (z[i] + z[i + 1]));
+        let (first, middle, last) = (measure(4), measure(4 + 9), measure(4 + 17));
+        let b = END_CLUSTERING;
+        let ends = (1.0 - b) / (1.0 + b);
+        assert!(
+            first / middle < 1.5 * ends && first / middle > 0.5 * ends,
+            "{first} {middle}"
+        );
+        assert!((first / last - 1.0).abs() < 0.02, "{first} vs {last}");
+        // The rings across the chambers and the wall, from the mesh's nodes at the section
+        // z = 0 along the x axis (angle 0): a, then m − 1 inner rings, b, then w − 1, 1.
+        let raw = chambered_trunk(&p).unwrap();
+        let r0 = p.base_radius;
+        let mut radii: Vec<f64> = raw
+            .nodes
+            .iter()
+            .filter(|x| x[2] == 0.0 && x[1] == 0.0 && x[0] >= 0.35 * r0 - 1e-12)
+            .map(|x| x[0] / r0)
+            .collect();
+        radii.sort_by(f64::total_cmp);
+        let t = |j: f64, n: f64| cluster_ends(j / n, b);
+        let expect = [
+            0.35,
+            0.35 + 0.4 * t(1.0, 3.0),
+            0.35 + 0.4 * t(2.0, 3.0),
+            0.75,
+            0.75 + 0.25 * t(1.0, 3.0),
+            0.75 + 0.25 * t(2.0, 3.0),
+            1.0,
+        ];
+        assert_eq!(radii.len(), expect.len(), "{radii:?}");
+        for (r, e) in radii.iter().zip(expect) {
+            assert!((r - e).abs() < 1e-12, "{radii:?}");
+        }
+        // The end cells of each span are the narrower ones.
+        assert!(radii[1] - radii[0] < radii[2] - radii[1]);
+        assert!(radii[5] - radii[4] > radii[6] - radii[5]);
+        // The same chambers and a conforming, mirror-symmetric mesh.
+        three_chambers(p.clone());
+        mirror_symmetric(p);
     }
 
     #[test]
@@ -508,12 +637,15 @@ mod tests {
 
     #[test]
     fn every_part_keeps_a_layer_and_the_layers_add_up() {
-        for layers in 3..40 {
+        for (layers, grading) in
+            (3..40).flat_map(|n| [(n, Grading::Chambers), (n, Grading::Radius)])
+        {
             for (start, end) in [(0.01, 0.175), (0.09, 0.1), (0.001, 0.194), (0.18, 0.19)] {
                 let p = ChamberedTrunkParams {
                     layers,
                     chamber_start: start,
                     chamber_end: end,
+                    grading,
                     ..Default::default()
                 };
                 let k = p.part_layers();

@@ -62,6 +62,7 @@ impl Scenario {
                 chamber_outer: m.chamber_outer.unwrap_or(d.chamber_outer),
                 chamber_start: m.chamber_start.unwrap_or(d.chamber_start),
                 chamber_end: m.chamber_end.unwrap_or(d.chamber_end),
+                grading: m.grading.unwrap_or(d.grading),
             }
         })
     }

@@ -41,6 +41,9 @@ pub struct MeshSpec {
     pub chamber_start: Option<f64>,
     /// chambered-trunk: height of the chambers' roof (m). Default 0.175.
     pub chamber_end: Option<f64>,
+    /// chambered-trunk: how layers and rings are spread, `"chambers"` (default: clustered
+    /// towards the chambers' floor, roof and walls) or `"radius"` (the earlier even layout).
+    pub grading: Option<crate::mesh::chambered::Grading>,
     /// beam: box size `[Lx, Ly, Lz]` (m).
     pub size: Option<[f64; 3]>,
     /// beam: cells `[nx, ny, nz]` (each hex is split into tetrahedra).

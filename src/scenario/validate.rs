@@ -316,6 +316,7 @@ impl Scenario {
                     ("chamber_outer", mesh.chamber_outer.is_some()),
                     ("chamber_start", mesh.chamber_start.is_some()),
                     ("chamber_end", mesh.chamber_end.is_some()),
+                    ("grading", mesh.grading.is_some()),
                 ];
                 let beam_keys = [
                     ("size", mesh.size.is_some()),
@@ -459,6 +460,7 @@ impl Scenario {
                     ("chamber_outer", mesh.chamber_outer.is_some()),
                     ("chamber_start", mesh.chamber_start.is_some()),
                     ("chamber_end", mesh.chamber_end.is_some()),
+                    ("grading", mesh.grading.is_some()),
                     ("size", mesh.size.is_some()),
                     ("cells", mesh.cells.is_some()),
                 ] {

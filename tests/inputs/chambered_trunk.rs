@@ -46,7 +46,10 @@ fn exact_volume(curved: bool) -> f64 {
 
 #[test]
 fn chambers_have_the_tapered_sector_volume() {
-    for (order, curved, tol) in [(1, false, 1e-12), (2, true, 2e-4)] {
+    // Quadratic elements replace each 30° arc by a parabola through three of its points: the
+    // area's error is of order θ⁴ (θ = π/6), measured −1.8e-4 with evenly spaced layers and
+    // −2.1e-4 with the default grading (the layers' spacing changes it a little).
+    for (order, curved, tol) in [(1, false, 1e-12), (2, true, 3e-4)] {
         let sc = Scenario::parse(&scenario(order, ""), None).unwrap();
         let (model, _) = sc.build_model().unwrap();
         assert_eq!(model.n_actuators(), 3);
@@ -95,6 +98,7 @@ fn bad_chamber_parameters_name_their_key() {
         ("chamber_end = 0.3", "chamber_end", "height"),
         ("layers = 2", "layers", "at least 3"),
         ("rings = 3", "rings", "trunk"),
+        ("grading = \"cosine\"", "grading", "chambers"),
     ] {
         let text = scenario(2, extra).replace("layers = 12\n", "");
         let err = Scenario::parse(&text, None).unwrap_err().to_string();
@@ -103,4 +107,29 @@ fn bad_chamber_parameters_name_their_key() {
             "{extra}: {err}"
         );
     }
+}
+
+#[test]
+fn grading_belongs_to_the_chambered_trunk_and_the_earlier_layout_stays_available() {
+    // On another generator the key is refused by name.
+    let trunk = "[mesh]\ngenerator = \"trunk\"\ngrading = \"radius\"\n\n[material]\n\
+                 young = 1e6\npoisson = 0.4\n\n[effector]\npoint = [0.0, 0.0, 0.195]\n";
+    let err = Scenario::parse(trunk, None).unwrap_err().to_string();
+    assert!(
+        err.contains("mesh.grading") && err.contains("chambered-trunk"),
+        "{err}"
+    );
+    // Both layouts build the same chambers (their volumes do not depend on the rings'
+    // spacing) on the same number of nodes per section.
+    let mut volumes = Vec::new();
+    for extra in ["", "grading = \"chambers\"", "grading = \"radius\""] {
+        let sc = Scenario::parse(&scenario(1, extra), None).unwrap();
+        let (model, _) = sc.build_model().unwrap();
+        let q = vec![0.0; model.n_free];
+        let mut scratch = softreach::fem::model::ModelScratch::default();
+        volumes.push(-model.actuator_values(&q, &mut scratch)[0]);
+    }
+    assert_eq!(volumes[0], volumes[1], "the default is \"chambers\"");
+    assert!((volumes[2] / volumes[0] - 1.0).abs() < 1e-12, "{volumes:?}");
+    assert!((volumes[0] / exact_volume(false) - 1.0).abs() < 1e-12);
 }
