@@ -410,7 +410,7 @@ BENCHES = {
                 ("hybrid-12x3", "scenarios/hybrid-chambers-tendons.toml", ["--n-z", "12", "--n-x", "3"]),
             ],
             "The reduced solver, 2 threads, one after the other in one run. The three-chamber "
-            "trunk has 74 889 free DOFs, the tendon trunk's fine mesh 75 438, the hybrid robot "
+            "trunk has 75 519 free DOFs, the tendon trunk's fine mesh 75 438, the hybrid robot "
             "(six actuators) the chambered trunk's mesh.",
         ),
     ),

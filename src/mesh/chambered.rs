@@ -108,8 +108,9 @@ pub enum Grading {
 }
 
 /// The clustering `b` of [`Grading::Chambers`]: end cells are `(1 − b) / (1 + b)` of the
-/// middle ones. Measured on the shipped mesh: 0.5 and 0.9 move the tip at full pressure
-/// 0.2 % less and 0.05 % more than 0.8 (docs/notes/2026-12-25-graded-chambers.md).
+/// middle ones. Measured on the shipped mesh with one chamber at full pressure: for the
+/// layers 0.5 and 0.9 move the tip 0.2 % less and 0.06 % more than 0.8, for the rings across
+/// the chambers 0.1 % less and 0.02 % more (docs/notes/2026-12-25-graded-chambers.md).
 pub const END_CLUSTERING: f64 = 0.8;
 
 /// `t ↦ t − b sin(2πt) / (2π)` on [0, 1]: fixed ends and middle, slope `1 − b` at the ends
