@@ -263,7 +263,8 @@ impl ChamberedTrunkParams {
         if self.grading == Grading::Chambers {
             let share = |d: usize| ((n as f64 / d as f64).round() as usize).max(1);
             let (base, tip) = (share(6), share(12));
-            return [base, n - base - tip, tip];
+            // `validate` ensures layers >= 3, so the chambered part keeps at least one.
+            return [base, n.saturating_sub(base + tip).max(1), tip];
         }
         let s = |z: f64| self.stretch(z);
         let w = [
@@ -312,11 +313,11 @@ impl ChamberedTrunkParams {
             (self.chamber_end, self.length),
         ];
         let mut z = vec![0.0];
-        for (&n, &(za, zb)) in parts.iter().zip(&ends) {
+        for (part, (&n, &(za, zb))) in parts.iter().zip(&ends).enumerate() {
             let (ra, rb) = (self.radius_at(za), self.radius_at(zb));
             let log_ratio = (rb / ra).ln();
             let denom = log_ratio.exp_m1();
-            let clustered = self.grading == Grading::Chambers && za == self.chamber_start;
+            let clustered = self.grading == Grading::Chambers && part == 1;
             for i in 1..=n {
                 let t = i as f64 / n as f64;
                 let t = if clustered {
