@@ -95,7 +95,8 @@ pub enum Grading {
     /// `max(1, round(layers / 12))`, the chambered part the rest; within the chambered part
     /// and across the chambers' and the wall's radial spans the cells shrink towards both
     /// ends, by the map `t ↦ t − b sin(2πt) / (2π)` with `b =` [`END_CLUSTERING`] of the even
-    /// spacing (end cells `(1 − b) / (1 + b)`, a ninth, of the middle ones). The chambers'
+    /// spacing (end cells `(1 − b) / (1 + b)`, a ninth, of the middle ones; less across a span
+    /// of many thin rings, so that quadratic elements stay valid, see [`MAX_BULGE`]). The chambers'
     /// floor, roof and walls carry the strain's singular edges; on the shipped mesh this
     /// takes the tip at full pressure 1.4 % further than `"radius"` on as many DOFs, closer
     /// to the converged value (docs/pneumatic.md, "Mesh convergence").
@@ -112,6 +113,33 @@ pub enum Grading {
 /// layers 0.5 and 0.9 move the tip 0.2 % less and 0.06 % more than 0.8, for the rings across
 /// the chambers 0.1 % less and 0.02 % more (docs/notes/2026-12-25-graded-chambers.md).
 pub const END_CLUSTERING: f64 = 0.8;
+
+/// Quadratic elements keep a positive Jacobian only while a curved edge bulges by less than a
+/// quarter of the cell's thickness towards the opposite node, and the rings' arcs between two
+/// of the `12 s` sectors bulge by `ρ (1 − cos(π / (12 s)))` at radius fraction `ρ`. The
+/// clustering of `cells` rings across a radial `span` (fractions of the local radius, its
+/// outer end at `outer`) is [`END_CLUSTERING`] unless that would make the end cells thinner
+/// than this bulge over [`MAX_BULGE`] (many cells across a span, few sectors); then the
+/// largest `b` that keeps them so thick, or none.
+fn ring_clustering(cells: usize, span: f64, outer: f64, subdivisions: usize) -> f64 {
+    let n = cells as f64;
+    let tau = 2.0 * std::f64::consts::PI;
+    let slope = (tau / n).sin() / tau;
+    if cells < 3 || slope <= 0.0 {
+        // One cell or two: no inner ring moves (t = 1/2 is fixed).
+        return END_CLUSTERING;
+    }
+    let bulge = outer * (1.0 - (std::f64::consts::PI / (SECTORS * subdivisions) as f64).cos());
+    // The end cell's thickness span (1/n − b slope) must be at least bulge / MAX_BULGE.
+    ((1.0 / n - bulge / (MAX_BULGE * span)) / slope).clamp(0.0, END_CLUSTERING)
+}
+
+/// The largest bulge of a ring's arc, as a fraction of the end cell's thickness, that
+/// [`Grading::Chambers`] allows: 0.15. Measured on the three-chamber trunk's quadratic
+/// meshes (the arc's bulge at the end cell's inner ring over its thickness): 0.19 builds,
+/// 0.21 and 0.27 are refused as degenerate; a quarter is where a quadratic triangle with one
+/// curved edge folds.
+pub const MAX_BULGE: f64 = 0.15;
 
 /// `t ↦ t − b sin(2πt) / (2π)` on [0, 1]: fixed ends and middle, slope `1 − b` at the ends
 /// and `1 + b` in the middle.
@@ -386,15 +414,15 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
     // With the default grading the rings across the chambers and the wall cluster towards
     // the chambers' walls and the surface.
     let (m, w) = (p.chamber_cells(), p.wall_cells());
-    let spread = |j: usize, cells: usize| {
+    let spread = |j: usize, cells: usize, span: f64, outer: f64| {
         let t = j as f64 / cells as f64;
         match p.grading {
-            Grading::Chambers => cluster_ends(t, END_CLUSTERING),
+            Grading::Chambers => cluster_ends(t, ring_clustering(cells, span, outer, n)),
             Grading::Radius => t,
         }
     };
     for j in 1..=m {
-        layout.push((sectors, a + (b - a) * spread(j, m)));
+        layout.push((sectors, a + (b - a) * spread(j, m, b - a, b)));
     }
     for j in 1..=w {
         layout.push((
@@ -402,7 +430,7 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
             if j == w {
                 1.0
             } else {
-                b + (1.0 - b) * spread(j, w)
+                b + (1.0 - b) * spread(j, w, 1.0 - b, 1.0)
             },
         ));
     }
@@ -521,14 +549,21 @@ mod tests {
             .map(|x| x[0] / r0)
             .collect();
         radii.sort_by(f64::total_cmp);
-        let t = |j: f64, n: f64| cluster_ends(j / n, b);
+        // Across the chambers the full clustering; across the wall, whose thin end cells
+        // lie under the surface's arcs, a little less (MAX_BULGE).
+        let (bc, bw) = (
+            ring_clustering(3, 0.4, 0.75, 2),
+            ring_clustering(3, 0.25, 1.0, 2),
+        );
+        assert_eq!(bc, b);
+        assert!(bw < b && bw > 0.7, "{bw}");
         let expect = [
             0.35,
-            0.35 + 0.4 * t(1.0, 3.0),
-            0.35 + 0.4 * t(2.0, 3.0),
+            0.35 + 0.4 * cluster_ends(1.0 / 3.0, bc),
+            0.35 + 0.4 * cluster_ends(2.0 / 3.0, bc),
             0.75,
-            0.75 + 0.25 * t(1.0, 3.0),
-            0.75 + 0.25 * t(2.0, 3.0),
+            0.75 + 0.25 * cluster_ends(1.0 / 3.0, bw),
+            0.75 + 0.25 * cluster_ends(2.0 / 3.0, bw),
             1.0,
         ];
         assert_eq!(radii.len(), expect.len(), "{radii:?}");
@@ -541,6 +576,30 @@ mod tests {
         // The same chambers and a conforming, mirror-symmetric mesh.
         three_chambers(p.clone());
         mirror_symmetric(p);
+    }
+
+    #[test]
+    fn ring_clustering_eases_off_where_end_cells_would_be_thinner_than_their_arcs_bulge() {
+        // Few cells, or many sectors: the full clustering.
+        assert_eq!(ring_clustering(2, 0.4, 0.75, 1), END_CLUSTERING);
+        assert_eq!(ring_clustering(4, 0.4, 0.75, 2), END_CLUSTERING);
+        assert_eq!(ring_clustering(8, 0.4, 0.75, 4), END_CLUSTERING);
+        // Otherwise the end cell is exactly bulge / MAX_BULGE thick, or none is clustered.
+        for (cells, span, outer, s) in [(6, 0.4, 0.75, 2), (4, 0.25, 1.0, 2), (3, 0.4, 0.75, 1)] {
+            let b = ring_clustering(cells, span, outer, s);
+            let bulge = outer * (1.0 - (PI / (12 * s) as f64).cos());
+            let end = span * cluster_ends(1.0 / cells as f64, b);
+            assert!(b < END_CLUSTERING, "{cells} {span} {outer} {s}: {b}");
+            if b > 0.0 {
+                assert!(
+                    (end * MAX_BULGE / bulge - 1.0).abs() < 1e-12,
+                    "{b} {end} {bulge}"
+                );
+            } else {
+                assert!(end * MAX_BULGE <= bulge * (1.0 + 1e-12));
+            }
+        }
+        assert_eq!(ring_clustering(8, 0.25, 1.0, 1), 0.0);
     }
 
     #[test]

@@ -133,3 +133,41 @@ fn grading_belongs_to_the_chambered_trunk_and_the_earlier_layout_stays_available
     assert!((volumes[2] / volumes[0] - 1.0).abs() < 1e-12, "{volumes:?}");
     assert!((volumes[0] / exact_volume(false) - 1.0).abs() < 1e-12);
 }
+
+#[test]
+fn the_default_grading_builds_valid_quadratic_elements_wherever_the_even_layout_does() {
+    // Many rings across a span on few sectors would make the clustered end cells thinner than
+    // a quarter of their arcs' bulge, where quadratic elements fold: the clustering then
+    // eases off (mesh::chambered::MAX_BULGE). Where even the even layout folds (one sector
+    // per 30° with two wall cells, eight wall cells on 24 sectors) the mesh is refused with
+    // the element ids, and the graded one is no worse.
+    let build = |s: usize, m: usize, w: usize, grading: &str| {
+        let extra = format!(
+            "subdivisions = {s}\nchamber_cells = {m}\nwall_cells = {w}\ngrading = \"{grading}\""
+        );
+        let text = scenario(2, &extra).replace("layers = 12\n", "layers = 3\n");
+        Scenario::parse(&text, None)
+            .unwrap()
+            .build_model()
+            .map(|_| ())
+    };
+    let mut checked = 0;
+    for s in [1, 2, 4] {
+        for m in [3, 6, 8] {
+            for w in [2, 4, 8] {
+                let graded = build(s, m, w, "chambers");
+                match build(s, m, w, "radius") {
+                    Ok(()) => {
+                        checked += 1;
+                        assert!(graded.is_ok(), "s {s}, m {m}, w {w}: {:?}", graded.err());
+                    }
+                    Err(e) => {
+                        let e = e.to_string();
+                        assert!(e.contains("degenerate element"), "s {s}, m {m}, w {w}: {e}");
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked >= 12, "{checked}");
+}
