@@ -43,7 +43,7 @@ pub(crate) fn cmd_forward(
                 sequence.as_str()
             ),
             None => format!("--nd {nd}"),
-        } + &if far_step == softreach::forward::chord::FAR_STEP {
+        } + &if softreach::forward::chord::is_default_far_step(&far_step) {
             String::new()
         } else {
             format!(" --far-step {far_step}")

@@ -45,7 +45,9 @@ pub struct ChordSettings {
     pub far_step: f64,
 }
 
-fn is_default_far_step(f: &f64) -> bool {
+/// Whether `f` is the default [`ChordSettings::far_step`] (then left out of the settings'
+/// JSON and of the CLI's resume command).
+pub fn is_default_far_step(f: &f64) -> bool {
     *f == FAR_STEP
 }
 

@@ -413,16 +413,15 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
         .collect();
     // With the default grading the rings across the chambers and the wall cluster towards
     // the chambers' walls and the surface.
+    // (Each span's clustering once; 0 leaves the rings evenly spaced.)
     let (m, w) = (p.chamber_cells(), p.wall_cells());
-    let spread = |j: usize, cells: usize, span: f64, outer: f64| {
-        let t = j as f64 / cells as f64;
-        match p.grading {
-            Grading::Chambers => cluster_ends(t, ring_clustering(cells, span, outer, n)),
-            Grading::Radius => t,
-        }
+    let clustering = |cells: usize, span: f64, outer: f64| match p.grading {
+        Grading::Chambers => ring_clustering(cells, span, outer, n),
+        Grading::Radius => 0.0,
     };
+    let (bm, bw) = (clustering(m, b - a, b), clustering(w, 1.0 - b, 1.0));
     for j in 1..=m {
-        layout.push((sectors, a + (b - a) * spread(j, m, b - a, b)));
+        layout.push((sectors, a + (b - a) * cluster_ends(j as f64 / m as f64, bm)));
     }
     for j in 1..=w {
         layout.push((
@@ -430,7 +429,7 @@ pub fn chambered_trunk(p: &ChamberedTrunkParams) -> Result<RawMesh, String> {
             if j == w {
                 1.0
             } else {
-                b + (1.0 - b) * spread(j, w, 1.0 - b, 1.0)
+                b + (1.0 - b) * cluster_ends(j as f64 / w as f64, bw)
             },
         ));
     }
