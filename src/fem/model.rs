@@ -23,6 +23,10 @@ use crate::mesh::locate::EmbeddedPoint;
 use crate::mesh::shape::MAX_NODES;
 use nalgebra::{Matrix3, Vector3};
 
+/// What [`Model::try_new`]'s error for elements with a non-positive Jacobian begins with.
+pub(crate) const DEGENERATE: &str =
+    "degenerate element (its Jacobian is not positive at a quadrature point or a corner)";
+
 /// A dead (constant) force applied at an embedded point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointLoad {
@@ -241,8 +245,10 @@ impl FeModel {
         let elements = Elements::try_new(&mesh).map_err(|bad| {
             Error::mesh(
                 None,
-                "degenerate element (its Jacobian is not positive at a quadrature point or a \
-                 corner): remesh, or move its mid-edge nodes back towards the edge midpoints",
+                format!(
+                    "{DEGENERATE}: remesh, or move its mid-edge nodes back towards the edge \
+                     midpoints"
+                ),
                 bad,
             )
         })?;

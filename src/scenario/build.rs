@@ -456,6 +456,62 @@ impl Scenario {
         self.build_model_at(true)
     }
 
+    /// A generated mesh's invalid elements, placed at `[mesh] generator` with the parameters
+    /// that make cells too thin for their curved edges; a mesh file's, and every other error,
+    /// unchanged (they name the file and the elements already).
+    fn generated_mesh_error(&self, e: Error) -> Error {
+        let Some(generator) = self.spec.mesh.generator.as_deref() else {
+            return e;
+        };
+        let Error::Mesh {
+            message,
+            element_ids,
+            file,
+        } = e
+        else {
+            return e;
+        };
+        if !message.starts_with(crate::fem::model::DEGENERATE) {
+            return Error::Mesh {
+                message,
+                element_ids,
+                file,
+            };
+        }
+        let advice = match generator {
+            "chambered-trunk" => {
+                let radius =
+                    self.spec.mesh.grading == Some(crate::mesh::chambered::Grading::Radius);
+                format!(
+                    "at these counts the cells are too thin for their curved edges: lower \
+                     `chamber_cells` or `wall_cells`, or raise `subdivisions` (more sectors, \
+                     flatter arcs){}",
+                    if radius {
+                        ""
+                    } else {
+                        ", or try `grading = \"radius\"`"
+                    }
+                )
+            }
+            "trunk" => "change the generator's `rings` or `layers`".to_string(),
+            _ => "change the generator's cell counts".to_string(),
+        };
+        let shown: Vec<String> = element_ids.iter().take(10).map(|i| i.to_string()).collect();
+        let more = match element_ids.len() {
+            n if n > 10 => format!(" and {} more", n - 10),
+            _ => String::new(),
+        };
+        self.error_at(
+            &[Key::Name("mesh"), Key::Name("generator")],
+            format!(
+                "the generated mesh has {} degenerate elements (their Jacobian is not positive \
+                 at a quadrature point or a corner) [element ids: {}{more}]; {advice}",
+                element_ids.len(),
+                shown.join(", ")
+            ),
+        )
+    }
+
     /// [`build_model`](Self::build_model); `top` is false for the coarser levels it builds
     /// for the coarse start, which do not repeat its warnings.
     fn build_model_at(&self, top: bool) -> Result<(Model, MeshReport)> {
@@ -673,7 +729,7 @@ impl Scenario {
             actuators,
             effector,
         };
-        let mut model = Model::try_new(parts)?;
+        let mut model = Model::try_new(parts).map_err(|e| self.generated_mesh_error(e))?;
         if self.spec.solver.coarse_start != Some(false)
             && model.n_free >= COARSE_START_MIN_DOFS
             && let Some(coarse) = self.coarse_scenario()

@@ -140,7 +140,7 @@ fn the_default_grading_builds_valid_quadratic_elements_wherever_the_even_layout_
     // a quarter of their arcs' bulge, where quadratic elements fold: the clustering then
     // eases off (mesh::chambered::MAX_BULGE). Where even the even layout folds (one sector
     // per 30° with two wall cells, eight wall cells on 24 sectors) the mesh is refused with
-    // the element ids, and the graded one is no worse.
+    // the element ids and the counts to change, and the graded one is no worse.
     let build = |s: usize, m: usize, w: usize, grading: &str| {
         let extra = format!(
             "subdivisions = {s}\nchamber_cells = {m}\nwall_cells = {w}\ngrading = \"{grading}\""
@@ -151,7 +151,7 @@ fn the_default_grading_builds_valid_quadratic_elements_wherever_the_even_layout_
             .build_model()
             .map(|_| ())
     };
-    let mut checked = 0;
+    let (mut checked, mut refused) = (0, 0);
     for s in [1, 2, 4] {
         for m in [3, 6, 8] {
             for w in [2, 4, 8] {
@@ -162,12 +162,25 @@ fn the_default_grading_builds_valid_quadratic_elements_wherever_the_even_layout_
                         assert!(graded.is_ok(), "s {s}, m {m}, w {w}: {:?}", graded.err());
                     }
                     Err(e) => {
+                        // Placed at the generator's line, with the counts to change.
                         let e = e.to_string();
-                        assert!(e.contains("degenerate element"), "s {s}, m {m}, w {w}: {e}");
+                        for part in [
+                            "2:1: mesh.generator: the generated mesh has",
+                            "degenerate elements",
+                            "[element ids: ",
+                            "lower `chamber_cells` or `wall_cells`, or raise `subdivisions`",
+                        ] {
+                            assert!(e.contains(part), "s {s}, m {m}, w {w}: {e}");
+                        }
+                        assert!(!e.contains("grading"), "already the even layout: {e}");
+                        refused += 1;
                     }
                 }
             }
         }
     }
-    assert!(checked >= 12, "{checked}");
+    assert!(
+        checked >= 12 && refused >= 1,
+        "{checked} built, {refused} refused"
+    );
 }
