@@ -106,6 +106,13 @@ pub struct CorrectorCounters {
     pub newton_steps: usize,
 }
 
+/// The smallest relative diagonal shift [`Corrector::factorize_shifted`] tries.
+pub const MIN_SHIFT: f64 = 1e-8;
+
+/// The largest relative diagonal shift [`Corrector::factorize_shifted`] tries (the tangent
+/// is then dominated by its diagonal).
+pub const MAX_SHIFT: f64 = 1e4;
+
 /// The local corrector for one model: a factorization workspace and vectors, allocated once.
 #[derive(Debug)]
 pub struct Corrector {
@@ -116,6 +123,10 @@ pub struct Corrector {
     // The projected and the shifted tangent, allocated at their first use.
     kproj: Vec<f64>,
     kshift: Vec<f64>,
+    /// The last shift `τ` that factorized the exact (0) and the projected (1) tangent, 0 for
+    /// none yet: [`factorize_shifted`](Self::factorize_shifted) starts its next search a
+    /// decade below it.
+    last_shift: [f64; 2],
     r: Vec<f64>,
     d: Vec<f64>,
     iterate: Vec<f64>,
@@ -137,6 +148,7 @@ impl Corrector {
             k: vec![0.0; nnz],
             kproj: Vec::new(),
             kshift: Vec::new(),
+            last_shift: [0.0; 2],
             r: vec![0.0; n],
             d: vec![0.0; n],
             iterate: vec![0.0; n],
@@ -178,11 +190,14 @@ impl Corrector {
     }
 
     /// Factorize the exact tangent (`projected` false) or the projected one, shifting its
-    /// diagonal (`τ · max(|K_ii|, 10⁻⁶ max_j |K_jj|)`, τ = 1e-8, ×10 … up to 1e4) until it
-    /// factorizes where it is not positive definite. The projected tangent is positive
-    /// semidefinite, so it needs a shift only where it is singular. `diag`: the positions of
-    /// the diagonal in the pattern ([`crate::fem::assembly::Pattern::diag`]). False when no
-    /// shift helps.
+    /// diagonal (`τ · max(|K_ii|, 10⁻⁶ max_j |K_jj|)`) until it factorizes where it is not
+    /// positive definite: τ = [`MIN_SHIFT`], ×10 … up to [`MAX_SHIFT`], or, once a shift has
+    /// factorized this kind of tangent here, from a decade below that shift (as Ipopt's
+    /// inertia correction starts from its last δ): the tangents of one solve, and of
+    /// neighbouring solves, need similar shifts, and each failed try is a whole numeric
+    /// factorization. The projected tangent is positive semidefinite, so it needs a shift
+    /// only where it is singular. `diag`: the positions of the diagonal in the pattern
+    /// ([`crate::fem::assembly::Pattern::diag`]). False when no shift helps.
     pub fn factorize_shifted(&mut self, diag: &[usize], projected: bool) -> bool {
         let k = if projected { &self.kproj } else { &self.k };
         self.counters.factorizations += 1;
@@ -198,15 +213,24 @@ impl Corrector {
         if self.kshift.len() != k.len() {
             self.kshift = vec![0.0; k.len()];
         }
-        let mut tau = 1e-8;
-        while tau <= 1e4 {
+        let last = &mut self.last_shift[usize::from(projected)];
+        let mut tau = if *last > 0.0 {
+            (0.1 * *last).max(MIN_SHIFT)
+        } else {
+            MIN_SHIFT
+        };
+        while tau <= MAX_SHIFT {
             self.kshift.copy_from_slice(k);
             for &s in diag {
                 self.kshift[s] += tau * k[s].abs().max(1e-6 * dmax);
             }
             self.counters.factorizations += 1;
             if self.chol.factorize(&self.kshift) {
-                log::debug!("indefinite tangent: factorized with diagonal shift {tau:.1e}");
+                log::debug!(
+                    "indefinite tangent ({} unknowns): factorized with diagonal shift {tau:.1e}",
+                    self.r.len()
+                );
+                *last = tau;
                 self.factored = true;
                 return true;
             }

@@ -1,7 +1,8 @@
 //! The local corrector (`statics::corrector`), the engine's half that every continuation
 //! uses: from a predictor near an equilibrium it reaches the equilibrium the globalized static
 //! solver finds from rest, chord steps reuse a factor without factorizing, and it gives up
-//! rather than wander where it has no factor or its predictor is too far.
+//! rather than wander where it has no factor or its predictor is too far; an indefinite
+//! tangent is shifted, the next search starting near the last shift.
 
 use crate::common::ARC;
 use softreach::scenario::Scenario;
@@ -118,4 +119,39 @@ fn newton_gives_up_on_a_predictor_it_cannot_reach_quickly() {
     // The static solver, globalized, finds it from rest.
     let q6 = from_rest(&m, 6.0);
     assert!(q6.iter().any(|v| v.abs() > 1e-3));
+}
+
+#[test]
+fn an_indefinite_tangent_is_shifted_and_the_next_search_starts_near_the_last_shift() {
+    // The tangent at rest with its first diagonal entry negated is indefinite. The search
+    // tries the exact tangent, then shifts τ · max(|K_ii|, 1e-6 max |K_jj|) from MIN_SHIFT up
+    // by decades; a shift that makes K_00 + τ |K_00| positive needs τ > 2 at least, so the
+    // first search takes at least 1 + 9 factorizations. The second search of a like tangent
+    // starts a decade below the shift that worked: at most three.
+    use softreach::statics::corrector::{MAX_SHIFT, MIN_SHIFT};
+    let m = model();
+    let mut c = Corrector::new(&m).unwrap();
+    let q = vec![0.0; m.n_free];
+    c.residual(&m, &q, &[1.0], 1.0, true).unwrap().unwrap();
+    let diag = &m.pattern.diag;
+    let k00 = c.tangent()[diag[0]];
+    assert!(k00 > 0.0);
+    c.tangent_mut()[diag[0]] = -k00;
+    assert!(
+        !c.factorize_tangent(),
+        "the negated entry makes it indefinite"
+    );
+    let f0 = c.counters.factorizations;
+    assert!(c.factorize_shifted(diag, false));
+    let first = c.counters.factorizations - f0;
+    assert!(first >= 10, "{first}");
+    // τ from MIN_SHIFT by decades to the one that worked, each a factorization.
+    let tau = MIN_SHIFT * 10f64.powi(first as i32 - 2);
+    assert!(tau > 2.0 && tau <= MAX_SHIFT * 1.0001, "{tau}");
+    let f1 = c.counters.factorizations;
+    assert!(c.factorize_shifted(diag, false));
+    let second = c.counters.factorizations - f1;
+    assert!((2..=3).contains(&second), "{second}");
+    assert_eq!(c.factorizations(), c.counters.factorizations);
+    assert!(c.has_factor());
 }
