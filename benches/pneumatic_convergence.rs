@@ -7,21 +7,28 @@
 //! u = (p, 0, 0) for p at half and at the full pressure bound (each a Newton solve from rest,
 //! timed), and the chamber's volume.
 //!
-//! The extrapolated value is the sum of three parts:
-//! - in m, the cells across the chambers (they converge slowest): from m = 3, 4, 5 at
-//!   s = w = 2 and 24 layers (cell size h ∝ 1/m) the observed order q solves
-//!   `(d3 − d4) / (d4 − d5) = (3^−q − 4^−q) / (4^−q − 5^−q)` and the value is
-//!   `d5 + (d5 − d4) 5^−q / (4^−q − 5^−q)`;
-//! - in the layers: from 12, 24 and 48 layers at the shipped cross-section, order
-//!   `log2((d12 − d24) / (d24 − d48))`, the change from 24 layers to the limit;
-//! - the rest of the cross-section: s = w = 3 against s = w = 2 at m = 5, one step and so a
-//!   lower bound on its part.
+//! The extrapolated value is the shipped mesh's (24 layers, s 2, m 3, w 2) plus the change
+//! to the limit in each direction apart, each from three meshes that refine the shipped one
+//! in that direction alone (cell size h ∝ 1 / count, all with the full clustering): the
+//! observed order q solves `(d0 − d1) / (d1 − d2) = (h0^q − h1^q) / (h1^q − h2^q)` and the
+//! limit is `d2 + (d2 − d1) h2^q / (h1^q − h2^q)`:
+//! - m = 2, 3, 4 (across the chambers);
+//! - s = 2, 3, 4 (the sectors: the error at half pressure is mostly theirs);
+//! - 12, 24, 48 layers;
+//! - and w = 3 against w = 2, one step: w = 4 moves the tip less than w = 3 (by 0.03 %, its
+//!   rings clustered slightly less so that its elements stay valid), so the wall is taken as
+//!   converged at w = 3.
 //!
-//! Errors of every mesh are against that value.
+//! Adding the parts assumes the directions do not interact. The candidate 24 × 3, 4, 3 tests
+//! that: the benchmark prints its value predicted by adding its one-direction changes
+//! (measured here) against its solve. 24 × 3, 5, 3 is the first mesh within 1 % at both
+//! pressures.
 //!
-//! Run: `cargo bench --bench pneumatic_convergence` (about a quarter of an hour on 2 cores;
-//! the s = 3 and 48-layer meshes dominate). `-- --quick` runs the shipped mesh and its earlier
-//! layout only.
+//! Errors of every mesh are against the extrapolated value.
+//!
+//! Run: `cargo bench --bench pneumatic_convergence` (about an hour on 2 cores; the
+//! 24 × 3, 5, 3 mesh alone takes a quarter of it). `-- --quick` runs the shipped mesh and
+//! its earlier layout only.
 
 use softreach::mesh::chambered::Grading;
 use softreach::scenario::Scenario;
@@ -136,37 +143,57 @@ fn main() {
         w: d.w,
         grading: d.grading,
     };
-    let mesh = |layers, s, m, w| Mesh {
-        layers,
-        s,
-        m,
-        w,
-        grading: Grading::Chambers,
-    };
     let earlier = Mesh {
         grading: Grading::Radius,
         ..shipped
     };
+    let with = |layers: usize, s: usize, m: usize, w: usize| Mesh {
+        layers,
+        s,
+        m,
+        w,
+        ..shipped
+    };
+    let (l, s0, m0, w0) = (shipped.layers, shipped.s, shipped.m, shipped.w);
+    // The one-direction families, each through the shipped mesh.
+    let families: [(&str, [Mesh; 3], [f64; 3]); 3] = [
+        (
+            "m",
+            [with(l, s0, m0 - 1, w0), shipped, with(l, s0, m0 + 1, w0)],
+            [
+                1.0 / (m0 - 1) as f64,
+                1.0 / m0 as f64,
+                1.0 / (m0 + 1) as f64,
+            ],
+        ),
+        (
+            "s",
+            [shipped, with(l, s0 + 1, m0, w0), with(l, s0 + 2, m0, w0)],
+            [
+                1.0 / s0 as f64,
+                1.0 / (s0 + 1) as f64,
+                1.0 / (s0 + 2) as f64,
+            ],
+        ),
+        (
+            "layers",
+            [
+                with(l.div_ceil(2), s0, m0, w0),
+                shipped,
+                with(2 * l, s0, m0, w0),
+            ],
+            [2.0, 1.0, 0.5],
+        ),
+    ];
+    let wall = [with(l, s0, m0, w0 + 1), with(l, s0, m0, w0 + 2)];
+    let candidates = [with(l, 3, 4, 3), with(l, 3, 5, 3)];
     let mut meshes = vec![shipped, earlier];
-    let (half, double) = (
-        Mesh {
-            layers: shipped.layers.div_ceil(2),
-            ..shipped
-        },
-        Mesh {
-            layers: 2 * shipped.layers,
-            ..shipped
-        },
-    );
     if !quick {
-        meshes.extend([
-            mesh(24, 2, 3, 2),
-            mesh(24, 2, 4, 2),
-            mesh(24, 2, 5, 2),
-            mesh(24, 3, 5, 3),
-            half,
-            double,
-        ]);
+        for (_, f, _) in &families {
+            meshes.extend(f);
+        }
+        meshes.extend(wall);
+        meshes.extend(candidates);
     }
     let mut unique: Vec<Mesh> = Vec::new();
     for m in meshes {
@@ -179,37 +206,68 @@ fn main() {
         "softreach mesh convergence: three-chamber trunk, tip displacement |d| (mm) at u = (p, 0, 0) Pa, Newton from rest"
     );
     let find = |m: Mesh| rows.iter().find(|r| r.mesh == m);
+    let base = find(shipped).expect("the shipped mesh");
     let mut exact = vec![None; pressures.len()];
-    if let (Some(a), Some(b), Some(c), Some(fine), Some(short), Some(base), Some(long)) = (
-        find(mesh(24, 2, 3, 2)),
-        find(mesh(24, 2, 4, 2)),
-        find(mesh(24, 2, 5, 2)),
-        find(mesh(24, 3, 5, 3)),
-        find(half),
-        find(shipped),
-        find(double),
-    ) {
+    if !quick {
         for (k, p) in pressures.iter().enumerate() {
-            let dm = [a.d[k], b.d[k], c.d[k]];
-            let hm = [1.0 / 3.0, 0.25, 0.2];
-            let dl = [short.d[k], base.d[k], long.d[k]];
-            let hl = [2.0, 1.0, 0.5];
-            match (order(dm, hm), order(dl, hl)) {
-                (Some(q), Some(ql)) => {
-                    let e = limit(dm, hm, q);
-                    let layers = limit(dl, hl, ql) - base.d[k];
-                    let section = fine.d[k] - c.d[k];
-                    let total = e + layers + section;
-                    println!(
-                        "p = {p:.3e} Pa: m = 3/4/5 (24 layers, s = w = 2): observed order {q:.2}, extrapolated {e:.4} mm; + layers ({}/{}/{}: order {ql:.2}, {} to the limit) {layers:+.4} mm; + section (s = w = 3 - 2 at m = 5) {section:+.4} mm = {total:.4} mm",
-                        short.mesh.layers, base.mesh.layers, long.mesh.layers, base.mesh.layers,
-                    );
-                    exact[k] = Some(total);
+            let mut total = base.d[k];
+            let mut parts = Vec::new();
+            let mut ok = true;
+            for (name, f, h) in &families {
+                let dv = f.map(|m| find(m).expect("solved").d[k]);
+                match order(dv, *h) {
+                    Some(q) => {
+                        let change = limit(dv, *h, q) - base.d[k];
+                        total += change;
+                        parts.push(format!(
+                            "{name} ({}): order {q:.2}, {change:+.4} mm",
+                            f.map(|m| m.label()).join(", ")
+                        ));
+                    }
+                    None => {
+                        ok = false;
+                        parts.push(format!(
+                            "{name}: {:.4}, {:.4}, {:.4} mm, not monotone",
+                            dv[0], dv[1], dv[2]
+                        ));
+                    }
                 }
-                _ => println!(
-                    "p = {p:.3e} Pa: m = 3/4/5: {:.4}, {:.4}, {:.4} mm; layers: {:.4}, {:.4}, {:.4} mm: not monotone, no extrapolation",
-                    dm[0], dm[1], dm[2], dl[0], dl[1], dl[2]
-                ),
+            }
+            let dw = wall.map(|m| find(m).expect("solved").d[k]);
+            let change = dw[0] - base.d[k];
+            total += change;
+            parts.push(format!(
+                "w (w {} - {}, one step; w {}: {:+.4} mm more): {change:+.4} mm",
+                w0 + 1,
+                w0,
+                w0 + 2,
+                dw[1] - dw[0]
+            ));
+            println!("p = {p:.3e} Pa: {} = {total:.4} mm", parts.join("; "));
+            if ok {
+                exact[k] = Some(total);
+            }
+            // Additivity: each candidate against the shipped value plus its one-direction
+            // changes, where the meshes of those changes were solved here.
+            for c in candidates {
+                let one = |m: Mesh| find(m).map(|r| r.d[k] - base.d[k]);
+                let predicted = [
+                    with(l, c.s, m0, w0),
+                    with(l, s0, c.m, w0),
+                    with(l, s0, m0, c.w),
+                ]
+                .into_iter()
+                .map(one)
+                .sum::<Option<f64>>()
+                .map(|sum| base.d[k] + sum);
+                if let (Some(r), Some(predicted)) = (find(c), predicted) {
+                    println!(
+                        "  {}: sum of one-direction changes {predicted:.4} mm, solved {:.4} mm ({:+.4} mm)",
+                        c.label(),
+                        r.d[k],
+                        r.d[k] - predicted
+                    );
+                }
             }
         }
     }
