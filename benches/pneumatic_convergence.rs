@@ -9,10 +9,13 @@
 //!
 //! The extrapolated value is the shipped mesh's (24 layers, s 2, m 3, w 2) plus the change
 //! to the limit in each direction apart, each from three meshes that refine the shipped one
-//! in that direction alone (cell size h ∝ 1 / count, all with the full clustering): the
+//! in that direction alone (cell size h ∝ 1 / count): the
 //! observed order q solves `(d0 − d1) / (d1 − d2) = (h0^q − h1^q) / (h1^q − h2^q)` and the
 //! limit is `d2 + (d2 − d1) h2^q / (h1^q − h2^q)`:
-//! - m = 2, 3, 4 (across the chambers);
+//! - m = 3, 4, 5 (across the chambers; m = 5's rings are clustered a little less, so that its
+//!   elements stay valid. From m = 2, 3, 4 instead, all clustered alike, the order is about
+//!   3.5 and the change to the limit about a quarter smaller: m = 2 is not yet in the
+//!   asymptotic range. The larger change is taken);
 //! - s = 2, 3, 4 (the sectors: the error at half pressure is mostly theirs);
 //! - 12, 24, 48 layers;
 //! - and w = 3 against w = 2, one step: w = 4 moves the tip less than w = 3 (by 0.03 %, its
@@ -159,11 +162,11 @@ fn main() {
     let families: [(&str, [Mesh; 3], [f64; 3]); 3] = [
         (
             "m",
-            [with(l, s0, m0 - 1, w0), shipped, with(l, s0, m0 + 1, w0)],
+            [shipped, with(l, s0, m0 + 1, w0), with(l, s0, m0 + 2, w0)],
             [
-                1.0 / (m0 - 1) as f64,
                 1.0 / m0 as f64,
                 1.0 / (m0 + 1) as f64,
+                1.0 / (m0 + 2) as f64,
             ],
         ),
         (
