@@ -259,11 +259,11 @@ impl NativeScenario {
                 if let Some(n) = n_x {
                     args.push(format!("n_x={n}"));
                 }
-                if solver != "reduced" {
-                    args.push(format!("solver={}", py_str(solver)));
+                if options.solver != Default::default() {
+                    args.push(format!("solver={}", py_str(options.solver.as_str())));
                 }
-                if kkt != "structured" {
-                    args.push(format!("kkt={}", py_str(kkt)));
+                if options.kkt != Default::default() {
+                    args.push(format!("kkt={}", py_str(options.kkt.as_str())));
                 }
                 if !mirror {
                     args.push("mirror=False".into());

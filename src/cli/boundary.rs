@@ -17,7 +17,7 @@ fn boundary_resume_command(
     path: &Path,
     dir: &Path,
     (n_z, n_x): (Option<usize>, Option<usize>),
-    (solver, kkt): (&str, &str),
+    options: &softreach::workspace::run::RunOptions,
     mirror: bool,
 ) -> String {
     use super::shell_word;
@@ -32,11 +32,12 @@ fn boundary_resume_command(
     if let Some(n) = n_x {
         cmd += &format!(" --n-x {n}");
     }
-    if solver != "reduced" {
-        cmd += &format!(" --solver {}", shell_word(solver));
+    // Options at their defaults are left out (the library's defaults, which clap's are).
+    if options.solver != Default::default() {
+        cmd += &format!(" --solver {}", options.solver.as_str());
     }
-    if kkt != "structured" {
-        cmd += &format!(" --kkt {}", shell_word(kkt));
+    if options.kkt != Default::default() {
+        cmd += &format!(" --kkt {}", options.kkt.as_str());
     }
     if !mirror {
         cmd += " --no-mirror";
@@ -69,7 +70,7 @@ pub(crate) fn cmd_boundary(
     sc.spec.rays.mirror &= mirror;
     let (model, _) = sc.build_model()?;
     let mut progress = Progress::new("boundary");
-    let resume_command = boundary_resume_command(path, dir, (n_z, n_x), (solver, kkt), mirror);
+    let resume_command = boundary_resume_command(path, dir, (n_z, n_x), &options, mirror);
     let outcome = BoundaryJob::new(&sc, &model, options)
         .out_dir(dir)
         .resume(resume)
