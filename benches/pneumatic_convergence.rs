@@ -7,31 +7,28 @@
 //! u = (p, 0, 0) for p at half and at the full pressure bound (each a Newton solve from rest,
 //! timed), and the chamber's volume.
 //!
-//! The extrapolated value is the shipped mesh's (24 layers, s 2, m 3, w 2) plus the change
-//! to the limit in each direction apart, each from three meshes that refine the shipped one
-//! in that direction alone (cell size h ∝ 1 / count): the
-//! observed order q solves `(d0 − d1) / (d1 − d2) = (h0^q − h1^q) / (h1^q − h2^q)` and the
-//! limit is `d2 + (d2 − d1) h2^q / (h1^q − h2^q)`:
-//! - m = 3, 4, 5 (across the chambers; m = 5's rings are clustered a little less, so that its
-//!   elements stay valid. From m = 2, 3, 4 instead, all clustered alike, the order is about
-//!   3.5 and the change to the limit about a quarter smaller: m = 2 is not yet in the
-//!   asymptotic range. The larger change is taken);
-//! - s = 2, 3, 4 (the sectors: the error at half pressure is mostly theirs);
+//! The extrapolated value is the base mesh's (24 layers, s 2, m 3, w 2) plus the change
+//! to the limit in each direction apart, each from three meshes that refine in that direction
+//! alone (cell size h ∝ 1 / count): the observed order q solves
+//! `(d0 − d1) / (d1 − d2) = (h0^q − h1^q) / (h1^q − h2^q)` and the limit is
+//! `d2 + (d2 − d1) h2^q / (h1^q − h2^q)`:
+//! - m = 3, 4, 5 across the chambers (m = 5's rings are clustered a little less on 24
+//!   sectors, so that its elements stay valid. From m = 2, 3, 4 instead, all clustered alike,
+//!   the order is about 3.5 and the change to the limit about a quarter smaller: m = 2 is not
+//!   yet in the asymptotic range. The larger change is taken);
+//! - s = 2, 3, 4, the sectors (at half pressure most of the base's error is theirs);
 //! - 12, 24, 48 layers;
-//! - and w = 3 against w = 2, one step: w = 4 moves the tip less than w = 3 (by 0.03 %, its
-//!   rings clustered slightly less so that its elements stay valid), so the wall is taken as
-//!   converged at w = 3.
+//! - w = 2, 3, 4 across the wall, at s = 3 (on 24 sectors w = 4 keeps valid elements only
+//!   with far less clustering).
 //!
-//! Adding the parts assumes the directions do not interact. The candidate 24 × 3, 4, 3 tests
-//! that: the benchmark prints its value predicted by adding its one-direction changes
-//! (measured here) against its solve. 24 × 3, 5, 3 is the first mesh within 1 % at both
-//! pressures.
+//! Adding the parts assumes the directions do not interact; the benchmark tests that on
+//! 24 × 3, 4, 3, its value predicted from its one-direction changes against its solve.
+//! The shipped mesh is one of the rows.
 //!
 //! Errors of every mesh are against the extrapolated value.
 //!
-//! Run: `cargo bench --bench pneumatic_convergence` (about an hour on 2 cores; the
-//! 24 × 3, 5, 3 mesh alone takes a quarter of it). `-- --quick` runs the shipped mesh and
-//! its earlier layout only.
+//! Run: `cargo bench --bench pneumatic_convergence` (about half an hour on 2 cores).
+//! `-- --quick` runs the shipped mesh, the base and the base's earlier layout only.
 
 use softreach::mesh::chambered::Grading;
 use softreach::scenario::Scenario;
@@ -146,57 +143,51 @@ fn main() {
         w: d.w,
         grading: d.grading,
     };
-    let earlier = Mesh {
-        grading: Grading::Radius,
-        ..shipped
-    };
-    let with = |layers: usize, s: usize, m: usize, w: usize| Mesh {
+    let mesh = |layers: usize, s: usize, m: usize, w: usize| Mesh {
         layers,
         s,
         m,
         w,
-        ..shipped
+        grading: Grading::Chambers,
     };
-    let (l, s0, m0, w0) = (shipped.layers, shipped.s, shipped.m, shipped.w);
-    // The one-direction families, each through the shipped mesh.
-    let families: [(&str, [Mesh; 3], [f64; 3]); 3] = [
+    // The families refine this base in one direction each.
+    let base = mesh(24, 2, 3, 2);
+    let earlier = Mesh {
+        grading: Grading::Radius,
+        ..base
+    };
+    let inv = |n: [usize; 3]| n.map(|n| 1.0 / n as f64);
+    let families: [(&str, [Mesh; 3], [f64; 3]); 4] = [
         (
             "m",
-            [shipped, with(l, s0, m0 + 1, w0), with(l, s0, m0 + 2, w0)],
-            [
-                1.0 / m0 as f64,
-                1.0 / (m0 + 1) as f64,
-                1.0 / (m0 + 2) as f64,
-            ],
+            [base, mesh(24, 2, 4, 2), mesh(24, 2, 5, 2)],
+            inv([3, 4, 5]),
         ),
         (
             "s",
-            [shipped, with(l, s0 + 1, m0, w0), with(l, s0 + 2, m0, w0)],
-            [
-                1.0 / s0 as f64,
-                1.0 / (s0 + 1) as f64,
-                1.0 / (s0 + 2) as f64,
-            ],
+            [base, mesh(24, 3, 3, 2), mesh(24, 4, 3, 2)],
+            inv([2, 3, 4]),
         ),
         (
             "layers",
-            [
-                with(l.div_ceil(2), s0, m0, w0),
-                shipped,
-                with(2 * l, s0, m0, w0),
-            ],
+            [mesh(12, 2, 3, 2), base, mesh(48, 2, 3, 2)],
             [2.0, 1.0, 0.5],
         ),
+        // At s = 3: on 24 sectors the wall's thin end cells keep valid elements at w = 4
+        // only with far less clustering, on 36 with the full one.
+        (
+            "w",
+            [mesh(24, 3, 3, 2), mesh(24, 3, 3, 3), mesh(24, 3, 3, 4)],
+            inv([2, 3, 4]),
+        ),
     ];
-    let wall = [with(l, s0, m0, w0 + 1), with(l, s0, m0, w0 + 2)];
-    let candidates = [with(l, 3, 4, 3), with(l, 3, 5, 3)];
-    let mut meshes = vec![shipped, earlier];
+    let check = mesh(24, 3, 4, 3);
+    let mut meshes = vec![shipped, base, earlier];
     if !quick {
         for (_, f, _) in &families {
             meshes.extend(f);
         }
-        meshes.extend(wall);
-        meshes.extend(candidates);
+        meshes.push(check);
     }
     let mut unique: Vec<Mesh> = Vec::new();
     for m in meshes {
@@ -209,18 +200,21 @@ fn main() {
         "softreach mesh convergence: three-chamber trunk, tip displacement |d| (mm) at u = (p, 0, 0) Pa, Newton from rest"
     );
     let find = |m: Mesh| rows.iter().find(|r| r.mesh == m);
-    let base = find(shipped).expect("the shipped mesh");
+    let d_of = |m: Mesh, k: usize| find(m).expect("solved").d[k];
     let mut exact = vec![None; pressures.len()];
     if !quick {
         for (k, p) in pressures.iter().enumerate() {
-            let mut total = base.d[k];
+            let mut total = d_of(base, k);
             let mut parts = Vec::new();
             let mut ok = true;
             for (name, f, h) in &families {
-                let dv = f.map(|m| find(m).expect("solved").d[k]);
+                let dv = f.map(|m| d_of(m, k));
+                // The change from the family's coarsest mesh in this direction (the base, or
+                // for w its s = 3 counterpart) to the limit.
+                let start = if *name == "layers" { dv[1] } else { dv[0] };
                 match order(dv, *h) {
                     Some(q) => {
-                        let change = limit(dv, *h, q) - base.d[k];
+                        let change = limit(dv, *h, q) - start;
                         total += change;
                         parts.push(format!(
                             "{name} ({}): order {q:.2}, {change:+.4} mm",
@@ -236,42 +230,27 @@ fn main() {
                     }
                 }
             }
-            let dw = wall.map(|m| find(m).expect("solved").d[k]);
-            let change = dw[0] - base.d[k];
-            total += change;
-            parts.push(format!(
-                "w (w {} - {}, one step; w {}: {:+.4} mm more): {change:+.4} mm",
-                w0 + 1,
-                w0,
-                w0 + 2,
-                dw[1] - dw[0]
-            ));
-            println!("p = {p:.3e} Pa: {} = {total:.4} mm", parts.join("; "));
+            println!(
+                "p = {p:.3e} Pa: {} {}: {} = {total:.4} mm",
+                base.label(),
+                d_of(base, k),
+                parts.join("; ")
+            );
             if ok {
                 exact[k] = Some(total);
             }
-            // Additivity: each candidate against the shipped value plus its one-direction
-            // changes, where the meshes of those changes were solved here.
-            for c in candidates {
-                let one = |m: Mesh| find(m).map(|r| r.d[k] - base.d[k]);
-                let predicted = [
-                    with(l, c.s, m0, w0),
-                    with(l, s0, c.m, w0),
-                    with(l, s0, m0, c.w),
-                ]
-                .into_iter()
-                .map(one)
-                .sum::<Option<f64>>()
-                .map(|sum| base.d[k] + sum);
-                if let (Some(r), Some(predicted)) = (find(c), predicted) {
-                    println!(
-                        "  {}: sum of one-direction changes {predicted:.4} mm, solved {:.4} mm ({:+.4} mm)",
-                        c.label(),
-                        r.d[k],
-                        r.d[k] - predicted
-                    );
-                }
-            }
+            // Additivity: the check mesh against the base plus its one-direction changes.
+            let one = |m: Mesh| d_of(m, k) - d_of(base, k);
+            let predicted = d_of(base, k)
+                + one(mesh(24, 3, 3, 2))
+                + one(mesh(24, 2, 4, 2))
+                + (d_of(mesh(24, 3, 3, 3), k) - d_of(mesh(24, 3, 3, 2), k));
+            println!(
+                "  {}: base plus its one-direction changes {predicted:.4} mm, solved {:.4} mm ({:+.4} mm)",
+                check.label(),
+                d_of(check, k),
+                d_of(check, k) - predicted
+            );
         }
     }
     print!("{:<22} {:>9}", "mesh", "free_dofs");
