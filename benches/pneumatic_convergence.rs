@@ -25,9 +25,13 @@
 //! 24 × 3, 4, 3, its value predicted from its one-direction changes against its solve.
 //! The shipped mesh is one of the rows.
 //!
-//! Errors of every mesh are against the extrapolated value.
+//! Errors of every mesh are against the extrapolated value. Where a direction's values do
+//! not fit a positive order (at half pressure the wall's cells at s = 3: 34.916, 34.975,
+//! 35.025 mm, docs/notes/2026-12-25-section-convergence.md) the benchmark says so and gives
+//! no extrapolated value or errors at that pressure.
 //!
-//! Run: `cargo bench --bench pneumatic_convergence` (about half an hour on 2 cores).
+//! Run: `cargo bench --bench pneumatic_convergence` (about 45 minutes on 2 cores; the
+//! s = 3 meshes take most of it).
 //! `-- --quick` runs the shipped mesh, the base and the base's earlier layout only.
 
 use softreach::mesh::chambered::Grading;
@@ -105,8 +109,9 @@ fn solve(mesh: Mesh, pressures: &[f64]) -> Row {
 }
 
 /// The observed order q of three values at cell sizes `h` (decreasing), by bisection on
-/// `(d0 − d1) / (d1 − d2) = (h0^q − h1^q) / (h1^q − h2^q)`; None when the values do not
-/// converge monotonically.
+/// `(d0 − d1) / (d1 − d2) = (h0^q − h1^q) / (h1^q − h2^q)` for q in [0.05, 12]; None when
+/// no such q fits (values that do not converge monotonically, or whose steps shrink too
+/// slowly).
 fn order(d: [f64; 3], h: [f64; 3]) -> Option<f64> {
     let ratio = (d[0] - d[1]) / (d[1] - d[2]);
     let g = |q: f64| (h[0].powf(q) - h[1].powf(q)) / (h[1].powf(q) - h[2].powf(q)) - ratio;
@@ -224,7 +229,7 @@ fn main() {
                     None => {
                         ok = false;
                         parts.push(format!(
-                            "{name}: {:.4}, {:.4}, {:.4} mm, not monotone",
+                            "{name}: {:.4}, {:.4}, {:.4} mm, no positive order",
                             dv[0], dv[1], dv[2]
                         ));
                     }

@@ -3,7 +3,7 @@
 //! factorization (the best of three) for each, and the one the model keeps.
 //!
 //! `cargo run --release --example factor_orderings -- SCENARIO` (default
-//! `scenarios/pneumatic-3-chambers-fast.toml`).
+//! `scenarios/pneumatic-3-chambers.toml`).
 
 use softreach::scenario::Scenario;
 use softreach::statics::linear::{CholeskyAnalysis, SparseCholesky};
@@ -31,7 +31,7 @@ fn factor_time(analysis: Arc<CholeskyAnalysis>, k: &[f64]) -> Result<f64, softre
 fn main() -> Result<(), softreach::Error> {
     let path = std::env::args()
         .nth(1)
-        .unwrap_or_else(|| "scenarios/pneumatic-3-chambers-fast.toml".into());
+        .unwrap_or_else(|| "scenarios/pneumatic-3-chambers.toml".into());
     let sc = Scenario::load(Path::new(&path))?;
     let (model, _) = sc.build_model()?;
     let n = model.n_free;

@@ -396,7 +396,8 @@ BENCHES = {
             "Newton solve from rest; meshes graded towards the chambers (`grading = \"chambers\"`, "
             "the default) unless marked `radius` (the earlier layout); errors against the base "
             "mesh's value (24 x s2 m3 w2) plus its Richardson-extrapolated change in each direction "
-            "apart: m 3/4/5, s 2/3/4, layers 12/24/48, w 2/3/4 at s = 3.",
+            "apart: m 3/4/5, s 2/3/4, layers 12/24/48, w 2/3/4 at s = 3 (none where a direction's "
+            "values fit no positive order).",
         ),
     ),
     "pneumatic-sweep": (
@@ -404,12 +405,12 @@ BENCHES = {
         boundary(
             "Three-chamber trunk against the tendon trunk on as many DOFs: a 12 × 3 sweep each",
             [
-                ("pneumatic-12x3", "scenarios/pneumatic-3-chambers-fast.toml", ["--n-z", "12", "--n-x", "3"]),
+                ("pneumatic-12x3", "scenarios/pneumatic-3-chambers.toml", ["--n-z", "12", "--n-x", "3"]),
                 ("tendon-fine-12x3", "benches/scenarios/trunk-3-tendons-fine.toml", ["--n-z", "12", "--n-x", "3"]),
-                ("hybrid-12x3", "scenarios/hybrid-chambers-tendons-fast.toml", ["--n-z", "12", "--n-x", "3"]),
+                ("hybrid-12x3", "scenarios/hybrid-chambers-tendons.toml", ["--n-z", "12", "--n-x", "3"]),
             ],
             "The reduced solver, 2 threads, one after the other in one run. The three-chamber "
-            "trunk's fast mesh has 75 519 free DOFs, the tendon trunk's fine mesh 75 438, the hybrid robot "
+            "trunk has 75 519 free DOFs, the tendon trunk's fine mesh 75 438, the hybrid robot "
             "(six actuators) the chambered trunk's mesh.",
         ),
     ),

@@ -3,11 +3,10 @@
 //!
 //! AMD, a minimum-degree ordering, is close to the best order for a slender body with a small
 //! cross-section, such as the paper's trunk: its tangent is nearly banded. On a body with a
-//! wider or holed cross-section it fills much more. The three-chamber trunk's fast mesh in
-//! its earlier layout (74 889 free DOFs) gets 103.1 million factor values from AMD and 58.3
-//! million from nested dissection, and the factorization is 2.7 times as fast; the graded fast
-//! mesh (75 519) 103.2 and 60.4 million, the shipped converged mesh (171 135) 403.4 and 196.7
-//! million (`cargo run --release --example factor_orderings -- SCENARIO`).
+//! wider or holed cross-section it fills much more. The three-chamber trunk's shipped mesh,
+//! in its earlier layout (74 889 free DOFs), gets 103.1 million factor values from AMD and
+//! 58.3 million from nested dissection, and the factorization is 2.7 times as fast
+//! (`cargo run --release --example factor_orderings -- scenarios/pneumatic-3-chambers.toml`).
 //! [`CholeskyAnalysis::for_groups`](super::linear::CholeskyAnalysis::for_groups) computes both
 //! and keeps the one with less fill ([`ND_GAIN`]).
 //!

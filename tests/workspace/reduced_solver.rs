@@ -516,7 +516,7 @@ fn fibres_that_take_up_load_smoothly_leave_no_kink_at_that_ray() {
     // The same ray with the default transition (fibre strains 0 to 0.1 %): φ is twice
     // continuously differentiable, projected Newton converges by its gradient test, in fewer
     // iterations, and the optimum moves by far less than the mesh's error.
-    let smooth = coarse_chambers(1e-3);
+    let smooth = model_at("benches/scenarios/pneumatic-3-chambers-coarse.toml");
     let sharp = coarse_chambers(0.0);
     let v = kink_ray();
     let mut red = ReducedRaySolver::new(&smooth, ReducedSettings::default()).unwrap();
