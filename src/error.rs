@@ -159,7 +159,8 @@ fn source_suffix(file: &Option<PathBuf>) -> String {
     }
 }
 
-fn ids_suffix(ids: &[usize]) -> String {
+/// ` [element ids: 1, 2, ... and N more]` (the first ten), or nothing for no ids.
+pub(crate) fn ids_suffix(ids: &[usize]) -> String {
     if ids.is_empty() {
         return String::new();
     }

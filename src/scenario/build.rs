@@ -460,23 +460,19 @@ impl Scenario {
     /// that make cells too thin for their curved edges; a mesh file's, and every other error,
     /// unchanged (they name the file and the elements already).
     fn generated_mesh_error(&self, e: Error) -> Error {
-        let Some(generator) = self.spec.mesh.generator.as_deref() else {
-            return e;
-        };
-        let Error::Mesh {
-            message,
-            element_ids,
-            file,
-        } = e
+        let (
+            Some(generator),
+            Error::Mesh {
+                message,
+                element_ids,
+                ..
+            },
+        ) = (self.spec.mesh.generator.as_deref(), &e)
         else {
             return e;
         };
         if !message.starts_with(crate::fem::model::DEGENERATE) {
-            return Error::Mesh {
-                message,
-                element_ids,
-                file,
-            };
+            return e;
         }
         let advice = match generator {
             "chambered-trunk" => {
@@ -496,18 +492,13 @@ impl Scenario {
             "trunk" => "change the generator's `rings` or `layers`".to_string(),
             _ => "change the generator's cell counts".to_string(),
         };
-        let shown: Vec<String> = element_ids.iter().take(10).map(|i| i.to_string()).collect();
-        let more = match element_ids.len() {
-            n if n > 10 => format!(" and {} more", n - 10),
-            _ => String::new(),
-        };
         self.error_at(
             &[Key::Name("mesh"), Key::Name("generator")],
             format!(
                 "the generated mesh has {} degenerate elements (their Jacobian is not positive \
-                 at a quadrature point or a corner) [element ids: {}{more}]; {advice}",
+                 at a quadrature point or a corner){}; {advice}",
                 element_ids.len(),
-                shown.join(", ")
+                crate::error::ids_suffix(element_ids)
             ),
         )
     }
