@@ -214,9 +214,9 @@ fn main() {
             let mut ok = true;
             for (name, f, h) in &families {
                 let dv = f.map(|m| d_of(m, k));
-                // The change from the family's coarsest mesh in this direction (the base, or
-                // for w its s = 3 counterpart) to the limit.
-                let start = if *name == "layers" { dv[1] } else { dv[0] };
+                // The change to the limit from the base, or for w (whose family does not
+                // hold the base) from its s = 3 counterpart, the family's first mesh.
+                let start = dv[f.iter().position(|&m| m == base).unwrap_or(0)];
                 match order(dv, *h) {
                     Some(q) => {
                         let change = limit(dv, *h, q) - start;
