@@ -50,6 +50,7 @@
 #![deny(unsafe_code)]
 
 pub mod actuation;
+pub mod convergence;
 pub mod error;
 pub mod fem;
 pub mod forward;

@@ -25,6 +25,7 @@ fn emit(out: &str) {
 mod cli;
 use cli::boundary::{cmd_boundary, cmd_jobs, cmd_merge, cmd_shard, cmd_surface};
 use cli::checks::{cmd_compare, cmd_reach, cmd_verify};
+use cli::converge::cmd_converge;
 use cli::forward::{cmd_fig11, cmd_forward, cmd_report};
 use cli::inspect::{cmd_mesh, cmd_solve};
 
@@ -265,6 +266,28 @@ enum Command {
         #[arg(long, num_args = 1.., conflicts_with_all = ["scenario", "boundary", "forward"])]
         combine: Vec<PathBuf>,
     },
+    /// Mesh convergence: solve at a few inputs on the scenario's mesh and on it refined
+    /// uniformly once, twice, ... ([mesh] refine + 1, + 2; each halves the element size), and
+    /// estimate the mesh's error in the tip displacement (Richardson). Exit 0 when the
+    /// scenario's mesh is shown within --tol at every input, 1 otherwise, 2 on bad input.
+    Converge {
+        /// Scenario file (TOML).
+        scenario: PathBuf,
+        /// An input vector, comma separated, one value per actuator (tensions in N, then
+        /// pressures in Pa); repeat for more. Default: each actuator at its upper bound alone.
+        #[arg(long, allow_hyphen_values = true)]
+        u: Vec<String>,
+        /// Meshes in the study: the scenario's and levels - 1 refinements (2 gives a lower
+        /// bound on the error, 3 an estimate; each level has about 8 times the elements).
+        #[arg(long, default_value_t = 3)]
+        levels: usize,
+        /// Relative tolerance of the verdict on the tip displacement.
+        #[arg(long, default_value_t = softreach::convergence::TOLERANCE)]
+        tol: f64,
+        /// Print a JSON object instead of text.
+        #[arg(long)]
+        json: bool,
+    },
     /// Describe the scenario's mesh: nodes, elements, free DOFs, volume, quality.
     Mesh {
         /// Scenario file (TOML).
@@ -306,6 +329,13 @@ fn main() -> ExitCode {
             json,
             vtu,
         } => cmd_solve(&mut out, &scenario, u, json, vtu.as_deref()),
+        Command::Converge {
+            scenario,
+            u,
+            levels,
+            tol,
+            json,
+        } => cmd_converge(&mut out, &scenario, &u, levels, tol, json),
         Command::Mesh {
             scenario,
             json,

@@ -4,6 +4,7 @@
 
 pub(crate) mod boundary;
 pub(crate) mod checks;
+pub(crate) mod converge;
 pub(crate) mod forward;
 pub(crate) mod inspect;
 

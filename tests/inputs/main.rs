@@ -15,6 +15,7 @@ mod bad_input;
 mod cavity_scenario;
 mod chambered_trunk;
 mod cli_version;
+mod converge_cli;
 mod doc_links;
 mod docs_reference;
 mod fuzz_corpus;

@@ -14,6 +14,7 @@ mod common;
 mod cantilever_beam_theory;
 mod cavity_model;
 mod coarse_start;
+mod convergence_study;
 mod corrector;
 mod fibres;
 mod full_circle;
