@@ -42,6 +42,7 @@ use crate::error::{Error, Result};
 use crate::scenario::{MAX_GENERATED_TETS, MAX_REFINE, Scenario};
 use crate::statics::{Model, Start, StaticSolver};
 use nalgebra::Vector3;
+use serde_json::{Value, json};
 use std::time::Instant;
 
 /// The default tolerance of [`Study::verdict`]: 1 %, the rule the shipped robots are held to.
@@ -494,6 +495,67 @@ impl Study {
                 reason: "no input was solved".into(),
             },
         }
+    }
+}
+
+fn estimate_json(e: &Estimate) -> Value {
+    match e {
+        Estimate::Extrapolated {
+            order,
+            displacement: d,
+            errors,
+        } => json!({
+            "kind": "extrapolated",
+            "order": if order.is_finite() { json!(order) } else { Value::Null },
+            "displacement": [d.x, d.y, d.z],
+            "errors": errors,
+        }),
+        Estimate::LowerBound { change } => json!({"kind": "lower_bound", "change": change}),
+        Estimate::None { reason } => json!({"kind": "none", "reason": reason}),
+    }
+}
+
+fn verdict_json(v: &Verdict) -> Value {
+    match v {
+        Verdict::Within { error } => json!({"kind": "within", "error": error}),
+        Verdict::Outside { error, input } => {
+            json!({"kind": "outside", "error": error, "input": input + 1})
+        }
+        Verdict::Unknown { reason } => json!({"kind": "unknown", "reason": reason}),
+    }
+}
+
+impl Study {
+    /// The study as `softreach converge --json` prints it (docs/cli.md): the levels, each
+    /// input's solves and estimate, and the verdict at `tol`; `model` (the scenario's, for
+    /// its actuators' names, kinds and units) and `scenario` (its file) label it. Inputs in
+    /// `verdict.input` are numbered from 1.
+    pub fn json(&self, scenario: Option<&std::path::Path>, model: &Model, tol: f64) -> Value {
+        json!({
+            "scenario": scenario,
+            "tolerance": tol,
+            "levels_requested": self.levels_requested,
+            "interrupted": self.interrupted,
+            "actuators": model.actuators.iter().map(|a| json!({
+                "name": a.name(), "kind": a.kind().as_str(), "unit": a.kind().unit(),
+            })).collect::<Vec<_>>(),
+            "levels": self.levels.iter().map(|l| json!({
+                "refine": l.refine, "tetrahedra": l.tetrahedra, "nodes": l.nodes,
+                "free_dofs": l.free_dofs, "build_seconds": l.build_seconds,
+            })).collect::<Vec<_>>(),
+            "inputs": self.inputs.iter().enumerate().map(|(i, u)| json!({
+                "u": u,
+                "solves": self.levels.iter().filter_map(|l| l.solves.get(i)).map(|x| json!({
+                    "displacement": x.displacement.map(|d| vec![d.x, d.y, d.z]),
+                    "failure": x.failure,
+                    "iterations": x.iterations,
+                    "factorizations": x.factorizations,
+                    "seconds": x.seconds,
+                })).collect::<Vec<_>>(),
+                "estimate": estimate_json(&self.estimate(i)),
+            })).collect::<Vec<_>>(),
+            "verdict": verdict_json(&self.verdict(tol)),
+        })
     }
 }
 

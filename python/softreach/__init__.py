@@ -25,6 +25,7 @@ with ``out_dir``, saved there so that ``resume=True`` continues the run.
 
 from __future__ import annotations
 
+import math
 import os
 from typing import (
     TYPE_CHECKING,
@@ -49,6 +50,7 @@ __all__ = [
     "Actuator",
     "Boundary",
     "Comparison",
+    "Convergence",
     "EquilibriumError",
     "ForwardCloud",
     "Mesh",
@@ -416,6 +418,55 @@ class Reach:
         return f"Reach(reachable={self.reachable}, distance={self.distance:.3e} m)"
 
 
+class Convergence:
+    """A mesh convergence study (see :meth:`Scenario.converge`).
+
+    Attributes:
+        levels: one dict per mesh solved, coarsest first: ``refine``, ``tetrahedra``,
+            ``nodes``, ``free_dofs``, ``build_seconds``;
+        u: the input vectors, (N, n_u);
+        displacement: the tip displacement (m) of each level and input, (levels, N, 3), NaN
+            where a level has no equilibrium;
+        estimates: one dict per input: ``kind`` ``"extrapolated"`` (with ``order``,
+            ``displacement`` (3,) and ``errors``, one relative error per level),
+            ``"lower_bound"`` (``change``, two levels) or ``"none"`` (``reason``);
+        verdict: ``kind`` ``"within"`` (``error``), ``"outside"`` (``error``, ``input``,
+            numbered from 1) or ``"unknown"`` (``reason``), at ``tolerance``;
+        converged: the verdict is ``"within"``; interrupted: Ctrl-C ended the study early.
+    """
+
+    def __init__(self, d: Dict[str, Any]):
+        np = _np()
+        self.tolerance: float = d["tolerance"]
+        self.levels: List[Dict[str, Any]] = d["levels"]
+        self.interrupted: bool = bool(d["interrupted"])
+        inputs = d["inputs"]
+        self.u: np.ndarray = np.array([x["u"] for x in inputs], dtype=float).reshape(
+            len(inputs), -1
+        )
+        disp = np.full((len(self.levels), len(inputs), 3), np.nan)
+        for i, x in enumerate(inputs):
+            for level, sol in enumerate(x["solves"]):
+                if sol["displacement"] is not None:
+                    disp[level, i] = sol["displacement"]
+        self.displacement: np.ndarray = disp
+        self.estimates: List[Dict[str, Any]] = []
+        for x in inputs:
+            e = dict(x["estimate"])
+            if "displacement" in e:
+                e["displacement"] = np.array(e["displacement"], dtype=float)
+            if e.get("order", 0) is None:
+                e["order"] = math.inf
+            self.estimates.append(e)
+        self.verdict: Dict[str, Any] = d["verdict"]
+        self.converged: bool = self.verdict["kind"] == "within"
+
+    def __repr__(self) -> str:
+        v = self.verdict
+        what = v["kind"] if "error" not in v else f"{v['kind']}, error {100 * v['error']:.3f} %"
+        return f"Convergence({len(self.levels)} levels, {self.u.shape[0]} inputs: {what})"
+
+
 class Comparison(NamedTuple):
     """Two boundaries compared on their ``boundary`` rows (lengths in m)."""
 
@@ -618,6 +669,31 @@ class Scenario:
                 e.partial = ForwardCloud(partial)
             raise
         return ForwardCloud(d)
+
+    def converge(
+        self,
+        u: Optional[Sequence[Sequence[float]]] = None,
+        levels: int = 3,
+        tol: float = 0.01,
+    ) -> Convergence:
+        """Is this scenario's mesh fine enough? Solve at each input vector of ``u`` (default:
+        each actuator at its upper bound alone) on the mesh and on ``levels - 1`` uniform
+        refinements of it (``[mesh] refine`` + 1, + 2, ...; each halves the element size), and
+        estimate the mesh's error in the tip displacement: Richardson's estimate from three
+        levels, a lower bound from two. The verdict: within ``tol`` (relative) at every input,
+        shown outside it, or not shown (as ``softreach converge``, docs/cli.md).
+
+        Ctrl-C stops the study; ``KeyboardInterrupt`` is raised with the finished levels as
+        ``exc.partial`` (a :class:`Convergence` whose ``interrupted`` is True)."""
+        inputs = None if u is None else [[float(v) for v in row] for row in u]
+        try:
+            d = self._native.converge(inputs, _count("levels", levels), float(tol))
+        except KeyboardInterrupt as e:
+            partial = getattr(e, "partial", None)
+            if partial is not None:
+                e.partial = Convergence(partial)
+            raise
+        return Convergence(d)
 
     def reach(self, target: Sequence[float], tol: float = 1e-4) -> Reach:
         """Can the tip reach ``target`` (m, x, y, z)? The closest reachable point found

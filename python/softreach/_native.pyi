@@ -46,6 +46,9 @@ class NativeScenario:
         resume: bool = False,
         far_step: Optional[float] = None,
     ) -> Dict[str, Any]: ...
+    def converge(
+        self, u: Optional[List[List[float]]] = None, levels: int = 3, tol: float = 0.01
+    ) -> Dict[str, Any]: ...
     def reach(self, target: List[float], tol: float = 1e-4) -> Dict[str, Any]: ...
 
 class NativeBoundary:

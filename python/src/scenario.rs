@@ -413,6 +413,38 @@ impl NativeScenario {
         }
     }
 
+    /// A mesh convergence study (`softreach::convergence`, as `softreach converge --json`):
+    /// `u` the input vectors (default: each actuator at its upper bound alone), `levels`
+    /// meshes, the verdict at `tol`. On Ctrl-C, KeyboardInterrupt carries the finished
+    /// levels as `partial`.
+    #[pyo3(signature = (u=None, levels=3, tol=softreach::convergence::TOLERANCE))]
+    fn converge<'py>(
+        &self,
+        py: Python<'py>,
+        u: Option<Vec<Vec<f64>>>,
+        levels: usize,
+        tol: f64,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if !(tol > 0.0 && tol < 1.0) {
+            return Err(PyValueError::new_err(format!(
+                "tol {tol}: give a relative tolerance between 0 and 1 (0.01 is 1 %)"
+            )));
+        }
+        let inputs = u.unwrap_or_else(|| softreach::convergence::default_inputs(&self.model));
+        let scenario = &self.scenario;
+        let (study, signal) = interruptible(py, |_| {
+            softreach::convergence::run(scenario, &inputs, levels, &mut |_| {})
+        })?;
+        let d = to_python(py, &study.json(scenario.path.as_deref(), &self.model, tol))?;
+        match signal {
+            Some(sig) => {
+                sig.value(py).setattr("partial", d)?;
+                Err(sig)
+            }
+            None => Ok(d),
+        }
+    }
+
     /// Can the tip reach `target` (m)? The closest reachable point found, its distance and
     /// tensions.
     #[pyo3(signature = (target, tol=1e-4))]

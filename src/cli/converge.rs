@@ -1,7 +1,6 @@
 //! `converge`: a mesh convergence study of a scenario (`softreach::convergence`).
 
 use super::load;
-use serde_json::{Value, json};
 use softreach::convergence::{self, Estimate, Event, Study, Verdict};
 use softreach::error::Error;
 use softreach::statics::Model;
@@ -49,33 +48,6 @@ fn input_text(model: &Model, u: &[f64]) -> String {
         .map(|(a, v)| format!("{} {v} {}", a.name(), a.kind().unit()))
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-fn estimate_json(e: &Estimate) -> Value {
-    match e {
-        Estimate::Extrapolated {
-            order,
-            displacement: d,
-            errors,
-        } => json!({
-            "kind": "extrapolated",
-            "order": if order.is_finite() { json!(order) } else { Value::Null },
-            "displacement": [d.x, d.y, d.z],
-            "errors": errors,
-        }),
-        Estimate::LowerBound { change } => json!({"kind": "lower_bound", "change": change}),
-        Estimate::None { reason } => json!({"kind": "none", "reason": reason}),
-    }
-}
-
-fn verdict_json(v: &Verdict) -> Value {
-    match v {
-        Verdict::Within { error } => json!({"kind": "within", "error": error}),
-        Verdict::Outside { error, input } => {
-            json!({"kind": "outside", "error": error, "input": input + 1})
-        }
-        Verdict::Unknown { reason } => json!({"kind": "unknown", "reason": reason}),
-    }
 }
 
 pub(crate) fn cmd_converge(
@@ -133,8 +105,7 @@ pub(crate) fn cmd_converge(
         wln!(
             out,
             "{}",
-            serde_json::to_string_pretty(&study_json(path, &model, &study, tol, &verdict))
-                .expect("json")
+            serde_json::to_string_pretty(&study.json(Some(path), &model, tol)).expect("json")
         );
     } else {
         text(out, path, &model, &study, tol, &verdict);
@@ -146,34 +117,6 @@ pub(crate) fn cmd_converge(
     Ok(match verdict {
         Verdict::Within { .. } => ExitCode::SUCCESS,
         _ => ExitCode::from(1),
-    })
-}
-
-fn study_json(path: &Path, model: &Model, s: &Study, tol: f64, verdict: &Verdict) -> Value {
-    json!({
-        "scenario": path,
-        "tolerance": tol,
-        "levels_requested": s.levels_requested,
-        "interrupted": s.interrupted,
-        "actuators": model.actuators.iter().map(|a| json!({
-            "name": a.name(), "kind": a.kind().as_str(), "unit": a.kind().unit(),
-        })).collect::<Vec<_>>(),
-        "levels": s.levels.iter().map(|l| json!({
-            "refine": l.refine, "tetrahedra": l.tetrahedra, "nodes": l.nodes,
-            "free_dofs": l.free_dofs, "build_seconds": l.build_seconds,
-        })).collect::<Vec<_>>(),
-        "inputs": s.inputs.iter().enumerate().map(|(i, u)| json!({
-            "u": u,
-            "solves": s.levels.iter().filter_map(|l| l.solves.get(i)).map(|x| json!({
-                "displacement": x.displacement.map(|d| vec![d.x, d.y, d.z]),
-                "failure": x.failure,
-                "iterations": x.iterations,
-                "factorizations": x.factorizations,
-                "seconds": x.seconds,
-            })).collect::<Vec<_>>(),
-            "estimate": estimate_json(&s.estimate(i)),
-        })).collect::<Vec<_>>(),
-        "verdict": verdict_json(verdict),
     })
 }
 
