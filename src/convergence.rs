@@ -317,6 +317,14 @@ pub fn run(
                     factorizations: 0,
                     seconds: t0.elapsed().as_secs_f64(),
                 },
+                // A tangent that cannot be factorized at all: no equilibrium on this mesh.
+                Err(Error::LinearSolver(message)) => Solve {
+                    displacement: None,
+                    failure: Some(message),
+                    iterations: 0,
+                    factorizations: 0,
+                    seconds: t0.elapsed().as_secs_f64(),
+                },
                 Err(e) => return Err(e),
             };
             progress(&Event::Solved {

@@ -145,3 +145,30 @@ fn past_the_pressure_maximum_solve_reports_the_highest_pressure_reached() {
     assert_eq!(all.equilibrium.u, vec![0.9 * p_max]);
     assert!(solver.load_limit(&model, &[p_max], 0.0).is_err());
 }
+
+/// A convergence study at the bladder's upper bound, past its pressure maximum (about three
+/// times it): no level has an equilibrium, each solve says so, the study has no estimate and
+/// its verdict is "not shown" (not an error, not a converged mesh).
+#[test]
+fn a_convergence_study_past_the_pressure_maximum_reports_no_equilibrium() {
+    use softreach::convergence::{self, Estimate, Verdict};
+    // Not `temp_dir()`: the other tests here clear that folder.
+    let d = std::env::temp_dir().join(format!("softreach-limit-converge-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    let path = scenario(&d);
+    let sc = Scenario::load(&path).unwrap();
+    let inputs = convergence::default_inputs(&model(&path));
+    assert_eq!(inputs, vec![vec![3e4]]);
+    let study = convergence::run(&sc, &inputs, 2, &mut |_| {}).unwrap();
+    for level in &study.levels {
+        let s = &level.solves[0];
+        assert!(s.displacement.is_none() && s.failure.is_some(), "{s:?}");
+    }
+    assert!(
+        matches!(study.estimate(0), Estimate::None { reason } if reason == "no equilibrium on level 0")
+    );
+    assert!(
+        matches!(study.verdict(0.01), Verdict::Unknown { reason } if reason.contains("no equilibrium"))
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
