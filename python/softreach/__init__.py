@@ -84,6 +84,14 @@ def _np():
     return numpy
 
 
+def _wrap_partial(e: BaseException, wrap: Any) -> None:
+    """Give a ``KeyboardInterrupt`` from the extension its finished work as the package's
+    object: ``e.partial`` (the native result) becomes ``wrap(e.partial)``."""
+    partial = getattr(e, "partial", None)
+    if partial is not None:
+        e.partial = wrap(partial)
+
+
 def _count(name: str, value: Optional[int], minimum: int = 0) -> Optional[int]:
     """``value`` as a non-negative int (None stays None); ValueError otherwise, so that a
     negative or fractional count never reaches the extension as an OverflowError."""
@@ -610,9 +618,7 @@ class Scenario:
                 bool(mirror),
             )
         except KeyboardInterrupt as e:
-            partial = getattr(e, "partial", None)
-            if partial is not None:
-                e.partial = Boundary(partial, interrupted=True)
+            _wrap_partial(e, lambda p: Boundary(p, interrupted=True))
             raise
         return Boundary(native, interrupted)
 
@@ -664,9 +670,7 @@ class Scenario:
                 None if far_step is None else float(far_step),
             )
         except KeyboardInterrupt as e:
-            partial = getattr(e, "partial", None)
-            if partial is not None:
-                e.partial = ForwardCloud(partial)
+            _wrap_partial(e, ForwardCloud)
             raise
         return ForwardCloud(d)
 
@@ -689,9 +693,7 @@ class Scenario:
         try:
             d = self._native.converge(inputs, _count("levels", levels), float(tol))
         except KeyboardInterrupt as e:
-            partial = getattr(e, "partial", None)
-            if partial is not None:
-                e.partial = Convergence(partial)
+            _wrap_partial(e, Convergence)
             raise
         return Convergence(d)
 
