@@ -417,11 +417,14 @@ pub fn richardson(d: [Vector3<f64>; 3]) -> std::result::Result<(f64, Vector3<f64
 }
 
 impl Study {
-    /// Input `input`'s displacement on each level (None where unsolved or not reached).
+    /// Input `input`'s displacement on each level that solved it, coarsest first (None where
+    /// the level has no equilibrium). Levels a stop request came before are left out, so the
+    /// list may be shorter than [`Study::levels`].
     pub fn displacements(&self, input: usize) -> Vec<Option<Vector3<f64>>> {
         self.levels
             .iter()
-            .map(|l| l.solves.get(input).and_then(|s| s.displacement))
+            .map_while(|l| l.solves.get(input))
+            .map(|s| s.displacement)
             .collect()
     }
 
@@ -662,6 +665,19 @@ mod tests {
         assert!(
             matches!(&s.verdict(0.01), Verdict::Unknown { reason } if reason.contains("input 2: no equilibrium on level 1"))
         );
+        // An interrupted study: the last level solved the first input only; the second
+        // input's estimate comes from the levels that solved it.
+        let mut s = study(&[
+            &[Some(0.96), Some(0.99), Some(0.9975)],
+            &[Some(0.97), Some(1.0), Some(1.0)],
+        ]);
+        s.levels[2].solves.truncate(1);
+        s.interrupted = true;
+        assert_eq!(s.displacements(1).len(), 2);
+        assert!(
+            matches!(s.estimate(1), Estimate::LowerBound { change } if (change - 0.03).abs() < 1e-12)
+        );
+        assert!(matches!(s.estimate(0), Estimate::Extrapolated { .. }));
         // But an input shown outside wins over one without an estimate.
         let s = study(&[
             &[Some(0.9), Some(0.975), Some(0.99375)],

@@ -8,6 +8,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
 
+/// Free DOFs above which the progress warns that a level will be slow: on the project's
+/// 2-core machine the tendon trunk's level 2 (647 064 free DOFs) spent over 30 minutes in one
+/// solve, its factorizations on one core.
+const LARGE_LEVEL: f64 = 300_000.0;
+
 /// Parse the `--u` lists (each comma separated).
 fn parse_inputs(lists: &[String]) -> Result<Vec<Vec<f64>>, Error> {
     lists
@@ -70,6 +75,7 @@ pub(crate) fn cmd_converge(
         parse_inputs(u)?
     };
     drop(model);
+    let mut sizes: Vec<usize> = Vec::new();
     let mut progress = |e: &Event| match *e {
         Event::Building { level, refine } => {
             eprintln!("converge: building level {level} ([mesh] refine = {refine})")
@@ -78,7 +84,26 @@ pub(crate) fn cmd_converge(
             level,
             free_dofs,
             seconds,
-        } => eprintln!("converge: level {level}: {free_dofs} free DOFs, built in {seconds:.1} s"),
+        } => {
+            eprintln!("converge: level {level}: {free_dofs} free DOFs, built in {seconds:.1} s");
+            sizes.push(free_dofs);
+            // The next level's size, from this level's growth (about 7x for quadratic tets).
+            if let [.., before, last] = sizes[..]
+                && level + 1 < levels
+            {
+                let next = last as f64 * last as f64 / before.max(1) as f64;
+                if next > LARGE_LEVEL {
+                    eprintln!(
+                        "converge: level {} will have about {:.0} free DOFs: its solves may take \
+                         hours and tens of GB on a small machine; Ctrl-C keeps the finished \
+                         levels (or run --levels {} for a lower bound)",
+                        level + 1,
+                        next,
+                        level + 1
+                    );
+                }
+            }
+        }
         Event::Solved {
             level,
             input,
