@@ -74,7 +74,6 @@ pub(crate) fn cmd_converge(
     } else {
         parse_inputs(u)?
     };
-    drop(model);
     let mut sizes: Vec<usize> = Vec::new();
     let mut progress = |e: &Event| match *e {
         Event::Building { level, refine } => {
@@ -87,21 +86,25 @@ pub(crate) fn cmd_converge(
         } => {
             eprintln!("converge: level {level}: {free_dofs} free DOFs, built in {seconds:.1} s");
             sizes.push(free_dofs);
-            // The next level's size, from this level's growth (about 7x for quadratic tets).
-            if let [.., before, last] = sizes[..]
-                && level + 1 < levels
-            {
-                let next = last as f64 * last as f64 / before.max(1) as f64;
-                if next > LARGE_LEVEL {
-                    eprintln!(
-                        "converge: level {} will have about {:.0} free DOFs: its solves may take \
-                         hours and tens of GB on a small machine; Ctrl-C keeps the finished \
-                         levels (or run --levels {} for a lower bound)",
-                        level + 1,
-                        next,
-                        level + 1
-                    );
-                }
+            // The next level's size: this level's growth, or 8 times (the elements') after
+            // level 0 (quadratic tets grow by about 7).
+            let next = match sizes[..] {
+                [.., before, last] => last as f64 * last as f64 / before.max(1) as f64,
+                [last] => 8.0 * last as f64,
+                [] => 0.0,
+            };
+            if level + 1 < levels && next > LARGE_LEVEL {
+                let cheaper = if level >= 1 {
+                    format!("`--levels {}` stops before it", level + 1)
+                } else {
+                    "a coarser base mesh is cheaper".to_string()
+                };
+                eprintln!(
+                    "converge: level {} will have about {next:.0} free DOFs: its solves may take \
+                     hours and tens of GB on a small machine; Ctrl-C keeps the finished levels \
+                     ({cheaper})",
+                    level + 1
+                );
             }
         }
         Event::Solved {
@@ -123,8 +126,6 @@ pub(crate) fn cmd_converge(
         Error::InvalidArgument(m) => Error::Usage(m),
         e => e,
     })?;
-    // The first level's model names the actuators and units for the report.
-    let (model, _) = sc.build_model()?;
     let verdict = study.verdict(tol);
     if json {
         wln!(
