@@ -18,7 +18,7 @@ const LAYERS: &[&[&str]] = &[
     &["fem"],
     &["statics"],
     &["scenario", "nlp"],
-    &["forward"],
+    &["forward", "convergence"],
     &["workspace"],
     &["report"],
 ];
