@@ -220,14 +220,19 @@ def test_the_example_plots_a_boundary_over_a_cloud(tmp_path):
 
 
 FORWARD_CHILD = r"""
-import json, os, signal, sys, threading
+import json, os, signal, sys, threading, time
 import softreach
 signal.signal(signal.SIGINT, signal.default_int_handler)  # as in CHILD
 # Python installs its KeyboardInterrupt handler only when SIGINT is not ignored at start-up
 # (a background job of a non-interactive shell starts with it ignored): install it here.
 signal.signal(signal.SIGINT, signal.default_int_handler)
 sc = softreach.Scenario.load(sys.argv[1])
-threading.Timer(float(sys.argv[2]), lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+# Time 8^3 = 512 points here, in this process and under its load, and signal the 16^3 = 4096
+# points' walk after that long: its points are cheaper (closer neighbours), but not 8 times.
+t0 = time.perf_counter()
+sc.forward(nd=8, threads=1)
+block = time.perf_counter() - t0
+threading.Timer(float(sys.argv[2]) * block, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
 try:
     c = sc.forward(nd=16, threads=1)
     print(json.dumps({"finished": len(c)}))
@@ -240,14 +245,13 @@ except KeyboardInterrupt as e:
 
 
 def test_ctrl_c_during_forward_keeps_every_finished_point(trunk):
-    # A walk of 16^3 = 4096 points (one thread); time the work of 512 points here (nd = 8)
-    # and send the signal after three times that, so some points are done and most are not
-    # whatever the machine's load.
-    t0 = time.perf_counter()
-    trunk.forward(nd=8, threads=1)
-    block = time.perf_counter() - t0
+    # A walk of 16^3 = 4096 points (one thread), signalled after the time the child took for
+    # 512 points (nd = 8), so some points are done and most are not whatever the machine's
+    # load. (Timed here, in the parent, and signalled after three times that, the walk once
+    # finished first: the finer grid's points are cheaper, and the load changed between the
+    # two processes.)
     r = subprocess.run(
-        [sys.executable, "-c", FORWARD_CHILD, str(TRUNK_SMALL), f"{3.0 * block:.3f}"],
+        [sys.executable, "-c", FORWARD_CHILD, str(TRUNK_SMALL), "1.0"],
         capture_output=True, text=True, timeout=600,
     )
     assert r.returncode == 0, r.stderr
