@@ -366,17 +366,11 @@ fn check_inputs(model: &Model, inputs: &[Vec<f64>]) -> Result<()> {
             )));
         }
         for (k, (a, &uk)) in model.actuators.iter().zip(u).enumerate() {
-            if !(uk >= a.lower() && uk <= a.upper()) {
+            if let Some(problem) = a.bounds_problem(uk) {
                 return Err(Error::InvalidArgument(format!(
-                    "input {}, value {} for {} {} is {uk} {unit}, outside its bounds [{}, {}] \
-                     {unit}",
+                    "input {}, value {}: {problem}",
                     i + 1,
-                    k + 1,
-                    a.kind().as_str(),
-                    a.name(),
-                    a.lower(),
-                    a.upper(),
-                    unit = a.kind().unit()
+                    k + 1
                 )));
             }
         }

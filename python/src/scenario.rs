@@ -50,15 +50,8 @@ impl NativeScenario {
             )));
         }
         for (k, (t, &uk)) in tendons.iter().zip(u).enumerate() {
-            if !(uk >= t.lower() && uk <= t.upper()) {
-                return Err(PyValueError::new_err(format!(
-                    "u[{k}] ({} {}) is {uk} {unit}, outside its bounds [{}, {}] {unit}",
-                    t.kind().as_str(),
-                    t.name(),
-                    t.lower(),
-                    t.upper(),
-                    unit = t.kind().unit()
-                )));
+            if let Some(problem) = t.bounds_problem(uk) {
+                return Err(PyValueError::new_err(format!("u[{k}]: {problem}")));
             }
         }
         Ok(())

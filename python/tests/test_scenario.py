@@ -90,7 +90,7 @@ def test_solve_defaults_to_zero_tension(trunk):
     "u, words",
     [
         ([1.0, 2.0], "u has 2 values but the scenario has 3 tendons (t1, t2, t3)"),
-        ([0.0, 101.0, 0.0], "u[1] (tendon t2) is 101 N, outside its bounds [0, 100] N"),
+        ([0.0, 101.0, 0.0], "u[1]: tendon t2 is 101 N, outside its bounds [0, 100] N"),
         ([-1.0, 0.0, 0.0], "outside its bounds"),
         ([math.nan, 0.0, 0.0], "outside its bounds"),
     ],

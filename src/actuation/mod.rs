@@ -113,6 +113,22 @@ impl Actuator {
         }
     }
 
+    /// Why `u` is not an input of this actuator, in words (`"tendon t1 is 500 N, outside its
+    /// bounds [0, 100] N"`); None when it lies within the bounds (NaN does not).
+    pub fn bounds_problem(&self, u: f64) -> Option<String> {
+        if u >= self.lower() && u <= self.upper() {
+            return None;
+        }
+        let unit = self.kind().unit();
+        Some(format!(
+            "{} {} is {u} {unit}, outside its bounds [{}, {}] {unit}",
+            self.kind().as_str(),
+            self.name(),
+            self.lower(),
+            self.upper()
+        ))
+    }
+
     /// The tendon, if this is one.
     pub fn as_tendon(&self) -> Option<&Tendon> {
         match self {

@@ -37,17 +37,8 @@ pub(crate) fn cmd_solve(
         )));
     }
     for (k, (t, &uk)) in model.actuators.iter().zip(&u).enumerate() {
-        if !(uk >= t.lower() && uk <= t.upper()) {
-            return Err(Error::Usage(format!(
-                "--u value {} for {} {} ({}) is {uk} {unit}, outside its bounds [{}, {}] {unit}",
-                k + 1,
-                t.kind().as_str(),
-                t.name(),
-                uk,
-                t.lower(),
-                t.upper(),
-                unit = t.kind().unit()
-            )));
+        if let Some(problem) = t.bounds_problem(uk) {
+            return Err(Error::Usage(format!("--u value {} for {problem}", k + 1)));
         }
     }
     let mut solver = StaticSolver::new(&model, sc.newton_settings())?;
