@@ -54,6 +54,12 @@ pub const TOLERANCE: f64 = 0.01;
 /// Reports say so; the verdict still uses the estimate.
 pub const LOW_ORDER: f64 = 1.0;
 
+/// Why `tol` is not a tolerance for [`Study::verdict`], in words; None for a relative
+/// tolerance strictly between 0 and 1 (NaN is not).
+pub fn tolerance_problem(tol: f64) -> Option<&'static str> {
+    (!(tol > 0.0 && tol < 1.0)).then_some("give a relative tolerance between 0 and 1 (0.01 is 1 %)")
+}
+
 /// Fewest levels of a study (the scenario's mesh and one refinement).
 pub const MIN_LEVELS: usize = 2;
 
@@ -357,12 +363,7 @@ fn check_inputs(model: &Model, inputs: &[Vec<f64>]) -> Result<()> {
                 "input {} has {} values but the scenario has {n} actuators ({})",
                 i + 1,
                 u.len(),
-                model
-                    .actuators
-                    .iter()
-                    .map(|a| a.name())
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                crate::actuation::names(&model.actuators)
             )));
         }
         for (k, (a, &uk)) in model.actuators.iter().zip(u).enumerate() {

@@ -41,12 +41,11 @@ impl NativeScenario {
     fn check_tensions(&self, u: &[f64]) -> PyResult<()> {
         let tendons = &self.model.actuators;
         if u.len() != tendons.len() {
-            let names: Vec<&str> = tendons.iter().map(|t| t.name()).collect();
             return Err(PyValueError::new_err(format!(
                 "u has {} values but the scenario has {} tendons ({})",
                 u.len(),
                 tendons.len(),
-                names.join(", ")
+                softreach::actuation::names(tendons)
             )));
         }
         for (k, (t, &uk)) in tendons.iter().zip(u).enumerate() {
@@ -418,10 +417,8 @@ impl NativeScenario {
         levels: usize,
         tol: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
-        if !(tol > 0.0 && tol < 1.0) {
-            return Err(PyValueError::new_err(format!(
-                "tol {tol}: give a relative tolerance between 0 and 1 (0.01 is 1 %)"
-            )));
+        if let Some(problem) = softreach::convergence::tolerance_problem(tol) {
+            return Err(PyValueError::new_err(format!("tol {tol}: {problem}")));
         }
         let inputs = u.unwrap_or_else(|| softreach::convergence::default_inputs(&self.model));
         let scenario = &self.scenario;

@@ -59,6 +59,15 @@ impl ActuatorKind {
     }
 }
 
+/// The actuators' names, comma separated (`"t1, t2, c1"`), for messages about input vectors.
+pub fn names(actuators: &[Actuator]) -> String {
+    actuators
+        .iter()
+        .map(Actuator::name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// One actuator with its input bounds.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Actuator {

@@ -63,10 +63,8 @@ pub(crate) fn cmd_converge(
     tol: f64,
     json: bool,
 ) -> Result<ExitCode, Error> {
-    if !(tol > 0.0 && tol < 1.0) {
-        return Err(Error::Usage(format!(
-            "--tol {tol}: give a relative tolerance between 0 and 1 (0.01 is 1 %)"
-        )));
+    if let Some(problem) = convergence::tolerance_problem(tol) {
+        return Err(Error::Usage(format!("--tol {tol}: {problem}")));
     }
     let (sc, model, _) = load(path)?;
     let inputs = if u.is_empty() {

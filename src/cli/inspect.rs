@@ -28,12 +28,7 @@ pub(crate) fn cmd_solve(
         return Err(Error::Usage(format!(
             "--u has {} values but the scenario has {nu} actuators ({})",
             u.len(),
-            model
-                .actuators
-                .iter()
-                .map(|t| t.name())
-                .collect::<Vec<_>>()
-                .join(", ")
+            softreach::actuation::names(&model.actuators)
         )));
     }
     for (k, (t, &uk)) in model.actuators.iter().zip(&u).enumerate() {
